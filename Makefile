@@ -1,0 +1,114 @@
+# libhmd: one entry point. Targets: all, run, check, bench, install, clean.
+# Out of tree in $(BUILD); `make check` also builds $(BUILD)/asan.
+
+BUILD    ?= build
+CAPTURES ?= ../shared/captures
+PREFIX   ?= /usr/local
+DESTDIR  ?=
+SAN      ?=
+CC       ?= cc
+
+VERSION_MAJOR := 0
+VERSION       := 0.1.0
+
+# Debian packages the build needs (tools/deps.sh installs them when root).
+DEBS := gcc make pkg-config zlib1g-dev libpcap-dev libhidapi-dev libusb-1.0-0-dev \
+        libjson-c-dev libcmocka-dev
+PKGS := libpcap hidapi-hidraw libusb-1.0 zlib json-c
+DEPS_STAMP := build/.deps-ok
+
+WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wno-missing-field-initializers
+SANFLAGS := $(if $(SAN),-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+OPT      := $(if $(SAN),-O1,-O2)
+PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+PKG_LIBS   = $(shell pkg-config --libs $(PKGS) 2>/dev/null)
+CFLAGS_ALL = -std=c11 -D_GNU_SOURCE $(OPT) -g $(WARN) $(SANFLAGS) -fPIC -fvisibility=hidden \
+             -Iinclude -Idriver -Itools/lib $(PKG_CFLAGS) $(CFLAGS) -MMD -MP
+LDFLAGS_ALL = $(SANFLAGS) $(LDFLAGS)
+LIBS_ALL    = $(PKG_LIBS) -lm -lpthread
+
+LIB_SRC   := $(sort $(shell find driver -name '*.c'))
+TOOLLIB_SRC := $(sort $(wildcard tools/lib/*.c))
+TOOL_SRC  := $(sort $(wildcard tools/hmd-*.c))
+TEST_SRC  := $(sort $(wildcard tests/test_*.c))
+
+LIB_OBJ   := $(LIB_SRC:%.c=$(BUILD)/obj/%.o)
+TOOLLIB_OBJ := $(TOOLLIB_SRC:%.c=$(BUILD)/obj/%.o)
+TOOLS     := $(TOOL_SRC:tools/%.c=$(BUILD)/%)
+TESTS     := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+
+SONAME    := libhmd.so.$(VERSION_MAJOR)
+SHLIB     := $(BUILD)/libhmd.so.$(VERSION)
+STLIB     := $(BUILD)/libhmd.a
+TOOLLIB   := $(BUILD)/libhmdtools.a
+
+.PHONY: all deps run check test bench install uninstall clean
+all: $(SHLIB) $(STLIB) $(TOOLS) $(BUILD)/hmd.pc
+
+deps: $(DEPS_STAMP)
+$(DEPS_STAMP): tools/deps.sh
+	@sh tools/deps.sh $@ $(DEBS)
+
+$(BUILD)/obj/%.o: %.c | $(DEPS_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -c $< -o $@
+
+$(SHLIB): $(LIB_OBJ)
+	$(CC) -shared -Wl,-soname,$(SONAME) -Wl,--no-undefined $(LDFLAGS_ALL) -o $@ $^ $(LIBS_ALL)
+	ln -sf $(notdir $@) $(BUILD)/$(SONAME)
+	ln -sf $(SONAME) $(BUILD)/libhmd.so
+
+$(STLIB): $(LIB_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(TOOLLIB): $(TOOLLIB_OBJ) | $(DEPS_STAMP)
+	@mkdir -p $(dir $@)
+	@rm -f $@
+	ar rcs $@ $^
+
+# Tools and tests link the static library: no LD_LIBRARY_PATH games.
+$(BUILD)/hmd-%: $(BUILD)/obj/tools/hmd-%.o $(TOOLLIB) $(STLIB)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_ALL)
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(TOOLLIB) $(STLIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_ALL) -lcmocka
+
+$(BUILD)/hmd.pc: Makefile
+	@mkdir -p $(dir $@)
+	printf 'prefix=%s\nexec_prefix=$${prefix}\nlibdir=$${prefix}/lib\nincludedir=$${prefix}/include\n\nName: hmd\nDescription: libhmd, an open VR headset runtime\nVersion: %s\nRequires.private: %s\nLibs: -L$${libdir} -lhmd\nLibs.private: -lm -lpthread\nCflags: -I$${includedir}\n' \
+	  '$(PREFIX)' '$(VERSION)' '$(PKGS)' > $@
+
+# The main job: synthesise the default capture, replay it through the stack.
+run: all
+	$(BUILD)/hmd-synth --seed 1 --profile look-around --seconds 10 -o $(BUILD)/default.pcap
+	$(BUILD)/hmd-replay $(BUILD)/default.pcap
+
+test: $(TESTS) $(TOOLS)
+	@sh tests/run.sh $(BUILD) $(CAPTURES) $(TESTS)
+
+check:
+	$(MAKE) --no-print-directory test
+	$(MAKE) --no-print-directory test BUILD=$(BUILD)/asan SAN=1
+
+bench: all
+	@echo "make bench: no benchmarks yet beyond the replay speed check"
+	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include/hmd \
+	  $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/udev/rules.d
+	install -m 644 $(STLIB) $(DESTDIR)$(PREFIX)/lib/
+	install -m 755 $(SHLIB) $(DESTDIR)$(PREFIX)/lib/
+	ln -sf $(notdir $(SHLIB)) $(DESTDIR)$(PREFIX)/lib/$(SONAME)
+	ln -sf $(SONAME) $(DESTDIR)$(PREFIX)/lib/libhmd.so
+	install -m 644 include/hmd/*.h $(DESTDIR)$(PREFIX)/include/hmd/
+	install -m 644 $(BUILD)/hmd.pc $(DESTDIR)$(PREFIX)/lib/pkgconfig/
+	install -m 755 $(TOOLS) $(DESTDIR)$(PREFIX)/bin/
+	install -m 644 tools/70-hmd.rules $(DESTDIR)$(PREFIX)/lib/udev/rules.d/
+
+clean:
+	rm -rf $(BUILD)
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

@@ -1,0 +1,101 @@
+/*
+ * vive_reports: decoding of the headset's HID input reports, byte by byte.
+ *
+ * Wire formats are PROTOCOL.md sections 2 and 5, decoded with explicit
+ * little-endian reads (no struct casts). Decoders are pure functions over a
+ * buffer and a small caller-owned state; they never read past `len`.
+ *
+ * Units: ticks are raw 48 MHz device ticks; the unwrap to 64 bits is
+ * vive_tick_unwrap's job. Thread rules: none (no shared state).
+ */
+#ifndef HMD_VIVE_REPORTS_H
+#define HMD_VIVE_REPORTS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "hmd/hmd.h"
+
+#define VIVE_REPORT_IMU 0x20
+#define VIVE_REPORT_IMU_LEN 52
+#define VIVE_REPORT_LIGHTCAP 0x25
+#define VIVE_REPORT_LIGHTCAP_LEN 64
+#define VIVE_REPORT_LIGHTCAP_INDEX 0x28
+#define VIVE_REPORT_STATUS 0x03
+#define VIVE_REPORT_RANGES 0x01
+#define VIVE_REPORT_CONFIG_START 0x10
+#define VIVE_REPORT_CONFIG_READ 0x11
+
+#define VIVE_LIGHT_SENSOR_EMPTY 0xff
+#define VIVE_LIGHT_SENSOR_VSYNC 0xfe
+#define VIVE_LIGHT_SENSOR_CAMERA 0xfd
+
+static inline uint16_t vive_le16(const uint8_t *p) { return (uint16_t)(p[0] | (p[1] << 8)); }
+static inline uint32_t vive_le32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+
+/* One raw IMU sample as it sits in a 0x20 slot (sensor frame, counts). */
+typedef struct vive_raw_sample {
+    int16_t acc[3];
+    int16_t gyro[3];
+    uint32_t ticks;
+    uint8_t seq;
+} vive_raw_sample;
+
+/* Unwraps the u32 tick counter by accumulating unsigned 32-bit differences. */
+typedef struct vive_tick_unwrap {
+    int started;
+    uint32_t last;
+    uint64_t value;
+    uint64_t wraps;
+} vive_tick_unwrap;
+uint64_t vive_tick_unwrap_push(vive_tick_unwrap *u, uint32_t ticks);
+
+/* De-duplicates the three-sample ring by seq: a sample is new when
+ * (int8_t)(seq - last_seq) > 0. */
+typedef struct vive_imu_state {
+    int started;
+    uint8_t last_seq;
+    uint64_t duplicates;   /* slots already seen */
+    uint64_t stale;        /* seq went backwards (by more than the ring) */
+    uint64_t lost;         /* samples skipped over by a seq gap */
+    uint64_t gaps;
+} vive_imu_state;
+
+/* Decodes a 0x20 report into its new samples, oldest first (up to 3).
+ * HMD_ERROR_BAD_REPORT when len != 52 or the id is wrong. */
+hmd_result vive_decode_imu(vive_imu_state *st, const uint8_t *buf, size_t len,
+                           vive_raw_sample out[3], int *count_out);
+
+/* Light capture 0x25 (and Index 0x28, same slot layout): vsync entries out,
+ * light pulses only counted. */
+typedef struct vive_lightcap_result {
+    uint32_t vsync_ticks[9];
+    int vsync_count;
+    int pulse_count;       /* light pulses (sensor id < 0xfd): dropped */
+    int camera_count;      /* 0xfd entries */
+} vive_lightcap_result;
+hmd_result vive_decode_lightcap(const uint8_t *buf, size_t len, vive_lightcap_result *out);
+
+/* Mainboard status 0x03 (Vive 0bb4:2c87), 64 bytes. Layout as public drivers
+ * (OpenHMD, Monado) read it; PROTOCOL.md names the fields but not offsets:
+ *   0 id, 1 u16 ?, 3 u8 len, 4 u16 lens_separation, 6 u16 ?, 8 u8 buttons,
+ *   9..11 ?, 12 u8 proximity_change, 13 ?, 14 u16 proximity, 16 u16 ipd. */
+typedef struct vive_status {
+    uint16_t lens_separation_raw;
+    uint8_t buttons;
+    uint8_t proximity_change;
+    uint16_t proximity;          /* face sensor */
+    uint16_t ipd_raw;            /* IPD knob, device units */
+} vive_status;
+hmd_result vive_decode_status(const uint8_t *buf, size_t len, vive_status *out);
+
+/* Feature report 0x01: the ranges exponent n (gyro 250*2^n deg/s, accel 2*2^n g). */
+typedef struct vive_ranges {
+    uint8_t gyro_exp, accel_exp;
+} vive_ranges;
+hmd_result vive_decode_ranges(const uint8_t *buf, size_t len, vive_ranges *out);
+
+#endif

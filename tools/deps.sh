@@ -1,0 +1,29 @@
+#!/bin/sh
+# Checks the Debian packages the build needs; installs the missing ones once
+# when run as root, otherwise prints the exact command and fails.
+# Usage: tools/deps.sh STAMPFILE PACKAGE...
+set -u
+stamp=$1; shift
+missing=""
+for pkg in "$@"; do
+    status=$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null || true)
+    case "$status" in
+        *"install ok installed"*) ;;
+        *) missing="$missing $pkg" ;;
+    esac
+done
+if [ -n "$missing" ]; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        echo "libhmd: installing missing Debian packages:$missing"
+        export DEBIAN_FRONTEND=noninteractive
+        if ! apt-get install -y -q $missing; then
+            apt-get update -q && apt-get install -y -q $missing || {
+                echo "libhmd: apt-get could not install:$missing" >&2; exit 1; }
+        fi
+    else
+        echo "libhmd: missing Debian packages:$missing" >&2
+        echo "libhmd: run:  sudo apt-get install -y$missing" >&2
+        exit 1
+    fi
+fi
+mkdir -p "$(dirname "$stamp")" && touch "$stamp"
