@@ -18,7 +18,8 @@ PKGS := libpcap hidapi-hidraw libusb-1.0 zlib json-c
 DEPS_STAMP := build/.deps-ok
 
 WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wno-missing-field-initializers
-SANFLAGS := $(if $(SAN),-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+comma    := ,
+SANFLAGS := $(if $(SAN),-fsanitize=address$(comma)undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 OPT      := $(if $(SAN),-O1,-O2)
 PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   = $(shell pkg-config --libs $(PKGS) 2>/dev/null)
@@ -42,8 +43,9 @@ SHLIB     := $(BUILD)/libhmd.so.$(VERSION)
 STLIB     := $(BUILD)/libhmd.a
 TOOLLIB   := $(BUILD)/libhmdtools.a
 
-.PHONY: all deps run check test bench install uninstall clean
-all: $(SHLIB) $(STLIB) $(TOOLS) $(BUILD)/hmd.pc
+.PHONY: all deps run check test bench install clean
+.SECONDARY:
+all: $(SHLIB) $(STLIB) $(TOOLS)
 
 deps: $(DEPS_STAMP)
 $(DEPS_STAMP): tools/deps.sh
@@ -75,10 +77,22 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(TOOLLIB) $(STLIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_ALL) -lcmocka
 
-$(BUILD)/hmd.pc: Makefile
-	@mkdir -p $(dir $@)
-	printf 'prefix=%s\nexec_prefix=$${prefix}\nlibdir=$${prefix}/lib\nincludedir=$${prefix}/include\n\nName: hmd\nDescription: libhmd, an open VR headset runtime\nVersion: %s\nRequires.private: %s\nLibs: -L$${libdir} -lhmd\nLibs.private: -lm -lpthread\nCflags: -I$${includedir}\n' \
-	  '$(PREFIX)' '$(VERSION)' '$(PKGS)' > $@
+# pkg-config file, written at install time so it names the install PREFIX.
+define HMD_PC
+prefix=$(PREFIX)
+exec_prefix=$${prefix}
+libdir=$${prefix}/lib
+includedir=$${prefix}/include
+
+Name: hmd
+Description: libhmd, an open VR headset runtime
+Version: $(VERSION)
+Requires.private: $(PKGS)
+Libs: -L$${libdir} -lhmd
+Libs.private: -lm -lpthread
+Cflags: -I$${includedir}
+endef
+export HMD_PC
 
 # The main job: synthesise the default capture, replay it through the stack.
 run: all
@@ -87,6 +101,7 @@ run: all
 
 test: $(TESTS) $(TOOLS)
 	@sh tests/run.sh $(BUILD) $(CAPTURES) $(TESTS)
+	$(if $(SAN),,@sh tests/install-check.sh $(BUILD))
 
 check:
 	$(MAKE) --no-print-directory test
@@ -104,7 +119,7 @@ install: all
 	ln -sf $(notdir $(SHLIB)) $(DESTDIR)$(PREFIX)/lib/$(SONAME)
 	ln -sf $(SONAME) $(DESTDIR)$(PREFIX)/lib/libhmd.so
 	install -m 644 include/hmd/*.h $(DESTDIR)$(PREFIX)/include/hmd/
-	install -m 644 $(BUILD)/hmd.pc $(DESTDIR)$(PREFIX)/lib/pkgconfig/
+	printf '%s\n' "$$HMD_PC" > $(DESTDIR)$(PREFIX)/lib/pkgconfig/hmd.pc
 	install -m 755 $(TOOLS) $(DESTDIR)$(PREFIX)/bin/
 	install -m 644 tools/70-hmd.rules $(DESTDIR)$(PREFIX)/lib/udev/rules.d/
 

@@ -54,6 +54,7 @@ struct transport {
     const transport_ops *ops;
     char name[256];           /* path of the capture, or hidraw path */
     uint64_t record;          /* replay: 1-based index of the record last read */
+    double progress;          /* replay: share of the file consumed, 0..1 (for progress bars) */
     uint16_t usb_vid, usb_pid;/* of the IMU interface, 0 when unknown */
     int usb_bus, usb_devnum;  /* 0 when unknown */
     char error[TRANSPORT_ERROR_MAX];

@@ -44,7 +44,11 @@ typedef struct vive_raw_sample {
     uint8_t seq;
 } vive_raw_sample;
 
-/* Unwraps the u32 tick counter by accumulating unsigned 32-bit differences. */
+/* Unwraps the u32 tick counter by accumulating unsigned 32-bit differences.
+ * The first push returns the value itself. A step to a numerically smaller
+ * value counts one wrap. Every step is taken as forward modulo 2^32, so a
+ * device reset (ticks jumping back) reads as a forward jump of up to 89 s:
+ * telling the two apart needs host time, which the caller has. */
 typedef struct vive_tick_unwrap {
     int started;
     uint32_t last;
@@ -62,10 +66,20 @@ typedef struct vive_imu_state {
     uint64_t stale;        /* seq went backwards (by more than the ring) */
     uint64_t lost;         /* samples skipped over by a seq gap */
     uint64_t gaps;
+    /* Added: stale reports in a row; the third in a row is taken as a restart
+     * of the sequence (device reset) and decoded as a first report. */
+    uint32_t stale_run;
 } vive_imu_state;
 
 /* Decodes a 0x20 report into its new samples, oldest first (up to 3).
- * HMD_ERROR_BAD_REPORT when len != 52 or the id is wrong. */
+ * HMD_ERROR_BAD_REPORT when len != 52 or the id is wrong (state untouched).
+ * Counting, per slot: new ((int8_t)(seq - last_seq) > 0) is delivered, and a
+ * jump of d > 1 past the previous sample adds d - 1 to lost and 1 to gaps;
+ * a slot at or behind last_seq is a duplicate, unless the report's newest seq
+ * trails last_seq by more than 3 (more than the ring explains): then all three
+ * are stale. The third stale report in a row is taken as a restart of the
+ * sequence (device reset) and decoded as a first report. The first report
+ * delivers all three slots, ordered. */
 hmd_result vive_decode_imu(vive_imu_state *st, const uint8_t *buf, size_t len,
                            vive_raw_sample out[3], int *count_out);
 

@@ -175,6 +175,7 @@ typedef struct hmd_device_stats {
     uint64_t status_reports;   /* 0x03 mainboard */
     uint64_t bad_reports;      /* wrong length or unknown id */
     uint64_t tick_wraps;
+    double replay_progress;    /* share of the capture file consumed, 0..1; 0 live */
 } hmd_device_stats;
 
 HMD_API const char *hmd_result_string(hmd_result result);

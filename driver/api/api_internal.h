@@ -1,0 +1,74 @@
+/*
+ * api: the glue between the public handles (include/hmd/hmd.h) and the
+ * stages below. A device owns its transport, its decoded description and the
+ * queues of decoded samples and vsyncs; the context owns the last-error text.
+ *
+ * Handles carry a magic number that close/destroy clears, so a NULL, foreign
+ * or already-closed handle is refused with HMD_ERROR_INVALID_HANDLE instead
+ * of being used (a freed handle is still undefined behaviour, as in OpenXR).
+ * Thread rules: as the public header (one thread per context at a time).
+ */
+#ifndef HMD_API_INTERNAL_H
+#define HMD_API_INTERNAL_H
+
+#include <stdarg.h>
+
+#include "hmd/hmd.h"
+#include "transport/transport.h"
+#include "vive/vive_config.h"
+#include "vive/vive_reports.h"
+
+#define API_CONTEXT_MAGIC 0x484d4443u /* "HMDC" */
+#define API_DEVICE_MAGIC 0x484d4444u  /* "HMDD" */
+#define API_ERROR_MAX 1024
+
+struct hmd_context {
+    uint32_t magic;
+    uint32_t api_version;
+    char last_error[API_ERROR_MAX];
+};
+
+/* A growable FIFO of fixed-size elements. */
+typedef struct api_queue {
+    unsigned char *data;
+    size_t elem_size;
+    size_t head;     /* index of the oldest element */
+    size_t count;
+    size_t capacity; /* in elements */
+} api_queue;
+
+int api_queue_init(api_queue *q, size_t elem_size, size_t initial_capacity);
+void api_queue_free(api_queue *q);
+int api_queue_push(api_queue *q, const void *elem);
+/* Pops up to n elements into out; returns how many. */
+size_t api_queue_pop(api_queue *q, void *out, size_t n);
+
+struct hmd_device {
+    uint32_t magic;
+    hmd_context *ctx;
+    transport *transport;
+    vive_device_desc desc;
+    vive_imu_state imu_state;
+    vive_tick_unwrap imu_ticks;
+    vive_tick_unwrap vsync_ticks;  /* only until the first IMU sample arrives */
+    int have_imu_ticks;
+    api_queue samples;             /* hmd_imu_sample */
+    api_queue vsyncs;              /* hmd_vsync_event */
+    hmd_device_stats stats;
+    int ended;                     /* replay drained */
+    hmd_result pending_error;      /* fatal error held back until queued samples are read */
+};
+
+/* printf into ctx->last_error; returns `result` so callers can `return api_fail(...)`. */
+hmd_result api_fail(hmd_context *ctx, hmd_result result, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+int api_context_valid(const hmd_context *ctx);
+int api_device_valid(const hmd_device *dev);
+
+/* Reads one input report and dispatches it by id. Non-fatal problems (a report
+ * of the wrong length, a bad .rec line) are counted and noted in last_error and
+ * return HMD_SUCCESS; transport errors are returned as they are. */
+hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms);
+
+#endif

@@ -1,0 +1,125 @@
+/* The report pump: one input report in, decoded samples and events out.
+ * This is where a HID byte becomes an hmd_imu_sample. */
+#include <string.h>
+
+#include "api_internal.h"
+
+/* Vsync ticks share the IMU's 48 MHz clock, so they are unwrapped against the
+ * IMU's 64-bit count (they are never far from the newest IMU sample); a
+ * separate unwrapper is only used before the first IMU sample arrives. */
+static uint64_t api_unwrap_vsync(hmd_device *dev, uint32_t ticks)
+{
+    if (!dev->have_imu_ticks)
+        return vive_tick_unwrap_push(&dev->vsync_ticks, ticks);
+    uint64_t ref = dev->imu_ticks.value;
+    int32_t delta = (int32_t)(ticks - (uint32_t)ref);
+    if (delta < 0 && (uint64_t)(-(int64_t)delta) > ref)
+        return 0;
+    return (uint64_t)((int64_t)ref + delta);
+}
+
+static hmd_result api_note_bad_report(hmd_device *dev, hmd_result r, const uint8_t *buf, size_t len,
+                                      size_t expected)
+{
+    dev->stats.bad_reports++;
+    if (expected)
+        api_fail(dev->ctx, r, "%s: record %llu: report 0x%02x is %zu bytes, expected %zu",
+                 dev->transport->name, (unsigned long long)dev->transport->record, buf[0], len,
+                 expected);
+    else
+        api_fail(dev->ctx, r, "%s: record %llu: report 0x%02x (%zu bytes) could not be decoded",
+                 dev->transport->name, (unsigned long long)dev->transport->record, buf[0], len);
+    return HMD_SUCCESS; /* counted, the stream goes on */
+}
+
+static hmd_result api_on_imu(hmd_device *dev, const uint8_t *buf, size_t len, int64_t arrival_ns)
+{
+    vive_raw_sample raw[3];
+    int n = 0;
+    hmd_result r = vive_decode_imu(&dev->imu_state, buf, len, raw, &n);
+    if (r != HMD_SUCCESS)
+        return api_note_bad_report(dev, r, buf, len, VIVE_REPORT_IMU_LEN);
+    dev->stats.imu_reports++;
+    for (int i = 0; i < n; i++) {
+        hmd_imu_sample s;
+        memset(&s, 0, sizeof s);
+        s.host_ns = arrival_ns;
+        s.ticks = vive_tick_unwrap_push(&dev->imu_ticks, raw[i].ticks);
+        dev->have_imu_ticks = 1;
+        s.seq = raw[i].seq;
+        memcpy(s.raw_acc, raw[i].acc, sizeof s.raw_acc);
+        memcpy(s.raw_gyro, raw[i].gyro, sizeof s.raw_gyro);
+        vive_calibrate(&dev->desc, raw[i].acc, raw[i].gyro, s.acc_m_s2, s.gyro_rad_s, &s.flags);
+        if (s.flags & HMD_SAMPLE_ANY_SATURATED)
+            dev->stats.saturated_samples++;
+        if (api_queue_push(&dev->samples, &s) != 0)
+            return api_fail(dev->ctx, HMD_ERROR_OUT_OF_MEMORY, "%s: out of memory queueing samples",
+                            dev->transport->name);
+        dev->stats.samples++;
+    }
+    return HMD_SUCCESS;
+}
+
+static hmd_result api_on_lightcap(hmd_device *dev, const uint8_t *buf, size_t len,
+                                  int64_t arrival_ns)
+{
+    vive_lightcap_result lc;
+    hmd_result r = vive_decode_lightcap(buf, len, &lc);
+    if (r != HMD_SUCCESS)
+        return api_note_bad_report(dev, r, buf, len, VIVE_REPORT_LIGHTCAP_LEN);
+    dev->stats.light_pulses += (uint64_t)lc.pulse_count;
+    for (int i = 0; i < lc.vsync_count; i++) {
+        hmd_vsync_event ev = {.host_ns = arrival_ns, .ticks = api_unwrap_vsync(dev, lc.vsync_ticks[i])};
+        if (api_queue_push(&dev->vsyncs, &ev) != 0)
+            return api_fail(dev->ctx, HMD_ERROR_OUT_OF_MEMORY, "%s: out of memory queueing vsyncs",
+                            dev->transport->name);
+        dev->stats.vsync_events++;
+    }
+    return HMD_SUCCESS;
+}
+
+hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
+{
+    uint8_t buf[TRANSPORT_REPORT_MAX];
+    size_t len = 0;
+    int64_t arrival_ns = 0;
+    hmd_result r = transport_read_input(dev->transport, timeout_ms, buf, sizeof buf, &len, &arrival_ns);
+    if (r == HMD_ERROR_BAD_LINE) {
+        /* A broken line in a .rec: the transport skips it and goes on. */
+        dev->stats.bad_reports++;
+        api_fail(dev->ctx, r, "%s", dev->transport->error);
+        return HMD_SUCCESS;
+    }
+    if (r != HMD_SUCCESS) {
+        if (r < 0)
+            api_fail(dev->ctx, r, "%s", dev->transport->error[0] ? dev->transport->error
+                                                                 : hmd_result_string(r));
+        return r;
+    }
+    if (len == 0) {
+        dev->stats.bad_reports++;
+        return HMD_SUCCESS;
+    }
+    dev->stats.reports++;
+    switch (buf[0]) {
+    case VIVE_REPORT_IMU:
+        return api_on_imu(dev, buf, len, arrival_ns);
+    case VIVE_REPORT_LIGHTCAP:
+        return api_on_lightcap(dev, buf, len, arrival_ns);
+    case VIVE_REPORT_LIGHTCAP_INDEX:
+        /* Index light capture: its layout is not in PROTOCOL.md, so it is
+         * counted, not guessed at. */
+        dev->stats.light_pulses++;
+        return HMD_SUCCESS;
+    case VIVE_REPORT_STATUS: {
+        vive_status st;
+        if (vive_decode_status(buf, len, &st) != HMD_SUCCESS)
+            return api_note_bad_report(dev, HMD_ERROR_BAD_REPORT, buf, len, 0);
+        dev->stats.status_reports++;
+        return HMD_SUCCESS;
+    }
+    default:
+        /* Reports we do not use (e.g. other interfaces' traffic) are not errors. */
+        return HMD_SUCCESS;
+    }
+}

@@ -1,0 +1,176 @@
+/* Device: open (transport + config read), the report pump, and the reads. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "api_internal.h"
+
+#define API_QUEUE_START 4096
+
+int api_device_valid(const hmd_device *dev)
+{
+    return dev && dev->magic == API_DEVICE_MAGIC && api_context_valid(dev->ctx);
+}
+
+static void api_device_free(hmd_device *dev)
+{
+    transport_close(dev->transport);
+    api_queue_free(&dev->samples);
+    api_queue_free(&dev->vsyncs);
+    dev->magic = 0;
+    free(dev);
+}
+
+hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, hmd_device **out)
+{
+    if (!api_context_valid(ctx))
+        return HMD_ERROR_INVALID_HANDLE;
+    if (!out)
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: out is NULL");
+    *out = NULL;
+    hmd_device_open_info zero = {0};
+    if (!info)
+        info = &zero;
+    if (info->source == HMD_SOURCE_REPLAY && (!info->path || !info->path[0]))
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: replay needs a path");
+    if (info->source != HMD_SOURCE_LIVE && info->source != HMD_SOURCE_REPLAY)
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: unknown source %d",
+                        (int)info->source);
+
+    hmd_device *dev = calloc(1, sizeof *dev);
+    if (!dev)
+        return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "hmd_device_open: out of memory");
+    dev->magic = API_DEVICE_MAGIC;
+    dev->ctx = ctx;
+    if (api_queue_init(&dev->samples, sizeof(hmd_imu_sample), API_QUEUE_START) != 0 ||
+        api_queue_init(&dev->vsyncs, sizeof(hmd_vsync_event), 64) != 0) {
+        api_device_free(dev);
+        return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "hmd_device_open: out of memory");
+    }
+
+    transport_open_info ti = {
+        .path = info->path,
+        .serial = info->serial,
+        .pacing = info->pacing,
+        .usb_bus = info->usb_bus,
+        .usb_devnum = info->usb_devnum,
+    };
+    char err[TRANSPORT_ERROR_MAX] = "";
+    hmd_result r = info->source == HMD_SOURCE_REPLAY ? transport_open_replay(&ti, &dev->transport, err)
+                                                     : transport_open_live(&ti, &dev->transport, err);
+    if (r != HMD_SUCCESS) {
+        api_device_free(dev);
+        return api_fail(ctx, r, "%s", err[0] ? err : hmd_result_string(r));
+    }
+
+    char cerr[TRANSPORT_ERROR_MAX] = "";
+    r = vive_config_read(dev->transport, &dev->desc, cerr, sizeof cerr);
+    if (r != HMD_SUCCESS) {
+        hmd_result fail = api_fail(ctx, r, "%s: %s", dev->transport->name,
+                                   cerr[0] ? cerr : hmd_result_string(r));
+        api_device_free(dev);
+        return fail;
+    }
+    hmd_device_info *di = &dev->desc.info;
+    if (dev->transport->usb_vid) {
+        di->usb_vid = dev->transport->usb_vid;
+        di->usb_pid = dev->transport->usb_pid;
+    }
+    di->usb_bus = dev->transport->usb_bus;
+    di->usb_devnum = dev->transport->usb_devnum;
+    *out = dev;
+    return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_close(hmd_device *dev)
+{
+    if (!api_device_valid(dev))
+        return HMD_ERROR_INVALID_HANDLE;
+    api_device_free(dev);
+    return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_get_info(hmd_device *dev, hmd_device_info *out)
+{
+    if (!api_device_valid(dev))
+        return HMD_ERROR_INVALID_HANDLE;
+    if (!out)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_get_info: out is NULL");
+    *out = dev->desc.info;
+    return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_get_stats(hmd_device *dev, hmd_device_stats *out)
+{
+    if (!api_device_valid(dev))
+        return HMD_ERROR_INVALID_HANDLE;
+    if (!out)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_get_stats: out is NULL");
+    *out = dev->stats;
+    out->duplicate_samples = dev->imu_state.duplicates;
+    out->stale_samples = dev->imu_state.stale;
+    out->lost_samples = dev->imu_state.lost;
+    out->gaps = dev->imu_state.gaps;
+    out->tick_wraps = dev->imu_ticks.wraps;
+    out->replay_progress = dev->transport->progress;
+    return HMD_SUCCESS;
+}
+
+/* Fills the queue until it holds `want` samples, the stream pauses or ends.
+ * Only the first read may wait: after one sample is in, we take what is
+ * already there and return, so a live caller is never held back. */
+static hmd_result api_device_fill(hmd_device *dev, int timeout_ms, size_t want)
+{
+    while (dev->samples.count < want && !dev->ended && dev->pending_error == HMD_SUCCESS) {
+        hmd_result r = api_device_pump_one(dev, dev->samples.count ? 0 : timeout_ms);
+        if (r == HMD_SUCCESS)
+            continue;
+        if (r == HMD_TIMEOUT)
+            return HMD_TIMEOUT;
+        if (r == HMD_END_OF_STREAM) {
+            dev->ended = 1;
+            break;
+        }
+        dev->pending_error = r; /* already described in last_error */
+    }
+    return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,
+                                   uint32_t *count_out, hmd_imu_sample *samples)
+{
+    if (!api_device_valid(dev))
+        return HMD_ERROR_INVALID_HANDLE;
+    if (!count_out || (capacity > 0 && !samples))
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "hmd_device_read_samples: count_out or samples is NULL");
+    *count_out = 0;
+    if (capacity == 0) {
+        *count_out = (uint32_t)(dev->samples.count > UINT32_MAX ? UINT32_MAX : dev->samples.count);
+        return HMD_SUCCESS;
+    }
+    hmd_result r = api_device_fill(dev, timeout_ms, capacity);
+    *count_out = (uint32_t)api_queue_pop(&dev->samples, samples, capacity);
+    if (*count_out > 0)
+        return HMD_SUCCESS;
+    if (dev->pending_error != HMD_SUCCESS)
+        return dev->pending_error; /* sticky: the stream cannot go on */
+    if (dev->ended)
+        return HMD_END_OF_STREAM;
+    return r == HMD_TIMEOUT ? HMD_TIMEOUT : HMD_SUCCESS;
+}
+
+hmd_result hmd_device_read_vsyncs(hmd_device *dev, uint32_t capacity, uint32_t *count_out,
+                                  hmd_vsync_event *events)
+{
+    if (!api_device_valid(dev))
+        return HMD_ERROR_INVALID_HANDLE;
+    if (!count_out || (capacity > 0 && !events))
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "hmd_device_read_vsyncs: count_out or events is NULL");
+    if (capacity == 0) {
+        *count_out = (uint32_t)(dev->vsyncs.count > UINT32_MAX ? UINT32_MAX : dev->vsyncs.count);
+        return HMD_SUCCESS;
+    }
+    *count_out = (uint32_t)api_queue_pop(&dev->vsyncs, events, capacity);
+    return HMD_SUCCESS;
+}

@@ -1,0 +1,157 @@
+/*
+ * Helpers both replay backends need: a decompressing FILE* for libpcap,
+ * pacing onto CLOCK_MONOTONIC, and copying a report out.
+ */
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <zlib.h>
+
+#include "transport/replay_internal.h"
+
+typedef struct gz_cookie {
+    gzFile gz;
+    transport_replay_gz_status *status;
+} gz_cookie;
+
+const char *transport_replay_gz_reason(const char *gzerror_text)
+{
+    /* zlib's own messages hold no ": ", so the last one ends the path. */
+    const char *p = gzerror_text, *q;
+    while ((q = strstr(p, ": ")) != NULL)
+        p = q + 2;
+    return p;
+}
+
+double transport_replay_gz_progress(gzFile gz, long long file_size)
+{
+    if (file_size <= 0)
+        return 1.0;
+    double p = (double)gzoffset(gz) / (double)file_size;
+    return p < 0 ? 0 : p > 1 ? 1 : p;
+}
+
+long long transport_replay_file_size(const char *path)
+{
+    struct stat st;
+    return stat(path, &st) == 0 ? (long long)st.st_size : 0;
+}
+
+static ssize_t gz_cookie_read(void *c, char *buf, size_t size)
+{
+    gz_cookie *k = c;
+    if (size > (unsigned)INT32_MAX)
+        size = INT32_MAX;
+    int n = gzread(k->gz, buf, (unsigned)size);
+    k->status->progress = transport_replay_gz_progress(k->gz, k->status->file_size);
+    int zerr = 0;
+    const char *msg = gzerror(k->gz, &zerr);
+    /* gzread reports a gzip stream cut short as a plain end of file
+     * (Z_BUF_ERROR): remember it, or a cut capture would look complete. */
+    if (n == 0 && zerr == Z_BUF_ERROR) {
+        k->status->failed = 1;
+        snprintf(k->status->message, sizeof k->status->message, "%s",
+                 transport_replay_gz_reason(msg));
+        return 0;
+    }
+    if (n < 0) {
+        k->status->failed = 1;
+        snprintf(k->status->message, sizeof k->status->message, "%s",
+                 zerr == Z_ERRNO ? strerror(errno) : transport_replay_gz_reason(msg));
+        errno = EIO;
+        return -1;
+    }
+    return n;
+}
+
+static int gz_cookie_close(void *c)
+{
+    gz_cookie *k = c;
+    int rc = gzclose_r(k->gz);
+    free(k);
+    return rc == Z_OK ? 0 : EOF;
+}
+
+FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *status, char *err)
+{
+    memset(status, 0, sizeof *status);
+    gz_cookie *k = calloc(1, sizeof *k);
+    if (!k) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", path);
+        return NULL;
+    }
+    errno = 0;
+    k->gz = gzopen(path, "rb");
+    if (!k->gz) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path,
+                 errno ? strerror(errno) : "cannot open");
+        free(k);
+        return NULL;
+    }
+    /* zlib's default 8 KiB buffer makes inflate the bottleneck; 256 KiB
+     * brings replay close to zcat speed. */
+    gzbuffer(k->gz, 256 * 1024);
+    k->status = status;
+    status->file_size = transport_replay_file_size(path);
+    cookie_io_functions_t io = {.read = gz_cookie_read, .close = gz_cookie_close};
+    FILE *f = fopencookie(k, "rb", io);
+    if (!f) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path, strerror(errno));
+        gzclose_r(k->gz);
+        free(k);
+        return NULL;
+    }
+    /* libpcap freads 16-byte headers then small bodies: a large stdio buffer
+     * turns those into few cookie calls. */
+    setvbuf(f, NULL, _IOFBF, 64 * 1024);
+    return f;
+}
+
+int64_t transport_replay_now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+static void sleep_until_ns(int64_t t_ns)
+{
+    struct timespec ts = {.tv_sec = t_ns / 1000000000, .tv_nsec = t_ns % 1000000000};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
+        ;
+}
+
+hmd_result transport_replay_pace(hmd_pacing pacing, int64_t arrival_ns, int timeout_ms)
+{
+    if (pacing != HMD_PACING_REALTIME)
+        return HMD_SUCCESS;
+    int64_t now = transport_replay_now_ns();
+    if (timeout_ms >= 0 && arrival_ns - now > (int64_t)timeout_ms * 1000000) {
+        sleep_until_ns(now + (int64_t)timeout_ms * 1000000);
+        return HMD_TIMEOUT;
+    }
+    if (arrival_ns > now)
+        sleep_until_ns(arrival_ns);
+    return HMD_SUCCESS;
+}
+
+hmd_result transport_replay_deliver(transport *t, const transport_replay_entry *e,
+                                    const uint8_t *data, uint8_t *buf, size_t cap,
+                                    size_t *len_out, int64_t *arrival_ns)
+{
+    t->record = e->record;
+    if (e->len > cap) {
+        snprintf(t->error, sizeof t->error,
+                 "%s: record %llu: report of %zu bytes does not fit the %zu-byte buffer",
+                 t->name, (unsigned long long)e->record, e->len, cap);
+        return HMD_ERROR_SIZE_INSUFFICIENT;
+    }
+    memcpy(buf, data, e->len);
+    if (len_out)
+        *len_out = e->len;
+    if (arrival_ns)
+        *arrival_ns = e->arrival_ns;
+    return HMD_SUCCESS;
+}

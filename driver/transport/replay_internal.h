@@ -1,0 +1,84 @@
+/*
+ * Pieces the replay backends share. Private to driver/transport (and its
+ * test): nothing here is part of the transport contract.
+ */
+#ifndef HMD_TRANSPORT_REPLAY_INTERNAL_H
+#define HMD_TRANSPORT_REPLAY_INTERNAL_H
+
+#include <stdio.h>
+#include <zlib.h>
+
+#include "transport/transport.h"
+
+/* A FIFO of reports with their arrival and record number. Entries and bytes
+ * live in two growable arrays that reset when the queue drains, so the
+ * streaming case (push one, pop one) never allocates after warm-up. A zeroed
+ * struct is an empty queue. */
+typedef struct transport_replay_entry {
+    int64_t arrival_ns;
+    uint64_t record;
+    size_t off, len;
+} transport_replay_entry;
+
+typedef struct transport_replay_queue {
+    transport_replay_entry *entries;
+    size_t head, count, entry_cap;
+    uint8_t *bytes;
+    size_t bytes_used, bytes_cap;
+} transport_replay_queue;
+
+/* 0, or -1 out of memory. */
+int transport_replay_queue_push(transport_replay_queue *q, const uint8_t *data, size_t len,
+                                int64_t arrival_ns, uint64_t record);
+static inline int transport_replay_queue_empty(const transport_replay_queue *q)
+{
+    return q->head == q->count;
+}
+/* Oldest entry; its bytes stay valid until the next push or pop. */
+const transport_replay_entry *transport_replay_queue_front(const transport_replay_queue *q,
+                                                           const uint8_t **data);
+void transport_replay_queue_pop(transport_replay_queue *q);
+/* Bytes held (the memory cap of read-ahead counts these). */
+static inline size_t transport_replay_queue_bytes(const transport_replay_queue *q)
+{
+    return q->bytes_used;
+}
+void transport_replay_queue_free(transport_replay_queue *q);
+
+/* A FILE* that reads through zlib, so libpcap reads .gz and plain files alike
+ * (gzread passes non-gzip data through). Read errors are written to *status,
+ * which the caller owns and which outlives the FILE (pcap_close fcloses it). */
+typedef struct transport_replay_gz_status {
+    int failed;
+    char message[256];
+    double progress;     /* compressed bytes consumed / file size */
+    long long file_size; /* 0 when unknown */
+} transport_replay_gz_status;
+
+FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *status, char *err);
+/* zlib's gzerror text without the "path: " it starts with (callers name the
+ * file themselves). */
+const char *transport_replay_gz_reason(const char *gzerror_text);
+
+/* Share of a file that a gzFile has consumed, 0..1 (1 when size is 0). */
+double transport_replay_gz_progress(gzFile gz, long long file_size);
+long long transport_replay_file_size(const char *path);
+
+int64_t transport_replay_now_ns(void);
+/* Realtime pacing: sleeps until arrival_ns (HMD_SUCCESS) or, when that is more
+ * than timeout_ms away (timeout_ms >= 0), for timeout_ms (HMD_TIMEOUT). */
+hmd_result transport_replay_pace(hmd_pacing pacing, int64_t arrival_ns, int timeout_ms);
+
+/* Copies a queued report out, refusing (not cutting) one longer than cap. */
+hmd_result transport_replay_deliver(transport *t, const transport_replay_entry *e,
+                                    const uint8_t *data, uint8_t *buf, size_t cap,
+                                    size_t *len_out, int64_t *arrival_ns);
+
+hmd_result transport_replay_pcap_open(const transport_open_info *info, transport **out, char *err);
+hmd_result transport_replay_rec_open(const transport_open_info *info, transport **out, char *err);
+
+/* Test hook: the read-ahead of get_feature buffers at most this many bytes of
+ * input reports before it stops buffering and re-reads them later. */
+void transport_replay_pcap_set_readahead_max(transport *t, size_t bytes);
+
+#endif

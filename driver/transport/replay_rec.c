@@ -1,0 +1,438 @@
+/*
+ * Replay of libsurvive recordings (.rec, .rec.gz): text lines
+ * `<seconds> <device> <op> ...`. The layer above speaks HID, so this backend
+ * turns the headset's lines back into what the device would have sent: `i`
+ * samples into 52-byte 0x20 reports (with the ring of the last three
+ * samples), and its CONFIG JSON into the 0x10/0x11 feature replies of a
+ * config read (the JSON zlib-compressed, in 62-byte chunks).
+ */
+#include <errno.h>
+#include <json-c/json.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <zlib.h>
+
+#include "transport/replay_internal.h"
+
+#define CONFIG_COMPRESSED_MAX (16 * 1024) /* PROTOCOL.md section 3 */
+#define FALLBACK_MAX 16
+#define IMU_REPORT_LEN 52
+#define FEATURE_LEN 64
+#define CHUNK_PAYLOAD 62
+
+typedef struct imu_sample {
+    int16_t acc[3], gyro[3];
+    uint32_t ticks;
+    uint8_t seq;
+} imu_sample;
+
+typedef struct rec_replay {
+    transport base;
+    char *path;
+    hmd_pacing pacing;
+    gzFile gz;
+    char *line;
+    size_t line_cap;
+    uint64_t lineno;
+    char device[64];
+    int have_first;
+    double first_s;
+    int64_t base_ns;
+    uint8_t *zconfig;           /* the CONFIG JSON, compressed as the device holds it */
+    size_t zconfig_len, chunk_off;
+    int config_done;            /* the len 0 chunk was served */
+    imu_sample ring[3];         /* newest first */
+    int nring;
+    int have_report;            /* report waits for its pacing time */
+    uint8_t report[IMU_REPORT_LEN];
+    int64_t report_arrival_ns;
+    uint64_t report_line;
+    uint64_t bad_lines;
+    hmd_result read_error;      /* why read_line last failed */
+    long long file_size;        /* for progress */
+} rec_replay;
+
+/* One line, any length, without its end of line. 1, 0 at end, -1 on error. */
+static int read_line(rec_replay *r, char *err)
+{
+    size_t n = 0;
+    for (;;) {
+        if (r->line_cap - n < 2) {
+            size_t cap = r->line_cap ? r->line_cap * 2 : 4096;
+            char *p = realloc(r->line, cap);
+            if (!p) {
+                snprintf(err, TRANSPORT_ERROR_MAX, "%s: line %llu: out of memory", r->path,
+                         (unsigned long long)(r->lineno + 1));
+                r->read_error = HMD_ERROR_OUT_OF_MEMORY;
+                return -1;
+            }
+            r->line = p;
+            r->line_cap = cap;
+        }
+        if (!gzgets(r->gz, r->line + n, (int)(r->line_cap - n > INT32_MAX ? INT32_MAX
+                                                                            : r->line_cap - n))) {
+            int zerr = 0;
+            const char *msg = gzerror(r->gz, &zerr);
+            if (zerr != Z_OK && zerr != Z_STREAM_END) {
+                /* Z_BUF_ERROR: the gzip stream was cut short. */
+                snprintf(err, TRANSPORT_ERROR_MAX, "%s: line %llu: %s (%s)", r->path,
+                         (unsigned long long)(r->lineno + 1),
+                         zerr == Z_BUF_ERROR ? "compressed data ends early" : "read failed",
+                         zerr == Z_ERRNO ? strerror(errno) : transport_replay_gz_reason(msg));
+                r->read_error = zerr == Z_BUF_ERROR ? HMD_ERROR_TRUNCATED : HMD_ERROR_IO;
+                return -1;
+            }
+            if (n == 0)
+                return 0;
+            break; /* last line without a newline */
+        }
+        n += strlen(r->line + n);
+        if (n && r->line[n - 1] == '\n')
+            break;
+    }
+    r->lineno++;
+    while (n && (r->line[n - 1] == '\n' || r->line[n - 1] == '\r'))
+        r->line[--n] = '\0';
+    return 1;
+}
+
+static const char *ws = " \t\r";
+
+/* Splits `<seconds> <device> <op>` off a line; *rest is what follows. */
+static int split_head(char *line, double *seconds, char **device, char **op, char **rest)
+{
+    char *save = NULL, *sec = strtok_r(line, ws, &save);
+    *device = strtok_r(NULL, ws, &save);
+    *op = strtok_r(NULL, ws, &save);
+    if (!sec || !*device || !*op)
+        return -1;
+    *rest = save ? save : (char *)"";
+    char *end;
+    *seconds = strtod(sec, &end);
+    return *end == '\0' && isfinite(*seconds) ? 0 : -1;
+}
+
+static int json_string_is(json_object *o, const char *key, const char *want)
+{
+    json_object *v;
+    return json_object_object_get_ex(o, key, &v) && json_object_is_type(v, json_type_string) &&
+           !strcmp(json_object_get_string(v), want);
+}
+
+static uint16_t json_u16(json_object *o, const char *key)
+{
+    json_object *v;
+    if (!json_object_object_get_ex(o, key, &v) || !json_object_is_type(v, json_type_int))
+        return 0;
+    int64_t x = json_object_get_int64(v);
+    return x >= 0 && x <= 0xffff ? (uint16_t)x : 0;
+}
+
+/* Takes the device's config: compressed as the headset stores it, and its
+ * USB ids when the JSON names them. */
+static hmd_result take_config(rec_replay *r, const char *device, const char *json, char *err)
+{
+    size_t jlen = strlen(json);
+    uLongf zlen = compressBound(jlen);
+    uint8_t *z = malloc(zlen);
+    if (!z) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", r->path);
+        return HMD_ERROR_OUT_OF_MEMORY;
+    }
+    if (compress2(z, &zlen, (const Bytef *)json, jlen, Z_BEST_COMPRESSION) != Z_OK ||
+        zlen > CONFIG_COMPRESSED_MAX) {
+        snprintf(err, TRANSPORT_ERROR_MAX,
+                 "%s: the CONFIG of %s compresses to %lu bytes, more than a headset holds (%d)",
+                 r->path, device, (unsigned long)zlen, CONFIG_COMPRESSED_MAX);
+        free(z);
+        return HMD_ERROR_CONFIG_INVALID;
+    }
+    free(r->zconfig);
+    r->zconfig = z;
+    r->zconfig_len = zlen;
+    snprintf(r->device, sizeof r->device, "%s", device);
+    json_object *o = json_tokener_parse(json);
+    if (o) {
+        r->base.usb_vid = json_u16(o, "device_vid");
+        r->base.usb_pid = json_u16(o, "device_pid");
+        json_object_put(o);
+    }
+    return HMD_SUCCESS;
+}
+
+/* The headset is the device whose CONFIG says device_class "hmd"; failing
+ * that, the first device with both a CONFIG and IMU lines. */
+static hmd_result choose_device(rec_replay *r, char *err)
+{
+    struct { char device[64]; char *json; } cand[FALLBACK_MAX];
+    char imu_dev[FALLBACK_MAX][64]; /* devices with `i` lines, CONFIG before or after */
+    int ncand = 0, nimu = 0, rc;
+    hmd_result res = HMD_ERROR_NO_HEADSET;
+    while ((rc = read_line(r, err)) > 0) {
+        double s;
+        char *device, *op, *rest;
+        if (split_head(r->line, &s, &device, &op, &rest))
+            continue;
+        if (!strcmp(op, "i")) {
+            int k = 0;
+            while (k < nimu && strcmp(imu_dev[k], device))
+                k++;
+            if (k == nimu && nimu < FALLBACK_MAX)
+                snprintf(imu_dev[nimu++], sizeof imu_dev[0], "%s", device);
+            continue;
+        }
+        if (strcmp(op, "CONFIG"))
+            continue;
+        rest += strspn(rest, ws);
+        for (size_t k = strlen(rest); k && strchr(ws, rest[k - 1]); k--)
+            rest[k - 1] = '\0';
+        json_object *o = json_tokener_parse(rest);
+        int hmd = o && json_string_is(o, "device_class", "hmd");
+        json_object_put(o);
+        if (hmd) {
+            res = take_config(r, device, rest, err);
+            break;
+        }
+        if (ncand < FALLBACK_MAX && (cand[ncand].json = strdup(rest))) {
+            snprintf(cand[ncand].device, sizeof cand[ncand].device, "%s", device);
+            ncand++;
+        }
+    }
+    if (rc < 0)
+        res = r->read_error;
+    for (int k = 0; k < ncand && res == HMD_ERROR_NO_HEADSET; k++)
+        for (int m = 0; m < nimu && res == HMD_ERROR_NO_HEADSET; m++)
+            if (!strcmp(cand[k].device, imu_dev[m]))
+                res = take_config(r, cand[k].device, cand[k].json, err);
+    for (int k = 0; k < ncand; k++)
+        free(cand[k].json);
+    if (res == HMD_ERROR_NO_HEADSET)
+        snprintf(err, TRANSPORT_ERROR_MAX,
+                 "%s: no headset found (no CONFIG with \"device_class\" : \"hmd\", nor a device "
+                 "with both CONFIG and 'i' lines)",
+                 r->path);
+    return res;
+}
+
+static int16_t clamp16(double v)
+{
+    if (!(v == v))
+        return 0;
+    if (v >= 32767.0)
+        return 32767;
+    if (v <= -32768.0)
+        return -32768;
+    return (int16_t)lrint(v);
+}
+
+static void put_le(uint8_t *p, uint32_t v, int n)
+{
+    for (int i = 0; i < n; i++)
+        p[i] = (uint8_t)(v >> (8 * i));
+}
+
+/* The device's report: newest sample in slot 0, the two before it after. At
+ * the start, missing older slots repeat the newest (a decoder drops repeats). */
+static void build_report(rec_replay *r)
+{
+    r->report[0] = 0x20;
+    for (int slot = 0; slot < 3; slot++) {
+        const imu_sample *s = &r->ring[slot < r->nring ? slot : 0];
+        uint8_t *p = r->report + 1 + 17 * slot;
+        for (int a = 0; a < 3; a++) {
+            put_le(p + 2 * a, (uint16_t)s->acc[a], 2);
+            put_le(p + 6 + 2 * a, (uint16_t)s->gyro[a], 2);
+        }
+        put_le(p + 12, s->ticks, 4);
+        p[16] = s->seq;
+    }
+}
+
+/* `i <mask> <ticks> ax ay az gx gy gz mx my mz <seq>`: 12 numbers. */
+static int parse_imu(char *rest, imu_sample *s)
+{
+    double v[12];
+    int n = 0;
+    char *save = NULL;
+    for (char *tok = strtok_r(rest, ws, &save); tok && n < 12; tok = strtok_r(NULL, ws, &save)) {
+        char *end;
+        v[n] = strtod(tok, &end);
+        if (*end || !isfinite(v[n]))
+            break;
+        n++;
+    }
+    if (n < 12)
+        return n;
+    for (int a = 0; a < 3; a++) {
+        s->acc[a] = clamp16(v[2 + a]);
+        s->gyro[a] = clamp16(v[5 + a]);
+    }
+    s->ticks = (uint32_t)(uint64_t)fmod(fabs(v[1]), 4294967296.0);
+    s->seq = (uint8_t)(int64_t)v[11];
+    return 12;
+}
+
+/* Reads to the next IMU line of the headset and builds its report. */
+static hmd_result next_report(rec_replay *r)
+{
+    for (;;) {
+        int rc = read_line(r, r->base.error);
+        if (rc < 0) {
+            r->base.record = r->lineno + 1;
+            return r->read_error;
+        }
+        if (rc == 0) {
+            r->base.progress = 1.0;
+            return HMD_END_OF_STREAM;
+        }
+        if ((r->lineno & 1023) == 0)
+            r->base.progress = transport_replay_gz_progress(r->gz, r->file_size);
+        double s;
+        char *device, *op, *rest;
+        if (split_head(r->line, &s, &device, &op, &rest))
+            continue;
+        if (!r->have_first) {
+            r->first_s = s;
+            r->have_first = 1;
+        }
+        if (strcmp(op, "i") || strcmp(device, r->device))
+            continue;
+        imu_sample smp;
+        int n = parse_imu(rest, &smp);
+        if (n < 12) {
+            /* Skipped, counted, and said once: losing a sample silently would
+             * look like a device gap. */
+            r->bad_lines++;
+            r->base.record = r->lineno;
+            snprintf(r->base.error, sizeof r->base.error, "%s: line %llu: 'i' has %d of 12 fields",
+                     r->path, (unsigned long long)r->lineno, n);
+            return HMD_ERROR_BAD_LINE;
+        }
+        memmove(&r->ring[1], &r->ring[0], 2 * sizeof r->ring[0]);
+        r->ring[0] = smp;
+        if (r->nring < 3)
+            r->nring++;
+        build_report(r);
+        r->report_arrival_ns = r->base_ns + llround((s - r->first_s) * 1e9);
+        r->report_line = r->lineno;
+        r->have_report = 1;
+        return HMD_SUCCESS;
+    }
+}
+
+static hmd_result rec_read_input(transport *t, int timeout_ms, uint8_t *buf, size_t cap,
+                                 size_t *len_out, int64_t *arrival_ns)
+{
+    rec_replay *r = (rec_replay *)t;
+    if (!r->have_report) {
+        hmd_result res = next_report(r);
+        if (res != HMD_SUCCESS)
+            return res;
+    }
+    hmd_result res = transport_replay_pace(r->pacing, r->report_arrival_ns, timeout_ms);
+    if (res != HMD_SUCCESS)
+        return res;
+    transport_replay_entry e = {.arrival_ns = r->report_arrival_ns, .record = r->report_line,
+                      .len = IMU_REPORT_LEN};
+    r->have_report = 0;
+    return transport_replay_deliver(t, &e, r->report, buf, cap, len_out, arrival_ns);
+}
+
+static hmd_result rec_get_feature(transport *t, uint8_t id, uint8_t *buf, size_t cap,
+                                  size_t *len_out)
+{
+    rec_replay *r = (rec_replay *)t;
+    if (id != 0x10 && id != 0x11) {
+        snprintf(t->error, sizeof t->error,
+                 "%s: a libsurvive recording holds no feature report 0x%02x", r->path, id);
+        return HMD_ERROR_UNSUPPORTED;
+    }
+    if (cap < FEATURE_LEN) {
+        snprintf(t->error, sizeof t->error, "%s: feature report 0x%02x needs %d bytes, got %zu",
+                 r->path, id, FEATURE_LEN, cap);
+        return HMD_ERROR_SIZE_INSUFFICIENT;
+    }
+    memset(buf, 0, FEATURE_LEN);
+    buf[0] = id;
+    if (id == 0x10) {
+        /* Starts a config read, as on the device. */
+        r->chunk_off = 0;
+        r->config_done = 0;
+    } else if (r->config_done) {
+        snprintf(t->error, sizeof t->error,
+                 "%s: config read already finished (send 0x10 to start another)", r->path);
+        return HMD_ERROR_UNSUPPORTED;
+    } else {
+        size_t n = r->zconfig_len - r->chunk_off;
+        if (n > CHUNK_PAYLOAD)
+            n = CHUNK_PAYLOAD;
+        buf[1] = (uint8_t)n;
+        memcpy(buf + 2, r->zconfig + r->chunk_off, n);
+        r->chunk_off += n;
+        r->config_done = n == 0;
+    }
+    *len_out = FEATURE_LEN;
+    return HMD_SUCCESS;
+}
+
+static hmd_result rec_send_feature(transport *t, const uint8_t *buf, size_t len)
+{
+    (void)t, (void)buf, (void)len;
+    return HMD_SUCCESS;
+}
+
+static void rec_free(rec_replay *r)
+{
+    if (r->gz)
+        gzclose_r(r->gz);
+    free(r->zconfig);
+    free(r->line);
+    free(r->path);
+    free(r);
+}
+
+static void rec_close(transport *t) { rec_free((rec_replay *)t); }
+
+static const transport_ops rec_ops = {
+    .read_input = rec_read_input,
+    .get_feature = rec_get_feature,
+    .send_feature = rec_send_feature,
+    .close = rec_close,
+};
+
+hmd_result transport_replay_rec_open(const transport_open_info *info, transport **out, char *err)
+{
+    rec_replay *r = calloc(1, sizeof *r);
+    if (!r || !(r->path = strdup(info->path))) {
+        free(r);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", info->path);
+        return HMD_ERROR_OUT_OF_MEMORY;
+    }
+    r->base.ops = &rec_ops;
+    snprintf(r->base.name, sizeof r->base.name, "%s", info->path);
+    r->pacing = info->pacing;
+    errno = 0;
+    r->gz = gzopen(info->path, "rb");
+    if (!r->gz) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", info->path,
+                 errno ? strerror(errno) : "cannot open");
+        rec_free(r);
+        return HMD_ERROR_IO;
+    }
+    gzbuffer(r->gz, 256 * 1024);
+    r->file_size = transport_replay_file_size(info->path);
+    hmd_result res = choose_device(r, err);
+    if (res == HMD_SUCCESS && gzrewind(r->gz) != 0) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: cannot rewind", info->path);
+        res = HMD_ERROR_IO;
+    }
+    if (res) {
+        rec_free(r);
+        return res;
+    }
+    r->lineno = 0;
+    r->base_ns = transport_replay_now_ns();
+    *out = &r->base;
+    return HMD_SUCCESS;
+}

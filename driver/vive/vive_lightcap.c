@@ -1,0 +1,41 @@
+/*
+ * vive_lightcap: the 0x25 light-capture report (PROTOCOL.md 5), and Index
+ * 0x28, assumed to share its 64-byte slot layout (PROTOCOL.md gives 0x28 no
+ * layout of its own; unverified, no Index capture holds one). What matters to
+ * libhmd is the panel vsync entry (sensor 0xfe); light pulses are only
+ * counted, since tracking from lighthouses is out of scope.
+ */
+#include <string.h>
+
+#include "vive/vive_reports.h"
+
+#define VIVE_LIGHTCAP_SLOTS 9
+#define VIVE_LIGHTCAP_SLOT_LEN 7
+
+hmd_result vive_decode_lightcap(const uint8_t *buf, size_t len, vive_lightcap_result *out)
+{
+    if (!out)
+        return HMD_ERROR_INVALID_ARGUMENT;
+    memset(out, 0, sizeof *out);
+    if (!buf || len != VIVE_REPORT_LIGHTCAP_LEN ||
+        (buf[0] != VIVE_REPORT_LIGHTCAP && buf[0] != VIVE_REPORT_LIGHTCAP_INDEX))
+        return HMD_ERROR_BAD_REPORT;
+    for (int i = 0; i < VIVE_LIGHTCAP_SLOTS; i++) {
+        const uint8_t *p = buf + 1 + VIVE_LIGHTCAP_SLOT_LEN * i;
+        /* p[1..2] is the pulse length: unused, a vsync entry has none. */
+        switch (p[0]) {
+        case VIVE_LIGHT_SENSOR_EMPTY:
+            break;
+        case VIVE_LIGHT_SENSOR_VSYNC:
+            out->vsync_ticks[out->vsync_count++] = vive_le32(p + 3);
+            break;
+        case VIVE_LIGHT_SENSOR_CAMERA:
+            out->camera_count++;
+            break;
+        default:
+            out->pulse_count++;
+            break;
+        }
+    }
+    return HMD_SUCCESS;
+}
