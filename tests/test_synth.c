@@ -18,6 +18,7 @@
 
 #include <cmocka.h>
 
+#include "pcap_writer.h"
 #include "synth.h"
 #include "synth_config.h"
 #include "synth_motion.h"
@@ -640,6 +641,67 @@ static void test_augment_real(void **state)
     assert_true((double)n > expect * 0.97 && (double)n < expect + 2);
 }
 
+/* --clean: nothing lost, every sample has an arrival, one fixed delay. */
+static void test_clean_mode(void **state)
+{
+    fixture *fx = *state;
+    synth_options o = {0};
+    o.seed = 8;
+    o.profile = SYNTH_PROFILE_LOOK_AROUND;
+    o.seconds = 3.0;
+    o.clean = 1;
+    o.noiseless = 1;
+    snprintf(fx->path, sizeof fx->path, "%s/clean.pcap", fx->dir);
+    snprintf(fx->truth, sizeof fx->truth, "%s/clean.csv", fx->dir);
+    o.out_path = fx->path;
+    o.truth_path = fx->truth;
+    char err[512] = "";
+    synth_summary s;
+    assert_int_equal(synth_write_capture(&o, &s, err, sizeof err), 0);
+    assert_int_equal(s.imu_reports_dropped, 0);
+    assert_int_equal(s.vsyncs_dropped, 0);
+    assert_int_equal(s.imu_reports + 2, s.imu_samples);
+    size_t size;
+    char *csv = (char *)slurp(fx->truth, &size);
+    size_t imu = 0, vs = 0;
+    for (char *line = strtok(csv, "\n"); line; line = strtok(NULL, "\n")) {
+        long long a, b, c, d;
+        int e;
+        if (sscanf(line, "imu,%lld,%lld,%lld,%lld", &a, &b, &c, &d) == 4) {
+            assert_true(d > 0);
+            imu++;
+        } else if (sscanf(line, "vsync,%lld,%lld,%lld,%d,%lld", &a, &b, &c, &e, &d) == 5) {
+            assert_int_equal(e, 1);
+            assert_true(d > 0);
+            vs++;
+        }
+    }
+    assert_int_equal(imu, s.imu_samples);
+    assert_int_equal(vs, s.vsyncs);
+    free(csv);
+}
+
+static void test_writer_refuses_disorder(void **state)
+{
+    fixture *fx = *state;
+    char path[160];
+    snprintf(path, sizeof path, "%s/w.pcap", fx->dir);
+    pcap_writer w;
+    char err[256] = "";
+    uint8_t b[4] = {1, 2, 3, 4};
+    assert_int_equal(pcap_writer_open(&w, path, 220, 1, err, sizeof err), 0);
+    assert_int_equal(pcap_writer_write(&w, 2000, b, 4, err, sizeof err), 0);
+    assert_int_equal(pcap_writer_write(&w, 1000, b, 4, err, sizeof err), -1);
+    assert_non_null(strstr(err, "out of time order"));
+    assert_int_equal(pcap_writer_close(&w, err, sizeof err), 0);
+    size_t n;
+    uint8_t *f = slurp(path, &n);
+    assert_int_equal(n, 24 + 16 + 4);
+    assert_int_equal(rd32(f), 0xa1b23c4du);
+    assert_int_equal(rd32(f + 24 + 4), 2000); /* ns field */
+    free(f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -656,6 +718,8 @@ int main(void)
         cmocka_unit_test(test_motion_kinematics),
         cmocka_unit_test_setup_teardown(test_augment_synthetic, setup, teardown),
         cmocka_unit_test_setup_teardown(test_augment_real, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_clean_mode, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_writer_refuses_disorder, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -9,7 +9,6 @@
  * is asked for but never captured, in a long capture) does it stop buffering
  * and re-read those records later from a fresh open.
  */
-#include <errno.h>
 #include <pcap/pcap.h>
 #include <stdlib.h>
 #include <string.h>

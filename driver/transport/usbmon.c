@@ -58,7 +58,7 @@ static int decode(const uint8_t *rec, size_t caplen, size_t origlen, size_t hlen
 }
 
 int transport_usbmon_parse(const uint8_t *rec, size_t caplen, size_t origlen, int linktype,
-                 transport_usbmon_hdr *out)
+                           transport_usbmon_hdr *out)
 {
     size_t hlen = transport_usbmon_header_len(linktype);
     if (!hlen || caplen < hlen)

@@ -43,6 +43,6 @@ size_t transport_usbmon_header_len(int linktype);
  * either). Returns 0, or -1 when the record is shorter than the header or
  * implausible in both orders. */
 int transport_usbmon_parse(const uint8_t *rec, size_t caplen, size_t origlen, int linktype,
-                 transport_usbmon_hdr *out);
+                           transport_usbmon_hdr *out);
 
 #endif

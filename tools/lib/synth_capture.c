@@ -18,28 +18,32 @@
 
 void synth_truth_header(FILE *f)
 {
+    /* Each kind's column list is one '#' line starting "# KIND," so a reader
+     * can take the names from the file itself. */
     fputs("# hmd-synth ground truth. One row per line, first field the kind.\n"
+          "# clock,offset_ns,skew_ppm\n"
+          "# imu,seq,ticks_unwrapped,device_t_ns,host_arrival_ns,qw,qx,qy,qz,wx,wy,wz,"
+          "acc_x,acc_y,acc_z,gyro_cal_x,gyro_cal_y,gyro_cal_z,acc_cal_x,acc_cal_y,acc_cal_z,"
+          "gyro_bias_x,gyro_bias_y,gyro_bias_z,raw_acc_x,raw_acc_y,raw_acc_z,"
+          "raw_gyro_x,raw_gyro_y,raw_gyro_z,saturated,host_event_ns\n"
+          "# vsync,index,ticks_unwrapped,device_t_ns,delivered,host_arrival_ns\n"
+          "#\n"
           "# Frames: headset x right, y up, z back (OpenXR); world gravity is -y.\n"
           "# ticks_unwrapped: 48 MHz device ticks, unwrapped from the first IMU sample's u32\n"
           "#   value (sample 0 has ticks < 2^32); device_t_ns = ticks_unwrapped*1e9/48e6.\n"
-          "# clock,offset_ns,skew_ppm\n"
-          "#   host_ns = offset_ns + device_t_ns*(1 + skew_ppm*1e-6), exactly as synthesised\n"
-          "#   (host_ns is the pcap timestamp clock: ns since the Unix epoch).\n"
-          "# imu,seq,ticks_unwrapped,device_t_ns,host_arrival_ns,qw,qx,qy,qz,wx,wy,wz,acc_x,acc_y,acc_z,\n"
-          "#     gyro_cal_x,gyro_cal_y,gyro_cal_z,acc_cal_x,acc_cal_y,acc_cal_z,\n"
-          "#     gyro_bias_x,gyro_bias_y,gyro_bias_z,raw_acc_x,raw_acc_y,raw_acc_z,\n"
-          "#     raw_gyro_x,raw_gyro_y,raw_gyro_z,saturated,host_event_ns\n"
-          "#   q: true orientation headset->world; w: true angular velocity, headset frame, rad/s;\n"
-          "#   acc: true specific force, headset frame, m/s^2 (+9.80665 on +y when still);\n"
+          "# clock: host_ns = offset_ns + device_t_ns*(1 + skew_ppm*1e-6), exactly as\n"
+          "#   synthesised; host_ns is the pcap timestamp clock (ns since the Unix epoch).\n"
+          "# imu: q true orientation headset->world; w true angular velocity, headset frame,\n"
+          "#   rad/s; acc true specific force, headset frame, m/s^2 (+9.80665 on +y when still);\n"
           "#   host_arrival_ns: pcap time of the first report that carried the sample, -1 if none;\n"
           "#   gyro_cal/acc_cal: what value = raw*full_scale/32768*scale - bias (then the\n"
           "#     headset remap) gives before rounding to counts: truth + residual bias + noise;\n"
-          "#   gyro_bias: the residual gyro bias (random walk) in gyro_cal, headset frame, rad/s;\n"
+          "#   gyro_bias: the residual gyro bias (random walk) inside gyro_cal, headset frame;\n"
           "#   raw_*: the counts on the wire, SENSOR frame (headset = (raw_x, -raw_y, -raw_z));\n"
           "#   saturated: HMD_SAMPLE_*_SATURATED bits (headset axes) where raw hit the int16 ends;\n"
           "#   host_event_ns: when the sample was taken, on the host clock (no USB delay).\n"
-          "# vsync,index,ticks_unwrapped,device_t_ns,delivered,host_arrival_ns\n"
-          "#   delivered: 1 when a 0x25 report carried it (host_arrival_ns its pcap time), 0 lost.\n",
+          "# vsync: delivered 1 when a 0x25 report carried it (host_arrival_ns its pcap time),\n"
+          "#   0 when that report was lost (host_arrival_ns -1).\n",
           f);
 }
 
