@@ -100,8 +100,9 @@ run: all
 	$(BUILD)/hmd-replay $(BUILD)/default.pcap
 
 test: $(TESTS) $(TOOLS)
-	@sh tests/run.sh $(BUILD) $(CAPTURES) $(TESTS)
+	@sh tests/tools-check.sh $(BUILD)
 	$(if $(SAN),,@sh tests/install-check.sh $(BUILD))
+	@sh tests/run.sh $(BUILD) $(CAPTURES) $(TESTS)
 
 check:
 	$(MAKE) --no-print-directory test

@@ -60,6 +60,11 @@ typedef struct vive_device_desc {
     size_t edid_len;             /* 0 when the config has none */
 } vive_device_desc;
 
+/* Writes a message to err (when err_cap > 0) and returns r, so error paths
+ * read `return vive_fail(HMD_ERROR_..., err, cap, "...", ...)`. */
+hmd_result vive_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
 /* Parses config JSON (need not be NUL-terminated). On error returns
  * HMD_ERROR_CONFIG_INVALID and writes a message naming the key to err.
  * Keys (PROTOCOL.md 3): model_number (required; picks variant and remap),

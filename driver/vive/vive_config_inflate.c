@@ -11,17 +11,6 @@
 
 #include "vive/vive_config.h"
 
-static hmd_result vive_inflate_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, ...)
-{
-    if (err && err_cap) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, err_cap, fmt, ap);
-        va_end(ap);
-    }
-    return r;
-}
-
 /* Writes a NUL after the text when json_cap leaves room for it, so a caller
  * passing VIVE_CONFIG_JSON_MAX + 1 bytes gets a C string. */
 hmd_result vive_config_inflate(const uint8_t *z, size_t zlen, char *json, size_t json_cap,
@@ -30,20 +19,20 @@ hmd_result vive_config_inflate(const uint8_t *z, size_t zlen, char *json, size_t
     if (json_len)
         *json_len = 0;
     if (!z || !json || !json_len)
-        return vive_inflate_fail(HMD_ERROR_INVALID_ARGUMENT, err, err_cap,
+        return vive_fail(HMD_ERROR_INVALID_ARGUMENT, err, err_cap,
                                  "config: inflate called without a buffer");
     if (zlen > VIVE_CONFIG_ZLIB_MAX)
-        return vive_inflate_fail(HMD_ERROR_CONFIG_CORRUPT, err, err_cap,
+        return vive_fail(HMD_ERROR_CONFIG_CORRUPT, err, err_cap,
                                  "config: zlib stream is %zu bytes, over the %d-byte limit", zlen,
                                  VIVE_CONFIG_ZLIB_MAX);
     if (zlen == 0)
-        return vive_inflate_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
+        return vive_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
                                  "config: zlib stream is empty");
     size_t limit = json_cap < VIVE_CONFIG_JSON_MAX ? json_cap : VIVE_CONFIG_JSON_MAX;
 
     z_stream s = {0};
     if (inflateInit(&s) != Z_OK)
-        return vive_inflate_fail(HMD_ERROR_OUT_OF_MEMORY, err, err_cap,
+        return vive_fail(HMD_ERROR_OUT_OF_MEMORY, err, err_cap,
                                  "config: zlib could not initialise");
     s.next_in = (Bytef *)(uintptr_t)z; /* zlib's API is not const-correct */
     s.avail_in = (uInt)zlen;
@@ -58,25 +47,25 @@ hmd_result vive_config_inflate(const uint8_t *z, size_t zlen, char *json, size_t
     if (zr == Z_STREAM_END) {
         /* Bytes after the end of the stream (chunk padding) are ignored. */
     } else if (zr == Z_DATA_ERROR || zr == Z_NEED_DICT || zr == Z_STREAM_ERROR) {
-        r = vive_inflate_fail(HMD_ERROR_CONFIG_CORRUPT, err, err_cap,
+        r = vive_fail(HMD_ERROR_CONFIG_CORRUPT, err, err_cap,
                               "config: zlib stream is corrupt (%s, after %zu of %zu bytes)",
                               zr == Z_NEED_DICT ? "needs a preset dictionary" : msg,
                               zlen - s.avail_in, zlen);
     } else if (zr == Z_MEM_ERROR) {
-        r = vive_inflate_fail(HMD_ERROR_OUT_OF_MEMORY, err, err_cap,
+        r = vive_fail(HMD_ERROR_OUT_OF_MEMORY, err, err_cap,
                               "config: out of memory inflating");
     } else if (s.avail_out == 0) {
         /* Output full before the stream ended. */
         if (limit == VIVE_CONFIG_JSON_MAX)
-            r = vive_inflate_fail(HMD_ERROR_CONFIG_INVALID, err, err_cap,
+            r = vive_fail(HMD_ERROR_CONFIG_INVALID, err, err_cap,
                                   "config: JSON inflates past the %d-byte limit",
                                   VIVE_CONFIG_JSON_MAX);
         else
-            r = vive_inflate_fail(HMD_ERROR_SIZE_INSUFFICIENT, err, err_cap,
+            r = vive_fail(HMD_ERROR_SIZE_INSUFFICIENT, err, err_cap,
                                   "config: JSON does not fit the %zu-byte buffer", json_cap);
     } else {
         /* Z_BUF_ERROR with input used up: the stream was cut. */
-        r = vive_inflate_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
+        r = vive_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
                               "config: zlib stream ends early (%zu bytes in, %zu bytes of JSON "
                               "out, no end marker)",
                               zlen, produced);

@@ -17,17 +17,6 @@
 /* 16 KiB / 62 = 265 full chunks; the cap leaves room for a few short ones. */
 #define VIVE_CONFIG_MAX_CHUNKS 300
 
-static hmd_result vive_read_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, ...)
-{
-    if (err && err_cap) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, err_cap, fmt, ap);
-        va_end(ap);
-    }
-    return r;
-}
-
 static const char *vive_transport_error(const transport *t)
 {
     return t->error[0] ? t->error : "no detail";
@@ -42,18 +31,18 @@ static hmd_result vive_read_chunks(transport *t, uint8_t *z, size_t *zlen, char 
     *zlen = 0;
     hmd_result r = transport_get_feature(t, VIVE_REPORT_CONFIG_START, buf, sizeof buf, &n);
     if (r != HMD_SUCCESS)
-        return vive_read_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
+        return vive_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
                               "config read could not start: feature 0x10 failed (%d: %s)", r,
                               vive_transport_error(t));
     for (int chunk = 0; chunk < VIVE_CONFIG_MAX_CHUNKS; chunk++) {
         r = transport_get_feature(t, VIVE_REPORT_CONFIG_READ, buf, sizeof buf, &n);
         if (r != HMD_SUCCESS)
-            return vive_read_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
+            return vive_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
                                   "config read never completed after %d chunks (%zu bytes; "
                                   "feature 0x11 failed: %d: %s)",
                                   chunk, got, r, vive_transport_error(t));
         if (n < 2 || n > sizeof buf || buf[0] != VIVE_REPORT_CONFIG_READ)
-            return vive_read_fail(HMD_ERROR_BAD_REPORT, err, err_cap,
+            return vive_fail(HMD_ERROR_BAD_REPORT, err, err_cap,
                                   "config chunk %d is not a 0x11 reply (%zu bytes, id 0x%02x)",
                                   chunk + 1, n, n ? buf[0] : 0);
         size_t len = buf[1];
@@ -62,12 +51,12 @@ static hmd_result vive_read_chunks(transport *t, uint8_t *z, size_t *zlen, char 
             return HMD_SUCCESS;
         }
         if (len > VIVE_CONFIG_CHUNK_MAX || n < 2 + len)
-            return vive_read_fail(HMD_ERROR_BAD_REPORT, err, err_cap,
+            return vive_fail(HMD_ERROR_BAD_REPORT, err, err_cap,
                                   "config chunk %d claims %zu payload bytes; a chunk holds at "
                                   "most %d and the reply has %zu",
                                   chunk + 1, len, VIVE_CONFIG_CHUNK_MAX, n < 2 ? 0 : n - 2);
         if (got + len > VIVE_CONFIG_ZLIB_MAX)
-            return vive_read_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
+            return vive_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
                                   "config read never completed: over the %d-byte limit after "
                                   "%d chunks",
                                   VIVE_CONFIG_ZLIB_MAX, chunk + 1);
@@ -75,7 +64,7 @@ static hmd_result vive_read_chunks(transport *t, uint8_t *z, size_t *zlen, char 
             z[got + i] = buf[2 + i];
         got += len;
     }
-    return vive_read_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
+    return vive_fail(HMD_ERROR_CONFIG_INCOMPLETE, err, err_cap,
                           "config read never completed after %d chunks (%zu bytes, no end "
                           "marker)",
                           VIVE_CONFIG_MAX_CHUNKS, got);
@@ -100,14 +89,14 @@ hmd_result vive_config_read(transport *t, vive_device_desc *out, char *err, size
     if (err && err_cap)
         err[0] = '\0';
     if (!t || !out)
-        return vive_read_fail(HMD_ERROR_INVALID_ARGUMENT, err, err_cap,
+        return vive_fail(HMD_ERROR_INVALID_ARGUMENT, err, err_cap,
                               "config read: no transport or no output");
     /* Heap, not stack: 80 KiB is a lot for a thread someone else created. */
     uint8_t *z = malloc(VIVE_CONFIG_ZLIB_MAX);
     char *json = malloc(VIVE_CONFIG_JSON_MAX + 1);
     hmd_result r;
     if (!z || !json) {
-        r = vive_read_fail(HMD_ERROR_OUT_OF_MEMORY, err, err_cap, "config read: out of memory");
+        r = vive_fail(HMD_ERROR_OUT_OF_MEMORY, err, err_cap, "config read: out of memory");
         goto done;
     }
     size_t zlen = 0, jlen = 0;
