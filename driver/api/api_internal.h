@@ -59,6 +59,11 @@ struct hmd_device {
     hmd_result pending_error;      /* fatal error held back until queued samples are read */
 };
 
+/* Opens a device on a transport the caller built (tests, fuzzers, fault
+ * injection): the same config read and pump as hmd_device_open. The device
+ * owns t from here on, also when this fails. */
+hmd_result api_device_open_on(hmd_context *ctx, transport *t, hmd_device **out);
+
 /* printf into ctx->last_error; returns `result` so callers can `return api_fail(...)`. */
 hmd_result api_fail(hmd_context *ctx, hmd_result result, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));

@@ -20,6 +20,43 @@ static void api_device_free(hmd_device *dev)
     free(dev);
 }
 
+static hmd_result api_device_open_transport(hmd_context *ctx, hmd_device *dev, hmd_device **out);
+
+static hmd_device *api_device_alloc(hmd_context *ctx)
+{
+    hmd_device *dev = calloc(1, sizeof *dev);
+    if (!dev)
+        return NULL;
+    dev->magic = API_DEVICE_MAGIC;
+    dev->ctx = ctx;
+    if (api_queue_init(&dev->samples, sizeof(hmd_imu_sample), API_QUEUE_START) != 0 ||
+        api_queue_init(&dev->vsyncs, sizeof(hmd_vsync_event), 64) != 0) {
+        api_device_free(dev);
+        return NULL;
+    }
+    return dev;
+}
+
+hmd_result api_device_open_on(hmd_context *ctx, transport *t, hmd_device **out)
+{
+    if (!api_context_valid(ctx)) {
+        transport_close(t);
+        return HMD_ERROR_INVALID_HANDLE;
+    }
+    if (!out || !t) {
+        transport_close(t);
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "api_device_open_on: NULL argument");
+    }
+    *out = NULL;
+    hmd_device *dev = api_device_alloc(ctx);
+    if (!dev) {
+        transport_close(t);
+        return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "api_device_open_on: out of memory");
+    }
+    dev->transport = t;
+    return api_device_open_transport(ctx, dev, out);
+}
+
 hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, hmd_device **out)
 {
     if (!api_context_valid(ctx))
@@ -36,16 +73,9 @@ hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, h
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: unknown source %d",
                         (int)info->source);
 
-    hmd_device *dev = calloc(1, sizeof *dev);
+    hmd_device *dev = api_device_alloc(ctx);
     if (!dev)
         return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "hmd_device_open: out of memory");
-    dev->magic = API_DEVICE_MAGIC;
-    dev->ctx = ctx;
-    if (api_queue_init(&dev->samples, sizeof(hmd_imu_sample), API_QUEUE_START) != 0 ||
-        api_queue_init(&dev->vsyncs, sizeof(hmd_vsync_event), 64) != 0) {
-        api_device_free(dev);
-        return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "hmd_device_open: out of memory");
-    }
 
     transport_open_info ti = {
         .path = info->path,
@@ -62,8 +92,15 @@ hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, h
         return api_fail(ctx, r, "%s", err[0] ? err : hmd_result_string(r));
     }
 
+    return api_device_open_transport(ctx, dev, out);
+}
+
+/* The second half of any open: the config read and the device info.
+ * Frees dev on failure. */
+static hmd_result api_device_open_transport(hmd_context *ctx, hmd_device *dev, hmd_device **out)
+{
     char cerr[TRANSPORT_ERROR_MAX] = "";
-    r = vive_config_read(dev->transport, &dev->desc, cerr, sizeof cerr);
+    hmd_result r = vive_config_read(dev->transport, &dev->desc, cerr, sizeof cerr);
     if (r != HMD_SUCCESS) {
         hmd_result fail = api_fail(ctx, r, "%s: %s", dev->transport->name,
                                    cerr[0] ? cerr : hmd_result_string(r));
