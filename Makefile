@@ -45,7 +45,16 @@ TOOLLIB   := $(BUILD)/libhmdtools.a
 
 .PHONY: all deps run check test bench install clean
 .SECONDARY:
-all: $(SHLIB) $(STLIB) $(TOOLS)
+
+# Areas that need more than the rules below (their own libraries, shaders,
+# fuzzers) bring a fragment; each may append to these.
+EXTRA_ALL   :=
+EXTRA_TESTS :=
+EXTRA_CHECK :=
+EXTRA_INSTALL :=
+include $(sort $(wildcard layer/*/*.mk tests/*/*.mk))
+
+all: $(SHLIB) $(STLIB) $(TOOLS) $(EXTRA_ALL)
 
 deps: $(DEPS_STAMP)
 $(DEPS_STAMP): tools/deps.sh
@@ -99,10 +108,10 @@ run: all
 	$(BUILD)/hmd-synth --seed 1 --profile look-around --seconds 10 -o $(BUILD)/default.pcap
 	$(BUILD)/hmd-replay $(BUILD)/default.pcap
 
-test: $(TESTS) $(TOOLS)
+test: $(TESTS) $(EXTRA_TESTS) $(TOOLS) $(EXTRA_ALL) $(EXTRA_CHECK)
 	@sh tests/tools-check.sh $(BUILD)
 	$(if $(SAN),,@sh tests/install-check.sh $(BUILD))
-	@sh tests/run.sh $(BUILD) $(CAPTURES) $(TESTS)
+	@sh tests/run.sh $(BUILD) $(CAPTURES) $(TESTS) $(EXTRA_TESTS)
 
 check:
 	$(MAKE) --no-print-directory test
@@ -112,7 +121,7 @@ bench: all
 	@echo "make bench: no benchmarks yet beyond the replay speed check"
 	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
 
-install: all
+install: all $(EXTRA_INSTALL)
 	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include/hmd \
 	  $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/udev/rules.d
 	install -m 644 $(STLIB) $(DESTDIR)$(PREFIX)/lib/
