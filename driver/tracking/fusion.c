@@ -1,0 +1,292 @@
+/*
+ * fusion: the front end shared by every method (see fusion.h for the rules
+ * and their numbers) and the dispatch to the method's step.
+ */
+#include "tracking/fusion.h"
+
+#include <math.h>
+#include <string.h>
+
+#define FUSION_G 9.80665
+#define FUSION_SAT_TAU_S 0.02      /* decay of the extrapolated acceleration */
+#define FUSION_ALPHA_TAU_S 0.01    /* smoothing of d(omega)/dt */
+#define FUSION_STILL_WIN_S 0.1
+#define FUSION_STILL_HOLD_S 0.25
+#define FUSION_STILL_GYRO_STD 0.01
+#define FUSION_STILL_GYRO_MEAN 0.02
+#define FUSION_STILL_GYRO_MEAN_START 0.05
+#define FUSION_STILL_ACC_STD 0.1
+#define FUSION_STILL_ACC_G 0.3
+#define FUSION_BIAS_FAST_S 2.0
+#define FUSION_BIAS_TAU_FAST_S 0.25
+#define FUSION_BIAS_TAU_S 1.0
+#define FUSION_PERSISTENT_FLAGS (FUSION_FLAG_VALID | FUSION_FLAG_TILT | FUSION_FLAG_DEGRADED | \
+                                 FUSION_FLAG_STILL)
+
+static const char *const fusion_names[FUSION_METHOD_COUNT] = {
+    "default", "gyro", "complementary", "mahony", "madgwick", "eskf"};
+
+const char *fusion_method_name(fusion_method m)
+{
+    return (m >= 0 && m < FUSION_METHOD_COUNT) ? fusion_names[m] : "?";
+}
+
+static double fusion_finite_or(double v, double fallback) { return isfinite(v) ? v : fallback; }
+
+static double fusion_clamp(double v, double lim)
+{
+    if (!isfinite(v))
+        return 0.0;
+    return v > lim ? lim : (v < -lim ? -lim : v);
+}
+
+void fusion_init(fusion_filter *f, const fusion_config *cfg)
+{
+    if (!f)
+        return;
+    memset(f, 0, sizeof *f);
+    if (cfg)
+        f->cfg = *cfg;
+    fusion_config *c = &f->cfg;
+    if (c->method <= FUSION_DEFAULT || c->method >= FUSION_METHOD_COUNT)
+        c->method = FUSION_ESKF;
+    if (!(c->max_dt_s > 0.0) || !isfinite(c->max_dt_s))
+        c->max_dt_s = FUSION_MAX_DT_S;
+    if (!(c->gravity_m_s2 > 0.0) || !isfinite(c->gravity_m_s2))
+        c->gravity_m_s2 = FUSION_G;
+    for (int i = 0; i < 3; i++) {
+        c->gyro_bias_seed_rad_s[i] = fusion_clamp(c->gyro_bias_seed_rad_s[i], 0.2);
+        f->bias[i] = c->gyro_bias_seed_rad_s[i];
+        f->untrusted_s[i] = -1.0;
+    }
+    double ki = c->gain_integral < 0.0 ? 0.0 : (c->gain_integral > 0.0 ? c->gain_integral : -1.0);
+    switch (c->method) {
+    case FUSION_GYRO: fusion_gyro_init(&f->m.gyro); break;
+    case FUSION_COMPLEMENTARY: fusion_complementary_init(&f->m.complementary, c->gain); break;
+    case FUSION_MAHONY: fusion_mahony_init(&f->m.mahony, c->gain, ki); break;
+    case FUSION_MADGWICK: fusion_madgwick_init(&f->m.madgwick, c->gain); break;
+    default: fusion_eskf_init(&f->m.eskf, f->bias); break;
+    }
+    f->st.q = quat_identity();
+    memcpy(f->st.gyro_bias_rad_s, f->bias, sizeof f->bias);
+}
+
+const fusion_state *fusion_get_state(const fusion_filter *f) { return &f->st; }
+
+/* Accelerometer weight as a gravity reference: see fusion.h. */
+static double fusion_acc_weight(double norm, double g)
+{
+    double w = (0.25 * g - fabs(norm - g)) * (5.0 / g);
+    return w > 1.0 ? 1.0 : (w > 0.0 ? w : 0.0);
+}
+
+static void fusion_stillness(fusion_filter *f, const double g[3], const double a[3], double dt,
+                             int usable)
+{
+    if (!usable) {
+        f->still_s = 0.0;
+        return;
+    }
+    double k = dt * (1.0 / FUSION_STILL_WIN_S);
+    if (k > 1.0)
+        k = 1.0;
+    double gv = 0.0, av = 0.0, dev = 0.0, an = 0.0;
+    /* Until the bias has been learned once, it may be off by more than the
+     * steady-state gate (an uncalibrated gyro): accept a larger mean. */
+    double gate = f->still_total_s < FUSION_BIAS_FAST_S ? FUSION_STILL_GYRO_MEAN_START
+                                                        : FUSION_STILL_GYRO_MEAN;
+    for (int i = 0; i < 3; i++) {
+        double d = g[i] - f->gyro_mean[i];
+        f->gyro_mean[i] += k * d;
+        gv += d * d;
+        double e = a[i] - f->acc_mean[i];
+        f->acc_mean[i] += k * e;
+        av += e * e;
+        double m = f->gyro_mean[i] - f->bias[i];
+        dev += m * m;
+        an += f->acc_mean[i] * f->acc_mean[i];
+    }
+    /* Exponentially weighted variance (West 1979 form). */
+    f->gyro_var = (1.0 - k) * (f->gyro_var + k * gv);
+    f->acc_var = (1.0 - k) * (f->acc_var + k * av);
+    int still = f->gyro_var < FUSION_STILL_GYRO_STD * FUSION_STILL_GYRO_STD &&
+                dev < gate * gate &&
+                f->acc_var < FUSION_STILL_ACC_STD * FUSION_STILL_ACC_STD &&
+                fabs(sqrt(an) - f->cfg.gravity_m_s2) < FUSION_STILL_ACC_G;
+    f->still_s = still ? f->still_s + dt : 0.0;
+}
+
+static void fusion_start(fusion_filter *f, const double a[3], double acc_weight)
+{
+    static const double up[3] = {0.0, 1.0, 0.0};
+    if (acc_weight > 0.0) {
+        f->st.q = quat_from_to(a, up);
+        f->st.flags |= FUSION_FLAG_TILT;
+    }
+}
+
+void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
+{
+    if (!f || !s)
+        return;
+    const double G = f->cfg.gravity_m_s2;
+    double g[3], a[3];
+    unsigned trusted = 7u, clipped = 0u;
+    int bad = 0, acc_ok = 1;
+    for (int i = 0; i < 3; i++) {
+        g[i] = s->gyro_rad_s[i];
+        if (!isfinite(g[i]) || fabs(g[i]) > FUSION_MAX_RATE_RAD_S) {
+            /* Beyond every gyro's range is not a clip but garbage: no
+             * lower bound can be read from it. */
+            g[i] = 0.0;
+            bad = 1;
+            trusted &= ~(1u << i);
+        } else if (s->flags & (HMD_SAMPLE_GYRO_SATURATED_X << i)) {
+            trusted &= ~(1u << i);
+            clipped |= 1u << i;
+        }
+        a[i] = s->acc_m_s2[i];
+        if (!isfinite(a[i])) {
+            a[i] = 0.0;
+            bad = 1;
+            acc_ok = 0;
+        }
+    }
+    if (s->flags & (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y |
+                    HMD_SAMPLE_ACC_SATURATED_Z))
+        acc_ok = 0;
+    double acc_w = acc_ok ? fusion_acc_weight(sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), G)
+                          : 0.0;
+    uint32_t now = bad ? FUSION_FLAG_BAD_INPUT : 0u;
+
+    if (!f->started) {
+        f->started = 1;
+        f->last_ticks = s->ticks;
+        f->st.ticks = s->ticks;
+        fusion_start(f, a, acc_w);
+        for (int i = 0; i < 3; i++) {
+            double w = (trusted & (1u << i)) ? g[i] - f->bias[i] : 0.0;
+            f->omega_prev[i] = f->omega_trusted[i] = w;
+            f->gyro_mean[i] = g[i];
+            f->acc_mean[i] = a[i];
+            f->st.omega_rad_s[i] = w;
+        }
+        if (trusted != 7u || bad)
+            f->recover_left = FUSION_RECOVER_SAMPLES;
+        f->st.flags |= FUSION_FLAG_VALID | now |
+                       (f->recover_left ? FUSION_FLAG_DEGRADED : 0u) |
+                       (trusted != 7u ? FUSION_FLAG_SATURATED : 0u);
+        return;
+    }
+    if (!(f->st.flags & FUSION_FLAG_TILT))
+        fusion_start(f, a, acc_w);
+    if (s->ticks <= f->last_ticks) {
+        if (f->last_ticks - s->ticks > (uint64_t)(FUSION_RESYNC_S * FUSION_TICKS_PER_S)) {
+            /* Far backwards: the device clock restarted (or one garbage
+             * timestamp jumped ahead and this is the real clock again).
+             * Re-anchor; skipping until the clock caught up would lose
+             * everything until then. */
+            f->last_ticks = s->ticks;
+            f->recover_left = FUSION_RECOVER_SAMPLES;
+            f->st.flags = (f->st.flags & FUSION_PERSISTENT_FLAGS) | now | FUSION_FLAG_SKIPPED |
+                          FUSION_FLAG_GAP | FUSION_FLAG_DEGRADED;
+            return;
+        }
+        f->st.flags = (f->st.flags & FUSION_PERSISTENT_FLAGS) | now | FUSION_FLAG_SKIPPED;
+        return;
+    }
+    double dt = (double)(s->ticks - f->last_ticks) * (1.0 / FUSION_TICKS_PER_S);
+    f->last_ticks = s->ticks;
+    if (dt > f->cfg.max_dt_s) {
+        dt = f->cfg.max_dt_s;
+        now |= FUSION_FLAG_GAP;
+    }
+
+    fusion_stillness(f, g, a, dt, trusted == 7u && acc_ok);
+    int still = f->still_s >= FUSION_STILL_HOLD_S;
+    if (still && !f->cfg.no_bias_learning) {
+        double tau = f->still_total_s < FUSION_BIAS_FAST_S ? FUSION_BIAS_TAU_FAST_S
+                                                           : FUSION_BIAS_TAU_S;
+        double k = dt * (1.0 / tau);
+        for (int i = 0; i < 3; i++)
+            f->bias[i] = fusion_clamp(f->bias[i] + k * (f->gyro_mean[i] - f->bias[i]), 0.2);
+        f->still_total_s += dt;
+    }
+
+    fusion_step in;
+    in.dt_s = dt;
+    in.gyro_trusted = trusted;
+    in.acc_weight = trusted == 7u ? acc_w : 0.0;
+    in.gravity_m_s2 = G;
+    in.still = still;
+    double ka = dt * (1.0 / FUSION_ALPHA_TAU_S), inv_dt = 1.0 / dt;
+    if (ka > 1.0)
+        ka = 1.0;
+    for (int i = 0; i < 3; i++) {
+        double w;
+        if (trusted & (1u << i)) {
+            w = g[i] - f->bias[i];
+            double slope = (w - f->omega_trusted[i]) * inv_dt;
+            if (f->untrusted_s[i] < 0.0)
+                f->alpha_est[i] += ka * (slope - f->alpha_est[i]);
+            f->omega_trusted[i] = w;
+            f->untrusted_s[i] = -1.0;
+        } else {
+            if (f->untrusted_s[i] < 0.0) {
+                f->untrusted_s[i] = 0.0;
+                f->sat_omega0[i] = f->omega_trusted[i];
+                f->sat_alpha0[i] = f->alpha_est[i];
+            }
+            f->untrusted_s[i] += dt;
+            w = f->sat_omega0[i] + f->sat_alpha0[i] * FUSION_SAT_TAU_S *
+                                       (1.0 - exp(-f->untrusted_s[i] / FUSION_SAT_TAU_S));
+            if (clipped & (1u << i)) {
+                double lb = g[i] - f->bias[i];
+                if ((lb > 0.0 && w < lb) || (lb < 0.0 && w > lb))
+                    w = lb;
+            }
+            w = fusion_clamp(w, FUSION_MAX_RATE_RAD_S);
+            /* Held rates feed the alpha estimate no more: restart it from
+             * zero so a recovered axis does not inherit a stale slope. */
+            f->alpha_est[i] = 0.0;
+        }
+        in.omega_rad_s[i] = w;
+        in.omega_mean_rad_s[i] = 0.5 * (f->omega_prev[i] + w);
+        f->omega_prev[i] = w;
+        in.gyro_rad_s[i] = (trusted & (1u << i)) || (clipped & (1u << i)) ? g[i] : 0.0;
+        in.acc_m_s2[i] = a[i];
+        in.gyro_bias_rad_s[i] = f->bias[i];
+    }
+    if (trusted != 7u || (now & (FUSION_FLAG_GAP | FUSION_FLAG_BAD_INPUT)))
+        f->recover_left = FUSION_RECOVER_SAMPLES;
+    else if (f->recover_left > 0)
+        f->recover_left--;
+
+    fusion_state *st = &f->st; /* in place: the methods update it */
+    const quat q_before = st->q;
+    for (int i = 0; i < 3; i++) {
+        st->omega_rad_s[i] = in.omega_rad_s[i];
+        st->alpha_rad_s2[i] = f->alpha_est[i];
+        st->gyro_bias_rad_s[i] = f->bias[i];
+    }
+    switch (f->cfg.method) {
+    case FUSION_GYRO: fusion_gyro_step(&f->m.gyro, &in, st); break;
+    case FUSION_COMPLEMENTARY: fusion_complementary_step(&f->m.complementary, &in, st); break;
+    case FUSION_MAHONY: fusion_mahony_step(&f->m.mahony, &in, st); break;
+    case FUSION_MADGWICK: fusion_madgwick_step(&f->m.madgwick, &in, st); break;
+    default: fusion_eskf_step(&f->m.eskf, &in, st); break;
+    }
+    /* Last line of defence: nothing non-finite leaves. Every method ends
+     * with quat_normalize, so a finite q is unit. */
+    if (!quat_is_finite(st->q))
+        st->q = q_before;
+    for (int i = 0; i < 3; i++) {
+        st->omega_rad_s[i] = fusion_clamp(st->omega_rad_s[i], FUSION_MAX_RATE_RAD_S);
+        st->alpha_rad_s2[i] = fusion_clamp(st->alpha_rad_s2[i], 1e4);
+        st->gyro_bias_rad_s[i] = fusion_finite_or(st->gyro_bias_rad_s[i], 0.0);
+    }
+    st->ticks = s->ticks;
+    st->flags = (st->flags & (FUSION_FLAG_VALID | FUSION_FLAG_TILT)) | now |
+                (trusted != 7u ? FUSION_FLAG_SATURATED : 0u) |
+                (f->recover_left ? FUSION_FLAG_DEGRADED : 0u) | (still ? FUSION_FLAG_STILL : 0u);
+}

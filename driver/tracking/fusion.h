@@ -1,0 +1,124 @@
+/*
+ * fusion: IMU samples in, orientation out. One front end, five methods.
+ *
+ * Contract
+ *   fusion_init() then fusion_update() once per hmd_imu_sample, oldest first.
+ *   fusion_get_state() gives orientation q (headset -> world; world y up,
+ *   gravity along -y, so a still headset's +9.81 on its accelerometer maps to
+ *   world +y), the bias-corrected angular velocity (headset frame), an angular
+ *   acceleration estimate, the gyro bias estimate and FUSION_FLAG_* flags.
+ *   Whatever comes in (NaN, inf, duplicate or backwards ticks, gaps,
+ *   saturation), every output is finite and q is unit: the front end cleans
+ *   the input, and a method's result that is not finite is discarded.
+ *
+ * The front end (fusion.c), shared by every method
+ *   dt:     dt_s = (ticks - last_ticks) / 48e6. ticks <= last_ticks (a
+ *           duplicate or a backwards step): not integrated, FLAG_SKIPPED.
+ *           ticks more than FUSION_RESYNC_S (1 s) behind: the clock restarted
+           (or a garbage timestamp ran ahead): re-anchor there, FLAG_GAP.
+           dt_s > max_dt_s (default 0.05 s, i.e. 50 lost samples): integrate
+ *           over max_dt_s only, FLAG_GAP + DEGRADED. Beyond 50 ms, integrating
+ *           one stale rate over the whole gap is a guess, not a measurement.
+ *   start:  the first sample whose accelerometer is usable sets the tilt
+ *           (shortest rotation taking it onto world up; yaw 0) and FLAG_TILT.
+ *   trust:  a gyro axis flagged HMD_SAMPLE_GYRO_SATURATED_*, non-finite, or
+ *           beyond 35 rad/s (garbage: BAD_INPUT) is untrusted. Its rate is replaced by the last
+ *           trusted rate extrapolated with the last angular acceleration,
+ *           decaying (omega0 + alpha0 tau (1 - exp(-t/tau)), tau = 20 ms), and
+ *           never below the clipped reading (the true rate is at least the
+ *           clip). The ESKF does the same with its own omega/alpha states.
+ *           DEGRADED holds until FUSION_RECOVER_SAMPLES clean samples follow.
+ *   accel:  weight w_a = 1 within 5 % of g, falling to 0 at 25 % off g; 0 when
+ *           saturated, non-finite, or while a gyro axis is untrusted.
+ *   still:  exponentially weighted (tau 0.1 s) mean and variance of gyro and
+ *           accel. Still when gyro std < 0.01 rad/s, |gyro mean - bias| <
+ *           0.02 rad/s (0.05 until 2 s of stillness have been seen: the seed
+ *           may be off; a slower turn than 2.9 deg/s at start is then taken
+ *           for bias, the price of learning an uncalibrated gyro), accel std < 0.1 m/s^2, ||accel mean| - g| < 0.3 m/s^2,
+ *           for at least 0.25 s. While still the bias follows the gyro mean
+ *           (time constant 0.25 s for the first 2 s of stillness, then 1 s).
+ *           The seed is config.gyro_bias_seed_rad_s (0 by default: the driver
+ *           already subtracts the config's gyro_bias in calibration).
+ *   rate:   integration uses the interval mean (trapezoid) of the previous
+ *           and current bias-corrected rates, through the exact exponential.
+ *
+ * Why a tagged union and not a struct of function pointers: the methods
+ * share one front end and differ only in one step function; a union keeps
+ * the whole filter one caller-allocated, copyable value (the bench snapshots
+ * it to predict "with data up to t only"), needs no allocation, and the
+ * switch costs less than an indirect call that defeats inlining.
+ *
+ * Cost per update: the front end (~45 ns on the development VM) plus the
+ * method; each method's header gives the measured total. Thread rules: a
+ * filter is a plain value; one thread at a time. No global state.
+ */
+#ifndef HMD_TRACKING_FUSION_H
+#define HMD_TRACKING_FUSION_H
+
+#include "hmd/hmd.h"
+#include "tracking/fusion_complementary.h"
+#include "tracking/fusion_eskf.h"
+#include "tracking/fusion_gyro.h"
+#include "tracking/fusion_madgwick.h"
+#include "tracking/fusion_mahony.h"
+#include "tracking/fusion_types.h"
+
+typedef enum fusion_method {
+    FUSION_DEFAULT = 0, /* the library's choice: FUSION_ESKF */
+    FUSION_GYRO,
+    FUSION_COMPLEMENTARY,
+    FUSION_MAHONY,
+    FUSION_MADGWICK,
+    FUSION_ESKF,
+    FUSION_METHOD_COUNT
+} fusion_method;
+
+#define FUSION_MAX_DT_S 0.05
+#define FUSION_RECOVER_SAMPLES 20
+#define FUSION_MAX_RATE_RAD_S 35.0
+#define FUSION_RESYNC_S 1.0
+
+/* Zero is the default for every field. */
+typedef struct fusion_config {
+    fusion_method method;
+    double gyro_bias_seed_rad_s[3]; /* initial bias, headset frame */
+    double max_dt_s;                /* <= 0: FUSION_MAX_DT_S */
+    double gain;          /* <= 0: the method's default (complementary tau_s,
+                             Mahony Kp, Madgwick beta); unused otherwise */
+    double gain_integral; /* Mahony Ki: 0 = default, < 0 = no integral term */
+    int no_bias_learning; /* 1: keep the seed; never learn while still */
+    double gravity_m_s2;  /* <= 0: 9.80665 */
+} fusion_config;
+
+typedef struct fusion_filter {
+    fusion_config cfg; /* resolved: no zero defaults left */
+    fusion_state st;
+    int started;
+    uint64_t last_ticks;
+    double omega_prev[3];    /* bias-corrected rate at the previous sample */
+    double omega_trusted[3]; /* last trusted bias-corrected rate, per axis */
+    double alpha_est[3];     /* smoothed d(omega)/dt over trusted samples */
+    double untrusted_s[3];   /* time since the axis lost trust; < 0: trusted */
+    double sat_omega0[3], sat_alpha0[3];
+    unsigned recover_left;
+    double bias[3];
+    double gyro_mean[3], acc_mean[3], gyro_var, acc_var;
+    double still_s, still_total_s;
+    union {
+        fusion_gyro gyro;
+        fusion_complementary complementary;
+        fusion_mahony mahony;
+        fusion_madgwick madgwick;
+        fusion_eskf eskf;
+    } m;
+} fusion_filter;
+
+/* cfg may be NULL (all defaults). An out-of-range method is FUSION_DEFAULT. */
+void fusion_init(fusion_filter *f, const fusion_config *cfg);
+/* NULL f or s: no-op. */
+void fusion_update(fusion_filter *f, const hmd_imu_sample *s);
+const fusion_state *fusion_get_state(const fusion_filter *f);
+/* "gyro", "complementary", "mahony", "madgwick", "eskf"; "?" out of range. */
+const char *fusion_method_name(fusion_method m);
+
+#endif

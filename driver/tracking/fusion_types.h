@@ -1,0 +1,64 @@
+/*
+ * fusion_types: the values that flow between the fusion front end (fusion.c)
+ * and the methods (fusion_gyro.c, fusion_complementary.c, fusion_mahony.c,
+ * fusion_madgwick.c, fusion_eskf.c). Callers use fusion.h; this header only
+ * exists so each method's header can name its inputs without including the
+ * others.
+ *
+ * Frames and units: headset frame x right, y up, z back (PROTOCOL.md 2);
+ * world frame y up, gravity along -y, so a still headset's accelerometer reads
+ * +g on the world +y axis. q maps headset to world. rad, rad/s, rad/s^2, m/s^2,
+ * seconds of device time (48 MHz ticks / 48e6).
+ */
+#ifndef HMD_TRACKING_FUSION_TYPES_H
+#define HMD_TRACKING_FUSION_TYPES_H
+
+#include <stdint.h>
+
+#include "tracking/quat.h"
+
+#define FUSION_TICKS_PER_S 48e6
+
+/* Flags of a fusion_state (fusion_state.flags). */
+enum {
+    FUSION_FLAG_VALID = 1u << 0,     /* has an orientation (one sample seen) */
+    FUSION_FLAG_TILT = 1u << 1,      /* tilt came from gravity, not the identity */
+    FUSION_FLAG_DEGRADED = 1u << 2,  /* saturated, gap or bad input within the
+                                        last FUSION_RECOVER_SAMPLES samples */
+    FUSION_FLAG_SATURATED = 1u << 3, /* this sample had an untrusted gyro axis */
+    FUSION_FLAG_GAP = 1u << 4,       /* this sample's dt was clamped */
+    FUSION_FLAG_STILL = 1u << 5,     /* stillness detected (bias is learning) */
+    FUSION_FLAG_BAD_INPUT = 1u << 6, /* this sample had NaN/inf values */
+    FUSION_FLAG_SKIPPED = 1u << 7    /* dt <= 0: this sample was not integrated */
+};
+
+/* What the filter knows after a sample. Every field is always finite; q is
+ * unit with w >= 0. */
+typedef struct fusion_state {
+    quat q;                    /* headset -> world */
+    double omega_rad_s[3];     /* angular velocity, bias-corrected, headset frame */
+    double alpha_rad_s2[3];    /* angular acceleration, headset frame (estimate) */
+    double gyro_bias_rad_s[3]; /* estimated gyro bias, headset frame */
+    uint64_t ticks;            /* device time of the newest integrated sample */
+    uint32_t flags;            /* FUSION_FLAG_* */
+} fusion_state;
+
+/* One cleaned-up sample, as the front end hands it to a method. */
+typedef struct fusion_step {
+    double dt_s;              /* > 0 and <= max_dt_s: integrate over this */
+    double omega_rad_s[3];    /* bias-corrected rate at this sample; untrusted axes
+                                 replaced by the front end's extrapolation */
+    double omega_mean_rad_s[3]; /* mean rate over the interval (trapezoid of the
+                                   previous and this omega): what to integrate */
+    double gyro_rad_s[3];     /* the raw calibrated reading (finite; 0 where not) */
+    unsigned gyro_trusted;    /* bit i: axis i measured, not clipped, finite */
+    double acc_m_s2[3];       /* finite (0 where not) */
+    double acc_weight;        /* 0..1: how far the accelerometer is a gravity
+                                 reference now (0 = saturated/non-finite/far
+                                 from g) */
+    double gravity_m_s2;
+    int still;                /* stillness detector says still */
+    double gyro_bias_rad_s[3]; /* the front end's bias estimate (stillness EMA) */
+} fusion_step;
+
+#endif

@@ -1,0 +1,129 @@
+/*
+ * predict: orientation at a future time from the fusion state and a short
+ * history of it.
+ *
+ * Contract
+ *   predict_init(), then predict_update() after every fusion_update() with
+ *   the new fusion_state (SKIPPED states are ignored, so feeding every state
+ *   is fine), then predict_orientation(p, horizon_s) as often as wanted: it
+ *   does not change the predictor. horizon_s is clamped to [0, 1] s (NaN:
+ *   0). The result is always a finite unit quaternion, headset -> world, the
+ *   same frames as fusion.h; identity until a valid state has been seen.
+ *
+ * Models (omega, alpha in the headset frame; q(h) = q * exp(theta(h)), i.e.
+ * the rotation vector theta is integrated in the body frame; the coning term
+ * h^3 |omega x alpha| / 12 of a changing axis is neglected, 3e-5 rad at
+ * 300 deg/s, 100 rad/s^2, 20 ms):
+ *   HOLD          theta = 0
+ *   CONST_VEL     theta = omega h
+ *   CONST_ACC     theta = c h + alpha h^2 / 2, (c, alpha) a least-squares line
+ *                 through the rates of the last fit_window_s (default 6 ms, 7
+ *                 samples): c is the line at now, alpha its slope, sigma_alpha
+ *                 its std from the residuals. The slope is the mean over the
+ *                 window, i.e. alpha of W/2 ago: on index-yank-up-down a 20 ms
+ *                 window gave 0.24 deg mean error at 20 ms, 8 ms 0.18, 6 ms
+ *                 0.17, 4 ms 0.16; 6 ms keeps a fit after a dropped sample.
+ *   SPEED_SCALED  theta = omega h s(|omega|): s ramps (smoothstep) from 0 at
+ *                 speed_low (0.01 rad/s) to 1 at speed_high (0.05 rad/s), so a
+ *                 still headset's gyro noise (~0.002 rad/s) is not extrapolated
+ *                 into jitter while a real turn is.
+ *   DES           LaViola 2003 double exponential smoothing on the orientation:
+ *                 S1 = slerp(S1, q, a), S2 = slerp(S2, S1, a), a = 1-exp(-dt/T),
+ *                 q(h) = slerp(S2, S1, 2 + (a / (1 - a)) h / dt), LaViola's
+ *                 2 + a tau / (1 - a) with tau = h / dt in samples of the last
+ *                 dt (-> 2 + h/T as dt -> 0), T = 10 ms. Exact on a constant
+ *                 rate about a fixed axis once warmed up (~5 T).
+ *   KALMAN        the ESKF's own process model (fusion_eskf.h) run forward:
+ *                 theta = omega h + alpha tau (h - tau (1 - exp(-h/tau))),
+ *                 tau = FUSION_ESKF_ALPHA_TAU_S; with another fusion method,
+ *                 alpha is the front end's smoothed derivative.
+ *   ADAPTIVE      (the default) the lowest-order model the motion needs, each
+ *                 term entering continuously so the choice never jumps:
+ *                 - order 0 (hold) below speed_low, order 1 above speed_high,
+ *                   smoothstep between (as SPEED_SCALED, on c);
+ *                 - order 2 only for the part of alpha that is significant:
+ *                   alpha_eff = alpha max(0, 1 - 3 sigma_alpha / |alpha|)
+ *                   (a soft 3-sigma threshold: noise-sized slopes give 0);
+ *                 - alpha_eff decays with tau_alpha = 40 ms (Gauss-Markov, as
+ *                   KALMAN): theta = s (c h + alpha_eff tau (h - tau(1-e^(-h/tau))));
+ *                   s scales the alpha term too: below speed_low the head is
+ *                   still and a slope is noise (on the still Vive, gyro-only
+ *                   fusion, unscaled alpha doubled CV's error at 100 ms);
+ *                   for h << tau this is CONST_ACC, for h >> tau it is CONST_VEL
+ *                   with the rate reached after ~tau, which is why it does not
+ *                   overshoot at 100 ms where plain CONST_ACC does. 40 ms is a
+ *                   quarter period of 6 Hz, above the 1-4 Hz of head motion.
+ *
+ * Cost: update O(1): a history push, plus running-sum fit for CONST_ACC and
+ * ADAPTIVE, two slerps for DES; predict: one exp and one product (DES: one
+ * slerp). Measured on the 2-vCPU development VM (min of 60 runs), ns per
+ * update / per predict: hold 8/34, const-vel 8/35, const-acc 36/36,
+ * speed-scaled 8/36, des 135/66, kalman 8/38, adaptive 36/42.
+ * Thread rules: a predictor is a plain value; one thread at a time.
+ */
+#ifndef HMD_TRACKING_PREDICT_H
+#define HMD_TRACKING_PREDICT_H
+
+#include <stdint.h>
+
+#include "tracking/fusion_types.h"
+#include "tracking/quat.h"
+
+typedef enum predict_method {
+    PREDICT_DEFAULT = 0, /* PREDICT_ADAPTIVE */
+    PREDICT_HOLD,
+    PREDICT_CONST_VEL,
+    PREDICT_CONST_ACC,
+    PREDICT_SPEED_SCALED,
+    PREDICT_DES,
+    PREDICT_KALMAN,
+    PREDICT_ADAPTIVE,
+    PREDICT_METHOD_COUNT
+} predict_method;
+
+#define PREDICT_HISTORY 32
+#define PREDICT_MAX_HORIZON_S 1.0
+
+/* Zero is the default for every field. */
+typedef struct predict_config {
+    predict_method method;
+    double fit_window_s;     /* <= 0: 0.006 s (at most PREDICT_HISTORY samples) */
+    double speed_low_rad_s;  /* <= 0: 0.01 */
+    double speed_high_rad_s; /* <= speed_low: 0.05 */
+    double des_tau_s;        /* <= 0: 0.01 */
+    double alpha_tau_s;      /* ADAPTIVE's decay of alpha, <= 0: 0.04 */
+} predict_config;
+
+typedef struct predictor {
+    predict_config cfg; /* resolved */
+    fusion_state last;
+    int have;
+    /* Rate history, a ring, newest at (head - 1). */
+    uint64_t hist_ticks[PREDICT_HISTORY];
+    double hist_omega[PREDICT_HISTORY][3];
+    unsigned head, count;
+    /* Least-squares line over the fit window (CONST_ACC, ADAPTIVE), kept as
+     * running sums over the window's samples [win_tail, head) of t and
+     * omega relative to a base (rebased from the ring every 0.25 s or when
+     * omega moved 1 rad/s from it, so the sums never cancel badly). */
+    unsigned win_tail, win_count;
+    uint64_t base_ticks;
+    double base_omega[3];
+    double s_t, s_tt, s_w[3], s_tw[3], s_ww[3];
+    double fit_c[3], fit_alpha[3], fit_alpha_std[3];
+    /* DES state. */
+    quat des1, des2;
+    double des_gain; /* a / (1 - a) / dt of the last update, 1/s */
+} predictor;
+
+void predict_init(predictor *p, const predict_config *cfg);
+void predict_update(predictor *p, const fusion_state *s);
+quat predict_orientation(const predictor *p, double horizon_s);
+/* The rotation vector theta(h) (headset frame, rad) that the model applies;
+ * for DES the equivalent body rotation. Same clamping as above. */
+void predict_rotation(const predictor *p, double horizon_s, double theta_out[3]);
+/* "hold", "const-vel", "const-acc", "speed-scaled", "des", "kalman",
+ * "adaptive"; "default" for 0; "?" out of range. */
+const char *predict_method_name(predict_method m);
+
+#endif

@@ -1,0 +1,554 @@
+/*
+ * Tests of driver/tracking/fusion*: every method on synthetic IMU streams
+ * with exact ground truth (tests/tracking_synth.h). Bounds are derived in the
+ * comments from the noise and the motion; "measured" numbers are what the
+ * code gave when the bounds were set, for scale.
+ *
+ * Noise model of the scenes: gyro 0.002 rad/s and accel 0.02 m/s^2 per
+ * sample (1 kHz), about what a still Vive shows (0.1 deg/s, 2 mg).
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include "tracking/fusion.h"
+#include "tracking_synth.h"
+
+#define GYRO_NOISE 0.002
+#define ACC_NOISE 0.02
+#define DEG SYNTH_DEG
+
+static const fusion_method all_methods[] = {FUSION_GYRO, FUSION_COMPLEMENTARY, FUSION_MAHONY,
+                                            FUSION_MADGWICK, FUSION_ESKF};
+#define N_METHODS (sizeof all_methods / sizeof all_methods[0])
+
+static void init_method(fusion_filter *f, fusion_method m)
+{
+    fusion_config c = {.method = m};
+    fusion_init(f, &c);
+}
+
+/* Every state that leaves the filter: finite, unit, flagged valid. */
+static void check_state(const fusion_state *st)
+{
+    assert_true(synth_quat_ok(st->q));
+    assert_true(st->q.w >= 0.0);
+    for (int i = 0; i < 3; i++) {
+        assert_true(isfinite(st->omega_rad_s[i]));
+        assert_true(isfinite(st->alpha_rad_s2[i]));
+        assert_true(isfinite(st->gyro_bias_rad_s[i]));
+    }
+    assert_true(st->flags & FUSION_FLAG_VALID);
+}
+
+/* The first sample sets the tilt exactly (noise-free), with yaw 0: a headset
+ * pitched 40 deg and rolled 10 deg starts at exactly that orientation. */
+static void test_first_sample_sets_tilt(void **state)
+{
+    (void)state;
+    double rv[3] = {40 * DEG, 0, 10 * DEG};
+    quat q0 = quat_exp(rv);
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        synth s;
+        synth_init(&s, SYNTH_STILL, 1, 0.0, 0.0, q0);
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        fusion_filter f;
+        init_method(&f, all_methods[m]);
+        fusion_update(&f, &smp);
+        const fusion_state *st = fusion_get_state(&f);
+        check_state(st);
+        assert_true(st->flags & FUSION_FLAG_TILT);
+        assert_true(synth_tilt_error(q0, st->q) < 1e-12);
+        /* yaw 0: the shortest rotation from up has no component about up. */
+        assert_true(fabs(st->q.y) < 1e-12);
+    }
+}
+
+/* A constant rate through the exact exponential, trapezoid of two equal
+ * rates: no integration error at all. 2 s of 300 deg/s (600 deg) without
+ * noise stays within 1e-9 rad of the truth: 2000 products of rounding error
+ * ~1e-16 each, the truth's own 128000 substeps ~1e-11. */
+static void test_gyro_exact_constant_rate(void **state)
+{
+    (void)state;
+    synth s;
+    synth_init(&s, SYNTH_TURN_300, 1, 0.0, 0.0, quat_identity());
+    fusion_filter f;
+    init_method(&f, FUSION_GYRO);
+    double maxe = 0.0;
+    for (int k = 0; k < 2000; k++) {
+        quat truth = s.q;
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        fusion_update(&f, &smp);
+        double e = quat_angle_between(truth, f.st.q);
+        if (e > maxe)
+            maxe = e;
+    }
+    assert_true(maxe < 1e-9);
+    assert_true(fabs(f.st.omega_rad_s[1] - 300 * DEG) < 1e-12);
+}
+
+/* Gyro-only with a known, unlearned bias drifts by exactly |b| t: bias
+ * 0.01 rad/s on y, still, 1999 intervals of 1 ms = 0.01999 rad of yaw. */
+static void test_gyro_drift_from_known_bias(void **state)
+{
+    (void)state;
+    synth s;
+    synth_init(&s, SYNTH_STILL, 1, 0.0, 0.0, quat_identity());
+    s.gyro_bias_rad_s[1] = 0.01;
+    fusion_config c = {.method = FUSION_GYRO, .no_bias_learning = 1};
+    fusion_filter f;
+    fusion_init(&f, &c);
+    quat truth = s.q;
+    for (int k = 0; k < 2000; k++) {
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        fusion_update(&f, &smp);
+    }
+    assert_true(fabs(quat_angle_between(truth, f.st.q) - 0.01 * 1.999) < 1e-9);
+    /* And a seed equal to the bias removes it: no drift at all. */
+    synth_init(&s, SYNTH_STILL, 1, 0.0, 0.0, quat_identity());
+    s.gyro_bias_rad_s[1] = 0.01;
+    c.gyro_bias_seed_rad_s[1] = 0.01;
+    fusion_init(&f, &c);
+    for (int k = 0; k < 2000; k++) {
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        fusion_update(&f, &smp);
+    }
+    assert_true(quat_angle_between(truth, f.st.q) < 1e-12);
+}
+
+/* Bias learned while still, from a zero seed: true bias (0.01, -0.02,
+ * 0.005) rad/s, 3 s still with noise. The estimate averages the gyro over
+ * ~0.25-1 s: its noise is 0.002 / sqrt(2 * 250) ~ 1e-4 rad/s, so 1e-3 is
+ * 10 sigma; convergence (0.25 s hold, then tau 0.25 s for 2 s: e^-7 of the
+ * initial 0.02) is complete. Measured: <= 8e-5, Mahony 2.3e-4 (its integral
+ * term moves the reported bias too). */
+static void test_bias_learned_when_still(void **state)
+{
+    (void)state;
+    const double b[3] = {0.01, -0.02, 0.005};
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        synth s;
+        synth_init(&s, SYNTH_STILL, 11 + m, GYRO_NOISE, ACC_NOISE, quat_identity());
+        memcpy(s.gyro_bias_rad_s, b, sizeof b);
+        fusion_filter f;
+        init_method(&f, all_methods[m]);
+        int saw_still = 0;
+        for (int k = 0; k < 3000; k++) {
+            hmd_imu_sample smp;
+            synth_next(&s, &smp);
+            fusion_update(&f, &smp);
+            saw_still |= (f.st.flags & FUSION_FLAG_STILL) != 0;
+        }
+        assert_true(saw_still);
+        for (int i = 0; i < 3; i++)
+            assert_true(fabs(f.st.gyro_bias_rad_s[i] - b[i]) < 1e-3);
+        /* omega is bias-corrected: ~0 while still. */
+        for (int i = 0; i < 3; i++)
+            assert_true(fabs(f.st.omega_rad_s[i]) < 0.01);
+    }
+}
+
+/* Still headset: the orientation must not wander. From 4 s to 8 s (after the
+ * start-up convergence: a start error of <= 0.5 deg decays to e^-4 of it,
+ * 0.009 deg, with the 1 s time constants) no method moves more than 0.05 deg
+ * from where it was at 4 s, and the tilt stays within 0.3 deg of the truth.
+ * Justification: gyro random walk over 4 s is 0.002 sqrt(0.001 * 4) =
+ * 1.3e-4 rad = 0.007 deg per axis, the bias estimate's residual (1e-4 rad/s)
+ * adds 0.023 deg over 4 s, the accelerometer noise averaged over the 1 s
+ * tilt time constants adds 0.02/9.8/sqrt(1000) rad ~ 0.004 deg; 0.05 deg
+ * covers the sum with margin. Madgwick's fixed, normalised step is a
+ * sign-LMS: it moves 2 beta dt = 1e-4 rad towards each noisy sample (noise
+ * 0.0029 rad on two axes), which spreads it by ~sqrt(1e-4 * 0.0029) rad =
+ * 0.03 deg rms; 0.15 deg is 5 sigma. The 0.3 deg tilt bound covers the gyro-only
+ * filter, which keeps the error of its single-sample start (3 sigma of
+ * 0.02/9.8 rad on two axes = 0.5 deg worst case, 0.28 deg measured).
+ * Measured (4-8 s): gyro 0.009, complementary/Mahony 0.010, ESKF 0.005,
+ * Madgwick 0.071 deg. */
+static void test_still_jitter(void **state)
+{
+    (void)state;
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        synth s;
+        synth_init(&s, SYNTH_STILL, 7, GYRO_NOISE, ACC_NOISE, quat_identity());
+        fusion_filter f;
+        init_method(&f, all_methods[m]);
+        quat ref = quat_identity();
+        double jit = 0.0, tilt = 0.0;
+        for (int k = 0; k < 8000; k++) {
+            quat truth = s.q;
+            hmd_imu_sample smp;
+            synth_next(&s, &smp);
+            fusion_update(&f, &smp);
+            check_state(&f.st);
+            if (k == 4000)
+                ref = f.st.q;
+            if (k > 4000) {
+                double j = quat_angle_between(ref, f.st.q), t = synth_tilt_error(truth, f.st.q);
+                jit = j > jit ? j : jit;
+                tilt = t > tilt ? t : tilt;
+            }
+        }
+        double jit_bound = all_methods[m] == FUSION_MADGWICK ? 0.15 * DEG : 0.05 * DEG;
+        if (!(jit < jit_bound) || !(tilt < 0.3 * DEG))
+            fail_msg("%s: jitter %.4f deg, tilt %.4f deg", fusion_method_name(all_methods[m]),
+                     jit / DEG, tilt / DEG);
+    }
+}
+
+/* Moving scenes with noise: look-around (<= 30 deg/s), 300 deg/s turn, 4 Hz
+ * shake (251 deg/s peak, 110 rad/s^2). Over 3 s the error to the truth stays
+ * under 0.6 deg for every method. Justification: the start error (single
+ * sample, <= 0.5 deg as above) plus the gyro random walk (0.006 deg) plus
+ * the trapezoid's integration error, which for the shake is |omega''| dt^3 /
+ * 12 = 2.3e-7 rad per sample and oscillates (does not accumulate): 0.6 deg.
+ * The gravity methods must also end within 0.15 deg of the true tilt over
+ * the last second (they average the accelerometer: 0.004 deg noise, plus
+ * Madgwick's dither, 0.03 deg rms, see test_still_jitter). Measured: max
+ * <= 0.24 deg (the start), late tilt <= 0.03 deg, Madgwick 0.09 deg. */
+static void test_moving_scenes(void **state)
+{
+    (void)state;
+    const synth_scene scenes[] = {SYNTH_LOOK_AROUND, SYNTH_TURN_300, SYNTH_SHAKE_4HZ};
+    for (unsigned sc = 0; sc < 3; sc++)
+        for (unsigned m = 0; m < N_METHODS; m++) {
+            synth s;
+            synth_init(&s, scenes[sc], 3 + sc, GYRO_NOISE, ACC_NOISE, quat_identity());
+            fusion_filter f;
+            init_method(&f, all_methods[m]);
+            double maxe = 0.0, tilt_late = 0.0;
+            for (int k = 0; k < 3000; k++) {
+                quat truth = s.q;
+                hmd_imu_sample smp;
+                synth_next(&s, &smp);
+                fusion_update(&f, &smp);
+                check_state(&f.st);
+                double e = quat_angle_between(truth, f.st.q);
+                maxe = e > maxe ? e : maxe;
+                if (k >= 2000) {
+                    double t = synth_tilt_error(truth, f.st.q);
+                    tilt_late = t > tilt_late ? t : tilt_late;
+                }
+            }
+            int gravity = all_methods[m] != FUSION_GYRO;
+            if (!(maxe < 0.6 * DEG) || (gravity && !(tilt_late < 0.15 * DEG)))
+                fail_msg("scene %u %s: max error %.4f deg, late tilt %.4f deg", sc,
+                         fusion_method_name(all_methods[m]), maxe / DEG, tilt_late / DEG);
+        }
+}
+
+/* From a wrong start (the first accelerometer sample is rotated by 30 deg,
+ * as a knock at power-up would), every gravity method brings the tilt under
+ * 0.5 deg by 7 s and keeps it there, during slow motion. Justification:
+ * complementary and Mahony decay as exp(-t/1 s): 30 deg e^-7 = 0.03 deg;
+ * Madgwick removes at most 2 beta = 5.7 deg/s, 30 deg in 5.3 s; the ESKF's
+ * initial attitude variance (0.05 rad)^2 is of the accelerometer's, so it
+ * takes most of the error in the first samples. Gyro-only keeps the 30 deg
+ * (checked, so the scene has teeth). Measured: under 1 deg for good from
+ * 3.4 s, 3.4 s, 5.2 s and 0.03 s. */
+static void test_gravity_alignment_from_wrong_tilt(void **state)
+{
+    (void)state;
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        synth s;
+        synth_init(&s, SYNTH_LOOK_AROUND, 3, GYRO_NOISE, ACC_NOISE, quat_identity());
+        fusion_filter f;
+        init_method(&f, all_methods[m]);
+        double late = 0.0;
+        for (int k = 0; k < 10000; k++) {
+            quat truth = s.q;
+            hmd_imu_sample smp;
+            synth_next(&s, &smp);
+            if (k == 0) {
+                double rv[3] = {30 * DEG, 0, 0};
+                quat_rotate(quat_exp(rv), smp.acc_m_s2, smp.acc_m_s2);
+            }
+            fusion_update(&f, &smp);
+            check_state(&f.st);
+            if (k >= 7000) {
+                double t = synth_tilt_error(truth, f.st.q);
+                late = t > late ? t : late;
+            }
+        }
+        if (all_methods[m] == FUSION_GYRO)
+            assert_true(late > 29 * DEG);
+        else if (!(late < 0.5 * DEG))
+            fail_msg("%s: tilt %.3f deg after 7 s", fusion_method_name(all_methods[m]), late / DEG);
+    }
+}
+
+/*
+ * Saturation: a pitch yank up and down peaking at 700 deg/s, read by a
+ * +-500 deg/s gyro (samples clipped and flagged). Integrating the clipped
+ * rate as truth loses, on the way up, the area above 500 deg/s:
+ *   700 * 0.6/pi * 2 cos(asin(5/7)) - 500 * 0.148 s = 19.6 deg,
+ * (the naive run below reproduces it: 17.5-19.3 deg measured, the gravity
+ * methods pulling a little back). The filters must
+ *   - flag SATURATED and DEGRADED on every clipped sample, and clear DEGRADED
+ *     exactly FUSION_RECOVER_SAMPLES clean samples later;
+ *   - lose at most half of what naive integration loses (the extrapolation
+ *     with a decaying acceleration, bounded below by the clip, recovers more
+ *     than half; measured 3.6-6.5 deg against 17.5-19.3);
+ *   - after 3 s still, the gravity methods are back within 0.5 deg of the
+ *     true tilt (exp(-3) of 6.5 deg = 0.3 deg for tau = 1 s).
+ */
+static double run_yank(fusion_method m, int trust_clipped, int check_flags, double *final_tilt)
+{
+    synth s;
+    synth_init(&s, SYNTH_YANK_700, 7, GYRO_NOISE, ACC_NOISE, quat_identity());
+    s.gyro_range_rad_s = 500 * DEG;
+    fusion_filter f;
+    init_method(&f, m);
+    double maxe = 0.0;
+    int last_sat = -1, n_sat = 0;
+    for (int k = 0; k < 4100; k++) {
+        quat truth = s.q;
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        int sat = (smp.flags & HMD_SAMPLE_ANY_SATURATED) != 0;
+        if (trust_clipped)
+            smp.flags = 0;
+        fusion_update(&f, &smp);
+        check_state(&f.st);
+        if (sat) {
+            last_sat = k;
+            n_sat++;
+        }
+        if (check_flags) {
+            if (sat) {
+                assert_true(f.st.flags & FUSION_FLAG_SATURATED);
+                assert_true(f.st.flags & FUSION_FLAG_DEGRADED);
+            } else if (last_sat >= 0 && k - last_sat < FUSION_RECOVER_SAMPLES) {
+                assert_true(f.st.flags & FUSION_FLAG_DEGRADED);
+            } else {
+                assert_false(f.st.flags & FUSION_FLAG_DEGRADED);
+            }
+        }
+        double e = quat_angle_between(truth, f.st.q);
+        maxe = e > maxe ? e : maxe;
+        *final_tilt = synth_tilt_error(truth, f.st.q);
+    }
+    /* The scene saturates for ~148 ms on the way up and again on the way down. */
+    assert_true(n_sat > 250 && n_sat < 320);
+    return maxe;
+}
+
+static void test_saturation(void **state)
+{
+    (void)state;
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        double tilt_naive, tilt;
+        double naive = run_yank(all_methods[m], 1, 0, &tilt_naive);
+        double ours = run_yank(all_methods[m], 0, 1, &tilt);
+        assert_true(naive > 15 * DEG);
+        if (!(ours < 0.5 * naive) || (all_methods[m] != FUSION_GYRO && !(tilt < 0.5 * DEG)))
+            fail_msg("%s: max error %.3f deg (naive %.3f), final tilt %.3f deg",
+                     fusion_method_name(all_methods[m]), ours / DEG, naive / DEG, tilt / DEG);
+    }
+}
+
+/*
+ * Dropped samples: 5 % of the samples of a 300 deg/s turn never arrive (and
+ * one run of 10 in a row). A constant rate integrates exactly over any dt
+ * (trapezoid of equal rates, exact exponential), so without noise the error
+ * stays under 1e-9 rad as with every sample. Then a 200 ms hole while
+ * still: flagged GAP and DEGRADED, integrated over max_dt_s (50 ms) only.
+ * The head did not move, so the only jump allowed is the gyro noise over
+ * 50 ms (1e-4 rad) plus one accelerometer correction, which a long dt lets
+ * go at most all the way onto that one sample's noisy gravity: 3.5 sigma on
+ * two axes = 0.02 * 3.5 * 1.41 / 9.8 = 0.01 rad (measured 0.002 rad, the
+ * Madgwick; the others <= 2.6e-4).
+ */
+static void test_dropped_samples(void **state)
+{
+    (void)state;
+    synth s;
+    synth_init(&s, SYNTH_TURN_300, 5, 0.0, 0.0, quat_identity());
+    synth_rng drop = {12345};
+    fusion_filter f;
+    init_method(&f, FUSION_GYRO);
+    double maxe = 0.0;
+    for (int k = 0; k < 2000; k++) {
+        quat truth = s.q;
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        if (k > 0 && (synth_uniform(&drop) < 0.05 || (k >= 500 && k < 510)))
+            continue;
+        fusion_update(&f, &smp);
+        assert_false(f.st.flags & FUSION_FLAG_GAP);
+        double e = quat_angle_between(truth, f.st.q);
+        maxe = e > maxe ? e : maxe;
+    }
+    assert_true(maxe < 1e-9);
+
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        synth_init(&s, SYNTH_STILL, 5, GYRO_NOISE, ACC_NOISE, quat_identity());
+        init_method(&f, all_methods[m]);
+        quat before = quat_identity();
+        for (int k = 0; k < 1500; k++) {
+            hmd_imu_sample smp;
+            synth_next(&s, &smp);
+            if (k > 1000 && k < 1200)
+                continue;
+            if (k == 1200)
+                before = f.st.q;
+            fusion_update(&f, &smp);
+            check_state(&f.st);
+            if (k == 1200) {
+                assert_true(f.st.flags & FUSION_FLAG_GAP);
+                assert_true(f.st.flags & FUSION_FLAG_DEGRADED);
+                /* 50 ms of noise-level rate (0.002 rad/s): 1e-4 rad at most. */
+                double jump = quat_angle_between(before, f.st.q);
+                if (!(jump < 1e-2))
+                    fail_msg("%s: jump %.3g rad over the gap", fusion_method_name(all_methods[m]), jump);
+            }
+        }
+        assert_false(f.st.flags & FUSION_FLAG_DEGRADED);
+    }
+}
+
+/* Duplicates and backwards timestamps are skipped without a trace: the
+ * result is bit-identical to the clean stream's. */
+static void test_duplicates_and_backwards(void **state)
+{
+    (void)state;
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        synth a, b;
+        synth_init(&a, SYNTH_LOOK_AROUND, 9, GYRO_NOISE, ACC_NOISE, quat_identity());
+        synth_init(&b, SYNTH_LOOK_AROUND, 9, GYRO_NOISE, ACC_NOISE, quat_identity());
+        fusion_filter fa, fb;
+        init_method(&fa, all_methods[m]);
+        init_method(&fb, all_methods[m]);
+        static hmd_imu_sample hist[2000];
+        for (int k = 0; k < 2000; k++) {
+            hmd_imu_sample sa, sb;
+            synth_next(&a, &sa);
+            synth_next(&b, &sb);
+            fusion_update(&fa, &sa);
+            fusion_update(&fb, &sb);
+            hist[k] = sb;
+            if (k % 10 == 3) {
+                fusion_update(&fb, &sb); /* duplicate */
+                assert_true(fb.st.flags & FUSION_FLAG_SKIPPED);
+            }
+            if (k % 17 == 5 && k > 20) {
+                fusion_update(&fb, &hist[k - 15]); /* 15 ms back */
+                assert_true(fb.st.flags & FUSION_FLAG_SKIPPED);
+                assert_false(fb.st.flags & FUSION_FLAG_GAP);
+            }
+            check_state(&fb.st);
+        }
+        assert_memory_equal(&fa.st.q, &fb.st.q, sizeof fa.st.q);
+    }
+}
+
+/*
+ * Garbage in: 3 % of samples get a NaN, +-inf or 1e300 in a random gyro or
+ * accelerometer component, 0.5 % are all-NaN, some carry random flags, one
+ * has ticks = UINT64_MAX (a corrupt timestamp). Nothing non-finite leaves,
+ * q stays unit, and the orientation stays within 2 deg of the truth over 5 s
+ * of look-around (each bad gyro axis is held at its last rate for one
+ * sample: at <= 30 deg/s and <= 15 deg/s^2 the hold costs 1e-5 deg; the
+ * time-stamp jump costs one 50 ms clamped step of extrapolation, 1.5 deg at
+ * most at 30 deg/s; measured 1.07-1.19 deg, nearly all of it that step).
+ */
+static void test_garbage_inputs(void **state)
+{
+    (void)state;
+    const double bad[] = {NAN, INFINITY, -INFINITY, 1e300, -1e300};
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        synth s;
+        synth_init(&s, SYNTH_LOOK_AROUND, 21, GYRO_NOISE, ACC_NOISE, quat_identity());
+        synth_rng r = {777 + m};
+        fusion_filter f;
+        init_method(&f, all_methods[m]);
+        double maxe = 0.0;
+        for (int k = 0; k < 5000; k++) {
+            quat truth = s.q;
+            hmd_imu_sample smp;
+            synth_next(&s, &smp);
+            double u = synth_uniform(&r);
+            if (k > 0 && u < 0.03) {
+                double v = bad[(int)(synth_uniform(&r) * 5) % 5];
+                int c = (int)(synth_uniform(&r) * 6) % 6;
+                if (c < 3)
+                    smp.gyro_rad_s[c] = v;
+                else
+                    smp.acc_m_s2[c - 3] = v;
+            } else if (k > 0 && u < 0.035) {
+                for (int i = 0; i < 3; i++)
+                    smp.gyro_rad_s[i] = smp.acc_m_s2[i] = NAN;
+            } else if (u < 0.04) {
+                smp.flags = (uint32_t)(synth_uniform(&r) * 4294967295.0);
+            }
+            if (k == 2500)
+                smp.ticks = UINT64_MAX;
+            fusion_update(&f, &smp);
+            check_state(&f.st);
+            double e = quat_angle_between(truth, f.st.q);
+            maxe = e > maxe ? e : maxe;
+        }
+        if (!(maxe < 2 * DEG))
+            fail_msg("%s: max error %.3f deg", fusion_method_name(all_methods[m]), maxe / DEG);
+    }
+}
+
+/* NULL and out-of-range arguments are harmless; zero config is the default. */
+static void test_api_edges(void **state)
+{
+    (void)state;
+    fusion_init(NULL, NULL);
+    fusion_update(NULL, NULL);
+    fusion_filter f;
+    fusion_init(&f, NULL);
+    assert_int_equal(f.cfg.method, FUSION_ESKF);
+    fusion_update(&f, NULL);
+    assert_false(fusion_get_state(&f)->flags & FUSION_FLAG_VALID);
+    assert_true(synth_quat_ok(fusion_get_state(&f)->q));
+    fusion_config c = {.method = (fusion_method)99, .max_dt_s = NAN, .gain = -1,
+                       .gravity_m_s2 = INFINITY, .gyro_bias_seed_rad_s = {NAN, 1e9, 0}};
+    fusion_init(&f, &c);
+    assert_int_equal(f.cfg.method, FUSION_ESKF);
+    assert_true(f.cfg.max_dt_s == FUSION_MAX_DT_S);
+    assert_true(isfinite(f.bias[0]) && fabs(f.bias[1]) <= 0.2);
+    assert_string_equal(fusion_method_name(FUSION_MAHONY), "mahony");
+    assert_string_equal(fusion_method_name((fusion_method)-3), "?");
+    /* A first sample without a usable accelerometer starts at the identity
+     * without TILT; the first good one then sets the tilt. */
+    hmd_imu_sample smp = {.ticks = 100, .acc_m_s2 = {NAN, 0, 0}};
+    fusion_update(&f, &smp);
+    assert_true(f.st.flags & FUSION_FLAG_VALID);
+    assert_false(f.st.flags & FUSION_FLAG_TILT);
+    smp = (hmd_imu_sample){.ticks = 48100, .acc_m_s2 = {9.80665, 0, 0}};
+    fusion_update(&f, &smp);
+    assert_true(f.st.flags & FUSION_FLAG_TILT);
+    double up[3] = {0, 1, 0}, body_up[3];
+    quat_rotate(quat_conj(f.st.q), up, body_up);
+    assert_true(fabs(body_up[0] - 1.0) < 1e-3);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_first_sample_sets_tilt),
+        cmocka_unit_test(test_gyro_exact_constant_rate),
+        cmocka_unit_test(test_gyro_drift_from_known_bias),
+        cmocka_unit_test(test_bias_learned_when_still),
+        cmocka_unit_test(test_still_jitter),
+        cmocka_unit_test(test_moving_scenes),
+        cmocka_unit_test(test_gravity_alignment_from_wrong_tilt),
+        cmocka_unit_test(test_saturation),
+        cmocka_unit_test(test_dropped_samples),
+        cmocka_unit_test(test_duplicates_and_backwards),
+        cmocka_unit_test(test_garbage_inputs),
+        cmocka_unit_test(test_api_edges),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
