@@ -13,12 +13,13 @@
 #include <unistd.h>
 
 #include "hmd/hmd.h"
+#include "optics_report.h"
 #include "replay_summary.h"
 
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: hmd-replay CAPTURE [--device BUS:DEV] [--csv FILE] [--realtime]\n"
+            "usage: hmd-replay CAPTURE [--device BUS:DEV] [--csv FILE] [--realtime] [--optics]\n"
             "\n"
             "Replays a usbmon capture (pcap/pcapng, .gz ok) or a libsurvive .rec(.gz)\n"
             "through libhmd and prints a summary of the headset and its IMU stream.\n"
@@ -27,7 +28,9 @@ static void usage(FILE *f)
             "  --csv FILE        one row per sample: host_ns,ticks,seq,acc_x,acc_y,acc_z,\n"
             "                    gyro_x,gyro_y,gyro_z,flags (m/s^2, rad/s, headset frame)\n"
             "  --realtime        pace the replay at the captured rate (default: as fast\n"
-            "                    as possible)\n");
+            "                    as possible)\n"
+            "  --optics          also print each eye's optics from the headset's config:\n"
+            "                    FOV tangents, recommended size, hidden-area mesh, warp mesh\n");
 }
 
 static int parse_device(const char *s, int *bus, int *dev)
@@ -66,9 +69,11 @@ int main(int argc, char **argv)
 {
     hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .pacing = HMD_PACING_FAST};
     const char *csv_path = NULL;
+    int want_optics = 0;
     static const struct option opts[] = {
         {"device", required_argument, NULL, 'd'}, {"csv", required_argument, NULL, 'c'},
         {"realtime", no_argument, NULL, 'r'},     {"help", no_argument, NULL, 'h'},
+        {"optics", no_argument, NULL, 'o'},
         {NULL, 0, NULL, 0}};
     int c;
     while ((c = getopt_long(argc, argv, "d:c:rh", opts, NULL)) != -1) {
@@ -81,6 +86,7 @@ int main(int argc, char **argv)
             break;
         case 'c': csv_path = optarg; break;
         case 'r': oi.pacing = HMD_PACING_REALTIME; break;
+        case 'o': want_optics = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
         }
@@ -158,6 +164,16 @@ int main(int argc, char **argv)
     replay_summary_print(stdout, oi.path, &info, &st, &sum);
     if (st.bad_reports)
         printf("last problem: %s\n", hmd_context_last_error(ctx));
+    for (int eye = 0; want_optics && eye < 2; eye++) {
+        hmd_eye_optics eo;
+        r = hmd_device_get_eye_optics(dev, (hmd_eye)eye, 1, &eo);
+        if (r != HMD_SUCCESS) {
+            fprintf(stderr, "hmd-replay: %s (%s)\n", hmd_context_last_error(ctx), hmd_result_string(r));
+            rc = 1;
+            break;
+        }
+        optics_report_print(stdout, "optics       ", eye, &eo);
+    }
     if (csv && fclose(csv) != 0) {
         fprintf(stderr, "hmd-replay: %s: %s\n", csv_path, strerror(errno));
         rc = 1;

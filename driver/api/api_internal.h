@@ -14,6 +14,7 @@
 #include <stdarg.h>
 
 #include "hmd/hmd.h"
+#include "optics/optics_eye.h"
 #include "transport/transport.h"
 #include "vive/vive_config.h"
 #include "vive/vive_reports.h"
@@ -57,7 +58,14 @@ struct hmd_device {
     hmd_device_stats stats;
     int ended;                     /* replay drained */
     hmd_result pending_error;      /* fatal error held back until queued samples are read */
+    optics_eye *optics[2];         /* built on first use (api_optics.c) */
+    int optics_warp_built[2];
 };
+
+/* An optics summary in its public form (warp fields 0 unless with_warp). */
+void api_optics_export(const optics_eye_summary *s, int with_warp, hmd_eye_optics *out);
+/* Frees what api_optics.c built. */
+void api_optics_free(hmd_device *dev);
 
 /* Opens a device on a transport the caller built (tests, fuzzers, fault
  * injection): the same config read and pump as hmd_device_open. The device

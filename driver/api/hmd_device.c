@@ -13,6 +13,7 @@ int api_device_valid(const hmd_device *dev)
 
 static void api_device_free(hmd_device *dev)
 {
+    api_optics_free(dev);
     transport_close(dev->transport);
     api_queue_free(&dev->samples);
     api_queue_free(&dev->vsyncs);

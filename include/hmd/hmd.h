@@ -207,4 +207,8 @@ HMD_API hmd_result hmd_device_read_vsyncs(hmd_device *dev, uint32_t capacity,
 #ifdef __cplusplus
 }
 #endif
+
+/* The areas built on the device: each its own header, all included here. */
+#include "hmd/hmd_optics.h"
+
 #endif

@@ -20,6 +20,7 @@
 
 #include "bench.h"
 #include "optics/optics_eye.h"
+#include "api/api_internal.h"
 #include "optics_fixtures.h"
 #include "optics_report.h"
 
@@ -229,7 +230,9 @@ static void summary_row(FILE *f, const headset *h, int eye, const optics_eye *oe
             s.culled_total, (long long)s.hidden_build_ns, (long long)s.warp_build_ns);
     char prefix[64];
     snprintf(prefix, sizeof prefix, "hmd-bench optics: %s ", h->name);
-    optics_report_print(stderr, prefix, eye, &s);
+    hmd_eye_optics pub;
+    api_optics_export(&s, s.warp_grid > 0, &pub);
+    optics_report_print(stderr, prefix, eye, &pub);
 }
 
 int bench_optics(const bench_args *a)

@@ -7,9 +7,9 @@
 
 #include <stdio.h>
 
-#include "optics/optics_eye.h"
+#include "hmd/hmd.h"
 
 /* Several lines, each starting with `prefix` (may be ""). */
-void optics_report_print(FILE *f, const char *prefix, int eye, const optics_eye_summary *s);
+void optics_report_print(FILE *f, const char *prefix, int eye, const hmd_eye_optics *s);
 
 #endif
