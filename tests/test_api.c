@@ -21,9 +21,9 @@ static void test_result_strings(void **state)
     assert_string_equal(hmd_result_string(HMD_SUCCESS), "HMD_SUCCESS");
     assert_string_equal(hmd_result_string(HMD_ERROR_TRUNCATED), "HMD_ERROR_TRUNCATED");
     assert_string_equal(hmd_result_string((hmd_result)-999), "HMD_ERROR_UNKNOWN_RESULT");
-    /* Every code from -17 to 2 has a name of its own. */
-    for (int a = -17; a <= 2; a++)
-        for (int b = a + 1; b <= 2; b++)
+    /* Every code from -17 to 3 has a name of its own. */
+    for (int a = -17; a <= 3; a++)
+        for (int b = a + 1; b <= 3; b++)
             assert_string_not_equal(hmd_result_string((hmd_result)a), hmd_result_string((hmd_result)b));
     assert_int_equal(hmd_version(), HMD_VERSION);
     assert_int_equal(HMD_VERSION >> 22, HMD_VERSION_MAJOR);

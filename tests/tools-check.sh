@@ -22,6 +22,17 @@ rows=$(($(wc -l < "$tmp/a.csv") - 1))
 [ -n "$n" ] && [ "$rows" -eq "$n" ] && ok || bad "--csv has one row per sample ($rows rows, $n samples)"
 head -1 "$tmp/a.csv" | grep -q '^host_ns,ticks,seq,acc_x' && ok || bad "--csv header"
 
+"$build/hmd-synth" --seed 5 --profile look-around --seconds 4 -o "$tmp/p.pcap" >/dev/null
+"$build/hmd-replay" --predict 20 --csv "$tmp/p.csv" "$tmp/p.pcap" > "$tmp/out" 2>&1 && ok || bad "--predict ran"
+head -1 "$tmp/p.csv" | grep -q '^t_ns,ticks,qw,qx,qy,qz,pw,px,py,pz,wx,wy,wz,flags$' && ok || bad "--predict --csv header"
+n=$(sed -n 's/^samples *\([0-9]*\) unique.*/\1/p' "$tmp/out")
+rows=$(($(wc -l < "$tmp/p.csv") - 1))
+[ "$rows" -eq "$n" ] && ok || bad "--predict --csv has one row per sample ($rows, $n)"
+grep -q '^predict *20 ms, fusion eskf, predictor adaptive' "$tmp/out" && ok || bad "--predict summary"
+"$build/hmd-replay" --timing "$tmp/p.pcap" > "$tmp/out" 2>&1 && ok || bad "--timing ran"
+grep -q 'truth: vblank counter exact' "$tmp/out" && ok || bad "--timing checks the counter against the truth ($(grep truth "$tmp/out"))"
+"$build/hmd-replay" --predict 20 --fusion nonsense "$tmp/p.pcap" >/dev/null 2>&1; [ $? -eq 2 ] && ok || bad "bad --fusion: exit 2"
+
 "$build/hmd-synth" --seed 4 --profile still --seconds 1 -o "$tmp/rt.pcap" >/dev/null
 t0=$(date +%s%N); "$build/hmd-replay" --realtime "$tmp/rt.pcap" >/dev/null; t1=$(date +%s%N)
 ms=$(( (t1 - t0) / 1000000 ))

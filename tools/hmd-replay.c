@@ -1,7 +1,8 @@
 /*
  * hmd-replay: replays a capture through the same code path as a live headset
  * and prints what the stream holds: the device, its calibration, and the
- * sample timing (spacing, gaps, duplicates, saturation, vsyncs).
+ * sample timing (spacing, gaps, duplicates, saturation, vsyncs); on request
+ * the optics, the timing estimates and the prediction error.
  */
 #include <errno.h>
 #include <getopt.h>
@@ -14,23 +15,38 @@
 
 #include "hmd/hmd.h"
 #include "optics_report.h"
+#include "predict_eval.h"
 #include "replay_summary.h"
+#include "timing_replay.h"
 
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: hmd-replay CAPTURE [--device BUS:DEV] [--csv FILE] [--realtime] [--optics]\n"
+            "usage: hmd-replay CAPTURE [--device BUS:DEV] [--csv FILE] [--realtime]\n"
+            "                  [--optics] [--timing [--truth FILE]]\n"
+            "                  [--predict MS [--fusion NAME] [--predictor NAME]]\n"
             "\n"
             "Replays a usbmon capture (pcap/pcapng, .gz ok) or a libsurvive .rec(.gz)\n"
             "through libhmd and prints a summary of the headset and its IMU stream.\n"
             "  --device BUS:DEV  choose the headset in a capture of several devices\n"
             "                    (default: the .usbdevs sidecar, else by its traffic)\n"
             "  --csv FILE        one row per sample: host_ns,ticks,seq,acc_x,acc_y,acc_z,\n"
-            "                    gyro_x,gyro_y,gyro_z,flags (m/s^2, rad/s, headset frame)\n"
+            "                    gyro_x,gyro_y,gyro_z,flags (m/s^2, rad/s, headset frame);\n"
+            "                    with --predict: t_ns,ticks,qw,qx,qy,qz,pw,px,py,pz,wx,wy,wz,\n"
+            "                    flags: q fused at t, p predicted for t+MS from data up to t\n"
             "  --realtime        pace the replay at the captured rate (default: as fast\n"
             "                    as possible)\n"
-            "  --optics          also print each eye's optics from the headset's config:\n"
-            "                    FOV tangents, recommended size, hidden-area mesh, warp mesh\n");
+            "  --optics          each eye's optics from the headset's config: FOV tangents,\n"
+            "                    recommended size, hidden-area mesh, warp mesh\n"
+            "  --timing          the device clock map, the refresh period and vblank counter;\n"
+            "                    with --truth (default CAPTURE.truth.csv when present, as\n"
+            "                    hmd-synth writes it) their error against the ground truth\n"
+            "  --predict MS      prediction MS ahead: error against the orientation the\n"
+            "                    full-data filter reaches at t+MS (the data after t is used\n"
+            "                    only as that reference), mean/p50/p99/max in degrees\n"
+            "  --fusion NAME     gyro, complementary, mahony, madgwick, eskf (default eskf)\n"
+            "  --predictor NAME  hold, const-vel, const-acc, speed-scaled, des, kalman,\n"
+            "                    adaptive (default adaptive)\n");
 }
 
 static int parse_device(const char *s, int *bus, int *dev)
@@ -65,29 +81,76 @@ static void progress_bar(double share)
             width - filled, "", (int)(share * 100 + 0.5));
 }
 
-int main(int argc, char **argv)
+typedef struct replay_opts {
+    hmd_device_open_info open;
+    const char *csv_path, *truth_path;
+    int optics, timing, predict;
+    double predict_ms;
+    fusion_method fusion;
+    predict_method predictor;
+} replay_opts;
+
+static int parse_method(const char *arg, int count, const char *(*name)(int), int *out)
 {
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .pacing = HMD_PACING_FAST};
-    const char *csv_path = NULL;
-    int want_optics = 0;
+    for (int m = 1; m < count; m++) {
+        if (strcmp(arg, name(m)) == 0) {
+            *out = m;
+            return 0;
+        }
+    }
+    return -1;
+}
+static const char *fusion_name_i(int m) { return fusion_method_name((fusion_method)m); }
+static const char *predict_name_i(int m) { return predict_method_name((predict_method)m); }
+
+/* 0 to go on, else the exit code. */
+static int parse_args(int argc, char **argv, replay_opts *o)
+{
     static const struct option opts[] = {
         {"device", required_argument, NULL, 'd'}, {"csv", required_argument, NULL, 'c'},
         {"realtime", no_argument, NULL, 'r'},     {"help", no_argument, NULL, 'h'},
-        {"optics", no_argument, NULL, 'o'},
+        {"optics", no_argument, NULL, 'o'},       {"timing", no_argument, NULL, 't'},
+        {"truth", required_argument, NULL, 'T'},  {"predict", required_argument, NULL, 'p'},
+        {"fusion", required_argument, NULL, 'f'}, {"predictor", required_argument, NULL, 'P'},
         {NULL, 0, NULL, 0}};
-    int c;
+    int c, m;
+    char *end;
     while ((c = getopt_long(argc, argv, "d:c:rh", opts, NULL)) != -1) {
         switch (c) {
         case 'd':
-            if (parse_device(optarg, &oi.usb_bus, &oi.usb_devnum) != 0) {
+            if (parse_device(optarg, &o->open.usb_bus, &o->open.usb_devnum) != 0) {
                 fprintf(stderr, "hmd-replay: --device wants BUS:DEV (e.g. 1:62), not '%s'\n", optarg);
                 return 2;
             }
             break;
-        case 'c': csv_path = optarg; break;
-        case 'r': oi.pacing = HMD_PACING_REALTIME; break;
-        case 'o': want_optics = 1; break;
-        case 'h': usage(stdout); return 0;
+        case 'c': o->csv_path = optarg; break;
+        case 'r': o->open.pacing = HMD_PACING_REALTIME; break;
+        case 'o': o->optics = 1; break;
+        case 't': o->timing = 1; break;
+        case 'T': o->truth_path = optarg; break;
+        case 'p':
+            o->predict = 1;
+            o->predict_ms = strtod(optarg, &end);
+            if (*end || !(o->predict_ms >= 0 && o->predict_ms <= 1000)) {
+                fprintf(stderr, "hmd-replay: --predict wants milliseconds 0..1000, not '%s'\n", optarg);
+                return 2;
+            }
+            break;
+        case 'f':
+            if (parse_method(optarg, FUSION_METHOD_COUNT, fusion_name_i, &m) != 0) {
+                fprintf(stderr, "hmd-replay: unknown --fusion '%s'\n", optarg);
+                return 2;
+            }
+            o->fusion = (fusion_method)m;
+            break;
+        case 'P':
+            if (parse_method(optarg, PREDICT_METHOD_COUNT, predict_name_i, &m) != 0) {
+                fprintf(stderr, "hmd-replay: unknown --predictor '%s'\n", optarg);
+                return 2;
+            }
+            o->predictor = (predict_method)m;
+            break;
+        case 'h': usage(stdout); return -1;
         default: usage(stderr); return 2;
         }
     }
@@ -95,7 +158,66 @@ int main(int argc, char **argv)
         usage(stderr);
         return 2;
     }
-    oi.path = argv[optind];
+    o->open.path = argv[optind];
+    return 0;
+}
+
+/* Keeps every sample when --predict needs the whole stream. */
+typedef struct sample_store {
+    hmd_imu_sample *s;
+    size_t n, cap;
+} sample_store;
+
+static int store_add(sample_store *st, const hmd_imu_sample *x, uint32_t n)
+{
+    if (st->n + n > st->cap) {
+        size_t cap = st->cap ? st->cap * 2 : 1 << 14;
+        while (cap < st->n + n)
+            cap *= 2;
+        hmd_imu_sample *bigger = realloc(st->s, cap * sizeof *bigger);
+        if (!bigger)
+            return -1;
+        st->s = bigger;
+        st->cap = cap;
+    }
+    memcpy(st->s + st->n, x, n * sizeof *x);
+    st->n += n;
+    return 0;
+}
+
+static int run_predict(const replay_opts *o, const sample_store *st, FILE *csv)
+{
+    predict_eval_row *rows = csv ? calloc(st->n ? st->n : 1, sizeof *rows) : NULL;
+    predict_eval_opts po = {.fusion = o->fusion, .predictor = o->predictor,
+                            .horizon_s = o->predict_ms * 1e-3, .rows = rows};
+    predict_eval_stats ps;
+    if ((csv && !rows) || predict_eval_run(st->s, st->n, &po, &ps) != 0) {
+        fprintf(stderr, "hmd-replay: out of memory for --predict\n");
+        free(rows);
+        return 1;
+    }
+    printf("predict      %.0f ms, fusion %s, predictor %s: error vs the full-data filter at t+h "
+           "(%zu samples after 2 s): mean %.4f, p50 %.4f, p99 %.4f, max %.4f, rms %.4f deg\n",
+           o->predict_ms, fusion_method_name(o->fusion ? o->fusion : FUSION_ESKF),
+           predict_method_name(o->predictor ? o->predictor : PREDICT_ADAPTIVE), ps.scored,
+           ps.mean_deg, ps.p50_deg, ps.p99_deg, ps.max_deg, ps.rms_deg);
+    for (size_t k = 0; csv && k < st->n; k++) {
+        const predict_eval_row *r = &rows[k];
+        fprintf(csv, "%lld,%llu,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.7f,%.7f,%.7f,%u\n",
+                (long long)st->s[k].sample_ns, (unsigned long long)st->s[k].ticks, r->q.w, r->q.x,
+                r->q.y, r->q.z, r->p.w, r->p.x, r->p.y, r->p.z, r->omega_rad_s[0],
+                r->omega_rad_s[1], r->omega_rad_s[2], r->fusion_flags);
+    }
+    free(rows);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    replay_opts o = {.open = {.source = HMD_SOURCE_REPLAY, .pacing = HMD_PACING_FAST}};
+    int rc = parse_args(argc, argv, &o);
+    if (rc)
+        return rc < 0 ? 0 : rc;
 
     hmd_context *ctx = NULL;
     if (hmd_context_create(NULL, &ctx) != HMD_SUCCESS) {
@@ -103,39 +225,70 @@ int main(int argc, char **argv)
         return 1;
     }
     hmd_device *dev = NULL;
-    hmd_result r = hmd_device_open(ctx, &oi, &dev);
+    hmd_result r = hmd_device_open(ctx, &o.open, &dev);
     if (r != HMD_SUCCESS) {
         fprintf(stderr, "hmd-replay: %s (%s)\n", hmd_context_last_error(ctx), hmd_result_string(r));
         hmd_context_destroy(ctx);
         return 1;
     }
+    hmd_device_info info;
+    hmd_device_get_info(dev, &info);
     FILE *csv = NULL;
-    if (csv_path) {
-        csv = fopen(csv_path, "w");
+    if (o.csv_path) {
+        csv = fopen(o.csv_path, "w");
         if (!csv) {
-            fprintf(stderr, "hmd-replay: %s: %s\n", csv_path, strerror(errno));
+            fprintf(stderr, "hmd-replay: %s: %s\n", o.csv_path, strerror(errno));
             hmd_device_close(dev);
             hmd_context_destroy(ctx);
             return 1;
         }
-        replay_csv_header(csv);
+        if (o.predict)
+            fprintf(csv, "t_ns,ticks,qw,qx,qy,qz,pw,px,py,pz,wx,wy,wz,flags\n");
+        else
+            replay_csv_header(csv);
+    }
+    timing_replay tr;
+    if (o.timing) {
+        char truth_buf[4096], err[512] = "";
+        const char *truth = o.truth_path;
+        if (!truth) {
+            snprintf(truth_buf, sizeof truth_buf, "%s.truth.csv", o.open.path);
+            truth = access(truth_buf, R_OK) == 0 ? truth_buf : NULL;
+        }
+        if (timing_replay_init(&tr, info.refresh_hz, info.persistence_s, truth, err, sizeof err) != 0) {
+            fprintf(stderr, "hmd-replay: --timing: %s\n", err);
+            o.timing = 0;
+        } else if (err[0]) {
+            fprintf(stderr, "hmd-replay: --timing: %s (no comparison)\n", err);
+        }
     }
 
     replay_summary sum;
     replay_summary_init(&sum);
+    sample_store store = {0};
     enum { CHUNK = 4096 };
     hmd_imu_sample *buf = malloc(CHUNK * sizeof *buf);
+    hmd_vsync_event vs[256];
     int show_progress = isatty(STDERR_FILENO);
     double next_draw = wall_s();
-    int rc = 0;
     for (;;) {
-        uint32_t n = 0;
+        uint32_t n = 0, nv = 0;
         r = hmd_device_read_samples(dev, -1, CHUNK, &n, buf);
         for (uint32_t i = 0; i < n; i++) {
             replay_summary_add(&sum, &buf[i]);
-            if (csv)
+            if (csv && !o.predict)
                 replay_csv_row(csv, &buf[i]);
+            if (o.timing)
+                timing_replay_imu(&tr, buf[i].ticks, buf[i].host_ns);
         }
+        if (o.predict && store_add(&store, buf, n) != 0) {
+            fprintf(stderr, "hmd-replay: out of memory keeping samples for --predict\n");
+            rc = 1;
+            break;
+        }
+        while (o.timing && hmd_device_read_vsyncs(dev, 256, &nv, vs) == HMD_SUCCESS && nv > 0)
+            for (uint32_t i = 0; i < nv; i++)
+                timing_replay_vsync(&tr, vs[i].ticks, vs[i].host_ns);
         if (show_progress && wall_s() >= next_draw) {
             hmd_device_stats st;
             hmd_device_get_stats(dev, &st);
@@ -154,17 +307,13 @@ int main(int argc, char **argv)
     if (show_progress)
         fprintf(stderr, "\r%*s\r", 48, "");
     free(buf);
-    uint32_t nv = 0;
-    hmd_device_read_vsyncs(dev, 0, &nv, NULL);
 
-    hmd_device_info info;
     hmd_device_stats st;
-    hmd_device_get_info(dev, &info);
     hmd_device_get_stats(dev, &st);
-    replay_summary_print(stdout, oi.path, &info, &st, &sum);
+    replay_summary_print(stdout, o.open.path, &info, &st, &sum);
     if (st.bad_reports)
         printf("last problem: %s\n", hmd_context_last_error(ctx));
-    for (int eye = 0; want_optics && eye < 2; eye++) {
+    for (int eye = 0; o.optics && eye < 2; eye++) {
         hmd_eye_optics eo;
         r = hmd_device_get_eye_optics(dev, (hmd_eye)eye, 1, &eo);
         if (r != HMD_SUCCESS) {
@@ -174,8 +323,15 @@ int main(int argc, char **argv)
         }
         optics_report_print(stdout, "optics       ", eye, &eo);
     }
+    if (o.timing) {
+        timing_replay_print(&tr, stdout);
+        timing_replay_free(&tr);
+    }
+    if (o.predict && rc == 0)
+        rc = run_predict(&o, &store, csv);
+    free(store.s);
     if (csv && fclose(csv) != 0) {
-        fprintf(stderr, "hmd-replay: %s: %s\n", csv_path, strerror(errno));
+        fprintf(stderr, "hmd-replay: %s: %s\n", o.csv_path, strerror(errno));
         rc = 1;
     }
     hmd_device_close(dev);

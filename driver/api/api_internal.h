@@ -15,6 +15,11 @@
 
 #include "hmd/hmd.h"
 #include "optics/optics_eye.h"
+#include "timing/clock.h"
+#include "timing/vsync.h"
+#include "tracking/fusion.h"
+#include "tracking/neck.h"
+#include "tracking/predict.h"
 #include "transport/transport.h"
 #include "vive/vive_config.h"
 #include "vive/vive_reports.h"
@@ -22,6 +27,7 @@
 #define API_CONTEXT_MAGIC 0x484d4443u /* "HMDC" */
 #define API_DEVICE_MAGIC 0x484d4444u  /* "HMDD" */
 #define API_ERROR_MAX 1024
+#define API_SAMPLES_UNREAD_MAX 65536
 
 struct hmd_context {
     uint32_t magic;
@@ -59,8 +65,28 @@ struct hmd_device {
     int ended;                     /* replay drained */
     hmd_result pending_error;      /* fatal error held back until queued samples are read */
     optics_eye *optics[2];         /* built on first use (api_optics.c) */
+    int pacing_live;               /* live or real-time: "now" is the host clock */
+    int64_t newest_arrival_ns;     /* of the newest report read */
+    clock_est clock;               /* device ticks -> host ns (api_timing.c) */
+    vsync_est vsync;
+    fusion_filter fusion;          /* api_tracking.c */
+    predictor predict;
+    neck_model neck;
+    hmd_tracking_config tracking_config;
+    int64_t fused_sample_ns;       /* host time of the newest fused sample */
     int optics_warp_built[2];
 };
+
+/* Sets up (or restarts) the timing and tracking state from dev->desc. */
+void api_timing_init(hmd_device *dev);
+void api_tracking_init(hmd_device *dev);
+/* The pump's hooks: every new sample, every vsync. */
+void api_timing_on_vsync(hmd_device *dev, uint64_t ticks, int64_t arrival_ns);
+void api_tracking_on_sample(hmd_device *dev, const hmd_imu_sample *s);
+/* Takes in the reports already waiting, without blocking (live, real time). */
+void api_device_pump_pending(hmd_device *dev);
+/* "Now": the host clock when live or real-time, else the newest arrival. */
+int64_t api_device_now_ns(const hmd_device *dev);
 
 /* An optics summary in its public form (warp fields 0 unless with_warp). */
 void api_optics_export(const optics_eye_summary *s, int with_warp, hmd_eye_optics *out);

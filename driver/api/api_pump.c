@@ -52,6 +52,15 @@ static hmd_result api_on_imu(hmd_device *dev, const uint8_t *buf, size_t len, in
         vive_calibrate(&dev->desc, raw[i].acc, raw[i].gyro, s.acc_m_s2, s.gyro_rad_s, &s.flags);
         if (s.flags & HMD_SAMPLE_ANY_SATURATED)
             dev->stats.saturated_samples++;
+        s.sample_ns = clock_update(&dev->clock, s.ticks, s.host_ns, NULL);
+        api_tracking_on_sample(dev, &s);
+        if (dev->samples.count >= API_SAMPLES_UNREAD_MAX) {
+            /* Nobody reads samples (an app that only locates): keep the
+             * newest minute rather than grow without bound. */
+            hmd_imu_sample old;
+            api_queue_pop(&dev->samples, &old, 1);
+            dev->stats.unread_dropped++;
+        }
         if (api_queue_push(&dev->samples, &s) != 0)
             return api_fail(dev->ctx, HMD_ERROR_OUT_OF_MEMORY, "%s: out of memory queueing samples",
                             dev->transport->name);
@@ -70,6 +79,7 @@ static hmd_result api_on_lightcap(hmd_device *dev, const uint8_t *buf, size_t le
     dev->stats.light_pulses += (uint64_t)lc.pulse_count;
     for (int i = 0; i < lc.vsync_count; i++) {
         hmd_vsync_event ev = {.host_ns = arrival_ns, .ticks = api_unwrap_vsync(dev, lc.vsync_ticks[i])};
+        api_timing_on_vsync(dev, ev.ticks, arrival_ns);
         if (api_queue_push(&dev->vsyncs, &ev) != 0)
             return api_fail(dev->ctx, HMD_ERROR_OUT_OF_MEMORY, "%s: out of memory queueing vsyncs",
                             dev->transport->name);
@@ -101,6 +111,7 @@ hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
         return HMD_SUCCESS;
     }
     dev->stats.reports++;
+    dev->newest_arrival_ns = arrival_ns;
     switch (buf[0]) {
     case VIVE_REPORT_IMU:
         return api_on_imu(dev, buf, len, arrival_ns);
@@ -121,5 +132,22 @@ hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
     default:
         /* Reports we do not use (e.g. other interfaces' traffic) are not errors. */
         return HMD_SUCCESS;
+    }
+}
+
+void api_device_pump_pending(hmd_device *dev)
+{
+    if (!dev->pacing_live)
+        return; /* a fast replay moves only when samples are read */
+    /* Bounded, so a device that floods us cannot hold the caller forever:
+     * 256 reports are a quarter second of IMU traffic. */
+    for (int i = 0; i < 256 && !dev->ended && dev->pending_error == HMD_SUCCESS; i++) {
+        hmd_result r = api_device_pump_one(dev, 0);
+        if (r == HMD_TIMEOUT)
+            break;
+        if (r == HMD_END_OF_STREAM)
+            dev->ended = 1;
+        else if (r < 0)
+            dev->pending_error = r;
     }
 }

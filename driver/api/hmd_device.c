@@ -93,6 +93,7 @@ hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, h
         return api_fail(ctx, r, "%s", err[0] ? err : hmd_result_string(r));
     }
 
+    dev->pacing_live = info->source == HMD_SOURCE_LIVE || info->pacing == HMD_PACING_REALTIME;
     return api_device_open_transport(ctx, dev, out);
 }
 
@@ -115,6 +116,8 @@ static hmd_result api_device_open_transport(hmd_context *ctx, hmd_device *dev, h
     }
     di->usb_bus = dev->transport->usb_bus;
     di->usb_devnum = dev->transport->usb_devnum;
+    api_timing_init(dev);
+    api_tracking_init(dev);
     *out = dev;
     return HMD_SUCCESS;
 }

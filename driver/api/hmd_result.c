@@ -7,6 +7,7 @@ const char *hmd_result_string(hmd_result result)
     case HMD_SUCCESS: return "HMD_SUCCESS";
     case HMD_TIMEOUT: return "HMD_TIMEOUT";
     case HMD_END_OF_STREAM: return "HMD_END_OF_STREAM";
+    case HMD_PHASE_UNKNOWN: return "HMD_PHASE_UNKNOWN";
     case HMD_ERROR_INVALID_ARGUMENT: return "HMD_ERROR_INVALID_ARGUMENT";
     case HMD_ERROR_INVALID_HANDLE: return "HMD_ERROR_INVALID_HANDLE";
     case HMD_ERROR_OUT_OF_MEMORY: return "HMD_ERROR_OUT_OF_MEMORY";

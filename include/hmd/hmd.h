@@ -53,6 +53,7 @@ typedef enum hmd_result {
     HMD_SUCCESS = 0,
     HMD_TIMEOUT = 1,             /* nothing arrived within the timeout */
     HMD_END_OF_STREAM = 2,       /* a replayed capture has no more reports */
+    HMD_PHASE_UNKNOWN = 3,       /* answered from the nominal period: no vsync seen */
 
     HMD_ERROR_INVALID_ARGUMENT = -1,
     HMD_ERROR_INVALID_HANDLE = -2,   /* NULL, closed or foreign handle */
@@ -146,6 +147,8 @@ enum {
 
 typedef struct hmd_imu_sample {
     int64_t host_ns;          /* arrival of the report that first carried it */
+    int64_t sample_ns;        /* when it was measured, on the host clock (the
+                                 device clock mapped; never decreasing) */
     uint64_t ticks;           /* unwrapped device ticks (48 MHz) */
     double acc_m_s2[3];       /* calibrated, headset frame */
     double gyro_rad_s[3];     /* calibrated, headset frame */
@@ -175,6 +178,7 @@ typedef struct hmd_device_stats {
     uint64_t status_reports;   /* 0x03 mainboard */
     uint64_t bad_reports;      /* wrong length or unknown id */
     uint64_t tick_wraps;
+    uint64_t unread_dropped;   /* oldest samples dropped: over 65536 were never read */
     double replay_progress;    /* share of the capture file consumed, 0..1; 0 live */
 } hmd_device_stats;
 
@@ -210,5 +214,7 @@ HMD_API hmd_result hmd_device_read_vsyncs(hmd_device *dev, uint32_t capacity,
 
 /* The areas built on the device: each its own header, all included here. */
 #include "hmd/hmd_optics.h"
+#include "hmd/hmd_timing.h"
+#include "hmd/hmd_tracking.h"
 
 #endif

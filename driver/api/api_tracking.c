@@ -1,0 +1,101 @@
+/* The tracking calls: every decoded sample goes through the device's fusion
+ * filter and predictor (driver/tracking); hmd_device_locate predicts from
+ * the newest to the asked time on the host clock (api_timing.c's map). */
+#include <math.h>
+#include <string.h>
+
+#include "api_internal.h"
+
+_Static_assert((int)HMD_FUSION_ESKF == (int)FUSION_ESKF && (int)HMD_FUSION_GYRO == (int)FUSION_GYRO &&
+                   (int)HMD_FUSION_MADGWICK == (int)FUSION_MADGWICK,
+               "public fusion methods mirror driver/tracking");
+_Static_assert((int)HMD_PREDICTOR_ADAPTIVE == (int)PREDICT_ADAPTIVE &&
+                   (int)HMD_PREDICTOR_HOLD == (int)PREDICT_HOLD &&
+                   (int)HMD_PREDICTOR_KALMAN == (int)PREDICT_KALMAN,
+               "public predictors mirror driver/tracking");
+
+void api_tracking_init(hmd_device *dev)
+{
+    const hmd_tracking_config *c = &dev->tracking_config;
+    fusion_config fc = {.method = (fusion_method)c->fusion};
+    predict_config pc = {.method = (predict_method)c->predictor};
+    fusion_init(&dev->fusion, &fc);
+    predict_init(&dev->predict, &pc);
+    dev->neck = (neck_model){.disabled = c->neck_model_disabled,
+                             .eye_above_pivot_m = c->eye_above_pivot_m,
+                             .eye_forward_m = c->eye_forward_m};
+    dev->fused_sample_ns = 0;
+}
+
+void api_tracking_on_sample(hmd_device *dev, const hmd_imu_sample *s)
+{
+    fusion_update(&dev->fusion, s);
+    predict_update(&dev->predict, fusion_get_state(&dev->fusion));
+    dev->fused_sample_ns = s->sample_ns;
+}
+
+hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config)
+{
+    if (!api_device_valid(dev))
+        return HMD_ERROR_INVALID_HANDLE;
+    hmd_tracking_config c = {0};
+    if (config)
+        c = *config;
+    if ((unsigned)c.fusion > (unsigned)HMD_FUSION_ESKF ||
+        (unsigned)c.predictor > (unsigned)HMD_PREDICTOR_ADAPTIVE)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "set_tracking: unknown fusion method %d or predictor %d", (int)c.fusion,
+                        (int)c.predictor);
+    if (!isfinite(c.eye_above_pivot_m) || !isfinite(c.eye_forward_m) ||
+        fabs(c.eye_above_pivot_m) > 1 || fabs(c.eye_forward_m) > 1)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "set_tracking: neck offsets must be finite and within 1 m");
+    dev->tracking_config = c;
+    api_tracking_init(dev);
+    return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
+{
+    if (!api_device_valid(dev))
+        return HMD_ERROR_INVALID_HANDLE;
+    if (!out)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "locate: NULL output");
+    api_device_pump_pending(dev);
+    memset(out, 0, sizeof *out);
+    out->time_ns = at_ns;
+    out->orientation[0] = 1;
+    const fusion_state *st = fusion_get_state(&dev->fusion);
+    if (!(st->flags & FUSION_FLAG_VALID))
+        return HMD_SUCCESS;
+    out->sample_ns = dev->fused_sample_ns;
+    /* The predictor clamps to [0, 1] s: a pose asked for before the newest
+     * sample is that sample's (we do not keep history to look back). */
+    double horizon_s = (double)(at_ns - dev->fused_sample_ns) * 1e-9;
+    quat q = predict_orientation(&dev->predict, horizon_s);
+    out->orientation[0] = q.w;
+    out->orientation[1] = q.x;
+    out->orientation[2] = q.y;
+    out->orientation[3] = q.z;
+    neck_position(&dev->neck, q, out->position_m);
+    quat_rotate(q, st->omega_rad_s, out->angular_velocity_rad_s);
+    out->flags = HMD_POSE_VALID;
+    if (st->flags & FUSION_FLAG_TILT)
+        out->flags |= HMD_POSE_TRACKED;
+    if (horizon_s > 0)
+        out->flags |= HMD_POSE_PREDICTED;
+    if (st->flags & FUSION_FLAG_DEGRADED)
+        out->flags |= HMD_POSE_DEGRADED;
+    return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out)
+{
+    if (!api_device_valid(dev))
+        return HMD_ERROR_INVALID_HANDLE;
+    if (!isfinite(seconds) || fabs(seconds) > 10)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "locate_from_now: %g s is not within 10 s of now", seconds);
+    api_device_pump_pending(dev);
+    return hmd_device_locate(dev, api_device_now_ns(dev) + (int64_t)llround(seconds * 1e9), out);
+}

@@ -1,0 +1,85 @@
+/*
+ * libhmd tracking: the headset's orientation fused from its IMU, predicted
+ * to any host time (the photon time of a frame). Included by hmd.h.
+ *
+ * Frames: the world is y up (gravity along -y), yaw 0 at the first sample;
+ * the headset frame is x right, y up, z back (OpenXR). Orientation is the
+ * rotation headset -> world, quaternion w, x, y, z. A 3-DoF headset has no
+ * position of its own: position_m comes from the neck model (the eyes swing
+ * about a pivot below and behind them), zero in the neutral pose.
+ *
+ * Every sample the device decodes (hmd_device_read_samples, or the calls
+ * below) goes through fusion; hmd_device_locate predicts from the newest.
+ * For a live headset or a real-time replay, hmd_device_locate first takes in
+ * the reports already waiting (it never blocks); a fast replay advances only
+ * through hmd_device_read_samples.
+ * Thread rules: as hmd.h.
+ */
+#ifndef HMD_HMD_TRACKING_H
+#define HMD_HMD_TRACKING_H
+
+#include "hmd/hmd.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum hmd_fusion_method {
+    HMD_FUSION_DEFAULT = 0,       /* the error-state Kalman filter */
+    HMD_FUSION_GYRO = 1,          /* gyro integration only (drifts) */
+    HMD_FUSION_COMPLEMENTARY = 2, /* gyro + gravity tilt correction */
+    HMD_FUSION_MAHONY = 3,
+    HMD_FUSION_MADGWICK = 4,
+    HMD_FUSION_ESKF = 5
+} hmd_fusion_method;
+
+typedef enum hmd_predictor {
+    HMD_PREDICTOR_DEFAULT = 0,      /* adaptive */
+    HMD_PREDICTOR_HOLD = 1,         /* no prediction */
+    HMD_PREDICTOR_CONST_VEL = 2,
+    HMD_PREDICTOR_CONST_ACC = 3,
+    HMD_PREDICTOR_SPEED_SCALED = 4, /* velocity, horizon shrunk at low speed */
+    HMD_PREDICTOR_DES = 5,          /* double exponential smoothing (LaViola 2003) */
+    HMD_PREDICTOR_KALMAN = 6,       /* the Kalman filter's process model */
+    HMD_PREDICTOR_ADAPTIVE = 7      /* the lowest order the motion needs */
+} hmd_predictor;
+
+/* Zero is the default for every field. */
+typedef struct hmd_tracking_config {
+    hmd_fusion_method fusion;
+    hmd_predictor predictor;
+    int neck_model_disabled;
+    double eye_above_pivot_m;  /* 0: 0.075 m */
+    double eye_forward_m;      /* 0: 0.0805 m */
+} hmd_tracking_config;
+
+enum {
+    HMD_POSE_VALID = 1u << 0,     /* an orientation exists (a sample was fused) */
+    HMD_POSE_TRACKED = 1u << 1,   /* tilt is from gravity (not yet: identity start) */
+    HMD_POSE_PREDICTED = 1u << 2, /* at_ns is after the newest sample */
+    HMD_POSE_DEGRADED = 1u << 3   /* saturated gyro, a gap or bad input lately */
+};
+
+typedef struct hmd_pose {
+    int64_t time_ns;                   /* host time the pose is for */
+    int64_t sample_ns;                 /* host time of the newest sample used */
+    double orientation[4];             /* w, x, y, z; headset -> world */
+    double position_m[3];              /* neck model, world frame */
+    double angular_velocity_rad_s[3];  /* world frame, as OpenXR */
+    uint32_t flags;                    /* HMD_POSE_* */
+} hmd_pose;
+
+/* Chooses the methods; the filter restarts (it re-converges in well under
+ * a second). NULL restores the defaults. */
+HMD_API hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config);
+/* The pose at host time at_ns (CLOCK_MONOTONIC), predicted from the newest
+ * sample by at most 1 s. Before any sample: HMD_SUCCESS with flags 0. */
+HMD_API hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out);
+/* OpenVR's habit: the pose `seconds` from now (live: CLOCK_MONOTONIC; a
+ * replay: the arrival time of the newest report). */
+HMD_API hmd_result hmd_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
