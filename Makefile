@@ -19,8 +19,10 @@ DEPS_STAMP := build/.deps-ok
 
 WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wno-missing-field-initializers
 comma    := ,
-SANFLAGS := $(if $(SAN),-fsanitize=address$(comma)undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-OPT      := $(if $(SAN),-O1,-O2)
+TSAN     ?=
+SANFLAGS := $(if $(SAN),-fsanitize=address$(comma)undefined -fno-sanitize-recover=all -fno-omit-frame-pointer) \
+            $(if $(TSAN),-fsanitize=thread -fno-omit-frame-pointer)
+OPT      := $(if $(SAN)$(TSAN),-O1,-O2)
 PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   = $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 CFLAGS_ALL = -std=c11 -D_GNU_SOURCE $(OPT) -g $(WARN) $(SANFLAGS) -fPIC -fvisibility=hidden \
@@ -43,7 +45,7 @@ SHLIB     := $(BUILD)/libhmd.so.$(VERSION)
 STLIB     := $(BUILD)/libhmd.a
 TOOLLIB   := $(BUILD)/libhmdtools.a
 
-.PHONY: all deps run check test bench install clean
+.PHONY: all deps run check test tsan-test bench install clean
 .SECONDARY:
 
 # Areas that need more than the rules below (their own libraries, shaders,
@@ -116,6 +118,12 @@ test: $(TESTS) $(EXTRA_TESTS) $(TOOLS) $(EXTRA_ALL) $(EXTRA_CHECK)
 check:
 	$(MAKE) --no-print-directory test
 	$(MAKE) --no-print-directory test BUILD=$(BUILD)/asan SAN=1
+	$(MAKE) --no-print-directory tsan-test BUILD=$(BUILD)/tsan TSAN=1
+
+# The thread rules under ThreadSanitizer: the tests that run threads.
+TSAN_TESTS := $(BUILD)/tests/test_threads
+tsan-test: $(TSAN_TESTS)
+	@TSAN_OPTIONS=halt_on_error=1 sh tests/run.sh $(BUILD) $(CAPTURES) $(TSAN_TESTS)
 
 bench: all
 	@echo "make bench: no benchmarks yet beyond the replay speed check"

@@ -11,6 +11,7 @@
 #ifndef HMD_API_INTERNAL_H
 #define HMD_API_INTERNAL_H
 
+#include <pthread.h>
 #include <stdarg.h>
 
 #include "hmd/hmd.h"
@@ -32,6 +33,7 @@
 struct hmd_context {
     uint32_t magic;
     uint32_t api_version;
+    pthread_mutex_t lock;          /* guards last_error: devices on several threads write it */
     char last_error[API_ERROR_MAX];
 };
 
@@ -53,6 +55,15 @@ size_t api_queue_pop(api_queue *q, void *out, size_t n);
 struct hmd_device {
     uint32_t magic;
     hmd_context *ctx;
+    /* Every public call holds `lock` for its whole body (API_DEVICE_LOCKED);
+     * the reader thread takes it only to dispatch a report it has read, so a
+     * blocking transport read never holds up a caller. Order: device lock,
+     * then the context's. */
+    pthread_mutex_t lock;
+    pthread_cond_t samples_ready;  /* signalled by the reader after each report */
+    pthread_t reader;
+    int reader_running;
+    int reader_stop;
     transport *transport;
     vive_device_desc desc;
     vive_imu_state imu_state;
@@ -103,11 +114,30 @@ hmd_result api_fail(hmd_context *ctx, hmd_result result, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
 int api_context_valid(const hmd_context *ctx);
+
+/* The body of every public device call: validate, lock, run, unlock. */
+#define API_DEVICE_LOCKED(dev, call)                                                              \
+    do {                                                                                          \
+        if (!api_device_valid(dev))                                                               \
+            return HMD_ERROR_INVALID_HANDLE;                                                      \
+        pthread_mutex_lock(&(dev)->lock);                                                         \
+        hmd_result api_result_ = (call);                                                          \
+        pthread_mutex_unlock(&(dev)->lock);                                                       \
+        return api_result_;                                                                       \
+    } while (0)
 int api_device_valid(const hmd_device *dev);
 
 /* Reads one input report and dispatches it by id. Non-fatal problems (a report
  * of the wrong length, a bad .rec line) are counted and noted in last_error and
  * return HMD_SUCCESS; transport errors are returned as they are. */
 hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms);
+/* The decoding half of the pump, for a report already read (read_result is
+ * what transport_read_input returned). Called with the device lock held. */
+hmd_result api_device_dispatch(hmd_device *dev, hmd_result read_result, const uint8_t *buf,
+                               size_t len, int64_t arrival_ns);
+/* The reader thread (api_reader.c): started at open when asked for, stopped
+ * and joined at close. */
+hmd_result api_reader_start(hmd_device *dev);
+void api_reader_stop(hmd_device *dev);
 
 #endif

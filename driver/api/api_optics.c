@@ -85,7 +85,7 @@ static hmd_result api_optics_eye(hmd_device *dev, hmd_eye eye, int want_warp, op
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_compute_distortion(hmd_device *dev, hmd_eye eye, float u, float v,
+static hmd_result api_locked_device_compute_distortion(hmd_device *dev, hmd_eye eye, float u, float v,
                                          hmd_distortion_uv *out)
 {
     optics_eye *oe;
@@ -103,7 +103,13 @@ hmd_result hmd_device_compute_distortion(hmd_device *dev, hmd_eye eye, float u, 
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_projection_raw(hmd_device *dev, hmd_eye eye, hmd_fov_tan *out)
+hmd_result hmd_device_compute_distortion(hmd_device *dev, hmd_eye eye, float u, float v,
+                                         hmd_distortion_uv *out)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_compute_distortion(dev, eye, u, v, out));
+}
+
+static hmd_result api_locked_device_get_projection_raw(hmd_device *dev, hmd_eye eye, hmd_fov_tan *out)
 {
     optics_eye *oe;
     hmd_result r = api_optics_eye(dev, eye, 0, &oe);
@@ -117,7 +123,12 @@ hmd_result hmd_device_get_projection_raw(hmd_device *dev, hmd_eye eye, hmd_fov_t
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_recommended_size(hmd_device *dev, hmd_eye eye, double scale,
+hmd_result hmd_device_get_projection_raw(hmd_device *dev, hmd_eye eye, hmd_fov_tan *out)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_projection_raw(dev, eye, out));
+}
+
+static hmd_result api_locked_device_get_recommended_size(hmd_device *dev, hmd_eye eye, double scale,
                                            uint32_t *width_px, uint32_t *height_px)
 {
     optics_eye *oe;
@@ -134,12 +145,18 @@ hmd_result hmd_device_get_recommended_size(hmd_device *dev, hmd_eye eye, double 
     return HMD_SUCCESS;
 }
 
+hmd_result hmd_device_get_recommended_size(hmd_device *dev, hmd_eye eye, double scale,
+                                           uint32_t *width_px, uint32_t *height_px)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_recommended_size(dev, eye, scale, width_px, height_px));
+}
+
 static int api_mask_kind_valid(hmd_visibility_mask_kind kind)
 {
     return kind >= HMD_VISIBILITY_MASK_HIDDEN_TRIANGLES && kind <= HMD_VISIBILITY_MASK_LINE_LOOP;
 }
 
-hmd_result hmd_device_get_visibility_mask(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
+static hmd_result api_locked_device_get_visibility_mask(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
                                           uint32_t vertex_capacity, uint32_t *vertex_count,
                                           hmd_vec2f *vertices, uint32_t index_capacity,
                                           uint32_t *index_count, uint32_t *indices)
@@ -157,7 +174,15 @@ hmd_result hmd_device_get_visibility_mask(hmd_device *dev, hmd_eye eye, hmd_visi
     return r == HMD_SUCCESS ? r : api_fail(dev->ctx, r, "get_visibility_mask: capacity too small");
 }
 
-hmd_result hmd_device_get_hidden_area_mesh(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
+hmd_result hmd_device_get_visibility_mask(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
+                                          uint32_t vertex_capacity, uint32_t *vertex_count,
+                                          hmd_vec2f *vertices, uint32_t index_capacity,
+                                          uint32_t *index_count, uint32_t *indices)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_visibility_mask(dev, eye, kind, vertex_capacity, vertex_count, vertices, index_capacity, index_count, indices));
+}
+
+static hmd_result api_locked_device_get_hidden_area_mesh(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
                                            uint32_t vertex_capacity, uint32_t *vertex_count,
                                            hmd_vec2f *vertices_uv)
 {
@@ -173,7 +198,14 @@ hmd_result hmd_device_get_hidden_area_mesh(hmd_device *dev, hmd_eye eye, hmd_vis
     return r == HMD_SUCCESS ? r : api_fail(dev->ctx, r, "get_hidden_area_mesh: capacity too small");
 }
 
-hmd_result hmd_device_get_warp_mesh(hmd_device *dev, hmd_eye eye, uint32_t vertex_capacity,
+hmd_result hmd_device_get_hidden_area_mesh(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
+                                           uint32_t vertex_capacity, uint32_t *vertex_count,
+                                           hmd_vec2f *vertices_uv)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_hidden_area_mesh(dev, eye, kind, vertex_capacity, vertex_count, vertices_uv));
+}
+
+static hmd_result api_locked_device_get_warp_mesh(hmd_device *dev, hmd_eye eye, uint32_t vertex_capacity,
                                     uint32_t *vertex_count, hmd_warp_vertex *vertices,
                                     uint32_t index_capacity, uint32_t *index_count, uint32_t *indices)
 {
@@ -188,7 +220,14 @@ hmd_result hmd_device_get_warp_mesh(hmd_device *dev, hmd_eye eye, uint32_t verte
     return r == HMD_SUCCESS ? r : api_fail(dev->ctx, r, "get_warp_mesh: capacity too small");
 }
 
-hmd_result hmd_device_get_eye_optics(hmd_device *dev, hmd_eye eye, int with_warp, hmd_eye_optics *out)
+hmd_result hmd_device_get_warp_mesh(hmd_device *dev, hmd_eye eye, uint32_t vertex_capacity,
+                                    uint32_t *vertex_count, hmd_warp_vertex *vertices,
+                                    uint32_t index_capacity, uint32_t *index_count, uint32_t *indices)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_warp_mesh(dev, eye, vertex_capacity, vertex_count, vertices, index_capacity, index_count, indices));
+}
+
+static hmd_result api_locked_device_get_eye_optics(hmd_device *dev, hmd_eye eye, int with_warp, hmd_eye_optics *out)
 {
     optics_eye *oe;
     hmd_result r = api_optics_eye(dev, eye, with_warp, &oe);
@@ -200,4 +239,9 @@ hmd_result hmd_device_get_eye_optics(hmd_device *dev, hmd_eye eye, int with_warp
     optics_eye_summarize(oe, &s);
     api_optics_export(&s, dev->optics_warp_built[eye], out);
     return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_get_eye_optics(hmd_device *dev, hmd_eye eye, int with_warp, hmd_eye_optics *out)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_eye_optics(dev, eye, with_warp, out));
 }

@@ -94,6 +94,12 @@ hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
     size_t len = 0;
     int64_t arrival_ns = 0;
     hmd_result r = transport_read_input(dev->transport, timeout_ms, buf, sizeof buf, &len, &arrival_ns);
+    return api_device_dispatch(dev, r, buf, len, arrival_ns);
+}
+
+hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf, size_t len,
+                               int64_t arrival_ns)
+{
     if (r == HMD_ERROR_BAD_LINE) {
         /* A broken line in a .rec: the transport skips it and goes on. */
         dev->stats.bad_reports++;
@@ -137,8 +143,8 @@ hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
 
 void api_device_pump_pending(hmd_device *dev)
 {
-    if (!dev->pacing_live)
-        return; /* a fast replay moves only when samples are read */
+    if (!dev->pacing_live || dev->reader_running)
+        return; /* a fast replay moves only when samples are read; a reader thread by itself */
     /* Bounded, so a device that floods us cannot hold the caller forever:
      * 256 reports are a quarter second of IMU traffic. */
     for (int i = 0; i < 256 && !dev->ended && dev->pending_error == HMD_SUCCESS; i++) {

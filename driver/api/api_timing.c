@@ -38,7 +38,7 @@ static hmd_result api_vsync_result(hmd_device *dev, int r, const char *what)
                     what);
 }
 
-hmd_result hmd_device_time_since_last_vsync(hmd_device *dev, double *seconds, uint64_t *frame_id)
+static hmd_result api_locked_device_time_since_last_vsync(hmd_device *dev, double *seconds, uint64_t *frame_id)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -51,7 +51,12 @@ hmd_result hmd_device_time_since_last_vsync(hmd_device *dev, double *seconds, ui
     return api_vsync_result(dev, r, "time_since_last_vsync");
 }
 
-hmd_result hmd_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
+hmd_result hmd_device_time_since_last_vsync(hmd_device *dev, double *seconds, uint64_t *frame_id)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_time_since_last_vsync(dev, seconds, frame_id));
+}
+
+static hmd_result api_locked_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -61,7 +66,12 @@ hmd_result hmd_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t 
                             "predict_vsync");
 }
 
-hmd_result hmd_device_photon_time(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
+hmd_result hmd_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_predict_vsync(dev, frame_id, host_ns));
+}
+
+static hmd_result api_locked_device_photon_time(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -71,7 +81,12 @@ hmd_result hmd_device_photon_time(hmd_device *dev, uint64_t frame_id, int64_t *h
                             "photon_time");
 }
 
-hmd_result hmd_device_ticks_to_host(hmd_device *dev, uint64_t ticks, int64_t *host_ns)
+hmd_result hmd_device_photon_time(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_photon_time(dev, frame_id, host_ns));
+}
+
+static hmd_result api_locked_device_ticks_to_host(hmd_device *dev, uint64_t ticks, int64_t *host_ns)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -82,7 +97,12 @@ hmd_result hmd_device_ticks_to_host(hmd_device *dev, uint64_t ticks, int64_t *ho
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_timing(hmd_device *dev, hmd_timing_info *out)
+hmd_result hmd_device_ticks_to_host(hmd_device *dev, uint64_t ticks, int64_t *host_ns)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_ticks_to_host(dev, ticks, host_ns));
+}
+
+static hmd_result api_locked_device_get_timing(hmd_device *dev, hmd_timing_info *out)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -110,4 +130,9 @@ hmd_result hmd_device_get_timing(hmd_device *dev, hmd_timing_info *out)
         vsync_photon_host_ns(&dev->vsync, &dev->clock, vs.frame_id, &p0) >= 0)
         out->photon_offset_ns = p0 - v0;
     return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_get_timing(hmd_device *dev, hmd_timing_info *out)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_timing(dev, out));
 }

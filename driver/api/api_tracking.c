@@ -34,7 +34,7 @@ void api_tracking_on_sample(hmd_device *dev, const hmd_imu_sample *s)
     dev->fused_sample_ns = s->sample_ns;
 }
 
-hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config)
+static hmd_result api_locked_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -55,7 +55,12 @@ hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *c
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
+hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_set_tracking(dev, config));
+}
+
+static hmd_result api_locked_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -89,7 +94,12 @@ hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out)
+hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_locate(dev, at_ns, out));
+}
+
+static hmd_result api_locked_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -97,5 +107,10 @@ hmd_result hmd_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose 
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
                         "locate_from_now: %g s is not within 10 s of now", seconds);
     api_device_pump_pending(dev);
-    return hmd_device_locate(dev, api_device_now_ns(dev) + (int64_t)llround(seconds * 1e9), out);
+    return api_locked_device_locate(dev, api_device_now_ns(dev) + (int64_t)llround(seconds * 1e9), out);
+}
+
+hmd_result hmd_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_locate_from_now(dev, seconds, out));
 }

@@ -1,6 +1,8 @@
 /* Device: open (transport + config read), the report pump, and the reads. */
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "api_internal.h"
 
@@ -13,10 +15,13 @@ int api_device_valid(const hmd_device *dev)
 
 static void api_device_free(hmd_device *dev)
 {
+    api_reader_stop(dev);
     api_optics_free(dev);
     transport_close(dev->transport);
     api_queue_free(&dev->samples);
     api_queue_free(&dev->vsyncs);
+    pthread_cond_destroy(&dev->samples_ready);
+    pthread_mutex_destroy(&dev->lock);
     dev->magic = 0;
     free(dev);
 }
@@ -28,6 +33,15 @@ static hmd_device *api_device_alloc(hmd_context *ctx)
     hmd_device *dev = calloc(1, sizeof *dev);
     if (!dev)
         return NULL;
+    if (pthread_mutex_init(&dev->lock, NULL) != 0) {
+        free(dev);
+        return NULL;
+    }
+    if (pthread_cond_init(&dev->samples_ready, NULL) != 0) {
+        pthread_mutex_destroy(&dev->lock);
+        free(dev);
+        return NULL;
+    }
     dev->magic = API_DEVICE_MAGIC;
     dev->ctx = ctx;
     if (api_queue_init(&dev->samples, sizeof(hmd_imu_sample), API_QUEUE_START) != 0 ||
@@ -94,7 +108,17 @@ hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, h
     }
 
     dev->pacing_live = info->source == HMD_SOURCE_LIVE || info->pacing == HMD_PACING_REALTIME;
-    return api_device_open_transport(ctx, dev, out);
+    if (info->reader_thread && !dev->pacing_live) {
+        api_device_free(dev);
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "hmd_device_open: a reader thread needs a live device or a real-time replay");
+    }
+    r = api_device_open_transport(ctx, dev, out);
+    if (r == HMD_SUCCESS && info->reader_thread && (r = api_reader_start(*out)) != HMD_SUCCESS) {
+        api_device_free(*out);
+        *out = NULL;
+    }
+    return r;
 }
 
 /* The second half of any open: the config read and the device info.
@@ -130,7 +154,7 @@ hmd_result hmd_device_close(hmd_device *dev)
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_info(hmd_device *dev, hmd_device_info *out)
+static hmd_result api_locked_device_get_info(hmd_device *dev, hmd_device_info *out)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -140,7 +164,12 @@ hmd_result hmd_device_get_info(hmd_device *dev, hmd_device_info *out)
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_stats(hmd_device *dev, hmd_device_stats *out)
+hmd_result hmd_device_get_info(hmd_device *dev, hmd_device_info *out)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_info(dev, out));
+}
+
+static hmd_result api_locked_device_get_stats(hmd_device *dev, hmd_device_stats *out)
 {
     if (!api_device_valid(dev))
         return HMD_ERROR_INVALID_HANDLE;
@@ -156,11 +185,45 @@ hmd_result hmd_device_get_stats(hmd_device *dev, hmd_device_stats *out)
     return HMD_SUCCESS;
 }
 
+hmd_result hmd_device_get_stats(hmd_device *dev, hmd_device_stats *out)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_get_stats(dev, out));
+}
+
 /* Fills the queue until it holds `want` samples, the stream pauses or ends.
  * Only the first read may wait: after one sample is in, we take what is
  * already there and return, so a live caller is never held back. */
+/* With a reader thread the queue fills by itself: wait (the device lock is
+ * released while waiting) until a sample is in, the stream ends, or the
+ * timeout passes. */
+static hmd_result api_device_wait(hmd_device *dev, int timeout_ms)
+{
+    struct timespec until;
+    clock_gettime(CLOCK_REALTIME, &until); /* pthread_cond_timedwait's clock */
+    if (timeout_ms > 0) {
+        until.tv_sec += timeout_ms / 1000;
+        until.tv_nsec += (long)(timeout_ms % 1000) * 1000000L;
+        if (until.tv_nsec >= 1000000000L) {
+            until.tv_sec++;
+            until.tv_nsec -= 1000000000L;
+        }
+    }
+    while (dev->samples.count == 0 && !dev->ended && dev->pending_error == HMD_SUCCESS &&
+           dev->reader_running) {
+        if (timeout_ms == 0)
+            return HMD_TIMEOUT;
+        if (timeout_ms < 0)
+            pthread_cond_wait(&dev->samples_ready, &dev->lock);
+        else if (pthread_cond_timedwait(&dev->samples_ready, &dev->lock, &until) == ETIMEDOUT)
+            return dev->samples.count ? HMD_SUCCESS : HMD_TIMEOUT;
+    }
+    return HMD_SUCCESS;
+}
+
 static hmd_result api_device_fill(hmd_device *dev, int timeout_ms, size_t want)
 {
+    if (dev->reader_running)
+        return api_device_wait(dev, timeout_ms);
     while (dev->samples.count < want && !dev->ended && dev->pending_error == HMD_SUCCESS) {
         hmd_result r = api_device_pump_one(dev, dev->samples.count ? 0 : timeout_ms);
         if (r == HMD_SUCCESS)
@@ -176,7 +239,7 @@ static hmd_result api_device_fill(hmd_device *dev, int timeout_ms, size_t want)
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,
+static hmd_result api_locked_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,
                                    uint32_t *count_out, hmd_imu_sample *samples)
 {
     if (!api_device_valid(dev))
@@ -200,7 +263,13 @@ hmd_result hmd_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t cap
     return r == HMD_TIMEOUT ? HMD_TIMEOUT : HMD_SUCCESS;
 }
 
-hmd_result hmd_device_read_vsyncs(hmd_device *dev, uint32_t capacity, uint32_t *count_out,
+hmd_result hmd_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,
+                                   uint32_t *count_out, hmd_imu_sample *samples)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_read_samples(dev, timeout_ms, capacity, count_out, samples));
+}
+
+static hmd_result api_locked_device_read_vsyncs(hmd_device *dev, uint32_t capacity, uint32_t *count_out,
                                   hmd_vsync_event *events)
 {
     if (!api_device_valid(dev))
@@ -214,4 +283,10 @@ hmd_result hmd_device_read_vsyncs(hmd_device *dev, uint32_t capacity, uint32_t *
     }
     *count_out = (uint32_t)api_queue_pop(&dev->vsyncs, events, capacity);
     return HMD_SUCCESS;
+}
+
+hmd_result hmd_device_read_vsyncs(hmd_device *dev, uint32_t capacity, uint32_t *count_out,
+                                  hmd_vsync_event *events)
+{
+    API_DEVICE_LOCKED(dev, api_locked_device_read_vsyncs(dev, capacity, count_out, events));
 }

@@ -17,10 +17,16 @@
  *   Headset frame as OpenXR: x right, y up, z back (towards the wearer).
  *
  * Thread rules
- *   A context and the devices opened from it may be used from one thread at a
- *   time (the caller serialises). Different contexts are independent and may
- *   be used concurrently. hmd_result_string() is safe from any thread.
- *   The library has no global state.
+ *   Any call may come from any thread: each device serialises the calls on it
+ *   with a lock of its own, held for the whole call (an optics build holds it
+ *   for about a second). With reader_thread set, the library reads reports on
+ *   a thread of its own; otherwise reports are read inside
+ *   hmd_device_read_samples (and, live or in real time, inside the locate and
+ *   vsync calls, without blocking). Destroying a context, or closing a device,
+ *   while another thread uses it is the caller's bug. The last-error text is
+ *   per context: with several threads, read it with
+ *   hmd_context_copy_last_error(). hmd_result_string() is safe anywhere.
+ *   The library has no global state (hidapi's own init aside).
  *
  * Growth
  *   Later versions add calls (prediction, timing, optics); existing structs
@@ -106,6 +112,8 @@ typedef struct hmd_device_open_info {
     hmd_pacing pacing;        /* replay only */
     int usb_bus;              /* 0 = find the headset by traffic or sidecar */
     int usb_devnum;
+    int reader_thread;        /* 1: a library thread reads reports as they come
+                                 (live or HMD_PACING_REALTIME only) */
 } hmd_device_open_info;
 
 /* Per raw-axis calibration, applied as value = raw*full_scale/32768*scale - bias. */
@@ -189,6 +197,8 @@ HMD_API hmd_result hmd_context_create(const hmd_context_create_info *info, hmd_c
 HMD_API hmd_result hmd_context_destroy(hmd_context *ctx);
 /* The message of the last error on this context (or on any of its devices). */
 HMD_API const char *hmd_context_last_error(const hmd_context *ctx);
+/* The same, copied under the context's lock (for multi-threaded callers). */
+HMD_API hmd_result hmd_context_copy_last_error(hmd_context *ctx, char *buf, size_t cap);
 
 HMD_API hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info,
                                    hmd_device **out);
