@@ -45,7 +45,7 @@ SHLIB     := $(BUILD)/libhmd.so.$(VERSION)
 STLIB     := $(BUILD)/libhmd.a
 TOOLLIB   := $(BUILD)/libhmdtools.a
 
-.PHONY: all deps run check test tsan-test bench install clean
+.PHONY: all deps run check test tsan-test bench soak install clean
 .SECONDARY:
 
 # Areas that need more than the rules below (their own libraries, shaders,
@@ -128,6 +128,11 @@ tsan-test: $(TSAN_TESTS)
 bench: all
 	@echo "make bench: no benchmarks yet beyond the replay speed check"
 	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
+
+# An hour of synthesised capture through the whole driver (not in check).
+SOAK_SECONDS ?= 3600
+soak: all
+	$(BUILD)/hmd-soak --seconds $(SOAK_SECONDS) --dir $(BUILD)
 
 install: all $(EXTRA_INSTALL)
 	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include/hmd \

@@ -28,7 +28,8 @@
 #define API_CONTEXT_MAGIC 0x484d4443u /* "HMDC" */
 #define API_DEVICE_MAGIC 0x484d4444u  /* "HMDD" */
 #define API_ERROR_MAX 1024
-#define API_SAMPLES_UNREAD_MAX 65536
+#define API_SAMPLES_UNREAD_MAX 65536 /* about a minute at 1 kHz */
+#define API_VSYNCS_UNREAD_MAX 8192   /* about 90 s at 90 Hz */
 
 struct hmd_context {
     uint32_t magic;

@@ -80,6 +80,13 @@ static hmd_result api_on_lightcap(hmd_device *dev, const uint8_t *buf, size_t le
     for (int i = 0; i < lc.vsync_count; i++) {
         hmd_vsync_event ev = {.host_ns = arrival_ns, .ticks = api_unwrap_vsync(dev, lc.vsync_ticks[i])};
         api_timing_on_vsync(dev, ev.ticks, arrival_ns);
+        if (dev->vsyncs.count >= API_VSYNCS_UNREAD_MAX) {
+            /* The timing state has counted it already; the queue is only
+             * for callers who want the raw events. */
+            hmd_vsync_event old;
+            api_queue_pop(&dev->vsyncs, &old, 1);
+            dev->stats.vsyncs_unread_dropped++;
+        }
         if (api_queue_push(&dev->vsyncs, &ev) != 0)
             return api_fail(dev->ctx, HMD_ERROR_OUT_OF_MEMORY, "%s: out of memory queueing vsyncs",
                             dev->transport->name);

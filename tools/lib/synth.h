@@ -46,6 +46,8 @@ typedef struct synth_summary {
     uint64_t records;
     uint64_t imu_samples, imu_reports, imu_reports_dropped, imu_gaps, imu_bursts;
     uint64_t vsyncs, vsyncs_dropped, light_pulses;
+    uint64_t vsync_first_delivered, vsync_last_delivered; /* indices of the first and last
+                                                           vsyncs that reached the wire */
     double wrap_at_s;           /* when the u32 tick counter wraps, from sample 0 */
     int64_t clock_offset_ns;
     double clock_skew_ppm;

@@ -261,6 +261,8 @@ int synth_write_capture(const synth_options *opt, synth_summary *summary, char *
         summary->imu_bursts = imu->bursts;
         summary->vsyncs = vs->index;
         summary->vsyncs_dropped = vs->dropped;
+        summary->vsync_first_delivered = vs->first_delivered;
+        summary->vsync_last_delivered = vs->last_delivered;
         summary->light_pulses = vs->pulses;
         summary->wrap_at_s = (double)((1ull << 32) - tick0) / SYNTH_TICK_HZ;
         summary->clock_offset_ns = clock.offset_ns;

@@ -126,6 +126,7 @@ typedef struct synth_vsync_stream {
     uint64_t index;
     int clean;
     uint64_t delivered, dropped, pulses;
+    uint64_t first_delivered, last_delivered; /* vsync indices; UINT64_MAX: none yet */
     FILE *truth;
     synth_fifo fifo;
     int done;

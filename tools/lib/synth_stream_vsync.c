@@ -68,6 +68,9 @@ int synth_vsync_stream_step(synth_vsync_stream *s)
                           arrival, rep, sizeof rep);
         synth_record_intr(synth_fifo_push(&s->fifo), &s->bus, 0x82, s->bus.urb_lightcap, 'S',
                           arrival + 15000, NULL, 0);
+        if (s->delivered == 0)
+            s->first_delivered = s->index;
+        s->last_delivered = s->index;
         s->delivered++;
     } else {
         s->dropped++;
