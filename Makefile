@@ -109,6 +109,7 @@ export HMD_PC
 run: all
 	$(BUILD)/hmd-synth --seed 1 --profile look-around --seconds 10 -o $(BUILD)/default.pcap
 	$(BUILD)/hmd-replay $(BUILD)/default.pcap
+	$(BUILD)/hmd-composite $(BUILD)/default.pcap -o $(BUILD)/panel.png
 
 test: $(TESTS) $(EXTRA_TESTS) $(TOOLS) $(EXTRA_ALL) $(EXTRA_CHECK)
 	@sh tests/tools-check.sh $(BUILD)

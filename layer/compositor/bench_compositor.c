@@ -1,0 +1,211 @@
+/*
+ * bench_compositor: what the distortion pass costs on this device and how
+ * accurate it is (issue 6). One Vive-sized compositor (the synthesised
+ * config: panel 2160x1200, eye images 1080x1200), the test pattern rendered
+ * once with the hidden-area stencil, then WARMUP + FRAMES rounds, each
+ * running every configuration once (interleaved, so other load on the
+ * machine falls on all alike); medians of the last FRAMES rounds:
+ *   mesh grid 8 ... 128            warp-mesh pipeline (96: the default)
+ *   reference                      per-pixel pipeline (the accuracy reference)
+ *   copy                           vkCmdCopyImage of the panel image (same
+ *                                  size, same bytes): the floor
+ * Error per mesh: the geometric warp error against the exact map (panel px,
+ * max and p99, compositor_warp_mesh_error) and the image difference against
+ * the reference pipeline's output (8-bit codes, and as edge displacement in
+ * px, inside the cutoff).
+ * Writes OUT_DIR/compositor.csv; tools/charts/compositor.gp draws it.
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "compositor.h"
+#include "synth_config.h"
+#include "vive/vive_config.h"
+
+#define WARMUP 3
+#define FRAMES 15
+#define DEFAULT_GRID 96 /* the coarsest regular grid within 0.5 px (max) */
+
+typedef struct row {
+    const char *pipeline;
+    uint32_t grid;
+    double gpu_ms, wall_ms;
+    double geom_max, geom_p99;
+    int img_max, img_p99;
+    double disp_max, disp_p99;
+} row;
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+static int set_mesh(compositor *c, const compositor_lens lens[2], uint32_t grid,
+                    compositor_owned_warp_mesh wm[2])
+{
+    for (int e = 0; e < 2; e++)
+        if (compositor_ref_warp_mesh_build(&lens[e], grid, &wm[e])) return -1;
+    compositor_warp_mesh v[2] = {compositor_warp_mesh_view(&wm[0]), compositor_warp_mesh_view(&wm[1])};
+    return compositor_set_warp_mesh(c, v);
+}
+
+int bench_compositor(const char *out_dir)
+{
+    char err[512];
+    char *json = synth_config_json(1);
+    if (!json) return -1;
+    vive_device_desc desc;
+    memset(&desc, 0, sizeof desc);
+    hmd_result hr = vive_config_parse(json, strlen(json), &desc, err, sizeof err);
+    free(json);
+    if (hr != HMD_SUCCESS) {
+        fprintf(stderr, "bench compositor: %s\n", err);
+        return -1;
+    }
+    compositor_create_info ci = {0};
+    for (int e = 0; e < 2; e++)
+        compositor_lens_from_vive(&desc.eye[e], desc.info.aspect_x_over_y, &ci.lens[e]);
+    ci.eye_width = desc.info.eye_width_px;
+    ci.eye_height = desc.info.eye_height_px;
+    ci.panel_width = 2 * ci.eye_width;
+    ci.panel_height = ci.eye_height;
+    compositor *c = NULL;
+    int rc = compositor_create(&ci, &c, err, sizeof err);
+    if (rc) {
+        fprintf(stderr, "bench compositor: %s\n", err);
+        return rc;
+    }
+    size_t bytes = (size_t)ci.panel_width * ci.panel_height * 4;
+    uint8_t *ref = malloc(bytes), *img = malloc(bytes);
+    uint8_t *mask = compositor_valid_mask(ci.lens, ci.panel_width, ci.panel_height, 0.0f);
+    char path[4096];
+    snprintf(path, sizeof path, "%s/compositor.csv", out_dir);
+    FILE *csv = fopen(path, "w");
+    row rows[10];
+    int nrows = 0;
+    static const uint32_t grids[] = {8, 16, 32, 64, 96, 128};
+    enum { NG = sizeof grids / sizeof grids[0] };
+    compositor_owned_warp_mesh meshes[NG][2];
+    memset(meshes, 0, sizeof meshes);
+    compositor_owned_hidden_mesh hm[2] = {{0}};
+    compositor_fill_stats fs = {0};
+    rc = -1;
+    if (!ref || !img || !mask || !csv) {
+        fprintf(stderr, "bench compositor: %s\n", !csv ? path : "out of memory");
+        goto done;
+    }
+    for (int e = 0; e < 2; e++)
+        if (compositor_ref_hidden_mesh_build(&ci.lens[e], 256, ci.eye_width, ci.eye_height, 2.0f, &hm[e]))
+            goto done;
+    {
+        compositor_hidden_mesh hv[2] = {compositor_hidden_mesh_view(&hm[0]), compositor_hidden_mesh_view(&hm[1])};
+        if (compositor_set_hidden_mesh(c, hv) || compositor_render_test_pattern(c, 1, &fs)) goto vkfail;
+    }
+    printf("bench compositor: %s, panel %ux%u, %d frames after %d warm-up (medians)\n",
+           compositor_device_name(c), ci.panel_width, ci.panel_height, FRAMES, WARMUP);
+    printf("  test pattern fill: %.1f %% of eye pixels saved by the hidden-area stencil\n",
+           100.0 * fs.saved);
+
+    /* Accuracy, once per configuration. */
+    row *r = &rows[nrows++];
+    memset(r, 0, sizeof *r);
+    r->pipeline = "reference";
+    if (compositor_submit(c, COMPOSITOR_PIPELINE_REFERENCE, 0, NULL) ||
+        compositor_read_panel(c, ref, bytes))
+        goto vkfail;
+    for (size_t g = 0; g < NG; g++) {
+        r = &rows[nrows++];
+        memset(r, 0, sizeof *r);
+        r->pipeline = "mesh";
+        r->grid = grids[g];
+        if (set_mesh(c, ci.lens, grids[g], meshes[g])) goto vkfail;
+        if (compositor_submit(c, COMPOSITOR_PIPELINE_MESH, 0, NULL) ||
+            compositor_read_panel(c, img, bytes))
+            goto vkfail;
+        compositor_image_diff(img, ref, ci.panel_width, ci.panel_height, mask, 1, NULL, &r->img_max,
+                              &r->img_p99);
+        compositor_image_displacement(img, ref, ci.panel_width, ci.panel_height, mask, 64,
+                                      &r->disp_max, &r->disp_p99);
+        compositor_warp_mesh v = compositor_warp_mesh_view(&meshes[g][0]);
+        compositor_warp_mesh_error(&ci.lens[0], &v, ci.panel_width / 2, ci.panel_height,
+                                   ci.eye_width, ci.eye_height, &r->geom_max, &r->geom_p99);
+    }
+    r = &rows[nrows++];
+    memset(r, 0, sizeof *r);
+    r->pipeline = "copy";
+    /* Time, interleaved: every round runs every configuration once, so load
+     * from other processes on this machine falls on all of them alike. */
+    {
+        static double gms[NG + 2][WARMUP + FRAMES], wms[NG + 2][WARMUP + FRAMES];
+        for (int round = 0; round < WARMUP + FRAMES; round++) {
+            for (int k = 0; k < nrows; k++) {
+                compositor_timing t;
+                int e;
+                if (!strcmp(rows[k].pipeline, "copy")) {
+                    e = compositor_copy_floor(c, &t);
+                } else if (!strcmp(rows[k].pipeline, "reference")) {
+                    e = compositor_submit(c, COMPOSITOR_PIPELINE_REFERENCE, (uint32_t)round, &t);
+                } else {
+                    compositor_warp_mesh v[2] = {compositor_warp_mesh_view(&meshes[k - 1][0]),
+                                                 compositor_warp_mesh_view(&meshes[k - 1][1])};
+                    e = compositor_set_warp_mesh(c, v);
+                    if (!e) e = compositor_submit(c, COMPOSITOR_PIPELINE_MESH, (uint32_t)round, &t);
+                }
+                if (e) goto vkfail;
+                gms[k][round] = t.valid ? t.gpu_ms : t.wall_ms;
+                wms[k][round] = t.wall_ms;
+            }
+        }
+        for (int k = 0; k < nrows; k++) {
+            rows[k].gpu_ms = median(gms[k] + WARMUP, FRAMES);
+            rows[k].wall_ms = median(wms[k] + WARMUP, FRAMES);
+        }
+    }
+    double copy_gpu = rows[nrows - 1].gpu_ms, copy_wall = rows[nrows - 1].wall_ms;
+
+    fprintf(csv, "pipeline,grid,gpu_ms,wall_ms,ratio_gpu_vs_copy,ratio_wall_vs_copy,"
+                 "warp_err_max_px,warp_err_p99_px,img_diff_max,img_diff_p99,img_disp_max_px,img_disp_p99_px\n");
+    printf("  %-9s %5s %9s %9s %8s %12s %12s %9s %9s\n", "pipeline", "grid", "gpu ms",
+           "wall ms", "x copy", "warp max px", "warp p99 px", "diff max", "diff p99");
+    for (int i = 0; i < nrows; i++) {
+        r = &rows[i];
+        double ratio = copy_gpu > 0 ? r->gpu_ms / copy_gpu : 0;
+        double ratio_w = copy_wall > 0 ? r->wall_ms / copy_wall : 0;
+        fprintf(csv, "%s,%u,%.4f,%.4f,%.3f,%.3f,%.5f,%.5f,%d,%d,%.4f,%.4f\n", r->pipeline,
+                r->grid, r->gpu_ms, r->wall_ms, ratio, ratio_w, r->geom_max, r->geom_p99,
+                r->img_max, r->img_p99, r->disp_max, r->disp_p99);
+        printf("  %-9s %5u %9.3f %9.3f %8.2f %12.4f %12.4f %9d %9d\n", r->pipeline, r->grid,
+               r->gpu_ms, r->wall_ms, ratio, r->geom_max, r->geom_p99, r->img_max, r->img_p99);
+    }
+    for (int i = 0; i < nrows; i++)
+        if (rows[i].grid == DEFAULT_GRID)
+            printf("  target: default mesh (grid %d) %.3f ms vs copy %.3f ms = %.2fx (target <= 3x); "
+                   "reference %.3f ms = %.2fx the mesh\n",
+                   DEFAULT_GRID, rows[i].gpu_ms, copy_gpu, rows[i].gpu_ms / copy_gpu,
+                   rows[0].gpu_ms, rows[0].gpu_ms / rows[i].gpu_ms);
+    printf("  wrote %s\n", path);
+    rc = 0;
+    goto done;
+vkfail:
+    fprintf(stderr, "bench compositor: %s\n", compositor_last_error(c));
+    rc = -1;
+done:
+    if (csv && fclose(csv) != 0) rc = -1;
+    for (int e = 0; e < 2; e++) {
+        for (size_t g = 0; g < NG; g++) compositor_ref_warp_mesh_free(&meshes[g][e]);
+        compositor_ref_hidden_mesh_free(&hm[e]);
+    }
+    free(ref);
+    free(img);
+    free(mask);
+    compositor_destroy(c);
+    return rc;
+}

@@ -1,0 +1,27 @@
+/*
+ * compositor_internal: what the compositor's C files share (not for callers).
+ */
+#ifndef HMD_COMPOSITOR_INTERNAL_H
+#define HMD_COMPOSITOR_INTERNAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* SPIR-V compiled from shaders/ at build time and embedded (compositor_shaders.c). */
+typedef struct compositor_spirv {
+    const uint32_t *code;
+    size_t size; /* bytes */
+} compositor_spirv;
+
+extern const compositor_spirv compositor_spv_fullscreen_vert;
+extern const compositor_spirv compositor_spv_warp_mesh_vert;
+extern const compositor_spirv compositor_spv_warp_mesh_frag;
+extern const compositor_spirv compositor_spv_warp_ref_frag;
+extern const compositor_spirv compositor_spv_pattern_frag;
+extern const compositor_spirv compositor_spv_hidden_vert;
+
+/* LeakSanitizer suppressions (tests/compositor/lsan.supp, embedded by the
+ * build; compositor_lsan.c exports __lsan_default_suppressions from it). */
+extern const char compositor_lsan_supp[];
+
+#endif

@@ -1,0 +1,7 @@
+#version 450
+// One triangle covering the viewport (no vertex buffer).
+void main()
+{
+    vec2 q = vec2(float((gl_VertexIndex << 1) & 2), float(gl_VertexIndex & 2));
+    gl_Position = vec4(q * 2.0 - 1.0, 0.0, 1.0);
+}

@@ -1,0 +1,28 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#include "compositor_common.glsl"
+// The per-pixel reference: PROTOCOL.md 4 evaluated here for every pixel and
+// channel, black past undistort_r2_cutoff (the map is not trusted there).
+
+layout(location = 0) out vec4 out_color;
+
+float channel(int ch, vec2 p, vec2 c, vec4 k)
+{
+    vec2 t = p - c;
+    float r2 = dot(t, t);
+    if (r2 > pc.misc.x) return 0.0;
+    float d = 1.0 / (1.0 + r2 * (k.x + r2 * (k.y + r2 * k.z))) + k.w;
+    float grow = pc.c_b_grow.z, aspect = pc.c_b_grow.w;
+    vec2 uv = vec2(0.5) + (t * d + c) * (0.5 / (1.0 + grow)) * vec2(1.0, aspect);
+    return sample_channel(ch, uv);
+}
+
+void main()
+{
+    vec2 e = (gl_FragCoord.xy - pc.eye_px.xy) / pc.eye_px.zw;
+    vec2 p = vec2(2.0 * e.x - 1.0, (2.0 * e.y - 1.0) / pc.c_b_grow.w);
+    vec3 c = vec3(channel(0, p, pc.c_rg.xy, pc.k_r),
+                  channel(1, p, pc.c_rg.zw, pc.k_g),
+                  channel(2, p, pc.c_b_grow.xy, pc.k_b));
+    out_color = panel_output(c);
+}
