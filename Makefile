@@ -126,8 +126,14 @@ TSAN_TESTS := $(BUILD)/tests/test_threads
 tsan-test: $(TSAN_TESTS)
 	@TSAN_OPTIONS=halt_on_error=1 sh tests/run.sh $(BUILD) $(CAPTURES) $(TSAN_TESTS)
 
+# Measurements, CSV and charts in $(BUILD)/bench (not in check). gnuplot
+# draws the charts; VQF (PyPI, bench only) is the orientation reference.
 bench: all
-	@echo "make bench: no benchmarks yet beyond the replay speed check"
+	@sh tools/deps.sh build/.deps-bench-ok gnuplot-nox
+	@python3 -c "import vqf" 2>/dev/null || pip install -q vqf 2>/dev/null || \
+	  echo "make bench: VQF not installable (pip install vqf): its reference column is skipped"
+	$(BUILD)/hmd-bench all --out $(BUILD)/bench --captures $(CAPTURES)
+	for area in predict timing optics; do gnuplot -e "dir='$(BUILD)/bench'" tools/charts/$$area.gp || exit 1; done
 	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
 
 # An hour of synthesised capture through the whole driver (not in check).

@@ -1,0 +1,79 @@
+/*
+ * hmd-bench: measurements for `make bench`, one area at a time or all.
+ * Each area writes CSV into --out (default build/bench); the charts are
+ * drawn from those files by tools/charts/AREA.gp. Benchmarks measure and
+ * report; they assert nothing (make check does).
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "bench.h"
+
+typedef struct bench_area {
+    const char *name;
+    int (*run)(const bench_args *a);
+    const char *what;
+} bench_area;
+
+static const bench_area areas[] = {
+    {"predict", bench_predict, "fusion x predictor error against cost, horizons, noise, drops"},
+    {"timing", bench_timing, "clock map and vsync estimators against jitter, drops, drift; pacer"},
+    {"optics", bench_optics, "warp error against grid size, inverse map, mesh pictures"},
+};
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: hmd-bench AREA|all [--out DIR] [--captures DIR] [--quick]\n\nareas:\n");
+    for (size_t i = 0; i < sizeof areas / sizeof areas[0]; i++)
+        fprintf(f, "  %-8s %s\n", areas[i].name, areas[i].what);
+    fprintf(f, "(the compositor's bench is `hmd-composite --bench DIR`; make bench runs all)\n");
+}
+
+int main(int argc, char **argv)
+{
+    bench_args a = {.out_dir = "build/bench", .captures_dir = "../shared/captures"};
+    static const struct option opts[] = {{"out", required_argument, NULL, 'o'},
+                                         {"captures", required_argument, NULL, 'c'},
+                                         {"quick", no_argument, NULL, 'q'},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {NULL, 0, NULL, 0}};
+    int c;
+    while ((c = getopt_long(argc, argv, "o:c:qh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': a.out_dir = optarg; break;
+        case 'c': a.captures_dir = optarg; break;
+        case 'q': a.quick = 1; break;
+        case 'h': usage(stdout); return 0;
+        default: usage(stderr); return 2;
+        }
+    }
+    if (optind != argc - 1) {
+        usage(stderr);
+        return 2;
+    }
+    if (mkdir(a.out_dir, 0755) != 0 && errno != EEXIST) {
+        fprintf(stderr, "hmd-bench: %s: %s\n", a.out_dir, strerror(errno));
+        return 1;
+    }
+    const char *want = argv[optind];
+    int ran = 0, rc = 0;
+    for (size_t i = 0; i < sizeof areas / sizeof areas[0]; i++) {
+        if (strcmp(want, "all") != 0 && strcmp(want, areas[i].name) != 0)
+            continue;
+        fprintf(stderr, "hmd-bench: %s\n", areas[i].name);
+        ran++;
+        if (areas[i].run(&a) != 0) {
+            fprintf(stderr, "hmd-bench: %s failed\n", areas[i].name);
+            rc = 1;
+        }
+    }
+    if (!ran) {
+        fprintf(stderr, "hmd-bench: unknown area '%s'\n", want);
+        usage(stderr);
+        return 2;
+    }
+    return rc;
+}
