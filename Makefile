@@ -45,7 +45,7 @@ SHLIB     := $(BUILD)/libhmd.so.$(VERSION)
 STLIB     := $(BUILD)/libhmd.a
 TOOLLIB   := $(BUILD)/libhmdtools.a
 
-.PHONY: all deps run check test tsan-test bench soak install clean
+.PHONY: all deps run check test tsan-test bench soak valgrind install clean
 .SECONDARY:
 
 # Areas that need more than the rules below (their own libraries, shaders,
@@ -55,6 +55,7 @@ EXTRA_TESTS :=
 EXTRA_CHECK :=
 EXTRA_INSTALL :=
 include $(sort $(wildcard layer/*/*.mk tests/*/*.mk))
+.DEFAULT_GOAL := all
 
 all: $(SHLIB) $(STLIB) $(TOOLS) $(EXTRA_ALL)
 
@@ -135,6 +136,11 @@ bench: all
 	$(BUILD)/hmd-bench all --out $(BUILD)/bench --captures $(CAPTURES)
 	for area in predict timing optics; do gnuplot -e "dir='$(BUILD)/bench'" tools/charts/$$area.gp || exit 1; done
 	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
+
+# valgrind memcheck on hmd-replay over each capture (not in check: slow).
+valgrind: all
+	@sh tools/deps.sh build/.deps-valgrind-ok valgrind
+	sh tests/valgrind.sh $(BUILD) $(CAPTURES)
 
 # An hour of synthesised capture through the whole driver (not in check).
 SOAK_SECONDS ?= 3600

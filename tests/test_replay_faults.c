@@ -429,6 +429,33 @@ static void test_short_imu_report(void **state)
     capb_cleanup(&b);
 }
 
+static void test_oversized_report_skipped(void **state)
+{
+    (void)state;
+    capb b;
+    capb_open(&b, "big.pcap", 220);
+    capb_good_config(&b);
+    for (int i = 0; i < 10; i++)
+        capb_imu(&b, 52);
+    uint8_t big[1500] = {0x20};
+    b.urb++;
+    capb_record(&b, 'C', 1, 0x81, NULL, big, sizeof big, sizeof big);
+    for (int i = 0; i < 10; i++)
+        capb_imu(&b, 52);
+    capb_close(&b);
+    opened o = open_path(b.path);
+    assert_int_equal(o.open_result, HMD_SUCCESS);
+    uint64_t n = 0, last = 0;
+    /* Longer than any HID report we read: skipped and counted, the stream goes on. */
+    assert_int_equal(drain(o.dev, &n, &last), HMD_END_OF_STREAM);
+    assert_int_equal(n, 2 + 20);
+    hmd_device_stats st;
+    assert_int_equal(hmd_device_get_stats(o.dev, &st), HMD_SUCCESS);
+    assert_int_equal(st.bad_reports, 1);
+    close_opened(&o);
+    capb_cleanup(&b);
+}
+
 static void test_seq_backwards_and_wrap(void **state)
 {
     (void)state;
@@ -513,6 +540,7 @@ int main(void)
         cmocka_unit_test(test_json_deep_nesting),
         cmocka_unit_test(test_truncated_file_keeps_samples),
         cmocka_unit_test(test_short_imu_report),
+        cmocka_unit_test(test_oversized_report_skipped),
         cmocka_unit_test(test_seq_backwards_and_wrap),
         cmocka_unit_test(test_rec_missing_fields),
     };

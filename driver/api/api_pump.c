@@ -107,8 +107,9 @@ hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
 hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf, size_t len,
                                int64_t arrival_ns)
 {
-    if (r == HMD_ERROR_BAD_LINE) {
-        /* A broken line in a .rec: the transport skips it and goes on. */
+    if (r == HMD_ERROR_BAD_LINE || r == HMD_ERROR_SIZE_INSUFFICIENT) {
+        /* A broken line in a .rec, or a report longer than any we know: the
+         * transport has skipped it; count it and go on. */
         dev->stats.bad_reports++;
         api_fail(dev->ctx, r, "%s", dev->transport->error);
         return HMD_SUCCESS;
@@ -143,7 +144,9 @@ hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf
         return HMD_SUCCESS;
     }
     default:
-        /* Reports we do not use (e.g. other interfaces' traffic) are not errors. */
+        /* Reports we do not use (the Vive's IMU endpoint also sends a 1-byte
+         * id 0x00 report) are not errors: counted apart. */
+        dev->stats.other_reports++;
         return HMD_SUCCESS;
     }
 }

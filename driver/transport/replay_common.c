@@ -3,6 +3,7 @@
  * pacing onto CLOCK_MONOTONIC, and copying a report out.
  */
 #include <errno.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -114,6 +115,31 @@ int64_t transport_replay_now_ns(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+static int64_t clamp_ns(int64_t v)
+{
+    return v > TRANSPORT_REPLAY_NS_MAX ? TRANSPORT_REPLAY_NS_MAX
+         : v < -TRANSPORT_REPLAY_NS_MAX ? -TRANSPORT_REPLAY_NS_MAX : v;
+}
+
+int64_t transport_replay_arrival_ns(int64_t base_ns, int64_t ts_ns, int64_t first_ns)
+{
+    /* Each operand clamped first, so neither step can overflow. */
+    int64_t d = clamp_ns(clamp_ns(ts_ns) - clamp_ns(first_ns));
+    return clamp_ns(clamp_ns(base_ns) + d);
+}
+
+int64_t transport_replay_seconds_to_ns(double s)
+{
+    double ns = s * 1e9;
+    if (ns != ns)
+        return 0;
+    if (ns >= (double)TRANSPORT_REPLAY_NS_MAX)
+        return TRANSPORT_REPLAY_NS_MAX;
+    if (ns <= -(double)TRANSPORT_REPLAY_NS_MAX)
+        return -TRANSPORT_REPLAY_NS_MAX;
+    return llround(ns);
 }
 
 static void sleep_until_ns(int64_t t_ns)

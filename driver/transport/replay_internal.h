@@ -65,6 +65,14 @@ double transport_replay_gz_progress(gzFile gz, long long file_size);
 long long transport_replay_file_size(const char *path);
 
 int64_t transport_replay_now_ns(void);
+/* Arrival of a record: base_ns + (ts_ns - first_ns), saturating. A corrupt
+ * capture's timestamps can be anything (pcapng has 64-bit ones, a .rec any
+ * number), and arrival times must neither overflow nor make the pacing's
+ * arithmetic overflow: results stay within +-TRANSPORT_REPLAY_NS_MAX. */
+#define TRANSPORT_REPLAY_NS_MAX (INT64_MAX / 4)
+int64_t transport_replay_arrival_ns(int64_t base_ns, int64_t ts_ns, int64_t first_ns);
+/* Seconds to ns, rounded, saturating at +-TRANSPORT_REPLAY_NS_MAX (NaN: 0). */
+int64_t transport_replay_seconds_to_ns(double s);
 /* Realtime pacing: sleeps until arrival_ns (HMD_SUCCESS) or, when that is more
  * than timeout_ms away (timeout_ms >= 0), for timeout_ms (HMD_TIMEOUT). */
 hmd_result transport_replay_pace(hmd_pacing pacing, int64_t arrival_ns, int timeout_ms);

@@ -152,7 +152,13 @@ static int next_record(pcap_replay *r, transport_usbmon_hdr *u, int64_t *ts_ns, 
             return -1;
         }
         r->pos++;
-        int64_t ts = (int64_t)h->ts.tv_sec * 1000000000 + h->ts.tv_usec;
+        /* Nano precision: tv_usec holds ns. pcapng times are 64-bit, so a
+         * corrupt one can be far beyond int64 ns: saturate, never overflow. */
+        int64_t sec = (int64_t)h->ts.tv_sec;
+        int64_t ts = sec > TRANSPORT_REPLAY_NS_MAX / 1000000000 ? TRANSPORT_REPLAY_NS_MAX
+                   : sec < -TRANSPORT_REPLAY_NS_MAX / 1000000000
+                       ? -TRANSPORT_REPLAY_NS_MAX
+                       : sec * 1000000000 + (int64_t)(h->ts.tv_usec % 1000000000);
         if (!r->have_first) {
             r->first_ns = ts;
             r->have_first = 1;
@@ -241,7 +247,7 @@ static hmd_result fill_one(pcap_replay *r, int readahead)
         return HMD_SUCCESS;
     if (!r->base.usb_bus)
         r->base.usb_bus = u.busnum;
-    int64_t arrival = r->base_ns + (ts - r->first_ns);
+    int64_t arrival = transport_replay_arrival_ns(r->base_ns, ts, r->first_ns);
     if (is_input_report(&u)) {
         if (r->resume_record == 0 && (!readahead || queue_cost(&r->input) < r->readahead_max)) {
             if (transport_replay_queue_push(&r->input, u.data, u.data_len, arrival, r->pos))
@@ -437,7 +443,7 @@ static hmd_result choose_by_traffic(pcap_replay *r, char *err)
     hmd_result res = HMD_SUCCESS;
     int rc;
     while (r->pos < SCAN_RECORDS_MAX && (rc = next_record(r, &u, &ts, &res, err)) > 0) {
-        uint8_t id;
+        uint8_t id = 0;
         int imu = is_input_report(&u) && u.data_len == 52 && u.data[0] == 0x20;
         int cfg = is_get_feature_setup(&u, &id) && id == 0x10;
         if (!imu && !cfg)

@@ -269,7 +269,8 @@ static int parse_imu(char *rest, imu_sample *s)
         s->gyro[a] = clamp16(v[5 + a]);
     }
     s->ticks = (uint32_t)(uint64_t)fmod(fabs(v[1]), 4294967296.0);
-    s->seq = (uint8_t)(int64_t)v[11];
+    /* fmod first: a cast of a double beyond int64 is undefined. */
+    s->seq = (uint8_t)(int64_t)fmod(v[11], 256.0);
     return 12;
 }
 
@@ -314,7 +315,8 @@ static hmd_result next_report(rec_replay *r)
         if (r->nring < 3)
             r->nring++;
         build_report(r);
-        r->report_arrival_ns = r->base_ns + llround((s - r->first_s) * 1e9);
+        r->report_arrival_ns = transport_replay_arrival_ns(
+            r->base_ns, transport_replay_seconds_to_ns(s - r->first_s), 0);
         r->report_line = r->lineno;
         r->have_report = 1;
         return HMD_SUCCESS;

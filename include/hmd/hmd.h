@@ -184,7 +184,8 @@ typedef struct hmd_device_stats {
     uint64_t vsync_events;
     uint64_t light_pulses;     /* counted and dropped */
     uint64_t status_reports;   /* 0x03 mainboard */
-    uint64_t bad_reports;      /* wrong length or unknown id */
+    uint64_t bad_reports;      /* wrong length, undecodable, or too long to read */
+    uint64_t other_reports;    /* ids libhmd does not use (not errors) */
     uint64_t tick_wraps;
     uint64_t unread_dropped;   /* oldest samples dropped: over 65536 were never read */
     uint64_t vsyncs_unread_dropped; /* the same for vsync events (over 8192) */
