@@ -133,7 +133,7 @@ bench: all
 	@sh tools/deps.sh build/.deps-bench-ok gnuplot-nox
 	@python3 -c "import vqf" 2>/dev/null || pip install -q vqf 2>/dev/null || \
 	  echo "make bench: VQF not installable (pip install vqf): its reference column is skipped"
-	$(BUILD)/hmd-bench all --out $(BUILD)/bench --captures $(CAPTURES)
+	$(BUILD)/hmd-bench all --out $(BUILD)/bench --captures $(CAPTURES) --build $(BUILD)
 	for area in predict timing optics; do gnuplot -e "dir='$(BUILD)/bench'" tools/charts/$$area.gp || exit 1; done
 	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
 

@@ -253,9 +253,34 @@ static void test_stats_percentiles(void **state)
     assert_true(st.late_max_ns >= 900000 && st.late_max_ns < 901000);
 }
 
+/* The vsync estimator renumbers its frames when it locks on (nominal grid to
+ * measured vsyncs) or after a reset: a target id from before must not make
+ * the pacer aim at that id again (it once slept minutes in hello_xr). */
+static void test_renumbered_frames(void **state)
+{
+    (void)state;
+    vsync_est v;
+    clock_est c;
+    setup_timing(&v, &c);
+    fake_time ft = {.step_ns = 1000, .next_sleep_late_ns = -1};
+    ft.t = vsync_host(&v, &c, 99) + 1000000;
+    pacer p;
+    init_pacer(&p, &ft);
+    pacer_frame f;
+    pacer_wait(&p, &v, &c, &f);
+    uint64_t first = f.frame_id;
+    /* Pretend the ids moved on by a million (old numbering). */
+    p.last_target = first + 1000000;
+    pacer_wait(&p, &v, &c, &f);
+    assert_int_equal(f.frame_id, first + 1);
+    assert_int_equal(f.skipped, 0);
+    assert_true(f.wake_ns - ft.t < 12000000); /* within a period, not minutes */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_renumbered_frames),
         cmocka_unit_test(test_steady_frames),
         cmocka_unit_test(test_late_wake_skips_cleanly),
         cmocka_unit_test(test_late_app_keeps_prediction_honest),

@@ -7,6 +7,7 @@
 #include <errno.h>
 #include <getopt.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -18,15 +19,27 @@ typedef struct bench_area {
     const char *what;
 } bench_area;
 
+/* The OpenXR runtime is measured from outside, by running hello_xr on it. */
+static int bench_openxr(const bench_args *a)
+{
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "sh layer/openxr/bench_openxr.sh '%s'", a->build_dir);
+    int rc = system(cmd);
+    return rc == 0 ? 0 : 1;
+}
+
 static const bench_area areas[] = {
     {"predict", bench_predict, "fusion x predictor error against cost, horizons, noise, drops"},
     {"timing", bench_timing, "clock map and vsync estimators against jitter, drops, drift; pacer"},
     {"optics", bench_optics, "warp error against grid size, inverse map, mesh pictures"},
+    {"openxr", bench_openxr, "hello_xr on the runtime: frames/s, CPU share, frame times, wake lateness"},
 };
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: hmd-bench AREA|all [--out DIR] [--captures DIR] [--quick]\n\nareas:\n");
+    fprintf(f, "usage: hmd-bench AREA|all [--out DIR] [--captures DIR] [--build DIR] [--quick]\n"
+               "(run from the source tree: openxr runs layer/openxr/bench_openxr.sh on\n"
+               "--build's runtime, default build)\n\nareas:\n");
     for (size_t i = 0; i < sizeof areas / sizeof areas[0]; i++)
         fprintf(f, "  %-8s %s\n", areas[i].name, areas[i].what);
     fprintf(f, "(the compositor's bench is `hmd-composite --bench DIR`; make bench runs all)\n");
@@ -34,10 +47,11 @@ static void usage(FILE *f)
 
 int main(int argc, char **argv)
 {
-    bench_args a = {.out_dir = "build/bench", .captures_dir = "../shared/captures"};
+    bench_args a = {.out_dir = "build/bench", .captures_dir = "../shared/captures", .build_dir = "build"};
     static const struct option opts[] = {{"out", required_argument, NULL, 'o'},
                                          {"captures", required_argument, NULL, 'c'},
                                          {"quick", no_argument, NULL, 'q'},
+                                         {"build", required_argument, NULL, 'b'},
                                          {"help", no_argument, NULL, 'h'},
                                          {NULL, 0, NULL, 0}};
     int c;
@@ -46,6 +60,7 @@ int main(int argc, char **argv)
         case 'o': a.out_dir = optarg; break;
         case 'c': a.captures_dir = optarg; break;
         case 'q': a.quick = 1; break;
+        case 'b': a.build_dir = optarg; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
         }

@@ -1,5 +1,6 @@
 /* Running-start pacing (pacer.h): the plan, the precise wait, the stats. */
 #include <errno.h>
+#include <math.h>
 #include <string.h>
 #include <time.h>
 
@@ -74,9 +75,17 @@ void pacer_plan(const pacer *p, const vsync_est *v, const clock_est *clock, int6
     int64_t since;
     vsync_at_host_ns(v, clock, now_ns + need - p->cfg.tolerance_ns, &m, &since);
     uint64_t n = m + 1;
-    if (p->has_target && n <= p->last_target) n = p->last_target + 1;
     int64_t vs;
     int rc = vsync_predict_host_ns(v, clock, n, &vs);
+    /* Never the same vblank twice, judged by time, not by id: the vsync
+     * estimator renumbers its frames when it first locks on or after a
+     * reset, and an id-based rule would then aim minutes ahead. */
+    double period = vsync_period_host_ns(v, clock);
+    for (int guard = 0; p->has_target && (double)(vs - p->last_vsync_ns) < period / 2 && guard < 1000;
+         guard++) {
+        n++;
+        rc = vsync_predict_host_ns(v, clock, n, &vs);
+    }
     /* The grid and the mapping round apart by a few ns: never plan a frame
      * whose wake is already too late. */
     for (int guard = 0; vs - need + p->cfg.tolerance_ns < now_ns && guard < 1000; guard++) {
@@ -89,7 +98,8 @@ void pacer_plan(const pacer *p, const vsync_est *v, const clock_est *clock, int6
     f->wake_ns = vs - need;
     int rc2 = vsync_photon_host_ns(v, clock, n, &f->display_ns);
     f->phase_known = rc == VSYNC_OK && rc2 == VSYNC_OK;
-    f->skipped = p->has_target && n > p->last_target + 1 ? n - p->last_target - 1 : 0;
+    double gap = p->has_target ? (double)(vs - p->last_vsync_ns) / period : 1;
+    f->skipped = gap > 1.5 ? (uint64_t)llround(gap) - 1 : 0;
 }
 
 static void pacer_record(pacer *p, int64_t late_ns)
@@ -126,6 +136,7 @@ void pacer_wait(pacer *p, const vsync_est *v, const clock_est *clock, pacer_fram
     p->frames++;
     p->has_target = 1;
     p->last_target = f->frame_id;
+    p->last_vsync_ns = f->vsync_ns;
 }
 
 static int64_t pacer_percentile(const pacer *p, double q)

@@ -80,6 +80,7 @@ typedef struct pacer {
     pacer_config cfg;            /* resolved */
     int has_target;
     uint64_t last_target;
+    int64_t last_vsync_ns;   /* host time of the last target's vblank */
     int has_app;
     double cpu_ns, cpu_dev_ns, gpu_ns, gpu_dev_ns;
     uint64_t wakes, frames, late_wakes, skipped;

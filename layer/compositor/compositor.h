@@ -114,6 +114,14 @@ typedef struct compositor_owned_warp_mesh {
 int compositor_ref_warp_mesh_build(const compositor_lens *lens, uint32_t grid,
                                    compositor_owned_warp_mesh *out);
 void compositor_ref_warp_mesh_free(compositor_owned_warp_mesh *m);
+
+/* Sets both eyes' warp and hidden-area meshes from the driver's optics
+ * (driver/optics, built from the headset's config: ~1 s per eye). 0 on
+ * success, else a message in err. *grid_out gets the warp grid chosen. */
+struct vive_device_desc;
+struct compositor;
+int compositor_set_driver_meshes(struct compositor *c, const struct vive_device_desc *desc,
+                                 uint32_t *grid_out, char *err, size_t err_cap);
 static inline compositor_warp_mesh compositor_warp_mesh_view(const compositor_owned_warp_mesh *m)
 {
     compositor_warp_mesh v = {m->vertices, m->vertex_count, m->indices, m->index_count};

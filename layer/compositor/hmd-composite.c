@@ -15,7 +15,6 @@
 #include <string.h>
 
 #include "api/api_internal.h"
-#include "optics/optics_eye.h"
 #include "compositor.h"
 #include "hmd/hmd.h"
 #include "synth_config.h"
@@ -112,65 +111,6 @@ static int build_meshes(compositor *c, const compositor_lens lens[2], uint32_t g
     return rc;
 }
 
-/* The driver's own meshes (driver/optics): the warp grid chosen for 0.5 px,
- * culled, and the traced hidden area. What the OpenXR runtime uses too. */
-static int build_meshes_optics(compositor *c, const vive_device_desc *desc, uint32_t *grid_out)
-{
-    optics_eye oe[2];
-    memset(oe, 0, sizeof oe);
-    float(*hv[2])[2] = {NULL, NULL};
-    uint32_t *hi[2] = {NULL, NULL};
-    uint32_t hn[2] = {0, 0};
-    char err[256];
-    int rc = 0;
-    for (int e = 0; e < 2 && !rc; e++) {
-        optics_eye_params p = {0};
-        if (optics_eye_build(&oe[e], desc, e, &p, err, sizeof err) != HMD_SUCCESS) {
-            fprintf(stderr, "hmd-composite: optics of eye %d: %s\n", e, err);
-            rc = 1;
-            break;
-        }
-        uint32_t n = 0;
-        hidden_area_openvr_get(oe[e].hidden, HIDDEN_AREA_HIDDEN, 0, &n, NULL);
-        hv[e] = calloc(n ? n : 1, sizeof *hv[e]);
-        hi[e] = calloc(n ? n : 1, sizeof *hi[e]);
-        if (!hv[e] || !hi[e] ||
-            hidden_area_openvr_get(oe[e].hidden, HIDDEN_AREA_HIDDEN, n, &n, hv[e]) != HMD_SUCCESS) {
-            rc = 1;
-            break;
-        }
-        for (uint32_t i = 0; i < n; i++) { /* render-target UV -> the eye image's NDC */
-            hv[e][i][0] = 2 * hv[e][i][0] - 1;
-            hv[e][i][1] = 2 * hv[e][i][1] - 1;
-            hi[e][i] = i;
-        }
-        hn[e] = n;
-    }
-    if (!rc) {
-        _Static_assert(sizeof(warp_vertex) == sizeof(compositor_warp_vertex), "vertex layouts");
-        compositor_warp_mesh w[2];
-        compositor_hidden_mesh h[2];
-        for (int e = 0; e < 2; e++) {
-            w[e] = (compositor_warp_mesh){(const compositor_warp_vertex *)oe[e].warp.vertices,
-                                          oe[e].warp.vertex_count, oe[e].warp.indices,
-                                          oe[e].warp.index_count};
-            h[e] = (compositor_hidden_mesh){(const float(*)[2])hv[e], hn[e], hi[e], hn[e]};
-        }
-        *grid_out = oe[0].warp.stats.grid;
-        rc = compositor_set_warp_mesh(c, w);
-        if (!rc)
-            rc = compositor_set_hidden_mesh(c, h);
-        if (rc)
-            fprintf(stderr, "hmd-composite: %s\n", compositor_last_error(c));
-    }
-    for (int e = 0; e < 2; e++) {
-        optics_eye_free(&oe[e]);
-        free(hv[e]);
-        free(hi[e]);
-    }
-    return rc;
-}
-
 static void print_timing(const char *what, const compositor_timing *t)
 {
     if (t->valid)
@@ -250,7 +190,11 @@ int main(int argc, char **argv)
     int optics_mesh = grid == 0;
     if (optics_mesh) {
         uint32_t g = 0;
-        if (build_meshes_optics(c, &desc, &g)) goto done;
+        char merr[256];
+        if (compositor_set_driver_meshes(c, &desc, &g, merr, sizeof merr)) {
+            fprintf(stderr, "hmd-composite: %s\n", merr);
+            goto done;
+        }
         printf("mesh       the driver's optics mesh, grid %u (culled)\n", g);
         grid = g;
     } else if (build_meshes(c, ci.lens, (uint32_t)grid, ci.eye_width, ci.eye_height)) {

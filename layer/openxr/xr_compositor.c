@@ -1,0 +1,159 @@
+#include "xr_compositor.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "compositor.h"
+#include "vive/vive_config.h"
+
+
+struct xr_comp {
+    compositor *c;          /* NULL: CPU fallback */
+    uint32_t eye_w, eye_h, panel_w, panel_h;
+    uint8_t *cpu_panel;     /* fallback panel, RGBA */
+    int have_frame;
+};
+
+/* The driver's meshes (driver/optics): the warp grid chosen for 0.5 panel
+ * pixels from this headset's lens config, culled to what a lens shows. */
+static int set_meshes(xr_comp *x, const vive_device_desc *desc, char *err, size_t cap)
+{
+    uint32_t grid = 0;
+    return compositor_set_driver_meshes(x->c, desc, &grid, err, cap);
+}
+
+int xr_comp_create(const xr_comp_info *info, xr_comp **out, char *err, size_t cap)
+{
+    *out = NULL;
+    xr_comp *x = calloc(1, sizeof *x);
+    if (!x) {
+        snprintf(err, cap, "out of memory");
+        return -1;
+    }
+    const hmd_device_info *hi = &info->desc->info;
+    x->eye_w = info->eye_width;
+    x->eye_h = info->eye_height;
+    x->panel_w = 2 * hi->eye_width_px;
+    x->panel_h = hi->eye_height_px;
+    compositor_create_info ci = {0};
+    for (int e = 0; e < 2; e++)
+        compositor_lens_from_vive(&info->desc->eye[e], hi->aspect_x_over_y, &ci.lens[e]);
+    ci.panel_width = x->panel_w;
+    ci.panel_height = x->panel_h;
+    ci.eye_width = x->eye_w;
+    ci.eye_height = x->eye_h;
+    ci.layout = COMPOSITOR_EYES_SEPARATE;
+    ci.enable_validation = info->validation;
+    ci.device_name = info->device_name;
+    char e[512] = "";
+    const char *mode = getenv("HMD_XR_COMPOSITOR");
+    if (mode && !strcmp(mode, "copy")) {
+        snprintf(e, sizeof e, "HMD_XR_COMPOSITOR=copy");
+    } else if (compositor_create(&ci, &x->c, e, sizeof e) == 0) {
+        if (set_meshes(x, info->desc, err, cap) == 0) {
+            *out = x;
+            return 0;
+        }
+        compositor_destroy(x->c);
+        free(x);
+        return -1;
+    }
+    fprintf(stderr, "libhmd openxr: compositor unavailable (%s); CPU copy into the panel instead\n", e);
+    x->c = NULL;
+    x->cpu_panel = calloc((size_t)x->panel_w * x->panel_h, 4);
+    if (!x->cpu_panel) {
+        free(x);
+        snprintf(err, cap, "out of memory");
+        return -1;
+    }
+    *out = x;
+    return 0;
+}
+
+uint32_t xr_comp_destroy(xr_comp *x)
+{
+    if (!x) return 0;
+    uint32_t msgs = x->c ? compositor_destroy(x->c) : 0;
+    free(x->cpu_panel);
+    free(x);
+    return msgs;
+}
+
+uint32_t xr_comp_validation_messages(const xr_comp *x)
+{
+    return x->c ? compositor_validation_messages(x->c) : 0;
+}
+
+void xr_comp_eye_size(const xr_comp *x, uint32_t *w, uint32_t *h)
+{
+    *w = x->eye_w;
+    *h = x->eye_h;
+}
+
+void xr_comp_panel_size(const xr_comp *x, uint32_t *w, uint32_t *h)
+{
+    *w = x->panel_w;
+    *h = x->panel_h;
+}
+
+const char *xr_comp_backend(const xr_comp *x)
+{
+    return x->c ? compositor_device_name(x->c) : "CPU copy (no compositor)";
+}
+
+/* The fallback: nearest-neighbour scale of each eye into its panel half. */
+static void cpu_blit(xr_comp *x, const uint8_t *const rgba[2], const size_t stride[2])
+{
+    uint32_t half = x->panel_w / 2;
+    for (int e = 0; e < 2; e++)
+        for (uint32_t y = 0; y < x->panel_h; y++) {
+            const uint8_t *src = rgba[e] + (size_t)(y * x->eye_h / x->panel_h) * stride[e];
+            uint8_t *dst = x->cpu_panel + ((size_t)y * x->panel_w + (size_t)e * half) * 4;
+            for (uint32_t px = 0; px < half; px++)
+                memcpy(dst + px * 4, src + (size_t)(px * x->eye_w / half) * 4, 4);
+        }
+}
+
+int xr_comp_submit(xr_comp *x, const uint8_t *const rgba[2], const size_t stride[2],
+                   uint32_t frame_index, char *err, size_t cap)
+{
+    if (!x->c) {
+        cpu_blit(x, rgba, stride);
+        x->have_frame = 1;
+        return 0;
+    }
+    for (int e = 0; e < 2; e++)
+        if (compositor_upload_eye(x->c, e, rgba[e], stride[e])) goto fail;
+    /* frame 0 is the tests' static dither; keep the dither moving. */
+    if (compositor_submit(x->c, COMPOSITOR_PIPELINE_MESH, frame_index + 1, NULL)) goto fail;
+    x->have_frame = 1;
+    return 0;
+fail:
+    snprintf(err, cap, "%s", compositor_last_error(x->c));
+    return -1;
+}
+
+int xr_comp_dump_png(xr_comp *x, const char *path, double *lit_share, char *err, size_t cap)
+{
+    size_t n = (size_t)x->panel_w * x->panel_h;
+    uint8_t *buf = x->c ? malloc(n * 4) : x->cpu_panel;
+    if (!buf) {
+        snprintf(err, cap, "out of memory");
+        return -1;
+    }
+    int rc = 0;
+    if (x->c && compositor_read_panel(x->c, buf, n * 4)) {
+        snprintf(err, cap, "%s", compositor_last_error(x->c));
+        rc = -1;
+    }
+    if (!rc) {
+        size_t lit = 0;
+        for (size_t i = 0; i < n; i++)
+            if (buf[i * 4] > 8 || buf[i * 4 + 1] > 8 || buf[i * 4 + 2] > 8) lit++;
+        if (lit_share) *lit_share = x->have_frame ? (double)lit / (double)n : 0.0;
+        if (path && compositor_write_png(path, buf, x->panel_w, x->panel_h, err, cap)) rc = -1;
+    }
+    if (x->c) free(buf);
+    return rc;
+}

@@ -1,0 +1,156 @@
+#include "xr_device.h"
+
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "api/api_internal.h"
+#include "synth.h"
+
+int64_t xr_now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+int64_t xr_thread_cpu_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+static int open_replay(xr_headset *h, const char *path, char *err, size_t cap)
+{
+    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path,
+                               .pacing = HMD_PACING_REALTIME, .reader_thread = 1};
+    hmd_result r = hmd_device_open(h->ctx, &oi, &h->dev);
+    if (r != HMD_SUCCESS) {
+        snprintf(err, cap, "%s", hmd_context_last_error(h->ctx));
+        h->dev = NULL;
+        return -1;
+    }
+    return 0;
+}
+
+static int write_synth(xr_headset *h, char *err, size_t cap)
+{
+    const char *tmp = getenv("TMPDIR");
+    snprintf(h->synth_path, sizeof h->synth_path, "%s/libhmd-openxr-XXXXXX.pcap",
+             tmp && *tmp ? tmp : "/tmp");
+    int fd = mkstemps(h->synth_path, 5);
+    if (fd < 0) {
+        snprintf(err, cap, "cannot create a temp file %s for the synthesised capture",
+                 h->synth_path);
+        h->synth_path[0] = 0;
+        return -1;
+    }
+    close(fd);
+    synth_options so = {.seed = 1, .profile = SYNTH_PROFILE_LOOK_AROUND, .seconds = 60,
+                        .out_path = h->synth_path, .truth_path = ""};
+    char e[512] = "";
+    if (synth_write_capture(&so, NULL, e, sizeof e)) {
+        snprintf(err, cap, "synthesising the default capture: %s", e);
+        return -1;
+    }
+    return 0;
+}
+
+int xr_headset_open(xr_headset *h, char *err, size_t cap)
+{
+    memset(h, 0, sizeof *h);
+    if (hmd_context_create(NULL, &h->ctx) != HMD_SUCCESS) {
+        snprintf(err, cap, "cannot create a libhmd context");
+        return -1;
+    }
+    const char *capture = getenv("HMD_CAPTURE");
+    if (capture && *capture) {
+        snprintf(h->source, sizeof h->source, "replay of %s (HMD_CAPTURE)", capture);
+        if (open_replay(h, capture, err, cap)) goto fail;
+    } else {
+        hmd_device_open_info oi = {.source = HMD_SOURCE_LIVE, .reader_thread = 1};
+        if (hmd_device_open(h->ctx, &oi, &h->dev) == HMD_SUCCESS) {
+            snprintf(h->source, sizeof h->source, "live headset");
+        } else {
+            h->dev = NULL;
+            if (write_synth(h, err, cap)) goto fail;
+            snprintf(h->source, sizeof h->source,
+                     "synthesised default capture %s (no headset plugged in, no HMD_CAPTURE)",
+                     h->synth_path);
+            h->loop = 1;
+            if (open_replay(h, h->synth_path, err, cap)) goto fail;
+        }
+    }
+    if (hmd_device_get_info(h->dev, &h->info) != HMD_SUCCESS) {
+        snprintf(err, cap, "%s", hmd_context_last_error(h->ctx));
+        goto fail;
+    }
+    return 0;
+fail:
+    xr_headset_close(h);
+    return -1;
+}
+
+static void remove_synth(xr_headset *h)
+{
+    if (!h->synth_path[0]) return;
+    char side[300];
+    unlink(h->synth_path);
+    snprintf(side, sizeof side, "%s.usbdevs", h->synth_path);
+    unlink(side);
+    h->synth_path[0] = 0;
+}
+
+void xr_headset_close(xr_headset *h)
+{
+    if (h->dev) hmd_device_close(h->dev);
+    if (h->ctx) hmd_context_destroy(h->ctx);
+    remove_synth(h);
+    h->dev = NULL;
+    h->ctx = NULL;
+}
+
+int xr_headset_poll(xr_headset *h)
+{
+    if (h->lost || !h->dev) return h->lost = 1;
+    pthread_mutex_lock(&h->dev->lock);
+    int gone = h->dev->ended || h->dev->pending_error != HMD_SUCCESS;
+    pthread_mutex_unlock(&h->dev->lock);
+    if (!gone) return 0;
+    if (h->loop) {
+        char err[512];
+        hmd_device_close(h->dev);
+        h->dev = NULL;
+        if (open_replay(h, h->synth_path, err, sizeof err) == 0) {
+            h->reopens++;
+            return 0;
+        }
+        fprintf(stderr, "libhmd openxr: reopening %s: %s\n", h->synth_path, err);
+    }
+    h->lost = 1;
+    return 1;
+}
+
+const struct vive_device_desc *xr_headset_desc(const xr_headset *h)
+{
+    return &h->dev->desc;
+}
+
+void xr_headset_timing(xr_headset *h, vsync_est *v, clock_est *c)
+{
+    pthread_mutex_lock(&h->dev->lock);
+    *v = h->dev->vsync;
+    *c = h->dev->clock;
+    pthread_mutex_unlock(&h->dev->lock);
+}
+
+double xr_headset_refresh_hz(xr_headset *h)
+{
+    hmd_timing_info ti;
+    if (h->dev && hmd_device_get_timing(h->dev, &ti) >= 0 && ti.refresh_hz > 1) return ti.refresh_hz;
+    return h->info.refresh_hz > 1 ? h->info.refresh_hz : 90.0;
+}

@@ -1,0 +1,187 @@
+/*
+ * The runtime's objects. Every handle the app sees is an xr_handle (table in
+ * xr_runtime.c); every entry point takes the one runtime lock (XR_GUARD) for
+ * its whole body, except xrWaitFrame, which drops it while it sleeps.
+ */
+#ifndef HMD_XR_INTERNAL_H
+#define HMD_XR_INTERNAL_H
+
+#include <pthread.h>
+#include <stdint.h>
+#include <time.h>
+
+#include <vulkan/vulkan.h>
+#define XR_USE_GRAPHICS_API_VULKAN 1
+#define XR_USE_TIMESPEC 1
+#include <openxr/openxr.h>
+#include <openxr/openxr_platform.h>
+
+#include "timing/pacer.h"
+#include "xr_compositor.h"
+#include "xr_device.h"
+#include "xr_handle.h"
+#include "xr_state.h"
+
+#define XR_HMD_SYSTEM_ID ((XrSystemId)1)
+#define XR_EVENTS_MAX 64
+#define XR_SWAPCHAIN_IMAGES 3
+#define XR_NAME_MAX 64
+
+typedef struct xr_session xr_session;
+typedef struct xr_action_set xr_action_set;
+
+typedef struct xr_instance {
+    uint64_t handle;
+    char app_name[XR_MAX_APPLICATION_NAME_SIZE];
+    XrVersion api_version;
+    int ext_vulkan, ext_vulkan2, ext_visibility_mask, ext_timespec;
+    XrEventDataBuffer events[XR_EVENTS_MAX];
+    uint32_t ev_head, ev_count;
+    int headset_open;
+    xr_headset hs;
+    int graphics_requirements_queried;
+    char **paths;            /* XrPath p is paths[p - 1] */
+    uint32_t n_paths, cap_paths;
+    xr_session *session;     /* at most one at a time */
+    xr_action_set *action_sets;
+} xr_instance;
+
+typedef struct xr_space {
+    uint64_t handle;
+    xr_session *session;
+    int kind;                /* XrReferenceSpaceType, or 0 for an action space */
+    XrPosef offset;          /* pose in its reference space */
+    struct xr_space *next;
+} xr_space;
+
+typedef struct xr_swapchain {
+    uint64_t handle;
+    xr_session *session;
+    XrSwapchainCreateInfo info;
+    VkFormat format;
+    int depth;
+    uint32_t n_images;
+    VkImage images[XR_SWAPCHAIN_IMAGES];
+    VkDeviceMemory memory[XR_SWAPCHAIN_IMAGES];
+    uint32_t acquired[XR_SWAPCHAIN_IMAGES]; /* FIFO of acquired, unreleased indices */
+    uint32_t n_acquired;
+    int waited;              /* the oldest acquired image was waited on */
+    uint32_t next;           /* index the next acquire returns */
+    int last_released;       /* -1: none yet */
+    uint64_t acquires;
+    struct xr_swapchain *next_sc;
+} xr_swapchain;
+
+typedef struct xr_readback {
+    VkBuffer buf;
+    VkDeviceMemory mem;
+    VkDeviceSize size;
+    void *map;
+    int coherent;
+} xr_readback;
+
+struct xr_session {
+    uint64_t handle;
+    xr_instance *inst;
+    xr_sm sm;
+    XrViewConfigurationType view_config;
+    /* The app's Vulkan objects (XrGraphicsBindingVulkanKHR). */
+    VkInstance vk_instance;
+    VkPhysicalDevice vk_phys;
+    VkDevice vk_device;
+    uint32_t queue_family, queue_index;
+    VkQueue queue;
+    VkCommandPool pool;
+    VkCommandBuffer cmd;
+    VkFence fence;
+    VkPhysicalDeviceMemoryProperties mem_props;
+    xr_readback readback[2];
+    /* Frame loop. */
+    pacer pacer;
+    uint32_t frames_waited_unbegun; /* xrWaitFrame calls not yet matched by xrBeginFrame */
+    int frame_begun;
+    int64_t last_woke_ns, last_display_ns, period_ns;
+    /* Compositor. */
+    xr_comp *comp;
+    int comp_failed;
+    int comp_validation;
+    uint32_t comp_validation_messages;
+    /* Stats for the exit line and HMD_XR_STATS. */
+    uint64_t frames_waited, frames_begun, frames_ended, frames_discarded, frames_composited,
+        frames_empty;
+    int64_t first_end_ns, last_end_ns, composite_ns_total, copy_ns_total;
+    int64_t cpu_ns_total;   /* runtime CPU time inside the frame calls */
+    uint64_t pacer_resets, pacer_fallbacks; /* see hxr_WaitFrame */
+    int64_t ahead_ns_total; /* predictedDisplayTime - return of xrWaitFrame, summed */
+    int32_t *frame_us;      /* xrEndFrame to xrEndFrame intervals, for p50/p99 */
+    uint32_t n_frame_us, cap_frame_us;
+    uint64_t exit_after_frames; /* HMD_XR_EXIT_AFTER_FRAMES: the runtime asks the app to exit */
+    int actions_attached;
+    xr_space *spaces;
+    xr_swapchain *swapchains;
+};
+
+typedef struct xr_action {
+    uint64_t handle;
+    xr_action_set *set;
+    char name[XR_MAX_ACTION_NAME_SIZE];
+    char localized[XR_MAX_LOCALIZED_ACTION_NAME_SIZE];
+    XrActionType type;
+    uint32_t n_subaction;
+    XrPath subaction[8];
+    struct xr_action *next;
+} xr_action;
+
+struct xr_action_set {
+    uint64_t handle;
+    xr_instance *inst;
+    char name[XR_MAX_ACTION_SET_NAME_SIZE];
+    char localized[XR_MAX_LOCALIZED_ACTION_SET_NAME_SIZE];
+    uint32_t priority;
+    int attached;
+    xr_action *actions;
+    struct xr_action_set *next;
+};
+
+/* The lock and the handle table (xr_runtime.c). */
+extern pthread_mutex_t xr_lock;
+extern xr_handle_table xr_handles;
+static inline void xr_unlock_cleanup(int *locked)
+{
+    if (*locked) pthread_mutex_unlock(&xr_lock);
+}
+#define XR_GUARD                                                                       \
+    __attribute__((cleanup(xr_unlock_cleanup))) int xr_guard_locked_ =                 \
+        (pthread_mutex_lock(&xr_lock), 1)
+
+static inline void *xr_get(uint64_t h, xr_handle_type t)
+{
+    return xr_handle_get(&xr_handles, h, t);
+}
+#define XR_H(x) ((uint64_t)(uintptr_t)(x))
+
+/* Events (xr_runtime.c). */
+void xr_push_event(xr_instance *inst, const void *event, size_t size);
+/* Moves the session's queued state changes into the event queue. */
+void xr_session_flush_states(xr_session *s);
+/* The headset, opened on first use; NULL with *err when it cannot be. */
+xr_headset *xr_instance_headset(xr_instance *inst, XrResult *err);
+
+/* Vulkan (xr_vulkan.c). */
+XrResult xr_vk_session_init(xr_session *s, const XrGraphicsBindingVulkanKHR *b);
+void xr_vk_session_fini(xr_session *s);
+VkPhysicalDevice xr_vk_choose_physical_device(VkInstance inst, char *name, size_t cap);
+XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, xr_swapchain *sc);
+void xr_vk_swapchain_destroy(xr_session *s, xr_swapchain *sc);
+/* Copies n views (image, rect, layer) into host RGBA8 sRGB rows. */
+typedef struct xr_vk_view {
+    const xr_swapchain *sc;
+    uint32_t image, layer;
+    XrRect2Di rect;
+} xr_vk_view;
+XrResult xr_vk_read_views(xr_session *s, const xr_vk_view *views, uint32_t n,
+                          const uint8_t *rgba[], size_t stride[]);
+extern const int64_t xr_vk_formats[];
+extern const uint32_t xr_vk_format_count;
+
+#endif

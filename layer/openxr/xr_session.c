@@ -1,0 +1,974 @@
+/*
+ * xr_session: sessions, reference spaces, views, swapchains, the frame loop
+ * and the Vulkan extensions' instance/device calls.
+ */
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "vive/vive_config.h"
+#include "xr_entry.h"
+#include "xr_math.h"
+
+#define STAGE_EYE_HEIGHT_M 1.6f /* LOCAL's origin above STAGE's floor */
+
+/* ---- Vulkan extension calls (instance level) ---- */
+
+static XrResult vk_system_check(XrInstance h, XrSystemId id, int want_v2, xr_instance **out)
+{
+    xr_instance *inst = xr_instance_get(h);
+    if (!inst) return XR_ERROR_HANDLE_INVALID;
+    if (want_v2 == 1 && !inst->ext_vulkan2) return XR_ERROR_FUNCTION_UNSUPPORTED;
+    if (want_v2 == 0 && !inst->ext_vulkan) return XR_ERROR_FUNCTION_UNSUPPORTED;
+    XrResult r = xr_system_check(inst, id);
+    if (r != XR_SUCCESS) return r;
+    *out = inst;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_GetVulkanGraphicsRequirementsKHR(XrInstance h, XrSystemId id, XrGraphicsRequirementsVulkanKHR *req)
+{
+    XR_GUARD;
+    xr_instance *inst = xr_instance_get(h);
+    if (!inst) return XR_ERROR_HANDLE_INVALID;
+    if (!inst->ext_vulkan && !inst->ext_vulkan2) return XR_ERROR_FUNCTION_UNSUPPORTED;
+    XrResult r = xr_system_check(inst, id);
+    if (r != XR_SUCCESS) return r;
+    if (!req || req->type != XR_TYPE_GRAPHICS_REQUIREMENTS_VULKAN_KHR) return XR_ERROR_VALIDATION_FAILURE;
+    req->minApiVersionSupported = XR_MAKE_VERSION(1, 0, 0);
+    req->maxApiVersionSupported = XR_MAKE_VERSION(1, 3, 0);
+    inst->graphics_requirements_queried = 1;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_GetVulkanInstanceExtensionsKHR(XrInstance h, XrSystemId id, uint32_t cap, uint32_t *count, char *buf)
+{
+    XR_GUARD;
+    xr_instance *inst;
+    XrResult r = vk_system_check(h, id, 0, &inst);
+    if (r != XR_SUCCESS) return r;
+    /* None needed: frames leave the app's device through a host read-back. */
+    return xr_two_call_string("", cap, count, buf);
+}
+
+XrResult hxr_GetVulkanDeviceExtensionsKHR(XrInstance h, XrSystemId id, uint32_t cap, uint32_t *count, char *buf)
+{
+    XR_GUARD;
+    xr_instance *inst;
+    XrResult r = vk_system_check(h, id, 0, &inst);
+    if (r != XR_SUCCESS) return r;
+    return xr_two_call_string("", cap, count, buf);
+}
+
+XrResult hxr_GetVulkanGraphicsDeviceKHR(XrInstance h, XrSystemId id, VkInstance vk, VkPhysicalDevice *out)
+{
+    XR_GUARD;
+    xr_instance *inst;
+    XrResult r = vk_system_check(h, id, 0, &inst);
+    if (r != XR_SUCCESS) return r;
+    if (!vk || !out) return XR_ERROR_VALIDATION_FAILURE;
+    *out = xr_vk_choose_physical_device(vk, NULL, 0);
+    return *out ? XR_SUCCESS : XR_ERROR_RUNTIME_FAILURE;
+}
+
+XrResult hxr_GetVulkanGraphicsDevice2KHR(XrInstance h, const XrVulkanGraphicsDeviceGetInfoKHR *gi, VkPhysicalDevice *out)
+{
+    XR_GUARD;
+    if (!gi || !out || gi->type != XR_TYPE_VULKAN_GRAPHICS_DEVICE_GET_INFO_KHR) {
+        if (!xr_instance_get(h)) return XR_ERROR_HANDLE_INVALID;
+        return XR_ERROR_VALIDATION_FAILURE;
+    }
+    xr_instance *inst;
+    XrResult r = vk_system_check(h, gi->systemId, 1, &inst);
+    if (r != XR_SUCCESS) return r;
+    if (!gi->vulkanInstance) return XR_ERROR_VALIDATION_FAILURE;
+    *out = xr_vk_choose_physical_device(gi->vulkanInstance, NULL, 0);
+    return *out ? XR_SUCCESS : XR_ERROR_RUNTIME_FAILURE;
+}
+
+XrResult hxr_CreateVulkanInstanceKHR(XrInstance h, const XrVulkanInstanceCreateInfoKHR *ci, VkInstance *out,
+                                     VkResult *vr)
+{
+    XR_GUARD;
+    if (!ci || !out || !vr || ci->type != XR_TYPE_VULKAN_INSTANCE_CREATE_INFO_KHR) {
+        if (!xr_instance_get(h)) return XR_ERROR_HANDLE_INVALID;
+        return XR_ERROR_VALIDATION_FAILURE;
+    }
+    xr_instance *inst;
+    XrResult r = vk_system_check(h, ci->systemId, 1, &inst);
+    if (r != XR_SUCCESS) return r;
+    if (!inst->graphics_requirements_queried) return XR_ERROR_GRAPHICS_REQUIREMENTS_CALL_MISSING;
+    if (!ci->pfnGetInstanceProcAddr || !ci->vulkanCreateInfo || ci->createFlags) return XR_ERROR_VALIDATION_FAILURE;
+    PFN_vkCreateInstance create = (PFN_vkCreateInstance)ci->pfnGetInstanceProcAddr(VK_NULL_HANDLE, "vkCreateInstance");
+    if (!create) return XR_ERROR_RUNTIME_FAILURE;
+    *vr = create(ci->vulkanCreateInfo, ci->vulkanAllocator, out);
+    return *vr == VK_SUCCESS ? XR_SUCCESS : XR_ERROR_VALIDATION_FAILURE;
+}
+
+XrResult hxr_CreateVulkanDeviceKHR(XrInstance h, const XrVulkanDeviceCreateInfoKHR *ci, VkDevice *out, VkResult *vr)
+{
+    XR_GUARD;
+    if (!ci || !out || !vr || ci->type != XR_TYPE_VULKAN_DEVICE_CREATE_INFO_KHR) {
+        if (!xr_instance_get(h)) return XR_ERROR_HANDLE_INVALID;
+        return XR_ERROR_VALIDATION_FAILURE;
+    }
+    xr_instance *inst;
+    XrResult r = vk_system_check(h, ci->systemId, 1, &inst);
+    if (r != XR_SUCCESS) return r;
+    if (!inst->graphics_requirements_queried) return XR_ERROR_GRAPHICS_REQUIREMENTS_CALL_MISSING;
+    if (!ci->pfnGetInstanceProcAddr || !ci->vulkanCreateInfo || !ci->vulkanPhysicalDevice || ci->createFlags)
+        return XR_ERROR_VALIDATION_FAILURE;
+    /* vkCreateDevice is resolved on the instance of the physical device; the
+     * loader's trampoline dispatches from the physical device itself. */
+    PFN_vkCreateDevice create = (PFN_vkCreateDevice)ci->pfnGetInstanceProcAddr(VK_NULL_HANDLE, "vkCreateDevice");
+    if (!create) create = vkCreateDevice;
+    *vr = create(ci->vulkanPhysicalDevice, ci->vulkanCreateInfo, ci->vulkanAllocator, out);
+    return *vr == VK_SUCCESS ? XR_SUCCESS : XR_ERROR_VALIDATION_FAILURE;
+}
+
+/* ---- session ---- */
+
+XrResult hxr_CreateSession(XrInstance h, const XrSessionCreateInfo *ci, XrSession *out)
+{
+    XR_GUARD;
+    xr_instance *inst = xr_instance_get(h);
+    if (!inst) return XR_ERROR_HANDLE_INVALID;
+    if (!ci || !out || ci->type != XR_TYPE_SESSION_CREATE_INFO || ci->createFlags) return XR_ERROR_VALIDATION_FAILURE;
+    XrResult r = xr_system_check(inst, ci->systemId);
+    if (r != XR_SUCCESS) return r;
+    const XrGraphicsBindingVulkanKHR *b = NULL;
+    for (const XrBaseInStructure *n = ci->next; n; n = n->next)
+        if (n->type == XR_TYPE_GRAPHICS_BINDING_VULKAN_KHR) b = (const XrGraphicsBindingVulkanKHR *)n;
+    if (!b) return XR_ERROR_GRAPHICS_DEVICE_INVALID;
+    if (!inst->ext_vulkan && !inst->ext_vulkan2) return XR_ERROR_GRAPHICS_DEVICE_INVALID;
+    if (!inst->graphics_requirements_queried) return XR_ERROR_GRAPHICS_REQUIREMENTS_CALL_MISSING;
+    if (!b->instance || !b->physicalDevice || !b->device) return XR_ERROR_GRAPHICS_DEVICE_INVALID;
+    if (inst->session) return XR_ERROR_LIMIT_REACHED;
+    if (inst->hs.lost) return XR_ERROR_INSTANCE_LOST;
+    xr_session *s = calloc(1, sizeof *s);
+    if (!s) return XR_ERROR_OUT_OF_MEMORY;
+    s->inst = inst;
+    if ((r = xr_vk_session_init(s, b)) != XR_SUCCESS) {
+        xr_vk_session_fini(s);
+        free(s);
+        return r;
+    }
+    s->handle = xr_handle_new(&xr_handles, XR_HT_SESSION, s);
+    if (!s->handle) {
+        xr_vk_session_fini(s);
+        free(s);
+        return XR_ERROR_LIMIT_REACHED;
+    }
+    pacer_init(&s->pacer, NULL);
+    double hz = xr_headset_refresh_hz(&inst->hs);
+    s->period_ns = (int64_t)llround(1e9 / hz);
+    const char *ea = getenv("HMD_XR_EXIT_AFTER_FRAMES");
+    s->exit_after_frames = ea && *ea ? strtoull(ea, NULL, 10) : 0;
+    const char *v = getenv("HMD_XR_VK_VALIDATE");
+    s->comp_validation = v && *v == '1';
+    xr_sm_init(&s->sm);
+    inst->session = s;
+    xr_session_flush_states(s);
+    *out = (XrSession)(uintptr_t)s->handle;
+    return XR_SUCCESS;
+}
+
+static int cmp_i32(const void *a, const void *b)
+{
+    int32_t x = *(const int32_t *)a, y = *(const int32_t *)b;
+    return (x > y) - (x < y);
+}
+
+static double frame_pct_ms(xr_session *s, double q)
+{
+    if (!s->n_frame_us) return 0;
+    size_t i = (size_t)(q * (double)(s->n_frame_us - 1) + 0.5);
+    return s->frame_us[i] / 1000.0;
+}
+
+static void write_stats(xr_session *s)
+{
+    if (s->n_frame_us) qsort(s->frame_us, s->n_frame_us, sizeof s->frame_us[0], cmp_i32);
+    double secs = s->frames_ended > 1 ? (double)(s->last_end_ns - s->first_end_ns) / 1e9 : 0;
+    double sub = secs > 0 ? (double)(s->frames_ended - 1) / secs : 0;
+    double comp = secs > 0 && s->frames_composited > 1 ? (double)(s->frames_composited - 1) / secs : 0;
+    pacer_stats ps;
+    pacer_get_stats(&s->pacer, &ps);
+    double lit = -1;
+    const char *png = getenv("HMD_XR_DUMP_PNG");
+    if (s->comp && s->frames_composited) {
+        char err[512];
+        if (xr_comp_dump_png(s->comp, png && *png ? png : NULL, &lit, err, sizeof err))
+            fprintf(stderr, "libhmd openxr: HMD_XR_DUMP_PNG %s: %s\n", png, err);
+    }
+    uint32_t pw = 0, ph = 0;
+    if (s->comp) xr_comp_panel_size(s->comp, &pw, &ph);
+    double cms = s->frames_composited ? (double)s->composite_ns_total / 1e6 / (double)s->frames_composited : 0;
+    double rms = s->frames_composited ? (double)s->copy_ns_total / 1e6 / (double)s->frames_composited : 0;
+    fprintf(stderr,
+            "libhmd openxr: %" PRIu64 " frames submitted, %" PRIu64 " composited into the %ux%u panel in %.2f s "
+            "(%.1f submitted/s, %.1f composited/s); read-back %.2f ms, composite %.2f ms per frame; "
+            "frame p50 %.1f ms p99 %.1f ms; xrWaitFrame lateness p50 %.3f ms p99 %.3f ms, %" PRIu64 " vblanks skipped\n",
+            s->frames_ended, s->frames_composited, pw, ph, secs, sub, comp, rms, cms, frame_pct_ms(s, 0.5),
+            frame_pct_ms(s, 0.99), ps.late_p50_ns / 1e6,
+            ps.late_p99_ns / 1e6, ps.skipped);
+    const char *path = getenv("HMD_XR_STATS");
+    if (path && *path) {
+        FILE *f = fopen(path, "w");
+        if (f) {
+            fprintf(f,
+                    "frames_waited=%" PRIu64 "\nframes_submitted=%" PRIu64 "\nframes_composited=%" PRIu64
+                    "\nframes_discarded=%" PRIu64 "\nframes_empty=%" PRIu64 "\nseconds=%.3f\nsubmitted_per_s=%.2f\n"
+                    "composited_per_s=%.2f\npanel=%ux%u\ncompositor=%s\nreadback_ms=%.3f\ncomposite_ms=%.3f\n"
+                    "wait_late_p50_ms=%.4f\nwait_late_p99_ms=%.4f\nwait_late_max_ms=%.4f\nvblanks_skipped=%" PRIu64
+                    "\ndisplay_ahead_ms=%.3f\nframe_p50_ms=%.3f\nframe_p99_ms=%.3f\npacer_resets=%" PRIu64 "\npacer_fallbacks=%" PRIu64 "\nruntime_cpu_ms=%.1f\nruntime_cpu_share=%.4f\nlit_share=%.4f\ncompositor_validation_messages=%u\nreplay_reopens=%" PRIu64
+                    "\n",
+                    s->frames_waited, s->frames_ended, s->frames_composited, s->frames_discarded, s->frames_empty,
+                    secs, sub, comp, pw, ph, s->comp ? xr_comp_backend(s->comp) : "none", rms, cms,
+                    ps.late_p50_ns / 1e6, ps.late_p99_ns / 1e6, ps.late_max_ns / 1e6, ps.skipped,
+                    s->frames_waited ? s->ahead_ns_total / 1e6 / (double)s->frames_waited : 0,
+                    frame_pct_ms(s, 0.5), frame_pct_ms(s, 0.99), s->pacer_resets, s->pacer_fallbacks, s->cpu_ns_total / 1e6,
+                    secs > 0 ? s->cpu_ns_total / 1e9 / secs : 0, lit, s->comp_validation_messages, s->inst->hs.reopens);
+            fclose(f);
+        }
+    }
+}
+
+void xr_session_free(xr_session *s)
+{
+    if (s->frames_waited || s->frames_ended) {
+        if (s->comp) s->comp_validation_messages += xr_comp_validation_messages(s->comp);
+        write_stats(s);
+    }
+    while (s->spaces) {
+        xr_space *sp = s->spaces;
+        s->spaces = sp->next;
+        xr_handle_release(&xr_handles, sp->handle, XR_HT_SPACE);
+        free(sp);
+    }
+    while (s->swapchains) {
+        xr_swapchain *sc = s->swapchains;
+        s->swapchains = sc->next_sc;
+        xr_handle_release(&xr_handles, sc->handle, XR_HT_SWAPCHAIN);
+        xr_vk_swapchain_destroy(s, sc);
+        free(sc);
+    }
+    uint32_t msgs = xr_comp_destroy(s->comp);
+    if (s->comp_validation)
+        fprintf(stderr, "libhmd openxr: compositor Vulkan validation: %u messages\n", msgs);
+    xr_vk_session_fini(s);
+    free(s->frame_us);
+    xr_handle_release(&xr_handles, s->handle, XR_HT_SESSION);
+    if (s->inst->session == s) s->inst->session = NULL;
+    /* Events for a destroyed session would name a dead handle. */
+    free(s);
+}
+
+XrResult hxr_DestroySession(XrSession h)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    xr_instance *inst = s->inst;
+    xr_session_free(s);
+    /* Drop queued events of this session. */
+    XrEventDataBuffer keep[XR_EVENTS_MAX];
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < inst->ev_count; i++) {
+        XrEventDataBuffer *e = &inst->events[(inst->ev_head + i) % XR_EVENTS_MAX];
+        if (e->type == XR_TYPE_EVENT_DATA_SESSION_STATE_CHANGED &&
+            ((XrEventDataSessionStateChanged *)e)->session == h)
+            continue;
+        keep[n++] = *e;
+    }
+    memcpy(inst->events, keep, n * sizeof keep[0]);
+    inst->ev_head = 0;
+    inst->ev_count = n;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_BeginSession(XrSession h, const XrSessionBeginInfo *bi)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    if (!bi || bi->type != XR_TYPE_SESSION_BEGIN_INFO) return XR_ERROR_VALIDATION_FAILURE;
+    if (bi->primaryViewConfigurationType != XR_VIEW_CONFIGURATION_TYPE_PRIMARY_STEREO)
+        return bi->primaryViewConfigurationType == XR_VIEW_CONFIGURATION_TYPE_PRIMARY_MONO
+                   ? XR_ERROR_VIEW_CONFIGURATION_TYPE_UNSUPPORTED
+                   : XR_ERROR_VALIDATION_FAILURE;
+    XrResult r = xr_sm_begin(&s->sm);
+    if (r == XR_SUCCESS) {
+        s->view_config = bi->primaryViewConfigurationType;
+        s->frames_waited_unbegun = 0;
+        s->frame_begun = 0;
+    }
+    return r;
+}
+
+XrResult hxr_EndSession(XrSession h)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    XrResult r = xr_sm_end(&s->sm);
+    if (r == XR_SUCCESS) {
+        s->frame_begun = 0;
+        s->frames_waited_unbegun = 0;
+        xr_session_flush_states(s);
+    }
+    return r;
+}
+
+XrResult hxr_RequestExitSession(XrSession h)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    XrResult r = xr_sm_request_exit(&s->sm);
+    if (r == XR_SUCCESS) xr_session_flush_states(s);
+    return r;
+}
+
+/* ---- spaces ---- */
+
+static const XrReferenceSpaceType ref_spaces[] = {XR_REFERENCE_SPACE_TYPE_VIEW, XR_REFERENCE_SPACE_TYPE_LOCAL,
+                                                  XR_REFERENCE_SPACE_TYPE_STAGE};
+
+XrResult hxr_EnumerateReferenceSpaces(XrSession h, uint32_t cap, uint32_t *count, XrReferenceSpaceType *out)
+{
+    XR_GUARD;
+    if (!xr_session_get(h)) return XR_ERROR_HANDLE_INVALID;
+    if (!count) return XR_ERROR_VALIDATION_FAILURE;
+    *count = 3;
+    if (cap == 0) return XR_SUCCESS;
+    if (!out) return XR_ERROR_VALIDATION_FAILURE;
+    if (cap < 3) return XR_ERROR_SIZE_INSUFFICIENT;
+    memcpy(out, ref_spaces, sizeof ref_spaces);
+    return XR_SUCCESS;
+}
+
+static XrResult space_new(xr_session *s, int kind, XrPosef offset, XrSpace *out)
+{
+    xr_space *sp = calloc(1, sizeof *sp);
+    if (!sp) return XR_ERROR_OUT_OF_MEMORY;
+    sp->session = s;
+    sp->kind = kind;
+    sp->offset = offset;
+    sp->handle = xr_handle_new(&xr_handles, XR_HT_SPACE, sp);
+    if (!sp->handle) {
+        free(sp);
+        return XR_ERROR_LIMIT_REACHED;
+    }
+    sp->next = s->spaces;
+    s->spaces = sp;
+    *out = (XrSpace)(uintptr_t)sp->handle;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_CreateReferenceSpace(XrSession h, const XrReferenceSpaceCreateInfo *ci, XrSpace *out)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    if (!ci || !out || ci->type != XR_TYPE_REFERENCE_SPACE_CREATE_INFO) return XR_ERROR_VALIDATION_FAILURE;
+    int known = 0;
+    for (size_t i = 0; i < 3; i++) known |= ci->referenceSpaceType == ref_spaces[i];
+    if (!known) {
+        if (ci->referenceSpaceType == XR_REFERENCE_SPACE_TYPE_UNBOUNDED_MSFT ||
+            ci->referenceSpaceType == XR_REFERENCE_SPACE_TYPE_COMBINED_EYE_VARJO)
+            return XR_ERROR_REFERENCE_SPACE_UNSUPPORTED;
+        return XR_ERROR_VALIDATION_FAILURE;
+    }
+    if (!xr_quat_valid(ci->poseInReferenceSpace.orientation)) return XR_ERROR_POSE_INVALID;
+    return space_new(s, (int)ci->referenceSpaceType, ci->poseInReferenceSpace, out);
+}
+
+XrResult hxr_GetReferenceSpaceBoundsRect(XrSession h, XrReferenceSpaceType t, XrExtent2Df *bounds)
+{
+    XR_GUARD;
+    if (!xr_session_get(h)) return XR_ERROR_HANDLE_INVALID;
+    if (!bounds) return XR_ERROR_VALIDATION_FAILURE;
+    int known = 0;
+    for (size_t i = 0; i < 3; i++) known |= t == ref_spaces[i];
+    if (!known) return XR_ERROR_REFERENCE_SPACE_UNSUPPORTED;
+    bounds->width = 0;
+    bounds->height = 0;
+    return XR_SPACE_BOUNDS_UNAVAILABLE; /* no chaperone in a 3-DoF runtime */
+}
+
+XrResult xr_action_space_create(xr_session *s, const XrActionSpaceCreateInfo *ci, XrSpace *out);
+XrResult xr_action_space_create(xr_session *s, const XrActionSpaceCreateInfo *ci, XrSpace *out)
+{
+    if (!xr_quat_valid(ci->poseInActionSpace.orientation)) return XR_ERROR_POSE_INVALID;
+    return space_new(s, 0, ci->poseInActionSpace, out);
+}
+
+XrResult hxr_DestroySpace(XrSpace h)
+{
+    XR_GUARD;
+    xr_space *sp = xr_get(XR_H(h), XR_HT_SPACE);
+    if (!sp) return XR_ERROR_HANDLE_INVALID;
+    for (xr_space **p = &sp->session->spaces; *p; p = &(*p)->next)
+        if (*p == sp) {
+            *p = sp->next;
+            break;
+        }
+    xr_handle_release(&xr_handles, sp->handle, XR_HT_SPACE);
+    free(sp);
+    return XR_SUCCESS;
+}
+
+/* The head pose in LOCAL at time t (CLOCK_MONOTONIC ns); flags HMD_POSE_*. */
+static uint32_t head_pose(xr_session *s, XrTime t, XrPosef *out, XrVector3f *angvel)
+{
+    *out = xr_pose_identity();
+    hmd_pose p;
+    memset(&p, 0, sizeof p);
+    xr_headset *hs = &s->inst->hs;
+    if (hs->lost || !hs->dev || hmd_device_locate(hs->dev, t, &p) < 0) return 0;
+    if (!(p.flags & HMD_POSE_VALID)) return 0;
+    out->orientation.w = (float)p.orientation[0];
+    out->orientation.x = (float)p.orientation[1];
+    out->orientation.y = (float)p.orientation[2];
+    out->orientation.z = (float)p.orientation[3];
+    out->position.x = (float)p.position_m[0];
+    out->position.y = (float)p.position_m[1];
+    out->position.z = (float)p.position_m[2];
+    if (angvel) {
+        angvel->x = (float)p.angular_velocity_rad_s[0];
+        angvel->y = (float)p.angular_velocity_rad_s[1];
+        angvel->z = (float)p.angular_velocity_rad_s[2];
+    }
+    return p.flags;
+}
+
+/* A space's pose in LOCAL at t; 0 when it has none (action spaces). */
+static int space_pose(xr_session *s, const xr_space *sp, XrTime t, XrPosef *out, uint32_t *flags)
+{
+    XrPosef base = xr_pose_identity();
+    *flags = HMD_POSE_VALID | HMD_POSE_TRACKED;
+    switch (sp->kind) {
+    case XR_REFERENCE_SPACE_TYPE_LOCAL: break;
+    case XR_REFERENCE_SPACE_TYPE_STAGE: base.position.y = -STAGE_EYE_HEIGHT_M; break;
+    case XR_REFERENCE_SPACE_TYPE_VIEW: *flags = head_pose(s, t, &base, NULL); break;
+    default: return 0;
+    }
+    *out = xr_pose_mul(base, sp->offset);
+    return 1;
+}
+
+XrResult hxr_LocateSpace(XrSpace h, XrSpace base_h, XrTime t, XrSpaceLocation *loc)
+{
+    XR_GUARD;
+    xr_space *sp = xr_get(XR_H(h), XR_HT_SPACE), *base = xr_get(XR_H(base_h), XR_HT_SPACE);
+    if (!sp || !base) return XR_ERROR_HANDLE_INVALID;
+    if (!loc || loc->type != XR_TYPE_SPACE_LOCATION) return XR_ERROR_VALIDATION_FAILURE;
+    if (t <= 0) return XR_ERROR_TIME_INVALID;
+    XrPosef a, b;
+    uint32_t fa = 0, fb = 0;
+    loc->locationFlags = 0;
+    loc->pose = xr_pose_identity();
+    XrSpaceVelocity *vel = NULL;
+    for (XrBaseOutStructure *n = loc->next; n; n = n->next)
+        if (n->type == XR_TYPE_SPACE_VELOCITY) vel = (XrSpaceVelocity *)n;
+    if (vel) vel->velocityFlags = 0;
+    if (!space_pose(sp->session, sp, t, &a, &fa) || !space_pose(base->session, base, t, &b, &fb)) return XR_SUCCESS;
+    if (!(fa & HMD_POSE_VALID) || !(fb & HMD_POSE_VALID)) return XR_SUCCESS;
+    loc->pose = xr_pose_mul(xr_pose_inv(b), a);
+    /* 3-DoF: orientation is tracked; position is valid (neck model), not tracked. */
+    loc->locationFlags = XR_SPACE_LOCATION_ORIENTATION_VALID_BIT | XR_SPACE_LOCATION_ORIENTATION_TRACKED_BIT |
+                         XR_SPACE_LOCATION_POSITION_VALID_BIT;
+    if (sp->kind != XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW)
+        loc->locationFlags |= XR_SPACE_LOCATION_POSITION_TRACKED_BIT; /* fixed relative to each other */
+    if (vel) {
+        memset(&vel->linearVelocity, 0, sizeof vel->linearVelocity);
+        memset(&vel->angularVelocity, 0, sizeof vel->angularVelocity);
+        if (sp->kind == XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW) {
+            XrPosef hp;
+            XrVector3f w = {0, 0, 0};
+            head_pose(sp->session, t, &hp, &w);
+            XrQuaternionf binv = xr_pose_inv(b).orientation;
+            vel->angularVelocity = xr_quat_rotate(binv, w);
+            vel->velocityFlags = XR_SPACE_VELOCITY_ANGULAR_VALID_BIT;
+        }
+    }
+    return XR_SUCCESS;
+}
+
+/* ---- views ---- */
+
+static XrPosef eye_offset(xr_session *s, int e)
+{
+    XrPosef p = xr_pose_identity();
+    const vive_device_desc *d = xr_headset_desc(&s->inst->hs);
+    const vive_eye *ve = &d->eye[e];
+    double tx = ve->eye_to_head[0][3], ty = ve->eye_to_head[1][3], tz = ve->eye_to_head[2][3];
+    if (tx == 0 && ty == 0 && tz == 0) {
+        double sep = d->info.lens_separation_m > 0 ? d->info.lens_separation_m : 0.063;
+        tx = (e == 0 ? -0.5 : 0.5) * sep;
+    }
+    p.position.x = (float)tx;
+    p.position.y = (float)ty;
+    p.position.z = (float)tz;
+    p.orientation = xr_quat_from_matrix(ve->eye_to_head);
+    return p;
+}
+
+static void eye_fov(xr_session *s, int e, XrFovf *fov)
+{
+    hmd_fov_tan t = {-1, 1, -1, 1};
+    hmd_device_get_projection_raw(s->inst->hs.dev, (hmd_eye)e, &t);
+    /* hmd_fov_tan is y down (OpenVR): top < 0 < bottom. */
+    fov->angleLeft = (float)atan(t.left);
+    fov->angleRight = (float)atan(t.right);
+    fov->angleUp = (float)atan(-t.top);
+    fov->angleDown = (float)atan(-t.bottom);
+}
+
+XrResult hxr_LocateViews(XrSession h, const XrViewLocateInfo *li, XrViewState *vs, uint32_t cap, uint32_t *count,
+                         XrView *views)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    if (!li || !vs || !count || li->type != XR_TYPE_VIEW_LOCATE_INFO || vs->type != XR_TYPE_VIEW_STATE)
+        return XR_ERROR_VALIDATION_FAILURE;
+    xr_space *base = xr_get(XR_H(li->space), XR_HT_SPACE);
+    if (!base) return XR_ERROR_HANDLE_INVALID;
+    if (li->viewConfigurationType != XR_VIEW_CONFIGURATION_TYPE_PRIMARY_STEREO)
+        return li->viewConfigurationType == XR_VIEW_CONFIGURATION_TYPE_PRIMARY_MONO
+                   ? XR_ERROR_VIEW_CONFIGURATION_TYPE_UNSUPPORTED
+                   : XR_ERROR_VALIDATION_FAILURE;
+    if (li->displayTime <= 0) return XR_ERROR_TIME_INVALID;
+    *count = 2;
+    if (cap == 0) return XR_SUCCESS;
+    if (!views) return XR_ERROR_VALIDATION_FAILURE;
+    if (cap < 2) return XR_ERROR_SIZE_INSUFFICIENT;
+    for (int e = 0; e < 2; e++)
+        if (views[e].type != XR_TYPE_VIEW) return XR_ERROR_VALIDATION_FAILURE;
+    XrPosef head, b;
+    uint32_t fh = head_pose(s, li->displayTime, &head, NULL), fb = 0;
+    int have_base = space_pose(s, base, li->displayTime, &b, &fb);
+    vs->viewStateFlags = 0;
+    for (int e = 0; e < 2; e++) {
+        eye_fov(s, e, &views[e].fov);
+        views[e].pose = xr_pose_identity();
+        if ((fh & HMD_POSE_VALID) && have_base && (fb & HMD_POSE_VALID))
+            views[e].pose = xr_pose_mul(xr_pose_inv(b), xr_pose_mul(head, eye_offset(s, e)));
+    }
+    if ((fh & HMD_POSE_VALID) && have_base && (fb & HMD_POSE_VALID))
+        vs->viewStateFlags = XR_VIEW_STATE_ORIENTATION_VALID_BIT | XR_VIEW_STATE_ORIENTATION_TRACKED_BIT |
+                             XR_VIEW_STATE_POSITION_VALID_BIT;
+    return XR_SUCCESS;
+}
+
+/* ---- XR_KHR_visibility_mask ---- */
+
+XrResult hxr_GetVisibilityMaskKHR(XrSession h, XrViewConfigurationType vc, uint32_t view, XrVisibilityMaskTypeKHR type,
+                                  XrVisibilityMaskKHR *mask)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    if (!s->inst->ext_visibility_mask) return XR_ERROR_FUNCTION_UNSUPPORTED;
+    if (!mask || mask->type != XR_TYPE_VISIBILITY_MASK_KHR) return XR_ERROR_VALIDATION_FAILURE;
+    if (vc != XR_VIEW_CONFIGURATION_TYPE_PRIMARY_STEREO)
+        return vc == XR_VIEW_CONFIGURATION_TYPE_PRIMARY_MONO ? XR_ERROR_VIEW_CONFIGURATION_TYPE_UNSUPPORTED
+                                                             : XR_ERROR_VALIDATION_FAILURE;
+    if (view > 1) return XR_ERROR_VALIDATION_FAILURE;
+    if (type < XR_VISIBILITY_MASK_TYPE_HIDDEN_TRIANGLE_MESH_KHR || type > XR_VISIBILITY_MASK_TYPE_LINE_LOOP_KHR)
+        return XR_ERROR_VALIDATION_FAILURE;
+    if ((mask->vertexCapacityInput && !mask->vertices) || (mask->indexCapacityInput && !mask->indices))
+        return XR_ERROR_VALIDATION_FAILURE;
+    uint32_t vc_out = 0, ic_out = 0;
+    hmd_result r = hmd_device_get_visibility_mask(s->inst->hs.dev, (hmd_eye)view, (hmd_visibility_mask_kind)type,
+                                                  mask->vertexCapacityInput, &vc_out, (hmd_vec2f *)mask->vertices,
+                                                  mask->indexCapacityInput, &ic_out, mask->indices);
+    mask->vertexCountOutput = vc_out;
+    mask->indexCountOutput = ic_out;
+    if (r == HMD_ERROR_SIZE_INSUFFICIENT) return XR_ERROR_SIZE_INSUFFICIENT;
+    if (r < 0) return XR_ERROR_RUNTIME_FAILURE;
+    return XR_SUCCESS;
+}
+
+/* ---- swapchains ---- */
+
+XrResult hxr_EnumerateSwapchainFormats(XrSession h, uint32_t cap, uint32_t *count, int64_t *formats)
+{
+    XR_GUARD;
+    if (!xr_session_get(h)) return XR_ERROR_HANDLE_INVALID;
+    if (!count) return XR_ERROR_VALIDATION_FAILURE;
+    *count = xr_vk_format_count;
+    if (cap == 0) return XR_SUCCESS;
+    if (!formats) return XR_ERROR_VALIDATION_FAILURE;
+    if (cap < xr_vk_format_count) return XR_ERROR_SIZE_INSUFFICIENT;
+    memcpy(formats, xr_vk_formats, xr_vk_format_count * sizeof formats[0]);
+    return XR_SUCCESS;
+}
+
+XrResult hxr_CreateSwapchain(XrSession h, const XrSwapchainCreateInfo *ci, XrSwapchain *out)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    if (!ci || !out || ci->type != XR_TYPE_SWAPCHAIN_CREATE_INFO) return XR_ERROR_VALIDATION_FAILURE;
+    if (s->sm.lost) return XR_ERROR_SESSION_LOST;
+    int known = 0;
+    for (uint32_t i = 0; i < xr_vk_format_count; i++) known |= xr_vk_formats[i] == ci->format;
+    if (!known) return XR_ERROR_SWAPCHAIN_FORMAT_UNSUPPORTED;
+    if (ci->createFlags & ~(XrSwapchainCreateFlags)(XR_SWAPCHAIN_CREATE_PROTECTED_CONTENT_BIT |
+                                                    XR_SWAPCHAIN_CREATE_STATIC_IMAGE_BIT))
+        return XR_ERROR_VALIDATION_FAILURE;
+    if (ci->createFlags & XR_SWAPCHAIN_CREATE_PROTECTED_CONTENT_BIT) return XR_ERROR_FEATURE_UNSUPPORTED;
+    if (ci->width == 0 || ci->height == 0 || ci->width > 4096 || ci->height > 4096 || ci->arraySize == 0 ||
+        ci->mipCount == 0 || ci->faceCount != 1 || ci->sampleCount != 1)
+        return ci->faceCount == 6 || ci->sampleCount > 1 ? XR_ERROR_FEATURE_UNSUPPORTED : XR_ERROR_VALIDATION_FAILURE;
+    xr_swapchain *sc = calloc(1, sizeof *sc);
+    if (!sc) return XR_ERROR_OUT_OF_MEMORY;
+    sc->session = s;
+    sc->info = *ci;
+    sc->info.next = NULL;
+    sc->last_released = -1;
+    XrResult r = xr_vk_swapchain_create(s, ci, sc);
+    if (r == XR_SUCCESS && !(sc->handle = xr_handle_new(&xr_handles, XR_HT_SWAPCHAIN, sc))) r = XR_ERROR_LIMIT_REACHED;
+    if (r != XR_SUCCESS) {
+        xr_vk_swapchain_destroy(s, sc);
+        free(sc);
+        return r;
+    }
+    sc->next_sc = s->swapchains;
+    s->swapchains = sc;
+    *out = (XrSwapchain)(uintptr_t)sc->handle;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_DestroySwapchain(XrSwapchain h)
+{
+    XR_GUARD;
+    xr_swapchain *sc = xr_get(XR_H(h), XR_HT_SWAPCHAIN);
+    if (!sc) return XR_ERROR_HANDLE_INVALID;
+    xr_session *s = sc->session;
+    for (xr_swapchain **p = &s->swapchains; *p; p = &(*p)->next_sc)
+        if (*p == sc) {
+            *p = sc->next_sc;
+            break;
+        }
+    xr_handle_release(&xr_handles, sc->handle, XR_HT_SWAPCHAIN);
+    xr_vk_swapchain_destroy(s, sc);
+    free(sc);
+    return XR_SUCCESS;
+}
+
+XrResult hxr_EnumerateSwapchainImages(XrSwapchain h, uint32_t cap, uint32_t *count, XrSwapchainImageBaseHeader *images)
+{
+    XR_GUARD;
+    xr_swapchain *sc = xr_get(XR_H(h), XR_HT_SWAPCHAIN);
+    if (!sc) return XR_ERROR_HANDLE_INVALID;
+    if (!count) return XR_ERROR_VALIDATION_FAILURE;
+    *count = sc->n_images;
+    if (cap == 0) return XR_SUCCESS;
+    if (!images) return XR_ERROR_VALIDATION_FAILURE;
+    if (cap < sc->n_images) return XR_ERROR_SIZE_INSUFFICIENT;
+    if (images[0].type != XR_TYPE_SWAPCHAIN_IMAGE_VULKAN_KHR) return XR_ERROR_VALIDATION_FAILURE;
+    XrSwapchainImageVulkanKHR *vk = (XrSwapchainImageVulkanKHR *)images;
+    for (uint32_t i = 0; i < sc->n_images; i++) {
+        if (vk[i].type != XR_TYPE_SWAPCHAIN_IMAGE_VULKAN_KHR) return XR_ERROR_VALIDATION_FAILURE;
+        vk[i].image = sc->images[i];
+    }
+    return XR_SUCCESS;
+}
+
+XrResult hxr_AcquireSwapchainImage(XrSwapchain h, const XrSwapchainImageAcquireInfo *ai, uint32_t *index)
+{
+    XR_GUARD;
+    xr_swapchain *sc = xr_get(XR_H(h), XR_HT_SWAPCHAIN);
+    if (!sc) return XR_ERROR_HANDLE_INVALID;
+    if (!index || (ai && ai->type != XR_TYPE_SWAPCHAIN_IMAGE_ACQUIRE_INFO)) return XR_ERROR_VALIDATION_FAILURE;
+    if (sc->n_acquired == sc->n_images) return XR_ERROR_CALL_ORDER_INVALID;
+    if ((sc->info.createFlags & XR_SWAPCHAIN_CREATE_STATIC_IMAGE_BIT) && sc->acquires > 0)
+        return XR_ERROR_CALL_ORDER_INVALID;
+    *index = sc->next;
+    sc->acquired[sc->n_acquired++] = sc->next;
+    sc->next = (sc->next + 1) % sc->n_images;
+    sc->acquires++;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_WaitSwapchainImage(XrSwapchain h, const XrSwapchainImageWaitInfo *wi)
+{
+    XR_GUARD;
+    xr_swapchain *sc = xr_get(XR_H(h), XR_HT_SWAPCHAIN);
+    if (!sc) return XR_ERROR_HANDLE_INVALID;
+    if (!wi || wi->type != XR_TYPE_SWAPCHAIN_IMAGE_WAIT_INFO) return XR_ERROR_VALIDATION_FAILURE;
+    if (sc->n_acquired == 0 || sc->waited) return XR_ERROR_CALL_ORDER_INVALID;
+    /* The compositor is done with an image before xrEndFrame returns, so an
+     * acquired image is always ready: no wait, no timeout. */
+    sc->waited = 1;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_ReleaseSwapchainImage(XrSwapchain h, const XrSwapchainImageReleaseInfo *ri)
+{
+    XR_GUARD;
+    xr_swapchain *sc = xr_get(XR_H(h), XR_HT_SWAPCHAIN);
+    if (!sc) return XR_ERROR_HANDLE_INVALID;
+    if (ri && ri->type != XR_TYPE_SWAPCHAIN_IMAGE_RELEASE_INFO) return XR_ERROR_VALIDATION_FAILURE;
+    if (sc->n_acquired == 0 || !sc->waited) return XR_ERROR_CALL_ORDER_INVALID;
+    sc->last_released = (int)sc->acquired[0];
+    memmove(sc->acquired, sc->acquired + 1, (sc->n_acquired - 1) * sizeof sc->acquired[0]);
+    sc->n_acquired--;
+    sc->waited = 0;
+    return XR_SUCCESS;
+}
+
+/* ---- frame loop ---- */
+
+static XrResult frame_session(XrSession h, xr_session **out)
+{
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    *out = s;
+    if (s->sm.lost) return XR_SESSION_LOSS_PENDING;
+    if (!s->sm.running) return XR_ERROR_SESSION_NOT_RUNNING;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_WaitFrame(XrSession h, const XrFrameWaitInfo *wi, XrFrameState *fs)
+{
+    XR_GUARD;
+    xr_session *s;
+    if (!fs || fs->type != XR_TYPE_FRAME_STATE || (wi && wi->type != XR_TYPE_FRAME_WAIT_INFO)) {
+        if (!xr_session_get(h)) return XR_ERROR_HANDLE_INVALID;
+        return XR_ERROR_VALIDATION_FAILURE;
+    }
+    XrResult r = frame_session(h, &s);
+    if (r < 0) return r;
+    int64_t t0 = xr_now_ns(), c0 = xr_thread_cpu_ns();
+    if (r == XR_SESSION_LOSS_PENDING || xr_headset_poll(&s->inst->hs)) {
+        xr_sm_lose(&s->sm);
+        xr_session_flush_states(s);
+        fs->predictedDisplayTime = t0 + s->period_ns;
+        fs->predictedDisplayPeriod = s->period_ns;
+        fs->shouldRender = XR_FALSE;
+        return XR_SESSION_LOSS_PENDING;
+    }
+    /* Fresh timing (the reader thread updates it), then the running start:
+     * sleep without the lock so other threads' calls go on meanwhile. */
+    vsync_est v;
+    clock_est c;
+    xr_headset_timing(&s->inst->hs, &v, &c);
+    pacer_frame f;
+    uint64_t handle = s->handle;
+    /* The pacer never targets a vblank at or before its last target. When the
+     * vblank numbering moves under it (the vsync estimator re-anchors: first
+     * real vsync after the nominal grid, a reset, a replay reopened), that
+     * rule alone would put the wake minutes away: forget the old target. */
+    int64_t limit = t0 + pacer_need_ns(&s->pacer) + 4 * s->period_ns + 100000000LL;
+    pacer_plan(&s->pacer, &v, &c, t0, &f);
+    if (f.wake_ns > limit && s->pacer.has_target) {
+        s->pacer.has_target = 0;
+        s->pacer_resets++;
+        pacer_plan(&s->pacer, &v, &c, t0, &f);
+    }
+    int sane = f.wake_ns <= limit;
+    pthread_mutex_unlock(&xr_lock);
+    if (sane) {
+        pacer_wait(&s->pacer, &v, &c, &f);
+    } else {
+        /* No usable vsync model at all: one nominal period, display after it. */
+        struct timespec ts = {(t0 + s->period_ns) / 1000000000LL, (t0 + s->period_ns) % 1000000000LL};
+        clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL);
+        f.display_ns = t0 + 2 * s->period_ns;
+        f.woke_ns = xr_now_ns();
+    }
+    pthread_mutex_lock(&xr_lock);
+    if (!sane) s->pacer_fallbacks++;
+    if (xr_session_get((XrSession)(uintptr_t)handle) != s) return XR_ERROR_HANDLE_INVALID; /* destroyed meanwhile */
+    int64_t now = xr_now_ns();
+    int64_t display = f.display_ns;
+    if (display <= now) display = now + s->period_ns; /* no clock yet: never hand out the past */
+    if (display <= s->last_display_ns) display = s->last_display_ns + s->period_ns;
+    s->last_display_ns = display;
+    s->last_woke_ns = now;
+    s->ahead_ns_total += display - now;
+    fs->predictedDisplayTime = display;
+    fs->predictedDisplayPeriod = s->period_ns;
+    xr_sm_on_wait_frame(&s->sm);
+    xr_session_flush_states(s);
+    fs->shouldRender = xr_sm_should_render(&s->sm) ? XR_TRUE : XR_FALSE;
+    s->frames_waited_unbegun++;
+    s->frames_waited++;
+    s->cpu_ns_total += xr_thread_cpu_ns() - c0;
+    return XR_SUCCESS;
+}
+
+XrResult hxr_BeginFrame(XrSession h, const XrFrameBeginInfo *bi)
+{
+    XR_GUARD;
+    xr_session *s;
+    if (bi && bi->type != XR_TYPE_FRAME_BEGIN_INFO) {
+        if (!xr_session_get(h)) return XR_ERROR_HANDLE_INVALID;
+        return XR_ERROR_VALIDATION_FAILURE;
+    }
+    XrResult r = frame_session(h, &s);
+    if (r != XR_SUCCESS) return r;
+    if (s->frames_waited_unbegun == 0) return XR_ERROR_CALL_ORDER_INVALID;
+    s->frames_waited_unbegun--;
+    s->frames_begun++;
+    if (s->frame_begun) {
+        /* The previous frame never ended: it is discarded, this one goes on. */
+        s->frames_discarded++;
+        return XR_FRAME_DISCARDED;
+    }
+    s->frame_begun = 1;
+    return XR_SUCCESS;
+}
+
+static XrResult check_projection(xr_session *s, const XrCompositionLayerProjection *p, xr_vk_view views[2])
+{
+    (void)s;
+    if (!xr_get(XR_H(p->space), XR_HT_SPACE)) return XR_ERROR_HANDLE_INVALID;
+    if (p->viewCount != 2 || !p->views) return XR_ERROR_VALIDATION_FAILURE;
+    for (uint32_t i = 0; i < 2; i++) {
+        const XrCompositionLayerProjectionView *v = &p->views[i];
+        if (v->type != XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW) return XR_ERROR_VALIDATION_FAILURE;
+        if (!xr_quat_valid(v->pose.orientation)) return XR_ERROR_POSE_INVALID;
+        xr_swapchain *sc = xr_get(XR_H(v->subImage.swapchain), XR_HT_SWAPCHAIN);
+        if (!sc) return XR_ERROR_HANDLE_INVALID;
+        if (sc->last_released < 0) return XR_ERROR_LAYER_INVALID;
+        const XrRect2Di *rc = &v->subImage.imageRect;
+        if (rc->offset.x < 0 || rc->offset.y < 0 || rc->extent.width <= 0 || rc->extent.height <= 0 ||
+            (uint32_t)(rc->offset.x + rc->extent.width) > sc->info.width ||
+            (uint32_t)(rc->offset.y + rc->extent.height) > sc->info.height)
+            return XR_ERROR_SWAPCHAIN_RECT_INVALID;
+        if (v->subImage.imageArrayIndex >= sc->info.arraySize) return XR_ERROR_VALIDATION_FAILURE;
+        if (sc->depth) return XR_ERROR_LAYER_INVALID;
+        views[i].sc = sc;
+        views[i].image = (uint32_t)sc->last_released;
+        views[i].layer = v->subImage.imageArrayIndex;
+        views[i].rect = *rc;
+    }
+    return XR_SUCCESS;
+}
+
+static void composite(xr_session *s, const xr_vk_view views[2])
+{
+    uint32_t w = (uint32_t)views[0].rect.extent.width, hh = (uint32_t)views[0].rect.extent.height;
+    if ((uint32_t)views[1].rect.extent.width != w || (uint32_t)views[1].rect.extent.height != hh) {
+        /* Eyes of different sizes: the compositor takes one size; use the smaller. */
+        if ((uint32_t)views[1].rect.extent.width < w) w = (uint32_t)views[1].rect.extent.width;
+        if ((uint32_t)views[1].rect.extent.height < hh) hh = (uint32_t)views[1].rect.extent.height;
+    }
+    if (s->comp) {
+        uint32_t cw, ch;
+        xr_comp_eye_size(s->comp, &cw, &ch);
+        if (cw != w || ch != hh) {
+            s->comp_validation_messages += xr_comp_destroy(s->comp);
+            s->comp = NULL;
+        }
+    }
+    char err[512] = "";
+    if (!s->comp && !s->comp_failed) {
+        /* The compositor's own VkDevice on the app's physical device. */
+        VkPhysicalDeviceProperties pp;
+        vkGetPhysicalDeviceProperties(s->vk_phys, &pp);
+        xr_comp_info ci = {.desc = xr_headset_desc(&s->inst->hs), .eye_width = w, .eye_height = hh,
+                           .device_name = pp.deviceName, .validation = s->comp_validation};
+        if (xr_comp_create(&ci, &s->comp, err, sizeof err)) {
+            fprintf(stderr, "libhmd openxr: compositor: %s\n", err);
+            s->comp_failed = 1;
+        }
+    }
+    if (!s->comp) return;
+    int64_t t0 = xr_now_ns();
+    xr_vk_view v2[2] = {views[0], views[1]};
+    for (int e = 0; e < 2; e++) {
+        v2[e].rect.extent.width = (int32_t)w;
+        v2[e].rect.extent.height = (int32_t)hh;
+    }
+    const uint8_t *rgba[2];
+    size_t stride[2];
+    if (xr_vk_read_views(s, v2, 2, rgba, stride) != XR_SUCCESS) return;
+    int64_t t1 = xr_now_ns();
+    if (xr_comp_submit(s->comp, rgba, stride, (uint32_t)s->frames_composited, err, sizeof err)) {
+        fprintf(stderr, "libhmd openxr: composite: %s\n", err);
+        return;
+    }
+    int64_t t2 = xr_now_ns();
+    s->copy_ns_total += t1 - t0;
+    s->composite_ns_total += t2 - t1;
+    s->frames_composited++;
+}
+
+XrResult hxr_EndFrame(XrSession h, const XrFrameEndInfo *ei)
+{
+    XR_GUARD;
+    xr_session *s;
+    if (!ei || ei->type != XR_TYPE_FRAME_END_INFO) {
+        if (!xr_session_get(h)) return XR_ERROR_HANDLE_INVALID;
+        return XR_ERROR_VALIDATION_FAILURE;
+    }
+    XrResult r = frame_session(h, &s);
+    if (r != XR_SUCCESS) return r;
+    if (!s->frame_begun) return XR_ERROR_CALL_ORDER_INVALID;
+    if (ei->displayTime <= 0) return XR_ERROR_TIME_INVALID;
+    if (ei->environmentBlendMode != XR_ENVIRONMENT_BLEND_MODE_OPAQUE)
+        return ei->environmentBlendMode >= XR_ENVIRONMENT_BLEND_MODE_OPAQUE &&
+                       ei->environmentBlendMode <= XR_ENVIRONMENT_BLEND_MODE_ALPHA_BLEND
+                   ? XR_ERROR_ENVIRONMENT_BLEND_MODE_UNSUPPORTED
+                   : XR_ERROR_VALIDATION_FAILURE;
+    if (ei->layerCount > XR_MIN_COMPOSITION_LAYERS_SUPPORTED) return XR_ERROR_LAYER_LIMIT_EXCEEDED;
+    if (ei->layerCount && !ei->layers) return XR_ERROR_VALIDATION_FAILURE;
+    int64_t t0 = xr_now_ns(), c0 = xr_thread_cpu_ns();
+    xr_vk_view views[2];
+    int have_projection = 0;
+    for (uint32_t i = 0; i < ei->layerCount; i++) {
+        const XrCompositionLayerBaseHeader *l = ei->layers[i];
+        if (!l) return XR_ERROR_LAYER_INVALID;
+        if (l->type == XR_TYPE_COMPOSITION_LAYER_PROJECTION) {
+            xr_vk_view v[2];
+            r = check_projection(s, (const XrCompositionLayerProjection *)l, v);
+            if (r != XR_SUCCESS) return r;
+            if (!have_projection) memcpy(views, v, sizeof views);
+            have_projection = 1;
+        } else if (l->type == XR_TYPE_COMPOSITION_LAYER_QUAD) {
+            const XrCompositionLayerQuad *q = (const XrCompositionLayerQuad *)l;
+            if (!xr_get(XR_H(q->space), XR_HT_SPACE) || !xr_get(XR_H(q->subImage.swapchain), XR_HT_SWAPCHAIN))
+                return XR_ERROR_HANDLE_INVALID;
+            /* accepted, not drawn yet (the compositor has no quad pass) */
+        } else {
+            return XR_ERROR_LAYER_INVALID;
+        }
+    }
+    s->frame_begun = 0;
+    s->frames_ended++;
+    if (s->last_end_ns && s->n_frame_us < 1000000) {
+        if (s->n_frame_us == s->cap_frame_us) {
+            uint32_t cap = s->cap_frame_us ? s->cap_frame_us * 2 : 1024;
+            int32_t *p = realloc(s->frame_us, cap * sizeof *p);
+            if (p) {
+                s->frame_us = p;
+                s->cap_frame_us = cap;
+            }
+        }
+        if (s->n_frame_us < s->cap_frame_us) s->frame_us[s->n_frame_us++] = (int32_t)((t0 - s->last_end_ns) / 1000);
+    }
+    if (!s->first_end_ns) s->first_end_ns = t0;
+    s->last_end_ns = t0;
+    if (have_projection)
+        composite(s, views);
+    else
+        s->frames_empty++;
+    int64_t t1 = xr_now_ns();
+    /* The app's frame: from its wake to its submit (CPU), our pass as "GPU". */
+    pacer_report_app(&s->pacer, t0 - s->last_woke_ns, t1 - t0);
+    s->cpu_ns_total += xr_thread_cpu_ns() - c0;
+    xr_sm_on_end_frame(&s->sm);
+    if (s->exit_after_frames && s->frames_ended >= s->exit_after_frames && !s->sm.exit_requested)
+        xr_sm_request_exit(&s->sm); /* as a runtime's "quit" menu would */
+    xr_session_flush_states(s);
+    return XR_SUCCESS;
+}

@@ -1,0 +1,367 @@
+/*
+ * xr_vulkan: XR_KHR_vulkan_enable and _enable2 on the app's VkDevice.
+ *
+ * Swapchain images are the app's: created on its device, handed out in
+ * COLOR_ATTACHMENT_OPTIMAL (DEPTH_STENCIL_ATTACHMENT_OPTIMAL for depth). The
+ * runtime uses the app's queue (the binding's queue family and index) at two
+ * points only, both inside calls during which the spec makes the app keep
+ * off that queue: the first layout transition in xrCreateSwapchain and the
+ * read-back in xrEndFrame. Queue order makes the read-back see the app's
+ * rendering (submitted before xrReleaseSwapchainImage); its fence is waited
+ * before xrEndFrame returns, so images are free again when it does.
+ * Calls go through the Vulkan loader's trampolines (the app's instance and
+ * device come from the same loader in this process).
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <math.h>
+#include <string.h>
+
+#include "xr_internal.h"
+
+const int64_t xr_vk_formats[] = {
+    VK_FORMAT_R8G8B8A8_SRGB, VK_FORMAT_B8G8R8A8_SRGB, VK_FORMAT_R8G8B8A8_UNORM,
+    VK_FORMAT_B8G8R8A8_UNORM, VK_FORMAT_D32_SFLOAT,  VK_FORMAT_D16_UNORM,
+};
+const uint32_t xr_vk_format_count = sizeof xr_vk_formats / sizeof xr_vk_formats[0];
+
+static int format_is_depth(VkFormat f)
+{
+    return f == VK_FORMAT_D32_SFLOAT || f == VK_FORMAT_D16_UNORM;
+}
+
+VkPhysicalDevice xr_vk_choose_physical_device(VkInstance inst, char *name, size_t cap)
+{
+    uint32_t n = 0;
+    if (vkEnumeratePhysicalDevices(inst, &n, NULL) != VK_SUCCESS || n == 0) return VK_NULL_HANDLE;
+    VkPhysicalDevice *pd = calloc(n, sizeof *pd);
+    if (!pd) return VK_NULL_HANDLE;
+    if (vkEnumeratePhysicalDevices(inst, &n, pd) < 0) n = 0;
+    const char *want = getenv("HMD_VK_DEVICE");
+    VkPhysicalDevice pick = n ? pd[0] : VK_NULL_HANDLE;
+    int picked_by = 0; /* 2: HMD_VK_DEVICE, 1: lavapipe */
+    for (uint32_t i = 0; i < n; i++) {
+        VkPhysicalDeviceProperties p;
+        vkGetPhysicalDeviceProperties(pd[i], &p);
+        if (want && *want && strstr(p.deviceName, want)) {
+            pick = pd[i];
+            picked_by = 2;
+            break;
+        }
+        if (picked_by < 1 && (p.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU || strstr(p.deviceName, "llvmpipe"))) {
+            pick = pd[i];
+            picked_by = 1;
+        }
+    }
+    if (pick && name) {
+        VkPhysicalDeviceProperties p;
+        vkGetPhysicalDeviceProperties(pick, &p);
+        snprintf(name, cap, "%s", p.deviceName);
+    }
+    free(pd);
+    return pick;
+}
+
+static int memory_type(const xr_session *s, uint32_t bits, VkMemoryPropertyFlags want)
+{
+    for (uint32_t i = 0; i < s->mem_props.memoryTypeCount; i++)
+        if ((bits & (1u << i)) && (s->mem_props.memoryTypes[i].propertyFlags & want) == want) return (int)i;
+    return -1;
+}
+
+static XrResult vk_fail(const char *what, VkResult r)
+{
+    fprintf(stderr, "libhmd openxr: %s failed: VkResult %d\n", what, (int)r);
+    return r == VK_ERROR_OUT_OF_HOST_MEMORY || r == VK_ERROR_OUT_OF_DEVICE_MEMORY
+               ? XR_ERROR_OUT_OF_MEMORY
+               : XR_ERROR_RUNTIME_FAILURE;
+}
+
+XrResult xr_vk_session_init(xr_session *s, const XrGraphicsBindingVulkanKHR *b)
+{
+    s->vk_instance = b->instance;
+    s->vk_phys = b->physicalDevice;
+    s->vk_device = b->device;
+    s->queue_family = b->queueFamilyIndex;
+    s->queue_index = b->queueIndex;
+    uint32_t nq = 0;
+    vkGetPhysicalDeviceQueueFamilyProperties(s->vk_phys, &nq, NULL);
+    if (s->queue_family >= nq) return XR_ERROR_VALIDATION_FAILURE;
+    vkGetPhysicalDeviceMemoryProperties(s->vk_phys, &s->mem_props);
+    vkGetDeviceQueue(s->vk_device, s->queue_family, s->queue_index, &s->queue);
+    VkCommandPoolCreateInfo pci = {.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO,
+                                   .flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT,
+                                   .queueFamilyIndex = s->queue_family};
+    VkResult r = vkCreateCommandPool(s->vk_device, &pci, NULL, &s->pool);
+    if (r != VK_SUCCESS) return vk_fail("vkCreateCommandPool", r);
+    VkCommandBufferAllocateInfo ai = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO,
+                                      .commandPool = s->pool,
+                                      .level = VK_COMMAND_BUFFER_LEVEL_PRIMARY,
+                                      .commandBufferCount = 1};
+    if ((r = vkAllocateCommandBuffers(s->vk_device, &ai, &s->cmd)) != VK_SUCCESS)
+        return vk_fail("vkAllocateCommandBuffers", r);
+    VkFenceCreateInfo fci = {.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+    if ((r = vkCreateFence(s->vk_device, &fci, NULL, &s->fence)) != VK_SUCCESS)
+        return vk_fail("vkCreateFence", r);
+    return XR_SUCCESS;
+}
+
+static void readback_free(xr_session *s, xr_readback *rb)
+{
+    if (rb->map) vkUnmapMemory(s->vk_device, rb->mem);
+    if (rb->buf) vkDestroyBuffer(s->vk_device, rb->buf, NULL);
+    if (rb->mem) vkFreeMemory(s->vk_device, rb->mem, NULL);
+    memset(rb, 0, sizeof *rb);
+}
+
+void xr_vk_session_fini(xr_session *s)
+{
+    if (!s->vk_device) return;
+    if (s->queue) vkQueueWaitIdle(s->queue);
+    for (int e = 0; e < 2; e++) readback_free(s, &s->readback[e]);
+    if (s->fence) vkDestroyFence(s->vk_device, s->fence, NULL);
+    if (s->pool) vkDestroyCommandPool(s->vk_device, s->pool, NULL);
+    s->fence = VK_NULL_HANDLE;
+    s->pool = VK_NULL_HANDLE;
+    s->cmd = VK_NULL_HANDLE;
+}
+
+static VkResult submit_wait(xr_session *s)
+{
+    VkSubmitInfo si = {.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO, .commandBufferCount = 1,
+                       .pCommandBuffers = &s->cmd};
+    VkResult r = vkQueueSubmit(s->queue, 1, &si, s->fence);
+    if (r != VK_SUCCESS) return r;
+    r = vkWaitForFences(s->vk_device, 1, &s->fence, VK_TRUE, UINT64_MAX);
+    vkResetFences(s->vk_device, 1, &s->fence);
+    return r;
+}
+
+static VkResult cmd_begin(xr_session *s)
+{
+    vkResetCommandBuffer(s->cmd, 0);
+    VkCommandBufferBeginInfo bi = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO,
+                                   .flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT};
+    return vkBeginCommandBuffer(s->cmd, &bi);
+}
+
+static VkImageLayout handed_out_layout(const xr_swapchain *sc)
+{
+    if (sc->depth) return VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+    if (sc->info.usageFlags & XR_SWAPCHAIN_USAGE_COLOR_ATTACHMENT_BIT)
+        return VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+    return VK_IMAGE_LAYOUT_GENERAL;
+}
+
+XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, xr_swapchain *sc)
+{
+    VkFormat f = (VkFormat)ci->format;
+    sc->format = f;
+    sc->depth = format_is_depth(f);
+    VkImageUsageFlags usage = 0;
+    XrSwapchainUsageFlags u = ci->usageFlags;
+    if (u & XR_SWAPCHAIN_USAGE_COLOR_ATTACHMENT_BIT) usage |= VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
+    if (u & XR_SWAPCHAIN_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT) usage |= VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT;
+    if (u & XR_SWAPCHAIN_USAGE_UNORDERED_ACCESS_BIT) usage |= VK_IMAGE_USAGE_STORAGE_BIT;
+    if (u & XR_SWAPCHAIN_USAGE_TRANSFER_SRC_BIT) usage |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+    if (u & XR_SWAPCHAIN_USAGE_TRANSFER_DST_BIT) usage |= VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+    if (u & XR_SWAPCHAIN_USAGE_SAMPLED_BIT) usage |= VK_IMAGE_USAGE_SAMPLED_BIT;
+    if (u & XR_SWAPCHAIN_USAGE_INPUT_ATTACHMENT_BIT_MND) usage |= VK_IMAGE_USAGE_INPUT_ATTACHMENT_BIT;
+    if (!sc->depth) usage |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT; /* the read-back */
+    if (sc->depth && !(usage & VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT))
+        return XR_ERROR_SWAPCHAIN_FORMAT_UNSUPPORTED;
+    if (!sc->depth && (usage & VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT))
+        return XR_ERROR_SWAPCHAIN_FORMAT_UNSUPPORTED;
+    VkImageCreateFlags flags = (u & XR_SWAPCHAIN_USAGE_MUTABLE_FORMAT_BIT) ? VK_IMAGE_CREATE_MUTABLE_FORMAT_BIT : 0;
+    VkImageFormatProperties ifp;
+    VkResult r = vkGetPhysicalDeviceImageFormatProperties(s->vk_phys, f, VK_IMAGE_TYPE_2D, VK_IMAGE_TILING_OPTIMAL,
+                                                          usage, flags, &ifp);
+    if (r == VK_ERROR_FORMAT_NOT_SUPPORTED) return XR_ERROR_SWAPCHAIN_FORMAT_UNSUPPORTED;
+    if (r != VK_SUCCESS) return vk_fail("vkGetPhysicalDeviceImageFormatProperties", r);
+    if (ci->width > ifp.maxExtent.width || ci->height > ifp.maxExtent.height ||
+        ci->arraySize > ifp.maxArrayLayers || ci->mipCount > ifp.maxMipLevels)
+        return XR_ERROR_VALIDATION_FAILURE;
+    sc->n_images = (ci->createFlags & XR_SWAPCHAIN_CREATE_STATIC_IMAGE_BIT) ? 1 : XR_SWAPCHAIN_IMAGES;
+    for (uint32_t i = 0; i < sc->n_images; i++) {
+        VkImageCreateInfo ii = {.sType = VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO,
+                                .flags = flags,
+                                .imageType = VK_IMAGE_TYPE_2D,
+                                .format = f,
+                                .extent = {ci->width, ci->height, 1},
+                                .mipLevels = ci->mipCount,
+                                .arrayLayers = ci->arraySize,
+                                .samples = (VkSampleCountFlagBits)ci->sampleCount,
+                                .tiling = VK_IMAGE_TILING_OPTIMAL,
+                                .usage = usage,
+                                .sharingMode = VK_SHARING_MODE_EXCLUSIVE,
+                                .initialLayout = VK_IMAGE_LAYOUT_UNDEFINED};
+        if ((r = vkCreateImage(s->vk_device, &ii, NULL, &sc->images[i])) != VK_SUCCESS)
+            return vk_fail("vkCreateImage", r);
+        VkMemoryRequirements mr;
+        vkGetImageMemoryRequirements(s->vk_device, sc->images[i], &mr);
+        int mt = memory_type(s, mr.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+        if (mt < 0) mt = memory_type(s, mr.memoryTypeBits, 0);
+        VkMemoryAllocateInfo mai = {.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO,
+                                    .allocationSize = mr.size,
+                                    .memoryTypeIndex = (uint32_t)mt};
+        if ((r = vkAllocateMemory(s->vk_device, &mai, NULL, &sc->memory[i])) != VK_SUCCESS)
+            return vk_fail("vkAllocateMemory", r);
+        if ((r = vkBindImageMemory(s->vk_device, sc->images[i], sc->memory[i], 0)) != VK_SUCCESS)
+            return vk_fail("vkBindImageMemory", r);
+    }
+    /* Hand them out in the layout the extension promises. */
+    if ((r = cmd_begin(s)) != VK_SUCCESS) return vk_fail("vkBeginCommandBuffer", r);
+    VkImageLayout layout = handed_out_layout(sc);
+    for (uint32_t i = 0; i < sc->n_images; i++) {
+        VkImageMemoryBarrier b = {
+            .sType = VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER,
+            .dstAccessMask = sc->depth ? VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT
+                                       : VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT,
+            .oldLayout = VK_IMAGE_LAYOUT_UNDEFINED,
+            .newLayout = layout,
+            .srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+            .dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+            .image = sc->images[i],
+            .subresourceRange = {sc->depth ? VK_IMAGE_ASPECT_DEPTH_BIT : VK_IMAGE_ASPECT_COLOR_BIT, 0,
+                                 VK_REMAINING_MIP_LEVELS, 0, VK_REMAINING_ARRAY_LAYERS}};
+        vkCmdPipelineBarrier(s->cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 0,
+                             NULL, 0, NULL, 1, &b);
+    }
+    if ((r = vkEndCommandBuffer(s->cmd)) != VK_SUCCESS) return vk_fail("vkEndCommandBuffer", r);
+    if ((r = submit_wait(s)) != VK_SUCCESS) return vk_fail("vkQueueSubmit (swapchain layout)", r);
+    return XR_SUCCESS;
+}
+
+void xr_vk_swapchain_destroy(xr_session *s, xr_swapchain *sc)
+{
+    if (!s->vk_device) return;
+    vkQueueWaitIdle(s->queue);
+    for (uint32_t i = 0; i < sc->n_images; i++) {
+        if (sc->images[i]) vkDestroyImage(s->vk_device, sc->images[i], NULL);
+        if (sc->memory[i]) vkFreeMemory(s->vk_device, sc->memory[i], NULL);
+        sc->images[i] = VK_NULL_HANDLE;
+        sc->memory[i] = VK_NULL_HANDLE;
+    }
+}
+
+static VkResult readback_ensure(xr_session *s, xr_readback *rb, VkDeviceSize size)
+{
+    if (rb->buf && rb->size >= size) return VK_SUCCESS;
+    readback_free(s, rb);
+    VkBufferCreateInfo bi = {.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO, .size = size,
+                             .usage = VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                             .sharingMode = VK_SHARING_MODE_EXCLUSIVE};
+    VkResult r = vkCreateBuffer(s->vk_device, &bi, NULL, &rb->buf);
+    if (r != VK_SUCCESS) return r;
+    VkMemoryRequirements mr;
+    vkGetBufferMemoryRequirements(s->vk_device, rb->buf, &mr);
+    int mt = memory_type(s, mr.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
+                                                   VK_MEMORY_PROPERTY_HOST_COHERENT_BIT |
+                                                   VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
+    rb->coherent = 1;
+    if (mt < 0) mt = memory_type(s, mr.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+    if (mt < 0) {
+        mt = memory_type(s, mr.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT);
+        rb->coherent = 0;
+    }
+    if (mt < 0) return VK_ERROR_FEATURE_NOT_PRESENT;
+    VkMemoryAllocateInfo mai = {.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO,
+                                .allocationSize = mr.size, .memoryTypeIndex = (uint32_t)mt};
+    if ((r = vkAllocateMemory(s->vk_device, &mai, NULL, &rb->mem)) != VK_SUCCESS) return r;
+    if ((r = vkBindBufferMemory(s->vk_device, rb->buf, rb->mem, 0)) != VK_SUCCESS) return r;
+    if ((r = vkMapMemory(s->vk_device, rb->mem, 0, VK_WHOLE_SIZE, 0, &rb->map)) != VK_SUCCESS) return r;
+    rb->size = size;
+    return VK_SUCCESS;
+}
+
+/* Linear -> sRGB for UNORM swapchains (their values are linear light). */
+static uint8_t srgb_lut[256];
+static void srgb_lut_init(void)
+{
+    if (srgb_lut[255]) return;
+    for (int i = 0; i < 256; i++) {
+        double l = i / 255.0;
+        double v = l <= 0.0031308 ? 12.92 * l : 1.055 * pow(l, 1 / 2.4) - 0.055;
+        srgb_lut[i] = (uint8_t)(v * 255.0 + 0.5);
+    }
+}
+
+static void convert_rows(uint8_t *p, size_t pixels, VkFormat f)
+{
+    int bgra = f == VK_FORMAT_B8G8R8A8_SRGB || f == VK_FORMAT_B8G8R8A8_UNORM;
+    int unorm = f == VK_FORMAT_R8G8B8A8_UNORM || f == VK_FORMAT_B8G8R8A8_UNORM;
+    if (!bgra && !unorm) return;
+    if (unorm) srgb_lut_init();
+    for (size_t i = 0; i < pixels; i++, p += 4) {
+        if (bgra) {
+            uint8_t t = p[0];
+            p[0] = p[2];
+            p[2] = t;
+        }
+        if (unorm) {
+            p[0] = srgb_lut[p[0]];
+            p[1] = srgb_lut[p[1]];
+            p[2] = srgb_lut[p[2]];
+        }
+    }
+}
+
+XrResult xr_vk_read_views(xr_session *s, const xr_vk_view *views, uint32_t n, const uint8_t *rgba[],
+                          size_t stride[])
+{
+    if (n > 2) n = 2;
+    VkResult r;
+    for (uint32_t i = 0; i < n; i++) {
+        VkDeviceSize size = (VkDeviceSize)views[i].rect.extent.width * views[i].rect.extent.height * 4;
+        if ((r = readback_ensure(s, &s->readback[i], size)) != VK_SUCCESS) return vk_fail("read-back buffer", r);
+    }
+    if ((r = cmd_begin(s)) != VK_SUCCESS) return vk_fail("vkBeginCommandBuffer", r);
+    for (uint32_t i = 0; i < n; i++) {
+        const xr_vk_view *v = &views[i];
+        VkImage img = v->sc->images[v->image];
+        VkImageLayout lay = handed_out_layout(v->sc);
+        VkImageSubresourceRange range = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, v->layer, 1};
+        VkImageMemoryBarrier to = {.sType = VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER,
+                                   .srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_SHADER_WRITE_BIT |
+                                                    VK_ACCESS_TRANSFER_WRITE_BIT,
+                                   .dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT,
+                                   .oldLayout = lay,
+                                   .newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                                   .srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+                                   .dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+                                   .image = img,
+                                   .subresourceRange = range};
+        vkCmdPipelineBarrier(s->cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, NULL,
+                             0, NULL, 1, &to);
+        VkBufferImageCopy bc = {.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, v->layer, 1},
+                                .imageOffset = {v->rect.offset.x, v->rect.offset.y, 0},
+                                .imageExtent = {(uint32_t)v->rect.extent.width, (uint32_t)v->rect.extent.height, 1}};
+        vkCmdCopyImageToBuffer(s->cmd, img, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s->readback[i].buf, 1, &bc);
+        VkImageMemoryBarrier back = to;
+        back.srcAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+        back.dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_COLOR_ATTACHMENT_READ_BIT;
+        back.oldLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+        back.newLayout = lay;
+        vkCmdPipelineBarrier(s->cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 0, NULL,
+                             0, NULL, 1, &back);
+    }
+    VkMemoryBarrier host = {.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER, .srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT,
+                            .dstAccessMask = VK_ACCESS_HOST_READ_BIT};
+    vkCmdPipelineBarrier(s->cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &host, 0, NULL, 0,
+                         NULL);
+    if ((r = vkEndCommandBuffer(s->cmd)) != VK_SUCCESS) return vk_fail("vkEndCommandBuffer", r);
+    if ((r = submit_wait(s)) != VK_SUCCESS) return vk_fail("vkQueueSubmit (read-back)", r);
+    for (uint32_t i = 0; i < n; i++) {
+        xr_readback *rb = &s->readback[i];
+        size_t px = (size_t)views[i].rect.extent.width * views[i].rect.extent.height;
+        if (!rb->coherent) {
+            VkMappedMemoryRange mr = {.sType = VK_STRUCTURE_TYPE_MAPPED_MEMORY_RANGE, .memory = rb->mem,
+                                      .size = VK_WHOLE_SIZE};
+            vkInvalidateMappedMemoryRanges(s->vk_device, 1, &mr);
+        }
+        convert_rows(rb->map, px, views[i].sc->format);
+        rgba[i] = rb->map;
+        stride[i] = (size_t)views[i].rect.extent.width * 4;
+    }
+    return XR_SUCCESS;
+}
