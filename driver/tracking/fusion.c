@@ -54,6 +54,8 @@ void fusion_init(fusion_filter *f, const fusion_config *cfg)
         c->max_dt_s = FUSION_MAX_DT_S;
     if (!(c->gravity_m_s2 > 0.0) || !isfinite(c->gravity_m_s2))
         c->gravity_m_s2 = FUSION_G;
+    if (c->acc_lowpass_tau_s == 0.0 || !isfinite(c->acc_lowpass_tau_s))
+        c->acc_lowpass_tau_s = FUSION_ACC_LOWPASS_TAU_S;
     for (int i = 0; i < 3; i++) {
         c->gyro_bias_seed_rad_s[i] = fusion_clamp(c->gyro_bias_seed_rad_s[i], 0.2);
         f->bias[i] = c->gyro_bias_seed_rad_s[i];
@@ -68,6 +70,7 @@ void fusion_init(fusion_filter *f, const fusion_config *cfg)
     default: fusion_eskf_init(&f->m.eskf, f->bias); break;
     }
     f->st.q = quat_identity();
+    f->q_strap = quat_identity();
     memcpy(f->st.gyro_bias_rad_s, f->bias, sizeof f->bias);
 }
 
@@ -123,6 +126,48 @@ static void fusion_start(fusion_filter *f, const double a[3], double acc_weight)
         f->st.q = quat_from_to(a, up);
         f->st.flags |= FUSION_FLAG_TILT;
     }
+}
+
+/* See `accel` in fusion.h: replaces in->acc_m_s2 and in->acc_weight with
+ * the low-passed gravity reference. */
+static void fusion_gravity_reference(fusion_filter *f, fusion_step *in, const double a[3],
+                                     int acc_ok, int gyro_trusted)
+{
+    double rv[3];
+    for (int i = 0; i < 3; i++)
+        rv[i] = in->omega_mean_rad_s[i] * in->dt_s;
+    f->q_strap = quat_normalize(quat_mul(f->q_strap, quat_exp(rv)));
+    if (f->cfg.acc_lowpass_tau_s < 0)
+        return; /* raw samples, as chosen */
+    if (!acc_ok) {
+        in->acc_weight = 0.0;
+        return;
+    }
+    double aw[3];
+    quat_rotate_unit(f->q_strap, a, aw);
+    if (!f->acc_lp_started)
+        f->acc_lp_age_s = 0.0;
+    f->acc_lp_age_s += in->dt_s;
+    /* A running mean while the average is younger than tau (so the first
+     * samples after a start are not over-weighted), exponential after. */
+    double tau = f->cfg.acc_lowpass_tau_s;
+    double k = in->dt_s / (f->acc_lp_age_s < tau ? f->acc_lp_age_s : tau);
+    if (k > 1.0 || !f->acc_lp_started)
+        k = 1.0;
+    f->acc_lp_started = 1;
+    double n2 = 0.0;
+    for (int i = 0; i < 3; i++) {
+        f->acc_lp[i] += k * (aw[i] - f->acc_lp[i]);
+        n2 += f->acc_lp[i] * f->acc_lp[i];
+    }
+    quat_rotate_unit(quat_conj(f->q_strap), f->acc_lp, in->acc_m_s2);
+    /* Trust grows with the average's age: one sample taken mid-motion is not
+     * gravity yet. */
+    double age = f->acc_lp_age_s / tau;
+    /* While a gyro axis is held (saturated), the average goes on in the
+     * extrapolated frame but the methods do not correct from it. */
+    in->acc_weight = gyro_trusted ? fusion_acc_weight(sqrt(n2), in->gravity_m_s2) * (age < 1.0 ? age : 1.0)
+                                  : 0.0;
 }
 
 void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
@@ -257,6 +302,7 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
         in.acc_m_s2[i] = a[i];
         in.gyro_bias_rad_s[i] = f->bias[i];
     }
+    fusion_gravity_reference(f, &in, a, acc_ok, trusted == 7u);
     if (trusted != 7u || (now & (FUSION_FLAG_GAP | FUSION_FLAG_BAD_INPUT)))
         f->recover_left = FUSION_RECOVER_SAMPLES;
     else if (f->recover_left > 0)

@@ -28,8 +28,17 @@
  *           never below the clipped reading (the true rate is at least the
  *           clip). The ESKF does the same with its own omega/alpha states.
  *           DEGRADED holds until FUSION_RECOVER_SAMPLES clean samples follow.
- *   accel:  weight w_a = 1 within 5 % of g, falling to 0 at 25 % off g; 0 when
- *           saturated, non-finite, or while a gyro axis is untrusted.
+ *   accel:  the methods get a gravity reference, not the raw sample: the
+ *           specific force is rotated into the gyro-only (strapdown) frame,
+ *           low-passed there (tau 1 s; its weight ramps up over its first
+ *           tau) and rotated back into the head frame (VQF's idea, Laidig &
+ *           Seel 2023). Head motion's linear acceleration is zero-mean and
+ *           averages out in that frame; picking
+ *           raw samples by their norm instead keeps a biased subset (a 4 Hz
+ *           shake left 3.4 deg of tilt that way). Its weight w_a = 1 within
+ *           5 % of g, falling to 0 at 25 % off g (from the low-passed norm); 0
+ *           when saturated, non-finite, or while a gyro axis is untrusted (the
+ *           average goes on through it, in the extrapolated frame).
  *   still:  exponentially weighted (tau 0.1 s) mean and variance of gyro and
  *           accel. Still when gyro std < 0.01 rad/s, |gyro mean - bias| <
  *           0.02 rad/s (0.05 until 2 s of stillness have been seen: the seed
@@ -77,6 +86,7 @@ typedef enum fusion_method {
 #define FUSION_RECOVER_SAMPLES 20
 #define FUSION_MAX_RATE_RAD_S 35.0
 #define FUSION_RESYNC_S 1.0
+#define FUSION_ACC_LOWPASS_TAU_S 1.0
 
 /* Zero is the default for every field. */
 typedef struct fusion_config {
@@ -88,6 +98,8 @@ typedef struct fusion_config {
     double gain_integral; /* Mahony Ki: 0 = default, < 0 = no integral term */
     int no_bias_learning; /* 1: keep the seed; never learn while still */
     double gravity_m_s2;  /* <= 0: 9.80665 */
+    double acc_lowpass_tau_s; /* gravity reference low-pass, see `accel` above;
+                                 0: FUSION_ACC_LOWPASS_TAU_S, < 0: raw samples */
 } fusion_config;
 
 typedef struct fusion_filter {
@@ -104,6 +116,10 @@ typedef struct fusion_filter {
     double bias[3];
     double gyro_mean[3], acc_mean[3], gyro_var, acc_var;
     double still_s, still_total_s;
+    quat q_strap;            /* gyro-only orientation: the frame the accel is averaged in */
+    double acc_lp[3];        /* low-passed specific force in q_strap's world, m/s^2 */
+    int acc_lp_started;
+    double acc_lp_age_s;     /* since the average (re)started */
     union {
         fusion_gyro gyro;
         fusion_complementary complementary;
