@@ -47,6 +47,7 @@
 
 typedef struct fixture {
     compositor_create_info ci;
+    vive_device_desc desc;
     compositor *c;
     uint8_t *ref, *mesh;
     size_t bytes;
@@ -56,7 +57,7 @@ typedef struct fixture {
 
 static fixture fx;
 
-static void vive_info(compositor_create_info *ci)
+static void vive_info(compositor_create_info *ci, vive_device_desc *descp)
 {
     char err[256];
     char *json = synth_config_json(1);
@@ -65,6 +66,8 @@ static void vive_info(compositor_create_info *ci)
     memset(&desc, 0, sizeof desc);
     assert_int_equal(vive_config_parse(json, strlen(json), &desc, err, sizeof err), HMD_SUCCESS);
     free(json);
+    if (descp)
+        *descp = desc;
     memset(ci, 0, sizeof *ci);
     for (int e = 0; e < 2; e++)
         compositor_lens_from_vive(&desc.eye[e], desc.info.aspect_x_over_y, &ci->lens[e]);
@@ -112,7 +115,7 @@ static int group_setup(void **state)
 {
     (void)state;
     memset(&fx, 0, sizeof fx);
-    vive_info(&fx.ci);
+    vive_info(&fx.ci, &fx.desc);
     int rc = compositor_create(&fx.ci, &fx.c, fx.why, sizeof fx.why);
     if (rc == COMPOSITOR_ERROR_NO_DEVICE) {
         fx.skip = 1;
@@ -149,7 +152,7 @@ static void test_warp_mesh_geometry(void **state)
     (void)state;
     /* CPU only, but keep the group's skip semantics simple: run it always. */
     compositor_create_info ci;
-    vive_info(&ci);
+    vive_info(&ci, NULL);
     for (int e = 0; e < 2; e++) {
         compositor_owned_warp_mesh m;
         assert_int_equal(compositor_ref_warp_mesh_build(&ci.lens[e], TEST_GRID, &m), 0);
@@ -190,6 +193,37 @@ static void test_mesh_matches_reference(void **state)
     assert_int_equal(lit, 0);
     free(mask);
     free(outside);
+}
+
+/* What hmd-composite and the OpenXR runtime draw with: the driver's own
+ * meshes (driver/optics: coarsest grid within 0.5 px, culled). Held to the
+ * same image tolerance against the per-pixel reference. */
+static void test_driver_mesh_matches_reference(void **state)
+{
+    (void)state;
+    SKIP_IF_NO_DEVICE();
+    uint32_t grid = 0;
+    char err[256];
+    assert_int_equal(compositor_set_driver_meshes(fx.c, &fx.desc, &grid, err, sizeof err), 0);
+    uint8_t *img = malloc(fx.bytes);
+    assert_non_null(img);
+    assert_int_equal(compositor_render_test_pattern(fx.c, 1, NULL), 0);
+    assert_int_equal(render(fx.c, COMPOSITOR_PIPELINE_MESH, img, fx.bytes), 0);
+    uint8_t *mask = compositor_valid_mask(fx.ci.lens, fx.ci.panel_width, fx.ci.panel_height, 0.0f);
+    assert_non_null(mask);
+    double dmax, dp99;
+    assert_int_equal(compositor_image_displacement(img, fx.ref, fx.ci.panel_width,
+                                                   fx.ci.panel_height, mask, EDGE_GRAD, &dmax,
+                                                   &dp99), 0);
+    print_message("driver mesh (grid %u, culled) vs reference: displacement at edges max %.3f, "
+                  "p99 %.3f px (p99 tolerance %.2f px)\n", grid, dmax, dp99, DISP_P99_TOL_PX);
+    assert_true(grid >= 8);
+    assert_true(dp99 <= DISP_P99_TOL_PX);
+    free(mask);
+    free(img);
+    /* The remaining tests use the uniform grid again. */
+    set_meshes(fx.c, fx.ci.lens, TEST_GRID, fx.ci.eye_width, fx.ci.eye_height);
+    assert_int_equal(compositor_render_test_pattern(fx.c, 1, NULL), 0);
 }
 
 /* Centroid of channel ch above the background around (x0, y0), radius r. */
@@ -412,7 +446,7 @@ static void test_bad_arguments(void **state)
     assert_int_equal(compositor_create(&ci, &c, err, sizeof err), COMPOSITOR_ERROR_ARGUMENT);
     assert_null(c);
     compositor_owned_warp_mesh m;
-    vive_info(&ci);
+    vive_info(&ci, NULL);
     assert_int_equal(compositor_ref_warp_mesh_build(&ci.lens[0], 0, &m), -1);
     assert_int_equal(compositor_destroy(NULL), 0);
 }
@@ -423,6 +457,7 @@ int main(void)
         cmocka_unit_test(test_bad_arguments),
         cmocka_unit_test(test_warp_mesh_geometry),
         cmocka_unit_test(test_mesh_matches_reference),
+        cmocka_unit_test(test_driver_mesh_matches_reference),
         cmocka_unit_test(test_centre_lands_at_lens_centre),
         cmocka_unit_test(test_hidden_area_saves_fill),
         cmocka_unit_test(test_timing_queries),
