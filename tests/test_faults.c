@@ -615,6 +615,12 @@ static void check_reset(uint8_t seq_after, const char *what, size_t want_min)
                   (unsigned long long)st.tick_wraps, (unsigned long long)jump, jump / 48e6);
     assert_true(n >= want_min);
     assert_int_equal(st.bad_reports, 0);
+    /* The reset is seen as one (not a wrap), and the count goes on from
+     * the host's elapsed time (1 ms here, a few more when the seq restart
+     * makes some samples stale), not 47 s ahead. */
+    assert_int_equal(st.device_resets, 1);
+    assert_int_equal(st.tick_wraps, 0);
+    assert_true(jump <= 10 * 48000);
     hmd_device_close(dev);
     hmd_context_destroy(ctx);
 }

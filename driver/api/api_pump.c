@@ -11,11 +11,38 @@ static uint64_t api_unwrap_vsync(hmd_device *dev, uint32_t ticks)
 {
     if (!dev->have_imu_ticks)
         return vive_tick_unwrap_push(&dev->vsync_ticks, ticks);
+    /* Relative to the newest IMU sample's raw value, not the low bits of the
+     * count: a re-based count (api_unwrap_imu) no longer matches them. */
     uint64_t ref = dev->imu_ticks.value;
-    int32_t delta = (int32_t)(ticks - (uint32_t)ref);
+    int32_t delta = (int32_t)(ticks - dev->imu_ticks.last);
     if (delta < 0 && (uint64_t)(-(int64_t)delta) > ref)
         return 0;
     return (uint64_t)((int64_t)ref + delta);
+}
+
+/* A device reset sends the u32 tick counter back towards 0; unwrapping by
+ * unsigned differences reads that as a forward jump of up to 89 s (and a
+ * spurious wrap). The host clock tells the two apart: ticks that run more
+ * than a second ahead of the time the host saw pass cannot be real. Then
+ * the count is re-based to go on from the host's elapsed time, so ticks keep
+ * increasing, the clock map sees no jump, and the reset is counted. */
+static uint64_t api_unwrap_imu(hmd_device *dev, uint32_t raw, int64_t arrival_ns)
+{
+    vive_tick_unwrap *u = &dev->imu_ticks;
+    if (u->started) {
+        uint32_t step = raw - u->last;
+        int64_t host_dt = arrival_ns - dev->last_imu_arrival_ns;
+        double host_ticks = host_dt > 0 ? (double)host_dt * 0.048 : 0.0; /* 48 MHz */
+        if (step > 48000000u && (double)step > host_ticks + 48e6) {
+            u->value += host_ticks > 48000.0 ? (uint64_t)host_ticks : 48000u;
+            u->last = raw;
+            dev->stats.device_resets++;
+            dev->last_imu_arrival_ns = arrival_ns;
+            return u->value;
+        }
+    }
+    dev->last_imu_arrival_ns = arrival_ns;
+    return vive_tick_unwrap_push(u, raw);
 }
 
 static hmd_result api_note_bad_report(hmd_device *dev, hmd_result r, const uint8_t *buf, size_t len,
@@ -44,7 +71,7 @@ static hmd_result api_on_imu(hmd_device *dev, const uint8_t *buf, size_t len, in
         hmd_imu_sample s;
         memset(&s, 0, sizeof s);
         s.host_ns = arrival_ns;
-        s.ticks = vive_tick_unwrap_push(&dev->imu_ticks, raw[i].ticks);
+        s.ticks = api_unwrap_imu(dev, raw[i].ticks, arrival_ns);
         dev->have_imu_ticks = 1;
         s.seq = raw[i].seq;
         memcpy(s.raw_acc, raw[i].acc, sizeof s.raw_acc);

@@ -187,6 +187,7 @@ typedef struct hmd_device_stats {
     uint64_t bad_reports;      /* wrong length, undecodable, or too long to read */
     uint64_t other_reports;    /* ids libhmd does not use (not errors) */
     uint64_t tick_wraps;
+    uint64_t device_resets;    /* ticks jumped back (the headset restarted): count re-based */
     uint64_t unread_dropped;   /* oldest samples dropped: over 65536 were never read */
     uint64_t vsyncs_unread_dropped; /* the same for vsync events (over 8192) */
     double replay_progress;    /* share of the capture file consumed, 0..1; 0 live */
