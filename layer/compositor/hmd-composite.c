@@ -182,8 +182,8 @@ int main(int argc, char **argv)
     }
     printf("device     %s (%s)\n", hi->model, capture ? capture : "synthesised config");
     printf("vulkan     %s\n", compositor_device_name(c));
-    printf("panel      %ux%u, eye images %ux%u, warp grid %ld\n", ci.panel_width,
-           ci.panel_height, ci.eye_width, ci.eye_height, grid);
+    printf("panel      %ux%u, eye images %ux%u\n", ci.panel_width, ci.panel_height,
+           ci.eye_width, ci.eye_height);
     int status = 1;
     uint8_t *a = NULL, *b = NULL, *d = NULL, *mask = NULL;
     size_t bytes = (size_t)ci.panel_width * ci.panel_height * 4;
@@ -199,6 +199,8 @@ int main(int argc, char **argv)
         grid = g;
     } else if (build_meshes(c, ci.lens, (uint32_t)grid, ci.eye_width, ci.eye_height)) {
         goto done;
+    } else {
+        printf("mesh       the compositor's uniform grid %ld\n", grid);
     }
     compositor_fill_stats fs;
     if (compositor_render_test_pattern(c, hidden, &fs)) goto vkfail;
