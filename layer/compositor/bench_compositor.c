@@ -6,9 +6,14 @@
  * running every configuration once (interleaved, so other load on the
  * machine falls on all alike); medians of the last FRAMES rounds:
  *   mesh grid 8 ... 128            warp-mesh pipeline (96: the default)
+ *   driver                         the driver's optics mesh (driver/optics:
+ *                                  coarsest grid within 0.5 px, culled): what
+ *                                  hmd-composite and the OpenXR runtime use
  *   reference                      per-pixel pipeline (the accuracy reference)
- *   copy                           vkCmdCopyImage of the panel image (same
- *                                  size, same bytes): the floor
+ *   blit                           an equal-size vkCmdBlitImage of the panel
+ *                                  image: the floor (issue 6)
+ *   copy                           vkCmdCopyImage of the same bytes (a memcpy
+ *                                  on lavapipe), for comparison
  * Error per mesh: the geometric warp error against the exact map (panel px,
  * max and p99, compositor_warp_mesh_error) and the image difference against
  * the reference pipeline's output (8-bit codes, and as edge displacement in
@@ -20,12 +25,12 @@
 #include <string.h>
 
 #include "compositor.h"
+#include "optics/optics_eye.h"
 #include "synth_config.h"
 #include "vive/vive_config.h"
 
 #define WARMUP 3
 #define FRAMES 15
-#define DEFAULT_GRID 96 /* the coarsest regular grid within 0.5 px (max) */
 
 typedef struct row {
     const char *pipeline;
@@ -89,7 +94,9 @@ int bench_compositor(const char *out_dir)
     char path[4096];
     snprintf(path, sizeof path, "%s/compositor.csv", out_dir);
     FILE *csv = fopen(path, "w");
-    row rows[10];
+    row rows[12];
+    optics_eye oe[2];
+    memset(oe, 0, sizeof oe);
     int nrows = 0;
     static const uint32_t grids[] = {8, 16, 32, 64, 96, 128};
     enum { NG = sizeof grids / sizeof grids[0] };
@@ -138,19 +145,51 @@ int bench_compositor(const char *out_dir)
         compositor_warp_mesh_error(&ci.lens[0], &v, ci.panel_width / 2, ci.panel_height,
                                    ci.eye_width, ci.eye_height, &r->geom_max, &r->geom_p99);
     }
+    /* The driver's mesh, built from the same config. */
+    for (int e = 0; e < 2; e++) {
+        optics_eye_params op = {0};
+        if (optics_eye_build(&oe[e], &desc, e, &op, err, sizeof err) != HMD_SUCCESS) {
+            fprintf(stderr, "bench compositor: optics: %s\n", err);
+            goto done;
+        }
+    }
+    compositor_warp_mesh driver_mesh[2];
+    for (int e = 0; e < 2; e++)
+        driver_mesh[e] = (compositor_warp_mesh){(const compositor_warp_vertex *)oe[e].warp.vertices,
+                                                oe[e].warp.vertex_count, oe[e].warp.indices,
+                                                oe[e].warp.index_count};
+    r = &rows[nrows++];
+    memset(r, 0, sizeof *r);
+    r->pipeline = "driver";
+    r->grid = oe[0].warp.stats.grid;
+    r->geom_max = oe[0].warp.stats.all.max_px;
+    r->geom_p99 = oe[0].warp.stats.all.p99_px;
+    if (compositor_set_warp_mesh(c, driver_mesh) || compositor_submit(c, COMPOSITOR_PIPELINE_MESH, 0, NULL) ||
+        compositor_read_panel(c, img, bytes))
+        goto vkfail;
+    compositor_image_diff(img, ref, ci.panel_width, ci.panel_height, mask, 1, NULL, &r->img_max,
+                          &r->img_p99);
+    compositor_image_displacement(img, ref, ci.panel_width, ci.panel_height, mask, 64,
+                                  &r->disp_max, &r->disp_p99);
     r = &rows[nrows++];
     memset(r, 0, sizeof *r);
     r->pipeline = "copy";
+    r = &rows[nrows++];
+    memset(r, 0, sizeof *r);
+    r->pipeline = "blit";
     /* Time, interleaved: every round runs every configuration once, so load
      * from other processes on this machine falls on all of them alike. */
     {
-        static double gms[NG + 2][WARMUP + FRAMES], wms[NG + 2][WARMUP + FRAMES];
+        static double gms[NG + 4][WARMUP + FRAMES], wms[NG + 4][WARMUP + FRAMES];
         for (int round = 0; round < WARMUP + FRAMES; round++) {
             for (int k = 0; k < nrows; k++) {
                 compositor_timing t;
                 int e;
-                if (!strcmp(rows[k].pipeline, "copy")) {
-                    e = compositor_copy_floor(c, &t);
+                if (!strcmp(rows[k].pipeline, "copy") || !strcmp(rows[k].pipeline, "blit")) {
+                    e = compositor_copy_floor(c, !strcmp(rows[k].pipeline, "blit"), &t);
+                } else if (!strcmp(rows[k].pipeline, "driver")) {
+                    e = compositor_set_warp_mesh(c, driver_mesh);
+                    if (!e) e = compositor_submit(c, COMPOSITOR_PIPELINE_MESH, (uint32_t)round, &t);
                 } else if (!strcmp(rows[k].pipeline, "reference")) {
                     e = compositor_submit(c, COMPOSITOR_PIPELINE_REFERENCE, (uint32_t)round, &t);
                 } else {
@@ -169,6 +208,7 @@ int bench_compositor(const char *out_dir)
             rows[k].wall_ms = median(wms[k] + WARMUP, FRAMES);
         }
     }
+    /* Ratios against the blit, the floor issue 6 names. */
     double copy_gpu = rows[nrows - 1].gpu_ms, copy_wall = rows[nrows - 1].wall_ms;
 
     fprintf(csv, "pipeline,grid,gpu_ms,wall_ms,ratio_gpu_vs_copy,ratio_wall_vs_copy,"
@@ -186,11 +226,11 @@ int bench_compositor(const char *out_dir)
                r->gpu_ms, r->wall_ms, ratio, r->geom_max, r->geom_p99, r->img_max, r->img_p99);
     }
     for (int i = 0; i < nrows; i++)
-        if (rows[i].grid == DEFAULT_GRID)
-            printf("  target: default mesh (grid %d) %.3f ms vs copy %.3f ms = %.2fx (target <= 3x); "
-                   "reference %.3f ms = %.2fx the mesh\n",
-                   DEFAULT_GRID, rows[i].gpu_ms, copy_gpu, rows[i].gpu_ms / copy_gpu,
-                   rows[0].gpu_ms, rows[0].gpu_ms / rows[i].gpu_ms);
+        if (!strcmp(rows[i].pipeline, "driver"))
+            printf("  target: default mesh (the driver's, grid %u) %.3f ms vs the blit %.3f ms = %.2fx "
+                   "(target <= 3x); per-pixel reference %.3f ms = %.2fx the mesh; vkCmdCopyImage %.3f ms\n",
+                   rows[i].grid, rows[i].gpu_ms, copy_gpu, rows[i].gpu_ms / copy_gpu,
+                   rows[0].gpu_ms, rows[0].gpu_ms / rows[i].gpu_ms, rows[nrows - 2].gpu_ms);
     printf("  wrote %s\n", path);
     rc = 0;
     goto done;
@@ -200,6 +240,7 @@ vkfail:
 done:
     if (csv && fclose(csv) != 0) rc = -1;
     for (int e = 0; e < 2; e++) {
+        optics_eye_free(&oe[e]);
         for (size_t g = 0; g < NG; g++) compositor_ref_warp_mesh_free(&meshes[g][e]);
         compositor_ref_hidden_mesh_free(&hm[e]);
     }

@@ -268,9 +268,11 @@ int compositor_submit(compositor *c, compositor_pipeline pipe, uint32_t frame_in
                       compositor_timing *timing);
 /* The panel image as RGBA8 sRGB rows, panel_width*4 bytes each (cap >= w*h*4). */
 int compositor_read_panel(compositor *c, uint8_t *rgba, size_t cap);
-/* The floor: vkCmdCopyImage of the panel image (same size, same bytes) into a
- * second image, timed the same way (pass_ms = the copy). */
-int compositor_copy_floor(compositor *c, compositor_timing *timing);
+/* The floor: the panel image copied (same size, same bytes) into a second
+ * image, timed the same way (pass_ms = the copy): blit 1 an equal-size
+ * vkCmdBlitImage (the floor issue 6 names; on lavapipe a rasterised draw),
+ * blit 0 vkCmdCopyImage (on lavapipe a memcpy). */
+int compositor_copy_floor(compositor *c, int blit, compositor_timing *timing);
 void compositor_panel_size(const compositor *c, uint32_t *w, uint32_t *h);
 
 /* Test hook: creates one VkSampler and never destroys it, so a test can show

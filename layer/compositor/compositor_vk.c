@@ -1209,7 +1209,7 @@ int compositor_read_panel(compositor *c, uint8_t *rgba, size_t cap)
     return 0;
 }
 
-int compositor_copy_floor(compositor *c, compositor_timing *timing)
+int compositor_copy_floor(compositor *c, int blit, compositor_timing *timing)
 {
     int rc = cmd_begin(c);
     if (rc) return rc;
@@ -1221,11 +1221,24 @@ int compositor_copy_floor(compositor *c, compositor_timing *timing)
             VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
             VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT);
     ts_write(c, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, TS_FIRST_DRAW);
-    VkImageCopy ic = {.srcSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1},
-                      .dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1},
-                      .extent = {c->info.panel_width, c->info.panel_height, 1}};
-    vkCmdCopyImage(c->cmd, c->panel.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, c->copy_dst.image,
-                   VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &ic);
+    if (blit) {
+        /* An equal-size blit: on lavapipe a draw through the rasteriser,
+         * the floor the issue names. */
+        int32_t w = (int32_t)c->info.panel_width, h = (int32_t)c->info.panel_height;
+        VkImageBlit ib = {.srcSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1},
+                          .srcOffsets = {{0, 0, 0}, {w, h, 1}},
+                          .dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1},
+                          .dstOffsets = {{0, 0, 0}, {w, h, 1}}};
+        vkCmdBlitImage(c->cmd, c->panel.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                       c->copy_dst.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &ib,
+                       VK_FILTER_LINEAR);
+    } else {
+        VkImageCopy ic = {.srcSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1},
+                          .dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1},
+                          .extent = {c->info.panel_width, c->info.panel_height, 1}};
+        vkCmdCopyImage(c->cmd, c->panel.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                       c->copy_dst.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &ic);
+    }
     ts_write(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, TS_LAST_DRAW);
     ts_write(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, TS_END);
     double wall = 0;

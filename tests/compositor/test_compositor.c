@@ -300,7 +300,8 @@ static void test_timing_queries(void **state)
     SKIP_IF_NO_DEVICE();
     compositor_timing t, cp;
     assert_int_equal(compositor_submit(fx.c, COMPOSITOR_PIPELINE_MESH, 1, &t), 0);
-    assert_int_equal(compositor_copy_floor(fx.c, &cp), 0);
+    assert_int_equal(compositor_copy_floor(fx.c, 0, &cp), 0);
+    assert_int_equal(compositor_copy_floor(fx.c, 1, &cp), 0);
     print_message("mesh: gpu %.3f ms = idle %.3f + draws %.3f + idle %.3f; wall %.3f ms; copy %.3f ms\n",
                   t.gpu_ms, t.idle_before_ms, t.pass_ms, t.idle_after_ms, t.wall_ms, cp.gpu_ms);
     assert_true(t.valid);
