@@ -141,6 +141,7 @@ bench: all
 valgrind: all
 	@sh tools/deps.sh build/.deps-valgrind-ok valgrind
 	sh tests/valgrind.sh $(BUILD) $(CAPTURES)
+	sh tests/openxr/valgrind_xr.sh $(BUILD)
 
 # An hour of synthesised capture through the whole driver (not in check).
 SOAK_SECONDS ?= 3600
