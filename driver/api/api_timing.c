@@ -40,8 +40,6 @@ static hmd_result api_vsync_result(hmd_device *dev, int r, const char *what)
 
 static hmd_result api_locked_device_time_since_last_vsync(hmd_device *dev, double *seconds, uint64_t *frame_id)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!seconds || !frame_id)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "time_since_last_vsync: NULL output");
     api_device_pump_pending(dev);
@@ -58,8 +56,6 @@ hmd_result hmd_device_time_since_last_vsync(hmd_device *dev, double *seconds, ui
 
 static hmd_result api_locked_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "predict_vsync: NULL output");
     return api_vsync_result(dev, vsync_predict_host_ns(&dev->vsync, &dev->clock, frame_id, host_ns),
@@ -73,8 +69,6 @@ hmd_result hmd_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t 
 
 static hmd_result api_locked_device_photon_time(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "photon_time: NULL output");
     return api_vsync_result(dev, vsync_photon_host_ns(&dev->vsync, &dev->clock, frame_id, host_ns),
@@ -88,8 +82,6 @@ hmd_result hmd_device_photon_time(hmd_device *dev, uint64_t frame_id, int64_t *h
 
 static hmd_result api_locked_device_ticks_to_host(hmd_device *dev, uint64_t ticks, int64_t *host_ns)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "ticks_to_host: NULL output");
     if (clock_to_host_ns(&dev->clock, ticks, host_ns) != 0)
@@ -104,8 +96,6 @@ hmd_result hmd_device_ticks_to_host(hmd_device *dev, uint64_t ticks, int64_t *ho
 
 static hmd_result api_locked_device_get_timing(hmd_device *dev, hmd_timing_info *out)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "get_timing: NULL output");
     clock_status cs;

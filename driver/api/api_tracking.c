@@ -36,8 +36,6 @@ void api_tracking_on_sample(hmd_device *dev, const hmd_imu_sample *s)
 
 static hmd_result api_locked_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     hmd_tracking_config c = {0};
     if (config)
         c = *config;
@@ -62,8 +60,6 @@ hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *c
 
 static hmd_result api_locked_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "locate: NULL output");
     api_device_pump_pending(dev);
@@ -101,8 +97,6 @@ hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
 
 static hmd_result api_locked_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!isfinite(seconds) || fabs(seconds) > 10)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
                         "locate_from_now: %g s is not within 10 s of now", seconds);

@@ -156,8 +156,6 @@ hmd_result hmd_device_close(hmd_device *dev)
 
 static hmd_result api_locked_device_get_info(hmd_device *dev, hmd_device_info *out)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_get_info: out is NULL");
     *out = dev->desc.info;
@@ -171,8 +169,6 @@ hmd_result hmd_device_get_info(hmd_device *dev, hmd_device_info *out)
 
 static hmd_result api_locked_device_get_stats(hmd_device *dev, hmd_device_stats *out)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_get_stats: out is NULL");
     *out = dev->stats;
@@ -242,8 +238,6 @@ static hmd_result api_device_fill(hmd_device *dev, int timeout_ms, size_t want)
 static hmd_result api_locked_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,
                                    uint32_t *count_out, hmd_imu_sample *samples)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!count_out || (capacity > 0 && !samples))
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
                         "hmd_device_read_samples: count_out or samples is NULL");
@@ -272,8 +266,6 @@ hmd_result hmd_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t cap
 static hmd_result api_locked_device_read_vsyncs(hmd_device *dev, uint32_t capacity, uint32_t *count_out,
                                   hmd_vsync_event *events)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (!count_out || (capacity > 0 && !events))
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
                         "hmd_device_read_vsyncs: count_out or events is NULL");
