@@ -1,28 +1,45 @@
 // Shared by the compositor's panel shaders (warp_mesh.frag, warp_ref.frag).
-// Per-eye push constants: 128 bytes, the guaranteed minimum.
-layout(push_constant) uniform Eye {
-    vec4 rect;      // sampled sub-rectangle of the eye image: offset.xy, size.zw (normalised)
-    vec4 c_rg;      // lens centre, red.xy and green.xy (PROTOCOL.md 4, p units)
-    vec4 c_b_grow;  // lens centre blue.xy, grow_for_undistort, aspect (x over y)
-    vec4 k_r;       // k1..k4 per channel
-    vec4 k_g;
-    vec4 k_b;
-    vec4 misc;      // r2_cutoff, eye index, frame index (dither), unused
-    vec4 eye_px;    // the eye's viewport on the panel: x0, y0, w, h (pixels)
-} pc;
+#include "compositor_push.glsl"
 
 layout(set = 0, binding = 0) uniform sampler2D eye_image;
 
-// One channel of the eye image at texture uv (over the sub-rectangle); black
-// outside it, so a side-by-side image never bleeds the other eye in.
-// Branch-free with an explicit LOD (the eye images have one level): no
-// derivatives, no divergent control flow around the fetch (that matters on
-// lavapipe, which shades 8-16 pixels at a time).
-float sample_channel(int ch, vec2 uv)
+// One channel of the eye image at texture uv (over the sub-rectangle),
+// bilinear, in linear light; black outside the sub-rectangle, so a
+// side-by-side image never bleeds the other eye in.
+//
+// Why a gather and not texture(): each channel has its own uv (three lens
+// maps), so texture() fetches and decodes 4 RGBA texels to keep one channel;
+// textureGather(.., ch) fetches only that channel of the same 2x2 footprint
+// (sRGB-decoded by the sampler, as texture() would), and the filter is the
+// four-tap lerp below. On lavapipe this halves the pass (bench: CPU ms per
+// frame 207 -> 116 with the driver's mesh). The weights are Vulkan's linear
+// filter (spec 16.9: s' = s w - 0.5, i0 = floor(s'), alpha = frac(s')); the
+// gather is given the centre of that 2x2 footprint, so its own floor picks
+// the same i0 with half a texel of margin instead of trusting two roundings
+// to agree. Clamp-to-edge then clamps the footprint exactly as linear
+// filtering does. Gather order (spec 16.10): x = (i0, j1), y = (i1, j1),
+// z = (i1, j0), w = (i0, j0). No LOD: the eye images have one level.
+float bilinear_gathered(vec4 g, vec2 a)
 {
-    vec2 in_rect = step(vec2(0.0), uv) * step(uv, vec2(1.0));
-    return textureLod(eye_image, pc.rect.xy + uv * pc.rect.zw, 0.0)[ch] * in_rect.x * in_rect.y;
+    return mix(mix(g.w, g.z, a.x), mix(g.x, g.y, a.x), a.y);
 }
+
+#define SAMPLE_CHANNEL(CH, UV) sample_channel_##CH(UV)
+#define DEFINE_SAMPLE_CHANNEL(CH)                                                  \
+    float sample_channel_##CH(vec2 uv)                                             \
+    {                                                                              \
+        vec2 in_rect = step(vec2(0.0), uv) * step(uv, vec2(1.0));                  \
+        vec2 size = pc.misc.yw;                                                    \
+        vec2 s = (pc.rect.xy + uv * pc.rect.zw) * size - 0.5;                      \
+        vec2 i0 = floor(s);                                                        \
+        vec4 g = textureGather(eye_image, (i0 + 1.0) * (1.0 / size), CH);          \
+        return bilinear_gathered(g, s - i0) * in_rect.x * in_rect.y;               \
+    }
+// The component of a gather must be a constant expression: one function per
+// channel.
+DEFINE_SAMPLE_CHANNEL(0)
+DEFINE_SAMPLE_CHANNEL(1)
+DEFINE_SAMPLE_CHANNEL(2)
 
 float srgb_encode(float l)
 {

@@ -17,8 +17,8 @@ void main()
     vec2 t_r = p - pc.c_rg.xy, t_g = p - pc.c_rg.zw, t_b = p - pc.c_b_grow.xy;
     float cut = pc.misc.x;
     vec3 c;
-    c.r = dot(t_r, t_r) <= cut ? sample_channel(0, uv_r) : 0.0;
-    c.g = dot(t_g, t_g) <= cut ? sample_channel(1, uv_g) : 0.0;
-    c.b = dot(t_b, t_b) <= cut ? sample_channel(2, uv_b) : 0.0;
+    c.r = dot(t_r, t_r) <= cut ? SAMPLE_CHANNEL(0, uv_r) : 0.0;
+    c.g = dot(t_g, t_g) <= cut ? SAMPLE_CHANNEL(1, uv_g) : 0.0;
+    c.b = dot(t_b, t_b) <= cut ? SAMPLE_CHANNEL(2, uv_b) : 0.0;
     out_color = panel_output(c);
 }

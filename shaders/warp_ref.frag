@@ -6,23 +6,30 @@
 
 layout(location = 0) out vec4 out_color;
 
-float channel(int ch, vec2 p, vec2 c, vec4 k)
+// Texture uv of panel point p for a channel with lens centre c and
+// coefficients k.
+vec2 lens_uv(vec2 p, vec2 c, vec4 k)
 {
     vec2 t = p - c;
     float r2 = dot(t, t);
-    if (r2 > pc.misc.x) return 0.0;
     float d = 1.0 / (1.0 + r2 * (k.x + r2 * (k.y + r2 * k.z))) + k.w;
     float grow = pc.c_b_grow.z, aspect = pc.c_b_grow.w;
-    vec2 uv = vec2(0.5) + (t * d + c) * (0.5 / (1.0 + grow)) * vec2(1.0, aspect);
-    return sample_channel(ch, uv);
+    return vec2(0.5) + (t * d + c) * (0.5 / (1.0 + grow)) * vec2(1.0, aspect);
+}
+
+bool inside_cutoff(vec2 p, vec2 c)
+{
+    vec2 t = p - c;
+    return dot(t, t) <= pc.misc.x;
 }
 
 void main()
 {
     vec2 e = (gl_FragCoord.xy - pc.eye_px.xy) / pc.eye_px.zw;
     vec2 p = vec2(2.0 * e.x - 1.0, (2.0 * e.y - 1.0) / pc.c_b_grow.w);
-    vec3 c = vec3(channel(0, p, pc.c_rg.xy, pc.k_r),
-                  channel(1, p, pc.c_rg.zw, pc.k_g),
-                  channel(2, p, pc.c_b_grow.xy, pc.k_b));
+    vec3 c;
+    c.r = inside_cutoff(p, pc.c_rg.xy) ? SAMPLE_CHANNEL(0, lens_uv(p, pc.c_rg.xy, pc.k_r)) : 0.0;
+    c.g = inside_cutoff(p, pc.c_rg.zw) ? SAMPLE_CHANNEL(1, lens_uv(p, pc.c_rg.zw, pc.k_g)) : 0.0;
+    c.b = inside_cutoff(p, pc.c_b_grow.xy) ? SAMPLE_CHANNEL(2, lens_uv(p, pc.c_b_grow.xy, pc.k_b)) : 0.0;
     out_color = panel_output(c);
 }

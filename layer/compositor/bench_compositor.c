@@ -5,7 +5,8 @@
  * once with the hidden-area stencil, then WARMUP + FRAMES rounds, each
  * running every configuration once (interleaved, so other load on the
  * machine falls on all alike); medians of the last FRAMES rounds:
- *   mesh grid 8 ... 128            warp-mesh pipeline (96: the default)
+ *   mesh grid 8 ... 128            warp-mesh pipeline, the compositor's own
+ *                                  uniform grids
  *   driver                         the driver's optics mesh (driver/optics:
  *                                  coarsest grid within 0.5 px, culled): what
  *                                  hmd-composite and the OpenXR runtime use
@@ -18,11 +19,14 @@
  * max and p99, compositor_warp_mesh_error) and the image difference against
  * the reference pipeline's output (8-bit codes, and as edge displacement in
  * px, inside the cutoff).
+ * Time per row: GPU (timestamp queries), wall, and the process's CPU time
+ * (on lavapipe the pass's own cost, see the timing loop).
  * Writes OUT_DIR/compositor.csv; tools/charts/compositor.gp draws it.
  */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "compositor.h"
 #include "optics/optics_eye.h"
@@ -35,7 +39,7 @@
 typedef struct row {
     const char *pipeline;
     uint32_t grid;
-    double gpu_ms, wall_ms;
+    double gpu_ms, wall_ms, cpu_ms;
     double geom_max, geom_p99;
     int img_max, img_p99;
     double disp_max, disp_p99;
@@ -180,11 +184,18 @@ int bench_compositor(const char *out_dir)
     /* Time, interleaved: every round runs every configuration once, so load
      * from other processes on this machine falls on all of them alike. */
     {
-        static double gms[NG + 4][WARMUP + FRAMES], wms[NG + 4][WARMUP + FRAMES];
+        static double gms[NG + 4][WARMUP + FRAMES], wms[NG + 4][WARMUP + FRAMES], cpu[NG + 4][WARMUP + FRAMES];
         for (int round = 0; round < WARMUP + FRAMES; round++) {
             for (int k = 0; k < nrows; k++) {
                 compositor_timing t;
                 int e;
+                /* The process's CPU time: on lavapipe the pass runs on this
+                 * process's threads, so this is its cost whatever else the
+                 * machine is doing (the wall and "GPU" times stretch with load,
+                 * and the memory-bound blit stretches differently from the
+                 * compute-bound passes, so their ratio moves too). */
+                struct timespec c0, c1;
+                clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
                 if (!strcmp(rows[k].pipeline, "copy") || !strcmp(rows[k].pipeline, "blit")) {
                     e = compositor_copy_floor(c, !strcmp(rows[k].pipeline, "blit"), &t);
                 } else if (!strcmp(rows[k].pipeline, "driver")) {
@@ -199,6 +210,8 @@ int bench_compositor(const char *out_dir)
                     if (!e) e = compositor_submit(c, COMPOSITOR_PIPELINE_MESH, (uint32_t)round, &t);
                 }
                 if (e) goto vkfail;
+                clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+                cpu[k][round] = (c1.tv_sec - c0.tv_sec) * 1e3 + (c1.tv_nsec - c0.tv_nsec) * 1e-6;
                 gms[k][round] = t.valid ? t.gpu_ms : t.wall_ms;
                 wms[k][round] = t.wall_ms;
             }
@@ -206,31 +219,39 @@ int bench_compositor(const char *out_dir)
         for (int k = 0; k < nrows; k++) {
             rows[k].gpu_ms = median(gms[k] + WARMUP, FRAMES);
             rows[k].wall_ms = median(wms[k] + WARMUP, FRAMES);
+            rows[k].cpu_ms = median(cpu[k] + WARMUP, FRAMES);
         }
     }
     /* Ratios against the blit, the floor issue 6 names. */
-    double copy_gpu = rows[nrows - 1].gpu_ms, copy_wall = rows[nrows - 1].wall_ms;
+    double copy_gpu = rows[nrows - 1].gpu_ms, copy_wall = rows[nrows - 1].wall_ms,
+           copy_cpu = rows[nrows - 1].cpu_ms;
 
     fprintf(csv, "pipeline,grid,gpu_ms,wall_ms,ratio_gpu_vs_copy,ratio_wall_vs_copy,"
-                 "warp_err_max_px,warp_err_p99_px,img_diff_max,img_diff_p99,img_disp_max_px,img_disp_p99_px\n");
-    printf("  %-9s %5s %9s %9s %8s %12s %12s %9s %9s\n", "pipeline", "grid", "gpu ms",
-           "wall ms", "x copy", "warp max px", "warp p99 px", "diff max", "diff p99");
+                 "warp_err_max_px,warp_err_p99_px,img_diff_max,img_diff_p99,img_disp_max_px,img_disp_p99_px,"
+                 "cpu_ms,ratio_cpu_vs_copy\n");
+    printf("  %-9s %5s %9s %9s %8s %9s %8s %12s %12s %9s %9s\n", "pipeline", "grid", "gpu ms",
+           "wall ms", "x blit", "cpu ms", "x blit", "warp max px", "warp p99 px", "diff max",
+           "diff p99");
     for (int i = 0; i < nrows; i++) {
         r = &rows[i];
         double ratio = copy_gpu > 0 ? r->gpu_ms / copy_gpu : 0;
         double ratio_w = copy_wall > 0 ? r->wall_ms / copy_wall : 0;
-        fprintf(csv, "%s,%u,%.4f,%.4f,%.3f,%.3f,%.5f,%.5f,%d,%d,%.4f,%.4f\n", r->pipeline,
-                r->grid, r->gpu_ms, r->wall_ms, ratio, ratio_w, r->geom_max, r->geom_p99,
-                r->img_max, r->img_p99, r->disp_max, r->disp_p99);
-        printf("  %-9s %5u %9.3f %9.3f %8.2f %12.4f %12.4f %9d %9d\n", r->pipeline, r->grid,
-               r->gpu_ms, r->wall_ms, ratio, r->geom_max, r->geom_p99, r->img_max, r->img_p99);
+        double ratio_c = copy_cpu > 0 ? r->cpu_ms / copy_cpu : 0;
+        fprintf(csv, "%s,%u,%.4f,%.4f,%.3f,%.3f,%.5f,%.5f,%d,%d,%.4f,%.4f,%.4f,%.3f\n",
+                r->pipeline, r->grid, r->gpu_ms, r->wall_ms, ratio, ratio_w, r->geom_max,
+                r->geom_p99, r->img_max, r->img_p99, r->disp_max, r->disp_p99, r->cpu_ms, ratio_c);
+        printf("  %-9s %5u %9.3f %9.3f %8.2f %9.3f %8.2f %12.4f %12.4f %9d %9d\n", r->pipeline,
+               r->grid, r->gpu_ms, r->wall_ms, ratio, r->cpu_ms, ratio_c, r->geom_max, r->geom_p99,
+               r->img_max, r->img_p99);
     }
     for (int i = 0; i < nrows; i++)
         if (!strcmp(rows[i].pipeline, "driver"))
             printf("  target: default mesh (the driver's, grid %u) %.3f ms vs the blit %.3f ms = %.2fx "
-                   "(target <= 3x); per-pixel reference %.3f ms = %.2fx the mesh; vkCmdCopyImage %.3f ms\n",
+                   "(target <= 3x; CPU time %.2fx); per-pixel reference %.3f ms = %.2fx the mesh; "
+                   "vkCmdCopyImage %.3f ms\n",
                    rows[i].grid, rows[i].gpu_ms, copy_gpu, rows[i].gpu_ms / copy_gpu,
-                   rows[0].gpu_ms, rows[0].gpu_ms / rows[i].gpu_ms, rows[nrows - 2].gpu_ms);
+                   rows[i].cpu_ms / copy_cpu, rows[0].gpu_ms, rows[0].gpu_ms / rows[i].gpu_ms,
+                   rows[nrows - 2].gpu_ms);
     printf("  wrote %s\n", path);
     rc = 0;
     goto done;
