@@ -244,14 +244,25 @@ int bench_compositor(const char *out_dir)
                r->grid, r->gpu_ms, r->wall_ms, ratio, r->cpu_ms, ratio_c, r->geom_max, r->geom_p99,
                r->img_max, r->img_p99);
     }
+    /* The issue's figures: the driver's mesh and the per-pixel pass against
+     * the blit, and which of them this device draws with by default. */
+    const row *ref_row = &rows[0];
+    int per_pixel_default = compositor_default_pipeline(c) == COMPOSITOR_PIPELINE_REFERENCE;
     for (int i = 0; i < nrows; i++)
-        if (!strcmp(rows[i].pipeline, "driver"))
-            printf("  target: default mesh (the driver's, grid %u) %.3f ms vs the blit %.3f ms = %.2fx "
-                   "(target <= 3x; CPU time %.2fx); per-pixel reference %.3f ms = %.2fx the mesh; "
+        if (!strcmp(rows[i].pipeline, "driver")) {
+            printf("  driver's mesh (grid %u): %.3f ms = %.2fx the blit (%.3f ms); CPU time %.2fx\n",
+                   rows[i].grid, rows[i].gpu_ms, rows[i].gpu_ms / copy_gpu, copy_gpu,
+                   rows[i].cpu_ms / copy_cpu);
+            printf("  per-pixel: %.3f ms = %.2fx the blit; CPU time %.2fx; %.2fx the mesh\n",
+                   ref_row->gpu_ms, ref_row->gpu_ms / copy_gpu, ref_row->cpu_ms / copy_cpu,
+                   ref_row->gpu_ms / rows[i].gpu_ms);
+            const row *def = per_pixel_default ? ref_row : &rows[i];
+            printf("  target: the default pass on %s (%s) within 3x of the blit: %.2fx, %s; "
                    "vkCmdCopyImage %.3f ms\n",
-                   rows[i].grid, rows[i].gpu_ms, copy_gpu, rows[i].gpu_ms / copy_gpu,
-                   rows[i].cpu_ms / copy_cpu, rows[0].gpu_ms, rows[0].gpu_ms / rows[i].gpu_ms,
+                   compositor_device_name(c), per_pixel_default ? "per-pixel" : "mesh",
+                   def->gpu_ms / copy_gpu, def->gpu_ms <= 3 * copy_gpu ? "met" : "missed",
                    rows[nrows - 2].gpu_ms);
+        }
     printf("  wrote %s\n", path);
     rc = 0;
     goto done;

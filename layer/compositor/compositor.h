@@ -123,7 +123,9 @@ void compositor_ref_warp_mesh_free(compositor_owned_warp_mesh *m);
 
 /* Sets both eyes' warp and hidden-area meshes from the driver's optics
  * (driver/optics, built from the headset's config: ~1 s per eye). 0 on
- * success, else a message in err. *grid_out gets the warp grid chosen. */
+ * success, else a message in err. *grid_out gets the warp grid chosen.
+ * grid_out NULL: the hidden-area meshes only, no warp mesh built (for the
+ * per-pixel pipeline; milliseconds instead of seconds). */
 struct vive_device_desc;
 struct compositor;
 int compositor_set_driver_meshes(struct compositor *c, const struct vive_device_desc *desc,
@@ -204,6 +206,20 @@ uint32_t compositor_destroy(compositor *c);
 
 const char *compositor_last_error(const compositor *c);
 const char *compositor_device_name(const compositor *c);
+
+/* The pipeline to draw with on this device: the cheaper one where it is
+ * measured, both being within the optics' warp error of each other.
+ *   CPU device (lavapipe): COMPOSITOR_PIPELINE_REFERENCE. It is exact and
+ *     costs less than the driver's mesh (hmd-composite --bench, 2160x1200:
+ *     per-pixel 0.7-0.85x the mesh's time): on a CPU rasteriser a fine mesh's
+ *     small triangles shade their edge blocks twice, which costs more than
+ *     the polynomial; and it needs no mesh, so no ~1 s per eye mesh build.
+ *   Any GPU: COMPOSITOR_PIPELINE_MESH (the talk's choice: interpolated UVs,
+ *     no per-pixel polynomial). Not measured here: no GPU on this machine.
+ * HMD_XR_COMPOSITOR / hmd-composite's --mesh and --reference override it. */
+compositor_pipeline compositor_default_pipeline(const compositor *c);
+/* "mesh" or "per-pixel". */
+const char *compositor_pipeline_name(compositor_pipeline p);
 /* Validation messages counted so far (0 when validation is off). */
 uint32_t compositor_validation_messages(const compositor *c);
 

@@ -21,6 +21,7 @@ int compositor_set_driver_meshes(compositor *c, const struct vive_device_desc *d
     int rc = 0;
     for (int e = 0; e < 2 && !rc; e++) {
         optics_eye_params p = {0};
+        p.skip_warp = grid_out == NULL;
         char oerr[256];
         if (optics_eye_build(&oe[e], desc, e, &p, oerr, sizeof oerr) != HMD_SUCCESS) {
             snprintf(err, err_cap, "optics of eye %d: %s", e, oerr);
@@ -54,8 +55,10 @@ int compositor_set_driver_meshes(compositor *c, const struct vive_device_desc *d
                                           oe[e].warp.index_count};
             h[e] = (compositor_hidden_mesh){(const float(*)[2])hv[e], hn[e], hi[e], hn[e]};
         }
-        *grid_out = oe[0].warp.stats.grid;
-        rc = compositor_set_warp_mesh(c, w);
+        if (grid_out) {
+            *grid_out = oe[0].warp.stats.grid;
+            rc = compositor_set_warp_mesh(c, w);
+        }
         if (!rc)
             rc = compositor_set_hidden_mesh(c, h);
         if (rc)

@@ -60,6 +60,7 @@ struct compositor {
     compositor_create_info info;
     char err[512];
     char device_name[VK_MAX_PHYSICAL_DEVICE_NAME_SIZE];
+    VkPhysicalDeviceType device_type;
     uint32_t messages;
 
     VkInstance instance;
@@ -562,6 +563,7 @@ static int pick_device(compositor *c)
     VkPhysicalDeviceProperties p;
     vkGetPhysicalDeviceProperties(c->phys, &p);
     snprintf(c->device_name, sizeof c->device_name, "%s", p.deviceName);
+    c->device_type = p.deviceType;
     c->ts_period_ns = p.limits.timestampPeriod;
     uint32_t nq = 0;
     VkQueueFamilyProperties qp[16];
@@ -933,6 +935,17 @@ const char *compositor_last_error(const compositor *c)
 const char *compositor_device_name(const compositor *c)
 {
     return c->device_name;
+}
+
+compositor_pipeline compositor_default_pipeline(const compositor *c)
+{
+    return c->device_type == VK_PHYSICAL_DEVICE_TYPE_CPU ? COMPOSITOR_PIPELINE_REFERENCE
+                                                          : COMPOSITOR_PIPELINE_MESH;
+}
+
+const char *compositor_pipeline_name(compositor_pipeline p)
+{
+    return p == COMPOSITOR_PIPELINE_REFERENCE ? "per-pixel" : "mesh";
 }
 
 uint32_t compositor_validation_messages(const compositor *c)

@@ -25,7 +25,7 @@
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: hmd-composite [CAPTURE] [-o panel.png] [--reference] [--diff diff.png]\n"
+            "usage: hmd-composite [CAPTURE] [-o panel.png] [--reference|--mesh] [--diff diff.png]\n"
             "                     [--grid N] [--no-hidden] [--validate] [--bench DIR]\n"
             "\n"
             "Composites the test pattern (a grid with coloured lines and a marker at each\n"
@@ -33,7 +33,10 @@ static void usage(FILE *f)
             "  CAPTURE          take the config from this capture (default: the\n"
             "                   synthesised Vive's)\n"
             "  -o FILE          panel image (default panel.png)\n"
-            "  --reference      use the per-pixel reference pipeline, not the warp mesh\n"
+            "  --reference      draw with the per-pixel pipeline (the accuracy reference)\n"
+            "  --mesh           draw with the warp mesh\n"
+            "                   (default: the device's cheaper one, per-pixel on a CPU\n"
+            "                   device such as lavapipe, the mesh on a GPU)\n"
             "  --diff FILE      also run the other pipeline; write |mesh - reference| x8\n"
             "                   and print the max and p99 difference (8-bit codes)\n"
             "  --grid N         the compositor's own uniform warp grid of N cells per side\n"
@@ -124,11 +127,12 @@ static void print_timing(const char *what, const compositor_timing *t)
 int main(int argc, char **argv)
 {
     const char *out = "panel.png", *diff = NULL, *bench = NULL;
-    int reference = 0, hidden = 1, validate = 0;
+    int reference = -1, hidden = 1, validate = 0; /* -1: the device's default */
     long grid = 0; /* 0: the driver's optics mesh */
-    enum { OPT_REF = 256, OPT_DIFF, OPT_GRID, OPT_NOHID, OPT_VAL, OPT_BENCH };
+    enum { OPT_REF = 256, OPT_MESH, OPT_DIFF, OPT_GRID, OPT_NOHID, OPT_VAL, OPT_BENCH };
     static const struct option opts[] = {
-        {"reference", no_argument, NULL, OPT_REF}, {"diff", required_argument, NULL, OPT_DIFF},
+        {"reference", no_argument, NULL, OPT_REF}, {"mesh", no_argument, NULL, OPT_MESH},
+        {"diff", required_argument, NULL, OPT_DIFF},
         {"grid", required_argument, NULL, OPT_GRID}, {"no-hidden", no_argument, NULL, OPT_NOHID},
         {"validate", no_argument, NULL, OPT_VAL}, {"bench", required_argument, NULL, OPT_BENCH},
         {"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
@@ -137,6 +141,7 @@ int main(int argc, char **argv)
         switch (o) {
         case 'o': out = optarg; break;
         case OPT_REF: reference = 1; break;
+        case OPT_MESH: reference = 0; break;
         case OPT_DIFF: diff = optarg; break;
         case OPT_GRID: {
             char *end;
@@ -187,8 +192,17 @@ int main(int argc, char **argv)
     int status = 1;
     uint8_t *a = NULL, *b = NULL, *d = NULL, *mask = NULL;
     size_t bytes = (size_t)ci.panel_width * ci.panel_height * 4;
+    if (reference < 0) reference = compositor_default_pipeline(c) == COMPOSITOR_PIPELINE_REFERENCE;
+    printf("pipeline   %s%s\n", reference ? "per-pixel" : "mesh",
+           reference ? " (the lens polynomial per pixel and channel)" : "");
     int optics_mesh = grid == 0;
-    if (optics_mesh) {
+    if (reference && !diff) {
+        char merr[256]; /* no warp mesh to build: the hidden area only */
+        if (compositor_set_driver_meshes(c, &desc, NULL, merr, sizeof merr)) {
+            fprintf(stderr, "hmd-composite: %s\n", merr);
+            goto done;
+        }
+    } else if (optics_mesh) {
         uint32_t g = 0;
         char merr[256];
         if (compositor_set_driver_meshes(c, &desc, &g, merr, sizeof merr)) {
@@ -211,7 +225,7 @@ int main(int argc, char **argv)
     compositor_timing t;
     /* The first submit pays for first-use costs; report the second. */
     if (compositor_submit(c, pipe, 0, &t) || compositor_submit(c, pipe, 0, &t)) goto vkfail;
-    print_timing(reference ? "reference" : "mesh", &t);
+    print_timing(reference ? "per-pixel" : "mesh", &t);
     a = malloc(bytes);
     if (!a) goto done;
     if (compositor_read_panel(c, a, bytes)) goto vkfail;
@@ -227,7 +241,7 @@ int main(int argc, char **argv)
         mask = compositor_valid_mask(ci.lens, ci.panel_width, ci.panel_height, 0.0f);
         if (!b || !d || !mask) goto done;
         if (compositor_submit(c, other, 0, &t) || compositor_submit(c, other, 0, &t)) goto vkfail;
-        print_timing(reference ? "mesh" : "reference", &t);
+        print_timing(reference ? "mesh" : "per-pixel", &t);
         if (compositor_read_panel(c, b, bytes)) goto vkfail;
         int mx, p99, mx_all, p99_all;
         compositor_image_diff(a, b, ci.panel_width, ci.panel_height, mask, 8, d, &mx, &p99);

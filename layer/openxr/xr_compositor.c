@@ -12,6 +12,7 @@ struct xr_comp {
     compositor *c;          /* NULL: CPU fallback */
     uint32_t eye_w, eye_h, panel_w, panel_h;
     uint8_t *cpu_panel;     /* fallback panel, RGBA */
+    compositor_pipeline pipe;
     int have_frame;
 };
 
@@ -20,7 +21,9 @@ struct xr_comp {
 static int set_meshes(xr_comp *x, const vive_device_desc *desc, char *err, size_t cap)
 {
     uint32_t grid = 0;
-    return compositor_set_driver_meshes(x->c, desc, &grid, err, cap);
+    /* The per-pixel pass needs no warp mesh: skip its ~1 s per eye build. */
+    return compositor_set_driver_meshes(x->c, desc, x->pipe == COMPOSITOR_PIPELINE_MESH ? &grid : NULL,
+                                        err, cap);
 }
 
 int xr_comp_create(const xr_comp_info *info, xr_comp **out, char *err, size_t cap)
@@ -48,9 +51,17 @@ int xr_comp_create(const xr_comp_info *info, xr_comp **out, char *err, size_t ca
     ci.device_name = info->device_name;
     char e[512] = "";
     const char *mode = getenv("HMD_XR_COMPOSITOR");
+    if (mode && *mode && strcmp(mode, "copy") && strcmp(mode, "mesh") && strcmp(mode, "per-pixel")) {
+        fprintf(stderr, "libhmd openxr: HMD_XR_COMPOSITOR=%s ignored (mesh, per-pixel or copy)\n",
+                mode);
+        mode = NULL;
+    }
     if (mode && !strcmp(mode, "copy")) {
         snprintf(e, sizeof e, "HMD_XR_COMPOSITOR=copy");
     } else if (compositor_create(&ci, &x->c, e, sizeof e) == 0) {
+        x->pipe = !mode || !*mode ? compositor_default_pipeline(x->c)
+                  : !strcmp(mode, "mesh") ? COMPOSITOR_PIPELINE_MESH
+                                          : COMPOSITOR_PIPELINE_REFERENCE;
         if (set_meshes(x, info->desc, err, cap) == 0) {
             *out = x;
             return 0;
@@ -102,6 +113,11 @@ const char *xr_comp_backend(const xr_comp *x)
     return x->c ? compositor_device_name(x->c) : "CPU copy (no compositor)";
 }
 
+const char *xr_comp_pipeline(const xr_comp *x)
+{
+    return x->c ? compositor_pipeline_name(x->pipe) : "copy";
+}
+
 /* The fallback: nearest-neighbour scale of each eye into its panel half. */
 static void cpu_blit(xr_comp *x, const uint8_t *const rgba[2], const size_t stride[2])
 {
@@ -126,7 +142,7 @@ int xr_comp_submit(xr_comp *x, const uint8_t *const rgba[2], const size_t stride
     for (int e = 0; e < 2; e++)
         if (compositor_upload_eye(x->c, e, rgba[e], stride[e])) goto fail;
     /* frame 0 is the tests' static dither; keep the dither moving. */
-    if (compositor_submit(x->c, COMPOSITOR_PIPELINE_MESH, frame_index + 1, NULL)) goto fail;
+    if (compositor_submit(x->c, x->pipe, frame_index + 1, NULL)) goto fail;
     x->have_frame = 1;
     return 0;
 fail:

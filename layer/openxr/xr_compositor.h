@@ -18,7 +18,9 @@
  * back to a CPU blit of both eyes side by side into a panel-sized buffer, so
  * frames are still "composited" and counted (and it says so on stderr).
  * HMD_XR_COMPOSITOR=copy picks that path on purpose (the runtime's own cost
- * without the distortion pass).
+ * without the distortion pass); =mesh or =per-pixel picks the distortion
+ * pipeline, by default compositor_default_pipeline() (per-pixel on lavapipe,
+ * where it is exact and cheaper, and needs no mesh build).
  * Thread rules: one thread at a time (the runtime's lock).
  */
 #ifndef HMD_XR_COMPOSITOR_H
@@ -45,6 +47,8 @@ uint32_t xr_comp_validation_messages(const xr_comp *c);
 void xr_comp_eye_size(const xr_comp *c, uint32_t *w, uint32_t *h);
 void xr_comp_panel_size(const xr_comp *c, uint32_t *w, uint32_t *h);
 const char *xr_comp_backend(const xr_comp *c);
+/* "mesh", "per-pixel" or "copy": what xr_comp_submit draws with. */
+const char *xr_comp_pipeline(const xr_comp *c);
 /* Composites one frame: eye images of eye_width x eye_height, stride bytes/row. */
 int xr_comp_submit(xr_comp *c, const uint8_t *const rgba[2], const size_t stride[2],
                    uint32_t frame_index, char *err, size_t cap);

@@ -221,12 +221,13 @@ static void write_stats(xr_session *s)
             fprintf(f,
                     "frames_waited=%" PRIu64 "\nframes_submitted=%" PRIu64 "\nframes_composited=%" PRIu64
                     "\nframes_discarded=%" PRIu64 "\nframes_empty=%" PRIu64 "\nseconds=%.3f\nsubmitted_per_s=%.2f\n"
-                    "composited_per_s=%.2f\npanel=%ux%u\ncompositor=%s\nreadback_ms=%.3f\ncomposite_ms=%.3f\n"
+                    "composited_per_s=%.2f\npanel=%ux%u\ncompositor=%s\ncompositor_pipeline=%s\nreadback_ms=%.3f\ncomposite_ms=%.3f\n"
                     "wait_late_p50_ms=%.4f\nwait_late_p99_ms=%.4f\nwait_late_max_ms=%.4f\nvblanks_skipped=%" PRIu64
                     "\ndisplay_ahead_ms=%.3f\nframe_p50_ms=%.3f\nframe_p99_ms=%.3f\npacer_resets=%" PRIu64 "\npacer_fallbacks=%" PRIu64 "\nruntime_cpu_ms=%.1f\nruntime_cpu_share=%.4f\nlit_share=%.4f\ncompositor_validation_messages=%u\nreplay_reopens=%" PRIu64
                     "\n",
                     s->frames_waited, s->frames_ended, s->frames_composited, s->frames_discarded, s->frames_empty,
-                    secs, sub, comp, pw, ph, s->comp ? xr_comp_backend(s->comp) : "none", rms, cms,
+                    secs, sub, comp, pw, ph, s->comp ? xr_comp_backend(s->comp) : "none",
+                    s->comp ? xr_comp_pipeline(s->comp) : "none", rms, cms,
                     ps.late_p50_ns / 1e6, ps.late_p99_ns / 1e6, ps.late_max_ns / 1e6, ps.skipped,
                     s->frames_waited ? s->ahead_ns_total / 1e6 / (double)s->frames_waited : 0,
                     frame_pct_ms(s, 0.5), frame_pct_ms(s, 0.99), s->pacer_resets, s->pacer_fallbacks, s->cpu_ns_total / 1e6,

@@ -452,6 +452,38 @@ static void test_bad_arguments(void **state)
     assert_int_equal(compositor_destroy(NULL), 0);
 }
 
+/* The device's default pipeline, and the hidden-area-only driver meshes it
+ * goes with on a CPU device (no warp mesh built). */
+static void test_default_pipeline_hidden_only(void **state)
+{
+    (void)state;
+    SKIP_IF_NO_DEVICE();
+    compositor_pipeline want = strstr(compositor_device_name(fx.c), "llvmpipe")
+                                   ? COMPOSITOR_PIPELINE_REFERENCE
+                                   : compositor_default_pipeline(fx.c);
+    assert_int_equal(compositor_default_pipeline(fx.c), want);
+    assert_string_equal(compositor_pipeline_name(COMPOSITOR_PIPELINE_REFERENCE), "per-pixel");
+    assert_string_equal(compositor_pipeline_name(COMPOSITOR_PIPELINE_MESH), "mesh");
+    compositor *c = NULL;
+    char err[512];
+    assert_int_equal(compositor_create(&fx.ci, &c, err, sizeof err), 0);
+    assert_int_equal(compositor_set_driver_meshes(c, &fx.desc, NULL, err, sizeof err), 0);
+    /* No warp mesh was set: the mesh pipeline refuses, the per-pixel one draws. */
+    assert_int_equal(compositor_submit(c, COMPOSITOR_PIPELINE_MESH, 0, NULL), COMPOSITOR_ERROR_ARGUMENT);
+    compositor_fill_stats fs;
+    assert_int_equal(compositor_render_test_pattern(c, 1, &fs), 0);
+    print_message("hidden-area only: %.1f %% of eye pixels saved\n", 100.0 * fs.saved);
+    assert_true(fs.saved > 0.15);
+    uint8_t *img = malloc(fx.bytes);
+    assert_non_null(img);
+    assert_int_equal(render(c, COMPOSITOR_PIPELINE_REFERENCE, img, fx.bytes), 0);
+    size_t lit = 0;
+    for (size_t i = 0; i < fx.bytes; i += 4) lit += img[i] || img[i + 1] || img[i + 2];
+    assert_true(lit > fx.bytes / 4 / 2);
+    free(img);
+    assert_int_equal(compositor_destroy(c), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -465,6 +497,7 @@ int main(void)
         cmocka_unit_test(test_side_by_side_sub_rects),
         cmocka_unit_test(test_uploaded_eye_srgb_roundtrip),
         cmocka_unit_test(test_leak_is_reported),
+        cmocka_unit_test(test_default_pipeline_hidden_only),
         cmocka_unit_test(test_destroy_is_clean),
     };
     return cmocka_run_group_tests_name("compositor", tests, group_setup, group_teardown);
