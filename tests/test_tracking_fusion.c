@@ -244,6 +244,63 @@ static void test_moving_scenes(void **state)
         }
 }
 
+/* Starting mid-shake with the IMU on a lever arm (10 cm above and 9 cm in
+ * front of the neck pivot, as hmd-synth's neck model): the specific force
+ * carries omega' x r + omega x (omega x r), ~10 m/s^2 peak here, periodic
+ * and zero-mean in the world. The default filter's tilt, scored from 2 s to
+ * 10 s, stays under 0.2 deg RMS. Justification: the gravity reference is a
+ * mean weighted by age over its first 2 s, whose error from a bounded motion
+ * falls as swing / t^2 (1.6 cm: 0.004 m/s^2 = 0.02 deg at 2 s), plus the
+ * steady 1 s average's ripple, v / tau (0.4 m/s: 2.3 deg at 4 Hz), which the
+ * attitude update's ~1.6 s time constant cuts ~40-fold (0.06 deg). Measured
+ * 0.05 deg; with a plain running mean there (the reference before), whose
+ * hard start edge costs v(0) / t, 0.81 deg. */
+static double lever_test_dw(double t, int i)
+{
+    double a[3], b[3];
+    synth_omega(SYNTH_SHAKE_4HZ, t + 1e-6, a);
+    synth_omega(SYNTH_SHAKE_4HZ, t - 1e-6, b);
+    return (a[i] - b[i]) / 2e-6;
+}
+
+static void test_shake_start_with_lever_arm(void **state)
+{
+    (void)state;
+    static const double r[3] = {0.0, 0.10, -0.09};
+    synth s;
+    synth_init(&s, SYNTH_SHAKE_4HZ, 11, GYRO_NOISE, ACC_NOISE, quat_identity());
+    fusion_filter f;
+    init_method(&f, FUSION_DEFAULT);
+    double ss = 0.0;
+    int n = 0;
+    for (int k = 0; k < 10000; k++) {
+        double t = s.t_s, w[3], dw[3];
+        synth_omega(SYNTH_SHAKE_4HZ, t, w);
+        for (int i = 0; i < 3; i++)
+            dw[i] = lever_test_dw(t, i);
+        double wr[3] = {w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2],
+                        w[0] * r[1] - w[1] * r[0]};
+        double lin[3] = {dw[1] * r[2] - dw[2] * r[1] + w[1] * wr[2] - w[2] * wr[1],
+                         dw[2] * r[0] - dw[0] * r[2] + w[2] * wr[0] - w[0] * wr[2],
+                         dw[0] * r[1] - dw[1] * r[0] + w[0] * wr[1] - w[1] * wr[0]};
+        quat truth = s.q;
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        for (int i = 0; i < 3; i++)
+            smp.acc_m_s2[i] += lin[i];
+        fusion_update(&f, &smp);
+        check_state(&f.st);
+        if (k >= 2000) {
+            double e = synth_tilt_error(truth, f.st.q);
+            ss += e * e;
+            n++;
+        }
+    }
+    double rms = sqrt(ss / n);
+    if (!(rms < 0.2 * DEG))
+        fail_msg("tilt %.4f deg RMS over 2-10 s", rms / DEG);
+}
+
 /* From a wrong start (the first accelerometer sample is rotated by 30 deg,
  * as a knock at power-up would), every gravity method brings the tilt under
  * 0.5 deg by 7 s and keeps it there, during slow motion. Justification:
@@ -543,6 +600,7 @@ int main(void)
         cmocka_unit_test(test_bias_learned_when_still),
         cmocka_unit_test(test_still_jitter),
         cmocka_unit_test(test_moving_scenes),
+        cmocka_unit_test(test_shake_start_with_lever_arm),
         cmocka_unit_test(test_gravity_alignment_from_wrong_tilt),
         cmocka_unit_test(test_saturation),
         cmocka_unit_test(test_dropped_samples),

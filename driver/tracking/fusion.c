@@ -40,6 +40,14 @@ static double fusion_clamp(double v, double lim)
     return v > lim ? lim : (v < -lim ? -lim : v);
 }
 
+/* fusion_clamp for a value known to be finite, in the form x86 does in two
+ * instructions (minsd, maxsd) without branches. */
+static inline double fusion_limit(double v, double lim)
+{
+    v = v < lim ? v : lim;
+    return v > -lim ? v : -lim;
+}
+
 void fusion_init(fusion_filter *f, const fusion_config *cfg)
 {
     if (!f)
@@ -56,6 +64,7 @@ void fusion_init(fusion_filter *f, const fusion_config *cfg)
         c->gravity_m_s2 = FUSION_G;
     if (c->acc_lowpass_tau_s == 0.0 || !isfinite(c->acc_lowpass_tau_s))
         c->acc_lowpass_tau_s = FUSION_ACC_LOWPASS_TAU_S;
+    f->acc_lp_inv_tau = 1.0 / c->acc_lowpass_tau_s;
     for (int i = 0; i < 3; i++) {
         c->gyro_bias_seed_rad_s[i] = fusion_clamp(c->gyro_bias_seed_rad_s[i], 0.2);
         f->bias[i] = c->gyro_bias_seed_rad_s[i];
@@ -70,7 +79,6 @@ void fusion_init(fusion_filter *f, const fusion_config *cfg)
     default: fusion_eskf_init(&f->m.eskf, f->bias); break;
     }
     f->st.q = quat_identity();
-    f->q_strap = quat_identity();
     memcpy(f->st.gyro_bias_rad_s, f->bias, sizeof f->bias);
 }
 
@@ -112,10 +120,14 @@ static void fusion_stillness(fusion_filter *f, const double g[3], const double a
     /* Exponentially weighted variance (West 1979 form). */
     f->gyro_var = (1.0 - k) * (f->gyro_var + k * gv);
     f->acc_var = (1.0 - k) * (f->acc_var + k * av);
+    /* ||acc mean| - g| < d without the square root: the norm squared
+     * between (g - d)^2 and (g + d)^2. */
+    const double G = f->cfg.gravity_m_s2;
     int still = f->gyro_var < FUSION_STILL_GYRO_STD * FUSION_STILL_GYRO_STD &&
                 dev < gate * gate &&
                 f->acc_var < FUSION_STILL_ACC_STD * FUSION_STILL_ACC_STD &&
-                fabs(sqrt(an) - f->cfg.gravity_m_s2) < FUSION_STILL_ACC_G;
+                an > (G - FUSION_STILL_ACC_G) * (G - FUSION_STILL_ACC_G) &&
+                an < (G + FUSION_STILL_ACC_G) * (G + FUSION_STILL_ACC_G);
     f->still_s = still ? f->still_s + dt : 0.0;
 }
 
@@ -129,45 +141,66 @@ static void fusion_start(fusion_filter *f, const double a[3], double acc_weight)
 }
 
 /* See `accel` in fusion.h: replaces in->acc_m_s2 and in->acc_weight with
- * the low-passed gravity reference. */
+ * the low-passed gravity reference.
+ *
+ * The average lives in the strapdown world frame, but it is kept as that
+ * vector seen from the head: lp_head = R(q_strap)^T lp_world. Since
+ * q_strap' = q_strap exp(rv), lp_head' = R(exp(rv))^T lp_head, and the
+ * blend with a new sample is linear, so both forms give the same numbers;
+ * this one costs one small rotation per sample instead of a quaternion
+ * product, a normalisation and two rotations (and needs no q_strap). */
 static void fusion_gravity_reference(fusion_filter *f, fusion_step *in, const double a[3],
                                      int acc_ok, int gyro_trusted)
 {
-    double rv[3];
-    for (int i = 0; i < 3; i++)
-        rv[i] = in->omega_mean_rad_s[i] * in->dt_s;
-    f->q_strap = quat_normalize(quat_mul(f->q_strap, quat_exp(rv)));
     if (f->cfg.acc_lowpass_tau_s < 0)
         return; /* raw samples, as chosen */
+    if (f->acc_lp_started) {
+        double rv[3];
+        for (int i = 0; i < 3; i++)
+            rv[i] = -in->omega_mean_rad_s[i] * in->dt_s;
+        quat_rotate_unit(quat_exp(rv), f->acc_lp, f->acc_lp);
+    }
     if (!acc_ok) {
         in->acc_weight = 0.0;
         return;
     }
-    double aw[3];
-    quat_rotate_unit(f->q_strap, a, aw);
     if (!f->acc_lp_started)
         f->acc_lp_age_s = 0.0;
     f->acc_lp_age_s += in->dt_s;
-    /* A running mean while the average is younger than tau (so the first
-     * samples after a start are not over-weighted), exponential after. */
-    double tau = f->cfg.acc_lowpass_tau_s;
-    double k = in->dt_s / (f->acc_lp_age_s < tau ? f->acc_lp_age_s : tau);
+    /* Until 2 tau of age, a mean weighted by each sample's age (weights
+     * 1, 2, 3, ...: k = 2 dt / (age + dt)); exponential with tau after, where
+     * the two gains meet. A plain running mean has a hard edge at the start:
+     * its error from motion is (v(t) - v(0)) / t, and a start mid-shake
+     * (v(0) large) left 2 deg in the first second that the filters then
+     * needed seconds to forget (4 Hz shake: 0.44 deg RMS over 2-10 s). With
+     * the linear ramp the start edge is gone, what is left falls as
+     * position / t^2 (0.06 deg). */
+    double k = f->acc_lp_age_s < 2.0 * f->cfg.acc_lowpass_tau_s
+                   ? 2.0 * in->dt_s / (f->acc_lp_age_s + in->dt_s)
+                   : in->dt_s * f->acc_lp_inv_tau;
     if (k > 1.0 || !f->acc_lp_started)
-        k = 1.0;
+        k = 1.0; /* the first sample; or a gap longer than a tiny chosen tau */
     f->acc_lp_started = 1;
     double n2 = 0.0;
     for (int i = 0; i < 3; i++) {
-        f->acc_lp[i] += k * (aw[i] - f->acc_lp[i]);
+        f->acc_lp[i] += k * (a[i] - f->acc_lp[i]);
         n2 += f->acc_lp[i] * f->acc_lp[i];
+        in->acc_m_s2[i] = f->acc_lp[i];
     }
-    quat_rotate_unit(quat_conj(f->q_strap), f->acc_lp, in->acc_m_s2);
-    /* Trust grows with the average's age: one sample taken mid-motion is not
-     * gravity yet. */
-    double age = f->acc_lp_age_s / tau;
     /* While a gyro axis is held (saturated), the average goes on in the
      * extrapolated frame but the methods do not correct from it. */
-    in->acc_weight = gyro_trusted ? fusion_acc_weight(sqrt(n2), in->gravity_m_s2) * (age < 1.0 ? age : 1.0)
-                                  : 0.0;
+    if (!gyro_trusted) {
+        in->acc_weight = 0.0;
+        return;
+    }
+    /* Trust grows with the average's age: one sample taken mid-motion is not
+     * gravity yet. Within 5 % of g (the usual case) the weight is 1 without
+     * a square root. */
+    double age = f->acc_lp_age_s * f->acc_lp_inv_tau;
+    double g2 = in->gravity_m_s2 * in->gravity_m_s2;
+    double w = n2 > 0.9025 * g2 && n2 < 1.1025 * g2 ? 1.0
+                                                    : fusion_acc_weight(sqrt(n2), in->gravity_m_s2);
+    in->acc_weight = age < 1.0 ? w * age : w;
 }
 
 void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
@@ -180,7 +213,7 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     int bad = 0, acc_ok = 1;
     for (int i = 0; i < 3; i++) {
         g[i] = s->gyro_rad_s[i];
-        if (!isfinite(g[i]) || fabs(g[i]) > FUSION_MAX_RATE_RAD_S) {
+        if (!(fabs(g[i]) <= FUSION_MAX_RATE_RAD_S)) { /* also NaN and inf */
             /* Beyond every gyro's range is not a clip but garbage: no
              * lower bound can be read from it. */
             g[i] = 0.0;
@@ -200,8 +233,12 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     if (s->flags & (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y |
                     HMD_SAMPLE_ACC_SATURATED_Z))
         acc_ok = 0;
-    double acc_w = acc_ok ? fusion_acc_weight(sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), G)
-                          : 0.0;
+    /* The raw sample's weight is needed only to set the start tilt and by
+     * the raw-sample mode; otherwise the gravity reference replaces it. */
+    double acc_w = 0.0;
+    if (acc_ok && (!f->started || !(f->st.flags & FUSION_FLAG_TILT) ||
+                   f->cfg.acc_lowpass_tau_s < 0))
+        acc_w = fusion_acc_weight(sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), G);
     uint32_t now = bad ? FUSION_FLAG_BAD_INPUT : 0u;
 
     if (!f->started) {
@@ -254,7 +291,7 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
                                                            : FUSION_BIAS_TAU_S;
         double k = dt * (1.0 / tau);
         for (int i = 0; i < 3; i++)
-            f->bias[i] = fusion_clamp(f->bias[i] + k * (f->gyro_mean[i] - f->bias[i]), 0.2);
+            f->bias[i] = fusion_limit(f->bias[i] + k * (f->gyro_mean[i] - f->bias[i]), 0.2);
         f->still_total_s += dt;
     }
 
@@ -264,16 +301,20 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     in.acc_weight = trusted == 7u ? acc_w : 0.0;
     in.gravity_m_s2 = G;
     in.still = still;
-    double ka = dt * (1.0 / FUSION_ALPHA_TAU_S), inv_dt = 1.0 / dt;
-    if (ka > 1.0)
+    /* alpha += ka (slope - alpha), slope = (w - w_last) / dt, ka = dt / tau:
+     * = alpha + (w - w_last) / tau - ka alpha, no division unless a gap
+     * makes dt > tau (then ka = 1: alpha = slope). */
+    double ka = dt * (1.0 / FUSION_ALPHA_TAU_S), ka_dt = 1.0 / FUSION_ALPHA_TAU_S;
+    if (ka > 1.0) {
         ka = 1.0;
+        ka_dt = 1.0 / dt;
+    }
     for (int i = 0; i < 3; i++) {
         double w;
         if (trusted & (1u << i)) {
             w = g[i] - f->bias[i];
-            double slope = (w - f->omega_trusted[i]) * inv_dt;
             if (f->untrusted_s[i] < 0.0)
-                f->alpha_est[i] += ka * (slope - f->alpha_est[i]);
+                f->alpha_est[i] += ka_dt * (w - f->omega_trusted[i]) - ka * f->alpha_est[i];
             f->omega_trusted[i] = w;
             f->untrusted_s[i] = -1.0;
         } else {
@@ -298,7 +339,7 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
         in.omega_rad_s[i] = w;
         in.omega_mean_rad_s[i] = 0.5 * (f->omega_prev[i] + w);
         f->omega_prev[i] = w;
-        in.gyro_rad_s[i] = (trusted & (1u << i)) || (clipped & (1u << i)) ? g[i] : 0.0;
+        in.gyro_rad_s[i] = g[i]; /* 0 already where neither trusted nor clipped */
         in.acc_m_s2[i] = a[i];
         in.gyro_bias_rad_s[i] = f->bias[i];
     }
@@ -324,12 +365,20 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     }
     /* Last line of defence: nothing non-finite leaves. Every method ends
      * with quat_normalize, so a finite q is unit. */
-    if (!quat_is_finite(st->q))
+    if (!isfinite(st->q.w + st->q.x + st->q.y + st->q.z)) /* finite only if all four are */
         st->q = q_before;
+    double chk = 0.0;
+    for (int i = 0; i < 3; i++)
+        chk += st->omega_rad_s[i] + st->alpha_rad_s2[i] + st->gyro_bias_rad_s[i];
+    if (!isfinite(chk)) /* one test for nine: a sum is finite only if every term is */
+        for (int i = 0; i < 3; i++) {
+            st->omega_rad_s[i] = fusion_finite_or(st->omega_rad_s[i], 0.0);
+            st->alpha_rad_s2[i] = fusion_finite_or(st->alpha_rad_s2[i], 0.0);
+            st->gyro_bias_rad_s[i] = fusion_finite_or(st->gyro_bias_rad_s[i], 0.0);
+        }
     for (int i = 0; i < 3; i++) {
-        st->omega_rad_s[i] = fusion_clamp(st->omega_rad_s[i], FUSION_MAX_RATE_RAD_S);
-        st->alpha_rad_s2[i] = fusion_clamp(st->alpha_rad_s2[i], 1e4);
-        st->gyro_bias_rad_s[i] = fusion_finite_or(st->gyro_bias_rad_s[i], 0.0);
+        st->omega_rad_s[i] = fusion_limit(st->omega_rad_s[i], FUSION_MAX_RATE_RAD_S);
+        st->alpha_rad_s2[i] = fusion_limit(st->alpha_rad_s2[i], 1e4);
     }
     st->ticks = s->ticks;
     st->flags = (st->flags & (FUSION_FLAG_VALID | FUSION_FLAG_TILT)) | now |

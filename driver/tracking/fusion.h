@@ -15,8 +15,8 @@
  *   dt:     dt_s = (ticks - last_ticks) / 48e6. ticks <= last_ticks (a
  *           duplicate or a backwards step): not integrated, FLAG_SKIPPED.
  *           ticks more than FUSION_RESYNC_S (1 s) behind: the clock restarted
-           (or a garbage timestamp ran ahead): re-anchor there, FLAG_GAP.
-           dt_s > max_dt_s (default 0.05 s, i.e. 50 lost samples): integrate
+ *           (or a garbage timestamp ran ahead): re-anchor there, FLAG_GAP.
+ *           dt_s > max_dt_s (default 0.05 s, i.e. 50 lost samples): integrate
  *           over max_dt_s only, FLAG_GAP + DEGRADED. Beyond 50 ms, integrating
  *           one stale rate over the whole gap is a guess, not a measurement.
  *   start:  the first sample whose accelerometer is usable sets the tilt
@@ -29,22 +29,31 @@
  *           clip). The ESKF does the same with its own omega/alpha states.
  *           DEGRADED holds until FUSION_RECOVER_SAMPLES clean samples follow.
  *   accel:  the methods get a gravity reference, not the raw sample: the
- *           specific force is rotated into the gyro-only (strapdown) frame,
- *           low-passed there (tau 1 s; its weight ramps up over its first
- *           tau) and rotated back into the head frame (VQF's idea, Laidig &
- *           Seel 2023). Head motion's linear acceleration is zero-mean and
- *           averages out in that frame; picking
- *           raw samples by their norm instead keeps a biased subset (a 4 Hz
- *           shake left 3.4 deg of tilt that way). Its weight w_a = 1 within
- *           5 % of g, falling to 0 at 25 % off g (from the low-passed norm); 0
- *           when saturated, non-finite, or while a gyro axis is untrusted (the
- *           average goes on through it, in the extrapolated frame).
+ *           specific force averaged in the gyro-only (strapdown) frame
+ *           (VQF's idea, Laidig & Seel 2023), handed over in the head frame.
+ *           Head motion's linear acceleration is zero-mean there (a bounded
+ *           position) and averages out; picking raw samples by their norm
+ *           instead keeps a biased subset (a 4 Hz shake left 3.4 deg of tilt
+ *           that way). The average: weights growing with each sample's age
+ *           (1, 2, 3, ...: k = 2 dt / (age + dt)) until 2 tau, exponential
+ *           with tau (FUSION_ACC_LOWPASS_TAU_S, 1 s) after, where the two
+ *           gains meet. A plain running mean has a hard edge at the start
+ *           whose error, (v(t) - v(0)) / t, a start mid-shake turned into
+ *           2 deg at 1 s (0.44 deg RMS over 2-10 s; the ramp: 0.06 deg).
+ *           Kept as the strapdown-world vector seen from the head,
+ *           lp' = R(exp(omega_bar dt))^T lp, then blended: the same numbers
+ *           as averaging in the world frame, one small rotation per sample.
+ *           Its weight w_a = 1 within 5 % of g, falling to 0 at 25 % off g
+ *           (from the average's norm), times age / tau for the first tau; 0
+ *           when saturated, non-finite, or while a gyro axis is untrusted
+ *           (the average goes on through it, in the extrapolated frame).
  *   still:  exponentially weighted (tau 0.1 s) mean and variance of gyro and
  *           accel. Still when gyro std < 0.01 rad/s, |gyro mean - bias| <
  *           0.02 rad/s (0.05 until 2 s of stillness have been seen: the seed
  *           may be off; a slower turn than 2.9 deg/s at start is then taken
- *           for bias, the price of learning an uncalibrated gyro), accel std < 0.1 m/s^2, ||accel mean| - g| < 0.3 m/s^2,
- *           for at least 0.25 s. While still the bias follows the gyro mean
+ *           for bias, the price of learning an uncalibrated gyro), accel std
+ *           < 0.1 m/s^2, ||accel mean| - g| < 0.3 m/s^2 (compared squared:
+ *           no sqrt), for at least 0.25 s. While still the bias follows the gyro mean
  *           (time constant 0.25 s for the first 2 s of stillness, then 1 s).
  *           The seed is config.gyro_bias_seed_rad_s (0 by default: the driver
  *           already subtracts the config's gyro_bias in calibration).
@@ -57,8 +66,9 @@
  * it to predict "with data up to t only"), needs no allocation, and the
  * switch costs less than an indirect call that defeats inlining.
  *
- * Cost per update: the front end (~45 ns on the development VM) plus the
- * method; each method's header gives the measured total. Thread rules: a
+ * Cost per update: the front end (~50 ns on the development VM: one small
+ * rotation, the stillness averages, no sqrt, exp or division on the usual
+ * path) plus the method; each method's header gives the measured total. Thread rules: a
  * filter is a plain value; one thread at a time. No global state.
  */
 #ifndef HMD_TRACKING_FUSION_H
@@ -116,10 +126,11 @@ typedef struct fusion_filter {
     double bias[3];
     double gyro_mean[3], acc_mean[3], gyro_var, acc_var;
     double still_s, still_total_s;
-    quat q_strap;            /* gyro-only orientation: the frame the accel is averaged in */
-    double acc_lp[3];        /* low-passed specific force in q_strap's world, m/s^2 */
+    double acc_lp[3];        /* low-passed specific force, averaged in the gyro-only
+                                (strapdown) world, seen from the head; m/s^2 */
     int acc_lp_started;
     double acc_lp_age_s;     /* since the average (re)started */
+    double acc_lp_inv_tau;   /* 1 / cfg.acc_lowpass_tau_s */
     union {
         fusion_gyro gyro;
         fusion_complementary complementary;

@@ -14,7 +14,7 @@
  * far from 1 g). A tilt error decays as exp(-t/tau) while still.
  *
  * Cost: gyro step + one rotate + one sqrt + one exp + product; measured
- * 88-97 ns per fusion_update with the front end (development VM, see
+ * 62-83 ns per fusion_update with the front end (development VM, see
  * fusion_gyro.h).
  */
 #ifndef HMD_TRACKING_FUSION_COMPLEMENTARY_H

@@ -1,6 +1,6 @@
 /* fusion_eskf: see fusion_eskf.h for the model. Written out scalar by scalar
- * because the 3x3 blocks are sparse (F has 5 non-trivial entries, H one or
- * two ones): a generic matrix routine would do four times the work. */
+ * because the blocks are sparse (F has 3 non-trivial entries, H one 1): a
+ * generic matrix routine would do many times the work. */
 #include "tracking/fusion_eskf.h"
 
 #include <math.h>
@@ -28,15 +28,23 @@ static double eskf_clamp(double v, double lim)
     return v > lim ? lim : (v < -lim ? -lim : v);
 }
 
+/* min and limit in the forms x86 does in one instruction each (minsd,
+ * maxsd); for finite inputs. */
+static inline double eskf_min(double a, double b) { return a < b ? a : b; }
+static inline double eskf_limit(double v, double lim)
+{
+    v = v < lim ? v : lim;
+    return v > -lim ? v : -lim;
+}
+
 static void eskf_reset_axis(fusion_eskf *m, int i, double omega, double bias)
 {
     m->om[i] = omega;
     m->al[i] = 0.0;
     m->b[i] = bias;
-    m->p01[i] = m->p02[i] = m->p12[i] = 0.0;
+    m->p01[i] = 0.0;
     m->p00[i] = ESKF_P0_OMEGA;
     m->p11[i] = ESKF_P0_ALPHA;
-    m->p22[i] = ESKF_P0_BIAS;
 }
 
 void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
@@ -44,47 +52,11 @@ void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
     for (int i = 0; i < 3; i++) {
         double b = bias_seed_rad_s ? eskf_clamp(bias_seed_rad_s[i], ESKF_BIAS_MAX) : 0.0;
         eskf_reset_axis(m, i, 0.0, b);
-        m->pq[i] = ESKF_P0_THETA;
     }
+    m->pb = ESKF_P0_BIAS;
+    m->pq = ESKF_P0_THETA;
     m->started = 0;
     m->dt_cached = -1.0;
-}
-
-/* Scalar measurement z = omega + hb * b + noise r, on the axes where
- * use[i] is 1 (0: the update is computed but has no effect, which keeps the
- * loop branch-free). P -= K S K^T, fine for a scalar update with S > 0.
- * learn_b = 0: b is a "consider" state: the measurement becomes z - b =
- * omega + noise (r + P_bb) and b, P_bb stay as they are. Otherwise a yank,
- * whose rate the model cannot follow, or a slow turn taken for stillness,
- * pours its innovation into b through the omega-b correlation: with ZARU
- * learning b, the first 0.26 s of index-yank-up-down (a 1.7 deg/s drift of
- * the hand) set b to 0.025 rad/s in 12 samples. */
-static inline void eskf_update(fusion_eskf *m, const double z[3], double hb, double r,
-                               const double use[3], int learn_b)
-{
-    for (int i = 0; i < 3; i++) {
-        double h = hb, zi = z[i], ri = r;
-        if (!learn_b && hb != 0.0) {
-            zi -= m->b[i];
-            ri += m->p22[i];
-            h = 0.0;
-        }
-        double ph0 = m->p00[i] + h * m->p02[i];
-        double ph1 = m->p01[i] + h * m->p12[i];
-        double ph2 = m->p02[i] + h * m->p22[i];
-        double g = use[i] / (ph0 + h * ph2 + ri);
-        double y = zi - (m->om[i] + h * m->b[i]);
-        double k0 = ph0 * g, k1 = ph1 * g, k2 = learn_b ? ph2 * g : 0.0;
-        m->om[i] += k0 * y;
-        m->al[i] += k1 * y;
-        m->b[i] += k2 * y;
-        m->p00[i] -= k0 * ph0;
-        m->p01[i] -= k0 * ph1;
-        m->p02[i] -= k0 * ph2;
-        m->p11[i] -= k1 * ph1;
-        m->p12[i] -= k1 * ph2;
-        m->p22[i] -= k2 * ph2;
-    }
 }
 
 void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
@@ -92,99 +64,147 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
     double dt = in->dt_s;
     if (!m->started) {
         m->started = 1;
+        double sa = ESKF_SIGMA_ACC / in->gravity_m_s2;
+        m->sa2 = sa * sa; /* R_a at w_a = 1, rad^2 */
         for (int i = 0; i < 3; i++)
             if (in->gyro_trusted & (1u << i))
                 m->om[i] = in->gyro_rad_s[i] - m->b[i];
     }
-    /* dt is nearly always the same 48000 ticks: reuse the discretisation. */
-    if (dt != m->dt_cached) {
-        double phi = exp(-dt / FUSION_ESKF_ALPHA_TAU_S);
+    /* dt is nearly always the same ~48000 ticks, but a period that is not a
+     * whole number of ticks (47983.5 on the synthetic captures) alternates
+     * it by a tick: exp() would run every sample. Within 4 us of the cached
+     * dt (x = (dt - dt_c) / tau <= 1e-4), exp(-x) = 1 - x + x^2/2 exact to
+     * x^3/6 < 2e-13; the anchor stays the exactly computed dt_c. */
+    double phi;
+    double ddt = dt - m->dt_cached;
+    if (ddt > -4e-6 && ddt < 4e-6) {
+        double x = ddt * (1.0 / FUSION_ESKF_ALPHA_TAU_S);
+        phi = m->phi_cached * (1.0 - x + 0.5 * x * x);
+    } else {
+        phi = exp(-dt / FUSION_ESKF_ALPHA_TAU_S);
         m->dt_cached = dt;
-        m->phi = phi;
-        m->gk = FUSION_ESKF_ALPHA_TAU_S * (1.0 - phi);
-        m->qa = ESKF_P0_ALPHA * (1.0 - phi * phi);
+        m->phi_cached = phi;
     }
-    const double phi = m->phi, gk = m->gk, qa = m->qa;
+    const double gk = FUSION_ESKF_ALPHA_TAU_S * (1.0 - phi), gk2 = 2.0 * gk, gkk = gk * gk;
+    const double phi2 = phi * phi, qa = ESKF_P0_ALPHA * (1.0 - phi2);
     const double qw = ESKF_Q_OMEGA * dt, qb = ESKF_Q_BIAS * dt;
-    double omega_prev[3], use[3], zero[3] = {0.0, 0.0, 0.0};
-    for (int i = 0; i < 3; i++) {
-        omega_prev[i] = m->om[i];
-        m->om[i] += gk * m->al[i];
-        m->al[i] *= phi;
-        double p11 = m->p11[i];
-        m->p00[i] += 2.0 * gk * m->p01[i] + gk * gk * p11 + qw;
-        m->p01[i] = phi * (m->p01[i] + gk * p11);
-        m->p02[i] += gk * m->p12[i];
-        m->p11[i] = phi * phi * p11 + qa;
-        m->p12[i] *= phi;
-        m->p22[i] += qb;
-        use[i] = (in->gyro_trusted >> i) & 1u ? 1.0 : 0.0;
+    const int still = in->still;
+    /* P_bb: shared by the axes (see fusion_eskf.h), so the two gains that
+     * depend on it alone are one division each, not three. */
+    double pb = m->pb + qb;
+    const double r_gyro = ESKF_R_GYRO + pb;
+    double f_zaru = 1.0, kb = 0.0;
+    if (still) {
+        /* Gyro and ZARU (0 = omega + n, R_zaru) measure the same omega
+         * with independent noise: one measurement of their
+         * information-weighted mean, R = r1 r2 / (r1 + r2), z = z1 r2 /
+         * (r1 + r2), gives the same result as two scalar updates, for the
+         * work of one. */
+        f_zaru = ESKF_R_ZARU / (r_gyro + ESKF_R_ZARU);
+        /* Bias, H = (0, 0, 1): with no cross-covariance, a scalar filter
+         * on b. The front end's bias only moves while still; otherwise b
+         * already equals it and the update would only shrink P_bb (which
+         * Q_b regrows): skipped while moving. */
+        kb = pb / (pb + ESKF_R_BIAS);
+        pb -= kb * pb;
     }
-    eskf_update(m, in->gyro_rad_s, 1.0, ESKF_R_GYRO, use, 0);
-    if (in->still)
-        eskf_update(m, zero, 0.0, ESKF_R_ZARU, use, 0);
-    /* The front end's bias only moves while still; otherwise b already
-     * equals it and the update would only shrink P_bb (which Q_b regrows):
-     * skip it while moving. */
-    for (int i = 0; in->still && i < 3; i++) {
-        /* b measured directly: z = front-end bias, H = (0, 0, 1). */
-        double inv_s = 1.0 / (m->p22[i] + ESKF_R_BIAS);
-        double k0 = m->p02[i] * inv_s, k1 = m->p12[i] * inv_s, k2 = m->p22[i] * inv_s;
-        double y = in->gyro_bias_rad_s[i] - m->b[i];
-        double p02 = m->p02[i], p12 = m->p12[i], p22 = m->p22[i];
-        m->om[i] += k0 * y;
-        m->al[i] += k1 * y;
-        m->b[i] += k2 * y;
-        m->p00[i] -= k0 * p02;
-        m->p01[i] -= k0 * p12;
-        m->p02[i] -= k0 * p22;
-        m->p11[i] -= k1 * p12;
-        m->p12[i] -= k1 * p22;
-        m->p22[i] -= k2 * p22;
-    }
+    m->pb = pb;
+    const double r = r_gyro * f_zaru;
+    double rv[3], chk = pb, pmin = pb;
     for (int i = 0; i < 3; i++) {
-        if (!(in->gyro_trusted & (1u << i)) && in->gyro_rad_s[i] != 0.0) {
+        /* Predict. */
+        double om0 = m->om[i];
+        double om = om0 + gk * m->al[i], al = m->al[i] * phi, b = m->b[i];
+        double p01 = m->p01[i], p11 = m->p11[i];
+        double p00 = m->p00[i] + gk2 * p01 + gkk * p11 + qw;
+        p01 = phi * (p01 + gk * p11);
+        p11 = phi2 * p11 + qa;
+        /* Gyro, b as a consider state: z - b = omega + n, R + P_bb. */
+        double z = (in->gyro_rad_s[i] - b) * f_zaru;
+        double g = (double)((in->gyro_trusted >> i) & 1u) / (p00 + r);
+        double y = z - om, k0 = p00 * g, k1 = p01 * g;
+        om += k0 * y;
+        al += k1 * y;
+        p11 -= k1 * p01;
+        p00 -= k0 * p00;
+        p01 -= k0 * p01;
+        b += kb * (in->gyro_bias_rad_s[i] - b);
+        if (!((in->gyro_trusted >> i) & 1u) && in->gyro_rad_s[i] != 0.0) {
             /* Clipped: the true rate is at least the reading, same sign. */
-            double lb = in->gyro_rad_s[i] - m->b[i];
-            if ((lb > 0.0 && m->om[i] < lb) || (lb < 0.0 && m->om[i] > lb))
-                m->om[i] = lb;
+            double lb = in->gyro_rad_s[i] - b;
+            if ((lb > 0.0 && om < lb) || (lb < 0.0 && om > lb))
+                om = lb;
         }
-        m->om[i] = eskf_clamp(m->om[i], ESKF_OMEGA_MAX);
-        m->al[i] = eskf_clamp(m->al[i], ESKF_ALPHA_MAX);
-        m->b[i] = eskf_clamp(m->b[i], ESKF_BIAS_MAX);
-        /* A covariance that lost finiteness or positivity (it cannot with
-         * these numbers, but inputs are untrusted) restarts the axis. */
-        if (!(m->p00[i] > 0.0 && m->p11[i] > 0.0 && m->p22[i] > 0.0) ||
-            !isfinite(m->p00[i] + m->p01[i] + m->p02[i] + m->p11[i] + m->p12[i] + m->p22[i]))
-            eskf_reset_axis(m, i, m->om[i], m->b[i]);
-        st->omega_rad_s[i] = m->om[i];
-        st->alpha_rad_s2[i] = m->al[i];
-        st->gyro_bias_rad_s[i] = m->b[i];
+        chk += om + al + b + p00 + p01 + p11;
+        pmin = eskf_min(pmin, eskf_min(p00, p11));
+        /* Branch-free limits (a NaN here becomes a limit, but the sum
+         * above has caught it). */
+        om = eskf_limit(om, ESKF_OMEGA_MAX);
+        al = eskf_limit(al, ESKF_ALPHA_MAX);
+        b = eskf_limit(b, ESKF_BIAS_MAX);
+        st->omega_rad_s[i] = om;
+        st->alpha_rad_s2[i] = al;
+        st->gyro_bias_rad_s[i] = b;
+        m->om[i] = om;
+        m->al[i] = al;
+        m->b[i] = b;
+        m->p00[i] = p00;
+        m->p01[i] = p01;
+        m->p11[i] = p11;
+        rv[i] = 0.5 * (om0 + om) * dt;
     }
-    double rv[3];
-    for (int i = 0; i < 3; i++)
-        rv[i] = 0.5 * (omega_prev[i] + m->om[i]) * dt;
+    /* A state or covariance that lost finiteness or positivity (it cannot
+     * with these numbers, but inputs are untrusted) restarts the filter:
+     * one test on a sum (finite only if every term is) and a minimum
+     * instead of twenty. */
+    if (!isfinite(chk) || !(pmin > 0.0)) {
+        m->pb = ESKF_P0_BIAS;
+        for (int i = 0; i < 3; i++) {
+            /* The limits above turned a NaN into a limit: restart from
+             * rest and the front end's bias instead. */
+            double om = isfinite(chk) ? m->om[i] : 0.0;
+            double b = isfinite(chk) ? m->b[i] : eskf_clamp(in->gyro_bias_rad_s[i], ESKF_BIAS_MAX);
+            eskf_reset_axis(m, i, om, b);
+            st->omega_rad_s[i] = om;
+            st->alpha_rad_s2[i] = 0.0;
+            st->gyro_bias_rad_s[i] = b;
+            rv[i] = om * dt;
+        }
+    }
     /* Unit times unit: renormalised once, after the correction. */
     quat q = quat_mul(st->q, quat_exp(rv));
-    for (int i = 0; i < 3; i++) {
-        m->pq[i] += ESKF_Q_THETA * dt;
-        if (!(m->pq[i] < ESKF_PQ_MAX))
-            m->pq[i] = ESKF_PQ_MAX;
-    }
+    m->pq += ESKF_Q_THETA * dt;
+    if (!(m->pq < ESKF_PQ_MAX))
+        m->pq = ESKF_PQ_MAX;
     if (in->acc_weight > 0.0) {
-        double u[3];
-        quat_rotate_unit(q, in->acc_m_s2, u);
-        double n2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        /* |u| = |a|: the norm comes from the input, so the square root and
+         * the division stay off the chain from one sample's q to the
+         * next's, which is what bounds the speed of this step. */
+        const double *a = in->acc_m_s2;
+        double n2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
         if (n2 > 0.0) {
-            double inv_n = 1.0 / sqrt(n2);
-            double sa = ESKF_SIGMA_ACC / in->gravity_m_s2;
-            double ra = sa * sa / in->acc_weight;
-            double kx = m->pq[0] / (m->pq[0] + ra), kz = m->pq[2] / (m->pq[2] + ra);
-            /* r = u x up = (-u_z, 0, u_x): the horizontal tilt error. */
-            double d[3] = {-kx * u[2] * inv_n, 0.0, kz * u[0] * inv_n};
-            q = quat_mul(quat_exp(d), q);
-            m->pq[0] *= 1.0 - kx;
-            m->pq[2] *= 1.0 - kz;
+            /* K = P / (P + R_a), R_a = sa2 / w_a, written without dividing
+             * by w_a: K = P w_a / (P w_a + sa2); P' = (1 - K) P. One
+             * division serves K / |u| and P'. */
+            double pw = m->pq * in->acc_weight, n = sqrt(n2);
+            double inv = 1.0 / ((pw + m->sa2) * n);
+            double kn = pw * inv; /* K / |u| */
+            m->pq *= m->sa2 * n * inv;
+            /* u = R(q) a, its x and z only (y is not needed): r = u x up =
+             * (-u_z, 0, u_x) is the horizontal tilt error. */
+            double tx = 2.0 * (q.y * a[2] - q.z * a[1]);
+            double ty = 2.0 * (q.z * a[0] - q.x * a[2]);
+            double tz = 2.0 * (q.x * a[1] - q.y * a[0]);
+            double ux = a[0] + q.w * tx + (q.y * tz - q.z * ty);
+            double uz = a[2] + q.w * tz + (q.x * ty - q.y * tx);
+            /* q = exp(K r) q with the exponential to first order, (1, K r / 2),
+             * and the normalisation below. K r is below 1e-3 rad once
+             * converged, where that is exact to 1e-7 relative; a large
+             * start-up correction comes out shorter by |K r|^2 / 12 (2 % at
+             * 0.5 rad), which the next samples make up. */
+            double hx = -0.5 * kn * uz, hz = 0.5 * kn * ux;
+            q = (quat){q.w - hx * q.x - hz * q.z, q.x + hx * q.w - hz * q.y,
+                       q.y - hx * q.z + hz * q.x, q.z + hx * q.y + hz * q.w};
         }
     }
     st->q = quat_normalize(q);

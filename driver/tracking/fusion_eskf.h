@@ -3,9 +3,17 @@
  * angular acceleration and gyro-bias states.
  *
  * State: nominal q (headset -> world); per headset axis i a linear state
- * x_i = [omega_i, alpha_i, b_i] with covariance P_i (3x3); the orientation
- * error dtheta (world frame, q_true = exp(dtheta) * q) with diagonal
- * covariance Pq (world x, y, z).
+ * x_i = [omega_i, alpha_i, b_i]; the orientation error dtheta (world frame,
+ * q_true = exp(dtheta) * q). Covariance, in the block form it keeps exactly:
+ *   (omega_i, alpha_i): a 2x2 P_i per axis (the axes differ once one
+ *     saturates: an untrusted axis gets no gyro update);
+ *   b_i: variance P_bb, one for the three axes. b enters the gyro update only
+ *     as a consider state (below), so its cross-covariances with omega and
+ *     alpha start at zero and stay zero, and every axis's P_bb sees the same
+ *     prior, Q_b and bias updates: they are equal, so one is kept;
+ *   dtheta: the tilt (world x and z) shares one variance Pq for the same
+ *     reason (same prior, Q_theta and R_a on both); yaw is unobservable and
+ *     not tracked.
  *
  * Process model (per sample, dt from ticks):
  *   omega' = omega + tau (1 - phi) alpha,  alpha' = phi alpha,  b' = b
@@ -16,17 +24,22 @@
  *   has no measurement.
  *   Q_omega = 1e-2 dt (rad/s)^2, Q_alpha = std^2 (1 - phi^2), Q_b = 1e-6 dt
  *   (b then tracks its measurement below within ~20 ms).
- *   q' = q * exp(omega_bar dt),  Pq += (Q_theta dt) I, Q_theta = 1e-6 rad^2/s.
+ *   q' = q * exp(omega_bar dt),  Pq += Q_theta dt, Q_theta = 1e-6 rad^2/s.
  * Measurements:
  *   gyro, per trusted axis:  z_i - b_i = omega_i + n, R = (0.005 rad/s)^2 +
  *                            P_bb: b is a consider state (Schmidt) here, so
  *                            model error in a yank cannot leak into it
  *   zero rate while still:   0 = omega_i + n,  R = (0.001 rad/s)^2 (ZARU:
- *                            pins omega, hence no jitter, at rest)
+ *                            pins omega, hence no jitter, at rest). Same H
+ *                            as the gyro and independent noise: applied as
+ *                            one update with the information-weighted mean
+ *                            (R = r1 r2 / (r1 + r2)), the same result as two
+ *                            scalar updates for the work of one
  *   bias:                    z = the front end's stillness estimate of b
  *                            (fusion.h: an EMA with 0.25-1 s time constant
  *                            over still periods), H = (0,0,1), R = (5e-4)^2,
- *                            applied while still (only then does it move).
+ *                            applied while still (only then does it move);
+ *                            with no cross-covariance a scalar filter on b.
  *                            Letting ZARU learn b instead learns it in a few
  *                            samples, and a slow hand drift taken for
  *                            stillness becomes a 0.025 rad/s bias (seen on
@@ -34,7 +47,12 @@
  *   gravity, when w_a > 0:   r = R(q) a/|a| x up ~= horizontal part of dtheta
  *                            (H = diag(1,0,1) in world), R_a = (sigma_a/g)^2 / w_a,
  *                            sigma_a = 0.5 m/s^2 (typical head linear accel);
- *                            q = exp(K r) * q, yaw (world y) is unobservable.
+ *                            K = Pq / (Pq + R_a); q = (1, K r / 2) * q,
+ *                            normalised: exp(K r) to first order (exact to
+ *                            1e-7 relative for the < 1e-3 rad steps of a
+ *                            converged filter; a start-up step of 0.5 rad
+ *                            comes out 2 % short, which the next samples
+ *                            make up). Yaw (world y) is unobservable.
  * Saturated or non-finite axes get no gyro update: omega follows the process
  * model (extrapolation with a decaying alpha), bounded below by the clipped
  * reading since the true rate is at least that.
@@ -42,13 +60,19 @@
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude
  * filter). With a 1 kHz gyro they carry almost nothing, and the block form
- * costs 3 x 3-state scalar updates plus 2 scalar attitude updates instead of
- * a 12x12 Riccati step (~3000 flops): about 1/20 of the work.
+ * costs 3 x 2-state scalar updates plus 1 scalar attitude update instead of
+ * a 12x12 Riccati step (~3000 flops): about 1/30 of the work.
  *
- * Cost: ~200 flops (the three axes side by side), one rotate, one exp;
- * exp(-dt/tau) only when dt changes. Measured 112-119 ns per fusion_update with
- * the front end (development VM, see fusion_gyro.h): over the 100 ns target
- * on that machine, where one dependent quaternion product takes 17 ns.
+ * Cost: ~150 flops (the three axes side by side), one rotate, one exp, four
+ * divisions (six while still), one sqrt; no exp() per sample (phi is cached
+ * and corrected to second order for the +-1 tick jitter of dt). The chain
+ * from one sample's q to the next has no sqrt or division in it (|u| is
+ * taken from the input, not from the rotated vector): that chain, not the
+ * flop count, bounded the earlier form. Measured 78-88 ns per fusion_update
+ * with the front end on the 2-vCPU development VM (hmd-bench predict's
+ * update_ns, see fusion_gyro.h; the high end on still scenes, where ZARU
+ * and the bias update run). The earlier form measured 135-184 ns the same
+ * way in the same session.
  */
 #ifndef HMD_TRACKING_FUSION_ESKF_H
 #define HMD_TRACKING_FUSION_ESKF_H
@@ -58,15 +82,16 @@
 #define FUSION_ESKF_ALPHA_TAU_S 0.04
 #define FUSION_ESKF_ALPHA_STD 50.0
 
-/* Structure of arrays, index = headset axis: the three axis filters run
- * side by side, which the compiler turns into vector arithmetic. */
+/* Structure of arrays, index = headset axis: one loop runs the three axis
+ * filters side by side. */
 typedef struct fusion_eskf {
     double om[3], al[3], b[3];  /* omega, alpha, bias per axis */
-    double p00[3], p01[3], p02[3], p11[3], p12[3], p22[3]; /* covariance
-                                   (omega, alpha, b), symmetric, per axis */
-    double pq[3];      /* world-frame attitude error variance, rad^2 */
+    double p00[3], p01[3], p11[3]; /* covariance of (omega, alpha), per axis */
+    double pb;                     /* variance of b, the same on every axis */
+    double pq;         /* tilt error variance (world x and z), rad^2; see above */
+    double sa2;        /* (sigma_a / g)^2, set on the first step */
     int started;
-    double dt_cached, phi, gk, qa; /* discretisation for dt_cached */
+    double dt_cached, phi_cached; /* exp(-dt_cached / tau), see fusion_eskf.c */
 } fusion_eskf;
 
 /* bias_seed: initial b (rad/s), may be NULL for zero. */

@@ -12,8 +12,10 @@
  * Tilt and yaw drift with the gyro bias error: |drift(t)| = |b_err| * t.
  *
  * Cost: one quat_exp (a polynomial below 0.1 rad) + one product + normalise;
- * measured 57 ns per fusion_update including the front end (~45 ns) on the
- * 2-vCPU development VM (min of 60 runs of 9000 samples).
+ * measured 53-57 ns per fusion_update including the front end (~50 ns) on
+ * the 2-vCPU development VM (hmd-bench predict's update_ns: min of 3 passes
+ * over each scene, lowest to highest scene; every method's header quotes
+ * the same measurement).
  * State: none beyond the front end's. Thread rules: none (caller-owned).
  */
 #ifndef HMD_TRACKING_FUSION_GYRO_H

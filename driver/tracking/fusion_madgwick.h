@@ -18,8 +18,8 @@
  * filter dithers by 2 beta dt per sample at rest and jumps 2 beta max_dt =
  * 0.3 deg after a 50 ms gap. The accelerometer weight w_a scales beta.
  *
- * Cost: gyro step + ~50 flops + two sqrt; measured 76 ns per fusion_update
- * with the front end (development VM, see fusion_gyro.h).
+ * Cost: gyro step + ~50 flops + two sqrt; measured 70-95 ns per
+ * fusion_update with the front end (development VM, see fusion_gyro.h).
  */
 #ifndef HMD_TRACKING_FUSION_MADGWICK_H
 #define HMD_TRACKING_FUSION_MADGWICK_H

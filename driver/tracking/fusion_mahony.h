@@ -18,7 +18,7 @@
  * (w_a is 0 then) so a yank cannot wind it up.
  *
  * The reported gyro bias is the front end's estimate minus Ki * I.
- * Cost: ~40 flops, one sqrt, one exp, one product; measured 86 ns per
+ * Cost: ~40 flops, one sqrt, one exp, one product; measured 80-96 ns per
  * fusion_update with the front end (development VM, see fusion_gyro.h).
  */
 #ifndef HMD_TRACKING_FUSION_MAHONY_H

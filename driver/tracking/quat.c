@@ -1,11 +1,22 @@
 /*
- * quat: see quat.h. Numerics: exp and log switch to Taylor series below
- * 1e-4 rad where the closed forms would divide two tiny numbers; the series
- * are exact to double precision there (next term ~ t^4/3840).
+ * quat: see quat.h. Numerics: exp and log use Taylor series at small angles
+ * (quat.h: below 0.1 rad, and x = v/w < 0.05), where the closed forms would
+ * divide two tiny numbers; the series are exact to double precision there.
+ * Here: the out-of-line parts.
  */
 #include "tracking/quat.h"
 
 #include <math.h>
+
+quat quat_exp_large(const double rv[3], double t2)
+{
+    if (!isfinite(t2))
+        return quat_identity();
+    double t = sqrt(t2);
+    double s = sin(0.5 * t) / t; /* s = sin(t/2)/t */
+    /* Normalised: beyond pi, cos(t/2) < 0 and the sign flips to w >= 0. */
+    return quat_normalize((quat){cos(0.5 * t), rv[0] * s, rv[1] * s, rv[2] * s});
+}
 
 double quat_angle_between(quat a, quat b)
 {

@@ -38,9 +38,10 @@ static inline quat quat_identity(void) { return (quat){1.0, 0.0, 0.0, 0.0}; }
  *   quat_rotate(q, v, out): out = q v q*, q need not be unit, out may alias v;
  *   quat_rotate_unit(q, v, out): the same for a q known to be unit (the
  *     filters' own state), without the normalisation on the critical path;
- *   quat_exp(rv): exact exponential map, rotation by |rv| rad about rv/|rv|;
- *     a series below 0.1 rad (exact to double there) so tiny steps lose no
- *     precision and the hot path needs no sqrt/sin/cos. */
+ *   quat_exp(rv): exact exponential map, rotation by |rv| rad about rv/|rv|,
+ *     unit, w >= 0; a series below 0.1 rad (exact to double there, unit to
+ *     rounding without a normalisation) so tiny steps lose no precision and
+ *     the hot path needs no sqrt/sin/cos; beyond, quat_exp_large. */
 /* Also inline: quat_log(q, rv_out), the inverse of quat_exp on the short
  * way round (|rv_out| <= pi); quat_slerp(a, b, t) = a * exp(t * log(a* b)):
  * t = 0 gives a, t = 1 gives b, t > 1 extrapolates (the DES predictor runs
@@ -109,24 +110,22 @@ static inline void quat_rotate(quat q, const double v[3], double out[3])
     quat_rotate_unit(quat_normalize(q), v, out);
 }
 
+/* quat_exp beyond 0.1 rad (quat.c): sqrt, sin and cos. Out of line so the
+ * series path stays small enough to inline everywhere. */
+quat quat_exp_large(const double rv[3], double t2);
+
 static inline quat quat_exp(const double rv[3])
 {
     double t2 = rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2];
-    if (!isfinite(t2))
-        return quat_identity();
-    double c, s; /* s = sin(t/2)/t */
-    if (t2 < 0.01) {
-        /* |t| < 0.1 rad, every 1 kHz sample below 5700 deg/s: Taylor to t^6,
-         * the first dropped term t^8/10321920 < 1e-15 relative. No sqrt, no
-         * sin/cos: this is the hot path of every filter. */
-        c = 1.0 + t2 * (-1.0 / 8.0 + t2 * (1.0 / 384.0 + t2 * (-1.0 / 46080.0)));
-        s = 0.5 + t2 * (-1.0 / 48.0 + t2 * (1.0 / 3840.0 + t2 * (-1.0 / 645120.0)));
-    } else {
-        double t = sqrt(t2);
-        c = cos(0.5 * t);
-        s = sin(0.5 * t) / t;
-    }
-    return quat_normalize((quat){c, rv[0] * s, rv[1] * s, rv[2] * s});
+    if (!(t2 < 0.01))
+        return quat_exp_large(rv, t2); /* also every NaN and inf */
+    /* |t| < 0.1 rad, every 1 kHz sample below 5700 deg/s: Taylor to t^6,
+     * the first dropped term t^8/10321920 < 1e-15 relative. No sqrt, no
+     * sin/cos, no normalisation (c^2 + t^2 s^2 = 1 to rounding, w > 0): this
+     * is the hot path of every filter. */
+    double c = 1.0 + t2 * (-1.0 / 8.0 + t2 * (1.0 / 384.0 + t2 * (-1.0 / 46080.0)));
+    double s = 0.5 + t2 * (-1.0 / 48.0 + t2 * (1.0 / 3840.0 + t2 * (-1.0 / 645120.0)));
+    return (quat){c, rv[0] * s, rv[1] * s, rv[2] * s};
 }
 
 static inline void quat_log(quat q, double rv_out[3])
