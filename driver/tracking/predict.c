@@ -12,6 +12,11 @@
 #define PREDICT_SPEED_HIGH 0.05
 #define PREDICT_DES_TAU_S 0.01
 #define PREDICT_ALPHA_TAU_S 0.04
+#define PREDICT_CORR_TAU_S 0.05
+/* A correction faster than this (per axis, rad/s: 20 deg/s) is a step of
+ * the filter (its first tilt, a re-anchor), not a rate to extrapolate; the
+ * ESKF's tilt pull on index-yank-up-down peaks near 6 deg/s. */
+#define PREDICT_CORR_MAX 0.35
 
 static const char *const predict_names[PREDICT_METHOD_COUNT] = {
     "default", "hold", "const-vel", "const-acc", "speed-scaled", "des", "kalman", "adaptive"};
@@ -43,6 +48,7 @@ void predict_init(predictor *p, const predict_config *cfg)
                                                                      : PREDICT_SPEED_HIGH;
     c->des_tau_s = predict_pos_or(c->des_tau_s, PREDICT_DES_TAU_S);
     c->alpha_tau_s = predict_pos_or(c->alpha_tau_s, PREDICT_ALPHA_TAU_S);
+    c->corr_tau_s = predict_pos_or(c->corr_tau_s, PREDICT_CORR_TAU_S);
     p->last.q = quat_identity();
     p->des1 = p->des2 = quat_identity();
 }
@@ -139,6 +145,39 @@ static void predict_fit_push(predictor *p, unsigned newest)
     }
 }
 
+static void predict_corr_reset(predictor *p)
+{
+    for (int i = 0; i < 3; i++)
+        p->corr_rad_s[i] = 0.0;
+}
+
+/*
+ * The filter's correction rate: how fast its orientation moves beyond the
+ * rate it integrates (the trapezoid of omega), e.g. the ESKF's pull toward
+ * gravity, Mahony's feedback. The pose a caller will be shown moves with
+ * it, and it changes slowly (it follows the tilt error), so ADAPTIVE
+ * extrapolates its EMA (corr_tau_s; numbers in predict.h). Body frame: a
+ * world-frame EMA rotated back at predict time scored the same. `prev` is
+ * the state before p->last.
+ */
+static void predict_corr_step(predictor *p, const fusion_state *prev, double dt)
+{
+    /* The step's rotation vector from the series of 2 asin|v| / |v| to
+     * |v|^4, not quat_log (an atan2 and a sqrt, 15 ns): for one sample's
+     * rotation (|v| <= 0.02 at 35 rad/s, 1 ms) the rest, 5|v|^6/112, is
+     * below 3e-12 relative, so on exact input corr stays ~0 (tests). */
+    quat d = quat_mul(quat_conj(prev->q), p->last.q);
+    double n2 = d.x * d.x + d.y * d.y + d.z * d.z;
+    double sg = (d.w < 0.0 ? -2.0 : 2.0) * (1.0 + n2 * (1.0 / 6.0 + n2 * (3.0 / 40.0)));
+    double lg[3] = {sg * d.x, sg * d.y, sg * d.z};
+    for (int i = 0; i < 3; i++) {
+        double x = lg[i] / dt - 0.5 * (prev->omega_rad_s[i] + p->last.omega_rad_s[i]);
+        if (!(fabs(x) <= PREDICT_CORR_MAX))
+            x = 0.0; /* a step (or NaN): not a rate */
+        p->corr_rad_s[i] += p->corr_gain * (x - p->corr_rad_s[i]);
+    }
+}
+
 void predict_update(predictor *p, const fusion_state *s)
 {
     if (!p || !s || !(s->flags & FUSION_FLAG_VALID) || (s->flags & FUSION_FLAG_SKIPPED))
@@ -153,8 +192,10 @@ void predict_update(predictor *p, const fusion_state *s)
     }
     double dt = p->have ? (double)(s->ticks - p->last.ticks) / FUSION_TICKS_PER_S : 0.0;
     /* A gap longer than the fit window makes the history meaningless. */
-    if (dt > p->cfg.fit_window_s)
+    int fresh = !p->have || dt > p->cfg.fit_window_s;
+    if (fresh)
         p->count = p->win_count = 0;
+    fusion_state prev = p->last;
     p->last = *s;
     p->last.q = quat_normalize(s->q);
     for (int i = 0; i < 3; i++) {
@@ -170,8 +211,20 @@ void predict_update(predictor *p, const fusion_state *s)
     if (p->count < PREDICT_HISTORY)
         p->count++;
     switch (p->cfg.method) {
-    case PREDICT_CONST_ACC:
-    case PREDICT_ADAPTIVE: predict_fit_push(p, newest); break;
+    case PREDICT_CONST_ACC: predict_fit_push(p, newest); break;
+    case PREDICT_ADAPTIVE:
+        predict_fit_push(p, newest);
+        if (fresh) {
+            predict_corr_reset(p);
+        } else if (!(s->flags & FUSION_FLAG_GAP)) {
+            /* A clamped dt: the filter integrated less than the ticks say. */
+            if (dt != p->corr_dt) { /* nearly always the same dt: reuse the exp */
+                p->corr_dt = dt;
+                p->corr_gain = 1.0 - exp(-dt / p->cfg.corr_tau_s);
+            }
+            predict_corr_step(p, &prev, dt);
+        }
+        break;
     case PREDICT_DES:
         if (!p->have || dt > p->cfg.fit_window_s)
             predict_des_reset(p, p->last.q);

@@ -45,7 +45,8 @@
  *                   alpha_eff = alpha max(0, 1 - 3 sigma_alpha / |alpha|)
  *                   (a soft 3-sigma threshold: noise-sized slopes give 0);
  *                 - alpha_eff decays with tau_alpha = 40 ms (Gauss-Markov, as
- *                   KALMAN): theta = s (c h + alpha_eff tau (h - tau(1-e^(-h/tau))));
+ *                   KALMAN): theta = s (c h + alpha_eff tau (h - tau(1-e^(-h/tau))))
+ *                                    + corr h;
  *                   s scales the alpha term too: below speed_low the head is
  *                   still and a slope is noise (on the still Vive, gyro-only
  *                   fusion, unscaled alpha doubled CV's error at 100 ms);
@@ -53,12 +54,54 @@
  *                   with the rate reached after ~tau, which is why it does not
  *                   overshoot at 100 ms where plain CONST_ACC does. 40 ms is a
  *                   quarter period of 6 Hz, above the 1-4 Hz of head motion.
+ *                 - corr: the filter's correction rate, how fast its q moves
+ *                   beyond the trapezoid of omega that it integrates (the
+ *                   ESKF's pull toward gravity, Mahony's feedback), an EMA
+ *                   over corr_tau_s = 50 ms; a sample over 0.35 rad/s on an
+ *                   axis is a step (first tilt, re-anchor) and counts as 0;
+ *                   not after a GAP (dt clamped). Not speed-scaled: the
+ *                   still Vive's pose drifts by it too. On index-yank-up-down
+ *                   it reaches 6 deg/s after the yanks (0.12 deg in 20 ms).
+ *                 Measured on index-yank-up-down (ESKF, deg mean / p99 at
+ *                 20 ms; 100 ms mean) and the still Vive (jitter, deg RMS):
+ *                   without corr             0.128 / 1.17; 3.93; 2.1e-4
+ *                   corr, 10 ms EMA          0.115 / 1.18; 3.90; 5.5e-5
+ *                   corr, 50 ms EMA          0.116 / 1.18; 3.90; 6.0e-5
+ *                 50 ms, not 10: a fusion whose corrections are noise (the
+ *                 tests' exact-truth feed: q exact, omega noisy) passes 2x
+ *                 less of it into the prediction.
+ *                 Tried and dropped (same numbers): windows of 3-8 ms (all
+ *                 within 0.005), tau_alpha 20-60 ms (20 ms: 100 ms better,
+ *                 20 ms worse; 60 ms the reverse), a quadratic fit with a
+ *                 decaying jerk (0.15-0.25: a head's jerk does not last
+ *                 20 ms), the ESKF model alone while clipped (no gain). A
+ *                 Kalman tracker of (omega, alpha) with the ESKF's model,
+ *                 whose alpha is of now where the fit's slope is of W/2
+ *                 ago, gave 0.108 / 1.07 on the Index but 3x CV's error on
+ *                 the 10x-noise synthetic scene (its alpha passes 4.4x more
+ *                 white noise than the fit's slope, so the 3-sigma test on
+ *                 the fit lets it through; a test scaled to it gave 0.138
+ *                 on the Index). The ESKF's own alpha state does the same
+ *                 (0.105 / 1.07 with corr), but only that filter has it.
+ *                 Why the 0.10 / 0.9 target is not met: of the 7004 scored
+ *                 samples, the 99 whose 20 ms window touches a gyro clip
+ *                 carry 15 % of the error (while clipped the reference is
+ *                 the ESKF's extrapolation, 13.4 rad/s at the clip's end,
+ *                 where the measured rate is 8.5: up to 7.5 deg), and a knock
+ *                 at 6.08 s (accelerometer at its 29 m/s^2 clip, a 10 ms gyro
+ *                 burst) makes most of the rest of the tail. Without those
+ *                 99 samples the tracker variant scores 0.090 / 0.88; the
+ *                 in-sample best linear predictor of the rates (L1 fit, 7-30
+ *                 taps, whole recording) 0.106 / 0.95.
  *
  * Cost: update O(1): a history push, plus running-sum fit for CONST_ACC and
- * ADAPTIVE, two slerps for DES; predict: one exp and one product (DES: one
- * slerp). Measured on the 2-vCPU development VM (min of 60 runs), ns per
- * update / per predict: hold 8/34, const-vel 8/35, const-acc 36/36,
- * speed-scaled 8/36, des 135/66, kalman 8/38, adaptive 36/42.
+ * ADAPTIVE (and one quaternion product for ADAPTIVE's corr), two slerps for
+ * DES; predict: one exp and one product (DES: one slerp). Measured on the
+ * 2-vCPU development VM (min of 60 runs), ns per update / per predict:
+ * hold 8/34, const-vel 8/35, const-acc 36/36, speed-scaled 8/36, des 135/66,
+ * kalman 8/38, adaptive 36/42 before corr; after it (min of 60 passes over
+ * index-yank-up-down's ESKF states, a shared machine): const-vel 10/30,
+ * const-acc 35/30, adaptive 51/37.
  * Thread rules: a predictor is a plain value; one thread at a time.
  */
 #ifndef HMD_TRACKING_PREDICT_H
@@ -92,6 +135,8 @@ typedef struct predict_config {
     double speed_high_rad_s; /* <= speed_low: 0.05 */
     double des_tau_s;        /* <= 0: 0.01 */
     double alpha_tau_s;      /* ADAPTIVE's decay of alpha, <= 0: 0.04 */
+    double corr_tau_s;       /* ADAPTIVE's smoothing of the filter's correction
+                                rate, <= 0: 0.05 */
 } predict_config;
 
 typedef struct predictor {
@@ -111,6 +156,10 @@ typedef struct predictor {
     double base_omega[3];
     double s_t, s_tt, s_w[3], s_tw[3], s_ww[3];
     double fit_c[3], fit_alpha[3], fit_alpha_std[3];
+    /* ADAPTIVE: the smoothed correction rate (headset frame, rad/s) and
+     * its EMA gain for the last dt. */
+    double corr_rad_s[3];
+    double corr_dt, corr_gain;
     /* DES state. */
     quat des1, des2;
     double des_gain; /* a / (1 - a) / dt of the last update, 1/s */

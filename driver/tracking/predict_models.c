@@ -68,6 +68,6 @@ void predict_theta_adaptive(const predictor *p, double h, double th[3])
             if (shrink < 0.0)
                 shrink = 0.0;
         }
-        th[i] = s * (p->fit_c[i] * h + shrink * a * k);
+        th[i] = s * (p->fit_c[i] * h + shrink * a * k) + p->corr_rad_s[i] * h;
     }
 }
