@@ -28,10 +28,23 @@ static int bench_openxr(const bench_args *a)
     return rc == 0 ? 0 : 1;
 }
 
+/* The compositor's bench lives with the Vulkan code (layer/compositor/
+ * bench_compositor.c); hmd-bench runs --build's hmd-composite for it, so this
+ * tool needs no Vulkan. */
+static int bench_compositor_tool(const bench_args *a)
+{
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "'%s/hmd-composite' --bench '%s'", a->build_dir, a->out_dir);
+    int rc = system(cmd);
+    return rc == 0 ? 0 : 1;
+}
+
 static const bench_area areas[] = {
     {"predict", bench_predict, "fusion x predictor error against cost, horizons, noise, drops"},
     {"timing", bench_timing, "clock map and vsync estimators against jitter, drops, drift; pacer"},
     {"optics", bench_optics, "warp error against grid size, inverse map, mesh pictures"},
+    {"compositor", bench_compositor_tool,
+     "the distortion pass: ms per frame (GPU, wall, CPU) vs warp error, the blit floor"},
     {"openxr", bench_openxr, "hello_xr on the runtime: frames/s, CPU share, frame times, wake lateness"},
 };
 
@@ -41,8 +54,8 @@ static void usage(FILE *f)
                "(run from the source tree: openxr runs layer/openxr/bench_openxr.sh on\n"
                "--build's runtime, default build)\n\nareas:\n");
     for (size_t i = 0; i < sizeof areas / sizeof areas[0]; i++)
-        fprintf(f, "  %-8s %s\n", areas[i].name, areas[i].what);
-    fprintf(f, "(the compositor's bench is `hmd-composite --bench DIR`; make bench runs all)\n");
+        fprintf(f, "  %-10s %s\n", areas[i].name, areas[i].what);
+    fprintf(f, "(compositor runs --build's hmd-composite --bench; make bench runs all)\n");
 }
 
 int main(int argc, char **argv)

@@ -62,13 +62,12 @@ $(COMP_TEST): $(COMP_TEST_OBJ) $(COMP_LIB) $(TOOLLIB) $(STLIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(COMP_LIBS) $(LIBS_ALL) -lcmocka
 
-# make bench: the compositor's bench (ms per frame vs warp error, the copy
-# floor) and its chart; a prerequisite of the top Makefile's bench target.
+# The compositor's bench alone (make bench runs it as `hmd-bench all`'s
+# compositor area and draws the same chart).
 .PHONY: bench-compositor
-bench: bench-compositor
-bench-compositor: $(COMP_TOOL)
+bench-compositor: $(COMP_TOOL) $(BUILD)/hmd-bench
 	@mkdir -p $(BUILD)/bench
-	$(COMP_TOOL) --bench $(BUILD)/bench
+	$(BUILD)/hmd-bench compositor --out $(BUILD)/bench --build $(BUILD)
 	@if command -v gnuplot >/dev/null 2>&1; then \
 	    gnuplot -e "dir='$(BUILD)/bench'" tools/charts/compositor.gp && \
 	    echo "bench compositor: chart $(BUILD)/bench/compositor.png"; \
