@@ -55,7 +55,16 @@
  *                            make up). Yaw (world y) is unobservable.
  * Saturated or non-finite axes get no gyro update: omega follows the process
  * model (extrapolation with a decaying alpha), bounded below by the clipped
- * reading since the true rate is at least that.
+ * reading since the true rate is at least that. Against truth on 20
+ * synthetic fast turns past the range (550-1000 deg/s, 0.2 and 0.4 s, two
+ * seeds) tau = 40 ms is the optimum of this family: body-rotation error at
+ * the clip's end 4.6 deg mean, against 6.8 at tau 20 ms, 11.5 at 10 ms and
+ * 17.6 when omega is held at the clip level; a peak-and-return model scored
+ * 8.9-17. Holding or faster decay scores better on index-yank-up-down's
+ * prediction error only because its reference is this same extrapolation.
+ * Only the accelerometer's centripetal term (omega^2 r about the neck)
+ * beat it (0.2 deg, with the synthetic lever arm known): not done, it needs
+ * the lever arm estimated online.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude

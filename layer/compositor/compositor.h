@@ -14,10 +14,6 @@
  *                                  polynomial per pixel and per channel, black
  *                                  past undistort_r2_cutoff: the accuracy
  *                                  reference the mesh is measured against.
- *                                  It shades a polygon around the channels'
- *                                  cutoff discs (shaders/lens_disc.vert), not
- *                                  the whole eye: the panel corners no lens
- *                                  shows keep the clear to black.
  * Both sample each channel with a gather of that channel and a four-tap
  * linear filter in the shader (shaders/compositor_common.glsl says why).
  * Both eyes are drawn in one render pass in one command buffer.

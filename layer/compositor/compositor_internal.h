@@ -19,9 +19,6 @@ extern const compositor_spirv compositor_spv_warp_mesh_frag;
 extern const compositor_spirv compositor_spv_warp_ref_frag;
 extern const compositor_spirv compositor_spv_pattern_frag;
 extern const compositor_spirv compositor_spv_hidden_vert;
-extern const compositor_spirv compositor_spv_lens_disc_vert;
-/* Sides of the polygon shaders/lens_disc.vert draws per eye (its LENS_DISC_SIDES). */
-#define COMPOSITOR_LENS_DISC_SIDES 32
 
 /* LeakSanitizer suppressions (tests/compositor/lsan.supp, embedded by the
  * build; compositor_lsan.c exports __lsan_default_suppressions from it). */

@@ -10,7 +10,6 @@
 
 #include "fullscreen.vert.h"
 #include "hidden.vert.h"
-#include "lens_disc.vert.h"
 #include "pattern.frag.h"
 #include "warp_mesh.frag.h"
 #include "warp_mesh.vert.h"
@@ -23,7 +22,6 @@ const compositor_spirv compositor_spv_warp_mesh_frag = SPV(spv_warp_mesh_frag);
 const compositor_spirv compositor_spv_warp_ref_frag = SPV(spv_warp_ref_frag);
 const compositor_spirv compositor_spv_pattern_frag = SPV(spv_pattern_frag);
 const compositor_spirv compositor_spv_hidden_vert = SPV(spv_hidden_vert);
-const compositor_spirv compositor_spv_lens_disc_vert = SPV(spv_lens_disc_vert);
 
 /* tests/compositor/lsan.supp as a C string (generated: lsan_supp.inc). */
 const char compositor_lsan_supp[] =

@@ -817,7 +817,7 @@ static int create_pipelines(compositor *c)
                       .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1};
     int rc = pipeline_create(c, &mesh, &c->mesh_pipe);
     if (rc) return rc;
-    pipe_desc ref = {.vs = &compositor_spv_lens_disc_vert, .fs = &compositor_spv_warp_ref_frag,
+    pipe_desc ref = {.vs = &compositor_spv_fullscreen_vert, .fs = &compositor_spv_warp_ref_frag,
                      .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1};
     if ((rc = pipeline_create(c, &ref, &c->ref_pipe))) return rc;
     pipe_desc pat = {.vs = &compositor_spv_fullscreen_vert, .fs = &compositor_spv_pattern_frag,
@@ -1186,7 +1186,7 @@ int compositor_submit(compositor *c, compositor_pipeline pipe, uint32_t frame_in
             vkCmdDrawIndexed(c->cmd, c->mesh_index_count[e], 1, c->mesh_first_index[e],
                              c->mesh_vertex_offset[e], 0);
         else
-            vkCmdDraw(c->cmd, 3 * COMPOSITOR_LENS_DISC_SIDES, 1, 0, 0);
+            vkCmdDraw(c->cmd, 3, 1, 0, 0);
     }
     ts_write(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, TS_LAST_DRAW);
     vkCmdEndRenderPass(c->cmd);
