@@ -51,9 +51,18 @@ DEFINE_SAMPLE_CHANNEL(0)
 DEFINE_SAMPLE_CHANNEL(1)
 DEFINE_SAMPLE_CHANNEL(2)
 
+// sRGB encode (IEC 61966-2-1). Above the linear toe, 1.055 l^(1/2.4) - 0.055
+// = 1.055 s^(5/3) - 0.055 with s = l^(1/4), and s^(5/3) is smooth on
+// [0.0031308^(1/4), 1]: a degree-4 Chebyshev fit there is within 0.021 of an
+// 8-bit code (max over l, float32; the dither is +-0.375, so codes still
+// round as with the exact curve: test_uploaded_eye_srgb_roundtrip). Two
+// square roots and four FMAs instead of pow's log2 and exp2: on lavapipe the
+// exact encode was about a sixth of the per-pixel pass (16 of 97 CPU ms).
 float srgb_encode(float l)
 {
-    return l <= 0.0031308 ? l * 12.92 : 1.055 * pow(l, 1.0 / 2.4) - 0.055;
+    float s = sqrt(sqrt(l));
+    float e = -0.06523049 + s * (0.2005178 + s * (1.11202353 + s * (-0.32480646 + s * 0.07755037)));
+    return l <= 0.0031308 ? l * 12.92 : e;
 }
 
 // Screen-space dither (Vlachos, "Advanced VR Rendering", GDC 2015): +-0.375
