@@ -23,7 +23,8 @@ typedef struct bench_area {
 static int bench_openxr(const bench_args *a)
 {
     char cmd[2048];
-    snprintf(cmd, sizeof cmd, "sh layer/openxr/bench_openxr.sh '%s'", a->build_dir);
+    snprintf(cmd, sizeof cmd, "sh layer/openxr/bench_openxr.sh '%s' '' '%s'", a->build_dir,
+             a->out_dir);
     int rc = system(cmd);
     return rc == 0 ? 0 : 1;
 }
