@@ -381,7 +381,7 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
         st->alpha_rad_s2[i] = fusion_limit(st->alpha_rad_s2[i], 1e4);
     }
     st->ticks = s->ticks;
-    st->flags = (st->flags & (FUSION_FLAG_VALID | FUSION_FLAG_TILT)) | now |
+    st->flags = (st->flags & (FUSION_FLAG_VALID | FUSION_FLAG_TILT | FUSION_FLAG_ALPHA_FILTERED)) | now |
                 (trusted != 7u ? FUSION_FLAG_SATURATED : 0u) |
                 (f->recover_left ? FUSION_FLAG_DEGRADED : 0u) | (still ? FUSION_FLAG_STILL : 0u);
 }

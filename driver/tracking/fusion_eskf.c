@@ -171,6 +171,7 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
             rv[i] = om * dt;
         }
     }
+    st->flags |= FUSION_FLAG_ALPHA_FILTERED;
     /* Unit times unit: renormalised once, after the correction. */
     quat q = quat_mul(st->q, quat_exp(rv));
     m->pq += ESKF_Q_THETA * dt;

@@ -29,7 +29,10 @@ enum {
     FUSION_FLAG_GAP = 1u << 4,       /* this sample's dt was clamped */
     FUSION_FLAG_STILL = 1u << 5,     /* stillness detected (bias is learning) */
     FUSION_FLAG_BAD_INPUT = 1u << 6, /* this sample had NaN/inf values */
-    FUSION_FLAG_SKIPPED = 1u << 7    /* dt <= 0: this sample was not integrated */
+    FUSION_FLAG_SKIPPED = 1u << 7,   /* dt <= 0: this sample was not integrated */
+    FUSION_FLAG_ALPHA_FILTERED = 1u << 8 /* alpha_rad_s2 is a filter state fed by
+                                        every sample (ESKF), not the front end's
+                                        smoothed derivative */
 };
 
 /* What the filter knows after a sample. Every field is always finite; q is

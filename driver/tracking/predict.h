@@ -42,8 +42,12 @@
  *                 - order 0 (hold) below speed_low, order 1 above speed_high,
  *                   smoothstep between (as SPEED_SCALED, on c);
  *                 - order 2 only for the part of alpha that is significant:
- *                   alpha_eff = alpha max(0, 1 - 3 sigma_alpha / |alpha|)
- *                   (a soft 3-sigma threshold: noise-sized slopes give 0);
+ *                   alpha_eff = A max(0, 1 - 3 sigma_alpha / |alpha|)
+ *                   (a soft 3-sigma threshold on the fit's slope alpha and
+ *                   its std: noise-sized slopes give 0). A, the size, is
+ *                   the fusion's alpha when it is a filter state
+ *                   (FUSION_FLAG_ALPHA_FILTERED: the ESKF, whose alpha is
+ *                   of now, the slope's of W/2 ago), else the slope;
  *                 - alpha_eff decays with tau_alpha = 40 ms (Gauss-Markov, as
  *                   KALMAN): theta = s (c h + alpha_eff tau (h - tau(1-e^(-h/tau))))
  *                                    + corr h;
@@ -67,6 +71,13 @@
  *                   without corr             0.128 / 1.17; 3.93; 2.1e-4
  *                   corr, 10 ms EMA          0.115 / 1.18; 3.90; 5.5e-5
  *                   corr, 50 ms EMA          0.116 / 1.18; 3.90; 6.0e-5
+ *                   and the ESKF's alpha as A 0.110 / 1.06; 3.81; 6.0e-5
+ *                 (synthetic scenes at 20 ms against truth, before -> after:
+ *                 turn-300 0.0242 -> 0.0251, high-noise 0.0719 -> 0.0703,
+ *                 shake 0.160 -> 0.157, look-around and drop-5 0.0126 both,
+ *                 fast-turn 0.078 -> 0.079). With gyro-only fusion the
+ *                 front end's smoothed alpha as A gave 0.131 (slope: 0.111),
+ *                 hence the flag.
  *                 50 ms, not 10: a fusion whose corrections are noise (the
  *                 tests' exact-truth feed: q exact, omega noisy) passes 2x
  *                 less of it into the prediction.
@@ -81,8 +92,9 @@
  *                 the 10x-noise synthetic scene (its alpha passes 4.4x more
  *                 white noise than the fit's slope, so the 3-sigma test on
  *                 the fit lets it through; a test scaled to it gave 0.138
- *                 on the Index). The ESKF's own alpha state does the same
- *                 (0.105 / 1.07 with corr), but only that filter has it.
+ *                 on the Index). The ESKF's alpha gated by its own size
+ *                 (not the fit's) did the same: 0.108 / 1.06 on the Index,
+ *                 0.177 on high-noise; gated by the fit it is the rule above.
  *                 Why the 0.10 / 0.9 target is not met: of the 7004 scored
  *                 samples, the 99 whose 20 ms window touches a gyro clip
  *                 carry 15 % of the error (while clipped the reference is

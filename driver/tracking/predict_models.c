@@ -68,6 +68,11 @@ void predict_theta_adaptive(const predictor *p, double h, double th[3])
             if (shrink < 0.0)
                 shrink = 0.0;
         }
+        /* Whether there is an acceleration is the fit's call (its slope
+         * against its own noise); how large, the filter's when it has one
+         * (see predict.h). */
+        if (p->last.flags & FUSION_FLAG_ALPHA_FILTERED)
+            a = p->last.alpha_rad_s2[i];
         th[i] = s * (p->fit_c[i] * h + shrink * a * k) + p->corr_rad_s[i] * h;
     }
 }
