@@ -13,6 +13,22 @@ layout(push_constant) uniform Eye {
 
 layout(set = 0, binding = 0) uniform sampler2D eye_image;
 
+// This fragment's panel point p (PROTOCOL.md 4 units) within its eye's
+// viewport: both panel shaders cut and map from the same p.
+vec2 panel_point()
+{
+    vec2 e = (gl_FragCoord.xy - pc.eye_px.xy) / pc.eye_px.zw;
+    return vec2(2.0 * e.x - 1.0, (2.0 * e.y - 1.0) / pc.c_b_grow.w);
+}
+
+// Whether p is within undistort_r2_cutoff of lens centre c (the map is not
+// trusted past it: black there).
+bool inside_cutoff(vec2 p, vec2 c)
+{
+    vec2 t = p - c;
+    return dot(t, t) <= pc.misc.x;
+}
+
 // One channel of the eye image at texture uv (over the sub-rectangle),
 // bilinear, in linear light; black outside the sub-rectangle, so a
 // side-by-side image never bleeds the other eye in.

@@ -17,16 +17,9 @@ vec2 lens_uv(vec2 p, vec2 c, vec4 k)
     return vec2(0.5) + (t * d + c) * (0.5 / (1.0 + grow)) * vec2(1.0, aspect);
 }
 
-bool inside_cutoff(vec2 p, vec2 c)
-{
-    vec2 t = p - c;
-    return dot(t, t) <= pc.misc.x;
-}
-
 void main()
 {
-    vec2 e = (gl_FragCoord.xy - pc.eye_px.xy) / pc.eye_px.zw;
-    vec2 p = vec2(2.0 * e.x - 1.0, (2.0 * e.y - 1.0) / pc.c_b_grow.w);
+    vec2 p = panel_point();
     vec3 c;
     c.r = inside_cutoff(p, pc.c_rg.xy) ? SAMPLE_CHANNEL(0, lens_uv(p, pc.c_rg.xy, pc.k_r)) : 0.0;
     c.g = inside_cutoff(p, pc.c_rg.zw) ? SAMPLE_CHANNEL(1, lens_uv(p, pc.c_rg.zw, pc.k_g)) : 0.0;
