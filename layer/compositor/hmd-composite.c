@@ -196,21 +196,18 @@ int main(int argc, char **argv)
     printf("pipeline   %s%s\n", reference ? "per-pixel" : "mesh",
            reference ? " (the lens polynomial per pixel and channel)" : "");
     int optics_mesh = grid == 0;
-    if (reference && !diff) {
-        char merr[256]; /* no warp mesh to build: the hidden area only */
-        if (compositor_set_driver_meshes(c, &desc, NULL, merr, sizeof merr)) {
-            fprintf(stderr, "hmd-composite: %s\n", merr);
-            goto done;
-        }
-    } else if (optics_mesh) {
+    int need_warp = !reference || diff; /* else the hidden-area mesh is all it needs */
+    if (optics_mesh || !need_warp) {
         uint32_t g = 0;
         char merr[256];
-        if (compositor_set_driver_meshes(c, &desc, &g, merr, sizeof merr)) {
+        if (compositor_set_driver_meshes(c, &desc, need_warp ? &g : NULL, merr, sizeof merr)) {
             fprintf(stderr, "hmd-composite: %s\n", merr);
             goto done;
         }
-        printf("mesh       the driver's optics mesh, grid %u (culled)\n", g);
-        grid = g;
+        if (need_warp) {
+            printf("mesh       the driver's optics mesh, grid %u (culled)\n", g);
+            grid = g;
+        }
     } else if (build_meshes(c, ci.lens, (uint32_t)grid, ci.eye_width, ci.eye_height)) {
         goto done;
     } else {
