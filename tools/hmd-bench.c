@@ -19,14 +19,22 @@ typedef struct bench_area {
     const char *what;
 } bench_area;
 
+/* Areas measured by another program: fmt gets --build's folder and --out. */
+static int bench_run(const bench_args *a, const char *fmt)
+{
+    char cmd[2048];
+    int n = snprintf(cmd, sizeof cmd, fmt, a->build_dir, a->out_dir);
+    if (n < 0 || (size_t)n >= sizeof cmd) {
+        fprintf(stderr, "hmd-bench: paths too long\n");
+        return 1;
+    }
+    return system(cmd) == 0 ? 0 : 1;
+}
+
 /* The OpenXR runtime is measured from outside, by running hello_xr on it. */
 static int bench_openxr(const bench_args *a)
 {
-    char cmd[2048];
-    snprintf(cmd, sizeof cmd, "sh layer/openxr/bench_openxr.sh '%s' '' '%s'", a->build_dir,
-             a->out_dir);
-    int rc = system(cmd);
-    return rc == 0 ? 0 : 1;
+    return bench_run(a, "sh layer/openxr/bench_openxr.sh '%s' '' '%s'");
 }
 
 /* The compositor's bench lives with the Vulkan code (layer/compositor/
@@ -34,10 +42,7 @@ static int bench_openxr(const bench_args *a)
  * tool needs no Vulkan. */
 static int bench_compositor_tool(const bench_args *a)
 {
-    char cmd[2048];
-    snprintf(cmd, sizeof cmd, "'%s/hmd-composite' --bench '%s'", a->build_dir, a->out_dir);
-    int rc = system(cmd);
-    return rc == 0 ? 0 : 1;
+    return bench_run(a, "'%s/hmd-composite' --bench '%s'");
 }
 
 static const bench_area areas[] = {
