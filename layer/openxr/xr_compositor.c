@@ -26,6 +26,21 @@ static int set_meshes(xr_comp *x, const vive_device_desc *desc, char *err, size_
                                         err, cap);
 }
 
+/* HMD_XR_COMPOSITOR, read when the compositor is made; any other value is
+ * reported and ignored. */
+typedef enum xr_comp_mode { XR_COMP_DEFAULT, XR_COMP_COPY, XR_COMP_MESH, XR_COMP_PER_PIXEL } xr_comp_mode;
+
+static xr_comp_mode comp_mode_from_env(void)
+{
+    const char *v = getenv("HMD_XR_COMPOSITOR");
+    if (!v || !*v) return XR_COMP_DEFAULT;
+    if (!strcmp(v, "copy")) return XR_COMP_COPY;
+    if (!strcmp(v, "mesh")) return XR_COMP_MESH;
+    if (!strcmp(v, "per-pixel")) return XR_COMP_PER_PIXEL;
+    fprintf(stderr, "libhmd openxr: HMD_XR_COMPOSITOR=%s ignored (mesh, per-pixel or copy)\n", v);
+    return XR_COMP_DEFAULT;
+}
+
 int xr_comp_create(const xr_comp_info *info, xr_comp **out, char *err, size_t cap)
 {
     *out = NULL;
@@ -50,18 +65,13 @@ int xr_comp_create(const xr_comp_info *info, xr_comp **out, char *err, size_t ca
     ci.enable_validation = info->validation;
     ci.device_name = info->device_name;
     char e[512] = "";
-    const char *mode = getenv("HMD_XR_COMPOSITOR");
-    if (mode && *mode && strcmp(mode, "copy") && strcmp(mode, "mesh") && strcmp(mode, "per-pixel")) {
-        fprintf(stderr, "libhmd openxr: HMD_XR_COMPOSITOR=%s ignored (mesh, per-pixel or copy)\n",
-                mode);
-        mode = NULL;
-    }
-    if (mode && !strcmp(mode, "copy")) {
+    xr_comp_mode mode = comp_mode_from_env();
+    if (mode == XR_COMP_COPY) {
         snprintf(e, sizeof e, "HMD_XR_COMPOSITOR=copy");
     } else if (compositor_create(&ci, &x->c, e, sizeof e) == 0) {
-        x->pipe = !mode || !*mode ? compositor_default_pipeline(x->c)
-                  : !strcmp(mode, "mesh") ? COMPOSITOR_PIPELINE_MESH
-                                          : COMPOSITOR_PIPELINE_REFERENCE;
+        x->pipe = mode == XR_COMP_MESH        ? COMPOSITOR_PIPELINE_MESH
+                  : mode == XR_COMP_PER_PIXEL ? COMPOSITOR_PIPELINE_REFERENCE
+                                              : compositor_default_pipeline(x->c);
         if (set_meshes(x, info->desc, err, cap) == 0) {
             *out = x;
             return 0;
