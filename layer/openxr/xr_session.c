@@ -28,6 +28,15 @@ static XrResult vk_system_check(XrInstance h, XrSystemId id, int want_v2, xr_ins
     return XR_SUCCESS;
 }
 
+/* The enable2 calls that take a struct: a bad handle outranks a bad struct
+ * (args_ok 0: NULL, wrong type), then as vk_system_check. id is read only
+ * when args_ok. */
+static XrResult vk2_args_check(XrInstance h, int args_ok, const XrSystemId *id, xr_instance **out)
+{
+    if (!args_ok) return xr_instance_get(h) ? XR_ERROR_VALIDATION_FAILURE : XR_ERROR_HANDLE_INVALID;
+    return vk_system_check(h, *id, 1, out);
+}
+
 XrResult hxr_GetVulkanGraphicsRequirementsKHR(XrInstance h, XrSystemId id, XrGraphicsRequirementsVulkanKHR *req)
 {
     XR_GUARD;
@@ -76,12 +85,9 @@ XrResult hxr_GetVulkanGraphicsDeviceKHR(XrInstance h, XrSystemId id, VkInstance 
 XrResult hxr_GetVulkanGraphicsDevice2KHR(XrInstance h, const XrVulkanGraphicsDeviceGetInfoKHR *gi, VkPhysicalDevice *out)
 {
     XR_GUARD;
-    if (!gi || !out || gi->type != XR_TYPE_VULKAN_GRAPHICS_DEVICE_GET_INFO_KHR) {
-        if (!xr_instance_get(h)) return XR_ERROR_HANDLE_INVALID;
-        return XR_ERROR_VALIDATION_FAILURE;
-    }
     xr_instance *inst;
-    XrResult r = vk_system_check(h, gi->systemId, 1, &inst);
+    int ok = gi && out && gi->type == XR_TYPE_VULKAN_GRAPHICS_DEVICE_GET_INFO_KHR;
+    XrResult r = vk2_args_check(h, ok, ok ? &gi->systemId : NULL, &inst);
     if (r != XR_SUCCESS) return r;
     if (!gi->vulkanInstance) return XR_ERROR_VALIDATION_FAILURE;
     *out = xr_vk_choose_physical_device(gi->vulkanInstance, NULL, 0);
@@ -92,12 +98,9 @@ XrResult hxr_CreateVulkanInstanceKHR(XrInstance h, const XrVulkanInstanceCreateI
                                      VkResult *vr)
 {
     XR_GUARD;
-    if (!ci || !out || !vr || ci->type != XR_TYPE_VULKAN_INSTANCE_CREATE_INFO_KHR) {
-        if (!xr_instance_get(h)) return XR_ERROR_HANDLE_INVALID;
-        return XR_ERROR_VALIDATION_FAILURE;
-    }
     xr_instance *inst;
-    XrResult r = vk_system_check(h, ci->systemId, 1, &inst);
+    int ok = ci && out && vr && ci->type == XR_TYPE_VULKAN_INSTANCE_CREATE_INFO_KHR;
+    XrResult r = vk2_args_check(h, ok, ok ? &ci->systemId : NULL, &inst);
     if (r != XR_SUCCESS) return r;
     if (!inst->graphics_requirements_queried) return XR_ERROR_GRAPHICS_REQUIREMENTS_CALL_MISSING;
     if (!ci->pfnGetInstanceProcAddr || !ci->vulkanCreateInfo || ci->createFlags) return XR_ERROR_VALIDATION_FAILURE;
@@ -110,12 +113,9 @@ XrResult hxr_CreateVulkanInstanceKHR(XrInstance h, const XrVulkanInstanceCreateI
 XrResult hxr_CreateVulkanDeviceKHR(XrInstance h, const XrVulkanDeviceCreateInfoKHR *ci, VkDevice *out, VkResult *vr)
 {
     XR_GUARD;
-    if (!ci || !out || !vr || ci->type != XR_TYPE_VULKAN_DEVICE_CREATE_INFO_KHR) {
-        if (!xr_instance_get(h)) return XR_ERROR_HANDLE_INVALID;
-        return XR_ERROR_VALIDATION_FAILURE;
-    }
     xr_instance *inst;
-    XrResult r = vk_system_check(h, ci->systemId, 1, &inst);
+    int ok = ci && out && vr && ci->type == XR_TYPE_VULKAN_DEVICE_CREATE_INFO_KHR;
+    XrResult r = vk2_args_check(h, ok, ok ? &ci->systemId : NULL, &inst);
     if (r != XR_SUCCESS) return r;
     if (!inst->graphics_requirements_queried) return XR_ERROR_GRAPHICS_REQUIREMENTS_CALL_MISSING;
     if (!ci->pfnGetInstanceProcAddr || !ci->vulkanCreateInfo || !ci->vulkanPhysicalDevice || ci->createFlags)

@@ -234,7 +234,20 @@ static void test_proc_addr(void **state)
     assert_int_equal(hxr_GetInstanceProcAddr(inst, "xrGetVulkanGraphicsRequirements2KHR", &f), XR_SUCCESS);
     assert_int_equal(hxr_GetInstanceProcAddr(inst, "xrGetVisibilityMaskKHR", &f), XR_SUCCESS);
     assert_int_equal(hxr_GetInstanceProcAddr(inst, "xrConvertTimespecTimeToTimeKHR", &f), XR_SUCCESS);
+    /* The vulkan_enable2 calls with a bad struct: a bad handle outranks it. */
+    VkInstance vki;
+    VkDevice vkd;
+    VkPhysicalDevice vkp;
+    VkResult vr;
+    XrVulkanInstanceCreateInfoKHR wrong = {.type = XR_TYPE_SESSION_CREATE_INFO};
+    assert_int_equal(hxr_CreateVulkanInstanceKHR(inst, NULL, &vki, &vr), XR_ERROR_VALIDATION_FAILURE);
+    assert_int_equal(hxr_CreateVulkanInstanceKHR(inst, &wrong, &vki, &vr), XR_ERROR_VALIDATION_FAILURE);
+    assert_int_equal(hxr_CreateVulkanDeviceKHR(inst, NULL, &vkd, &vr), XR_ERROR_VALIDATION_FAILURE);
+    assert_int_equal(hxr_GetVulkanGraphicsDevice2KHR(inst, NULL, &vkp), XR_ERROR_VALIDATION_FAILURE);
     assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
+    assert_int_equal(hxr_CreateVulkanInstanceKHR(inst, NULL, &vki, &vr), XR_ERROR_HANDLE_INVALID);
+    assert_int_equal(hxr_CreateVulkanDeviceKHR(inst, NULL, &vkd, &vr), XR_ERROR_HANDLE_INVALID);
+    assert_int_equal(hxr_GetVulkanGraphicsDevice2KHR(inst, NULL, &vkp), XR_ERROR_HANDLE_INVALID);
 }
 
 static void test_instance_errors(void **state)
