@@ -45,6 +45,18 @@ static void imu_report(uint8_t buf[52], uint8_t s0, uint8_t s1, uint8_t s2)
     put_slot(buf, 2, s2);
 }
 
+/* One 0x20 report with these three slot seqs through the decoder, which must
+ * take it; returns how many new samples came out. */
+static int decode_slots(vive_imu_state *st, uint8_t s0, uint8_t s1, uint8_t s2,
+                        vive_raw_sample out[3])
+{
+    uint8_t b[52];
+    int n = -1;
+    imu_report(b, s0, s1, s2);
+    assert_int_equal(vive_decode_imu(st, b, 52, out, &n), HMD_SUCCESS);
+    return n;
+}
+
 static void check_sample(const vive_raw_sample *s, uint8_t seq)
 {
     assert_int_equal(s->seq, seq);
@@ -136,15 +148,12 @@ static void test_imu_seq_wrap(void **state)
     vive_imu_state st = {0};
     vive_raw_sample out[3];
     int n = 0;
-    uint8_t b[52];
-    imu_report(b, 0, 254, 255);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 0, 254, 255, out);
     assert_int_equal(n, 3);
     assert_int_equal(out[0].seq, 254);
     assert_int_equal(out[1].seq, 255);
     assert_int_equal(out[2].seq, 0);
-    imu_report(b, 1, 255, 0);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 1, 255, 0, out);
     assert_int_equal(n, 1);
     check_sample(&out[0], 1);
     assert_int_equal(st.duplicates, 2);
@@ -157,19 +166,15 @@ static void test_imu_seq_gap(void **state)
     vive_imu_state st = {0};
     vive_raw_sample out[3];
     int n = 0;
-    uint8_t b[52];
-    imu_report(b, 8, 9, 10);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 8, 9, 10, out);
     /* One report missed is no loss: the ring carries its samples again. */
-    imu_report(b, 12, 10, 11);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 12, 10, 11, out);
     assert_int_equal(n, 2);
     assert_int_equal(out[0].seq, 11);
     assert_int_equal(out[1].seq, 12);
     assert_int_equal(st.lost, 0);
     /* Now 13..16 never arrive: 17, 18, 19 are all new, 4 lost in one gap. */
-    imu_report(b, 19, 17, 18);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 19, 17, 18, out);
     assert_int_equal(n, 3);
     check_sample(&out[0], 17);
     check_sample(&out[1], 18);
@@ -178,8 +183,7 @@ static void test_imu_seq_gap(void **state)
     assert_int_equal(st.gaps, 1);
     assert_int_equal(st.duplicates, 1);
     /* A gap inside one ring (a slot older than the others skipped) counts too. */
-    imu_report(b, 20, 22, 23);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 20, 22, 23, out);
     assert_int_equal(n, 3);
     assert_int_equal(st.lost, 5);
     assert_int_equal(st.gaps, 2);
@@ -191,25 +195,20 @@ static void test_imu_seq_backwards(void **state)
     vive_imu_state st = {0};
     vive_raw_sample out[3];
     int n = 0;
-    uint8_t b[52];
-    imu_report(b, 98, 99, 100);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 98, 99, 100, out);
     /* Newest one behind: within what the ring explains: duplicates. */
-    imu_report(b, 97, 98, 99);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 97, 98, 99, out);
     assert_int_equal(n, 0);
     assert_int_equal(st.duplicates, 3);
     assert_int_equal(st.stale, 0);
     /* Newest 10 behind: the stream went backwards: stale, not duplicates. */
-    imu_report(b, 88, 89, 90);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 88, 89, 90, out);
     assert_int_equal(n, 0);
     assert_int_equal(st.stale, 3);
     assert_int_equal(st.duplicates, 3);
     assert_int_equal(st.last_seq, 100);
     /* The stream resumes where it was: nothing lost, nothing stale. */
-    imu_report(b, 101, 99, 100);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 101, 99, 100, out);
     assert_int_equal(n, 1);
     assert_int_equal(out[0].seq, 101);
     assert_int_equal(st.lost, 0);
@@ -224,23 +223,18 @@ static void test_imu_stale_boundary(void **state)
     vive_imu_state st = {0};
     vive_raw_sample out[3];
     int n = 0;
-    uint8_t b[52];
-    imu_report(b, 2, 0, 1);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
-    imu_report(b, 255, 254, 253); /* newest 3 behind seq 2, across the wrap */
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 2, 0, 1, out);
+    n = decode_slots(&st, 255, 254, 253, out); /* newest 3 behind seq 2, across the wrap */
     assert_int_equal(n, 0);
     assert_int_equal(st.duplicates, 3);
     assert_int_equal(st.stale, 0);
-    imu_report(b, 254, 253, 252); /* 4 behind */
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 254, 253, 252, out); /* 4 behind */
     assert_int_equal(n, 0);
     assert_int_equal(st.duplicates, 3);
     assert_int_equal(st.stale, 3);
     assert_int_equal(st.last_seq, 2);
     /* About 100 behind: stale (the int8 difference is -98). */
-    imu_report(b, 160, 159, 158);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 160, 159, 158, out);
     assert_int_equal(n, 0);
     assert_int_equal(st.stale, 6);
 }
@@ -253,25 +247,19 @@ static void test_imu_reset_resync(void **state)
     vive_imu_state st = {0};
     vive_raw_sample out[3];
     int n = 0;
-    uint8_t b[52];
-    imu_report(b, 98, 99, 100);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
-    imu_report(b, 0, 1, 2);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 98, 99, 100, out);
+    n = decode_slots(&st, 0, 1, 2, out);
     assert_int_equal(n, 0);
-    imu_report(b, 1, 2, 3);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 1, 2, 3, out);
     assert_int_equal(n, 0);
     assert_int_equal(st.stale, 6);
-    imu_report(b, 2, 3, 4);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 2, 3, 4, out);
     assert_int_equal(n, 3);
     assert_int_equal(out[0].seq, 2);
     assert_int_equal(out[2].seq, 4);
     assert_int_equal(st.stale, 6);
     assert_int_equal(st.last_seq, 4);
-    imu_report(b, 3, 4, 5);
-    assert_int_equal(vive_decode_imu(&st, b, 52, out, &n), HMD_SUCCESS);
+    n = decode_slots(&st, 3, 4, 5, out);
     assert_int_equal(n, 1);
     assert_int_equal(out[0].seq, 5);
 }
