@@ -4,6 +4,14 @@
 # Usage: tools/deps.sh STAMPFILE PACKAGE...
 set -u
 stamp=$1; shift
+# make -j runs one of these per module at once, and two apt-gets at once fail
+# on dpkg's lock: take one lock of our own for the whole check-and-install
+# (flock is in util-linux, essential on Debian), and let apt-get itself wait
+# for any other apt (unattended-upgrades) instead of failing.
+if [ -z "${LIBHMD_DEPS_LOCKED:-}" ] && command -v flock >/dev/null 2>&1; then
+    mkdir -p "$(dirname "$stamp")"
+    LIBHMD_DEPS_LOCKED=1 exec flock "$(dirname "$stamp")/.deps.lock" sh "$0" "$stamp" "$@"
+fi
 missing=""
 for pkg in "$@"; do
     status=$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null || true)
@@ -16,8 +24,8 @@ if [ -n "$missing" ]; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
         echo "libhmd: installing missing Debian packages:$missing"
         export DEBIAN_FRONTEND=noninteractive
-        if ! apt-get install -y -q $missing; then
-            apt-get update -q && apt-get install -y -q $missing || {
+        if ! apt-get -o DPkg::Lock::Timeout=600 install -y -q $missing; then
+            apt-get -o DPkg::Lock::Timeout=600 update -q && apt-get -o DPkg::Lock::Timeout=600 install -y -q $missing || {
                 echo "libhmd: apt-get could not install:$missing" >&2; exit 1; }
         fi
     else
