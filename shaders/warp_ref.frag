@@ -6,6 +6,17 @@
 
 layout(location = 0) out vec4 out_color;
 
+// How many channels (R, then G, then B) read the eye image: 3 in the
+// compositor's pipeline. The bench also builds 0 and 1 (bench_compositor.c)
+// to split the pass's cost into fetches and everything else; a channel not
+// fetched takes a value computed from its uv, so the lens map stays live.
+layout(constant_id = 0) const int fetched_channels = 3;
+
+float stand_in(vec2 uv)
+{
+    return fract(dot(uv, vec2(37.0, 53.0)));
+}
+
 // Texture uv of panel point p for a channel with lens centre c and
 // coefficients k.
 vec2 lens_uv(vec2 p, vec2 c, vec4 k)
@@ -17,12 +28,19 @@ vec2 lens_uv(vec2 p, vec2 c, vec4 k)
     return vec2(0.5) + (t * d + c) * (0.5 / (1.0 + grow)) * vec2(1.0, aspect);
 }
 
+// Each channel is fetched for every pixel and multiplied by its cutoff test,
+// not fetched under an if: lavapipe runs a divergent if on every lane anyway
+// (masked), so the branch only added mask work (bench: 5 % of the pass).
 void main()
 {
     vec2 p = panel_point();
+    vec2 uv_r = lens_uv(p, pc.c_rg.xy, pc.k_r);
+    vec2 uv_g = lens_uv(p, pc.c_rg.zw, pc.k_g);
+    vec2 uv_b = lens_uv(p, pc.c_b_grow.xy, pc.k_b);
     vec3 c;
-    c.r = inside_cutoff(p, pc.c_rg.xy) ? SAMPLE_CHANNEL(0, lens_uv(p, pc.c_rg.xy, pc.k_r)) : 0.0;
-    c.g = inside_cutoff(p, pc.c_rg.zw) ? SAMPLE_CHANNEL(1, lens_uv(p, pc.c_rg.zw, pc.k_g)) : 0.0;
-    c.b = inside_cutoff(p, pc.c_b_grow.xy) ? SAMPLE_CHANNEL(2, lens_uv(p, pc.c_b_grow.xy, pc.k_b)) : 0.0;
+    c.r = fetched_channels > 0 ? SAMPLE_CHANNEL(0, uv_r) : stand_in(uv_r);
+    c.g = fetched_channels > 1 ? SAMPLE_CHANNEL(1, uv_g) : stand_in(uv_g);
+    c.b = fetched_channels > 2 ? SAMPLE_CHANNEL(2, uv_b) : stand_in(uv_b);
+    c *= vec3(inside_cutoff(p, pc.c_rg.xy), inside_cutoff(p, pc.c_rg.zw), inside_cutoff(p, pc.c_b_grow.xy));
     out_color = panel_output(c);
 }

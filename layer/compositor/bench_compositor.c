@@ -11,6 +11,8 @@
  *                                  coarsest grid within 0.5 px, culled): what
  *                                  hmd-composite and the OpenXR runtime use
  *   reference                      per-pixel pipeline (the accuracy reference)
+ *   ref-0ch, ref-1ch               the same pass reading 0 and 1 of its three
+ *                                  channels: where its time goes
  *   blit                           an equal-size vkCmdBlitImage of the panel
  *                                  image: the floor (issue 6)
  *   copy                           vkCmdCopyImage of the same bytes (a memcpy
@@ -29,6 +31,7 @@
 #include <time.h>
 
 #include "compositor.h"
+#include "compositor_internal.h"
 #include "optics/optics_eye.h"
 #include "synth_config.h"
 #include "vive/vive_config.h"
@@ -98,7 +101,7 @@ int bench_compositor(const char *out_dir)
     char path[4096];
     snprintf(path, sizeof path, "%s/compositor.csv", out_dir);
     FILE *csv = fopen(path, "w");
-    row rows[12];
+    row rows[16];
     optics_eye oe[2];
     memset(oe, 0, sizeof oe);
     int nrows = 0;
@@ -175,6 +178,15 @@ int bench_compositor(const char *out_dir)
                           &r->img_p99);
     compositor_image_displacement(img, ref, ci.panel_width, ci.panel_height, mask, 64,
                                   &r->disp_max, &r->disp_p99);
+    /* The per-pixel pass reading 0 and 1 of its 3 channels: what the
+     * fetches cost (compositor_submit_ref_fetching). No error columns: these
+     * panels are not images of anything. */
+    r = &rows[nrows++];
+    memset(r, 0, sizeof *r);
+    r->pipeline = "ref-0ch";
+    r = &rows[nrows++];
+    memset(r, 0, sizeof *r);
+    r->pipeline = "ref-1ch";
     r = &rows[nrows++];
     memset(r, 0, sizeof *r);
     r->pipeline = "copy";
@@ -184,7 +196,7 @@ int bench_compositor(const char *out_dir)
     /* Time, interleaved: every round runs every configuration once, so load
      * from other processes on this machine falls on all of them alike. */
     {
-        static double gms[NG + 4][WARMUP + FRAMES], wms[NG + 4][WARMUP + FRAMES], cpu[NG + 4][WARMUP + FRAMES];
+        static double gms[16][WARMUP + FRAMES], wms[16][WARMUP + FRAMES], cpu[16][WARMUP + FRAMES];
         for (int round = 0; round < WARMUP + FRAMES; round++) {
             for (int k = 0; k < nrows; k++) {
                 compositor_timing t;
@@ -201,6 +213,8 @@ int bench_compositor(const char *out_dir)
                 } else if (!strcmp(rows[k].pipeline, "driver")) {
                     e = compositor_set_warp_mesh(c, driver_mesh);
                     if (!e) e = compositor_submit(c, COMPOSITOR_PIPELINE_MESH, (uint32_t)round, &t);
+                } else if (!strncmp(rows[k].pipeline, "ref-", 4)) {
+                    e = compositor_submit_ref_fetching(c, rows[k].pipeline[4] - '0', (uint32_t)round, &t);
                 } else if (!strcmp(rows[k].pipeline, "reference")) {
                     e = compositor_submit(c, COMPOSITOR_PIPELINE_REFERENCE, (uint32_t)round, &t);
                 } else {
@@ -263,6 +277,20 @@ int bench_compositor(const char *out_dir)
                    def->gpu_ms / copy_gpu, def->gpu_ms <= 3 * copy_gpu ? "met" : "missed",
                    rows[nrows - 2].gpu_ms);
         }
+    /* Where the per-pixel pass's time goes: everything but the fetches
+     * (raster, lens map, cutoff, encode, dither, store), then each channel's
+     * bilinear fetch. */
+    const row *f0 = NULL, *f1 = NULL;
+    for (int i = 0; i < nrows; i++) {
+        if (!strcmp(rows[i].pipeline, "ref-0ch")) f0 = &rows[i];
+        if (!strcmp(rows[i].pipeline, "ref-1ch")) f1 = &rows[i];
+    }
+    if (f0 && f1)
+        printf("  per-pixel split (CPU ms, x blit): without fetches %.1f (%.2fx); first channel's "
+               "fetch +%.1f; the other two +%.1f (%.2fx); the fetches are %.0f %% of the pass\n",
+               f0->cpu_ms, f0->cpu_ms / copy_cpu, f1->cpu_ms - f0->cpu_ms, ref_row->cpu_ms - f1->cpu_ms,
+               (ref_row->cpu_ms - f0->cpu_ms) / copy_cpu,
+               ref_row->cpu_ms > 0 ? 100.0 * (ref_row->cpu_ms - f0->cpu_ms) / ref_row->cpu_ms : 0.0);
     printf("  wrote %s\n", path);
     rc = 0;
     goto done;

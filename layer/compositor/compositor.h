@@ -320,7 +320,8 @@ uint8_t *compositor_valid_mask(const compositor_lens lens[2], uint32_t panel_w,
                                uint32_t panel_h, float margin_px);
 
 /* The bench (bench_compositor.c): mesh grids 8..128, the reference pipeline
- * and the copy floor on one Vive-sized compositor; writes out_dir/compositor.csv
+ * (and its cost split: the same pass reading 0 and 1 of its 3 channels) and
+ * the copy floor on one Vive-sized compositor; writes out_dir/compositor.csv
  * and prints a table. 0 on success. */
 int bench_compositor(const char *out_dir);
 

@@ -20,6 +20,16 @@ extern const compositor_spirv compositor_spv_warp_ref_frag;
 extern const compositor_spirv compositor_spv_pattern_frag;
 extern const compositor_spirv compositor_spv_hidden_vert;
 
+/* The bench's cost split of the per-pixel pass (bench_compositor.c): the
+ * same pass, pipeline state and lens map, but only the first `channels` of
+ * R, G, B read the eye image (0 or 1; 3 is compositor_submit(REFERENCE)).
+ * The panel it draws is not an image of anything. Returns as
+ * compositor_submit. */
+struct compositor;
+struct compositor_timing;
+int compositor_submit_ref_fetching(struct compositor *c, int channels, uint32_t frame_index,
+                                   struct compositor_timing *timing);
+
 /* LeakSanitizer suppressions (tests/compositor/lsan.supp, embedded by the
  * build; compositor_lsan.c exports __lsan_default_suppressions from it). */
 extern const char compositor_lsan_supp[];

@@ -102,6 +102,9 @@ struct compositor {
     VkPipelineLayout panel_layout;
     VkPipelineLayout pattern_layout;
     VkPipeline mesh_pipe, ref_pipe, pattern_pipe, hidden_pipe;
+    /* The per-pixel pass reading only the first N channels, N = 0, 1 (the
+     * bench's cost split, compositor_internal.h): built on first use. */
+    VkPipeline ref_partial_pipe[2];
 
     cbuffer mesh_vb, mesh_ib;
     int32_t mesh_vertex_offset[2];
@@ -349,6 +352,7 @@ typedef struct pipe_desc {
     int stencil;
     int color_write;
     int has_ds;
+    const VkSpecializationInfo *fs_spec; /* NULL: the shader's defaults */
 } pipe_desc;
 
 static int pipeline_create(compositor *c, const pipe_desc *d, VkPipeline *out)
@@ -364,7 +368,8 @@ static int pipeline_create(compositor *c, const pipe_desc *d, VkPipeline *out)
         {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
          .stage = VK_SHADER_STAGE_VERTEX_BIT, .module = vs, .pName = "main"},
         {.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
-         .stage = VK_SHADER_STAGE_FRAGMENT_BIT, .module = fs, .pName = "main"}};
+         .stage = VK_SHADER_STAGE_FRAGMENT_BIT, .module = fs, .pName = "main",
+         .pSpecializationInfo = d->fs_spec}};
     VkVertexInputBindingDescription bind = {0, d->stride, VK_VERTEX_INPUT_RATE_VERTEX};
     VkPipelineVertexInputStateCreateInfo vin = {
         .sType = VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO,
@@ -891,8 +896,9 @@ uint32_t compositor_destroy(compositor *c)
         buffer_destroy(c, &c->mesh_ib);
         buffer_destroy(c, &c->hid_vb);
         buffer_destroy(c, &c->hid_ib);
-        VkPipeline pipes[4] = {c->mesh_pipe, c->ref_pipe, c->pattern_pipe, c->hidden_pipe};
-        for (int i = 0; i < 4; i++)
+        VkPipeline pipes[6] = {c->mesh_pipe, c->ref_pipe, c->pattern_pipe, c->hidden_pipe,
+                               c->ref_partial_pipe[0], c->ref_partial_pipe[1]};
+        for (int i = 0; i < 6; i++)
             if (pipes[i]) vkDestroyPipeline(c->dev, pipes[i], NULL);
         if (c->panel_layout) vkDestroyPipelineLayout(c->dev, c->panel_layout, NULL);
         if (c->pattern_layout) vkDestroyPipelineLayout(c->dev, c->pattern_layout, NULL);
@@ -1150,11 +1156,44 @@ static void eye_constants(const compositor *c, int e, uint32_t frame, eye_push *
     pc->eye_px[3] = (float)c->info.panel_height;
 }
 
+static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk_pipe,
+                          uint32_t frame_index, compositor_timing *timing);
+
 int compositor_submit(compositor *c, compositor_pipeline pipe, uint32_t frame_index,
                       compositor_timing *timing)
 {
     if (pipe == COMPOSITOR_PIPELINE_MESH && !c->have_mesh)
         return fail(c, COMPOSITOR_ERROR_ARGUMENT, "the mesh pipeline needs compositor_set_warp_mesh first");
+    return panel_pass_run(c, pipe, pipe == COMPOSITOR_PIPELINE_MESH ? c->mesh_pipe : c->ref_pipe,
+                          frame_index, timing);
+}
+
+int compositor_submit_ref_fetching(compositor *c, int channels, uint32_t frame_index,
+                                   compositor_timing *timing)
+{
+    if (channels == 3)
+        return compositor_submit(c, COMPOSITOR_PIPELINE_REFERENCE, frame_index, timing);
+    if (channels < 0 || channels > 1)
+        return fail(c, COMPOSITOR_ERROR_ARGUMENT, "fetched channels %d: 0, 1 or 3", channels);
+    VkPipeline *vp = &c->ref_partial_pipe[channels];
+    if (!*vp) {
+        int32_t n = channels;
+        VkSpecializationMapEntry me = {0, 0, sizeof n};
+        VkSpecializationInfo si = {1, &me, sizeof n, &n};
+        pipe_desc ref = {.vs = &compositor_spv_fullscreen_vert, .fs = &compositor_spv_warp_ref_frag,
+                         .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1,
+                         .fs_spec = &si};
+        int rc = pipeline_create(c, &ref, vp);
+        if (rc) return rc;
+    }
+    return panel_pass_run(c, COMPOSITOR_PIPELINE_REFERENCE, *vp, frame_index, timing);
+}
+
+/* One panel pass: clear, both eyes with `vk_pipe` (a MESH or REFERENCE
+ * pipeline, as `pipe` says), timestamps. */
+static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk_pipe,
+                          uint32_t frame_index, compositor_timing *timing)
+{
     int rc = cmd_begin(c);
     if (rc) return rc;
     if (c->ts_bits) vkCmdResetQueryPool(c->cmd, c->ts_pool, 0, TS_COUNT);
@@ -1165,8 +1204,7 @@ int compositor_submit(compositor *c, compositor_pipeline pipe, uint32_t frame_in
                                 .renderArea = {{0, 0}, {c->info.panel_width, c->info.panel_height}},
                                 .clearValueCount = 1, .pClearValues = &clear};
     vkCmdBeginRenderPass(c->cmd, &bi, VK_SUBPASS_CONTENTS_INLINE);
-    vkCmdBindPipeline(c->cmd, VK_PIPELINE_BIND_POINT_GRAPHICS,
-                      pipe == COMPOSITOR_PIPELINE_MESH ? c->mesh_pipe : c->ref_pipe);
+    vkCmdBindPipeline(c->cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, vk_pipe);
     if (pipe == COMPOSITOR_PIPELINE_MESH) {
         VkDeviceSize off = 0;
         vkCmdBindVertexBuffers(c->cmd, 0, 1, &c->mesh_vb.buf, &off);

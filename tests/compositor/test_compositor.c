@@ -36,6 +36,7 @@
 #include <cmocka.h>
 
 #include "compositor.h"
+#include "compositor_internal.h"
 #include "synth_config.h"
 #include "vive/vive_config.h"
 
@@ -454,6 +455,40 @@ static void test_bad_arguments(void **state)
 
 /* The device's default pipeline, and the hidden-area-only driver meshes it
  * goes with on a CPU device (no warp mesh built). */
+/* The bench's cost split (compositor_submit_ref_fetching): with 1 channel
+ * fetched, red is the reference's red byte for byte (same map, cutoff,
+ * encode and dither) while green and blue are stand-ins; with 0, red is a
+ * stand-in too; 3 is the reference; anything else is refused. */
+static void test_ref_fetching_split(void **state)
+{
+    (void)state;
+    SKIP_IF_NO_DEVICE();
+    uint8_t *img = malloc(fx.bytes);
+    assert_non_null(img);
+    assert_int_equal(compositor_submit_ref_fetching(fx.c, 3, 0, NULL), 0);
+    assert_int_equal(compositor_read_panel(fx.c, img, fx.bytes), 0);
+    assert_memory_equal(img, fx.ref, fx.bytes);
+    for (int n = 0; n <= 1; n++) {
+        assert_int_equal(compositor_submit_ref_fetching(fx.c, n, 0, NULL), 0);
+        assert_int_equal(compositor_read_panel(fx.c, img, fx.bytes), 0);
+        size_t red_differs = 0, green_differs = 0;
+        for (size_t i = 0; i < fx.bytes; i += 4) {
+            red_differs += img[i] != fx.ref[i];
+            green_differs += img[i + 1] != fx.ref[i + 1];
+        }
+        print_message("%d channel(s) fetched: red differs at %zu px, green at %zu\n", n, red_differs,
+                      green_differs);
+        if (n == 1)
+            assert_int_equal(red_differs, 0);
+        else
+            assert_true(red_differs > fx.bytes / 4 / 10);
+        assert_true(green_differs > fx.bytes / 4 / 10);
+    }
+    assert_int_equal(compositor_submit_ref_fetching(fx.c, 2, 0, NULL), COMPOSITOR_ERROR_ARGUMENT);
+    assert_int_equal(compositor_submit_ref_fetching(fx.c, -1, 0, NULL), COMPOSITOR_ERROR_ARGUMENT);
+    free(img);
+}
+
 static void test_default_pipeline_hidden_only(void **state)
 {
     (void)state;
@@ -497,6 +532,7 @@ int main(void)
         cmocka_unit_test(test_side_by_side_sub_rects),
         cmocka_unit_test(test_uploaded_eye_srgb_roundtrip),
         cmocka_unit_test(test_leak_is_reported),
+        cmocka_unit_test(test_ref_fetching_split),
         cmocka_unit_test(test_default_pipeline_hidden_only),
         cmocka_unit_test(test_destroy_is_clean),
     };
