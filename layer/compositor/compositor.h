@@ -319,6 +319,16 @@ int compositor_image_displacement(const uint8_t *a, const uint8_t *ref, uint32_t
 uint8_t *compositor_valid_mask(const compositor_lens lens[2], uint32_t panel_w,
                                uint32_t panel_h, float margin_px);
 
+/* Under AddressSanitizer only (a no-op otherwise): the Vulkan loader
+ * dlcloses the driver and the layer at vkDestroyInstance, and LeakSanitizer
+ * cannot name the module of an allocation made by an unloaded library, so
+ * tests/compositor/lsan.supp could not match it ("<unknown module>").
+ * Pinning lavapipe and the validation layer (RTLD_NODELETE) keeps their
+ * names, and their dependencies', in the report. compositor_create calls it;
+ * a test that creates a Vulkan instance some other way (the OpenXR
+ * runtime's xrCreateVulkanInstanceKHR) calls it first. */
+void compositor_pin_driver_libraries(void);
+
 /* The bench (bench_compositor.c): mesh grids 8..128, the reference pipeline
  * (and its cost split: the same pass reading 0 and 1 of its 3 channels) and
  * the copy floor on one Vive-sized compositor; writes out_dir/compositor.csv

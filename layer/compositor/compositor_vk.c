@@ -443,12 +443,8 @@ static int has_layer(const char *name)
     return found;
 }
 
-/* Under AddressSanitizer only: the Vulkan loader dlcloses the driver and the
- * layer at vkDestroyInstance, and LeakSanitizer cannot name the module of an
- * allocation made by an unloaded library, so tests/compositor/lsan.supp could
- * not match it ("<unknown module>"). Pinning them (RTLD_NODELETE) keeps their
- * names, and their dependencies', in the report. No-op in normal builds. */
-static void pin_driver_libraries(void)
+/* compositor.h: under AddressSanitizer only, see there. */
+void compositor_pin_driver_libraries(void)
 {
 #if defined(__SANITIZE_ADDRESS__)
     static const char *libs[] = {"libvulkan_lvp.so", "libVkLayer_khronos_validation.so"};
@@ -461,7 +457,7 @@ static void pin_driver_libraries(void)
 
 static int create_instance(compositor *c)
 {
-    pin_driver_libraries();
+    compositor_pin_driver_libraries();
     uint32_t version = VK_API_VERSION_1_0;
     PFN_vkEnumerateInstanceVersion env =
         (PFN_vkEnumerateInstanceVersion)vkGetInstanceProcAddr(NULL, "vkEnumerateInstanceVersion");

@@ -15,6 +15,7 @@
 
 #include <cmocka.h>
 
+#include "compositor.h"
 #include "xr_entry.h"
 #include "xr_loader.h"
 
@@ -420,6 +421,7 @@ static int vk_setup(void **state)
     static vk_fixture f;
     memset(&f, 0, sizeof f);
     *state = &f;
+    compositor_pin_driver_libraries(); /* the instance below is not the compositor's */
     if (make_instance(XR_CURRENT_API_VERSION, all_exts, 4, &f.inst) != XR_SUCCESS) return -1;
     XrSystemGetInfo gi = {.type = XR_TYPE_SYSTEM_GET_INFO, .formFactor = XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY};
     if (hxr_GetSystem(f.inst, &gi, &f.sys) != XR_SUCCESS) return -1;
