@@ -60,6 +60,15 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+/* The next row of the table, zeroed, for `pipeline` (a string literal). */
+static row *row_add(row *rows, int *nrows, const char *pipeline)
+{
+    row *r = &rows[(*nrows)++];
+    memset(r, 0, sizeof *r);
+    r->pipeline = pipeline;
+    return r;
+}
+
 static int set_mesh(compositor *c, const compositor_lens lens[2], uint32_t grid,
                     compositor_owned_warp_mesh wm[2])
 {
@@ -129,16 +138,12 @@ int bench_compositor(const char *out_dir)
            100.0 * fs.saved);
 
     /* Accuracy, once per configuration. */
-    row *r = &rows[nrows++];
-    memset(r, 0, sizeof *r);
-    r->pipeline = "reference";
+    row *r = row_add(rows, &nrows, "reference");
     if (compositor_submit(c, COMPOSITOR_PIPELINE_REFERENCE, 0, NULL) ||
         compositor_read_panel(c, ref, bytes))
         goto vkfail;
     for (size_t g = 0; g < NG; g++) {
-        r = &rows[nrows++];
-        memset(r, 0, sizeof *r);
-        r->pipeline = "mesh";
+        r = row_add(rows, &nrows, "mesh");
         r->grid = grids[g];
         if (set_mesh(c, ci.lens, grids[g], meshes[g])) goto vkfail;
         if (compositor_submit(c, COMPOSITOR_PIPELINE_MESH, 0, NULL) ||
@@ -165,9 +170,7 @@ int bench_compositor(const char *out_dir)
         driver_mesh[e] = (compositor_warp_mesh){(const compositor_warp_vertex *)oe[e].warp.vertices,
                                                 oe[e].warp.vertex_count, oe[e].warp.indices,
                                                 oe[e].warp.index_count};
-    r = &rows[nrows++];
-    memset(r, 0, sizeof *r);
-    r->pipeline = "driver";
+    r = row_add(rows, &nrows, "driver");
     r->grid = oe[0].warp.stats.grid;
     r->geom_max = oe[0].warp.stats.all.max_px;
     r->geom_p99 = oe[0].warp.stats.all.p99_px;
@@ -181,18 +184,10 @@ int bench_compositor(const char *out_dir)
     /* The per-pixel pass reading 0 and 1 of its 3 channels: what the
      * fetches cost (compositor_submit_ref_fetching). No error columns: these
      * panels are not images of anything. */
-    r = &rows[nrows++];
-    memset(r, 0, sizeof *r);
-    r->pipeline = "ref-0ch";
-    r = &rows[nrows++];
-    memset(r, 0, sizeof *r);
-    r->pipeline = "ref-1ch";
-    r = &rows[nrows++];
-    memset(r, 0, sizeof *r);
-    r->pipeline = "copy";
-    r = &rows[nrows++];
-    memset(r, 0, sizeof *r);
-    r->pipeline = "blit";
+    row_add(rows, &nrows, "ref-0ch");
+    row_add(rows, &nrows, "ref-1ch");
+    r = row_add(rows, &nrows, "copy");
+    r = row_add(rows, &nrows, "blit");
     /* Time, interleaved: every round runs every configuration once, so load
      * from other processes on this machine falls on all of them alike. */
     {
