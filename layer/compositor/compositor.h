@@ -14,6 +14,9 @@
  *                                  polynomial per pixel and per channel, black
  *                                  past undistort_r2_cutoff: the accuracy
  *                                  reference the mesh is measured against.
+ *                                  It draws a fan around the cutoff discs
+ *                                  (shaders/cutoff_fan.vert): the clear is
+ *                                  the black past them.
  * Both sample each channel with a gather of that channel and a four-tap
  * linear filter in the shader (shaders/compositor_common.glsl says why).
  * Both eyes are drawn in one render pass in one command buffer.

@@ -17,6 +17,7 @@ extern const compositor_spirv compositor_spv_fullscreen_vert;
 extern const compositor_spirv compositor_spv_warp_mesh_vert;
 extern const compositor_spirv compositor_spv_warp_mesh_frag;
 extern const compositor_spirv compositor_spv_warp_ref_frag;
+extern const compositor_spirv compositor_spv_cutoff_fan_vert;
 extern const compositor_spirv compositor_spv_pattern_frag;
 extern const compositor_spirv compositor_spv_hidden_vert;
 

@@ -14,12 +14,14 @@
 #include "warp_mesh.frag.h"
 #include "warp_mesh.vert.h"
 #include "warp_ref.frag.h"
+#include "cutoff_fan.vert.h"
 
 #define SPV(name) {name, sizeof name}
 const compositor_spirv compositor_spv_fullscreen_vert = SPV(spv_fullscreen_vert);
 const compositor_spirv compositor_spv_warp_mesh_vert = SPV(spv_warp_mesh_vert);
 const compositor_spirv compositor_spv_warp_mesh_frag = SPV(spv_warp_mesh_frag);
 const compositor_spirv compositor_spv_warp_ref_frag = SPV(spv_warp_ref_frag);
+const compositor_spirv compositor_spv_cutoff_fan_vert = SPV(spv_cutoff_fan_vert);
 const compositor_spirv compositor_spv_pattern_frag = SPV(spv_pattern_frag);
 const compositor_spirv compositor_spv_hidden_vert = SPV(spv_hidden_vert);
 

@@ -146,6 +146,9 @@ static const char *vk_result_name(VkResult r)
     }
 }
 
+/* The per-pixel pass draws shaders/cutoff_fan.vert's fan (its SIDES). */
+#define CUTOFF_FAN_SIDES 32
+
 #define VKC(call)                                                                        \
     do {                                                                                 \
         VkResult r_ = (call);                                                            \
@@ -818,7 +821,7 @@ static int create_pipelines(compositor *c)
                       .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1};
     int rc = pipeline_create(c, &mesh, &c->mesh_pipe);
     if (rc) return rc;
-    pipe_desc ref = {.vs = &compositor_spv_fullscreen_vert, .fs = &compositor_spv_warp_ref_frag,
+    pipe_desc ref = {.vs = &compositor_spv_cutoff_fan_vert, .fs = &compositor_spv_warp_ref_frag,
                      .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1};
     if ((rc = pipeline_create(c, &ref, &c->ref_pipe))) return rc;
     pipe_desc pat = {.vs = &compositor_spv_fullscreen_vert, .fs = &compositor_spv_pattern_frag,
@@ -1176,7 +1179,7 @@ int compositor_submit_ref_fetching(compositor *c, int channels, uint32_t frame_i
         int32_t n = channels;
         VkSpecializationMapEntry me = {0, 0, sizeof n};
         VkSpecializationInfo si = {1, &me, sizeof n, &n};
-        pipe_desc ref = {.vs = &compositor_spv_fullscreen_vert, .fs = &compositor_spv_warp_ref_frag,
+        pipe_desc ref = {.vs = &compositor_spv_cutoff_fan_vert, .fs = &compositor_spv_warp_ref_frag,
                          .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1,
                          .fs_spec = &si};
         int rc = pipeline_create(c, &ref, vp);
@@ -1220,7 +1223,7 @@ static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk
             vkCmdDrawIndexed(c->cmd, c->mesh_index_count[e], 1, c->mesh_first_index[e],
                              c->mesh_vertex_offset[e], 0);
         else
-            vkCmdDraw(c->cmd, 3, 1, 0, 0);
+            vkCmdDraw(c->cmd, 3 * CUTOFF_FAN_SIDES, 1, 0, 0);
     }
     ts_write(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, TS_LAST_DRAW);
     vkCmdEndRenderPass(c->cmd);

@@ -407,6 +407,72 @@ static void test_uploaded_eye_srgb_roundtrip(void **state)
     assert_int_equal(compositor_destroy(c), 0);
 }
 
+/* The per-pixel pass draws a fan around the union of the three cutoff discs
+ * (shaders/cutoff_fan.vert), not the whole viewport. With the channels'
+ * centres pulled apart (red 0.12 left, blue 0.12 right), every pixel inside
+ * a channel's own disc (by 1.5 px, its uv on the image) still gets that
+ * channel's code, including where only red or only blue is inside, and no
+ * pixel outside its disc gets it. */
+static void test_per_pixel_covers_every_disc(void **state)
+{
+    (void)state;
+    SKIP_IF_NO_DEVICE();
+    compositor_create_info ci = fx.ci;
+    ci.eye_width = ci.eye_height = 256;
+    ci.panel_width = 512;
+    ci.panel_height = 256;
+    for (int e = 0; e < 2; e++) {
+        ci.lens[e].aspect = 1.0f;
+        ci.lens[e].channel[0].center[0] -= 0.12f;
+        ci.lens[e].channel[2].center[0] += 0.12f;
+    }
+    compositor *c = NULL;
+    char err[512];
+    assert_int_equal(compositor_create(&ci, &c, err, sizeof err), 0);
+    uint8_t *eye = malloc(256 * 256 * 4);
+    assert_non_null(eye);
+    memset(eye, 200, 256 * 256 * 4);
+    for (int e = 0; e < 2; e++) assert_int_equal(compositor_upload_eye(c, e, eye, 256 * 4), 0);
+    free(eye);
+    size_t bytes = 512 * 256 * 4;
+    uint8_t *img = malloc(bytes);
+    assert_non_null(img);
+    assert_int_equal(compositor_submit(c, COMPOSITOR_PIPELINE_REFERENCE, 3, NULL), 0);
+    assert_int_equal(compositor_read_panel(c, img, bytes), 0);
+    size_t lit = 0, off = 0, red_only = 0, blue_only = 0, stray = 0;
+    for (uint32_t y = 0; y < 256; y++)
+        for (uint32_t x = 0; x < 512; x++) {
+            int e = x >= 256;
+            const compositor_lens *l = &ci.lens[e];
+            float p[2] = {2.0f * ((x - 256 * e) + 0.5f) / 256 - 1, 2.0f * (y + 0.5f) / 256 - 1};
+            int in[3];
+            for (int ch = 0; ch < 3; ch++) {
+                float uv[2], dx = p[0] - l->channel[ch].center[0], dy = p[1] - l->channel[ch].center[1];
+                int inside;
+                compositor_lens_forward(l, ch, p, uv, &inside);
+                float rm = sqrtf(l->r2_cutoff) - 1.5f * 2.0f / 256, rp = sqrtf(l->r2_cutoff) + 1.5f * 2.0f / 256;
+                float r = sqrtf(dx * dx + dy * dy);
+                uint8_t v = img[4 * ((size_t)y * 512 + x) + ch];
+                in[ch] = r <= rm && uv[0] > 0.01f && uv[0] < 0.99f && uv[1] > 0.01f && uv[1] < 0.99f;
+                if (in[ch]) {
+                    lit++;
+                    off += v != 200;
+                }
+                if (r >= rp) stray += v != 0;
+            }
+            red_only += in[0] && !in[1] && !in[2];
+            blue_only += in[2] && !in[1] && !in[0];
+        }
+    print_message("%zu channel values inside their discs, %zu off; %zu red-only px, %zu blue-only; "
+                  "%zu lit outside\n", lit, off, red_only, blue_only, stray);
+    assert_true(lit > 50000);
+    assert_true(red_only > 100 && blue_only > 100);
+    assert_int_equal(off, 0);
+    assert_int_equal(stray, 0);
+    free(img);
+    assert_int_equal(compositor_destroy(c), 0);
+}
+
 static void test_leak_is_reported(void **state)
 {
     (void)state;
@@ -531,6 +597,7 @@ int main(void)
         cmocka_unit_test(test_timing_queries),
         cmocka_unit_test(test_side_by_side_sub_rects),
         cmocka_unit_test(test_uploaded_eye_srgb_roundtrip),
+        cmocka_unit_test(test_per_pixel_covers_every_disc),
         cmocka_unit_test(test_leak_is_reported),
         cmocka_unit_test(test_ref_fetching_split),
         cmocka_unit_test(test_default_pipeline_hidden_only),
