@@ -350,6 +350,18 @@ static void test_side_by_side_sub_rects(void **state)
     assert_int_equal(compositor_destroy(c), 0);
 }
 
+/* The Vive's lenses on 256x256 eyes with a square aspect: small panels for
+ * the uploaded-image tests. */
+static compositor_create_info small_square_info(void)
+{
+    compositor_create_info ci = fx.ci;
+    ci.eye_width = ci.eye_height = 256;
+    ci.panel_width = 512;
+    ci.panel_height = 256;
+    ci.lens[0].aspect = ci.lens[1].aspect = 1.0f;
+    return ci;
+}
+
 /* An app's eye image through compositor_upload_eye: uniform sRGB codes come
  * back as the same codes inside the cutoff (decode on sampling, linear
  * filter, manual encode, dither below half a step), black outside. */
@@ -357,11 +369,7 @@ static void test_uploaded_eye_srgb_roundtrip(void **state)
 {
     (void)state;
     SKIP_IF_NO_DEVICE();
-    compositor_create_info ci = fx.ci;
-    ci.eye_width = ci.eye_height = 256;
-    ci.panel_width = 512;
-    ci.panel_height = 256;
-    ci.lens[0].aspect = ci.lens[1].aspect = 1.0f;
+    compositor_create_info ci = small_square_info();
     compositor *c = NULL;
     char err[512];
     assert_int_equal(compositor_create(&ci, &c, err, sizeof err), 0);
@@ -417,12 +425,8 @@ static void test_per_pixel_covers_every_disc(void **state)
 {
     (void)state;
     SKIP_IF_NO_DEVICE();
-    compositor_create_info ci = fx.ci;
-    ci.eye_width = ci.eye_height = 256;
-    ci.panel_width = 512;
-    ci.panel_height = 256;
+    compositor_create_info ci = small_square_info();
     for (int e = 0; e < 2; e++) {
-        ci.lens[e].aspect = 1.0f;
         ci.lens[e].channel[0].center[0] -= 0.12f;
         ci.lens[e].channel[2].center[0] += 0.12f;
     }
