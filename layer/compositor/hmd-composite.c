@@ -114,9 +114,15 @@ static int build_meshes(compositor *c, const compositor_lens lens[2], uint32_t g
     return rc;
 }
 
-static void print_timing(const char *what, const compositor_timing *t)
+/* cpu_device: lavapipe, whose timestamps inside a render pass do not split
+ * the pass (compositor.h), so only the total is printed there. */
+static void print_timing(const char *what, const compositor_timing *t, int cpu_device)
 {
-    if (t->valid)
+    if (t->valid && cpu_device)
+        printf("%-10s gpu %.3f ms, wall %.3f ms (a CPU device: its timestamps do not split the "
+               "pass into draws and idle gaps)\n",
+               what, t->gpu_ms, t->wall_ms);
+    else if (t->valid)
         printf("%-10s gpu %.3f ms (draws %.3f ms, idle before first draw %.3f ms, after last "
                "%.3f ms), wall %.3f ms\n",
                what, t->gpu_ms, t->pass_ms, t->idle_before_ms, t->idle_after_ms, t->wall_ms);
@@ -192,7 +198,9 @@ int main(int argc, char **argv)
     int status = 1;
     uint8_t *a = NULL, *b = NULL, *d = NULL, *mask = NULL;
     size_t bytes = (size_t)ci.panel_width * ci.panel_height * 4;
-    if (reference < 0) reference = compositor_default_pipeline(c) == COMPOSITOR_PIPELINE_REFERENCE;
+    /* The per-pixel pass is the default exactly on CPU devices (compositor.h). */
+    int cpu_device = compositor_default_pipeline(c) == COMPOSITOR_PIPELINE_REFERENCE;
+    if (reference < 0) reference = cpu_device;
     printf("pipeline   %s%s\n", reference ? "per-pixel" : "mesh",
            reference ? " (the lens polynomial per pixel and channel)" : "");
     int optics_mesh = grid == 0;
@@ -222,7 +230,7 @@ int main(int argc, char **argv)
     compositor_timing t;
     /* The first submit pays for first-use costs; report the second. */
     if (compositor_submit(c, pipe, 0, &t) || compositor_submit(c, pipe, 0, &t)) goto vkfail;
-    print_timing(reference ? "per-pixel" : "mesh", &t);
+    print_timing(reference ? "per-pixel" : "mesh", &t, cpu_device);
     a = malloc(bytes);
     if (!a) goto done;
     if (compositor_read_panel(c, a, bytes)) goto vkfail;
@@ -238,7 +246,7 @@ int main(int argc, char **argv)
         mask = compositor_valid_mask(ci.lens, ci.panel_width, ci.panel_height, 0.0f);
         if (!b || !d || !mask) goto done;
         if (compositor_submit(c, other, 0, &t) || compositor_submit(c, other, 0, &t)) goto vkfail;
-        print_timing(reference ? "mesh" : "per-pixel", &t);
+        print_timing(reference ? "mesh" : "per-pixel", &t, cpu_device);
         if (compositor_read_panel(c, b, bytes)) goto vkfail;
         int mx, p99, mx_all, p99_all;
         compositor_image_diff(a, b, ci.panel_width, ci.panel_height, mask, 8, d, &mx, &p99);
