@@ -13,6 +13,13 @@
 #                            samples (both on look-around; where each fails)
 #   DIR/fusion_inclination.png  inclination error RMS per scene and fusion,
 #                            with VQF's when the bench ran it
+#   DIR/predict_cost.png     the cost split, eskf fusion, one group per
+#                            predictor: fusion update, predictor update
+#                            (each timed alone), predict call, ns
+# predict.csv columns: 1 fusion, 2 predictor, 3 scene, 4 horizon_ms,
+# 5 mean, 6 p50, 7 p99, 8 max, 9 rms (deg), 10 jitter, 11 update_ns (fusion
+# + predictor update, run together), 12 predict_ns, 13 fusion_update_ns,
+# 14 predictor_update_ns.
 # Rows are picked with awk (a Debian base tool) so each line joins only the
 # points of one method.
 
@@ -101,3 +108,15 @@ scenes = system(sprintf("awk -F, 'NR > 1 && $3 != \"\" {print $2}' '%s' | awk '!
 # One table row per scene, one column per method (empty where missing).
 tab = sprintf("< awk -F, 'NR > 1 && $3 != \"\" { v[$2 \",\" $1] = $3; if (!($2 in s)) { s[$2] = 1; o[++n] = $2 } } END { nm = split(\"%s\", m, \" \"); for (i = 1; i <= n; i++) { line = o[i]; for (j = 1; j <= nm; j++) line = line \",\" ((o[i] \",\" m[j]) in v ? v[o[i] \",\" m[j]] : \"\"); print line } }' '%s'", methods, fus)
 plot for [j=1:words(methods)] tab using (column(j + 1)):xtic(1) title word(methods, j)
+
+# 6. The cost split of each predictor with the default fusion, on the same
+# scene as the Pareto chart (one row per pair: the 20 ms one).
+set output dir . "/predict_cost.png"
+set title "Cost per sample and per call, eskf fusion, on " . fast . " (min of the bench's passes)"
+set ylabel "ns"
+unset logscale y
+set key top left
+cost = sprintf("< awk -F, 'NR > 1 && $1 == \"eskf\" && $3 == \"%s\" && $4 == 20' '%s'", fast, pred)
+plot cost using 13:xtic(2) title "fusion update", \
+     cost using 14 title "predictor update", \
+     cost using 12 title "predict call"

@@ -36,11 +36,18 @@
  *
  * Output (in the output folder)
  *   predict.csv  fusion,predictor,scene,horizon_ms,mean_deg,p50_deg,p99_deg,
- *                max_deg,rms_deg,jitter_deg_rms_still,update_ns,predict_ns
+ *                max_deg,rms_deg,jitter_deg_rms_still,update_ns,predict_ns,
+ *                fusion_update_ns,predictor_update_ns
  *                (jitter: the rms on still scenes, else empty; update_ns:
- *                fusion + predictor update per sample, min of 3 passes;
- *                predict_ns: one predict_orientation call, timed in batches
- *                of 32; both per pair and scene, the same at every horizon)
+ *                fusion + predictor update per sample, run together as a
+ *                driver runs them; predict_ns: one predict_orientation call,
+ *                timed in batches of 32; fusion_update_ns: fusion_update
+ *                alone; predictor_update_ns: predict_update alone, fed the
+ *                fusion states stored beforehand. Each the min of 5 passes,
+ *                per pair and scene, the same at every horizon. The two
+ *                parts need not add up to update_ns exactly: run together
+ *                they share the pipeline and the caches.) The console
+ *                prints the default pair's four numbers per scene.
  *   predict_sweep.csv  fusion,predictor,sweep,level,horizon_ms,mean_deg,
  *                p50_deg,p99_deg,max_deg,rms_deg
  *   fusion.csv   fusion,scene,incl_rms_deg,incl_p99_deg,update_ns: the angle
@@ -441,24 +448,39 @@ static int write_vqf_csv(const bp_scene *sc, const char *dir, double warmup_s)
 static void csv_num(FILE *f, double v) { fprintf(f, ",%.6g", v); }
 
 /* The cost of a pair on a scene, apart from the error passes (whose
- * per-call clock reads would be most of a predict call): update = fusion +
- * predictor update per sample, min of 3 passes; predict = one
- * predict_orientation call, timed in batches of 32 at every 64th sample
- * (the motion state varies), min over 3 passes. */
+ * per-call clock reads would be most of a predict call), each the min over
+ * BP_COST_PASSES passes (on a shared machine the minimum is the run least
+ * disturbed): update = fusion + predictor update per sample, run together;
+ * fusion = fusion_update alone; predictor = predict_update alone over the
+ * fusion states stored beforehand (so that loop holds no fusion work);
+ * predict = one predict_orientation call, timed in batches of 32 at every
+ * 64th sample (the motion state varies). */
+#define BP_COST_PASSES 5
+
 typedef struct bp_cost {
-    double update_ns, predict_ns;
+    double update_ns, predict_ns, fusion_ns, predictor_ns;
 } bp_cost;
 
 static volatile double bp_sink;
 
+static double bp_min_or_0(double v) { return isfinite(v) ? v : 0; }
+
 static bp_cost pair_cost(const bp_scene *sc, fusion_method fm, predict_method pm)
 {
-    bp_cost c = {INFINITY, INFINITY};
+    bp_cost c = {INFINITY, INFINITY, INFINITY, INFINITY};
     fusion_config fc = {.method = fm};
     predict_config pc = {.method = pm};
     fusion_filter f;
     predictor p;
-    for (int pass = 0; pass < 3 && sc->n; pass++) {
+    fusion_state *states = malloc((sc->n ? sc->n : 1) * sizeof *states);
+    if (states) {
+        fusion_init(&f, &fc);
+        for (size_t k = 0; k < sc->n; k++) {
+            fusion_update(&f, &sc->s[k]);
+            states[k] = *fusion_get_state(&f);
+        }
+    }
+    for (int pass = 0; pass < BP_COST_PASSES && sc->n; pass++) {
         fusion_init(&f, &fc);
         predict_init(&p, &pc);
         int64_t t0 = bench_now_ns();
@@ -469,6 +491,27 @@ static bp_cost pair_cost(const bp_scene *sc, fusion_method fm, predict_method pm
         double u = (double)(bench_now_ns() - t0) / (double)sc->n;
         if (u < c.update_ns)
             c.update_ns = u;
+
+        fusion_init(&f, &fc);
+        t0 = bench_now_ns();
+        for (size_t k = 0; k < sc->n; k++)
+            fusion_update(&f, &sc->s[k]);
+        u = (double)(bench_now_ns() - t0) / (double)sc->n;
+        if (u < c.fusion_ns)
+            c.fusion_ns = u;
+        bp_sink = fusion_get_state(&f)->q.w;
+
+        if (states) {
+            predict_init(&p, &pc);
+            t0 = bench_now_ns();
+            for (size_t k = 0; k < sc->n; k++)
+                predict_update(&p, &states[k]);
+            u = (double)(bench_now_ns() - t0) / (double)sc->n;
+            if (u < c.predictor_ns)
+                c.predictor_ns = u;
+            bp_sink = predict_orientation(&p, 0.02).w;
+        }
+
         fusion_init(&f, &fc);
         predict_init(&p, &pc);
         int64_t pt = 0;
@@ -489,10 +532,11 @@ static bp_cost pair_cost(const bp_scene *sc, fusion_method fm, predict_method pm
         if (calls && (double)pt / (double)calls < c.predict_ns)
             c.predict_ns = (double)pt / (double)calls;
     }
-    if (!isfinite(c.update_ns))
-        c.update_ns = 0;
-    if (!isfinite(c.predict_ns))
-        c.predict_ns = 0;
+    free(states);
+    c.update_ns = bp_min_or_0(c.update_ns);
+    c.predict_ns = bp_min_or_0(c.predict_ns);
+    c.fusion_ns = bp_min_or_0(c.fusion_ns);
+    c.predictor_ns = bp_min_or_0(c.predictor_ns);
     return c;
 }
 
@@ -502,7 +546,13 @@ static int run_pairs(const bp_scene *sc, const fusion_method *fms, size_t nf,
 {
     for (size_t i = 0; i < nf; i++)
         for (size_t j = 0; j < np; j++) {
-            bp_cost cost = sweep ? (bp_cost){0, 0} : pair_cost(sc, fms[i], pms[j]);
+            bp_cost cost = sweep ? (bp_cost){0, 0, 0, 0} : pair_cost(sc, fms[i], pms[j]);
+            if (!sweep && fms[i] == FUSION_ESKF && pms[j] == PREDICT_ADAPTIVE)
+                fprintf(stderr,
+                        "hmd-bench predict: %-16s eskf+adaptive: fusion update %.1f ns, "
+                        "predictor update %.1f ns (together %.1f), predict %.1f ns\n",
+                        sc->name, cost.fusion_ns, cost.predictor_ns, cost.update_ns,
+                        cost.predict_ns);
             for (size_t h = 0; h < BP_NH; h++) {
                 predict_eval_opts o = {.fusion = fms[i], .predictor = pms[j],
                                        .horizon_s = k_horizons_ms[h] / 1e3,
@@ -530,7 +580,8 @@ static int run_pairs(const bp_scene *sc, const fusion_method *fms, size_t nf,
                         csv_num(f, st.rms_deg);
                     else
                         fputc(',', f);
-                    fprintf(f, ",%.1f,%.1f", cost.update_ns, cost.predict_ns);
+                    fprintf(f, ",%.1f,%.1f,%.1f,%.1f", cost.update_ns, cost.predict_ns,
+                            cost.fusion_ns, cost.predictor_ns);
                 }
                 fputc('\n', f);
             }
@@ -679,7 +730,8 @@ int bench_predict(const bench_args *a)
         goto done;
     }
     fprintf(csv, "fusion,predictor,scene,horizon_ms,mean_deg,p50_deg,p99_deg,max_deg,rms_deg,"
-                 "jitter_deg_rms_still,update_ns,predict_ns\n");
+                 "jitter_deg_rms_still,update_ns,predict_ns,fusion_update_ns,"
+                 "predictor_update_ns\n");
     fprintf(fcsv, "fusion,scene,incl_rms_deg,incl_p99_deg,update_ns\n");
     fprintf(scsv, "fusion,predictor,sweep,level,horizon_ms,mean_deg,p50_deg,p99_deg,max_deg,"
                   "rms_deg\n");
