@@ -124,6 +124,53 @@ static void test_const_acc_exact_on_constant_acceleration(void **state)
     }
 }
 
+/* A fit window longer than the ring (50 ms at 1 kHz: the 32 samples of
+ * PREDICT_HISTORY are the window): each new sample overwrites the window's
+ * tail, which must leave the running sums with its own values. Checked
+ * against the least-squares line through the last 32 exact rates computed
+ * here directly (two passes, centred): theta(20 ms) = c h + alpha h^2 / 2
+ * agrees to rounding (measured 6e-16 rad; bound 1e-9) on the 4 Hz shake,
+ * whose alpha keeps changing. Taking the new sample's values for the
+ * tail's (the slot already overwritten), as an earlier form did, leaves
+ * stale rates in the sums until the next rebase: off by 0.14 rad. */
+static void test_const_acc_window_fills_ring(void **state)
+{
+    (void)state;
+    make_exact(SYNTH_SHAKE_4HZ, 0.0);
+    predictor p;
+    predict_init(&p, &(predict_config){.method = PREDICT_CONST_ACC, .fit_window_s = 0.05});
+    const double h = 0.02;
+    double worst = 0.0;
+    for (int k = 0; k < NSAMP; k++) {
+        predict_update(&p, &states[k]);
+        if (k < 100)
+            continue;
+        double tm = 0.0, wm[3] = {0, 0, 0};
+        for (int j = k - 31; j <= k; j++) {
+            tm += (double)(int64_t)(states[j].ticks - states[k].ticks) / 48e6 / 32.0;
+            for (int i = 0; i < 3; i++)
+                wm[i] += states[j].omega_rad_s[i] / 32.0;
+        }
+        double sxx = 0.0, sxy[3] = {0, 0, 0};
+        for (int j = k - 31; j <= k; j++) {
+            double dt = (double)(int64_t)(states[j].ticks - states[k].ticks) / 48e6 - tm;
+            sxx += dt * dt;
+            for (int i = 0; i < 3; i++)
+                sxy[i] += dt * (states[j].omega_rad_s[i] - wm[i]);
+        }
+        double th[3];
+        predict_rotation(&p, h, th);
+        for (int i = 0; i < 3; i++) {
+            double a = sxy[i] / sxx, c = wm[i] - a * tm;
+            double e = fabs(th[i] - (c * h + 0.5 * a * h * h));
+            worst = e > worst ? e : worst;
+        }
+    }
+    print_message("const-acc, 50 ms window: %.3g rad from the direct fit\n", worst);
+    if (!(worst < 1e-9))
+        fail_msg("const-acc with a 50 ms window: %.3g rad from the direct fit at 20 ms", worst);
+}
+
 /* Still, gyro noise 0.002 rad/s per axis: constant velocity extrapolates the
  * noise, jitter = |noise| h = 0.002 sqrt(3) 0.02 = 6.9e-5 rad rms at 20 ms.
  * Speed-scaled and adaptive see |omega| ~ 0.0035 (and the fitted c ~ 0.002),
@@ -406,6 +453,7 @@ int main(void)
         cmocka_unit_test(test_hold),
         cmocka_unit_test(test_exact_on_constant_rate),
         cmocka_unit_test(test_const_acc_exact_on_constant_acceleration),
+        cmocka_unit_test(test_const_acc_window_fills_ring),
         cmocka_unit_test(test_still_jitter),
         cmocka_unit_test(test_speed_scaled_ramp),
         cmocka_unit_test(test_kalman_from_eskf),

@@ -81,7 +81,11 @@
  * with the front end on the 2-vCPU development VM (hmd-bench predict's
  * update_ns, see fusion_gyro.h; the high end on still scenes, where ZARU
  * and the bias update run). The earlier form measured 135-184 ns the same
- * way in the same session.
+ * way in the same session. On another, slower 2-vCPU VM (AMD EPYC 2.45
+ * GHz, the session that split the bench's cost columns): 126 ns on
+ * index-yank-up-down (min of 60 passes; 125-139 over the bench's scenes,
+ * fusion_update_ns, min of 5), the same code: every loop there runs
+ * 1.2-1.6x slower than on the first.
  */
 #ifndef HMD_TRACKING_FUSION_ESKF_H
 #define HMD_TRACKING_FUSION_ESKF_H

@@ -106,14 +106,30 @@
  *                 in-sample best linear predictor of the rates (L1 fit, 7-30
  *                 taps, whole recording) 0.106 / 0.95.
  *
- * Cost: update O(1): a history push, plus running-sum fit for CONST_ACC and
- * ADAPTIVE (and one quaternion product for ADAPTIVE's corr), two slerps for
- * DES; predict: one exp and one product (DES: one slerp). Measured on the
+ * Cost: update O(1): a history push, plus running sums for the fit of
+ * CONST_ACC and ADAPTIVE (and one quaternion product for ADAPTIVE's corr),
+ * two slerps for DES; predict: one exp and one product (DES: one slerp),
+ * plus the fit's solve from the sums for CONST_ACC and ADAPTIVE (three
+ * divisions, three square roots: it was in the update, 1000 times a
+ * second, for predictions asked for ~100-300 times). Measured on the
  * 2-vCPU development VM (min of 60 runs), ns per update / per predict:
  * hold 8/34, const-vel 8/35, const-acc 36/36, speed-scaled 8/36, des 135/66,
  * kalman 8/38, adaptive 36/42 before corr; after it (min of 60 passes over
  * index-yank-up-down's ESKF states, a shared machine): const-vel 10/30,
  * const-acc 35/30, adaptive 51/37.
+ * With the solve at predict time, the corr's gain and 1/dt cached for two
+ * dt and no per-sample copy of the previous state, on another 2-vCPU VM
+ * (AMD EPYC 2.45 GHz, slower: the ESKF's fusion_update is 126 ns there
+ * against 78-88 above), predict_update alone over index-yank-up-down's
+ * stored ESKF states, min of 60 passes, old -> new code back to back:
+ * adaptive 86 -> 39 per update, 48 -> 67 per predict; const-acc 65 -> 24,
+ * 40 -> 49; hold, const-vel, speed-scaled, kalman 13 -> 12 (35-43 per
+ * predict, unchanged); des 166 (63). ESKF + adaptive fusion and predictor
+ * update run together: 213 -> 170 ns per sample (fusion alone 126).
+ * hmd-bench predict reports the three (fusion_update_ns,
+ * predictor_update_ns, predict_ns) per pair and scene. The predictions are
+ * the same to the bench's six digits (predict.csv's error columns, every
+ * pair and scene; only two medians of 1e-16 deg, pure rounding, moved).
  * Thread rules: a predictor is a plain value; one thread at a time.
  */
 #ifndef HMD_TRACKING_PREDICT_H
@@ -142,7 +158,8 @@ typedef enum predict_method {
 /* Zero is the default for every field. */
 typedef struct predict_config {
     predict_method method;
-    double fit_window_s;     /* <= 0: 0.006 s (at most PREDICT_HISTORY samples) */
+    double fit_window_s;     /* <= 0: 0.006 s; at most 1 s (and PREDICT_HISTORY
+                                samples) */
     double speed_low_rad_s;  /* <= 0: 0.01 */
     double speed_high_rad_s; /* <= speed_low: 0.05 */
     double des_tau_s;        /* <= 0: 0.01 */
@@ -162,16 +179,20 @@ typedef struct predictor {
     /* Least-squares line over the fit window (CONST_ACC, ADAPTIVE), kept as
      * running sums over the window's samples [win_tail, head) of t and
      * omega relative to a base (rebased from the ring every 0.25 s or when
-     * omega moved 1 rad/s from it, so the sums never cancel badly). */
+     * omega moved 1 rad/s from it, so the sums never cancel badly); solved
+     * at predict time. hist_t_s: each window sample's t from the base. */
     unsigned win_tail, win_count;
-    uint64_t base_ticks;
+    uint64_t base_ticks, fit_span_ticks;
     double base_omega[3];
+    double hist_t_s[PREDICT_HISTORY];
     double s_t, s_tt, s_w[3], s_tw[3], s_ww[3];
-    double fit_c[3], fit_alpha[3], fit_alpha_std[3];
-    /* ADAPTIVE: the smoothed correction rate (headset frame, rad/s) and
-     * its EMA gain for the last dt. */
+    uint64_t fresh_ticks; /* the longest dt within fit_window_s */
+    /* ADAPTIVE: the smoothed correction rate (headset frame, rad/s); the
+     * EMA gain and 1 / dt cached for the last two dt (ticks; 0: none). */
     double corr_rad_s[3];
-    double corr_dt, corr_gain;
+    uint64_t corr_ticks[2];
+    double corr_gain[2], corr_inv_dt[2];
+    unsigned corr_next;
     /* DES state. */
     quat des1, des2;
     double des_gain; /* a / (1 - a) / dt of the last update, 1/s */

@@ -37,8 +37,10 @@ void predict_theta_const_vel(const predictor *p, double h, double th[3])
 
 void predict_theta_const_acc(const predictor *p, double h, double th[3])
 {
+    predict_fit f;
+    predict_fit_solve(p, &f);
     for (int i = 0; i < 3; i++)
-        th[i] = p->fit_c[i] * h + 0.5 * p->fit_alpha[i] * h * h;
+        th[i] = f.c[i] * h + 0.5 * f.alpha[i] * h * h;
 }
 
 void predict_theta_speed_scaled(const predictor *p, double h, double th[3])
@@ -58,13 +60,15 @@ void predict_theta_kalman(const predictor *p, double h, double th[3])
 
 void predict_theta_adaptive(const predictor *p, double h, double th[3])
 {
-    double s = predict_smoothstep(predict_norm(p->fit_c), p->cfg.speed_low_rad_s,
+    predict_fit f;
+    predict_fit_solve(p, &f);
+    double s = predict_smoothstep(predict_norm(f.c), p->cfg.speed_low_rad_s,
                                   p->cfg.speed_high_rad_s);
     double k = predict_decayed_acc(h, p->cfg.alpha_tau_s);
     for (int i = 0; i < 3; i++) {
-        double a = p->fit_alpha[i], mag = fabs(a), shrink = 0.0;
+        double a = f.alpha[i], mag = fabs(a), shrink = 0.0;
         if (mag > 0.0) {
-            shrink = 1.0 - 3.0 * p->fit_alpha_std[i] / mag;
+            shrink = 1.0 - 3.0 * f.alpha_std[i] / mag;
             if (shrink < 0.0)
                 shrink = 0.0;
         }
@@ -73,6 +77,6 @@ void predict_theta_adaptive(const predictor *p, double h, double th[3])
          * (see predict.h). */
         if (p->last.flags & FUSION_FLAG_ALPHA_FILTERED)
             a = p->last.alpha_rad_s2[i];
-        th[i] = s * (p->fit_c[i] * h + shrink * a * k) + p->corr_rad_s[i] * h;
+        th[i] = s * (f.c[i] * h + shrink * a * k) + p->corr_rad_s[i] * h;
     }
 }
