@@ -63,8 +63,25 @@
  * 8.9-17. Holding or faster decay scores better on index-yank-up-down's
  * prediction error only because its reference is this same extrapolation.
  * Only the accelerometer's centripetal term (omega^2 r about the neck)
- * beat it (0.2 deg, with the synthetic lever arm known): not done, it needs
- * the lever arm estimated online.
+ * beat it (0.2 deg, with the synthetic lever arm known): not done, as the
+ * fixed-pivot model it rests on (linear acceleration = alpha x r + omega x
+ * (omega x r), r from the pivot to the IMU, linear in r) does not hold on
+ * index-yank-up-down. Its linear acceleration (accel minus R^T g, R from
+ * this filter; 0.21 m/s^2 RMS per axis while still, so g is removed well)
+ * while moving (|omega| > 1 rad/s, nothing clipped, 785 samples) is 15.9
+ * m/s^2 RMS per axis; the best single lever arm (least squares, alpha from
+ * a 5-sample slope of the gyro: r = (0.035, 0.006, -0.130) m) leaves 14.1,
+ * 21 % explained (19-38 % for |omega| over 0.5-4 rad/s; 6-23 % with an
+ * 11-51 ms moving average taken off both sides, for a pivot that moves
+ * slowly); a free r per 250 ms window explains 7-68 % and swings from
+ * -0.45 to 1.17 m. The headset is translated (31-47 m/s^2 at rates under
+ * 9 rad/s), not turned about a fixed pivot. The same fit on the synthetic
+ * shake finds (0.001, 0.098, -0.085) m against the true (0, 0.10, -0.09),
+ * 94 % explained. The signal
+ * a clip would be read from, omega^2 |r| ~ 9-22 m/s^2 at 8.5-13 rad/s, is
+ * below that residual, and so is the tangential alpha x r (10 m/s^2 of
+ * residual is 75 rad/s^2 of alpha at 0.13 m): neither the clipped rate nor
+ * an instant alpha can be read from the accelerometer on this recording.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude

@@ -104,7 +104,12 @@
  *                 burst) makes most of the rest of the tail. Without those
  *                 99 samples the tracker variant scores 0.090 / 0.88; the
  *                 in-sample best linear predictor of the rates (L1 fit, 7-30
- *                 taps, whole recording) 0.106 / 0.95.
+ *                 taps, whole recording) 0.106 / 0.95. The accelerometer
+ *                 would be new information (the lever arm about the neck:
+ *                 alpha x r + omega x (omega x r)), but on this recording
+ *                 the headset is translated, not turned about a pivot: the
+ *                 best lever arm explains 21 % of its linear acceleration
+ *                 (numbers in fusion_eskf.h).
  *
  * Cost: update O(1): a history push, plus running sums for the fit of
  * CONST_ACC and ADAPTIVE (and one quaternion product for ADAPTIVE's corr),
