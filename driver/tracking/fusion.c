@@ -363,23 +363,28 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     case FUSION_MADGWICK: fusion_madgwick_step(&f->m.madgwick, &in, st); break;
     default: fusion_eskf_step(&f->m.eskf, &in, st); break;
     }
-    /* Last line of defence: nothing non-finite leaves. Every method ends
+    /* Last line of defence: nothing non-finite leaves. One test for all
+     * thirteen numbers (a sum is finite only if every term is; the terms are
+     * far below overflow), the repair only when it fails. Every method ends
      * with quat_normalize, so a finite q is unit. */
-    if (!isfinite(st->q.w + st->q.x + st->q.y + st->q.z)) /* finite only if all four are */
-        st->q = q_before;
-    double chk = 0.0;
+    double chk = st->q.w + st->q.x + st->q.y + st->q.z;
     for (int i = 0; i < 3; i++)
         chk += st->omega_rad_s[i] + st->alpha_rad_s2[i] + st->gyro_bias_rad_s[i];
-    if (!isfinite(chk)) /* one test for nine: a sum is finite only if every term is */
+    if (!isfinite(chk)) {
+        if (!isfinite(st->q.w + st->q.x + st->q.y + st->q.z))
+            st->q = q_before;
         for (int i = 0; i < 3; i++) {
             st->omega_rad_s[i] = fusion_finite_or(st->omega_rad_s[i], 0.0);
             st->alpha_rad_s2[i] = fusion_finite_or(st->alpha_rad_s2[i], 0.0);
             st->gyro_bias_rad_s[i] = fusion_finite_or(st->gyro_bias_rad_s[i], 0.0);
         }
-    for (int i = 0; i < 3; i++) {
-        st->omega_rad_s[i] = fusion_limit(st->omega_rad_s[i], FUSION_MAX_RATE_RAD_S);
-        st->alpha_rad_s2[i] = fusion_limit(st->alpha_rad_s2[i], 1e4);
     }
+    /* The ESKF bounds its own rate (35 rad/s) and alpha (5000 rad/s^2). */
+    if (f->cfg.method != FUSION_ESKF)
+        for (int i = 0; i < 3; i++) {
+            st->omega_rad_s[i] = fusion_limit(st->omega_rad_s[i], FUSION_MAX_RATE_RAD_S);
+            st->alpha_rad_s2[i] = fusion_limit(st->alpha_rad_s2[i], 1e4);
+        }
     st->ticks = s->ticks;
     st->flags = (st->flags & (FUSION_FLAG_VALID | FUSION_FLAG_TILT | FUSION_FLAG_ALPHA_FILTERED)) | now |
                 (trusted != 7u ? FUSION_FLAG_SATURATED : 0u) |

@@ -102,7 +102,11 @@
  * GHz, the session that split the bench's cost columns): 126 ns on
  * index-yank-up-down (min of 60 passes; 125-139 over the bench's scenes,
  * fusion_update_ns, min of 5), the same code: every loop there runs
- * 1.2-1.6x slower than on the first.
+ * 1.2-1.6x slower than on the first. There, the front end is 77 of the 126
+ * ns (fusion_update with FUSION_GYRO), the ESKF step 49 (its covariance
+ * and gains ~13, the attitude integration ~14, the tilt correction ~6);
+ * the front end's one finiteness test for all thirteen outputs, and no
+ * second limit on what the ESKF already bounds, took it to 122.
  */
 #ifndef HMD_TRACKING_FUSION_ESKF_H
 #define HMD_TRACKING_FUSION_ESKF_H
