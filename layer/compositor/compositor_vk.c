@@ -999,17 +999,25 @@ static int upload(compositor *c, cbuffer *vb, cbuffer *ib, size_t vsize, size_t 
     return 0;
 }
 
+/* A caller's mesh for one eye: triangles whose every index names a vertex. */
+static int mesh_check(compositor *c, const char *what, int eye, const void *vertices,
+                      uint32_t vertex_count, const uint32_t *indices, uint32_t index_count)
+{
+    if (!vertices || !indices || index_count % 3 || vertex_count == 0 || index_count == 0)
+        return fail(c, COMPOSITOR_ERROR_ARGUMENT, "%s for eye %d is empty or not triangles", what, eye);
+    for (uint32_t i = 0; i < index_count; i++)
+        if (indices[i] >= vertex_count)
+            return fail(c, COMPOSITOR_ERROR_ARGUMENT, "%s eye %d: index %u is %u, past %u vertices",
+                        what, eye, i, indices[i], vertex_count);
+    return 0;
+}
+
 int compositor_set_warp_mesh(compositor *c, const compositor_warp_mesh mesh[2])
 {
     for (int e = 0; e < 2; e++) {
-        if (!mesh[e].vertices || !mesh[e].indices || mesh[e].index_count % 3 ||
-            mesh[e].vertex_count == 0 || mesh[e].index_count == 0)
-            return fail(c, COMPOSITOR_ERROR_ARGUMENT, "warp mesh for eye %d is empty or not triangles", e);
-        for (uint32_t i = 0; i < mesh[e].index_count; i++)
-            if (mesh[e].indices[i] >= mesh[e].vertex_count)
-                return fail(c, COMPOSITOR_ERROR_ARGUMENT,
-                            "warp mesh eye %d: index %u is %u, past %u vertices", e, i,
-                            mesh[e].indices[i], mesh[e].vertex_count);
+        int rc = mesh_check(c, "warp mesh", e, mesh[e].vertices, mesh[e].vertex_count,
+                            mesh[e].indices, mesh[e].index_count);
+        if (rc) return rc;
     }
     const void *vs[2] = {mesh[0].vertices, mesh[1].vertices};
     size_t vb[2] = {mesh[0].vertex_count * sizeof(compositor_warp_vertex),
@@ -1027,12 +1035,9 @@ int compositor_set_warp_mesh(compositor *c, const compositor_warp_mesh mesh[2])
 int compositor_set_hidden_mesh(compositor *c, const compositor_hidden_mesh mesh[2])
 {
     for (int e = 0; e < 2; e++) {
-        if (!mesh[e].pos_ndc || !mesh[e].indices || mesh[e].index_count % 3 ||
-            mesh[e].vertex_count == 0 || mesh[e].index_count == 0)
-            return fail(c, COMPOSITOR_ERROR_ARGUMENT, "hidden-area mesh for eye %d is empty", e);
-        for (uint32_t i = 0; i < mesh[e].index_count; i++)
-            if (mesh[e].indices[i] >= mesh[e].vertex_count)
-                return fail(c, COMPOSITOR_ERROR_ARGUMENT, "hidden-area mesh eye %d: bad index %u", e, i);
+        int rc = mesh_check(c, "hidden-area mesh", e, mesh[e].pos_ndc, mesh[e].vertex_count,
+                            mesh[e].indices, mesh[e].index_count);
+        if (rc) return rc;
     }
     const void *vs[2] = {mesh[0].pos_ndc, mesh[1].pos_ndc};
     size_t vb[2] = {mesh[0].vertex_count * sizeof(float[2]), mesh[1].vertex_count * sizeof(float[2])};
