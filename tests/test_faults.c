@@ -203,6 +203,10 @@ typedef struct imu_gen {
     unsigned slot[3];  /* ring position of each, rotating per sample */
     unsigned total;
     int n;
+    /* Where imu_run goes on from: the next sample's ticks, seq and arrival. */
+    uint32_t at_ticks;
+    uint8_t at_seq;
+    int64_t at_ns;
 } imu_gen;
 
 /* Adds one sample to the ring and pushes the 0x20 report it makes (each
@@ -238,14 +242,15 @@ static void imu_sample(fault_tp *f, imu_gen *g, uint32_t ticks, uint8_t seq, int
     ft_push(f, r, sizeof r, arrival_ns);
 }
 
-/* n samples at 1 kHz from (ticks, seq, t_ns); the first two only fill the ring. */
-static void imu_run(fault_tp *f, imu_gen *g, int n, uint32_t *ticks, uint8_t *seq, int64_t *t_ns)
+/* n samples at 1 kHz from g's at_ticks, at_seq, at_ns, which move on; the
+ * first two only fill the ring. */
+static void imu_run(fault_tp *f, imu_gen *g, int n)
 {
     for (int i = 0; i < n; i++) {
-        imu_sample(f, g, *ticks, *seq, *t_ns);
-        *ticks += TICKS_PER_MS;
-        (*seq)++;
-        *t_ns += MS_NS;
+        imu_sample(f, g, g->at_ticks, g->at_seq, g->at_ns);
+        g->at_ticks += TICKS_PER_MS;
+        g->at_seq++;
+        g->at_ns += MS_NS;
     }
 }
 
@@ -316,11 +321,8 @@ static void check_unplug(uint32_t chunk)
     fault_tp *f = ft_new(NULL);
     int closed = 0;
     f->closed = &closed;
-    imu_gen g = {0};
-    uint32_t ticks = 1000000;
-    uint8_t seq = 250;
-    int64_t t = 5 * 1000 * MS_NS;
-    imu_run(f, &g, 100, &ticks, &seq, &t); /* 98 reports, 100 samples */
+    imu_gen g = {.at_ticks = 1000000, .at_seq = 250, .at_ns = 5 * 1000 * MS_NS};
+    imu_run(f, &g, 100); /* 98 reports, 100 samples */
     f->lose_after = 60;                    /* unplugged after 60 reports: 62 samples */
     hmd_device *dev = open_on(ctx, f);
 
@@ -361,10 +363,8 @@ static void check_unplug(uint32_t chunk)
 
     /* Replugged: a new device on a new transport opens and streams. */
     fault_tp *f2 = ft_new(NULL);
-    imu_gen g2 = {0};
-    ticks = 77;
-    seq = 0;
-    imu_run(f2, &g2, 20, &ticks, &seq, &t);
+    imu_gen g2 = {.at_ticks = 77, .at_seq = 0, .at_ns = g.at_ns};
+    imu_run(f2, &g2, 20);
     hmd_device *dev2 = open_on(ctx, f2);
     r = read_all(dev2, s, 256, &n, chunk);
     assert_int_equal(r, HMD_END_OF_STREAM);
@@ -476,11 +476,8 @@ static void check_config_fault(fault_tp *f, hmd_result want, const char *msg)
     int closed = 0;
     f->closed = &closed;
     imu_gen g = {0};
-    uint32_t ticks = 0;
-    uint8_t seq = 0;
-    int64_t t = 0;
     if (!f->inner)
-        imu_run(f, &g, 10, &ticks, &seq, &t);
+        imu_run(f, &g, 10);
     hmd_device *dev = (hmd_device *)0x1;
     hmd_result r = api_device_open_on(ctx, &f->base, &dev);
     assert_int_equal(r, want);
@@ -526,13 +523,10 @@ static void test_stall_arrival_jump(void **state)
     (void)state;
     hmd_context *ctx = ctx_new();
     fault_tp *f = ft_new(NULL);
-    imu_gen g = {0};
-    uint32_t ticks = 500;
-    uint8_t seq = 10;
-    int64_t t = 1000 * MS_NS;
-    imu_run(f, &g, 50, &ticks, &seq, &t);
-    t += 3000 * MS_NS;
-    imu_run(f, &g, 50, &ticks, &seq, &t);
+    imu_gen g = {.at_ticks = 500, .at_seq = 10, .at_ns = 1000 * MS_NS};
+    imu_run(f, &g, 50);
+    g.at_ns += 3000 * MS_NS;
+    imu_run(f, &g, 50);
     hmd_device *dev = open_on(ctx, f);
     static hmd_imu_sample s[256];
     size_t n = 0;
@@ -559,15 +553,12 @@ static void test_stall_device_quiet(void **state)
     (void)state;
     hmd_context *ctx = ctx_new();
     fault_tp *f = ft_new(NULL);
-    imu_gen g = {0};
-    uint32_t ticks = 500;
-    uint8_t seq = 10;
-    int64_t t = 1000 * MS_NS;
-    imu_run(f, &g, 50, &ticks, &seq, &t);
-    ticks += 3000 * TICKS_PER_MS;
-    seq = (uint8_t)(seq + 3000);
-    t += 3000 * MS_NS;
-    imu_run(f, &g, 50, &ticks, &seq, &t);
+    imu_gen g = {.at_ticks = 500, .at_seq = 10, .at_ns = 1000 * MS_NS};
+    imu_run(f, &g, 50);
+    g.at_ticks += 3000 * TICKS_PER_MS;
+    g.at_seq = (uint8_t)(g.at_seq + 3000);
+    g.at_ns += 3000 * MS_NS;
+    imu_run(f, &g, 50);
     hmd_device *dev = open_on(ctx, f);
     static hmd_imu_sample s[256];
     size_t n = 0;
@@ -592,14 +583,12 @@ static void check_reset(uint8_t seq_after, const char *what, size_t want_min)
 {
     hmd_context *ctx = ctx_new();
     fault_tp *f = ft_new(NULL);
-    imu_gen g = {0};
-    uint32_t ticks = 2000000000u;
-    uint8_t seq = 100;
-    int64_t t = 1000 * MS_NS;
-    imu_run(f, &g, 50, &ticks, &seq, &t); /* last seq 149 */
-    uint32_t ticks_reset = 4800;
-    uint8_t seq2 = seq_after == 0xff ? seq : seq_after;
-    imu_run(f, &g, 100, &ticks_reset, &seq2, &t);
+    imu_gen g = {.at_ticks = 2000000000u, .at_seq = 100, .at_ns = 1000 * MS_NS};
+    imu_run(f, &g, 50); /* last seq 149 */
+    g.at_ticks = 4800;
+    if (seq_after != 0xff)
+        g.at_seq = seq_after;
+    imu_run(f, &g, 100);
     hmd_device *dev = open_on(ctx, f);
     static hmd_imu_sample s[512];
     size_t n = 0;
@@ -652,19 +641,17 @@ static void test_burst_of_100(void **state)
     (void)state;
     hmd_context *ctx = ctx_new();
     fault_tp *f = ft_new(NULL);
-    imu_gen g = {0};
-    uint32_t ticks = 4294000000u; /* wraps inside the burst */
-    uint8_t seq = 200;
-    int64_t t = 1000 * MS_NS;
-    imu_run(f, &g, 20, &ticks, &seq, &t);
-    int64_t burst_t = t + 100 * MS_NS;
+    /* The ticks wrap inside the burst. */
+    imu_gen g = {.at_ticks = 4294000000u, .at_seq = 200, .at_ns = 1000 * MS_NS};
+    imu_run(f, &g, 20);
+    int64_t burst_t = g.at_ns + 100 * MS_NS;
     for (int i = 0; i < 100; i++) {
-        imu_sample(f, &g, ticks, seq, burst_t);
-        ticks += TICKS_PER_MS;
-        seq++;
+        imu_sample(f, &g, g.at_ticks, g.at_seq, burst_t);
+        g.at_ticks += TICKS_PER_MS;
+        g.at_seq++;
     }
-    t = burst_t + MS_NS;
-    imu_run(f, &g, 20, &ticks, &seq, &t);
+    g.at_ns = burst_t + MS_NS;
+    imu_run(f, &g, 20);
     hmd_device *dev = open_on(ctx, f);
     static hmd_imu_sample s[512];
     size_t n = 0;
@@ -690,15 +677,13 @@ static void test_bad_reports_interleaved(void **state)
     (void)state;
     hmd_context *ctx = ctx_new();
     fault_tp *f = ft_new(NULL);
-    imu_gen g = {0};
-    uint32_t ticks = 1;
-    uint8_t seq = 0;
-    int64_t t = 1000 * MS_NS;
+    imu_gen g = {.at_ticks = 1, .at_seq = 0, .at_ns = 1000 * MS_NS};
     uint8_t junk[80];
     memset(junk, 0xee, sizeof junk);
     int bad = 0, unknown = 0;
     for (int i = 0; i < 60; i++) {
-        imu_run(f, &g, 1, &ticks, &seq, &t);
+        imu_run(f, &g, 1);
+        int64_t t = g.at_ns;
         switch (i % 6) {
         case 0:
             junk[0] = VIVE_REPORT_IMU; /* short IMU */
