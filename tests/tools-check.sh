@@ -46,6 +46,12 @@ ms=$(( (t1 - t0) / 1000000 ))
 "$build/hmd-replay" --device 1:99 "$tmp/a.pcap" > "$tmp/err" 2>&1; rc=$?
 [ $rc -eq 1 ] && ok || bad "absent --device: exit 1 ($(cat "$tmp/err"))"
 "$build/hmd-synth" --profile nonsense -o "$tmp/x.pcap" >/dev/null 2>&1; [ $? -eq 2 ] && ok || bad "hmd-synth bad profile: exit 2"
+"$build/hmd-bench" nonsense --out "$tmp/nb" > "$tmp/err" 2>&1; rc=$?
+[ $rc -eq 2 ] && grep -q "unknown area 'nonsense'" "$tmp/err" && [ ! -e "$tmp/nb" ] && ok ||
+    bad "hmd-bench unknown area: exit 2 before making --out ($rc: $(head -1 "$tmp/err"))"
+abs_build=$(cd "$build" && pwd)
+(cd "$tmp" && "$abs_build/hmd-bench" timing --quick --out deep/er/bench >/dev/null 2>&1) &&
+    [ -s "$tmp/deep/er/bench/timing_clock.csv" ] && ok || bad "hmd-bench makes a nested --out"
 
 echo "tools-check: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

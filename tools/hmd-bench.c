@@ -54,6 +54,28 @@ static const bench_area areas[] = {
     {"openxr", bench_openxr, "hello_xr on the runtime: frames/s, CPU share, frame times, wake lateness"},
 };
 
+/* mkdir -p: the default build/bench from a fresh tree, or any --out. */
+static int make_dirs(const char *path)
+{
+    char p[4096];
+    size_t n = strlen(path);
+    if (n == 0 || n >= sizeof p) {
+        errno = n ? ENAMETOOLONG : ENOENT;
+        return -1;
+    }
+    memcpy(p, path, n + 1);
+    for (size_t i = 1; i <= n; i++) {
+        if (p[i] != '/' && p[i] != '\0')
+            continue;
+        char keep = p[i];
+        p[i] = '\0';
+        if (mkdir(p, 0755) != 0 && errno != EEXIST)
+            return -1;
+        p[i] = keep;
+    }
+    return 0;
+}
+
 static void usage(FILE *f)
 {
     fprintf(f, "usage: hmd-bench AREA|all [--out DIR] [--captures DIR] [--build DIR] [--quick]\n"
@@ -88,26 +110,28 @@ int main(int argc, char **argv)
         usage(stderr);
         return 2;
     }
-    if (mkdir(a.out_dir, 0755) != 0 && errno != EEXIST) {
+    const char *want = argv[optind];
+    int known = !strcmp(want, "all");
+    for (size_t i = 0; i < sizeof areas / sizeof areas[0]; i++)
+        known |= !strcmp(want, areas[i].name);
+    if (!known) {
+        fprintf(stderr, "hmd-bench: unknown area '%s'\n", want);
+        usage(stderr);
+        return 2;
+    }
+    if (make_dirs(a.out_dir) != 0) {
         fprintf(stderr, "hmd-bench: %s: %s\n", a.out_dir, strerror(errno));
         return 1;
     }
-    const char *want = argv[optind];
-    int ran = 0, rc = 0;
+    int rc = 0;
     for (size_t i = 0; i < sizeof areas / sizeof areas[0]; i++) {
         if (strcmp(want, "all") != 0 && strcmp(want, areas[i].name) != 0)
             continue;
         fprintf(stderr, "hmd-bench: %s\n", areas[i].name);
-        ran++;
         if (areas[i].run(&a) != 0) {
             fprintf(stderr, "hmd-bench: %s failed\n", areas[i].name);
             rc = 1;
         }
-    }
-    if (!ran) {
-        fprintf(stderr, "hmd-bench: unknown area '%s'\n", want);
-        usage(stderr);
-        return 2;
     }
     return rc;
 }
