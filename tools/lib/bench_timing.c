@@ -108,7 +108,9 @@ static void bt_free(bt_stream *s)
     free(s->vs);
 }
 
-static volatile int64_t bt_sink;
+/* Keeps timed results live. Unsigned: the sums of host times wrap, and a
+ * signed overflow would be undefined. */
+static volatile uint64_t bt_sink;
 
 static double bt_clock_update_cost(clock_method m, const bt_stream *s)
 {
@@ -121,7 +123,7 @@ static double bt_clock_update_cost(clock_method m, const bt_stream *s)
         int64_t t0 = bench_now_ns();
         for (size_t i = 0; i < s->n_imu; i++) {
             if (s->imu[i].arrival_ns < 0) continue;
-            bt_sink += clock_update(&c, s->imu[i].ticks, s->imu[i].arrival_ns, NULL);
+            bt_sink += (uint64_t)clock_update(&c, s->imu[i].ticks, s->imu[i].arrival_ns, NULL);
             k++;
         }
         double per = (double)(bench_now_ns() - t0) / (double)(k ? k : 1);
@@ -138,7 +140,7 @@ static double bt_clock_query_cost(const clock_est *c, uint64_t tick0)
         for (int i = 0; i < BT_QUERIES; i++) {
             int64_t h;
             clock_to_host_ns(c, tick0 + (uint64_t)i * 4801u, &h);
-            bt_sink += h;
+            bt_sink += (uint64_t)h;
         }
         double per = (double)(bench_now_ns() - t0) / BT_QUERIES;
         if (per < best) best = per;
@@ -220,7 +222,7 @@ static int bt_vsync_rows(FILE *f, vsync_estimator est, const bt_stream *s, doubl
         for (int i = 0; i < BT_QUERIES; i++) {
             int64_t pred;
             vsync_predict_host_ns(&v, &c, v.frame_id + 1 + (uint64_t)(i & 127), &pred);
-            bt_sink += pred;
+            bt_sink += (uint64_t)pred;
         }
         double per = (double)(bench_now_ns() - t0) / BT_QUERIES;
         if (per < q) q = per;
@@ -235,7 +237,7 @@ static int bt_vsync_rows(FILE *f, vsync_estimator est, const bt_stream *s, doubl
         int64_t t0 = bench_now_ns();
         for (size_t k = 0; k < s->n_vs; k++) {
             if (s->vs[k].arrival_ns < 0) continue;
-            bt_sink += (int64_t)vsync_update(&w, &c, s->vs[k].ticks, s->vs[k].arrival_ns);
+            bt_sink += vsync_update(&w, &c, s->vs[k].ticks, s->vs[k].arrival_ns);
             n++;
         }
         double per = (double)(bench_now_ns() - t0) / (double)(n ? n : 1);
