@@ -964,6 +964,11 @@ XrResult hxr_EndFrame(XrSession h, const XrFrameEndInfo *ei)
     else
         s->frames_empty++;
     int64_t t1 = xr_now_ns();
+    /* The rates and frame times start when the first frame is done: its
+     * compositor creation (on lavapipe ~1.5 s with the warp-mesh build) is
+     * start-up, not a frame. */
+    if (s->frames_ended == 1)
+        s->first_end_ns = s->last_end_ns = t1;
     /* The app's frame: from its wake to its submit (CPU), our pass as "GPU". */
     pacer_report_app(&s->pacer, t0 - s->last_woke_ns, t1 - t0);
     s->cpu_ns_total += xr_thread_cpu_ns() - c0;
