@@ -42,7 +42,8 @@
  *                fusion + predictor update per sample, run together as a
  *                driver runs them; predict_ns: one predict_orientation call,
  *                timed in batches of 32; fusion_update_ns: fusion_update
- *                alone; predictor_update_ns: predict_update alone, fed the
+ *                alone (per fusion method and scene, so the same for all its
+ *                predictors); predictor_update_ns: predict_update alone, fed the
  *                fusion states stored beforehand. Each the min of 5 passes,
  *                per pair and scene, the same at every horizon. The two
  *                parts need not add up to update_ns exactly: run together
@@ -356,22 +357,35 @@ typedef struct bp_incl {
     int have;
 } bp_incl;
 
+static volatile double bp_sink;
+
+/* fusion_update alone, ns per sample: the min over `passes` passes (on a
+ * shared machine the minimum is the run least disturbed); 0 on an empty
+ * scene. */
+static double fusion_update_cost_ns(const bp_scene *sc, fusion_method fm, int passes)
+{
+    fusion_config fc = {.method = fm};
+    fusion_filter f;
+    double best = 0;
+    for (int pass = 0; pass < passes && sc->n; pass++) {
+        fusion_init(&f, &fc);
+        int64_t t0 = bench_now_ns();
+        for (size_t k = 0; k < sc->n; k++)
+            fusion_update(&f, &sc->s[k]);
+        double ns = (double)(bench_now_ns() - t0) / (double)sc->n;
+        if (pass == 0 || ns < best)
+            best = ns;
+        bp_sink = fusion_get_state(&f)->q.w;
+    }
+    return best;
+}
+
 static bp_incl fusion_incl(const bp_scene *sc, fusion_method fm, double warmup_s)
 {
     bp_incl r = {0};
     fusion_config fc = {.method = fm};
     fusion_filter f;
-    double best = INFINITY;
-    for (int pass = 0; pass < 3; pass++) {
-        fusion_init(&f, &fc);
-        int64_t t0 = bench_now_ns();
-        for (size_t k = 0; k < sc->n; k++)
-            fusion_update(&f, &sc->s[k]);
-        double ns = sc->n ? (double)(bench_now_ns() - t0) / (double)sc->n : 0;
-        if (ns < best)
-            best = ns;
-    }
-    r.update_ns = best;
+    r.update_ns = fusion_update_cost_ns(sc, fm, 3);
     if (!sc->truth || !sc->n)
         return r;
     double *e = malloc(sc->n * sizeof *e);
@@ -451,35 +465,45 @@ static void csv_num(FILE *f, double v) { fprintf(f, ",%.6g", v); }
  * per-call clock reads would be most of a predict call), each the min over
  * BP_COST_PASSES passes (on a shared machine the minimum is the run least
  * disturbed): update = fusion + predictor update per sample, run together;
- * fusion = fusion_update alone; predictor = predict_update alone over the
- * fusion states stored beforehand (so that loop holds no fusion work);
- * predict = one predict_orientation call, timed in batches of 32 at every
- * 64th sample (the motion state varies). */
+ * fusion = fusion_update alone (fusion_update_cost_ns, once per fusion
+ * method and scene: run_pairs); predictor = predict_update alone over the
+ * fusion states stored beforehand (`states`, also once per fusion method,
+ * so that loop holds no fusion work); predict = one predict_orientation
+ * call, timed in batches of 32 at every 64th sample (the motion state
+ * varies). */
 #define BP_COST_PASSES 5
 
 typedef struct bp_cost {
     double update_ns, predict_ns, fusion_ns, predictor_ns;
 } bp_cost;
 
-static volatile double bp_sink;
-
 static double bp_min_or_0(double v) { return isfinite(v) ? v : 0; }
 
-static bp_cost pair_cost(const bp_scene *sc, fusion_method fm, predict_method pm)
+/* fusion_update's state after every sample of the scene, malloc'd (NULL
+ * when out of memory). */
+static fusion_state *fusion_states(const bp_scene *sc, fusion_method fm)
 {
-    bp_cost c = {INFINITY, INFINITY, INFINITY, INFINITY};
+    fusion_config fc = {.method = fm};
+    fusion_filter f;
+    fusion_state *states = malloc((sc->n ? sc->n : 1) * sizeof *states);
+    if (!states)
+        return NULL;
+    fusion_init(&f, &fc);
+    for (size_t k = 0; k < sc->n; k++) {
+        fusion_update(&f, &sc->s[k]);
+        states[k] = *fusion_get_state(&f);
+    }
+    return states;
+}
+
+static bp_cost pair_cost(const bp_scene *sc, fusion_method fm, predict_method pm,
+                         const fusion_state *states)
+{
+    bp_cost c = {INFINITY, INFINITY, 0, INFINITY};
     fusion_config fc = {.method = fm};
     predict_config pc = {.method = pm};
     fusion_filter f;
     predictor p;
-    fusion_state *states = malloc((sc->n ? sc->n : 1) * sizeof *states);
-    if (states) {
-        fusion_init(&f, &fc);
-        for (size_t k = 0; k < sc->n; k++) {
-            fusion_update(&f, &sc->s[k]);
-            states[k] = *fusion_get_state(&f);
-        }
-    }
     for (int pass = 0; pass < BP_COST_PASSES && sc->n; pass++) {
         fusion_init(&f, &fc);
         predict_init(&p, &pc);
@@ -491,15 +515,6 @@ static bp_cost pair_cost(const bp_scene *sc, fusion_method fm, predict_method pm
         double u = (double)(bench_now_ns() - t0) / (double)sc->n;
         if (u < c.update_ns)
             c.update_ns = u;
-
-        fusion_init(&f, &fc);
-        t0 = bench_now_ns();
-        for (size_t k = 0; k < sc->n; k++)
-            fusion_update(&f, &sc->s[k]);
-        u = (double)(bench_now_ns() - t0) / (double)sc->n;
-        if (u < c.fusion_ns)
-            c.fusion_ns = u;
-        bp_sink = fusion_get_state(&f)->q.w;
 
         if (states) {
             predict_init(&p, &pc);
@@ -532,10 +547,8 @@ static bp_cost pair_cost(const bp_scene *sc, fusion_method fm, predict_method pm
         if (calls && (double)pt / (double)calls < c.predict_ns)
             c.predict_ns = (double)pt / (double)calls;
     }
-    free(states);
     c.update_ns = bp_min_or_0(c.update_ns);
     c.predict_ns = bp_min_or_0(c.predict_ns);
-    c.fusion_ns = bp_min_or_0(c.fusion_ns);
     c.predictor_ns = bp_min_or_0(c.predictor_ns);
     return c;
 }
@@ -544,9 +557,16 @@ static int run_pairs(const bp_scene *sc, const fusion_method *fms, size_t nf,
                      const predict_method *pms, size_t np, double warmup_s, FILE *csv,
                      FILE *sweep, const char *sweep_kind, double level)
 {
-    for (size_t i = 0; i < nf; i++)
+    for (size_t i = 0; i < nf; i++) {
+        /* What depends on the fusion alone, once for all its predictors. */
+        double fusion_ns = sweep ? 0 : fusion_update_cost_ns(sc, fms[i], BP_COST_PASSES);
+        fusion_state *states = sweep ? NULL : fusion_states(sc, fms[i]);
         for (size_t j = 0; j < np; j++) {
-            bp_cost cost = sweep ? (bp_cost){0, 0, 0, 0} : pair_cost(sc, fms[i], pms[j]);
+            bp_cost cost = {0, 0, 0, 0};
+            if (!sweep) {
+                cost = pair_cost(sc, fms[i], pms[j], states);
+                cost.fusion_ns = fusion_ns;
+            }
             if (!sweep && fms[i] == FUSION_ESKF && pms[j] == PREDICT_ADAPTIVE)
                 fprintf(stderr,
                         "hmd-bench predict: %-16s eskf+adaptive: fusion update %.1f ns, "
@@ -559,8 +579,10 @@ static int run_pairs(const bp_scene *sc, const fusion_method *fms, size_t nf,
                                        .warmup_s = sc->warmup_s > 0 ? sc->warmup_s : warmup_s,
                                        .truth = sc->truth};
                 predict_eval_stats st;
-                if (predict_eval_run(sc->s, sc->n, &o, &st) != 0)
+                if (predict_eval_run(sc->s, sc->n, &o, &st) != 0) {
+                    free(states);
                     return -1;
+                }
                 if (!st.scored)
                     continue;
                 FILE *f = sweep ? sweep : csv;
@@ -586,6 +608,8 @@ static int run_pairs(const bp_scene *sc, const fusion_method *fms, size_t nf,
                 fputc('\n', f);
             }
         }
+        free(states);
+    }
     return 0;
 }
 
