@@ -186,8 +186,8 @@ int bench_compositor(const char *out_dir)
      * panels are not images of anything. */
     row_add(rows, &nrows, "ref-0ch");
     row_add(rows, &nrows, "ref-1ch");
-    r = row_add(rows, &nrows, "copy");
-    r = row_add(rows, &nrows, "blit");
+    row_add(rows, &nrows, "copy");
+    row_add(rows, &nrows, "blit");
     /* Time, interleaved: every round runs every configuration once, so load
      * from other processes on this machine falls on all of them alike. */
     {

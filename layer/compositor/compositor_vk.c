@@ -768,6 +768,16 @@ static int create_images(compositor *c)
     return cmd_submit_wait(c, NULL);
 }
 
+/* The per-pixel pipeline: the cutoff fan and warp_ref.frag, with `spec`
+ * for its fetched_channels (NULL: all three, the compositor's own). */
+static int ref_pipeline_create(compositor *c, const VkSpecializationInfo *spec, VkPipeline *out)
+{
+    pipe_desc ref = {.vs = &compositor_spv_cutoff_fan_vert, .fs = &compositor_spv_warp_ref_frag,
+                     .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1,
+                     .fs_spec = spec};
+    return pipeline_create(c, &ref, out);
+}
+
 static int create_pipelines(compositor *c)
 {
     VkSamplerCreateInfo si = {.sType = VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO,
@@ -821,9 +831,7 @@ static int create_pipelines(compositor *c)
                       .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1};
     int rc = pipeline_create(c, &mesh, &c->mesh_pipe);
     if (rc) return rc;
-    pipe_desc ref = {.vs = &compositor_spv_cutoff_fan_vert, .fs = &compositor_spv_warp_ref_frag,
-                     .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1};
-    if ((rc = pipeline_create(c, &ref, &c->ref_pipe))) return rc;
+    if ((rc = ref_pipeline_create(c, NULL, &c->ref_pipe))) return rc;
     pipe_desc pat = {.vs = &compositor_spv_fullscreen_vert, .fs = &compositor_spv_pattern_frag,
                      .pass = c->eye_pass, .layout = c->pattern_layout,
                      .stencil = STENCIL_EQUAL_ZERO, .color_write = 1, .has_ds = 1};
@@ -1184,10 +1192,7 @@ int compositor_submit_ref_fetching(compositor *c, int channels, uint32_t frame_i
         int32_t n = channels;
         VkSpecializationMapEntry me = {0, 0, sizeof n};
         VkSpecializationInfo si = {1, &me, sizeof n, &n};
-        pipe_desc ref = {.vs = &compositor_spv_cutoff_fan_vert, .fs = &compositor_spv_warp_ref_frag,
-                         .pass = c->panel_pass, .layout = c->panel_layout, .color_write = 1,
-                         .fs_spec = &si};
-        int rc = pipeline_create(c, &ref, vp);
+        int rc = ref_pipeline_create(c, &si, vp);
         if (rc) return rc;
     }
     return panel_pass_run(c, COMPOSITOR_PIPELINE_REFERENCE, *vp, frame_index, timing);
