@@ -957,8 +957,7 @@ XrResult hxr_EndFrame(XrSession h, const XrFrameEndInfo *ei)
         }
         if (s->n_frame_us < s->cap_frame_us) s->frame_us[s->n_frame_us++] = (int32_t)((t0 - s->last_end_ns) / 1000);
     }
-    if (!s->first_end_ns) s->first_end_ns = t0;
-    s->last_end_ns = t0;
+    s->last_end_ns = t0; /* the first frame's are set after it, below */
     if (have_projection)
         composite(s, views);
     else
