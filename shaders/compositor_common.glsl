@@ -19,6 +19,17 @@ bool inside_cutoff(vec2 p, vec2 c)
     return dot(t, t) <= pc.misc.x;
 }
 
+// inside_cutoff for the red, green and blue centres, as 1 or 0 per channel:
+// the panel shaders multiply their samples by it rather than fetch under an
+// if (lavapipe runs a divergent if masked on every lane anyway, so the
+// branch only added work: bench CPU ms per frame 117-122 -> 90-95 for the
+// per-pixel pass, 139 -> 112 for the driver's mesh).
+vec3 inside_cutoffs(vec2 p)
+{
+    return vec3(inside_cutoff(p, pc.c_rg.xy), inside_cutoff(p, pc.c_rg.zw),
+                inside_cutoff(p, pc.c_b_grow.xy));
+}
+
 // One channel of the eye image at texture uv (over the sub-rectangle),
 // bilinear, in linear light; black outside the sub-rectangle, so a
 // side-by-side image never bleeds the other eye in.

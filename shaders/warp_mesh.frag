@@ -13,8 +13,7 @@ layout(location = 0) out vec4 out_color;
 void main()
 {
     vec2 p = panel_point();
-    // Multiplied by the cutoff, not fetched under an if (warp_ref.frag says why).
     vec3 c = vec3(SAMPLE_CHANNEL(0, uv_r), SAMPLE_CHANNEL(1, uv_g), SAMPLE_CHANNEL(2, uv_b));
-    c *= vec3(inside_cutoff(p, pc.c_rg.xy), inside_cutoff(p, pc.c_rg.zw), inside_cutoff(p, pc.c_b_grow.xy));
+    c *= inside_cutoffs(p);
     out_color = panel_output(c);
 }

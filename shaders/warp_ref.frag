@@ -28,9 +28,8 @@ vec2 lens_uv(vec2 p, vec2 c, vec4 k)
     return vec2(0.5) + (t * d + c) * (0.5 / (1.0 + grow)) * vec2(1.0, aspect);
 }
 
-// Each channel is fetched for every pixel and multiplied by its cutoff test,
-// not fetched under an if: lavapipe runs a divergent if on every lane anyway
-// (masked), so the branch only added mask work (bench: 5 % of the pass).
+// Each channel is fetched for every pixel and multiplied by its cutoff test
+// (inside_cutoffs says why).
 void main()
 {
     vec2 p = panel_point();
@@ -41,6 +40,6 @@ void main()
     c.r = fetched_channels > 0 ? SAMPLE_CHANNEL(0, uv_r) : stand_in(uv_r);
     c.g = fetched_channels > 1 ? SAMPLE_CHANNEL(1, uv_g) : stand_in(uv_g);
     c.b = fetched_channels > 2 ? SAMPLE_CHANNEL(2, uv_b) : stand_in(uv_b);
-    c *= vec3(inside_cutoff(p, pc.c_rg.xy), inside_cutoff(p, pc.c_rg.zw), inside_cutoff(p, pc.c_b_grow.xy));
+    c *= inside_cutoffs(p);
     out_color = panel_output(c);
 }
