@@ -24,8 +24,9 @@ if [ -n "$missing" ]; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
         echo "libhmd: installing missing Debian packages:$missing"
         export DEBIAN_FRONTEND=noninteractive
-        if ! apt-get -o DPkg::Lock::Timeout=600 install -y -q $missing; then
-            apt-get -o DPkg::Lock::Timeout=600 update -q && apt-get -o DPkg::Lock::Timeout=600 install -y -q $missing || {
+        apt="apt-get -o DPkg::Lock::Timeout=600"
+        if ! $apt install -y -q $missing; then
+            $apt update -q && $apt install -y -q $missing || {
                 echo "libhmd: apt-get could not install:$missing" >&2; exit 1; }
         fi
     else
