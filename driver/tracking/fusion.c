@@ -140,8 +140,52 @@ static void fusion_start(fusion_filter *f, const double a[3], double acc_weight)
     }
 }
 
-/* See `accel` in fusion.h: replaces in->acc_m_s2 and in->acc_weight with
- * the low-passed gravity reference.
+/* See `accel` in fusion.h: the gravity reference's gain for this sample
+ * (in->acc_blend_k, 0 when the sample is not usable) and its trust
+ * (in->acc_trust: the average's age, 0 while a gyro axis is held), and the
+ * average's age bookkeeping. Shared by both forms of the average below.
+ *
+ * Until 2 tau of age, a mean weighted by each sample's age (weights 1, 2,
+ * 3, ...: k = 2 dt / (age + dt)); exponential with tau after, where the two
+ * gains meet. A plain running mean has a hard edge at the start: its error
+ * from motion is (v(t) - v(0)) / t, and a start mid-shake (v(0) large) left
+ * 2 deg in the first second that the filters then needed seconds to forget
+ * (4 Hz shake: 0.44 deg RMS over 2-10 s). With the linear ramp the start
+ * edge is gone, what is left falls as position / t^2 (0.06 deg). */
+static void fusion_gravity_gain(fusion_filter *f, fusion_step *in, int acc_ok, int gyro_trusted)
+{
+    in->acc_blend_k = 0.0;
+    in->acc_trust = 0.0;
+    if (!acc_ok)
+        return;
+    if (f->cfg.acc_lowpass_tau_s < 0) {
+        in->acc_blend_k = 1.0; /* raw samples, as chosen */
+        in->acc_trust = gyro_trusted ? 1.0 : 0.0;
+        return;
+    }
+    if (!f->acc_lp_started)
+        f->acc_lp_age_s = 0.0;
+    f->acc_lp_age_s += in->dt_s;
+    double k = f->acc_lp_age_s < 2.0 * f->cfg.acc_lowpass_tau_s
+                   ? 2.0 * in->dt_s / (f->acc_lp_age_s + in->dt_s)
+                   : in->dt_s * f->acc_lp_inv_tau;
+    if (k > 1.0 || !f->acc_lp_started)
+        k = 1.0; /* the first sample; or a gap longer than a tiny chosen tau */
+    f->acc_lp_started = 1;
+    in->acc_blend_k = k;
+    /* While a gyro axis is held (saturated), the average goes on in the
+     * extrapolated frame but the methods do not correct from it. Trust
+     * grows with the average's age: one sample taken mid-motion is not
+     * gravity yet. */
+    if (gyro_trusted) {
+        double age = f->acc_lp_age_s * f->acc_lp_inv_tau;
+        in->acc_trust = age < 1.0 ? age : 1.0;
+    }
+}
+
+/* The average in the head frame, for the methods that take a gravity
+ * reference as a vector (all but the ESKF, which keeps its own in its world
+ * frame): replaces in->acc_m_s2 and in->acc_weight with it.
  *
  * The average lives in the strapdown world frame, but it is kept as that
  * vector seen from the head: lp_head = R(q_strap)^T lp_world. Since
@@ -149,58 +193,119 @@ static void fusion_start(fusion_filter *f, const double a[3], double acc_weight)
  * blend with a new sample is linear, so both forms give the same numbers;
  * this one costs one small rotation per sample instead of a quaternion
  * product, a normalisation and two rotations (and needs no q_strap). */
-static void fusion_gravity_reference(fusion_filter *f, fusion_step *in, const double a[3],
-                                     int acc_ok, int gyro_trusted)
+static void fusion_gravity_reference(fusion_filter *f, fusion_step *in, const double a[3])
 {
     if (f->cfg.acc_lowpass_tau_s < 0)
-        return; /* raw samples, as chosen */
+        return; /* raw samples, as chosen: acc_weight is the sample's own */
     if (f->acc_lp_started) {
         double rv[3];
         for (int i = 0; i < 3; i++)
             rv[i] = -in->omega_mean_rad_s[i] * in->dt_s;
         quat_rotate_unit(quat_exp(rv), f->acc_lp, f->acc_lp);
     }
-    if (!acc_ok) {
+    const double k = in->acc_blend_k;
+    if (k == 0.0) {
         in->acc_weight = 0.0;
         return;
     }
-    if (!f->acc_lp_started)
-        f->acc_lp_age_s = 0.0;
-    f->acc_lp_age_s += in->dt_s;
-    /* Until 2 tau of age, a mean weighted by each sample's age (weights
-     * 1, 2, 3, ...: k = 2 dt / (age + dt)); exponential with tau after, where
-     * the two gains meet. A plain running mean has a hard edge at the start:
-     * its error from motion is (v(t) - v(0)) / t, and a start mid-shake
-     * (v(0) large) left 2 deg in the first second that the filters then
-     * needed seconds to forget (4 Hz shake: 0.44 deg RMS over 2-10 s). With
-     * the linear ramp the start edge is gone, what is left falls as
-     * position / t^2 (0.06 deg). */
-    double k = f->acc_lp_age_s < 2.0 * f->cfg.acc_lowpass_tau_s
-                   ? 2.0 * in->dt_s / (f->acc_lp_age_s + in->dt_s)
-                   : in->dt_s * f->acc_lp_inv_tau;
-    if (k > 1.0 || !f->acc_lp_started)
-        k = 1.0; /* the first sample; or a gap longer than a tiny chosen tau */
-    f->acc_lp_started = 1;
     double n2 = 0.0;
     for (int i = 0; i < 3; i++) {
         f->acc_lp[i] += k * (a[i] - f->acc_lp[i]);
         n2 += f->acc_lp[i] * f->acc_lp[i];
         in->acc_m_s2[i] = f->acc_lp[i];
     }
-    /* While a gyro axis is held (saturated), the average goes on in the
-     * extrapolated frame but the methods do not correct from it. */
-    if (!gyro_trusted) {
-        in->acc_weight = 0.0;
-        return;
+    in->acc_weight = in->acc_trust == 0.0 ? 0.0
+                                          : fusion_gravity_weight(n2, in->gravity_m_s2) * in->acc_trust;
+}
+
+/* The rates the methods other than the ESKF integrate: bias-corrected,
+ * held axes extrapolated (see `trust` in fusion.h), and the front end's
+ * smoothed alpha. */
+static void fusion_rates(fusion_filter *f, fusion_step *in, const double g[3], const double a[3],
+                         unsigned trusted, unsigned clipped)
+{
+    const double dt = in->dt_s;
+    /* alpha += ka (slope - alpha), slope = (w - w_last) / dt, ka = dt / tau:
+     * = alpha + (w - w_last) / tau - ka alpha, no division unless a gap
+     * makes dt > tau (then ka = 1: alpha = slope). */
+    double ka = dt * (1.0 / FUSION_ALPHA_TAU_S), ka_dt = 1.0 / FUSION_ALPHA_TAU_S;
+    if (ka > 1.0) {
+        ka = 1.0;
+        ka_dt = 1.0 / dt;
     }
-    /* Trust grows with the average's age: one sample taken mid-motion is not
-     * gravity yet. Within 5 % of g (the usual case) the weight is 1 without
-     * a square root. */
-    double age = f->acc_lp_age_s * f->acc_lp_inv_tau;
-    double g2 = in->gravity_m_s2 * in->gravity_m_s2;
-    double w = n2 > 0.9025 * g2 && n2 < 1.1025 * g2 ? 1.0
-                                                    : fusion_acc_weight(sqrt(n2), in->gravity_m_s2);
-    in->acc_weight = age < 1.0 ? w * age : w;
+    for (int i = 0; i < 3; i++) {
+        double w;
+        if (trusted & (1u << i)) {
+            w = g[i] - f->bias[i];
+            if (f->untrusted_s[i] < 0.0)
+                f->alpha_est[i] += ka_dt * (w - f->omega_trusted[i]) - ka * f->alpha_est[i];
+            f->omega_trusted[i] = w;
+            f->untrusted_s[i] = -1.0;
+        } else {
+            if (f->untrusted_s[i] < 0.0) {
+                f->untrusted_s[i] = 0.0;
+                f->sat_omega0[i] = f->omega_trusted[i];
+                f->sat_alpha0[i] = f->alpha_est[i];
+            }
+            f->untrusted_s[i] += dt;
+            w = f->sat_omega0[i] + f->sat_alpha0[i] * FUSION_SAT_TAU_S *
+                                       (1.0 - exp(-f->untrusted_s[i] / FUSION_SAT_TAU_S));
+            if (clipped & (1u << i)) {
+                double lb = g[i] - f->bias[i];
+                if ((lb > 0.0 && w < lb) || (lb < 0.0 && w > lb))
+                    w = lb;
+            }
+            w = fusion_clamp(w, FUSION_MAX_RATE_RAD_S);
+            /* Held rates feed the alpha estimate no more: restart it from
+             * zero so a recovered axis does not inherit a stale slope. */
+            f->alpha_est[i] = 0.0;
+        }
+        in->omega_rad_s[i] = w;
+        in->omega_mean_rad_s[i] = 0.5 * (f->omega_prev[i] + w);
+        f->omega_prev[i] = w;
+        in->gyro_rad_s[i] = g[i]; /* 0 already where neither trusted nor clipped */
+        in->acc_m_s2[i] = a[i];
+        in->gyro_bias_rad_s[i] = f->bias[i];
+    }
+}
+
+/* A method other than the ESKF, and the last line of defence on its
+ * result. */
+static void fusion_other_step(fusion_filter *f, const fusion_step *in, fusion_state *st)
+{
+    const quat q_before = st->q;
+    for (int i = 0; i < 3; i++) {
+        st->omega_rad_s[i] = in->omega_rad_s[i];
+        st->alpha_rad_s2[i] = f->alpha_est[i];
+        st->gyro_bias_rad_s[i] = f->bias[i];
+    }
+    switch (f->cfg.method) {
+    case FUSION_GYRO: fusion_gyro_step(&f->m.gyro, in, st); break;
+    case FUSION_COMPLEMENTARY: fusion_complementary_step(&f->m.complementary, in, st); break;
+    case FUSION_MAHONY: fusion_mahony_step(&f->m.mahony, in, st); break;
+    case FUSION_MADGWICK: fusion_madgwick_step(&f->m.madgwick, in, st); break;
+    default: break;
+    }
+    /* Last line of defence: nothing non-finite leaves. One test for all
+     * thirteen numbers (a sum is finite only if every term is; the terms are
+     * far below overflow), the repair only when it fails. Every method ends
+     * with quat_normalize, so a finite q is unit. */
+    double chk = st->q.w + st->q.x + st->q.y + st->q.z;
+    for (int i = 0; i < 3; i++)
+        chk += st->omega_rad_s[i] + st->alpha_rad_s2[i] + st->gyro_bias_rad_s[i];
+    if (!isfinite(chk)) {
+        if (!isfinite(st->q.w + st->q.x + st->q.y + st->q.z))
+            st->q = q_before;
+        for (int i = 0; i < 3; i++) {
+            st->omega_rad_s[i] = fusion_finite_or(st->omega_rad_s[i], 0.0);
+            st->alpha_rad_s2[i] = fusion_finite_or(st->alpha_rad_s2[i], 0.0);
+            st->gyro_bias_rad_s[i] = fusion_finite_or(st->gyro_bias_rad_s[i], 0.0);
+        }
+    }
+    for (int i = 0; i < 3; i++) {
+        st->omega_rad_s[i] = fusion_limit(st->omega_rad_s[i], FUSION_MAX_RATE_RAD_S);
+        st->alpha_rad_s2[i] = fusion_limit(st->alpha_rad_s2[i], 1e4);
+    }
 }
 
 void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
@@ -224,7 +329,7 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
             clipped |= 1u << i;
         }
         a[i] = s->acc_m_s2[i];
-        if (!isfinite(a[i])) {
+        if (!(fabs(a[i]) <= FUSION_MAX_ACC_M_S2)) { /* also NaN and inf */
             a[i] = 0.0;
             bad = 1;
             acc_ok = 0;
@@ -301,90 +406,30 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     in.acc_weight = trusted == 7u ? acc_w : 0.0;
     in.gravity_m_s2 = G;
     in.still = still;
-    /* alpha += ka (slope - alpha), slope = (w - w_last) / dt, ka = dt / tau:
-     * = alpha + (w - w_last) / tau - ka alpha, no division unless a gap
-     * makes dt > tau (then ka = 1: alpha = slope). */
-    double ka = dt * (1.0 / FUSION_ALPHA_TAU_S), ka_dt = 1.0 / FUSION_ALPHA_TAU_S;
-    if (ka > 1.0) {
-        ka = 1.0;
-        ka_dt = 1.0 / dt;
-    }
-    for (int i = 0; i < 3; i++) {
-        double w;
-        if (trusted & (1u << i)) {
-            w = g[i] - f->bias[i];
-            if (f->untrusted_s[i] < 0.0)
-                f->alpha_est[i] += ka_dt * (w - f->omega_trusted[i]) - ka * f->alpha_est[i];
-            f->omega_trusted[i] = w;
-            f->untrusted_s[i] = -1.0;
-        } else {
-            if (f->untrusted_s[i] < 0.0) {
-                f->untrusted_s[i] = 0.0;
-                f->sat_omega0[i] = f->omega_trusted[i];
-                f->sat_alpha0[i] = f->alpha_est[i];
-            }
-            f->untrusted_s[i] += dt;
-            w = f->sat_omega0[i] + f->sat_alpha0[i] * FUSION_SAT_TAU_S *
-                                       (1.0 - exp(-f->untrusted_s[i] / FUSION_SAT_TAU_S));
-            if (clipped & (1u << i)) {
-                double lb = g[i] - f->bias[i];
-                if ((lb > 0.0 && w < lb) || (lb < 0.0 && w > lb))
-                    w = lb;
-            }
-            w = fusion_clamp(w, FUSION_MAX_RATE_RAD_S);
-            /* Held rates feed the alpha estimate no more: restart it from
-             * zero so a recovered axis does not inherit a stale slope. */
-            f->alpha_est[i] = 0.0;
-        }
-        in.omega_rad_s[i] = w;
-        in.omega_mean_rad_s[i] = 0.5 * (f->omega_prev[i] + w);
-        f->omega_prev[i] = w;
-        in.gyro_rad_s[i] = g[i]; /* 0 already where neither trusted nor clipped */
-        in.acc_m_s2[i] = a[i];
-        in.gyro_bias_rad_s[i] = f->bias[i];
-    }
-    fusion_gravity_reference(f, &in, a, acc_ok, trusted == 7u);
+    fusion_gravity_gain(f, &in, acc_ok, trusted == 7u);
     if (trusted != 7u || (now & (FUSION_FLAG_GAP | FUSION_FLAG_BAD_INPUT)))
         f->recover_left = FUSION_RECOVER_SAMPLES;
     else if (f->recover_left > 0)
         f->recover_left--;
 
     fusion_state *st = &f->st; /* in place: the methods update it */
-    const quat q_before = st->q;
-    for (int i = 0; i < 3; i++) {
-        st->omega_rad_s[i] = in.omega_rad_s[i];
-        st->alpha_rad_s2[i] = f->alpha_est[i];
-        st->gyro_bias_rad_s[i] = f->bias[i];
-    }
-    switch (f->cfg.method) {
-    case FUSION_GYRO: fusion_gyro_step(&f->m.gyro, &in, st); break;
-    case FUSION_COMPLEMENTARY: fusion_complementary_step(&f->m.complementary, &in, st); break;
-    case FUSION_MAHONY: fusion_mahony_step(&f->m.mahony, &in, st); break;
-    case FUSION_MADGWICK: fusion_madgwick_step(&f->m.madgwick, &in, st); break;
-    default: fusion_eskf_step(&f->m.eskf, &in, st); break;
-    }
-    /* Last line of defence: nothing non-finite leaves. One test for all
-     * thirteen numbers (a sum is finite only if every term is; the terms are
-     * far below overflow), the repair only when it fails. Every method ends
-     * with quat_normalize, so a finite q is unit. */
-    double chk = st->q.w + st->q.x + st->q.y + st->q.z;
-    for (int i = 0; i < 3; i++)
-        chk += st->omega_rad_s[i] + st->alpha_rad_s2[i] + st->gyro_bias_rad_s[i];
-    if (!isfinite(chk)) {
-        if (!isfinite(st->q.w + st->q.x + st->q.y + st->q.z))
-            st->q = q_before;
+    if (f->cfg.method == FUSION_ESKF) {
+        /* The ESKF keeps its own rate, alpha and bias states (held axes
+         * included) and its own gravity average, and every output it
+         * writes is finite and bounded (fusion_eskf.h): the front end's
+         * extrapolation, head-frame average and last line of defence
+         * would only be overwritten. */
         for (int i = 0; i < 3; i++) {
-            st->omega_rad_s[i] = fusion_finite_or(st->omega_rad_s[i], 0.0);
-            st->alpha_rad_s2[i] = fusion_finite_or(st->alpha_rad_s2[i], 0.0);
-            st->gyro_bias_rad_s[i] = fusion_finite_or(st->gyro_bias_rad_s[i], 0.0);
+            in.gyro_rad_s[i] = g[i]; /* 0 already where neither trusted nor clipped */
+            in.acc_m_s2[i] = a[i];
+            in.gyro_bias_rad_s[i] = f->bias[i];
         }
+        fusion_eskf_step(&f->m.eskf, &in, st);
+    } else {
+        fusion_rates(f, &in, g, a, trusted, clipped);
+        fusion_gravity_reference(f, &in, a);
+        fusion_other_step(f, &in, st);
     }
-    /* The ESKF bounds its own rate (35 rad/s) and alpha (5000 rad/s^2). */
-    if (f->cfg.method != FUSION_ESKF)
-        for (int i = 0; i < 3; i++) {
-            st->omega_rad_s[i] = fusion_limit(st->omega_rad_s[i], FUSION_MAX_RATE_RAD_S);
-            st->alpha_rad_s2[i] = fusion_limit(st->alpha_rad_s2[i], 1e4);
-        }
     st->ticks = s->ticks;
     st->flags = (st->flags & (FUSION_FLAG_VALID | FUSION_FLAG_TILT | FUSION_FLAG_ALPHA_FILTERED)) | now |
                 (trusted != 7u ? FUSION_FLAG_SATURATED : 0u) |

@@ -19,6 +19,9 @@
  *           dt_s > max_dt_s (default 0.05 s, i.e. 50 lost samples): integrate
  *           over max_dt_s only, FLAG_GAP + DEGRADED. Beyond 50 ms, integrating
  *           one stale rate over the whole gap is a guess, not a measurement.
+ *   usable: an accelerometer sample is usable unless flagged saturated, or
+ *           a component is non-finite or beyond FUSION_MAX_ACC_M_S2 (200 g,
+ *           beyond every range; BAD_INPUT, like a non-finite one).
  *   start:  the first sample whose accelerometer is usable sets the tilt
  *           (shortest rotation taking it onto world up; yaw 0) and FLAG_TILT.
  *   trust:  a gyro axis flagged HMD_SAMPLE_GYRO_SATURATED_*, non-finite, or
@@ -95,6 +98,7 @@ typedef enum fusion_method {
 #define FUSION_MAX_DT_S 0.05
 #define FUSION_RECOVER_SAMPLES 20
 #define FUSION_MAX_RATE_RAD_S 35.0
+#define FUSION_MAX_ACC_M_S2 2000.0 /* 200 g: beyond every accelerometer's range */
 #define FUSION_RESYNC_S 1.0
 #define FUSION_ACC_LOWPASS_TAU_S 1.0
 

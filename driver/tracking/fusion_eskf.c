@@ -17,6 +17,7 @@
 #define ESKF_P0_BIAS 1e-4        /* (0.01 rad/s)^2: residual after calibration */
 #define ESKF_P0_THETA 2.5e-3     /* (0.05 rad)^2 after the gravity init */
 #define ESKF_PQ_MAX 10.0
+#define ESKF_P00_MAX 1e6 /* (rad/s)^2: an axis held for ever stops growing here */
 #define ESKF_OMEGA_MAX 35.0      /* rad/s, 2000 deg/s: the largest gyro range */
 #define ESKF_ALPHA_MAX 5000.0
 #define ESKF_BIAS_MAX 0.2
@@ -56,7 +57,28 @@ void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
     m->pb = ESKF_P0_BIAS;
     m->pq = ESKF_P0_THETA;
     m->started = 0;
-    m->dt_cached = -1.0;
+    m->acc_lp[0] = m->acc_lp[1] = m->acc_lp[2] = 0.0;
+    m->lp_n2 = m->lp_inv_n = 0.0;
+    m->dtc[0].dt = m->dtc[1].dt = -1.0; /* no dt is negative: both empty */
+    m->dtc_next = 0;
+}
+
+/* The next of the two slots (round robin) filled for dt. */
+static const eskf_dt_terms *eskf_dt_terms_fill(fusion_eskf *m, double dt)
+{
+    eskf_dt_terms *c = &m->dtc[m->dtc_next];
+    m->dtc_next ^= 1;
+    double phi = exp(-dt / FUSION_ESKF_ALPHA_TAU_S);
+    c->dt = dt;
+    c->phi = phi;
+    c->gk = FUSION_ESKF_ALPHA_TAU_S * (1.0 - phi);
+    c->gk2 = 2.0 * c->gk;
+    c->gkk = c->gk * c->gk;
+    c->phi2 = phi * phi;
+    c->qa = ESKF_P0_ALPHA * (1.0 - c->phi2);
+    c->qw = ESKF_Q_OMEGA * dt;
+    c->qb = ESKF_Q_BIAS * dt;
+    return c;
 }
 
 void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
@@ -70,24 +92,16 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
             if (in->gyro_trusted & (1u << i))
                 m->om[i] = in->gyro_rad_s[i] - m->b[i];
     }
-    /* dt is nearly always the same ~48000 ticks, but a period that is not a
-     * whole number of ticks (47983.5 on the synthetic captures) alternates
-     * it by a tick: exp() would run every sample. Within 4 us of the cached
-     * dt (x = (dt - dt_c) / tau <= 1e-4), exp(-x) = 1 - x + x^2/2 exact to
-     * x^3/6 < 2e-13; the anchor stays the exactly computed dt_c. */
-    double phi;
-    double ddt = dt - m->dt_cached;
-    if (ddt > -4e-6 && ddt < 4e-6) {
-        double x = ddt * (1.0 / FUSION_ESKF_ALPHA_TAU_S);
-        phi = m->phi_cached * (1.0 - x + 0.5 * x * x);
-    } else {
-        phi = exp(-dt / FUSION_ESKF_ALPHA_TAU_S);
-        m->dt_cached = dt;
-        m->phi_cached = phi;
-    }
-    const double gk = FUSION_ESKF_ALPHA_TAU_S * (1.0 - phi), gk2 = 2.0 * gk, gkk = gk * gk;
-    const double phi2 = phi * phi, qa = ESKF_P0_ALPHA * (1.0 - phi2);
-    const double qw = ESKF_Q_OMEGA * dt, qb = ESKF_Q_BIAS * dt;
+    /* dt is nearly always one of two values: a period that is not a whole
+     * number of ticks alternates it by a tick (48014/48015 on
+     * index-yank-up-down, 47983/47984 on the synthetic captures). Two
+     * cached sets of everything that depends on dt alone (one exp()) take
+     * its computation off the path from a sample to its q. */
+    const eskf_dt_terms *c = dt == m->dtc[0].dt ? &m->dtc[0]
+                             : dt == m->dtc[1].dt ? &m->dtc[1]
+                                                  : eskf_dt_terms_fill(m, dt);
+    const double phi = c->phi, gk = c->gk, gk2 = c->gk2, gkk = c->gkk;
+    const double phi2 = c->phi2, qa = c->qa, qw = c->qw, qb = c->qb;
     const int still = in->still;
     /* P_bb: shared by the axes (see fusion_eskf.h), so the two gains that
      * depend on it alone are one division each, not three. */
@@ -110,7 +124,7 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
     }
     m->pb = pb;
     const double r = r_gyro * f_zaru;
-    double rv[3], chk = pb, pmin = pb;
+    double rv[3];
     for (int i = 0; i < 3; i++) {
         /* Predict. */
         double om0 = m->om[i];
@@ -135,10 +149,11 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
             if ((lb > 0.0 && om < lb) || (lb < 0.0 && om > lb))
                 om = lb;
         }
-        chk += om + al + b + p00 + p01 + p11;
-        pmin = eskf_min(pmin, eskf_min(p00, p11));
-        /* Branch-free limits (a NaN here becomes a limit, but the sum
-         * above has caught it). */
+        /* Branch-free limits. With the front end's inputs (finite, |gyro|
+         * <= 35 rad/s, |b| <= 0.2, 0 < dt <= max_dt_s) every state stays
+         * finite and P positive through them: see "Always finite" in
+         * fusion_eskf.h. */
+        p00 = eskf_min(p00, ESKF_P00_MAX);
         om = eskf_limit(om, ESKF_OMEGA_MAX);
         al = eskf_limit(al, ESKF_ALPHA_MAX);
         b = eskf_limit(b, ESKF_BIAS_MAX);
@@ -153,60 +168,66 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         m->p11[i] = p11;
         rv[i] = 0.5 * (om0 + om) * dt;
     }
-    /* A state or covariance that lost finiteness or positivity (it cannot
-     * with these numbers, but inputs are untrusted) restarts the filter:
-     * one test on a sum (finite only if every term is) and a minimum
-     * instead of twenty. */
-    if (!isfinite(chk) || !(pmin > 0.0)) {
-        m->pb = ESKF_P0_BIAS;
-        for (int i = 0; i < 3; i++) {
-            /* The limits above turned a NaN into a limit: restart from
-             * rest and the front end's bias instead. */
-            double om = isfinite(chk) ? m->om[i] : 0.0;
-            double b = isfinite(chk) ? m->b[i] : eskf_clamp(in->gyro_bias_rad_s[i], ESKF_BIAS_MAX);
-            eskf_reset_axis(m, i, om, b);
-            st->omega_rad_s[i] = om;
-            st->alpha_rad_s2[i] = 0.0;
-            st->gyro_bias_rad_s[i] = b;
-            rv[i] = om * dt;
-        }
-    }
     st->flags |= FUSION_FLAG_ALPHA_FILTERED;
     /* Unit times unit: renormalised once, after the correction. */
     quat q = quat_mul(st->q, quat_exp(rv));
     m->pq += ESKF_Q_THETA * dt;
     if (!(m->pq < ESKF_PQ_MAX))
         m->pq = ESKF_PQ_MAX;
-    if (in->acc_weight > 0.0) {
-        /* |u| = |a|: the norm comes from the input, so the square root and
-         * the division stay off the chain from one sample's q to the
-         * next's, which is what bounds the speed of this step. */
-        const double *a = in->acc_m_s2;
-        double n2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
-        if (n2 > 0.0) {
-            /* K = P / (P + R_a), R_a = sa2 / w_a, written without dividing
-             * by w_a: K = P w_a / (P w_a + sa2); P' = (1 - K) P. One
-             * division serves K / |u| and P'. */
-            double pw = m->pq * in->acc_weight, n = sqrt(n2);
-            double inv = 1.0 / ((pw + m->sa2) * n);
-            double kn = pw * inv; /* K / |u| */
-            m->pq *= m->sa2 * n * inv;
-            /* u = R(q) a, its x and z only (y is not needed): r = u x up =
-             * (-u_z, 0, u_x) is the horizontal tilt error. */
-            double tx = 2.0 * (q.y * a[2] - q.z * a[1]);
-            double ty = 2.0 * (q.z * a[0] - q.x * a[2]);
-            double tz = 2.0 * (q.x * a[1] - q.y * a[0]);
-            double ux = a[0] + q.w * tx + (q.y * tz - q.z * ty);
-            double uz = a[2] + q.w * tz + (q.x * ty - q.y * tx);
-            /* q = exp(K r) q with the exponential to first order, (1, K r / 2),
-             * and the normalisation below. K r is below 1e-3 rad once
-             * converged, where that is exact to 1e-7 relative; a large
-             * start-up correction comes out shorter by |K r|^2 / 12 (2 % at
-             * 0.5 rad), which the next samples make up. */
-            double hx = -0.5 * kn * uz, hz = 0.5 * kn * ux;
-            q = (quat){q.w - hx * q.x - hz * q.z, q.x + hx * q.w - hz * q.y,
-                       q.y - hx * q.z + hz * q.x, q.z + hx * q.y + hz * q.w};
-        }
+    /* The gravity reference (fusion.h `accel`): the specific force averaged
+     * in this filter's world frame, acc_lp. u = R(q) a puts a sample there,
+     * and each tilt correction rotates the average with the frame, so it
+     * stays the strapdown average that the front end keeps for the other
+     * methods (seen from here, not from the head) for one rotation per
+     * sample and no quaternion exponential.
+     * The correction uses the average, its weight and its norm as of the
+     * previous sample, blended after: a 1 s average moves by ~1e-3 of
+     * itself per sample, and this keeps u = R(q) a, the square root and the
+     * division off the chain from one sample's q to the next's, which is
+     * what bounds this step's speed (107 -> ... ns, see fusion_eskf.h). */
+    double *lp = m->acc_lp;
+    const double k = in->acc_blend_k;
+    double w = k > 0.0 && in->acc_trust > 0.0 && m->lp_n2 > 0.0
+                   ? fusion_gravity_weight(m->lp_n2, in->gravity_m_s2) * in->acc_trust
+                   : 0.0;
+    if (w > 0.0) {
+        /* K = P / (P + R_a), R_a = sa2 / w_a, written without dividing by
+         * w_a: K = P w_a / (P w_a + sa2); P' = (1 - K) P. One division
+         * serves K / |lp| and P'. */
+        double pw = m->pq * w, den = 1.0 / (pw + m->sa2);
+        double kn = pw * den * m->lp_inv_n; /* K / |lp| */
+        m->pq *= m->sa2 * den;
+        /* r = lp x up = (-lp_z, 0, lp_x) is the horizontal tilt error;
+         * q = exp(K r) q with the exponential to first order, (1, K r / 2)
+         * = (1, h), and the normalisation below. K r is below 1e-3 rad once
+         * converged, where that is exact to 1e-7 relative; a large start-up
+         * correction comes out shorter by |K r|^2 / 12 (2 % at 0.5 rad),
+         * which the next samples make up. */
+        double hx = -0.5 * kn * lp[2], hz = 0.5 * kn * lp[0];
+        q = (quat){q.w - hx * q.x - hz * q.z, q.x + hx * q.w - hz * q.y,
+                   q.y - hx * q.z + hz * q.x, q.z + hx * q.y + hz * q.w};
+        /* The average turns with the frame: lp' = R(c) lp, c = (1, h) /
+         * |(1, h)|, h = (hx, 0, hz): lp + s (h x lp + h x (h x lp)),
+         * s = 2 / (1 + |h|^2) to |h|^6. */
+        double h2 = hx * hx + hz * hz, sc = 2.0 * (1.0 - h2 * (1.0 - h2));
+        double tx = -hz * lp[1], ty = hz * lp[0] - hx * lp[2], tz = hx * lp[1];
+        lp[0] += sc * (tx - hz * ty);
+        lp[1] += sc * (ty + hz * tx - hx * tz);
+        lp[2] += sc * (tz + hx * ty);
+    }
+    if (k > 0.0) {
+        double u[3];
+        quat_rotate_unit(q, in->acc_m_s2, u);
+        for (int i = 0; i < 3; i++)
+            lp[i] += k * (u[i] - lp[i]);
+        /* 1 / |lp| by one Newton step from the previous sample's: relative
+         * error 1.5 d^2 for a change d of |lp|, which a 1 s average keeps
+         * below ~2e-3 per sample (error < 1e-5 of a gain); a larger change
+         * (the start, a restart of the average) takes the square root. */
+        double n2 = lp[0] * lp[0] + lp[1] * lp[1] + lp[2] * lp[2];
+        double ri = m->lp_inv_n, e = n2 * ri * ri;
+        m->lp_inv_n = e > 0.99 && e < 1.01 ? ri * (1.5 - 0.5 * e) : (n2 > 0.0 ? 1.0 / sqrt(n2) : 0.0);
+        m->lp_n2 = n2;
     }
     st->q = quat_normalize(q);
 }

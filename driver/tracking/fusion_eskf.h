@@ -116,6 +116,12 @@
 #define FUSION_ESKF_ALPHA_TAU_S 0.04
 #define FUSION_ESKF_ALPHA_STD 50.0
 
+/* What the step needs of dt alone: phi = exp(-dt / tau), gk = tau (1 - phi),
+ * 2 gk, gk^2, phi^2, Q_alpha, Q_omega and Q_b for that dt. */
+typedef struct eskf_dt_terms {
+    double dt, phi, gk, gk2, gkk, phi2, qa, qw, qb;
+} eskf_dt_terms;
+
 /* Structure of arrays, index = headset axis: one loop runs the three axis
  * filters side by side. */
 typedef struct fusion_eskf {
@@ -125,7 +131,11 @@ typedef struct fusion_eskf {
     double pq;         /* tilt error variance (world x and z), rad^2; see above */
     double sa2;        /* (sigma_a / g)^2, set on the first step */
     int started;
-    double dt_cached, phi_cached; /* exp(-dt_cached / tau), see fusion_eskf.c */
+    eskf_dt_terms dtc[2]; /* for the last two dt seen, see fusion_eskf.c */
+    int dtc_next;
+    double acc_lp[3]; /* the gravity reference: specific force averaged in this
+                         filter's world frame, m/s^2 (fusion_eskf.c) */
+    double lp_n2, lp_inv_n; /* |acc_lp|^2 and 1 / |acc_lp| after the last sample */
 } fusion_eskf;
 
 /* bias_seed: initial b (rad/s), may be NULL for zero. */

@@ -13,6 +13,7 @@
 #ifndef HMD_TRACKING_FUSION_TYPES_H
 #define HMD_TRACKING_FUSION_TYPES_H
 
+#include <math.h>
 #include <stdint.h>
 
 #include "tracking/quat.h"
@@ -59,9 +60,29 @@ typedef struct fusion_step {
     double acc_weight;        /* 0..1: how far the accelerometer is a gravity
                                  reference now (0 = saturated/non-finite/far
                                  from g) */
+    /* For a method that keeps the gravity reference's average itself (the
+     * ESKF, in its world frame; fusion.h `accel`): acc_m_s2 is then the raw
+     * sample, acc_blend_k its gain into the average (0: not usable, do not
+     * blend) and acc_trust the factor of the average's age and the gyro's
+     * trust (0 while an axis is held) that multiplies
+     * fusion_gravity_weight(). */
+    double acc_blend_k;
+    double acc_trust;
     double gravity_m_s2;
     int still;                /* stillness detector says still */
     double gyro_bias_rad_s[3]; /* the front end's bias estimate (stillness EMA) */
 } fusion_step;
+
+/* The weight of a gravity reference of squared norm n2 (m/s^2)^2: 1 within
+ * 5 % of g, falling linearly to 0 at 25 % off (fusion.h `accel`). Within
+ * the band, the usual case, without a square root. */
+static inline double fusion_gravity_weight(double n2, double g)
+{
+    double g2 = g * g;
+    if (n2 > 0.9025 * g2 && n2 < 1.1025 * g2)
+        return 1.0;
+    double w = (0.25 * g - fabs(sqrt(n2) - g)) * (5.0 / g);
+    return w > 1.0 ? 1.0 : (w > 0.0 ? w : 0.0);
+}
 
 #endif
