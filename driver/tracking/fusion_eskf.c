@@ -61,6 +61,14 @@ void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
     m->lp_n2 = m->lp_inv_n = 0.0;
     m->dtc[0].dt = m->dtc[1].dt = -1.0; /* no dt is negative: both empty */
     m->dtc_next = 0;
+    m->cov_shared = 1; /* every axis starts from the same P */
+}
+
+/* The three axes' covariances are the same to the bit. */
+static int eskf_cov_equal(const fusion_eskf *m)
+{
+    return m->p00[0] == m->p00[1] && m->p00[0] == m->p00[2] && m->p01[0] == m->p01[1] &&
+           m->p01[0] == m->p01[2] && m->p11[0] == m->p11[1] && m->p11[0] == m->p11[2];
 }
 
 /* The next of the two slots (round robin) filled for dt. */
@@ -124,36 +132,59 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
     }
     m->pb = pb;
     const double r = r_gyro * f_zaru;
-    double rv[3];
-    for (int i = 0; i < 3; i++) {
+    /* The covariance and the gains. The axes' covariances differ only by
+     * the gyro updates an untrusted axis misses: while every axis is
+     * trusted and the three are equal (always, except in the samples after
+     * a clip until the recursion has brought them together again, to the
+     * bit), one computation serves all three, with the same bits as
+     * three. */
+    const unsigned trusted = in->gyro_trusted;
+    const int shared = trusted == 7u && (m->cov_shared || eskf_cov_equal(m));
+    m->cov_shared = shared; /* kept equal below while it holds */
+    double k0[3], k1[3];
+    for (int i = 0; i < (shared ? 1 : 3); i++) {
         /* Predict. */
-        double om0 = m->om[i];
-        double om = om0 + gk * m->al[i], al = m->al[i] * phi, b = m->b[i];
         double p01 = m->p01[i], p11 = m->p11[i];
         double p00 = m->p00[i] + gk2 * p01 + gkk * p11 + qw;
         p01 = phi * (p01 + gk * p11);
         p11 = phi2 * p11 + qa;
         /* Gyro, b as a consider state: z - b = omega + n, R + P_bb. */
-        double z = (in->gyro_rad_s[i] - b) * f_zaru;
-        double g = (double)((in->gyro_trusted >> i) & 1u) / (p00 + r);
-        double y = z - om, k0 = p00 * g, k1 = p01 * g;
-        om += k0 * y;
-        al += k1 * y;
-        p11 -= k1 * p01;
-        p00 -= k0 * p00;
-        p01 -= k0 * p01;
+        double g = (double)((trusted >> i) & 1u) / (p00 + r);
+        k0[i] = p00 * g;
+        k1[i] = p01 * g;
+        p11 -= k1[i] * p01;
+        p00 -= k0[i] * p00;
+        p01 -= k0[i] * p01;
+        /* With the front end's inputs (finite, 0 < dt <= max_dt_s) P
+         * stays finite and positive: see "Always finite" in fusion_eskf.h;
+         * the bound stops an axis held for ever from growing without end. */
+        m->p00[i] = eskf_min(p00, ESKF_P00_MAX);
+        m->p01[i] = p01;
+        m->p11[i] = p11;
+    }
+    if (shared)
+        for (int i = 1; i < 3; i++) {
+            k0[i] = k0[0];
+            k1[i] = k1[0];
+            m->p00[i] = m->p00[0];
+            m->p01[i] = m->p01[0];
+            m->p11[i] = m->p11[0];
+        }
+    double rv[3];
+    for (int i = 0; i < 3; i++) {
+        double om0 = m->om[i];
+        double om = om0 + gk * m->al[i], al = m->al[i] * phi, b = m->b[i];
+        double y = (in->gyro_rad_s[i] - b) * f_zaru - om;
+        om += k0[i] * y;
+        al += k1[i] * y;
         b += kb * (in->gyro_bias_rad_s[i] - b);
-        if (!((in->gyro_trusted >> i) & 1u) && in->gyro_rad_s[i] != 0.0) {
+        if (!((trusted >> i) & 1u) && in->gyro_rad_s[i] != 0.0) {
             /* Clipped: the true rate is at least the reading, same sign. */
             double lb = in->gyro_rad_s[i] - b;
             if ((lb > 0.0 && om < lb) || (lb < 0.0 && om > lb))
                 om = lb;
         }
-        /* Branch-free limits. With the front end's inputs (finite, |gyro|
-         * <= 35 rad/s, |b| <= 0.2, 0 < dt <= max_dt_s) every state stays
-         * finite and P positive through them: see "Always finite" in
-         * fusion_eskf.h. */
-        p00 = eskf_min(p00, ESKF_P00_MAX);
+        /* Branch-free limits; every input is finite (see above). */
         om = eskf_limit(om, ESKF_OMEGA_MAX);
         al = eskf_limit(al, ESKF_ALPHA_MAX);
         b = eskf_limit(b, ESKF_BIAS_MAX);
@@ -163,9 +194,6 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         m->om[i] = om;
         m->al[i] = al;
         m->b[i] = b;
-        m->p00[i] = p00;
-        m->p01[i] = p01;
-        m->p11[i] = p11;
         rv[i] = 0.5 * (om0 + om) * dt;
     }
     st->flags |= FUSION_FLAG_ALPHA_FILTERED;

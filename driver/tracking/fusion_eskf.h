@@ -133,6 +133,7 @@ typedef struct fusion_eskf {
     int started;
     eskf_dt_terms dtc[2]; /* for the last two dt seen, see fusion_eskf.c */
     int dtc_next;
+    int cov_shared; /* the axes' (omega, alpha) covariances are equal (fusion_eskf.c) */
     double acc_lp[3]; /* the gravity reference: specific force averaged in this
                          filter's world frame, m/s^2 (fusion_eskf.c) */
     double lp_n2, lp_inv_n; /* |acc_lp|^2 and 1 / |acc_lp| after the last sample */
