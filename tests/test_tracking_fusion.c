@@ -412,6 +412,53 @@ static void test_saturation(void **state)
 }
 
 /*
+ * The ESKF computes one covariance for the three axes while they are equal
+ * to the bit (fusion_eskf.c). The yank clips the pitch axis: on every
+ * clipped sample the axes go separate ways; whenever the shared path is on,
+ * the three are equal; and once the gyro is trusted again the recursion
+ * brings them together, so the shared path resumes (measured: 25 samples
+ * after the clip's end).
+ */
+#define ESKF_MERGE_WITHIN 200
+static void test_eskf_shared_covariance(void **state)
+{
+    (void)state;
+    synth s;
+    synth_init(&s, SYNTH_YANK_700, 7, GYRO_NOISE, ACC_NOISE, quat_identity());
+    s.gyro_range_rad_s = 500 * DEG;
+    fusion_filter f;
+    init_method(&f, FUSION_ESKF);
+    int last_sat = -1, merged_late = 0, clips = 0, longest = 0;
+    for (int k = 0; k < 4100; k++) {
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        int sat = (smp.flags & HMD_SAMPLE_ANY_SATURATED) != 0;
+        fusion_update(&f, &smp);
+        const fusion_eskf *m = &f.m.eskf;
+        if (sat) {
+            assert_false(m->cov_shared);
+            if (last_sat != k - 1)
+                clips++;
+            last_sat = k;
+        }
+        if (m->cov_shared)
+            for (int i = 1; i < 3; i++) {
+                assert_memory_equal(&m->p00[i], &m->p00[0], sizeof m->p00[0]);
+                assert_memory_equal(&m->p01[i], &m->p01[0], sizeof m->p01[0]);
+                assert_memory_equal(&m->p11[i], &m->p11[0], sizeof m->p11[0]);
+            }
+        else if (last_sat >= 0 && !sat && k - last_sat > longest)
+            longest = k - last_sat;
+        if (last_sat >= 0 && k - last_sat > ESKF_MERGE_WITHIN && !m->cov_shared)
+            merged_late = 1;
+    }
+    print_message("eskf: %d clips, covariances equal again %d samples after a clip at most\n",
+                  clips, longest + 1);
+    assert_true(clips >= 2);
+    assert_false(merged_late);
+}
+
+/*
  * Dropped samples: 5 % of the samples of a 300 deg/s turn never arrive (and
  * one run of 10 in a row). A constant rate integrates exactly over any dt
  * (trapezoid of equal rates, exact exponential), so without noise the error
@@ -557,6 +604,45 @@ static void test_garbage_inputs(void **state)
     }
 }
 
+/*
+ * A finite accelerometer reading beyond every range (FUSION_MAX_ACC_M_S2)
+ * is garbage, not a gravity reference: flagged BAD_INPUT, and a still
+ * headset's orientation does not move by more than the gyro noise
+ * integrates over those samples (100 samples of 0.002 rad/s noise: ~1e-4
+ * rad; bound 1e-3 rad). The ESKF's world-frame average would otherwise keep
+ * a 1e300 for ever.
+ */
+static void test_accel_beyond_range(void **state)
+{
+    (void)state;
+    for (unsigned m = 0; m < N_METHODS; m++) {
+        synth s;
+        synth_init(&s, SYNTH_STILL, 5, GYRO_NOISE, ACC_NOISE, quat_identity());
+        fusion_filter f;
+        init_method(&f, all_methods[m]);
+        quat before = quat_identity();
+        for (int k = 0; k < 3000; k++) {
+            hmd_imu_sample smp;
+            synth_next(&s, &smp);
+            if (k == 2000)
+                before = f.st.q;
+            if (k >= 2000 && k < 2100)
+                smp.acc_m_s2[k % 3] = (k & 1 ? -1.0 : 1.0) * (k < 2050 ? 1e300 : 3000.0);
+            fusion_update(&f, &smp);
+            check_state(&f.st);
+            if (k >= 2000 && k < 2100)
+                assert_true(f.st.flags & FUSION_FLAG_BAD_INPUT);
+            if (k == 2099 && !(quat_angle_between(before, f.st.q) < 1e-3))
+                fail_msg("%s: moved %.3g rad on out-of-range accelerometer samples",
+                         fusion_method_name(all_methods[m]), quat_angle_between(before, f.st.q));
+        }
+        double t = synth_tilt_error(s.q, f.st.q);
+        if (all_methods[m] != FUSION_GYRO && !(t < 0.1 * DEG))
+            fail_msg("%s: tilt %.3f deg after out-of-range samples", fusion_method_name(all_methods[m]),
+                     t / DEG);
+    }
+}
+
 /* NULL and out-of-range arguments are harmless; zero config is the default. */
 static void test_api_edges(void **state)
 {
@@ -603,9 +689,11 @@ int main(void)
         cmocka_unit_test(test_shake_start_with_lever_arm),
         cmocka_unit_test(test_gravity_alignment_from_wrong_tilt),
         cmocka_unit_test(test_saturation),
+        cmocka_unit_test(test_eskf_shared_covariance),
         cmocka_unit_test(test_dropped_samples),
         cmocka_unit_test(test_duplicates_and_backwards),
         cmocka_unit_test(test_garbage_inputs),
+        cmocka_unit_test(test_accel_beyond_range),
         cmocka_unit_test(test_api_edges),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

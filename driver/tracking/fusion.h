@@ -46,6 +46,9 @@
  *           Kept as the strapdown-world vector seen from the head,
  *           lp' = R(exp(omega_bar dt))^T lp, then blended: the same numbers
  *           as averaging in the world frame, one small rotation per sample.
+ *           The ESKF keeps the same average in its own world frame instead
+ *           (fusion_eskf.h); the front end hands it the raw sample, the
+ *           blend gain and the trust (fusion_step.acc_blend_k, acc_trust).
  *           Its weight w_a = 1 within 5 % of g, falling to 0 at 25 % off g
  *           (from the average's norm), times age / tau for the first tau; 0
  *           when saturated, non-finite, or while a gyro axis is untrusted
@@ -71,7 +74,9 @@
  *
  * Cost per update: the front end (~50 ns on the development VM: one small
  * rotation, the stillness averages, no sqrt, exp or division on the usual
- * path) plus the method; each method's header gives the measured total. Thread rules: a
+ * path; for the ESKF, which keeps its own rates and gravity average and
+ * needs no last line of defence, ~21 ns of a 90 ns update on a slower VM)
+ * plus the method; each method's header gives the measured total. Thread rules: a
  * filter is a plain value; one thread at a time. No global state.
  */
 #ifndef HMD_TRACKING_FUSION_H

@@ -212,7 +212,7 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
      * previous sample, blended after: a 1 s average moves by ~1e-3 of
      * itself per sample, and this keeps u = R(q) a, the square root and the
      * division off the chain from one sample's q to the next's, which is
-     * what bounds this step's speed (107 -> ... ns, see fusion_eskf.h). */
+     * what bounds this step's speed (fusion_eskf.h). */
     double *lp = m->acc_lp;
     const double k = in->acc_blend_k;
     double w = k > 0.0 && in->acc_trust > 0.0 && m->lp_n2 > 0.0

@@ -44,15 +44,36 @@
  *                            samples, and a slow hand drift taken for
  *                            stillness becomes a 0.025 rad/s bias (seen on
  *                            index-yank-up-down); the slow average is robust.
- *   gravity, when w_a > 0:   r = R(q) a/|a| x up ~= horizontal part of dtheta
- *                            (H = diag(1,0,1) in world), R_a = (sigma_a/g)^2 / w_a,
- *                            sigma_a = 0.5 m/s^2 (typical head linear accel);
- *                            K = Pq / (Pq + R_a); q = (1, K r / 2) * q,
- *                            normalised: exp(K r) to first order (exact to
- *                            1e-7 relative for the < 1e-3 rad steps of a
- *                            converged filter; a start-up step of 0.5 rad
- *                            comes out 2 % short, which the next samples
- *                            make up). Yaw (world y) is unobservable.
+ *   gravity, when w_a > 0:   from the gravity reference lp, the specific
+ *                            force averaged in this filter's world frame
+ *                            (below): r = lp/|lp| x up ~= horizontal part of
+ *                            dtheta (H = diag(1,0,1) in world), R_a =
+ *                            (sigma_a/g)^2 / w_a, sigma_a = 0.5 m/s^2
+ *                            (typical head linear accel); K = Pq / (Pq +
+ *                            R_a); q = (1, K r / 2) * q, normalised: exp(K
+ *                            r) to first order (exact to 1e-7 relative for
+ *                            the < 1e-3 rad steps of a converged filter; a
+ *                            start-up step of 0.5 rad comes out 2 % short,
+ *                            which the next samples make up). Yaw (world y)
+ *                            is unobservable.
+ * The gravity reference: the front end's average (fusion.h `accel`: the
+ * specific force averaged in the strapdown frame, its age ramp and weight),
+ * kept here in the world frame instead of the head frame: each sample
+ * enters as u = R(q) a, and each tilt correction turns the average with the
+ * frame (lp' = R(c) lp). That is the same vector as R(q) lp_head when the
+ * strapdown rate is this filter's omega (the front end's own extrapolation
+ * of a held axis decays faster, tau 20 ms; with this filter's 40 ms the
+ * inclination on the synthetic scenes past the gyro range is 0.32 / 0.46
+ * deg RMS instead of 0.25 / 0.35, fast-turn / wrap-mid-turn; VQF 0.99 /
+ * 1.21; every other scene within 0.001 deg, still 0.0067 -> 0.0022). It
+ * needs no quaternion exponential and no rotation of the average by the
+ * rate. The correction of a sample uses the average, its weight and 1/|lp|
+ * as of the previous sample, and the sample is blended in after it: a 1 s
+ * average moves by ~1e-3 of itself per sample, and so neither u = R(q) a
+ * nor a square root or division lies on the chain from one sample's q to
+ * the next's. 1/|lp| is one Newton step from the previous one (relative
+ * error 1.5 d^2 for a change d of |lp|, < 1e-5); a change over 1 % (the
+ * start) takes the square root.
  * Saturated or non-finite axes get no gyro update: omega follows the process
  * model (extrapolation with a decaying alpha), bounded below by the clipped
  * reading since the true rate is at least that. Against truth on 20
@@ -89,24 +110,51 @@
  * costs 3 x 2-state scalar updates plus 1 scalar attitude update instead of
  * a 12x12 Riccati step (~3000 flops): about 1/30 of the work.
  *
- * Cost: ~150 flops (the three axes side by side), one rotate, one exp, four
- * divisions (six while still), one sqrt; no exp() per sample (phi is cached
- * and corrected to second order for the +-1 tick jitter of dt). The chain
- * from one sample's q to the next has no sqrt or division in it (|u| is
- * taken from the input, not from the rotated vector): that chain, not the
- * flop count, bounded the earlier form. Measured 78-88 ns per fusion_update
- * with the front end on the 2-vCPU development VM (hmd-bench predict's
- * update_ns, see fusion_gyro.h; the high end on still scenes, where ZARU
- * and the bias update run). The earlier form measured 135-184 ns the same
- * way in the same session. On another, slower 2-vCPU VM (AMD EPYC 2.45
- * GHz, the session that split the bench's cost columns): 126 ns on
- * index-yank-up-down (min of 60 passes; 125-139 over the bench's scenes,
- * fusion_update_ns, min of 5), the same code: every loop there runs
- * 1.2-1.6x slower than on the first. There, the front end is 77 of the 126
- * ns (fusion_update with FUSION_GYRO), the ESKF step 49 (its covariance
- * and gains ~13, the attitude integration ~14, the tilt correction ~6);
- * the front end's one finiteness test for all thirteen outputs, and no
- * second limit on what the ESKF already bounds, took it to 122.
+ * Always finite: the front end hands over finite, bounded input (|gyro| <=
+ * 35 rad/s, |b| <= 0.2 rad/s, 0 < dt <= max_dt_s, |a| <= 2000 m/s^2, 0 <=
+ * w_a, k <= 1). From it every state stays finite: omega, alpha and b are
+ * limited each step (35 rad/s, 5000 rad/s^2, 0.2 rad/s); P's predict adds
+ * Q > 0 and its update multiplies by R / (P + R) in (0, 1), with P_00
+ * bounded at 1e6 for an axis that is never trusted; lp is a convex blend of
+ * bounded vectors turned by rotations; q ends normalised (quat_normalize
+ * returns the identity for anything non-finite). So the step has no
+ * finiteness test and the front end no last line of defence for it
+ * (test_garbage_inputs, test_accel_beyond_range).
+ *
+ * Shared covariance: the axes' (omega, alpha) covariances differ only by
+ * the gyro updates an untrusted axis misses. While every axis is trusted
+ * and the three are equal to the bit, one computation serves all three,
+ * bit for bit what three would give; after a clip the recursion brings
+ * them together again (25 samples after the yank's clip,
+ * test_eskf_shared_covariance; 7007 of index-yank-up-down's 7105 samples
+ * take the shared path).
+ *
+ * Cost: ~130 flops, two rotations (one quaternion product), one exp, two
+ * divisions while moving (four while still: ZARU and bias), no sqrt or
+ * exp() in the usual sample: everything that depends on dt alone is
+ * cached for the last two dt (a period that is not a whole number of
+ * ticks alternates it by one). What bounds the speed is not the flop
+ * count but the latency of the dependency chains within a sample (a
+ * 2-vCPU VM's out-of-order window holds a fraction of one update): the
+ * changes that took chains apart gained, those that only cut instructions
+ * did not (FMA, -O3, loop unrolling: 0 %).
+ * Measured with hmd-bench predict's fusion_update_ns and, step by step,
+ * the old and new code built into one process and timed alternately (min
+ * of 40 passes over index-yank-up-down), on a 2-vCPU AMD EPYC VM at 2.45
+ * GHz whose "fast phase" is the one to compare (the same binary runs 1.5x
+ * slower for minutes at a time there):
+ *   the form before, front end's head-frame average            123 ns
+ *   average in this frame, front end's rate work skipped       117
+ *   its weight and 1/|lp| from the previous sample             107
+ *   no restart test (see Always finite), Newton 1/|lp|          98
+ *   dt terms cached for two dt                                  94
+ *   shared covariance (a flag, not six compares per sample)     90
+ * (1244 -> 992 instructions per update.) The front end's part is now ~21
+ * ns of the 90 (the ESKF step replaced by a trivial one). Over the bench's
+ * scenes: 87.7-94.9 ns moving, 96.7-97.6 still (ZARU, the bias updates and
+ * the stillness detector's longer chain: 8 ns). On the first development
+ * VM the form before measured 78-88 ns, where every loop ran 1.2-1.6x
+ * faster.
  */
 #ifndef HMD_TRACKING_FUSION_ESKF_H
 #define HMD_TRACKING_FUSION_ESKF_H
