@@ -393,6 +393,30 @@ static void test_through_saturation(void **state)
     }
 }
 
+/* A clip's end: 20 states flagged SATURATED whose rate is the filter's
+ * extrapolation (10 -> 11.9 rad/s), then a measured 8.7 rad/s. The fit
+ * starts again there: const-acc predicts from the newest rate alone (c h,
+ * no slope) until 3 measured samples are in. A line through both sides
+ * (the earlier form) misses by 0.015 rad at 20 ms. */
+static void test_fit_restarts_at_clip_end(void **state)
+{
+    (void)state;
+    predictor p;
+    predict_init(&p, &(predict_config){.method = PREDICT_CONST_ACC});
+    fusion_state st = {.q = {1, 0, 0, 0}, .ticks = 48000};
+    for (int k = 0; k < 21; k++) {
+        st.ticks += 48000;
+        st.omega_rad_s[0] = k < 20 ? 10.0 + 0.1 * k : 8.7;
+        st.flags = FUSION_FLAG_VALID | (k < 20 ? FUSION_FLAG_SATURATED | FUSION_FLAG_DEGRADED
+                                               : FUSION_FLAG_DEGRADED);
+        predict_update(&p, &st);
+    }
+    double th[3];
+    predict_rotation(&p, 0.02, th);
+    if (!(fabs(th[0] - 8.7 * 0.02) < 1e-12 && th[1] == 0.0 && th[2] == 0.0))
+        fail_msg("after the clip: %.6g rad, want %.6g (the newest rate only)", th[0], 8.7 * 0.02);
+}
+
 /* Garbage in, finite out: NaN/inf state fields, NaN/inf/negative/huge
  * horizons, states before any valid one, stale and far-backwards ticks. */
 static void test_garbage(void **state)
@@ -459,6 +483,7 @@ int main(void)
         cmocka_unit_test(test_kalman_from_eskf),
         cmocka_unit_test(test_end_to_end_scenes),
         cmocka_unit_test(test_through_saturation),
+        cmocka_unit_test(test_fit_restarts_at_clip_end),
         cmocka_unit_test(test_garbage),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

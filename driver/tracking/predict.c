@@ -270,7 +270,12 @@ void predict_update(predictor *p, const fusion_state *s)
      * (compared in ticks: fresh_ticks is the longest dt that is not). */
     uint64_t dt_ticks = p->have ? s->ticks - p->last.ticks : 0;
     int fresh = !p->have || dt_ticks > p->fresh_ticks;
-    if (fresh)
+    /* A clip's end: the rates before it were the filter's extrapolation,
+     * the new one is measured again, and a line through both is neither:
+     * the fit starts again there (predict.h, CONST_ACC). */
+    int clip_end = p->have && (p->last.flags & FUSION_FLAG_SATURATED) &&
+                   !(s->flags & FUSION_FLAG_SATURATED);
+    if (fresh || clip_end)
         p->count = p->win_count = 0;
     /* Only what the correction rate needs of the previous state, not a
      * copy of the whole state per sample. */

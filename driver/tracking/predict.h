@@ -23,6 +23,15 @@
  *                 window, i.e. alpha of W/2 ago: on index-yank-up-down a 20 ms
  *                 window gave 0.24 deg mean error at 20 ms, 8 ms 0.18, 6 ms
  *                 0.17, 4 ms 0.16; 6 ms keeps a fit after a dropped sample.
+ *                 The fit starts again at a clip's end (the first state
+ *                 no longer SATURATED): the rates before it were the
+ *                 fusion's extrapolation (13.4 rad/s at index-yank-up-down's
+ *                 long clip, measured 8.5 after it), and a line through
+ *                 both is neither. ADAPTIVE, ESKF, 20 ms, mean / p99 deg:
+ *                 index-yank-up-down 0.1097 / 1.061 -> 0.1089 / 1.057,
+ *                 fast-turn 0.0785 / 1.96 -> 0.0775 / 1.90, wrap-mid-turn
+ *                 0.0762 / 1.85 -> 0.0752 / 1.78 (better at 50 and 100 ms
+ *                 too); scenes without a clip unchanged.
  *   SPEED_SCALED  theta = omega h s(|omega|): s ramps (smoothstep) from 0 at
  *                 speed_low (0.01 rad/s) to 1 at speed_high (0.05 rad/s), so a
  *                 still headset's gyro noise (~0.002 rad/s) is not extrapolated
