@@ -113,7 +113,17 @@
  *                 burst) makes most of the rest of the tail. Without those
  *                 99 samples the tracker variant scores 0.090 / 0.88; the
  *                 in-sample best linear predictor of the rates (L1 fit, 7-30
- *                 taps, whole recording) 0.106 / 0.95. The accelerometer
+ *                 taps, whole recording) 0.106 / 0.95 (an L2 fit of 1-30
+ *                 taps of the ESKF's rate to the 20 ms rotation, whole
+ *                 recording: 0.13-0.24 / 1.05-2.2). With the fit's restart at
+ *                 a clip's end (above), the default itself scores 0.093 /
+ *                 0.89 on the samples whose 20 ms window touches no clip
+ *                 (103 of 7085 do; hmd-replay --predict 20 --csv, all
+ *                 samples: 0.108 / 1.06). A rate peak's height and length
+ *                 under a clip could not be read from the samples before it
+ *                 either: a quadratic fit over the last 6-15 ms gives the
+ *                 jerk with either sign at the two clips (entry alpha 80-210
+ *                 rad/s^2; they lasted 47 and 18 ms). The accelerometer
  *                 would be new information (the lever arm about the neck:
  *                 alpha x r + omega x (omega x r)), but on this recording
  *                 the headset is translated, not turned about a pivot: the
