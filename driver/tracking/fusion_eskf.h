@@ -151,8 +151,11 @@
  *   shared covariance (a flag, not six compares per sample)     90
  * (1244 -> 992 instructions per update.) The front end's part is now ~21
  * ns of the 90 (the ESKF step replaced by a trivial one). Over the bench's
- * scenes: 87.7-94.9 ns moving, 96.7-97.6 still (ZARU, the bias updates and
- * the stillness detector's longer chain: 8 ns). On the first development
+ * scenes: 87.7-94.9 ns moving, 96.7-97.6 still: on the still Vive
+ * recording, switching off this step's still-only work (ZARU, the bias
+ * update) saves 3 ns and the front end's bias learning 5; folding ZARU's
+ * division into the gain's (one division fewer on the chain) saved
+ * nothing, and was not kept. On the first development
  * VM the form before measured 78-88 ns, where every loop ran 1.2-1.6x
  * faster.
  */
