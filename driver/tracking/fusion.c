@@ -84,13 +84,6 @@ void fusion_init(fusion_filter *f, const fusion_config *cfg)
 
 const fusion_state *fusion_get_state(const fusion_filter *f) { return &f->st; }
 
-/* Accelerometer weight as a gravity reference: see fusion.h. */
-static double fusion_acc_weight(double norm, double g)
-{
-    double w = (0.25 * g - fabs(norm - g)) * (5.0 / g);
-    return w > 1.0 ? 1.0 : (w > 0.0 ? w : 0.0);
-}
-
 static void fusion_stillness(fusion_filter *f, const double g[3], const double a[3], double dt,
                              int usable)
 {
@@ -221,8 +214,8 @@ static void fusion_gravity_reference(fusion_filter *f, fusion_step *in, const do
 /* The rates the methods other than the ESKF integrate: bias-corrected,
  * held axes extrapolated (see `trust` in fusion.h), and the front end's
  * smoothed alpha. */
-static void fusion_rates(fusion_filter *f, fusion_step *in, const double g[3], const double a[3],
-                         unsigned trusted, unsigned clipped)
+static void fusion_rates(fusion_filter *f, fusion_step *in, const double g[3], unsigned trusted,
+                         unsigned clipped)
 {
     const double dt = in->dt_s;
     /* alpha += ka (slope - alpha), slope = (w - w_last) / dt, ka = dt / tau:
@@ -263,9 +256,6 @@ static void fusion_rates(fusion_filter *f, fusion_step *in, const double g[3], c
         in->omega_rad_s[i] = w;
         in->omega_mean_rad_s[i] = 0.5 * (f->omega_prev[i] + w);
         f->omega_prev[i] = w;
-        in->gyro_rad_s[i] = g[i]; /* 0 already where neither trusted nor clipped */
-        in->acc_m_s2[i] = a[i];
-        in->gyro_bias_rad_s[i] = f->bias[i];
     }
 }
 
@@ -412,6 +402,12 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     else if (f->recover_left > 0)
         f->recover_left--;
 
+    for (int i = 0; i < 3; i++) {
+        in.gyro_rad_s[i] = g[i]; /* 0 already where neither trusted nor clipped */
+        in.acc_m_s2[i] = a[i];
+        in.gyro_bias_rad_s[i] = f->bias[i];
+    }
+
     fusion_state *st = &f->st; /* in place: the methods update it */
     if (f->cfg.method == FUSION_ESKF) {
         /* The ESKF keeps its own rate, alpha and bias states (held axes
@@ -419,14 +415,9 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
          * writes is finite and bounded (fusion_eskf.h): the front end's
          * extrapolation, head-frame average and last line of defence
          * would only be overwritten. */
-        for (int i = 0; i < 3; i++) {
-            in.gyro_rad_s[i] = g[i]; /* 0 already where neither trusted nor clipped */
-            in.acc_m_s2[i] = a[i];
-            in.gyro_bias_rad_s[i] = f->bias[i];
-        }
         fusion_eskf_step(&f->m.eskf, &in, st);
     } else {
-        fusion_rates(f, &in, g, a, trusted, clipped);
+        fusion_rates(f, &in, g, trusted, clipped);
         fusion_gravity_reference(f, &in, a);
         fusion_other_step(f, &in, st);
     }

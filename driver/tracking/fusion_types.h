@@ -73,16 +73,22 @@ typedef struct fusion_step {
     double gyro_bias_rad_s[3]; /* the front end's bias estimate (stillness EMA) */
 } fusion_step;
 
-/* The weight of a gravity reference of squared norm n2 (m/s^2)^2: 1 within
- * 5 % of g, falling linearly to 0 at 25 % off (fusion.h `accel`). Within
- * the band, the usual case, without a square root. */
+/* The weight of a gravity reference of norm `norm` (m/s^2): 1 within 5 % of
+ * g, falling linearly to 0 at 25 % off (fusion.h `accel`). */
+static inline double fusion_acc_weight(double norm, double g)
+{
+    double w = (0.25 * g - fabs(norm - g)) * (5.0 / g);
+    return w > 1.0 ? 1.0 : (w > 0.0 ? w : 0.0);
+}
+
+/* The same from the squared norm n2: within the band, the usual case,
+ * without a square root. */
 static inline double fusion_gravity_weight(double n2, double g)
 {
     double g2 = g * g;
     if (n2 > 0.9025 * g2 && n2 < 1.1025 * g2)
         return 1.0;
-    double w = (0.25 * g - fabs(sqrt(n2) - g)) * (5.0 / g);
-    return w > 1.0 ? 1.0 : (w > 0.0 ? w : 0.0);
+    return fusion_acc_weight(sqrt(n2), g);
 }
 
 #endif
