@@ -146,7 +146,7 @@ static void predict_fit_make_room(predictor *p)
     }
 }
 
-/* The newest sample was just written at index `newest` (count updated). */
+/* The newest sample was just written at index `newest`. */
 static void predict_fit_push(predictor *p, unsigned newest)
 {
     if (p->win_count == 0) {
@@ -264,7 +264,7 @@ void predict_update(predictor *p, const fusion_state *s)
         if (p->last.ticks - s->ticks <= (uint64_t)FUSION_TICKS_PER_S)
             return;
         p->have = 0;
-        p->count = p->win_count = 0;
+        p->win_count = 0;
     }
     /* A gap longer than the fit window makes the history meaningless
      * (compared in ticks: fresh_ticks is the longest dt that is not). */
@@ -276,7 +276,7 @@ void predict_update(predictor *p, const fusion_state *s)
     int clip_end = p->have && (p->last.flags & FUSION_FLAG_SATURATED) &&
                    !(s->flags & FUSION_FLAG_SATURATED);
     if (fresh || clip_end)
-        p->count = p->win_count = 0;
+        p->win_count = 0;
     /* Only what the correction rate needs of the previous state, not a
      * copy of the whole state per sample. */
     quat q_prev = p->last.q;
@@ -296,8 +296,6 @@ void predict_update(predictor *p, const fusion_state *s)
     p->hist_ticks[newest] = s->ticks;
     memcpy(p->hist_omega[newest], p->last.omega_rad_s, sizeof p->hist_omega[0]);
     p->head = (p->head + 1) % PREDICT_HISTORY;
-    if (p->count < PREDICT_HISTORY)
-        p->count++;
     if (fit)
         predict_fit_push(p, newest);
     switch (p->cfg.method) {

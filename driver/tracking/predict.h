@@ -199,7 +199,7 @@ typedef struct predictor {
     /* Rate history, a ring, newest at (head - 1). */
     uint64_t hist_ticks[PREDICT_HISTORY];
     double hist_omega[PREDICT_HISTORY][3];
-    unsigned head, count;
+    unsigned head;
     /* Least-squares line over the fit window (CONST_ACC, ADAPTIVE), kept as
      * running sums over the window's samples [win_tail, head) of t and
      * omega relative to a base (rebased from the ring every 0.25 s or when
