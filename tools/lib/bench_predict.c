@@ -55,7 +55,8 @@
  *                between the fused and the true gravity direction in the
  *                headset frame (q^-1 (0,1,0) against T^-1 (0,1,0)), synthetic
  *                scenes only (empty on real ones); update_ns is fusion_update
- *                alone (min of 3 passes). Rows "vqf" come from
+ *                alone, the same number as predict.csv's fusion_update_ns
+ *                (measured once per fusion method and scene). Rows "vqf" come from
  *                tools/charts/vqf_reference.py (VQF 6D, PyPI vqf) when
  *                python3 can import vqf; its inputs are vqf/SCENE.csv.
  */
@@ -353,7 +354,7 @@ static int cmp_double(const void *x, const void *y)
 }
 
 typedef struct bp_incl {
-    double rms, p99, update_ns;
+    double rms, p99;
     int have;
 } bp_incl;
 
@@ -385,7 +386,6 @@ static bp_incl fusion_incl(const bp_scene *sc, fusion_method fm, double warmup_s
     bp_incl r = {0};
     fusion_config fc = {.method = fm};
     fusion_filter f;
-    r.update_ns = fusion_update_cost_ns(sc, fm, 3);
     if (!sc->truth || !sc->n)
         return r;
     double *e = malloc(sc->n * sizeof *e);
@@ -466,7 +466,7 @@ static void csv_num(FILE *f, double v) { fprintf(f, ",%.6g", v); }
  * BP_COST_PASSES passes (on a shared machine the minimum is the run least
  * disturbed): update = fusion + predictor update per sample, run together;
  * fusion = fusion_update alone (fusion_update_cost_ns, once per fusion
- * method and scene: run_pairs); predictor = predict_update alone over the
+ * method and scene, by the caller of run_pairs); predictor = predict_update alone over the
  * fusion states stored beforehand (`states`, also once per fusion method,
  * so that loop holds no fusion work); predict = one predict_orientation
  * call, timed in batches of 32 at every 64th sample (the motion state
@@ -553,19 +553,20 @@ static bp_cost pair_cost(const bp_scene *sc, fusion_method fm, predict_method pm
     return c;
 }
 
-static int run_pairs(const bp_scene *sc, const fusion_method *fms, size_t nf,
-                     const predict_method *pms, size_t np, double warmup_s, FILE *csv,
+/* fusion_ns[i]: fms[i]'s fusion_update cost on the scene (NULL for the
+ * sweeps, which measure no cost). */
+static int run_pairs(const bp_scene *sc, const fusion_method *fms, const double *fusion_ns,
+                     size_t nf, const predict_method *pms, size_t np, double warmup_s, FILE *csv,
                      FILE *sweep, const char *sweep_kind, double level)
 {
     for (size_t i = 0; i < nf; i++) {
         /* What depends on the fusion alone, once for all its predictors. */
-        double fusion_ns = sweep ? 0 : fusion_update_cost_ns(sc, fms[i], BP_COST_PASSES);
         fusion_state *states = sweep ? NULL : fusion_states(sc, fms[i]);
         for (size_t j = 0; j < np; j++) {
             bp_cost cost = {0, 0, 0, 0};
             if (!sweep) {
                 cost = pair_cost(sc, fms[i], pms[j], states);
-                cost.fusion_ns = fusion_ns;
+                cost.fusion_ns = fusion_ns[i];
             }
             if (!sweep && fms[i] == FUSION_ESKF && pms[j] == PREDICT_ADAPTIVE)
                 fprintf(stderr,
@@ -766,7 +767,10 @@ int bench_predict(const bench_args *a)
 
     for (size_t i = 0; i < ns; i++) {
         int64_t t0 = bench_now_ns();
-        if (run_pairs(&sc[i], fms, nf, pms, np, warmup_s, csv, NULL, NULL, 0) != 0) {
+        double fusion_ns[FUSION_METHOD_COUNT];
+        for (size_t j = 0; j < nf; j++)
+            fusion_ns[j] = fusion_update_cost_ns(&sc[i], fms[j], BP_COST_PASSES);
+        if (run_pairs(&sc[i], fms, fusion_ns, nf, pms, np, warmup_s, csv, NULL, NULL, 0) != 0) {
             fprintf(stderr, "hmd-bench predict: out of memory\n");
             rc = 1;
             goto done;
@@ -775,9 +779,9 @@ int bench_predict(const bench_args *a)
             bp_incl r = fusion_incl(&sc[i], fms[j], warmup_s);
             if (r.have)
                 fprintf(fcsv, "%s,%s,%.6g,%.6g,%.1f\n", fusion_method_name(fms[j]), sc[i].name,
-                        r.rms, r.p99, r.update_ns);
+                        r.rms, r.p99, fusion_ns[j]);
             else
-                fprintf(fcsv, "%s,%s,,,%.1f\n", fusion_method_name(fms[j]), sc[i].name, r.update_ns);
+                fprintf(fcsv, "%s,%s,,,%.1f\n", fusion_method_name(fms[j]), sc[i].name, fusion_ns[j]);
         }
         if (sc[i].truth && vqf_ok && write_vqf_csv(&sc[i], vdir, warmup_s) != 0)
             vqf_ok = 0;
@@ -799,7 +803,7 @@ int bench_predict(const bench_args *a)
             bp_scene d;
             if (derive(&d, &sc[look], "sweep", is_noise ? lv : 1.0, is_noise ? 0.0 : lv,
                        100 + k) != 0 ||
-                run_pairs(&d, fms, nf, pms, np, warmup_s, NULL, scsv, is_noise ? "noise" : "drop",
+                run_pairs(&d, fms, NULL, nf, pms, np, warmup_s, NULL, scsv, is_noise ? "noise" : "drop",
                           is_noise ? lv : lv * 100.0) != 0)
                 rc = 1;
             scene_free(&d);
