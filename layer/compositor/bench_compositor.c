@@ -38,6 +38,7 @@
 
 #define WARMUP 3
 #define FRAMES 15
+#define MAX_ROWS 16 /* the table: reference, the grids, driver, ref-0ch, ref-1ch, copy, blit */
 
 typedef struct row {
     const char *pipeline;
@@ -110,12 +111,13 @@ int bench_compositor(const char *out_dir)
     char path[4096];
     snprintf(path, sizeof path, "%s/compositor.csv", out_dir);
     FILE *csv = fopen(path, "w");
-    row rows[16];
+    row rows[MAX_ROWS];
     optics_eye oe[2];
     memset(oe, 0, sizeof oe);
     int nrows = 0;
     static const uint32_t grids[] = {8, 16, 32, 64, 96, 128};
     enum { NG = sizeof grids / sizeof grids[0] };
+    _Static_assert(1 + NG + 5 <= MAX_ROWS, "the table outgrew MAX_ROWS");
     compositor_owned_warp_mesh meshes[NG][2];
     memset(meshes, 0, sizeof meshes);
     compositor_owned_hidden_mesh hm[2] = {{0}};
@@ -191,7 +193,8 @@ int bench_compositor(const char *out_dir)
     /* Time, interleaved: every round runs every configuration once, so load
      * from other processes on this machine falls on all of them alike. */
     {
-        static double gms[16][WARMUP + FRAMES], wms[16][WARMUP + FRAMES], cpu[16][WARMUP + FRAMES];
+        static double gms[MAX_ROWS][WARMUP + FRAMES], wms[MAX_ROWS][WARMUP + FRAMES],
+            cpu[MAX_ROWS][WARMUP + FRAMES];
         for (int round = 0; round < WARMUP + FRAMES; round++) {
             for (int k = 0; k < nrows; k++) {
                 compositor_timing t;
