@@ -16,37 +16,20 @@
 #include <unistd.h>
 
 #include "hmd/hmd.h"
-#include "synth.h"
+#include "synth_capture.h"
 
-typedef struct fixture {
-    char dir[64], path[128], truth[160], sidecar[160];
-} fixture;
+typedef synth_capture fixture;
 
 static int setup(void **state)
 {
-    fixture *f = calloc(1, sizeof *f);
-    strcpy(f->dir, "/tmp/hmd-track-XXXXXX");
-    if (!mkdtemp(f->dir))
-        return -1;
-    snprintf(f->path, sizeof f->path, "%s/t.pcap", f->dir);
-    snprintf(f->truth, sizeof f->truth, "%s.truth.csv", f->path);
-    snprintf(f->sidecar, sizeof f->sidecar, "%s.usbdevs", f->path);
-    synth_options o = {.seed = 11, .profile = SYNTH_PROFILE_LOOK_AROUND, .seconds = 6, .out_path = f->path};
-    char err[256];
-    if (synth_write_capture(&o, NULL, err, sizeof err) != 0)
-        return -1;
-    *state = f;
-    return 0;
+    synth_options o = {.seed = 11, .profile = SYNTH_PROFILE_LOOK_AROUND, .seconds = 6};
+    *state = synth_capture_make(&o);
+    return *state ? 0 : -1;
 }
 
 static int teardown(void **state)
 {
-    fixture *f = *state;
-    unlink(f->path);
-    unlink(f->truth);
-    unlink(f->sidecar);
-    rmdir(f->dir);
-    free(f);
+    synth_capture_free(*state);
     return 0;
 }
 

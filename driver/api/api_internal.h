@@ -3,9 +3,12 @@
  * stages below. A device owns its transport, its decoded description and the
  * queues of decoded samples and vsyncs; the context owns the last-error text.
  *
- * Handles carry a magic number that close/destroy clears, so a NULL, foreign
- * or already-closed handle is refused with HMD_ERROR_INVALID_HANDLE instead
- * of being used (a freed handle is still undefined behaviour, as in OpenXR).
+ * The public handles are not pointers to these structs but tokens of the
+ * handle table (api_handle.c): a slot index and the slot's generation. Every
+ * call looks its handle up there before touching anything, so a NULL,
+ * foreign, closed or destroyed handle is refused with
+ * HMD_ERROR_INVALID_HANDLE without reading freed memory, and a handle whose
+ * slot was reused by a later open is still stale (the generation differs).
  * Thread rules: as the public header (one thread per context at a time).
  */
 #ifndef HMD_API_INTERNAL_H
@@ -25,14 +28,15 @@
 #include "vive/vive_config.h"
 #include "vive/vive_reports.h"
 
-#define API_CONTEXT_MAGIC 0x484d4443u /* "HMDC" */
-#define API_DEVICE_MAGIC 0x484d4444u  /* "HMDD" */
 #define API_ERROR_MAX 1024
 #define API_SAMPLES_UNREAD_MAX 65536 /* about a minute at 1 kHz */
 #define API_VSYNCS_UNREAD_MAX 8192   /* about 90 s at 90 Hz */
 
-struct hmd_context {
-    uint32_t magic;
+typedef struct api_context api_context;
+typedef struct api_device api_device;
+
+struct api_context {
+    hmd_context *handle;           /* this context's token in the handle table */
     uint32_t api_version;
     pthread_mutex_t lock;          /* guards last_error: devices on several threads write it */
     char last_error[API_ERROR_MAX];
@@ -53,9 +57,9 @@ int api_queue_push(api_queue *q, const void *elem);
 /* Pops up to n elements into out; returns how many. */
 size_t api_queue_pop(api_queue *q, void *out, size_t n);
 
-struct hmd_device {
-    uint32_t magic;
-    hmd_context *ctx;
+struct api_device {
+    hmd_device *handle;            /* this device's token in the handle table */
+    api_context *ctx;
     /* Every public call holds `lock` for its whole body (API_DEVICE_LOCKED);
      * the reader thread takes it only to dispatch a report it has read, so a
      * blocking transport read never holds up a caller. Order: device lock,
@@ -91,55 +95,77 @@ struct hmd_device {
 };
 
 /* Sets up (or restarts) the timing and tracking state from dev->desc. */
-void api_timing_init(hmd_device *dev);
-void api_tracking_init(hmd_device *dev);
+void api_timing_init(api_device *dev);
+void api_tracking_init(api_device *dev);
 /* The pump's hooks: every new sample, every vsync. */
-void api_timing_on_vsync(hmd_device *dev, uint64_t ticks, int64_t arrival_ns);
-void api_tracking_on_sample(hmd_device *dev, const hmd_imu_sample *s);
+void api_timing_on_vsync(api_device *dev, uint64_t ticks, int64_t arrival_ns);
+void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s);
 /* Takes in the reports already waiting, without blocking (live, real time). */
-void api_device_pump_pending(hmd_device *dev);
+void api_device_pump_pending(api_device *dev);
 /* "Now": the host clock when live or real-time, else the newest arrival. */
-int64_t api_device_now_ns(const hmd_device *dev);
+int64_t api_device_now_ns(const api_device *dev);
 
 /* An optics summary in its public form (warp fields 0 unless with_warp). */
 void api_optics_export(const optics_eye_summary *s, int with_warp, hmd_eye_optics *out);
 /* Frees what api_optics.c built. */
-void api_optics_free(hmd_device *dev);
+void api_optics_free(api_device *dev);
 
 /* Opens a device on a transport the caller built (tests, fuzzers, fault
  * injection): the same config read and pump as hmd_device_open. The device
  * owns t from here on, also when this fails. */
 hmd_result api_device_open_on(hmd_context *ctx, transport *t, hmd_device **out);
 
+/* Stops, closes and frees a device (and drops its handle if still live). */
+void api_device_free(api_device *dev);
+
 /* printf into ctx->last_error; returns `result` so callers can `return api_fail(...)`. */
-hmd_result api_fail(hmd_context *ctx, hmd_result result, const char *fmt, ...)
+hmd_result api_fail(api_context *ctx, hmd_result result, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
-int api_context_valid(const hmd_context *ctx);
+/* The handle table (api_handle.c): the library's only global state, one
+ * mutex-guarded array of slots, so that validity is a lookup and never a read
+ * of the object itself. A device's slot records its context, so destroying
+ * the context can close the devices still open on it. */
+typedef enum api_handle_kind { API_HANDLE_CONTEXT = 1, API_HANDLE_DEVICE = 2 } api_handle_kind;
+/* A new token for obj (0 when the table is full). */
+uintptr_t api_handle_add(api_handle_kind kind, void *obj, const void *owner);
+/* The live object behind token, or NULL: stale, foreign, NULL or of another kind. */
+void *api_handle_get(uintptr_t token, api_handle_kind kind);
+/* Removes token from the table and returns its object; only one of several
+ * removals of the same token gets it (a double close frees nothing twice). */
+void *api_handle_remove(uintptr_t token, api_handle_kind kind);
+/* Removes up to cap devices owned by owner, writing their objects to out;
+ * returns how many. */
+size_t api_handle_take_owned(const void *owner, void **out, size_t cap);
 
-/* The body of every public device call: validate, lock, run, unlock. */
-#define API_DEVICE_LOCKED(dev, call)                                                              \
+/* The object behind a public handle, or NULL when the handle is not live. */
+api_context *api_context_get(const hmd_context *handle);
+api_device *api_device_get(const hmd_device *handle);
+
+/* The body of every public device call: look the public `handle` up, lock,
+ * run `call` (which names the resolved object `dev`), unlock. */
+#define API_DEVICE_LOCKED(handle, call)                                                           \
     do {                                                                                          \
-        if (!api_device_valid(dev))                                                               \
+        api_device *dev = api_device_get(handle);                                                 \
+        if (!dev)                                                                                 \
             return HMD_ERROR_INVALID_HANDLE;                                                      \
-        pthread_mutex_lock(&(dev)->lock);                                                         \
+        pthread_mutex_lock(&dev->lock);                                                           \
         hmd_result api_result_ = (call);                                                          \
-        pthread_mutex_unlock(&(dev)->lock);                                                       \
+        pthread_mutex_unlock(&dev->lock);                                                         \
         return api_result_;                                                                       \
     } while (0)
-int api_device_valid(const hmd_device *dev);
 
 /* Reads one input report and dispatches it by id. Non-fatal problems (a report
  * of the wrong length, a bad .rec line) are counted and noted in last_error and
  * return HMD_SUCCESS; transport errors are returned as they are. */
-hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms);
+hmd_result api_device_pump_one(api_device *dev, int timeout_ms);
 /* The decoding half of the pump, for a report already read (read_result is
  * what transport_read_input returned). Called with the device lock held. */
-hmd_result api_device_dispatch(hmd_device *dev, hmd_result read_result, const uint8_t *buf,
+hmd_result api_device_dispatch(api_device *dev, hmd_result read_result, const uint8_t *buf,
                                size_t len, int64_t arrival_ns);
 /* The reader thread (api_reader.c): started at open when asked for, stopped
  * and joined at close. */
-hmd_result api_reader_start(hmd_device *dev);
-void api_reader_stop(hmd_device *dev);
+hmd_result api_reader_start(api_device *dev);
+void api_reader_stop(api_device *dev);
 
 #endif

@@ -39,7 +39,7 @@ void api_optics_export(const optics_eye_summary *s, int with_warp, hmd_eye_optic
     out->culled_wrap = s->culled_wrap;
 }
 
-void api_optics_free(hmd_device *dev)
+void api_optics_free(api_device *dev)
 {
     for (int e = 0; e < 2; e++) {
         if (dev->optics[e]) {
@@ -50,12 +50,10 @@ void api_optics_free(hmd_device *dev)
     }
 }
 
-/* Validates dev and eye, builds the eye's optics (and its warp mesh when
+/* Validates eye, builds the eye's optics (and its warp mesh when
  * want_warp) on first use. */
-static hmd_result api_optics_eye(hmd_device *dev, hmd_eye eye, int want_warp, optics_eye **out)
+static hmd_result api_optics_eye(api_device *dev, hmd_eye eye, int want_warp, optics_eye **out)
 {
-    if (!api_device_valid(dev))
-        return HMD_ERROR_INVALID_HANDLE;
     if (eye != HMD_EYE_LEFT && eye != HMD_EYE_RIGHT)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "eye %d is neither left (0) nor right (1)",
                         (int)eye);
@@ -85,7 +83,7 @@ static hmd_result api_optics_eye(hmd_device *dev, hmd_eye eye, int want_warp, op
     return HMD_SUCCESS;
 }
 
-static hmd_result api_locked_device_compute_distortion(hmd_device *dev, hmd_eye eye, float u, float v,
+static hmd_result api_locked_device_compute_distortion(api_device *dev, hmd_eye eye, float u, float v,
                                          hmd_distortion_uv *out)
 {
     optics_eye *oe;
@@ -103,13 +101,13 @@ static hmd_result api_locked_device_compute_distortion(hmd_device *dev, hmd_eye 
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_compute_distortion(hmd_device *dev, hmd_eye eye, float u, float v,
+hmd_result hmd_device_compute_distortion(hmd_device *handle, hmd_eye eye, float u, float v,
                                          hmd_distortion_uv *out)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_compute_distortion(dev, eye, u, v, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_compute_distortion(dev, eye, u, v, out));
 }
 
-static hmd_result api_locked_device_get_projection_raw(hmd_device *dev, hmd_eye eye, hmd_fov_tan *out)
+static hmd_result api_locked_device_get_projection_raw(api_device *dev, hmd_eye eye, hmd_fov_tan *out)
 {
     optics_eye *oe;
     hmd_result r = api_optics_eye(dev, eye, 0, &oe);
@@ -123,12 +121,12 @@ static hmd_result api_locked_device_get_projection_raw(hmd_device *dev, hmd_eye 
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_projection_raw(hmd_device *dev, hmd_eye eye, hmd_fov_tan *out)
+hmd_result hmd_device_get_projection_raw(hmd_device *handle, hmd_eye eye, hmd_fov_tan *out)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_projection_raw(dev, eye, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_projection_raw(dev, eye, out));
 }
 
-static hmd_result api_locked_device_get_recommended_size(hmd_device *dev, hmd_eye eye, double scale,
+static hmd_result api_locked_device_get_recommended_size(api_device *dev, hmd_eye eye, double scale,
                                            uint32_t *width_px, uint32_t *height_px)
 {
     optics_eye *oe;
@@ -145,10 +143,10 @@ static hmd_result api_locked_device_get_recommended_size(hmd_device *dev, hmd_ey
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_recommended_size(hmd_device *dev, hmd_eye eye, double scale,
+hmd_result hmd_device_get_recommended_size(hmd_device *handle, hmd_eye eye, double scale,
                                            uint32_t *width_px, uint32_t *height_px)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_recommended_size(dev, eye, scale, width_px, height_px));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_recommended_size(dev, eye, scale, width_px, height_px));
 }
 
 static int api_mask_kind_valid(hmd_visibility_mask_kind kind)
@@ -156,7 +154,7 @@ static int api_mask_kind_valid(hmd_visibility_mask_kind kind)
     return kind >= HMD_VISIBILITY_MASK_HIDDEN_TRIANGLES && kind <= HMD_VISIBILITY_MASK_LINE_LOOP;
 }
 
-static hmd_result api_locked_device_get_visibility_mask(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
+static hmd_result api_locked_device_get_visibility_mask(api_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
                                           uint32_t vertex_capacity, uint32_t *vertex_count,
                                           hmd_vec2f *vertices, uint32_t index_capacity,
                                           uint32_t *index_count, uint32_t *indices)
@@ -174,15 +172,15 @@ static hmd_result api_locked_device_get_visibility_mask(hmd_device *dev, hmd_eye
     return r == HMD_SUCCESS ? r : api_fail(dev->ctx, r, "get_visibility_mask: capacity too small");
 }
 
-hmd_result hmd_device_get_visibility_mask(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
+hmd_result hmd_device_get_visibility_mask(hmd_device *handle, hmd_eye eye, hmd_visibility_mask_kind kind,
                                           uint32_t vertex_capacity, uint32_t *vertex_count,
                                           hmd_vec2f *vertices, uint32_t index_capacity,
                                           uint32_t *index_count, uint32_t *indices)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_visibility_mask(dev, eye, kind, vertex_capacity, vertex_count, vertices, index_capacity, index_count, indices));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_visibility_mask(dev, eye, kind, vertex_capacity, vertex_count, vertices, index_capacity, index_count, indices));
 }
 
-static hmd_result api_locked_device_get_hidden_area_mesh(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
+static hmd_result api_locked_device_get_hidden_area_mesh(api_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
                                            uint32_t vertex_capacity, uint32_t *vertex_count,
                                            hmd_vec2f *vertices_uv)
 {
@@ -198,14 +196,14 @@ static hmd_result api_locked_device_get_hidden_area_mesh(hmd_device *dev, hmd_ey
     return r == HMD_SUCCESS ? r : api_fail(dev->ctx, r, "get_hidden_area_mesh: capacity too small");
 }
 
-hmd_result hmd_device_get_hidden_area_mesh(hmd_device *dev, hmd_eye eye, hmd_visibility_mask_kind kind,
+hmd_result hmd_device_get_hidden_area_mesh(hmd_device *handle, hmd_eye eye, hmd_visibility_mask_kind kind,
                                            uint32_t vertex_capacity, uint32_t *vertex_count,
                                            hmd_vec2f *vertices_uv)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_hidden_area_mesh(dev, eye, kind, vertex_capacity, vertex_count, vertices_uv));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_hidden_area_mesh(dev, eye, kind, vertex_capacity, vertex_count, vertices_uv));
 }
 
-static hmd_result api_locked_device_get_warp_mesh(hmd_device *dev, hmd_eye eye, uint32_t vertex_capacity,
+static hmd_result api_locked_device_get_warp_mesh(api_device *dev, hmd_eye eye, uint32_t vertex_capacity,
                                     uint32_t *vertex_count, hmd_warp_vertex *vertices,
                                     uint32_t index_capacity, uint32_t *index_count, uint32_t *indices)
 {
@@ -220,14 +218,14 @@ static hmd_result api_locked_device_get_warp_mesh(hmd_device *dev, hmd_eye eye, 
     return r == HMD_SUCCESS ? r : api_fail(dev->ctx, r, "get_warp_mesh: capacity too small");
 }
 
-hmd_result hmd_device_get_warp_mesh(hmd_device *dev, hmd_eye eye, uint32_t vertex_capacity,
+hmd_result hmd_device_get_warp_mesh(hmd_device *handle, hmd_eye eye, uint32_t vertex_capacity,
                                     uint32_t *vertex_count, hmd_warp_vertex *vertices,
                                     uint32_t index_capacity, uint32_t *index_count, uint32_t *indices)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_warp_mesh(dev, eye, vertex_capacity, vertex_count, vertices, index_capacity, index_count, indices));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_warp_mesh(dev, eye, vertex_capacity, vertex_count, vertices, index_capacity, index_count, indices));
 }
 
-static hmd_result api_locked_device_get_eye_optics(hmd_device *dev, hmd_eye eye, int with_warp, hmd_eye_optics *out)
+static hmd_result api_locked_device_get_eye_optics(api_device *dev, hmd_eye eye, int with_warp, hmd_eye_optics *out)
 {
     optics_eye *oe;
     hmd_result r = api_optics_eye(dev, eye, with_warp, &oe);
@@ -241,7 +239,7 @@ static hmd_result api_locked_device_get_eye_optics(hmd_device *dev, hmd_eye eye,
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_eye_optics(hmd_device *dev, hmd_eye eye, int with_warp, hmd_eye_optics *out)
+hmd_result hmd_device_get_eye_optics(hmd_device *handle, hmd_eye eye, int with_warp, hmd_eye_optics *out)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_eye_optics(dev, eye, with_warp, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_eye_optics(dev, eye, with_warp, out));
 }

@@ -7,7 +7,7 @@
 /* Vsync ticks share the IMU's 48 MHz clock, so they are unwrapped against the
  * IMU's 64-bit count (they are never far from the newest IMU sample); a
  * separate unwrapper is only used before the first IMU sample arrives. */
-static uint64_t api_unwrap_vsync(hmd_device *dev, uint32_t ticks)
+static uint64_t api_unwrap_vsync(api_device *dev, uint32_t ticks)
 {
     if (!dev->have_imu_ticks)
         return vive_tick_unwrap_push(&dev->vsync_ticks, ticks);
@@ -26,7 +26,7 @@ static uint64_t api_unwrap_vsync(hmd_device *dev, uint32_t ticks)
  * than a second ahead of the time the host saw pass cannot be real. Then
  * the count is re-based to go on from the host's elapsed time, so ticks keep
  * increasing, the clock map sees no jump, and the reset is counted. */
-static uint64_t api_unwrap_imu(hmd_device *dev, uint32_t raw, int64_t arrival_ns)
+static uint64_t api_unwrap_imu(api_device *dev, uint32_t raw, int64_t arrival_ns)
 {
     vive_tick_unwrap *u = &dev->imu_ticks;
     if (u->started) {
@@ -45,7 +45,7 @@ static uint64_t api_unwrap_imu(hmd_device *dev, uint32_t raw, int64_t arrival_ns
     return vive_tick_unwrap_push(u, raw);
 }
 
-static hmd_result api_note_bad_report(hmd_device *dev, hmd_result r, const uint8_t *buf, size_t len,
+static hmd_result api_note_bad_report(api_device *dev, hmd_result r, const uint8_t *buf, size_t len,
                                       size_t expected)
 {
     dev->stats.bad_reports++;
@@ -59,7 +59,7 @@ static hmd_result api_note_bad_report(hmd_device *dev, hmd_result r, const uint8
     return HMD_SUCCESS; /* counted, the stream goes on */
 }
 
-static hmd_result api_on_imu(hmd_device *dev, const uint8_t *buf, size_t len, int64_t arrival_ns)
+static hmd_result api_on_imu(api_device *dev, const uint8_t *buf, size_t len, int64_t arrival_ns)
 {
     vive_raw_sample raw[3];
     int n = 0;
@@ -96,7 +96,7 @@ static hmd_result api_on_imu(hmd_device *dev, const uint8_t *buf, size_t len, in
     return HMD_SUCCESS;
 }
 
-static hmd_result api_on_lightcap(hmd_device *dev, const uint8_t *buf, size_t len,
+static hmd_result api_on_lightcap(api_device *dev, const uint8_t *buf, size_t len,
                                   int64_t arrival_ns)
 {
     vive_lightcap_result lc;
@@ -122,7 +122,7 @@ static hmd_result api_on_lightcap(hmd_device *dev, const uint8_t *buf, size_t le
     return HMD_SUCCESS;
 }
 
-hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
+hmd_result api_device_pump_one(api_device *dev, int timeout_ms)
 {
     uint8_t buf[TRANSPORT_REPORT_MAX];
     size_t len = 0;
@@ -131,7 +131,7 @@ hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
     return api_device_dispatch(dev, r, buf, len, arrival_ns);
 }
 
-hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf, size_t len,
+hmd_result api_device_dispatch(api_device *dev, hmd_result r, const uint8_t *buf, size_t len,
                                int64_t arrival_ns)
 {
     if (r == HMD_ERROR_BAD_LINE || r == HMD_ERROR_SIZE_INSUFFICIENT) {
@@ -178,7 +178,7 @@ hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf
     }
 }
 
-void api_device_pump_pending(hmd_device *dev)
+void api_device_pump_pending(api_device *dev)
 {
     if (!dev->pacing_live || dev->reader_running)
         return; /* a fast replay moves only when samples are read; a reader thread by itself */

@@ -9,7 +9,7 @@
 
 static void *api_reader_main(void *arg)
 {
-    hmd_device *dev = arg;
+    api_device *dev = arg;
     uint8_t buf[TRANSPORT_REPORT_MAX];
     for (;;) {
         pthread_mutex_lock(&dev->lock);
@@ -39,7 +39,7 @@ static void *api_reader_main(void *arg)
     return NULL;
 }
 
-hmd_result api_reader_start(hmd_device *dev)
+hmd_result api_reader_start(api_device *dev)
 {
     dev->reader_stop = 0;
     if (pthread_create(&dev->reader, NULL, api_reader_main, dev) != 0)
@@ -49,7 +49,7 @@ hmd_result api_reader_start(hmd_device *dev)
     return HMD_SUCCESS;
 }
 
-void api_reader_stop(hmd_device *dev)
+void api_reader_stop(api_device *dev)
 {
     if (!dev->reader_running)
         return;

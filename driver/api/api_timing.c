@@ -4,7 +4,7 @@
 
 #include "api_internal.h"
 
-void api_timing_init(hmd_device *dev)
+void api_timing_init(api_device *dev)
 {
     clock_init(&dev->clock, NULL);
     vsync_config vc = {.refresh_hz = dev->desc.info.refresh_hz,
@@ -12,12 +12,12 @@ void api_timing_init(hmd_device *dev)
     vsync_init(&dev->vsync, &vc);
 }
 
-void api_timing_on_vsync(hmd_device *dev, uint64_t ticks, int64_t arrival_ns)
+void api_timing_on_vsync(api_device *dev, uint64_t ticks, int64_t arrival_ns)
 {
     vsync_update(&dev->vsync, &dev->clock, ticks, arrival_ns);
 }
 
-int64_t api_device_now_ns(const hmd_device *dev)
+int64_t api_device_now_ns(const api_device *dev)
 {
     if (!dev->pacing_live)
         return dev->newest_arrival_ns;
@@ -28,7 +28,7 @@ int64_t api_device_now_ns(const hmd_device *dev)
 
 /* VSYNC_PHASE_UNKNOWN becomes the public HMD_PHASE_UNKNOWN; anything else
  * the estimator cannot answer (no clock yet) is HMD_ERROR_UNSUPPORTED. */
-static hmd_result api_vsync_result(hmd_device *dev, int r, const char *what)
+static hmd_result api_vsync_result(api_device *dev, int r, const char *what)
 {
     if (r == VSYNC_OK)
         return HMD_SUCCESS;
@@ -38,7 +38,7 @@ static hmd_result api_vsync_result(hmd_device *dev, int r, const char *what)
                     what);
 }
 
-static hmd_result api_locked_device_time_since_last_vsync(hmd_device *dev, double *seconds, uint64_t *frame_id)
+static hmd_result api_locked_device_time_since_last_vsync(api_device *dev, double *seconds, uint64_t *frame_id)
 {
     if (!seconds || !frame_id)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "time_since_last_vsync: NULL output");
@@ -49,12 +49,12 @@ static hmd_result api_locked_device_time_since_last_vsync(hmd_device *dev, doubl
     return api_vsync_result(dev, r, "time_since_last_vsync");
 }
 
-hmd_result hmd_device_time_since_last_vsync(hmd_device *dev, double *seconds, uint64_t *frame_id)
+hmd_result hmd_device_time_since_last_vsync(hmd_device *handle, double *seconds, uint64_t *frame_id)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_time_since_last_vsync(dev, seconds, frame_id));
+    API_DEVICE_LOCKED(handle, api_locked_device_time_since_last_vsync(dev, seconds, frame_id));
 }
 
-static hmd_result api_locked_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
+static hmd_result api_locked_device_predict_vsync(api_device *dev, uint64_t frame_id, int64_t *host_ns)
 {
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "predict_vsync: NULL output");
@@ -62,12 +62,12 @@ static hmd_result api_locked_device_predict_vsync(hmd_device *dev, uint64_t fram
                             "predict_vsync");
 }
 
-hmd_result hmd_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
+hmd_result hmd_device_predict_vsync(hmd_device *handle, uint64_t frame_id, int64_t *host_ns)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_predict_vsync(dev, frame_id, host_ns));
+    API_DEVICE_LOCKED(handle, api_locked_device_predict_vsync(dev, frame_id, host_ns));
 }
 
-static hmd_result api_locked_device_photon_time(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
+static hmd_result api_locked_device_photon_time(api_device *dev, uint64_t frame_id, int64_t *host_ns)
 {
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "photon_time: NULL output");
@@ -75,12 +75,12 @@ static hmd_result api_locked_device_photon_time(hmd_device *dev, uint64_t frame_
                             "photon_time");
 }
 
-hmd_result hmd_device_photon_time(hmd_device *dev, uint64_t frame_id, int64_t *host_ns)
+hmd_result hmd_device_photon_time(hmd_device *handle, uint64_t frame_id, int64_t *host_ns)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_photon_time(dev, frame_id, host_ns));
+    API_DEVICE_LOCKED(handle, api_locked_device_photon_time(dev, frame_id, host_ns));
 }
 
-static hmd_result api_locked_device_ticks_to_host(hmd_device *dev, uint64_t ticks, int64_t *host_ns)
+static hmd_result api_locked_device_ticks_to_host(api_device *dev, uint64_t ticks, int64_t *host_ns)
 {
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "ticks_to_host: NULL output");
@@ -89,12 +89,12 @@ static hmd_result api_locked_device_ticks_to_host(hmd_device *dev, uint64_t tick
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_ticks_to_host(hmd_device *dev, uint64_t ticks, int64_t *host_ns)
+hmd_result hmd_device_ticks_to_host(hmd_device *handle, uint64_t ticks, int64_t *host_ns)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_ticks_to_host(dev, ticks, host_ns));
+    API_DEVICE_LOCKED(handle, api_locked_device_ticks_to_host(dev, ticks, host_ns));
 }
 
-static hmd_result api_locked_device_get_timing(hmd_device *dev, hmd_timing_info *out)
+static hmd_result api_locked_device_get_timing(api_device *dev, hmd_timing_info *out)
 {
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "get_timing: NULL output");
@@ -122,7 +122,7 @@ static hmd_result api_locked_device_get_timing(hmd_device *dev, hmd_timing_info 
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_timing(hmd_device *dev, hmd_timing_info *out)
+hmd_result hmd_device_get_timing(hmd_device *handle, hmd_timing_info *out)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_timing(dev, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_timing(dev, out));
 }

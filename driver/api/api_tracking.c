@@ -14,7 +14,7 @@ _Static_assert((int)HMD_PREDICTOR_ADAPTIVE == (int)PREDICT_ADAPTIVE &&
                    (int)HMD_PREDICTOR_KALMAN == (int)PREDICT_KALMAN,
                "public predictors mirror driver/tracking");
 
-void api_tracking_init(hmd_device *dev)
+void api_tracking_init(api_device *dev)
 {
     const hmd_tracking_config *c = &dev->tracking_config;
     fusion_config fc = {.method = (fusion_method)c->fusion};
@@ -27,14 +27,14 @@ void api_tracking_init(hmd_device *dev)
     dev->fused_sample_ns = 0;
 }
 
-void api_tracking_on_sample(hmd_device *dev, const hmd_imu_sample *s)
+void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s)
 {
     fusion_update(&dev->fusion, s);
     predict_update(&dev->predict, fusion_get_state(&dev->fusion));
     dev->fused_sample_ns = s->sample_ns;
 }
 
-static hmd_result api_locked_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config)
+static hmd_result api_locked_device_set_tracking(api_device *dev, const hmd_tracking_config *config)
 {
     hmd_tracking_config c = {0};
     if (config)
@@ -53,12 +53,12 @@ static hmd_result api_locked_device_set_tracking(hmd_device *dev, const hmd_trac
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config)
+hmd_result hmd_device_set_tracking(hmd_device *handle, const hmd_tracking_config *config)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_set_tracking(dev, config));
+    API_DEVICE_LOCKED(handle, api_locked_device_set_tracking(dev, config));
 }
 
-static hmd_result api_locked_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
+static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_pose *out)
 {
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "locate: NULL output");
@@ -90,12 +90,12 @@ static hmd_result api_locked_device_locate(hmd_device *dev, int64_t at_ns, hmd_p
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out)
+hmd_result hmd_device_locate(hmd_device *handle, int64_t at_ns, hmd_pose *out)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_locate(dev, at_ns, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_locate(dev, at_ns, out));
 }
 
-static hmd_result api_locked_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out)
+static hmd_result api_locked_device_locate_from_now(api_device *dev, double seconds, hmd_pose *out)
 {
     if (!isfinite(seconds) || fabs(seconds) > 10)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
@@ -104,7 +104,7 @@ static hmd_result api_locked_device_locate_from_now(hmd_device *dev, double seco
     return api_locked_device_locate(dev, api_device_now_ns(dev) + (int64_t)llround(seconds * 1e9), out);
 }
 
-hmd_result hmd_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out)
+hmd_result hmd_device_locate_from_now(hmd_device *handle, double seconds, hmd_pose *out)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_locate_from_now(dev, seconds, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_locate_from_now(dev, seconds, out));
 }

@@ -1,19 +1,15 @@
-/* Context: the root handle. It holds no device list on purpose: devices point
- * at their context, and the caller closes them before destroying it. */
+/* Context: the root handle. It holds no device list: the handle table knows
+ * each device's context, so destroying a context closes the devices still
+ * open on it (their handles then answer HMD_ERROR_INVALID_HANDLE). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "api_internal.h"
 
-int api_context_valid(const hmd_context *ctx)
+hmd_result api_fail(api_context *ctx, hmd_result result, const char *fmt, ...)
 {
-    return ctx && ctx->magic == API_CONTEXT_MAGIC;
-}
-
-hmd_result api_fail(hmd_context *ctx, hmd_result result, const char *fmt, ...)
-{
-    if (api_context_valid(ctx)) {
+    if (ctx) {
         va_list ap;
         va_start(ap, fmt);
         pthread_mutex_lock(&ctx->lock);
@@ -33,39 +29,51 @@ hmd_result hmd_context_create(const hmd_context_create_info *info, hmd_context *
     /* Same major version only: minor versions only add calls. */
     if (wanted != 0 && (wanted >> 22) != HMD_VERSION_MAJOR)
         return HMD_ERROR_UNSUPPORTED;
-    hmd_context *ctx = calloc(1, sizeof *ctx);
+    api_context *ctx = calloc(1, sizeof *ctx);
     if (!ctx)
         return HMD_ERROR_OUT_OF_MEMORY;
     if (pthread_mutex_init(&ctx->lock, NULL) != 0) {
         free(ctx);
         return HMD_ERROR_OUT_OF_MEMORY;
     }
-    ctx->magic = API_CONTEXT_MAGIC;
     ctx->api_version = wanted ? wanted : HMD_VERSION;
-    *out = ctx;
+    ctx->handle = (hmd_context *)api_handle_add(API_HANDLE_CONTEXT, ctx, NULL);
+    if (!ctx->handle) {
+        pthread_mutex_destroy(&ctx->lock);
+        free(ctx);
+        return HMD_ERROR_OUT_OF_MEMORY; /* the handle table is full */
+    }
+    *out = ctx->handle;
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_context_destroy(hmd_context *ctx)
+hmd_result hmd_context_destroy(hmd_context *handle)
 {
-    if (!api_context_valid(ctx))
+    api_context *ctx = api_handle_remove((uintptr_t)handle, API_HANDLE_CONTEXT);
+    if (!ctx)
         return HMD_ERROR_INVALID_HANDLE;
-    ctx->magic = 0;
+    void *devs[64];
+    size_t n;
+    while ((n = api_handle_take_owned(ctx, devs, sizeof devs / sizeof devs[0])) > 0)
+        for (size_t i = 0; i < n; i++)
+            api_device_free(devs[i]);
     pthread_mutex_destroy(&ctx->lock);
     free(ctx);
     return HMD_SUCCESS;
 }
 
-const char *hmd_context_last_error(const hmd_context *ctx)
+const char *hmd_context_last_error(const hmd_context *handle)
 {
-    if (!api_context_valid(ctx))
+    api_context *ctx = api_context_get(handle);
+    if (!ctx)
         return "invalid context handle";
     return ctx->last_error;
 }
 
-hmd_result hmd_context_copy_last_error(hmd_context *ctx, char *buf, size_t cap)
+hmd_result hmd_context_copy_last_error(hmd_context *handle, char *buf, size_t cap)
 {
-    if (!api_context_valid(ctx))
+    api_context *ctx = api_context_get(handle);
+    if (!ctx)
         return HMD_ERROR_INVALID_HANDLE;
     if (!buf || cap == 0)
         return HMD_ERROR_INVALID_ARGUMENT;

@@ -8,13 +8,9 @@
 
 #define API_QUEUE_START 4096
 
-int api_device_valid(const hmd_device *dev)
+void api_device_free(api_device *dev)
 {
-    return dev && dev->magic == API_DEVICE_MAGIC && api_context_valid(dev->ctx);
-}
-
-static void api_device_free(hmd_device *dev)
-{
+    api_handle_remove((uintptr_t)dev->handle, API_HANDLE_DEVICE); /* if still there */
     api_reader_stop(dev);
     api_optics_free(dev);
     transport_close(dev->transport);
@@ -22,15 +18,14 @@ static void api_device_free(hmd_device *dev)
     api_queue_free(&dev->vsyncs);
     pthread_cond_destroy(&dev->samples_ready);
     pthread_mutex_destroy(&dev->lock);
-    dev->magic = 0;
     free(dev);
 }
 
-static hmd_result api_device_open_transport(hmd_context *ctx, hmd_device *dev, hmd_device **out);
+static hmd_result api_device_open_transport(api_context *ctx, api_device *dev, hmd_device **out);
 
-static hmd_device *api_device_alloc(hmd_context *ctx)
+static api_device *api_device_alloc(api_context *ctx)
 {
-    hmd_device *dev = calloc(1, sizeof *dev);
+    api_device *dev = calloc(1, sizeof *dev);
     if (!dev)
         return NULL;
     if (pthread_mutex_init(&dev->lock, NULL) != 0) {
@@ -42,9 +37,9 @@ static hmd_device *api_device_alloc(hmd_context *ctx)
         free(dev);
         return NULL;
     }
-    dev->magic = API_DEVICE_MAGIC;
     dev->ctx = ctx;
-    if (api_queue_init(&dev->samples, sizeof(hmd_imu_sample), API_QUEUE_START) != 0 ||
+    dev->handle = (hmd_device *)api_handle_add(API_HANDLE_DEVICE, dev, ctx);
+    if (!dev->handle || api_queue_init(&dev->samples, sizeof(hmd_imu_sample), API_QUEUE_START) != 0 ||
         api_queue_init(&dev->vsyncs, sizeof(hmd_vsync_event), 64) != 0) {
         api_device_free(dev);
         return NULL;
@@ -52,9 +47,10 @@ static hmd_device *api_device_alloc(hmd_context *ctx)
     return dev;
 }
 
-hmd_result api_device_open_on(hmd_context *ctx, transport *t, hmd_device **out)
+hmd_result api_device_open_on(hmd_context *ctx_handle, transport *t, hmd_device **out)
 {
-    if (!api_context_valid(ctx)) {
+    api_context *ctx = api_context_get(ctx_handle);
+    if (!ctx) {
         transport_close(t);
         return HMD_ERROR_INVALID_HANDLE;
     }
@@ -63,7 +59,7 @@ hmd_result api_device_open_on(hmd_context *ctx, transport *t, hmd_device **out)
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "api_device_open_on: NULL argument");
     }
     *out = NULL;
-    hmd_device *dev = api_device_alloc(ctx);
+    api_device *dev = api_device_alloc(ctx);
     if (!dev) {
         transport_close(t);
         return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "api_device_open_on: out of memory");
@@ -72,9 +68,10 @@ hmd_result api_device_open_on(hmd_context *ctx, transport *t, hmd_device **out)
     return api_device_open_transport(ctx, dev, out);
 }
 
-hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, hmd_device **out)
+hmd_result hmd_device_open(hmd_context *ctx_handle, const hmd_device_open_info *info, hmd_device **out)
 {
-    if (!api_context_valid(ctx))
+    api_context *ctx = api_context_get(ctx_handle);
+    if (!ctx)
         return HMD_ERROR_INVALID_HANDLE;
     if (!out)
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: out is NULL");
@@ -88,7 +85,7 @@ hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, h
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: unknown source %d",
                         (int)info->source);
 
-    hmd_device *dev = api_device_alloc(ctx);
+    api_device *dev = api_device_alloc(ctx);
     if (!dev)
         return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "hmd_device_open: out of memory");
 
@@ -114,8 +111,8 @@ hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, h
                         "hmd_device_open: a reader thread needs a live device or a real-time replay");
     }
     r = api_device_open_transport(ctx, dev, out);
-    if (r == HMD_SUCCESS && info->reader_thread && (r = api_reader_start(*out)) != HMD_SUCCESS) {
-        api_device_free(*out);
+    if (r == HMD_SUCCESS && info->reader_thread && (r = api_reader_start(dev)) != HMD_SUCCESS) {
+        api_device_free(dev);
         *out = NULL;
     }
     return r;
@@ -123,7 +120,7 @@ hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info, h
 
 /* The second half of any open: the config read and the device info.
  * Frees dev on failure. */
-static hmd_result api_device_open_transport(hmd_context *ctx, hmd_device *dev, hmd_device **out)
+static hmd_result api_device_open_transport(api_context *ctx, api_device *dev, hmd_device **out)
 {
     char cerr[TRANSPORT_ERROR_MAX] = "";
     hmd_result r = vive_config_read(dev->transport, &dev->desc, cerr, sizeof cerr);
@@ -142,19 +139,20 @@ static hmd_result api_device_open_transport(hmd_context *ctx, hmd_device *dev, h
     di->usb_devnum = dev->transport->usb_devnum;
     api_timing_init(dev);
     api_tracking_init(dev);
-    *out = dev;
+    *out = dev->handle;
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_close(hmd_device *dev)
+hmd_result hmd_device_close(hmd_device *handle)
 {
-    if (!api_device_valid(dev))
+    api_device *dev = api_handle_remove((uintptr_t)handle, API_HANDLE_DEVICE);
+    if (!dev)
         return HMD_ERROR_INVALID_HANDLE;
     api_device_free(dev);
     return HMD_SUCCESS;
 }
 
-static hmd_result api_locked_device_get_info(hmd_device *dev, hmd_device_info *out)
+static hmd_result api_locked_device_get_info(api_device *dev, hmd_device_info *out)
 {
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_get_info: out is NULL");
@@ -162,12 +160,12 @@ static hmd_result api_locked_device_get_info(hmd_device *dev, hmd_device_info *o
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_info(hmd_device *dev, hmd_device_info *out)
+hmd_result hmd_device_get_info(hmd_device *handle, hmd_device_info *out)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_info(dev, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_info(dev, out));
 }
 
-static hmd_result api_locked_device_get_stats(hmd_device *dev, hmd_device_stats *out)
+static hmd_result api_locked_device_get_stats(api_device *dev, hmd_device_stats *out)
 {
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_get_stats: out is NULL");
@@ -181,9 +179,9 @@ static hmd_result api_locked_device_get_stats(hmd_device *dev, hmd_device_stats 
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_get_stats(hmd_device *dev, hmd_device_stats *out)
+hmd_result hmd_device_get_stats(hmd_device *handle, hmd_device_stats *out)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_get_stats(dev, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_get_stats(dev, out));
 }
 
 /* Fills the queue until it holds `want` samples, the stream pauses or ends.
@@ -192,7 +190,7 @@ hmd_result hmd_device_get_stats(hmd_device *dev, hmd_device_stats *out)
 /* With a reader thread the queue fills by itself: wait (the device lock is
  * released while waiting) until a sample is in, the stream ends, or the
  * timeout passes. */
-static hmd_result api_device_wait(hmd_device *dev, int timeout_ms)
+static hmd_result api_device_wait(api_device *dev, int timeout_ms)
 {
     struct timespec until;
     clock_gettime(CLOCK_REALTIME, &until); /* pthread_cond_timedwait's clock */
@@ -216,7 +214,7 @@ static hmd_result api_device_wait(hmd_device *dev, int timeout_ms)
     return HMD_SUCCESS;
 }
 
-static hmd_result api_device_fill(hmd_device *dev, int timeout_ms, size_t want)
+static hmd_result api_device_fill(api_device *dev, int timeout_ms, size_t want)
 {
     if (dev->reader_running)
         return api_device_wait(dev, timeout_ms);
@@ -235,7 +233,7 @@ static hmd_result api_device_fill(hmd_device *dev, int timeout_ms, size_t want)
     return HMD_SUCCESS;
 }
 
-static hmd_result api_locked_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,
+static hmd_result api_locked_device_read_samples(api_device *dev, int timeout_ms, uint32_t capacity,
                                    uint32_t *count_out, hmd_imu_sample *samples)
 {
     if (!count_out || (capacity > 0 && !samples))
@@ -257,13 +255,13 @@ static hmd_result api_locked_device_read_samples(hmd_device *dev, int timeout_ms
     return r == HMD_TIMEOUT ? HMD_TIMEOUT : HMD_SUCCESS;
 }
 
-hmd_result hmd_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,
+hmd_result hmd_device_read_samples(hmd_device *handle, int timeout_ms, uint32_t capacity,
                                    uint32_t *count_out, hmd_imu_sample *samples)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_read_samples(dev, timeout_ms, capacity, count_out, samples));
+    API_DEVICE_LOCKED(handle, api_locked_device_read_samples(dev, timeout_ms, capacity, count_out, samples));
 }
 
-static hmd_result api_locked_device_read_vsyncs(hmd_device *dev, uint32_t capacity, uint32_t *count_out,
+static hmd_result api_locked_device_read_vsyncs(api_device *dev, uint32_t capacity, uint32_t *count_out,
                                   hmd_vsync_event *events)
 {
     if (!count_out || (capacity > 0 && !events))
@@ -277,8 +275,8 @@ static hmd_result api_locked_device_read_vsyncs(hmd_device *dev, uint32_t capaci
     return HMD_SUCCESS;
 }
 
-hmd_result hmd_device_read_vsyncs(hmd_device *dev, uint32_t capacity, uint32_t *count_out,
+hmd_result hmd_device_read_vsyncs(hmd_device *handle, uint32_t capacity, uint32_t *count_out,
                                   hmd_vsync_event *events)
 {
-    API_DEVICE_LOCKED(dev, api_locked_device_read_vsyncs(dev, capacity, count_out, events));
+    API_DEVICE_LOCKED(handle, api_locked_device_read_vsyncs(dev, capacity, count_out, events));
 }

@@ -23,10 +23,14 @@
  *   a thread of its own; otherwise reports are read inside
  *   hmd_device_read_samples (and, live or in real time, inside the locate and
  *   vsync calls, without blocking). Destroying a context, or closing a device,
- *   while another thread uses it is the caller's bug. The last-error text is
+ *   while another thread is inside a call on it is the caller's bug; any call
+ *   after it, from any thread, gets HMD_ERROR_INVALID_HANDLE. Destroying a
+ *   context closes the devices still open on it. The last-error text is
  *   per context: with several threads, read it with
  *   hmd_context_copy_last_error(). hmd_result_string() is safe anywhere.
- *   The library has no global state (hidapi's own init aside).
+ *   The library's only global state is its table of live handles (a mutex
+ *   and a fixed array: handles are looked up there, never dereferenced, so a
+ *   stale one is refused safely); hidapi's own init aside.
  *
  * Growth
  *   Later versions add calls (prediction, timing, optics); existing structs
@@ -62,7 +66,7 @@ typedef enum hmd_result {
     HMD_PHASE_UNKNOWN = 3,       /* answered from the nominal period: no vsync seen */
 
     HMD_ERROR_INVALID_ARGUMENT = -1,
-    HMD_ERROR_INVALID_HANDLE = -2,   /* NULL, closed or foreign handle */
+    HMD_ERROR_INVALID_HANDLE = -2,   /* NULL, closed, destroyed or foreign handle */
     HMD_ERROR_OUT_OF_MEMORY = -3,
     HMD_ERROR_IO = -4,               /* open/read failed (errno in the message) */
     HMD_ERROR_FILE_FORMAT = -5,      /* empty file, wrong magic, not a capture */

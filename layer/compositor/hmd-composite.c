@@ -80,7 +80,7 @@ static int load_desc(const char *capture, vive_device_desc *desc)
         return -1;
     }
     /* Not public yet: the lens parameters (see the file comment). */
-    *desc = dev->desc;
+    *desc = api_device_get(dev)->desc;
     hmd_device_close(dev);
     hmd_context_destroy(ctx);
     return 0;

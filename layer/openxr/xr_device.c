@@ -117,9 +117,10 @@ void xr_headset_close(xr_headset *h)
 int xr_headset_poll(xr_headset *h)
 {
     if (h->lost || !h->dev) return h->lost = 1;
-    pthread_mutex_lock(&h->dev->lock);
-    int gone = h->dev->ended || h->dev->pending_error != HMD_SUCCESS;
-    pthread_mutex_unlock(&h->dev->lock);
+    api_device *d = api_device_get(h->dev);
+    pthread_mutex_lock(&d->lock);
+    int gone = d->ended || d->pending_error != HMD_SUCCESS;
+    pthread_mutex_unlock(&d->lock);
     if (!gone) return 0;
     if (h->loop) {
         char err[512];
@@ -137,15 +138,16 @@ int xr_headset_poll(xr_headset *h)
 
 const struct vive_device_desc *xr_headset_desc(const xr_headset *h)
 {
-    return &h->dev->desc;
+    return &api_device_get(h->dev)->desc;
 }
 
 void xr_headset_timing(xr_headset *h, vsync_est *v, clock_est *c)
 {
-    pthread_mutex_lock(&h->dev->lock);
-    *v = h->dev->vsync;
-    *c = h->dev->clock;
-    pthread_mutex_unlock(&h->dev->lock);
+    api_device *d = api_device_get(h->dev);
+    pthread_mutex_lock(&d->lock);
+    *v = d->vsync;
+    *c = d->clock;
+    pthread_mutex_unlock(&d->lock);
 }
 
 double xr_headset_refresh_hz(xr_headset *h)

@@ -89,7 +89,7 @@ hmd_result optics_fixture_from_capture(const char *path, vive_device_desc *out, 
     }
     /* Until the public API exposes the lens description, the opened device's
      * own copy is the one the optics would see. */
-    *out = dev->desc;
+    *out = api_device_get(dev)->desc;
     hmd_device_close(dev);
     hmd_context_destroy(ctx);
     return HMD_SUCCESS;
