@@ -31,6 +31,16 @@
 #define API_ERROR_MAX 1024
 #define API_SAMPLES_UNREAD_MAX 65536 /* about a minute at 1 kHz */
 #define API_VSYNCS_UNREAD_MAX 8192   /* about 90 s at 90 Hz */
+/* The ranges of the public time and frame arguments (hmd_tracking.h,
+ * hmd_timing.h): an hour either side of the newest data, wide for any real
+ * use and far from int64 overflow in every sum and product below. */
+#define API_TIME_RANGE_NS 3600000000000LL       /* locate: at_ns */
+#define API_TICKS_RANGE (3600ull * 48000000ull) /* ticks_to_host: an hour of 48 MHz ticks */
+#define API_FRAMES_RANGE (1ull << 20)           /* predict_vsync, photon_time: 3 h at 90 Hz */
+/* get_recommended_size: a twentieth of the panel still gives tens of pixels;
+ * 16 times it is past any GPU's texture limit. */
+#define API_RENDER_SCALE_MIN 0.05
+#define API_RENDER_SCALE_MAX 16.0
 
 typedef struct api_context api_context;
 typedef struct api_device api_device;

@@ -133,9 +133,12 @@ static hmd_result api_locked_device_get_recommended_size(api_device *dev, hmd_ey
     hmd_result r = api_optics_eye(dev, eye, 0, &oe);
     if (r != HMD_SUCCESS)
         return r;
-    if (!width_px || !height_px || !(scale >= 0) || scale > 16)
+    if (!width_px || !height_px)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "get_recommended_size: NULL output");
+    if (scale != 0 && !(scale >= API_RENDER_SCALE_MIN && scale <= API_RENDER_SCALE_MAX))
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
-                        "get_recommended_size: NULL output or scale %g outside 0..16", scale);
+                        "get_recommended_size: scale %g is outside %g..%g (or 0 for 1)", scale,
+                        API_RENDER_SCALE_MIN, API_RENDER_SCALE_MAX);
     optics_recommended_size s;
     optics_recommended_size_get(&oe->lens, scale > 0 ? scale : 1.0, &s);
     *width_px = s.width_px;

@@ -54,10 +54,31 @@ hmd_result hmd_device_time_since_last_vsync(hmd_device *handle, double *seconds,
     API_DEVICE_LOCKED(handle, api_locked_device_time_since_last_vsync(dev, seconds, frame_id));
 }
 
+/* The public range of a frame id: within API_FRAMES_RANGE of the frame at
+ * "now" (hmd_timing.h), so the products and sums below stay far from
+ * overflow. */
+static hmd_result api_frame_in_range(api_device *dev, uint64_t frame_id, const char *what)
+{
+    uint64_t now_frame = 0;
+    int64_t since_ns = 0;
+    vsync_at_host_ns(&dev->vsync, &dev->clock, api_device_now_ns(dev), &now_frame, &since_ns);
+    uint64_t lo = now_frame > API_FRAMES_RANGE ? now_frame - API_FRAMES_RANGE : 0;
+    uint64_t hi = now_frame + API_FRAMES_RANGE;
+    if (frame_id >= lo && frame_id <= hi)
+        return HMD_SUCCESS;
+    return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                    "%s: frame %llu is outside %llu..%llu (within %llu frames of the current frame %llu)",
+                    what, (unsigned long long)frame_id, (unsigned long long)lo, (unsigned long long)hi,
+                    (unsigned long long)API_FRAMES_RANGE, (unsigned long long)now_frame);
+}
+
 static hmd_result api_locked_device_predict_vsync(api_device *dev, uint64_t frame_id, int64_t *host_ns)
 {
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "predict_vsync: NULL output");
+    hmd_result r = api_frame_in_range(dev, frame_id, "predict_vsync");
+    if (r != HMD_SUCCESS)
+        return r;
     return api_vsync_result(dev, vsync_predict_host_ns(&dev->vsync, &dev->clock, frame_id, host_ns),
                             "predict_vsync");
 }
@@ -71,6 +92,9 @@ static hmd_result api_locked_device_photon_time(api_device *dev, uint64_t frame_
 {
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "photon_time: NULL output");
+    hmd_result r = api_frame_in_range(dev, frame_id, "photon_time");
+    if (r != HMD_SUCCESS)
+        return r;
     return api_vsync_result(dev, vsync_photon_host_ns(&dev->vsync, &dev->clock, frame_id, host_ns),
                             "photon_time");
 }
@@ -84,8 +108,19 @@ static hmd_result api_locked_device_ticks_to_host(api_device *dev, uint64_t tick
 {
     if (!host_ns)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "ticks_to_host: NULL output");
-    if (clock_to_host_ns(&dev->clock, ticks, host_ns) != 0)
+    *host_ns = 0;
+    if (!dev->clock.started)
         return api_fail(dev->ctx, HMD_ERROR_UNSUPPORTED, "ticks_to_host: no IMU sample yet");
+    uint64_t ref = dev->clock.last_ticks;
+    uint64_t lo = ref > API_TICKS_RANGE ? ref - API_TICKS_RANGE : 0;
+    uint64_t hi = ref + API_TICKS_RANGE;
+    if (ticks < lo || ticks > hi)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "ticks_to_host: ticks %llu are outside %llu..%llu (within an hour of the "
+                        "newest sample's %llu)",
+                        (unsigned long long)ticks, (unsigned long long)lo, (unsigned long long)hi,
+                        (unsigned long long)ref);
+    clock_to_host_ns(&dev->clock, ticks, host_ns);
     return HMD_SUCCESS;
 }
 

@@ -2,6 +2,7 @@
  * filter and predictor (driver/tracking); hmd_device_locate predicts from
  * the newest to the asked time on the host clock (api_timing.c's map). */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "api_internal.h"
@@ -64,10 +65,19 @@ static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_p
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "locate: NULL output");
     api_device_pump_pending(dev);
     memset(out, 0, sizeof *out);
+    const fusion_state *st = fusion_get_state(&dev->fusion);
+    int have = (st->flags & FUSION_FLAG_VALID) != 0;
+    /* Both are >= 0 here, so the difference cannot overflow. */
+    int64_t ref = have && dev->fused_sample_ns > 0 ? dev->fused_sample_ns : 0;
+    if (at_ns < 0 || (have && llabs(at_ns - ref) > API_TIME_RANGE_NS))
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "locate: at_ns %lld is outside %lld..%lld (0 or more, and within an hour of "
+                        "the newest sample)",
+                        (long long)at_ns, (long long)(have && ref > API_TIME_RANGE_NS ? ref - API_TIME_RANGE_NS : 0),
+                        (long long)(have ? ref + API_TIME_RANGE_NS : INT64_MAX));
     out->time_ns = at_ns;
     out->orientation[0] = 1;
-    const fusion_state *st = fusion_get_state(&dev->fusion);
-    if (!(st->flags & FUSION_FLAG_VALID))
+    if (!have)
         return HMD_SUCCESS;
     out->sample_ns = dev->fused_sample_ns;
     /* The predictor clamps to [0, 1] s: a pose asked for before the newest

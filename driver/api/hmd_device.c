@@ -84,6 +84,15 @@ hmd_result hmd_device_open(hmd_context *ctx_handle, const hmd_device_open_info *
     if (info->source != HMD_SOURCE_LIVE && info->source != HMD_SOURCE_REPLAY)
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: unknown source %d",
                         (int)info->source);
+    if (info->pacing != HMD_PACING_FAST && info->pacing != HMD_PACING_REALTIME)
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "hmd_device_open: pacing %d is neither HMD_PACING_FAST (0) nor "
+                        "HMD_PACING_REALTIME (1)",
+                        (int)info->pacing);
+    if (info->usb_bus < 0 || info->usb_devnum < 0)
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "hmd_device_open: usb bus %d / device %d must be 0 (any) or more",
+                        info->usb_bus, info->usb_devnum);
 
     api_device *dev = api_device_alloc(ctx);
     if (!dev)
@@ -239,6 +248,10 @@ static hmd_result api_locked_device_read_samples(api_device *dev, int timeout_ms
     if (!count_out || (capacity > 0 && !samples))
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
                         "hmd_device_read_samples: count_out or samples is NULL");
+    if (timeout_ms < -1)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "hmd_device_read_samples: timeout_ms %d is outside -1 (block) .. %d",
+                        timeout_ms, INT32_MAX);
     *count_out = 0;
     if (capacity == 0) {
         *count_out = (uint32_t)(dev->samples.count > UINT32_MAX ? UINT32_MAX : dev->samples.count);

@@ -94,7 +94,8 @@ typedef enum hmd_source {
 
 typedef enum hmd_pacing {
     HMD_PACING_FAST = 0,     /* deliver reports as fast as they can be read */
-    HMD_PACING_REALTIME = 1  /* deliver each report at its captured time */
+    HMD_PACING_REALTIME = 1  /* deliver each report at its captured time; a gap over
+                                10 s in the capture is skipped, not slept (noted) */
 } hmd_pacing;
 
 typedef enum hmd_variant {
@@ -113,7 +114,7 @@ typedef struct hmd_device_open_info {
     hmd_source source;
     const char *serial;       /* live: open this serial; NULL = first headset */
     const char *path;         /* replay: capture file */
-    hmd_pacing pacing;        /* replay only */
+    hmd_pacing pacing;        /* replay only; another value: HMD_ERROR_INVALID_ARGUMENT */
     int usb_bus;              /* 0 = find the headset by traffic or sidecar */
     int usb_devnum;
     int reader_thread;        /* 1: a library thread reads reports as they come
@@ -216,7 +217,8 @@ HMD_API hmd_result hmd_device_get_stats(hmd_device *dev, hmd_device_stats *out);
 /*
  * Reads decoded samples. With capacity 0, *count_out is the number already
  * decoded and waiting (no I/O). Otherwise, when none is waiting, it reads
- * reports for up to timeout_ms (0 = poll, -1 = block) and returns up to
+ * reports for up to timeout_ms (0 = poll, -1 = block; below -1 is
+ * HMD_ERROR_INVALID_ARGUMENT) and returns up to
  * capacity samples, oldest first. HMD_END_OF_STREAM once a replay is drained.
  */
 HMD_API hmd_result hmd_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,

@@ -46,6 +46,9 @@ typedef struct hmd_timing_info {
  * (live: CLOCK_MONOTONIC; a replay: the newest report's arrival) and its id. */
 HMD_API hmd_result hmd_device_time_since_last_vsync(hmd_device *dev, double *seconds,
                                                     uint64_t *frame_id);
+/* Ranges: frame_id within 2^20 frames (3 h at 90 Hz) of the frame at "now";
+ * ticks within an hour (3600 * 48e6 ticks) of the newest IMU sample's.
+ * Outside, HMD_ERROR_INVALID_ARGUMENT with the range in the message. */
 /* Host time of vblank frame_id (past or future). */
 HMD_API hmd_result hmd_device_predict_vsync(hmd_device *dev, uint64_t frame_id, int64_t *host_ns);
 /* Host time at the middle of frame_id's light flash: where to predict the pose to. */

@@ -73,7 +73,9 @@ typedef struct hmd_pose {
  * a second). NULL restores the defaults. */
 HMD_API hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config);
 /* The pose at host time at_ns (CLOCK_MONOTONIC), predicted from the newest
- * sample by at most 1 s. Before any sample: HMD_SUCCESS with flags 0. */
+ * sample by at most 1 s. Before any sample: HMD_SUCCESS with flags 0.
+ * Range: at_ns >= 0 and, once a sample was fused, within an hour of it;
+ * outside, HMD_ERROR_INVALID_ARGUMENT with the range in the message. */
 HMD_API hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out);
 /* OpenVR's habit: the pose `seconds` from now (live: CLOCK_MONOTONIC; a
  * replay: the arrival time of the newest report). */
