@@ -1,6 +1,7 @@
 /* Tests of the config path: JSON parse (Vive-like and Index-like shapes, and
  * every kind of bad input), inflate limits, the chunked read over a fake
  * transport, ranges, and calibration + axis remap + saturation. */
+#include <ctype.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -349,7 +350,25 @@ static void test_bad_configs(void **state)
         {"[-0.19, -0.078, -0.014, 0, 0, 0, 0, 0]", "[-0.19, NaN]", "'tracking_to_eye_transform[0].distortion_red.coeffs'"},
         {"'grow_for_undistort': 0.6, ", "", "'tracking_to_eye_transform[0].grow_for_undistort' is missing"},
         {"'undistort_r2_cutoff': 1.137", "'undistort_r2_cutoff': '1'", "'tracking_to_eye_transform[0].undistort_r2_cutoff'"},
-        {"'undistort_r2_cutoff': 1.137", "'undistort_r2_cutoff': -1", "'tracking_to_eye_transform[0].undistort_r2_cutoff' must be > 0"},
+        {"'undistort_r2_cutoff': 1.137", "'undistort_r2_cutoff': -1", "'tracking_to_eye_transform[0].undistort_r2_cutoff' is -1, outside 0.05..100"},
+        /* Finite but not physical: the message names the key, the value and the range. */
+        {"'acc_bias': [0.1, -0.2, 0.3]", "'acc_bias': [0.1, 1e308, 0.3]", "'acc_bias[1]' is 1e+308, outside -3..3 m/s^2"},
+        {"'acc_scale': [1.001, 0.999, 0.9986]", "'acc_scale': [1e-308, 1, 1]", "'acc_scale[0]' is 1e-308, outside 0.8..1.2"},
+        {"'gyro_bias': [0.01, -0.02, 0.03]", "'gyro_bias': [0, 0, -2]", "'gyro_bias[2]' is -2, outside -1..1 rad/s"},
+        {"'gyro_scale': [1.0, 1.0, 1.0]", "'gyro_scale': [1, 1.5, 1]", "'gyro_scale[1]' is 1.5, outside 0.8..1.2"},
+        {"'physical_aspect_x_over_y': 0.9", "'physical_aspect_x_over_y': 1e308", "'device.physical_aspect_x_over_y' is 1e+308, outside"},
+        {"'persistence': 0.0111", "'persistence': -0.01", "'device.persistence' is -0.01, outside 0..0.1 s"},
+        {"'lens_separation': 0.0622", "'lens_separation': 6.22", "'lens_separation' is 6.22, outside 0..0.2 m"},
+        {"'center_x': 0.0888, 'center_y': -0.006,", "'center_x': 0.0888, 'center_y': 1e308,", "'tracking_to_eye_transform[0].distortion.center_y' is 1e+308, outside -1..1"},
+        {"[-0.225, -0.027, -0.041, 0.5, 0, 0, 0, 0]", "[-0.225, -0.027, 1e308]", "'tracking_to_eye_transform[0].distortion.coeffs[2]' is 1e+308, outside -10..10"},
+        {"'grow_for_undistort': 0.6, ", "'grow_for_undistort': 1e308, ", "'tracking_to_eye_transform[0].grow_for_undistort' is 1e+308, outside -0.5..4"},
+        {"'undistort_r2_cutoff': 1.137", "'undistort_r2_cutoff': 1e-308", "'tracking_to_eye_transform[0].undistort_r2_cutoff' is 1e-308, outside"},
+        {"[[1.2135, 0, -0.0888], [0, 1.0917, -0.0052], [0, 0, -1]]", "[[1e-308, 0, -0.0888], [0, 1.0917, -0.0052], [0, 0, -1]]",
+         "'tracking_to_eye_transform[0].intrinsics[0]' is 1e-308, outside 0.2..5"},
+        {"[[1.2135, 0, -0.0888], [0, 1.0917, -0.0052], [0, 0, -1]]", "[[1.2135, 0, -0.0888], [0, 1.0917, 1e308], [0, 0, -1]]",
+         "'tracking_to_eye_transform[0].intrinsics[5]' is 1e+308, outside -2..2"},
+        {"[[1, 0, 0, 0.0311]", "[[1, 0, 0, 31.1]", "'tracking_to_eye_transform[0].extrinsics[3]' is 31.1, outside -0.2..0.2 m"},
+        {"[[1, 0, 0, 0.0311]", "[[1e308, 0, 0, 0.0311]", "'tracking_to_eye_transform[0].extrinsics[0]' is 1e+308, outside"},
         {"'intrinsics': [[1.2135, 0, -0.0888], [0, 1.0917, -0.0052], [0, 0, -1]],", "",
          "'tracking_to_eye_transform[0].intrinsics' is missing"},
         {"[[1.2135, 0, -0.0888], [0, 1.0917, -0.0052], [0, 0, -1]]", "[[1.2135, 0, -0.0888], [0, 1.0917, -0.0052]]",
@@ -416,6 +435,53 @@ static void test_bad_json_syntax(void **state)
     /* No err buffer: still a clean error. */
     assert_int_equal(vive_config_parse("[", 1, &d, NULL, 0), HMD_ERROR_CONFIG_INVALID);
     free(j);
+}
+
+/* Every number of a config set to one value (the template's integers, the
+ * panel size and USB ids, kept): all 1e308 and all 1e-308 are refused by a
+ * range, not accepted as an infinite bias or a zero-size lens. */
+static char *all_numbers(const char *tmpl, const char *value)
+{
+    size_t cap = strlen(tmpl) * 8 + 64, n = 0;
+    char *out = malloc(cap);
+    assert_non_null(out);
+    for (const char *p = tmpl; *p;) {
+        int in_key = (p > tmpl && (p[-1] == ' ' || p[-1] == '[')) || p == tmpl;
+        if (in_key && (isdigit((unsigned char)*p) || (*p == '-' && isdigit((unsigned char)p[1])))) {
+            const char *e = p + 1;
+            while (isdigit((unsigned char)*e) || *e == '.' || *e == 'e' || *e == '-')
+                e++;
+            int integer = memchr(p, '.', (size_t)(e - p)) == NULL;
+            if (integer && (e - p) >= 3 && *p != '-' && *p != '0') {
+                memcpy(out + n, p, (size_t)(e - p)); /* sizes and ids stay */
+                n += (size_t)(e - p);
+            } else {
+                n += (size_t)sprintf(out + n, "%s", value);
+            }
+            p = e;
+        } else {
+            out[n++] = *p++;
+        }
+    }
+    out[n] = '\0';
+    return out;
+}
+
+static void test_all_numbers_out_of_range(void **state)
+{
+    (void)state;
+    static const char *const values[] = {"1e308", "1e-308", "-1e308"};
+    for (size_t v = 0; v < sizeof values / sizeof values[0]; v++) {
+        char *t = all_numbers(VIVE_JSON, values[v]);
+        char *j = js(t);
+        vive_device_desc d;
+        char err[256] = "";
+        hmd_result r = parse_str(j, &d, err, sizeof err);
+        if (r != HMD_ERROR_CONFIG_INVALID || !strstr(err, "outside") || !strstr(err, "' is "))
+            fail_msg("all numbers %s: result %d, message \"%s\"", values[v], r, err);
+        free(t);
+        free(j);
+    }
 }
 
 /* Every byte of the config overwritten in turn with bytes that matter to a
@@ -984,6 +1050,7 @@ int main(void)
         cmocka_unit_test(test_variants),
         cmocka_unit_test(test_edid_in_config),
         cmocka_unit_test(test_bad_configs),
+        cmocka_unit_test(test_all_numbers_out_of_range),
         cmocka_unit_test(test_bad_json_syntax),
         cmocka_unit_test(test_parse_mutations),
         cmocka_unit_test(test_deep_nesting),

@@ -82,7 +82,9 @@ hmd_result vive_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, .
  * Refresh: from the EDID when it gives 30..240 Hz (refresh_from_edid = 1),
  * else vive_default_refresh_hz(variant). Ranges: n = 1 defaults (+-500 deg/s,
  * +-4 g) until vive_config_apply_ranges. Numbers must be finite; JSON nested
- * deeper than VIVE_CONFIG_JSON_DEPTH is refused without recursion. */
+ * deeper than VIVE_CONFIG_JSON_DEPTH is refused without recursion. Every
+ * calibration and lens number has a physical range (vive_config_parse.c);
+ * outside it the message names the key, the value and the range. */
 hmd_result vive_config_parse(const char *json, size_t len, vive_device_desc *out,
                              char *err, size_t err_cap);
 

@@ -69,8 +69,57 @@ static int vive_number(json_object *v, double *out)
     return 1;
 }
 
+/* The physical range of a calibration or lens value: finite is not enough
+ * (a bias of 1e308 turns every sample into inf, a focal length of 1e-308 a
+ * FOV tangent into 1e308). Each bound is several times what any headset's
+ * config holds, so only numbers that cannot describe an IMU or a lens fail. */
+typedef struct vive_range {
+    double lo, hi;
+    const char *unit;
+} vive_range;
+
+/* IMU: MEMS zero-g offsets are at most a few tenths of a g, zero-rate offsets
+ * tens of deg/s, scale factors within a few percent of 1. */
+static const vive_range vive_range_acc_bias = {-3, 3, " m/s^2"};
+static const vive_range vive_range_gyro_bias = {-1, 1, " rad/s"};
+static const vive_range vive_range_scale = {0.8, 1.2, ""};
+/* Display: panel aspect, persistence (under a 10 Hz frame), the distance
+ * between the lenses (adult IPDs are 5..8 cm). */
+static const vive_range vive_range_aspect = {0.25, 4, ""};
+static const vive_range vive_range_persistence = {0, 0.1, " s"};
+static const vive_range vive_range_lens_separation = {0, 0.2, " m"};
+/* Lens (PROTOCOL.md 4), in the normalised coordinates of an eye's half of
+ * the panel: centres near the middle, polynomial terms of order 1, the
+ * undistort growth and r^2 cutoff of a lens that covers the panel. */
+static const vive_range vive_range_center = {-1, 1, ""};
+static const vive_range vive_range_coeff = {-10, 10, ""};
+static const vive_range vive_range_grow = {-0.5, 4, ""};
+static const vive_range vive_range_r2_cutoff = {0.05, 100, ""};
+/* Intrinsics: focal lengths give FOV tangents (1 -/+ centre) / f, so 0.2..5
+ * keeps them between 0.2 and 10; every other entry is a centre or 0/-1. */
+static const vive_range vive_range_focal = {0.2, 5, ""};
+static const vive_range vive_range_intrinsic = {-2, 2, ""};
+/* Eye to head: rotation entries within [-1, 1] (a little slack for
+ * rounding), translations within 20 cm of the head's origin. */
+static const vive_range vive_range_rotation = {-1.001, 1.001, ""};
+static const vive_range vive_range_translation = {-0.2, 0.2, " m"};
+
+/* idx < 0: a scalar key; otherwise the element's index in the message. */
+static hmd_result vive_check_range(vive_parse *p, const char *path, int idx, double v,
+                                   const vive_range *r)
+{
+    if (v >= r->lo && v <= r->hi)
+        return HMD_SUCCESS;
+    char at[16] = "";
+    if (idx >= 0)
+        snprintf(at, sizeof at, "[%d]", idx);
+    return vive_parse_fail(p, "config: '%s%s' is %g, outside %g..%g%s", path, at, v, r->lo, r->hi,
+                           r->unit);
+}
+
 static hmd_result vive_get_number(vive_parse *p, json_object *obj, const char *base,
-                                  const char *key, int required, double dflt, double *out)
+                                  const char *key, int required, double dflt,
+                                  const vive_range *range, double *out)
 {
     char path[160];
     vive_path(path, sizeof path, base, key);
@@ -83,12 +132,13 @@ static hmd_result vive_get_number(vive_parse *p, json_object *obj, const char *b
     }
     if (!vive_number(v, out))
         return vive_parse_fail(p, "config: '%s' must be a finite number", path);
-    return HMD_SUCCESS;
+    return range ? vive_check_range(p, path, -1, *out, range) : HMD_SUCCESS;
 }
 
 /* An array of exactly n finite numbers. */
 static hmd_result vive_get_vec(vive_parse *p, json_object *obj, const char *base, const char *key,
-                               int required, size_t n, const double *dflt, double *out)
+                               int required, size_t n, const double *dflt,
+                               const vive_range *range, double *out)
 {
     char path[160];
     vive_path(path, sizeof path, base, key);
@@ -106,6 +156,9 @@ static hmd_result vive_get_vec(vive_parse *p, json_object *obj, const char *base
         if (!vive_number(json_object_array_get_idx(v, i), &out[i]))
             return vive_parse_fail(p, "config: '%s' must be an array of %zu finite numbers", path,
                                    n);
+    for (size_t i = 0; i < n && range; i++)
+        if (vive_check_range(p, path, (int)i, out[i], range))
+            return HMD_ERROR_CONFIG_INVALID;
     return HMD_SUCCESS;
 }
 
@@ -192,8 +245,8 @@ static hmd_result vive_parse_channel(vive_parse *p, json_object *eye, const char
                                "DISTORT_DPOLY3_SCALED", path, ts);
 
     hmd_result r;
-    if ((r = vive_get_number(p, o, path, "center_x", 1, 0, &ch->center[0])) != HMD_SUCCESS ||
-        (r = vive_get_number(p, o, path, "center_y", 1, 0, &ch->center[1])) != HMD_SUCCESS)
+    if ((r = vive_get_number(p, o, path, "center_x", 1, 0, &vive_range_center, &ch->center[0])) ||
+        (r = vive_get_number(p, o, path, "center_y", 1, 0, &vive_range_center, &ch->center[1])))
         return r;
 
     json_object *c = vive_member(o, "coeffs");
@@ -208,6 +261,9 @@ static hmd_result vive_parse_channel(vive_parse *p, json_object *eye, const char
         if (!vive_number(json_object_array_get_idx(c, i), &ch->coeffs[i]))
             return vive_parse_fail(p, "config: '%s' must be an array of up to 8 finite numbers",
                                    sub);
+    for (size_t i = 0; i < n; i++)
+        if ((r = vive_check_range(p, sub, (int)i, ch->coeffs[i], &vive_range_coeff)))
+            return r;
     /* PROTOCOL.md 4: plain DPOLY3 has no 4th term, whatever the slot holds. */
     if (ch->type == VIVE_DISTORT_DPOLY3)
         ch->coeffs[3] = 0;
@@ -225,15 +281,11 @@ static hmd_result vive_parse_eye(vive_parse *p, json_object *eye, int index, viv
     if ((r = vive_parse_channel(p, eye, base, "distortion_red", &e->channel[VIVE_CHANNEL_RED])) ||
         (r = vive_parse_channel(p, eye, base, "distortion", &e->channel[VIVE_CHANNEL_GREEN])) ||
         (r = vive_parse_channel(p, eye, base, "distortion_blue", &e->channel[VIVE_CHANNEL_BLUE])) ||
-        (r = vive_get_number(p, eye, base, "grow_for_undistort", 1, 0, &e->grow_for_undistort)) ||
-        (r = vive_get_number(p, eye, base, "undistort_r2_cutoff", 1, 0, &e->undistort_r2_cutoff)))
+        (r = vive_get_number(p, eye, base, "grow_for_undistort", 1, 0, &vive_range_grow,
+                             &e->grow_for_undistort)) ||
+        (r = vive_get_number(p, eye, base, "undistort_r2_cutoff", 1, 0, &vive_range_r2_cutoff,
+                             &e->undistort_r2_cutoff)))
         return r;
-    /* The lens formula divides by (1 + grow); a cutoff <= 0 leaves no valid
-     * area at all. Both mean the numbers are not a lens. */
-    if (e->grow_for_undistort <= -1)
-        return vive_parse_fail(p, "config: '%s.grow_for_undistort' must be > -1", base);
-    if (e->undistort_r2_cutoff <= 0)
-        return vive_parse_fail(p, "config: '%s.undistort_r2_cutoff' must be > 0", base);
 
     vive_path(path, sizeof path, base, "intrinsics");
     json_object *in = vive_member(eye, "intrinsics");
@@ -241,6 +293,10 @@ static hmd_result vive_parse_eye(vive_parse *p, json_object *eye, int index, viv
         return vive_parse_fail(p, "config: '%s' is missing", path);
     if ((r = vive_get_matrix(p, in, path, 3, 3, 3, &e->intrinsics[0][0], 3)))
         return r;
+    for (int i = 0; i < 9; i++)
+        if ((r = vive_check_range(p, path, i, e->intrinsics[i / 3][i % 3],
+                                  i == 0 || i == 4 ? &vive_range_focal : &vive_range_intrinsic)))
+            return r;
 
     /* Vive: extrinsics 3x4 (rotation | translation). Index: eye_to_head 3x3
      * (rotation only, translation 0). Either shape is accepted for either. */
@@ -253,6 +309,10 @@ static hmd_result vive_parse_eye(vive_parse *p, json_object *eye, int index, viv
         vive_path(path, sizeof path, base, xkey);
         if ((r = vive_get_matrix(p, x, path, 3, 3, 4, &e->eye_to_head[0][0], 4)))
             return r;
+        for (int i = 0; i < 12; i++)
+            if ((r = vive_check_range(p, path, i, e->eye_to_head[i / 4][i % 4],
+                                      i % 4 == 3 ? &vive_range_translation : &vive_range_rotation)))
+                return r;
     }
     return HMD_SUCCESS;
 }
@@ -328,10 +388,11 @@ static hmd_result vive_parse_imu(vive_parse *p, json_object *root, vive_device_d
     }
     hmd_imu_calibration *c = &d->info.imu;
     hmd_result r;
-    if ((r = vive_get_vec(p, src, base, "acc_bias", 1, 3, NULL, c->acc_bias)) ||
-        (r = vive_get_vec(p, src, base, "acc_scale", 0, 3, ones, c->acc_scale)) ||
-        (r = vive_get_vec(p, src, base, "gyro_bias", 1, 3, NULL, c->gyro_bias)) ||
-        (r = vive_get_vec(p, src, base, "gyro_scale", 0, 3, ones, c->gyro_scale)))
+    if ((r = vive_get_vec(p, src, base, "acc_bias", 1, 3, NULL, &vive_range_acc_bias, c->acc_bias)) ||
+        (r = vive_get_vec(p, src, base, "acc_scale", 0, 3, ones, &vive_range_scale, c->acc_scale)) ||
+        (r = vive_get_vec(p, src, base, "gyro_bias", 1, 3, NULL, &vive_range_gyro_bias,
+                          c->gyro_bias)) ||
+        (r = vive_get_vec(p, src, base, "gyro_scale", 0, 3, ones, &vive_range_scale, c->gyro_scale)))
         return r;
     /* Default ranges until the device's 0x01 reply says otherwise. */
     vive_config_apply_ranges(d, &(vive_ranges){.gyro_exp = 1, .accel_exp = 1}, 0);
@@ -365,14 +426,12 @@ static hmd_result vive_parse_display(vive_parse *p, json_object *root, vive_devi
 
     hmd_result r;
     if ((r = vive_get_number(p, dev, "device", "physical_aspect_x_over_y", 0,
-                             (double)size[0] / size[1], &info->aspect_x_over_y)) ||
-        (r = vive_get_number(p, dev, "device", "persistence", 0, 0, &info->persistence_s)) ||
-        (r = vive_get_number(p, root, "", "lens_separation", 0, 0, &info->lens_separation_m)))
+                             (double)size[0] / size[1], &vive_range_aspect, &info->aspect_x_over_y)) ||
+        (r = vive_get_number(p, dev, "device", "persistence", 0, 0, &vive_range_persistence,
+                             &info->persistence_s)) ||
+        (r = vive_get_number(p, root, "", "lens_separation", 0, 0, &vive_range_lens_separation,
+                             &info->lens_separation_m)))
         return r;
-    if (info->aspect_x_over_y <= 0)
-        return vive_parse_fail(p, "config: 'device.physical_aspect_x_over_y' must be > 0");
-    if (info->persistence_s < 0)
-        return vive_parse_fail(p, "config: 'device.persistence' must be >= 0");
 
     if ((r = vive_parse_edid(p, root, d)))
         return r;
