@@ -768,12 +768,16 @@ static void test_rec_out_of_range_numbers(void **state)
     size_t n = 0;
     assert_int_equal(read_all(dev, s, 64, &n, 64), HMD_END_OF_STREAM);
     /* seq fmod(1e300, 256) = 0 is behind the stream (dropped as a repeat);
-     * 7 and 8 come out with saturated arrivals. */
-    assert_int_equal(n, 7);
+     * 7 comes out with a saturated arrival; 8, at a time before the sample
+     * ahead of it, is skipped, counted and located. */
+    assert_int_equal(n, 6);
     assert_int_equal(s[5].seq, 7);
     assert_int_equal(s[5].host_ns, TRANSPORT_REPLAY_NS_MAX);
-    assert_int_equal(s[6].seq, 8);
-    assert_true(s[6].host_ns < -TRANSPORT_REPLAY_NS_MAX / 2);
+    hmd_device_stats st;
+    assert_int_equal(hmd_device_get_stats(dev, &st), HMD_SUCCESS);
+    assert_int_equal(st.bad_reports, 1);
+    assert_non_null(strstr(hmd_context_last_error(ctx), "line 9: time"));
+    assert_non_null(strstr(hmd_context_last_error(ctx), "goes back"));
     for (size_t i = 0; i < n; i++)
         assert_true(s[i].host_ns >= -TRANSPORT_REPLAY_NS_MAX &&
                     s[i].host_ns <= TRANSPORT_REPLAY_NS_MAX);

@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -526,6 +527,143 @@ static void test_rec_missing_fields(void **state)
     rmdir(dir);
 }
 
+/* A record whose usbmon header claims 0xFFFFFFF0 data bytes: skipped, and
+ * counted as a bad report with its record number. */
+static void test_data_len_lie_counted(void **state)
+{
+    (void)state;
+    capb b;
+    capb_open(&b, "datalen.pcap", 220);
+    capb_good_config(&b);
+    for (int i = 0; i < 10; i++)
+        capb_imu(&b, 52);
+    usbmon_hdr h = {.urb_id = ++b.urb, .type = 'C', .xfer = 1, .endpoint = 0x81, .devnum = 5,
+                    .busnum = 1, .flag_setup = '-', .length = 52, .len_cap = 0xFFFFFFF0u};
+    usbmon_set_time(&h, b.t_ns);
+    uint8_t rec[64 + 12] = {0};
+    size_t hl = usbmon_encode(&h, 220, rec);
+    char err[256];
+    assert_int_equal(pcap_writer_write(&b.w, b.t_ns, rec, (uint32_t)(hl + 12), err, sizeof err), 0);
+    uint64_t lie_record = ++b.records;
+    for (int i = 0; i < 10; i++)
+        capb_imu(&b, 52);
+    capb_close(&b);
+
+    opened o = open_path(b.path);
+    assert_int_equal(o.open_result, HMD_SUCCESS);
+    uint64_t n = 0, last = 0;
+    assert_int_equal(drain(o.dev, &n, &last), HMD_END_OF_STREAM);
+    assert_int_equal(n, 22); /* 20 reports, the first one's two older slots */
+    hmd_device_stats st;
+    assert_int_equal(hmd_device_get_stats(o.dev, &st), HMD_SUCCESS);
+    assert_int_equal(st.bad_reports, 1);
+    char want[64];
+    snprintf(want, sizeof want, "record %llu is not a usbmon record", (unsigned long long)lie_record);
+    const char *msg = hmd_context_last_error(o.ctx);
+    print_message("  datalen.pcap: %s\n", msg);
+    assert_non_null(strstr(msg, want));
+    assert_non_null(strstr(msg, "4294967280"));
+    close_opened(&o);
+    capb_cleanup(&b);
+}
+
+/* A gzip'd capture with bytes overwritten in the middle of its deflate
+ * stream: the message names the decompression error, not what libpcap
+ * makes of the garbage. */
+static void test_gzip_corrupt_in_the_middle(void **state)
+{
+    (void)state;
+    capb b;
+    capb_open(&b, "plain.pcap", 220);
+    capb_good_config(&b);
+    for (int i = 0; i < 4000; i++)
+        capb_imu(&b, 52);
+    capb_close(&b);
+    FILE *in = fopen(b.path, "rb");
+    assert_non_null(in);
+    char gzpath[160];
+    snprintf(gzpath, sizeof gzpath, "%s/mid.pcap.gz", b.dir);
+    gzFile gz = gzopen(gzpath, "wb6");
+    assert_non_null(gz);
+    char buf[4096];
+    size_t k;
+    while ((k = fread(buf, 1, sizeof buf, in)) > 0)
+        assert_int_equal(gzwrite(gz, buf, (unsigned)k), (int)k);
+    fclose(in);
+    assert_int_equal(gzclose(gz), Z_OK);
+    FILE *f = fopen(gzpath, "rb+");
+    assert_non_null(f);
+    fseek(f, 0, SEEK_END);
+    long size = ftell(f);
+    fseek(f, size / 2, SEEK_SET);
+    for (int i = 0; i < 256; i++)
+        fputc((i * 37 + 11) & 0xff, f);
+    fclose(f);
+
+    opened o = open_path(gzpath);
+    hmd_result r = o.open_result;
+    uint64_t n = 0, last = 0;
+    if (r == HMD_SUCCESS)
+        r = drain(o.dev, &n, &last);
+    const char *msg = hmd_context_last_error(o.ctx);
+    print_message("  mid.pcap.gz -> %s after %llu samples: %s\n", hmd_result_string(r),
+                  (unsigned long long)n, msg);
+    assert_true(r < 0);
+    assert_non_null(strstr(msg, "mid.pcap.gz"));
+    assert_non_null(strstr(msg, "compressed data is corrupt (zlib: "));
+    assert_null(strstr(msg, "snap length"));
+    close_opened(&o);
+    unlink(gzpath);
+    capb_cleanup(&b);
+}
+
+/* A directory is named as one, not as an empty file. */
+static void test_directory(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/hmd-faults-XXXXXX";
+    assert_non_null(mkdtemp(dir));
+    expect_open_fails(dir, HMD_ERROR_IO, "is a directory");
+    rmdir(dir);
+}
+
+/* A path of over 600 bytes: the message keeps the file name and the reason. */
+static void test_long_path_keeps_reason(void **state)
+{
+    (void)state;
+    char path[1024];
+    char dir[] = "/tmp/hmd-faults-XXXXXX";
+    assert_non_null(mkdtemp(dir));
+    char part[201];
+    memset(part, 'd', 200);
+    part[200] = '\0';
+    snprintf(path, sizeof path, "%s", dir);
+    for (int i = 0; i < 3; i++) {
+        size_t n = strlen(path);
+        snprintf(path + n, sizeof path - n, "/%s", part);
+        assert_int_equal(mkdir(path, 0700), 0);
+    }
+    size_t n = strlen(path);
+    snprintf(path + n, sizeof path - n, "/junk.pcap");
+    assert_true(strlen(path) > 600);
+    uint8_t junk[64];
+    memset(junk, 0x77, sizeof junk);
+    write_file(path, junk, sizeof junk);
+    opened o = open_path(path);
+    const char *msg = hmd_context_last_error(o.ctx);
+    print_message("  long path -> %s\n", msg);
+    assert_int_equal(o.open_result, HMD_ERROR_FILE_FORMAT);
+    assert_non_null(strstr(msg, "/junk.pcap: not a capture (magic 77 77 77 77"));
+    assert_non_null(strstr(msg, "libsurvive recording)"));
+    close_opened(&o);
+    unlink(path);
+    for (int i = 0; i < 3; i++) {
+        *strrchr(path, '/') = '\0';
+        rmdir(path);
+    }
+    rmdir(dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -543,6 +681,10 @@ int main(void)
         cmocka_unit_test(test_oversized_report_skipped),
         cmocka_unit_test(test_seq_backwards_and_wrap),
         cmocka_unit_test(test_rec_missing_fields),
+        cmocka_unit_test(test_data_len_lie_counted),
+        cmocka_unit_test(test_gzip_corrupt_in_the_middle),
+        cmocka_unit_test(test_directory),
+        cmocka_unit_test(test_long_path_keeps_reason),
     };
     return cmocka_run_group_tests_name("replay faults", tests, NULL, NULL);
 }

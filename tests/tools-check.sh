@@ -53,5 +53,32 @@ abs_build=$(cd "$build" && pwd)
 (cd "$tmp" && "$abs_build/hmd-bench" timing --quick --out deep/er/bench >/dev/null 2>&1) &&
     [ -s "$tmp/deep/er/bench/timing_clock.csv" ] && ok || bad "hmd-bench makes a nested --out"
 
+# Bad input the tools must not summarise as if it worked (issue 16).
+eye='{"distortion": {"type": "DISTORT_DPOLY3", "center_x": 0.08, "center_y": -0.006, "coeffs": [-0.225, -0.027, -0.041]}, "distortion_red": {"type": "DISTORT_DPOLY3", "center_x": 0.08, "center_y": -0.006, "coeffs": [-0.19, -0.078, -0.014]}, "distortion_blue": {"type": "DISTORT_DPOLY3", "center_x": 0.08, "center_y": -0.006, "coeffs": [-0.267, 0.039, -0.079]}, "grow_for_undistort": 0.6, "undistort_r2_cutoff": 1.137, "intrinsics": [[FOCAL, 0, -0.0888], [0, 1.0917, -0.0052], [0, 0, -1]]}'
+rec_config() { # focal length of the intrinsics
+    e=$(printf '%s' "$eye" | sed "s/FOCAL/$1/")
+    printf '0.100 HMD CONFIG {"model_number": "Vive MV", "device_class": "hmd", "acc_bias": [0.1, -0.2, 0.3], "gyro_bias": [0.01, -0.02, 0.03], "device": {"eye_target_width_in_pixels": 1080, "eye_target_height_in_pixels": 1200}, "tracking_to_eye_transform": [%s, %s]}\n' "$e" "$e"
+}
+rec_config 1.2135 > "$tmp/nan.rec"
+for k in 1 2 3 4 5 6; do printf '0.2%02d HMD i 3 %d 0 nan 0 1 2 3 0 0 0 %d\n' "$k" $((1000000 + 48000 * k)) "$k"; done >> "$tmp/nan.rec"
+"$build/hmd-replay" "$tmp/nan.rec" > "$tmp/out" 2> "$tmp/err"; rc=$?
+[ $rc -eq 1 ] && grep -q "no IMU sample in the capture (0 reports, 6 bad; last: .*'nan'" "$tmp/err" && ok ||
+    bad "a capture with no sample: exit 1 with the reason ($rc: $(cat "$tmp/err"))"
+mkdir "$tmp/adir"
+"$build/hmd-replay" "$tmp/adir" > "$tmp/err" 2>&1; rc=$?
+[ $rc -eq 1 ] && grep -q 'adir: is a directory' "$tmp/err" && ok || bad "a directory: exit 1 saying so ($(cat "$tmp/err"))"
+rec_config 1.2135 > "$tmp/gap.rec"
+for k in 1 2 3; do printf '0.2%02d HMD i 3 %d 0 -8192 0 1 2 3 0 0 0 %d\n' "$k" $((1000000 + 48000 * k)) "$k"; done >> "$tmp/gap.rec"
+for k in 4 5 6; do printf '1000000000.2%02d HMD i 3 %d 0 -8192 0 1 2 3 0 0 0 %d\n' "$k" $((1000000 + 48000 * k)) "$k"; done >> "$tmp/gap.rec"
+timeout 60 "$build/hmd-replay" --realtime "$tmp/gap.rec" > "$tmp/out" 2>&1; rc=$?
+[ $rc -eq 0 ] && grep -q '^paced gaps *1 skipped' "$tmp/out" && ok || bad "--realtime skips a 1e9 s gap with a note ($rc)"
+if [ -x "$build/hmd-composite" ]; then
+    rec_config 1e-308 > "$tmp/lens.rec"
+    printf '0.201 HMD i 3 1000000 0 -8192 0 1 2 3 0 0 0 1\n' >> "$tmp/lens.rec"
+    "$build/hmd-composite" "$tmp/lens.rec" -o "$tmp/lens.png" > "$tmp/err" 2>&1; rc=$?
+    [ $rc -ne 0 ] && [ ! -e "$tmp/lens.png" ] && grep -q "intrinsics\[0\]' is 1e-308, outside" "$tmp/err" && ok ||
+        bad "hmd-composite refuses a 1e-308 focal length ($rc: $(head -2 "$tmp/err"))"
+fi
+
 echo "tools-check: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

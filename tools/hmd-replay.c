@@ -313,6 +313,16 @@ int main(int argc, char **argv)
     replay_summary_print(stdout, o.open.path, &info, &st, &sum);
     if (st.bad_reports)
         printf("last problem: %s\n", hmd_context_last_error(ctx));
+    if (st.pacing_gaps_skipped)
+        printf("paced gaps   %llu skipped (over 10 s in the capture)\n",
+               (unsigned long long)st.pacing_gaps_skipped);
+    if (rc == 0 && st.samples == 0) {
+        /* A summary of nothing would read as a capture that worked. */
+        fprintf(stderr, "hmd-replay: %s: no IMU sample in the capture (%llu reports, %llu bad%s%s)\n",
+                o.open.path, (unsigned long long)st.reports, (unsigned long long)st.bad_reports,
+                st.bad_reports ? "; last: " : "", st.bad_reports ? hmd_context_last_error(ctx) : "");
+        rc = 1;
+    }
     for (int eye = 0; o.optics && eye < 2; eye++) {
         hmd_eye_optics eo;
         r = hmd_device_get_eye_optics(dev, (hmd_eye)eye, 1, &eo);

@@ -141,6 +141,11 @@ hmd_result api_device_dispatch(api_device *dev, hmd_result r, const uint8_t *buf
         api_fail(dev->ctx, r, "%s", dev->transport->error);
         return HMD_SUCCESS;
     }
+    if (dev->transport->pacing_gaps_skipped != dev->stats.pacing_gaps_skipped) {
+        /* Noted, not failed: the replay goes on after the gap. */
+        dev->stats.pacing_gaps_skipped = dev->transport->pacing_gaps_skipped;
+        api_fail(dev->ctx, HMD_SUCCESS, "%s", dev->transport->error);
+    }
     if (r != HMD_SUCCESS) {
         if (r < 0)
             api_fail(dev->ctx, r, "%s", dev->transport->error[0] ? dev->transport->error

@@ -185,6 +185,7 @@ static hmd_result api_locked_device_get_stats(api_device *dev, hmd_device_stats 
     out->gaps = dev->imu_state.gaps;
     out->tick_wraps = dev->imu_ticks.wraps;
     out->replay_progress = dev->transport->progress;
+    out->pacing_gaps_skipped = dev->transport->pacing_gaps_skipped;
     return HMD_SUCCESS;
 }
 

@@ -78,15 +78,17 @@ static int gz_cookie_close(void *c)
 FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *status, char *err)
 {
     memset(status, 0, sizeof *status);
+    char shown[TRANSPORT_PATH_SHOWN + 1];
+    transport_replay_shown_path(path, shown);
     gz_cookie *k = calloc(1, sizeof *k);
     if (!k) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", path);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", shown);
         return NULL;
     }
     errno = 0;
     k->gz = gzopen(path, "rb");
     if (!k->gz) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path,
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown,
                  errno ? strerror(errno) : "cannot open");
         free(k);
         return NULL;
@@ -99,7 +101,7 @@ FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *st
     cookie_io_functions_t io = {.read = gz_cookie_read, .close = gz_cookie_close};
     FILE *f = fopencookie(k, "rb", io);
     if (!f) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path, strerror(errno));
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown, strerror(errno));
         gzclose_r(k->gz);
         free(k);
         return NULL;
@@ -108,6 +110,17 @@ FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *st
      * turns those into few cookie calls. */
     setvbuf(f, NULL, _IOFBF, 64 * 1024);
     return f;
+}
+
+void transport_replay_shown_path(const char *path, char out[TRANSPORT_PATH_SHOWN + 1])
+{
+    size_t n = strlen(path);
+    if (n <= TRANSPORT_PATH_SHOWN) {
+        memcpy(out, path, n + 1);
+        return;
+    }
+    memcpy(out, "...", 3);
+    memcpy(out + 3, path + n - (TRANSPORT_PATH_SHOWN - 3), TRANSPORT_PATH_SHOWN - 3 + 1);
 }
 
 int64_t transport_replay_now_ns(void)
@@ -149,11 +162,28 @@ static void sleep_until_ns(int64_t t_ns)
         ;
 }
 
-hmd_result transport_replay_pace(hmd_pacing pacing, int64_t arrival_ns, int timeout_ms)
+hmd_result transport_replay_pace(transport *t, hmd_pacing pacing, int64_t *arrival_io,
+                                 int timeout_ms)
 {
     if (pacing != HMD_PACING_REALTIME)
         return HMD_SUCCESS;
     int64_t now = transport_replay_now_ns();
+    /* Both within +-TRANSPORT_REPLAY_NS_MAX, so neither difference overflows. */
+    int64_t arrival_ns = *arrival_io - t->pacing_skipped_ns;
+    if (arrival_ns - now > TRANSPORT_REPLAY_GAP_MAX_NS) {
+        int64_t gap = arrival_ns - now;
+        t->pacing_skipped_ns += gap;
+        if (t->pacing_skipped_ns > TRANSPORT_REPLAY_NS_MAX)
+            t->pacing_skipped_ns = TRANSPORT_REPLAY_NS_MAX;
+        t->pacing_gaps_skipped++;
+        snprintf(t->error, sizeof t->error,
+                 "%s: record %llu: a gap of %.3f s in the capture, skipped in real-time pacing "
+                 "(gaps over %lld s are)",
+                 t->name, (unsigned long long)t->record + 1, (double)gap * 1e-9,
+                 TRANSPORT_REPLAY_GAP_MAX_NS / 1000000000LL);
+        arrival_ns = now;
+    }
+    *arrival_io = arrival_ns;
     if (timeout_ms >= 0 && arrival_ns - now > (int64_t)timeout_ms * 1000000) {
         sleep_until_ns(now + (int64_t)timeout_ms * 1000000);
         return HMD_TIMEOUT;

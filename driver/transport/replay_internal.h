@@ -64,6 +64,12 @@ const char *transport_replay_gz_reason(const char *gzerror_text);
 double transport_replay_gz_progress(gzFile gz, long long file_size);
 long long transport_replay_file_size(const char *path);
 
+/* A path as messages show it: whole up to TRANSPORT_PATH_SHOWN bytes, else
+ * "..." and its tail (the file name is what a user needs), so that a long
+ * path never pushes the reason out of a TRANSPORT_ERROR_MAX message. */
+#define TRANSPORT_PATH_SHOWN 160
+void transport_replay_shown_path(const char *path, char out[TRANSPORT_PATH_SHOWN + 1]);
+
 int64_t transport_replay_now_ns(void);
 /* Arrival of a record: base_ns + (ts_ns - first_ns), saturating. A corrupt
  * capture's timestamps can be anything (pcapng has 64-bit ones, a .rec any
@@ -73,9 +79,17 @@ int64_t transport_replay_now_ns(void);
 int64_t transport_replay_arrival_ns(int64_t base_ns, int64_t ts_ns, int64_t first_ns);
 /* Seconds to ns, rounded, saturating at +-TRANSPORT_REPLAY_NS_MAX (NaN: 0). */
 int64_t transport_replay_seconds_to_ns(double s);
-/* Realtime pacing: sleeps until arrival_ns (HMD_SUCCESS) or, when that is more
- * than timeout_ms away (timeout_ms >= 0), for timeout_ms (HMD_TIMEOUT). */
-hmd_result transport_replay_pace(hmd_pacing pacing, int64_t arrival_ns, int timeout_ms);
+/* Realtime pacing: sleeps until *arrival_ns (HMD_SUCCESS) or, when that is
+ * more than timeout_ms away (timeout_ms >= 0), for timeout_ms (HMD_TIMEOUT).
+ * A report more than TRANSPORT_REPLAY_GAP_MAX_NS ahead of the clock is a gap
+ * in the capture (a pause, a corrupt timestamp): it is not slept but skipped,
+ * counted in t->pacing_gaps_skipped and described in t->error; this and
+ * every later arrival move back by the time skipped (*arrival_ns is the
+ * moved one). Ten seconds: far longer than any USB or host stall, and short
+ * enough that a user waiting on a replay notices nothing wrong. */
+#define TRANSPORT_REPLAY_GAP_MAX_NS 10000000000LL
+hmd_result transport_replay_pace(transport *t, hmd_pacing pacing, int64_t *arrival_ns,
+                                 int timeout_ms);
 
 /* Copies a queued report out, refusing (not cutting) one longer than cap. */
 hmd_result transport_replay_deliver(transport *t, const transport_replay_entry *e,

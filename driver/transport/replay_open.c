@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <zlib.h>
 
 #include "transport/replay_internal.h"
@@ -43,16 +44,29 @@ hmd_result transport_open_replay(const transport_open_info *info, transport **ou
         return HMD_ERROR_INVALID_ARGUMENT;
     }
     const char *path = info->path;
+    char shown[TRANSPORT_PATH_SHOWN + 1];
+    transport_replay_shown_path(path, shown);
     FILE *f = fopen(path, "rb");
     if (!f) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path, strerror(errno));
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown, strerror(errno));
+        return HMD_ERROR_IO;
+    }
+    struct stat st;
+    if (fstat(fileno(f), &st) == 0 && S_ISDIR(st.st_mode)) {
+        fclose(f);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: is a directory, not a capture file", shown);
         return HMD_ERROR_IO;
     }
     uint8_t raw[2];
     size_t nraw = fread(raw, 1, sizeof raw, f);
+    int read_errno = ferror(f) ? errno : 0;
     fclose(f);
+    if (read_errno) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown, strerror(read_errno));
+        return HMD_ERROR_IO;
+    }
     if (nraw == 0) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: empty file", path);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: empty file", shown);
         return HMD_ERROR_FILE_FORMAT;
     }
     int gzipped = nraw == 2 && raw[0] == 0x1f && raw[1] == 0x8b;
@@ -66,7 +80,7 @@ hmd_result transport_open_replay(const transport_open_info *info, transport **ou
         gzclose_r(gz);
     }
     if (n <= 0) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path,
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown,
                  gzipped ? "gzip data is empty or corrupt" : "cannot read");
         return gzipped ? HMD_ERROR_FILE_FORMAT : HMD_ERROR_IO;
     }
@@ -77,7 +91,7 @@ hmd_result transport_open_replay(const transport_open_info *info, transport **ou
     snprintf(err, TRANSPORT_ERROR_MAX,
              "%s: not a capture (magic %02x %02x %02x %02x%s is neither pcap, pcapng nor a "
              "libsurvive recording)",
-             path, head[0], n > 1 ? head[1] : 0, n > 2 ? head[2] : 0, n > 3 ? head[3] : 0,
+             shown, head[0], n > 1 ? head[1] : 0, n > 2 ? head[2] : 0, n > 3 ? head[3] : 0,
              gzipped ? " after gunzip" : "");
     return HMD_ERROR_FILE_FORMAT;
 }

@@ -48,21 +48,37 @@ typedef struct pcap_replay {
     pending_urb pending[PENDING_MAX];
     unsigned pending_next;
     uint8_t served[256];        /* a reply for this id was handed out */
+    uint64_t bad_records;       /* records that are not usbmon: skipped */
+    uint64_t bad_reported;      /* of those, handed to read_input's caller */
+    char bad_note[TRANSPORT_ERROR_MAX];
 } pcap_replay;
 
 static const transport_ops pcap_ops;
 
 static int contains(const char *s, const char *what) { return strstr(s, what) != NULL; }
 
+/* A corrupt deflate stream can inflate to garbage before zlib notices, and
+ * libpcap then complains about the garbage (a record "bigger than the snap
+ * length"). On an error, read on through the decompressor, so that if the
+ * gzip data is what is broken, the message says so. Error path only. */
+static void settle_gz(pcap_replay *r, FILE *f)
+{
+    char scratch[64 * 1024];
+    while (f && !r->gz.failed && fread(scratch, 1, sizeof scratch, f) == sizeof scratch)
+        ;
+}
+
 /* libpcap reports everything as text; these are the distinctions a user
  * needs. A gzip failure underneath shows as a read error or short read. */
 static hmd_result map_read_error(pcap_replay *r, const char *pcap_msg, uint64_t record,
                                  char *err)
 {
-    const char *p = r->path;
+    const char *p = r->base.name;
+    if (pcap_msg[0] && r->pcap)
+        settle_gz(r, pcap_file(r->pcap));
     if (r->gz.failed) {
         int early = contains(r->gz.message, "unexpected end");
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: record %llu: compressed data %s (zlib: %s)", p,
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: record %llu: compressed data %s (zlib: %.160s)", p,
                  (unsigned long long)record, early ? "ends early" : "is corrupt", r->gz.message);
         return early ? HMD_ERROR_TRUNCATED : HMD_ERROR_IO;
     }
@@ -100,19 +116,20 @@ static hmd_result open_pcap(pcap_replay *r, char *err)
     /* Nano precision: libpcap scales microsecond files up, so both read the same. */
     r->pcap = pcap_fopen_offline_with_tstamp_precision(f, PCAP_TSTAMP_PRECISION_NANO, ebuf);
     if (!r->pcap) {
+        settle_gz(r, f);
         fclose(f);
         if (r->gz.failed) {
             int early = contains(r->gz.message, "unexpected end");
-            snprintf(err, TRANSPORT_ERROR_MAX, "%s: compressed data %s (zlib: %s)", r->path,
+            snprintf(err, TRANSPORT_ERROR_MAX, "%s: compressed data %s (zlib: %.160s)", r->base.name,
                      early ? "ends early" : "is corrupt", r->gz.message);
             return early ? HMD_ERROR_TRUNCATED : HMD_ERROR_IO;
         }
         if (contains(ebuf, "truncated")) {
-            snprintf(err, TRANSPORT_ERROR_MAX, "%s: the file header is truncated (%s)", r->path,
+            snprintf(err, TRANSPORT_ERROR_MAX, "%s: the file header is truncated (%s)", r->base.name,
                      ebuf);
             return HMD_ERROR_TRUNCATED;
         }
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: not a pcap or pcapng capture (%s)", r->path,
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: not a pcap or pcapng capture (%s)", r->base.name,
                  ebuf);
         return HMD_ERROR_FILE_FORMAT;
     }
@@ -120,7 +137,7 @@ static hmd_result open_pcap(pcap_replay *r, char *err)
     if (!transport_usbmon_header_len(r->linktype)) {
         snprintf(err, TRANSPORT_ERROR_MAX,
                  "%s: link type %d is not usbmon (want 189 USB_LINUX or 220 USB_LINUX_MMAPPED)",
-                 r->path, r->linktype);
+                 r->base.name, r->linktype);
         pcap_close(r->pcap);
         r->pcap = NULL;
         return HMD_ERROR_UNSUPPORTED_LINK_TYPE;
@@ -165,9 +182,26 @@ static int next_record(pcap_replay *r, transport_usbmon_hdr *u, int64_t *ts_ns, 
         }
         *ts_ns = ts;
         /* Records that are not plausible usbmon (garbage, cut inside the
-         * header) carry nothing we could use: skip them. */
+         * header, a data length beyond the record) carry nothing we could
+         * use: skip them, counted, with the first reason kept. */
         if (transport_usbmon_parse(d, h->caplen, h->len, r->linktype, u) == 0)
             return 1;
+        if (r->pos > r->feat_hwm) { /* once, however often the record is re-read */
+            r->feat_hwm = r->pos;  /* scanned: it holds no reply either */
+            r->bad_records++;
+            size_t hlen = transport_usbmon_header_len(r->linktype);
+            if (h->caplen < hlen)
+                snprintf(r->bad_note, sizeof r->bad_note,
+                         "%s: record %llu is %u bytes, shorter than a usbmon header (%zu): skipped",
+                         r->base.name, (unsigned long long)r->pos, h->caplen, hlen);
+            else
+                snprintf(r->bad_note, sizeof r->bad_note,
+                         "%s: record %llu is not a usbmon record (a bad type, bus or data "
+                         "length, e.g. %u data bytes in a %u-byte record): skipped",
+                         r->base.name, (unsigned long long)r->pos,
+                         (unsigned)(d[36] | d[37] << 8 | d[38] << 16 | (uint32_t)d[39] << 24),
+                         h->caplen);
+        }
     }
 }
 
@@ -263,7 +297,7 @@ static hmd_result fill_one(pcap_replay *r, int readahead)
     }
     return HMD_SUCCESS;
 oom:
-    snprintf(r->stream_error, sizeof r->stream_error, "%s: record %llu: out of memory", r->path,
+    snprintf(r->stream_error, sizeof r->stream_error, "%s: record %llu: out of memory", r->base.name,
              (unsigned long long)r->pos);
     r->stream_status = HMD_ERROR_OUT_OF_MEMORY;
     return HMD_ERROR_OUT_OF_MEMORY;
@@ -286,7 +320,7 @@ static hmd_result resume(pcap_replay *r)
         const u_char *d;
         if (pcap_next_ex(r->pcap, &h, &d) != 1) {
             snprintf(r->stream_error, sizeof r->stream_error,
-                     "%s: record %llu: the capture changed while it was replayed", r->path,
+                     "%s: record %llu: the capture changed while it was replayed", r->base.name,
                      (unsigned long long)(r->pos + 1));
             return r->stream_status = HMD_ERROR_IO;
         }
@@ -300,6 +334,12 @@ static hmd_result pcap_read_input(transport *t, int timeout_ms, uint8_t *buf, si
                                   size_t *len_out, int64_t *arrival_ns)
 {
     pcap_replay *r = (pcap_replay *)t;
+    if (r->bad_reported < r->bad_records) {
+        /* Each skipped record is one bad report to the layer above. */
+        r->bad_reported++;
+        snprintf(t->error, sizeof t->error, "%s", r->bad_note);
+        return HMD_ERROR_BAD_LINE;
+    }
     while (transport_replay_queue_empty(&r->input)) {
         if (r->resume_record) {
             if (resume(r))
@@ -324,10 +364,11 @@ static hmd_result pcap_read_input(transport *t, int timeout_ms, uint8_t *buf, si
         }
         return r->stream_status;
     }
-    hmd_result res = transport_replay_pace(r->pacing, e->arrival_ns, timeout_ms);
+    transport_replay_entry paced = *e;
+    hmd_result res = transport_replay_pace(t, r->pacing, &paced.arrival_ns, timeout_ms);
     if (res != HMD_SUCCESS)
         return res;
-    res = transport_replay_deliver(t, e, data, buf, cap, len_out, arrival_ns);
+    res = transport_replay_deliver(t, &paced, data, buf, cap, len_out, arrival_ns);
     transport_replay_queue_pop(&r->input);
     return res;
 }
@@ -351,7 +392,7 @@ static hmd_result pcap_get_feature(transport *t, uint8_t id, uint8_t *buf, size_
     if (!e) {
         snprintf(t->error, sizeof t->error,
                  "%s: no %sreply to GET_FEATURE 0x%02x from bus %d device %d in the capture",
-                 r->path, r->served[id] ? "further " : "", id, t->usb_bus, t->usb_devnum);
+                 r->base.name, r->served[id] ? "further " : "", id, t->usb_bus, t->usb_devnum);
         return HMD_ERROR_UNSUPPORTED;
     }
     hmd_result res = transport_replay_deliver(t, e, data, buf, cap, len_out, NULL);
@@ -471,7 +512,7 @@ static hmd_result choose_by_traffic(pcap_replay *r, char *err)
     if (!r->want_dev) {
         snprintf(err, TRANSPORT_ERROR_MAX,
                  "%s: no headset found (no device sent IMU report 0x20 and a config read)",
-                 r->path);
+                 r->base.name);
         return HMD_ERROR_NO_HEADSET;
     }
     return open_pcap(r, err);
@@ -486,7 +527,9 @@ hmd_result transport_replay_pcap_open(const transport_open_info *info, transport
         return HMD_ERROR_OUT_OF_MEMORY;
     }
     r->base.ops = &pcap_ops;
-    snprintf(r->base.name, sizeof r->base.name, "%s", info->path);
+    char shown[TRANSPORT_PATH_SHOWN + 1];
+    transport_replay_shown_path(info->path, shown);
+    snprintf(r->base.name, sizeof r->base.name, "%s", shown);
     r->pacing = info->pacing;
     r->readahead_max = READAHEAD_MAX_DEFAULT;
     r->want_bus = info->usb_devnum ? info->usb_bus : 0;

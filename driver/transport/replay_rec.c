@@ -20,6 +20,10 @@
 #define IMU_REPORT_LEN 52
 #define FEATURE_LEN 64
 #define CHUNK_PAYLOAD 62
+/* No real line is longer than a CONFIG line: at most 64 KiB of JSON
+ * (PROTOCOL.md section 3) after its time, device and op. A longer line is
+ * refused before it costs more memory than that. */
+#define REC_LINE_MAX (64 * 1024 + 1024)
 
 typedef struct imu_sample {
     int16_t acc[3], gyro[3];
@@ -49,17 +53,33 @@ typedef struct rec_replay {
     int64_t report_arrival_ns;
     uint64_t report_line;
     uint64_t bad_lines;
+    int line_cut;               /* the line last read ended the file without an end of line */
+    int have_last_i;
+    double last_i_s;            /* time of the headset's newest 'i' line */
+    uint64_t last_i_line;
     hmd_result read_error;      /* why read_line last failed */
     long long file_size;        /* for progress */
 } rec_replay;
 
-/* One line, any length, without its end of line. 1, 0 at end, -1 on error. */
+/* One line of up to REC_LINE_MAX bytes, without its end of line. 1, 0 at
+ * end, -1 on error. r->line_cut says the file ended inside the line. */
 static int read_line(rec_replay *r, char *err)
 {
     size_t n = 0;
+    r->line_cut = 0;
     for (;;) {
+        if (n >= REC_LINE_MAX) {
+            snprintf(err, TRANSPORT_ERROR_MAX,
+                     "%s: line %llu is longer than %d bytes (no .rec line is: the longest, a "
+                     "CONFIG, holds at most 64 KiB of JSON)",
+                     r->path, (unsigned long long)(r->lineno + 1), REC_LINE_MAX);
+            r->read_error = HMD_ERROR_RECORD_TOO_LONG;
+            return -1;
+        }
         if (r->line_cap - n < 2) {
             size_t cap = r->line_cap ? r->line_cap * 2 : 4096;
+            if (cap > REC_LINE_MAX + 2)
+                cap = REC_LINE_MAX + 2;
             char *p = realloc(r->line, cap);
             if (!p) {
                 snprintf(err, TRANSPORT_ERROR_MAX, "%s: line %llu: out of memory", r->path,
@@ -85,7 +105,8 @@ static int read_line(rec_replay *r, char *err)
             }
             if (n == 0)
                 return 0;
-            break; /* last line without a newline */
+            r->line_cut = 1; /* last line without a newline */
+            break;
         }
         n += strlen(r->line + n);
         if (n && r->line[n - 1] == '\n')
@@ -99,18 +120,25 @@ static int read_line(rec_replay *r, char *err)
 
 static const char *ws = " \t\r";
 
-/* Splits `<seconds> <device> <op>` off a line; *rest is what follows. */
-static int split_head(char *line, double *seconds, char **device, char **op, char **rest)
+enum { REC_HEAD_OK = 0, REC_HEAD_BLANK = 1, REC_HEAD_SHORT = 2, REC_HEAD_BAD_TIME = 3 };
+
+/* Splits `<seconds> <device> <op>` off a line; *rest is what follows. The
+ * time token is kept in *time_text for messages. */
+static int split_head(char *line, double *seconds, char **device, char **op, char **rest,
+                      const char **time_text)
 {
     char *save = NULL, *sec = strtok_r(line, ws, &save);
+    if (!sec)
+        return REC_HEAD_BLANK;
+    *time_text = sec;
     *device = strtok_r(NULL, ws, &save);
-    *op = strtok_r(NULL, ws, &save);
-    if (!sec || !*device || !*op)
-        return -1;
+    *op = *device ? strtok_r(NULL, ws, &save) : NULL;
+    if (!*device || !*op)
+        return REC_HEAD_SHORT;
     *rest = save ? save : (char *)"";
     char *end;
     *seconds = strtod(sec, &end);
-    return *end == '\0' && isfinite(*seconds) ? 0 : -1;
+    return *end == '\0' && isfinite(*seconds) ? REC_HEAD_OK : REC_HEAD_BAD_TIME;
 }
 
 static int json_string_is(json_object *o, const char *key, const char *want)
@@ -172,8 +200,9 @@ static hmd_result choose_device(rec_replay *r, char *err)
     while ((rc = read_line(r, err)) > 0) {
         double s;
         char *device, *op, *rest;
-        if (split_head(r->line, &s, &device, &op, &rest))
-            continue;
+        const char *tt;
+        if (split_head(r->line, &s, &device, &op, &rest, &tt) != REC_HEAD_OK)
+            continue; /* counted and located when the samples are read */
         if (!strcmp(op, "i")) {
             int k = 0;
             while (k < nimu && strcmp(imu_dev[k], device))
@@ -249,17 +278,21 @@ static void build_report(rec_replay *r)
     }
 }
 
-/* `i <mask> <ticks> ax ay az gx gy gz mx my mz <seq>`: 12 numbers. */
-static int parse_imu(char *rest, imu_sample *s)
+/* `i <mask> <ticks> ax ay az gx gy gz mx my mz <seq>`: 12 numbers. Returns
+ * how many parsed; *bad is the token that stopped it (NULL: the line ended). */
+static int parse_imu(char *rest, imu_sample *s, const char **bad)
 {
     double v[12];
     int n = 0;
     char *save = NULL;
+    *bad = NULL;
     for (char *tok = strtok_r(rest, ws, &save); tok && n < 12; tok = strtok_r(NULL, ws, &save)) {
         char *end;
         v[n] = strtod(tok, &end);
-        if (*end || !isfinite(v[n]))
+        if (*end || !isfinite(v[n])) {
+            *bad = tok;
             break;
+        }
         n++;
     }
     if (n < 12)
@@ -289,27 +322,70 @@ static hmd_result next_report(rec_replay *r)
         }
         if ((r->lineno & 1023) == 0)
             r->base.progress = transport_replay_gz_progress(r->gz, r->file_size);
-        double s;
-        char *device, *op, *rest;
-        if (split_head(r->line, &s, &device, &op, &rest))
+        if (r->line_cut) {
+            /* As the pcap reader does with a cut record: what came before
+             * is delivered, then the stream ends with the reason. */
+            r->base.record = r->lineno;
+            snprintf(r->base.error, sizeof r->base.error,
+                     "%s: line %llu is truncated: the file ends inside it (no end of line)",
+                     r->path, (unsigned long long)r->lineno);
+            return HMD_ERROR_TRUNCATED;
+        }
+        double s = 0;
+        char *device = NULL, *op = NULL, *rest = NULL;
+        const char *tt = "";
+        int head = split_head(r->line, &s, &device, &op, &rest, &tt);
+        if (head == REC_HEAD_BLANK)
             continue;
+        if (head != REC_HEAD_OK) {
+            /* Skipped, counted, and said with the line: a broken line is
+             * either a corrupt file or a sample lost without a trace. */
+            r->bad_lines++;
+            r->base.record = r->lineno;
+            if (head == REC_HEAD_SHORT)
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu has no <time> <device> <op> head", r->path,
+                         (unsigned long long)r->lineno);
+            else
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu: time '%.40s' is not a finite number of seconds", r->path,
+                         (unsigned long long)r->lineno, tt);
+            return HMD_ERROR_BAD_LINE;
+        }
         if (!r->have_first) {
             r->first_s = s;
             r->have_first = 1;
         }
         if (strcmp(op, "i") || strcmp(device, r->device))
             continue;
-        imu_sample smp;
-        int n = parse_imu(rest, &smp);
-        if (n < 12) {
-            /* Skipped, counted, and said once: losing a sample silently would
-             * look like a device gap. */
+        if (r->have_last_i && s < r->last_i_s) {
             r->bad_lines++;
             r->base.record = r->lineno;
-            snprintf(r->base.error, sizeof r->base.error, "%s: line %llu: 'i' has %d of 12 fields",
-                     r->path, (unsigned long long)r->lineno, n);
+            snprintf(r->base.error, sizeof r->base.error,
+                     "%s: line %llu: time %.6f s goes back from %.6f s (line %llu): skipped",
+                     r->path, (unsigned long long)r->lineno, s, r->last_i_s,
+                     (unsigned long long)r->last_i_line);
             return HMD_ERROR_BAD_LINE;
         }
+        imu_sample smp;
+        const char *bad;
+        int n = parse_imu(rest, &smp, &bad);
+        if (n < 12) {
+            r->bad_lines++;
+            r->base.record = r->lineno;
+            if (bad)
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu: 'i' field %d of 12 ('%.40s') is not a finite number",
+                         r->path, (unsigned long long)r->lineno, n + 1, bad);
+            else
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu: 'i' has %d of 12 fields", r->path,
+                         (unsigned long long)r->lineno, n);
+            return HMD_ERROR_BAD_LINE;
+        }
+        r->have_last_i = 1;
+        r->last_i_s = s;
+        r->last_i_line = r->lineno;
         memmove(&r->ring[1], &r->ring[0], 2 * sizeof r->ring[0]);
         r->ring[0] = smp;
         if (r->nring < 3)
@@ -332,10 +408,11 @@ static hmd_result rec_read_input(transport *t, int timeout_ms, uint8_t *buf, siz
         if (res != HMD_SUCCESS)
             return res;
     }
-    hmd_result res = transport_replay_pace(r->pacing, r->report_arrival_ns, timeout_ms);
+    int64_t paced_ns = r->report_arrival_ns;
+    hmd_result res = transport_replay_pace(t, r->pacing, &paced_ns, timeout_ms);
     if (res != HMD_SUCCESS)
         return res;
-    transport_replay_entry e = {.arrival_ns = r->report_arrival_ns, .record = r->report_line,
+    transport_replay_entry e = {.arrival_ns = paced_ns, .record = r->report_line,
                       .len = IMU_REPORT_LEN};
     r->have_report = 0;
     return transport_replay_deliver(t, &e, r->report, buf, cap, len_out, arrival_ns);
@@ -405,20 +482,22 @@ static const transport_ops rec_ops = {
 
 hmd_result transport_replay_rec_open(const transport_open_info *info, transport **out, char *err)
 {
+    /* r->path is the path as messages show it; the file opens by info->path. */
+    char shown[TRANSPORT_PATH_SHOWN + 1];
+    transport_replay_shown_path(info->path, shown);
     rec_replay *r = calloc(1, sizeof *r);
-    if (!r || !(r->path = strdup(info->path))) {
+    if (!r || !(r->path = strdup(shown))) {
         free(r);
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", info->path);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", shown);
         return HMD_ERROR_OUT_OF_MEMORY;
     }
     r->base.ops = &rec_ops;
-    snprintf(r->base.name, sizeof r->base.name, "%s", info->path);
+    snprintf(r->base.name, sizeof r->base.name, "%s", shown);
     r->pacing = info->pacing;
     errno = 0;
     r->gz = gzopen(info->path, "rb");
     if (!r->gz) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", info->path,
-                 errno ? strerror(errno) : "cannot open");
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown, errno ? strerror(errno) : "cannot open");
         rec_free(r);
         return HMD_ERROR_IO;
     }
@@ -426,7 +505,7 @@ hmd_result transport_replay_rec_open(const transport_open_info *info, transport 
     r->file_size = transport_replay_file_size(info->path);
     hmd_result res = choose_device(r, err);
     if (res == HMD_SUCCESS && gzrewind(r->gz) != 0) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: cannot rewind", info->path);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: cannot rewind", shown);
         res = HMD_ERROR_IO;
     }
     if (res) {

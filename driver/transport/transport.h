@@ -58,6 +58,10 @@ struct transport {
     uint16_t usb_vid, usb_pid;/* of the IMU interface, 0 when unknown */
     int usb_bus, usb_devnum;  /* 0 when unknown */
     char error[TRANSPORT_ERROR_MAX];
+    /* replay, real-time pacing: capture gaps over TRANSPORT_REPLAY_GAP_MAX_NS
+     * are not slept but skipped (the clock moves on by what was skipped). */
+    uint64_t pacing_gaps_skipped;
+    int64_t pacing_skipped_ns;
 };
 
 typedef struct transport_open_info {
