@@ -352,6 +352,13 @@ static void test_lightcap(void **state)
     assert_true(r.vsync_ticks[1] == 0x102u);
     assert_int_equal(r.pulse_count, 2);
     assert_int_equal(r.camera_count, 1);
+    /* the pulses themselves, in report order */
+    assert_int_equal(r.pulses[0].sensor, 3);
+    assert_int_equal(r.pulses[0].length_ticks, 120);
+    assert_true(r.pulses[0].ticks == 1000);
+    assert_int_equal(r.pulses[1].sensor, 0);
+    assert_int_equal(r.pulses[1].length_ticks, 30);
+    assert_true(r.pulses[1].ticks == 2000);
 
     memset(b + 1, 0xff, 63);
     assert_int_equal(vive_decode_lightcap(b, 64, &r), HMD_SUCCESS);

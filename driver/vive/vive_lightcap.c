@@ -1,9 +1,9 @@
 /*
  * vive_lightcap: the 0x25 light-capture report (PROTOCOL.md 5), and Index
  * 0x28, assumed to share its 64-byte slot layout (PROTOCOL.md gives 0x28 no
- * layout of its own; unverified, no Index capture holds one). What matters to
- * libhmd is the panel vsync entry (sensor 0xfe); light pulses are only
- * counted, since tracking from lighthouses is out of scope.
+ * layout of its own; unverified). The panel vsync entry (sensor 0xfe) goes
+ * to timing; light pulses go out as they are, for the lighthouse decoders
+ * (driver/lighthouse/lh1_decode.h turns them into syncs and sweep angles).
  */
 #include <string.h>
 
@@ -22,7 +22,7 @@ hmd_result vive_decode_lightcap(const uint8_t *buf, size_t len, vive_lightcap_re
         return HMD_ERROR_BAD_REPORT;
     for (int i = 0; i < VIVE_LIGHTCAP_SLOTS; i++) {
         const uint8_t *p = buf + 1 + VIVE_LIGHTCAP_SLOT_LEN * i;
-        /* p[1..2] is the pulse length: unused, a vsync entry has none. */
+        /* p[1..2] is the pulse length; a vsync entry has none. */
         switch (p[0]) {
         case VIVE_LIGHT_SENSOR_EMPTY:
             break;
@@ -33,7 +33,8 @@ hmd_result vive_decode_lightcap(const uint8_t *buf, size_t len, vive_lightcap_re
             out->camera_count++;
             break;
         default:
-            out->pulse_count++;
+            out->pulses[out->pulse_count++] =
+                (vive_light_pulse){p[0], vive_le16(p + 1), vive_le32(p + 3)};
             break;
         }
     }

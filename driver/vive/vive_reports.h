@@ -83,13 +83,23 @@ typedef struct vive_imu_state {
 hmd_result vive_decode_imu(vive_imu_state *st, const uint8_t *buf, size_t len,
                            vive_raw_sample out[3], int *count_out);
 
-/* Light capture 0x25 (and Index 0x28, same slot layout): vsync entries out,
- * light pulses only counted. */
+/* Light capture 0x25 (Vive 28de:2000 interface 1 on ep 0x82; Vive Pro /
+ * Index 28de:2300 on ep 0x83; and Index 0x28, accepted with the same slot
+ * layout for its vsync entries only): vsync entries, and every light pulse
+ * as the wire gives it (sensor id as sent, before any channel map; length
+ * and start in raw u32 ticks, not unwrapped; report order, which is not
+ * time order: entries of one sync flash come in sensor order). */
+typedef struct vive_light_pulse {
+    uint8_t sensor;
+    uint16_t length_ticks;
+    uint32_t ticks;        /* pulse start */
+} vive_light_pulse;
 typedef struct vive_lightcap_result {
     uint32_t vsync_ticks[9];
     int vsync_count;
-    int pulse_count;       /* light pulses (sensor id < 0xfd): dropped */
+    int pulse_count;       /* light pulses (sensor id < 0xfd), in pulses[] */
     int camera_count;      /* 0xfd entries */
+    vive_light_pulse pulses[9];
 } vive_lightcap_result;
 hmd_result vive_decode_lightcap(const uint8_t *buf, size_t len, vive_lightcap_result *out);
 

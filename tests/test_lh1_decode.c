@@ -1,0 +1,397 @@
+/*
+ * lh1_decode: angles from pulses with known angles, OOTX carried in sync
+ * data bits, each rejection reason on hand-made pulses, and the real Vive
+ * capture (vive_cal.pcap.gz): both stations' OOTX frames with a good CRC,
+ * hits per station and axis, angles around the centre, rejections rare.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "lighthouse/lh1_decode.h"
+#include "optics_fixtures.h"
+#include "pcap_reader.h"
+#include "usbmon.h"
+#include "vive/vive_reports.h"
+
+#define PAIR_TICKS 19550
+#define HITS_MAX 200000
+
+/* Collects what the decoder emits. */
+typedef struct sink {
+    lh1_decoder d;
+    lh_hit *hits;
+    size_t n, cap;
+} sink;
+
+static void sink_init(sink *s, const lh_sensor_model *m)
+{
+    lh1_decoder_init(&s->d, m);
+    s->cap = HITS_MAX;
+    s->hits = calloc(s->cap, sizeof *s->hits);
+    s->n = 0;
+}
+
+static void sink_push(sink *s, uint8_t id, uint16_t len, uint64_t start)
+{
+    lh_hit h[LH1_HITS_PER_PUSH];
+    size_t k = lh1_decoder_push(&s->d, id, len, start, h, LH1_HITS_PER_PUSH);
+    for (size_t i = 0; i < k && s->n < s->cap; i++)
+        s->hits[s->n++] = h[i];
+}
+
+static void sink_finish(sink *s)
+{
+    lh_hit h[LH1_HITS_PER_PUSH];
+    size_t k = lh1_decoder_finish(&s->d, h, LH1_HITS_PER_PUSH);
+    for (size_t i = 0; i < k && s->n < s->cap; i++)
+        s->hits[s->n++] = h[i];
+}
+
+/* A flash seen by sensors 0..n-1, starts and lengths spread as on vive_cal. */
+static void flash(sink *s, uint64_t t, int k, int n)
+{
+    for (int i = 0; i < n; i++)
+        sink_push(s, (uint8_t)i, (uint16_t)(2950 + 500 * k + (i * 37) % 200 - 100),
+                  t + (uint64_t)((i * 53) % 170));
+}
+
+/* One slot: station 0 flashes at t, station 1 PAIR_TICKS later; `sweeper`
+ * sweeps `axis`; data bits d0, d1. */
+static void slot(sink *s, uint64_t t, int sweeper, int axis, int d0, int d1)
+{
+    flash(s, t, (sweeper != 0) * 4 + d0 * 2 + axis, 14);
+    flash(s, t + PAIR_TICKS, (sweeper != 1) * 4 + d1 * 2 + axis, 14);
+}
+
+/* Start ticks of a hit of `len` whose centre sits at `angle` of a sweep
+ * whose sync median is at t_sync (the flash's median start). */
+static uint64_t hit_start(uint64_t t_sync, double angle, uint16_t len)
+{
+    double mid = (double)t_sync + 200000.0 + angle * 400000.0 / M_PI;
+    return (uint64_t)llround(mid - len / 2.0);
+}
+
+#define FLASH_MEDIAN 84 /* the median of (i * 53) % 170 over 14 sensors, as flash() spreads them */
+
+static void test_angles_known(void **state)
+{
+    (void)state;
+    sink s;
+    sink_init(&s, NULL);
+    uint64_t t0 = 1000000;
+    int nslots = 80;
+    double want[80][4];
+    /* each slot: 4 sensors at known angles, station and axis cycling as the
+     * real stations do (0/axis 0, 0/axis 1, 1/axis 0, 1/axis 1) */
+    for (int i = 0; i < nslots; i++) {
+        uint64_t t = t0 + (uint64_t)i * LH1_SLOT_TICKS;
+        int st = (i >> 1) & 1, ax = i & 1;
+        slot(&s, t, st, ax, 0, 0);
+        uint64_t ts = t + (st ? PAIR_TICKS : 0) + FLASH_MEDIAN;
+        for (int j = 0; j < 4; j++) {
+            want[i][j] = (-0.6 + 0.4 * j + 0.004 * i) * (st ? -1 : 1);
+            sink_push(&s, (uint8_t)(10 + j), 150, hit_start(ts, want[i][j], 150));
+        }
+    }
+    sink_finish(&s);
+    assert_int_equal(s.n, (size_t)nslots * 4);
+    double worst = 0;
+    for (size_t k = 0; k < s.n; k++) {
+        int i = (int)(k / 4), j = (int)(k % 4);
+        const lh_hit *h = &s.hits[k];
+        assert_int_equal(h->station, (i >> 1) & 1);
+        assert_int_equal(h->axis, i & 1);
+        assert_int_equal(h->sensor, 10 + j);
+        assert_int_equal(h->gen, LH_GEN1);
+        assert_int_equal(h->length_ticks, 150);
+        double e = fabs(h->angle_rad - want[i][j]);
+        worst = e > worst ? e : worst;
+    }
+    /* the pulse start is rounded to a tick: half a tick of 400,000 per pi */
+    print_message("worst angle error %.3g rad (bound %.3g)\n", worst, M_PI / 800000.0);
+    assert_true(worst <= M_PI / 800000.0 + 1e-12);
+    assert_int_equal(s.d.counts.syncs, (uint64_t)nslots * 2);
+    assert_int_equal(s.d.counts.per_axis[0][0] + s.d.counts.per_axis[0][1] +
+                         s.d.counts.per_axis[1][0] + s.d.counts.per_axis[1][1], s.n);
+    free(s.hits);
+}
+
+static void test_ootx_in_syncs(void **state)
+{
+    (void)state;
+    uint8_t payload[33];
+    for (int i = 0; i < 33; i++)
+        payload[i] = (uint8_t)(i * 11 + 3);
+    payload[2] = 0x78, payload[3] = 0x56, payload[4] = 0x34, payload[5] = 0x12; /* id */
+    memset(payload + 6, 0, 27 - 6 + 4); /* calibration zero: finite */
+    uint8_t bits[1024];
+    size_t nb = lh_ootx_encode(payload, 33, bits, sizeof bits);
+    sink s;
+    sink_init(&s, NULL);
+    /* station 1 carries the frame; station 0 a run of zeros (no frame) */
+    for (size_t i = 0; i < nb + 40; i++)
+        slot(&s, 5000000 + i * LH1_SLOT_TICKS, (int)(i & 1), 0, 0, i < nb ? bits[i] : 0);
+    sink_finish(&s);
+    assert_int_equal(s.d.ootx[1].counts.frames, 1);
+    assert_int_equal(s.d.station[1].have_ootx, 1);
+    assert_true(s.d.station[1].id == 0x12345678u);
+    assert_int_equal(s.d.ootx[0].counts.frames, 0);
+    assert_int_equal(s.d.station[0].have_ootx, 0);
+
+    /* a station-1 sync missing mid-frame breaks the frame: truncated, and no
+     * frame from the bits around the gap */
+    free(s.hits);
+    sink_init(&s, NULL);
+    for (size_t i = 0; i < nb + 40; i++) {
+        uint64_t t = 5000000 + i * LH1_SLOT_TICKS;
+        if (i == nb / 2)
+            flash(&s, t, 4, 14); /* station 0 only */
+        else
+            slot(&s, t, 0, 0, 0, i < nb ? bits[i] : 0);
+    }
+    sink_finish(&s);
+    assert_int_equal(s.d.ootx[1].counts.frames, 0);
+    assert_int_equal(s.d.ootx[1].counts.truncated, 1);
+    free(s.hits);
+}
+
+static void test_bad_sync_length(void **state)
+{
+    (void)state;
+    sink s;
+    sink_init(&s, NULL);
+    /* merged length 7000 (k would be 8) and 2600 (below k = 0) */
+    for (int i = 0; i < 14; i++)
+        sink_push(&s, (uint8_t)i, 7000, 1000000 + (uint64_t)i * 10);
+    for (int i = 0; i < 14; i++)
+        sink_push(&s, (uint8_t)i, 2600, 1400000 + (uint64_t)i * 10);
+    /* and a hit after them: nobody sweeps */
+    sink_push(&s, 3, 150, 1600000);
+    sink_finish(&s);
+    assert_int_equal(s.d.counts.sync_bad_length, 2);
+    assert_int_equal(s.d.counts.syncs, 0);
+    assert_int_equal(s.d.counts.no_sweep, 1);
+    assert_int_equal(s.n, 0);
+    free(s.hits);
+}
+
+static void test_sensor_past_model(void **state)
+{
+    (void)state;
+    lh_sensor_model m;
+    memset(&m, 0, sizeof m);
+    m.count = 20;
+    for (int i = 0; i < LH_MAX_SENSORS; i++)
+        m.channel_map[i] = (int8_t)(i < 20 ? 19 - i : -1); /* reversed, as an Index map is shuffled */
+    m.channel_map[25] = 40; /* past the model */
+    sink s;
+    sink_init(&s, &m);
+    slot(&s, 1000000, 0, 1, 0, 0);
+    sink_push(&s, 2, 150, hit_start(1000000 + FLASH_MEDIAN, 0.1, 150));
+    sink_push(&s, 22, 150, hit_start(1000000 + FLASH_MEDIAN, 0.2, 150)); /* map -1 */
+    sink_push(&s, 25, 150, hit_start(1000000 + FLASH_MEDIAN, 0.3, 150)); /* maps past count */
+    sink_push(&s, 200, 150, hit_start(1000000 + FLASH_MEDIAN, 0.3, 150)); /* id past 32 */
+    sink_finish(&s);
+    assert_int_equal(s.d.counts.sensor_unknown, 3);
+    assert_int_equal(s.n, 1);
+    assert_int_equal(s.hits[0].sensor, 17);
+    assert_int_equal(s.hits[0].axis, 1);
+    free(s.hits);
+}
+
+static void test_strays(void **state)
+{
+    (void)state;
+    sink s;
+    sink_init(&s, NULL);
+    sink_push(&s, 1, 150, 500000); /* before any sync */
+    assert_int_equal(s.d.counts.no_sweep, 1);
+    uint64_t t = 1000000, ts = t + FLASH_MEDIAN;
+    slot(&s, t, 0, 0, 0, 0);
+    sink_push(&s, 2, 1500, hit_start(ts, 0.0, 1500));  /* too long for a hit, too short for a sync */
+    sink_push(&s, 3, 0, hit_start(ts, 0.0, 0));        /* zero length */
+    sink_push(&s, 4, 150, hit_start(ts, 1.3, 150));    /* 74 degrees: outside the window */
+    sink_push(&s, 5, 150, hit_start(ts, -1.3, 150));
+    sink_push(&s, 6, 150, hit_start(ts, 0.2, 150));    /* twice: a reflection */
+    sink_push(&s, 6, 150, hit_start(ts, 0.4, 150));
+    sink_push(&s, 7, 150, hit_start(ts, -0.2, 150));   /* the one good hit */
+    /* next slot; a short pulse inside its first flash */
+    t += LH1_SLOT_TICKS;
+    flash(&s, t, 4, 7);
+    sink_push(&s, 8, 200, t + 100);
+    flash(&s, t + 300, 4, 7);
+    sink_finish(&s);
+    assert_int_equal(s.d.counts.bad_length, 2);
+    assert_int_equal(s.d.counts.outside_window, 2);
+    assert_int_equal(s.d.counts.multi_hit, 2);
+    assert_int_equal(s.d.counts.in_sync, 1);
+    assert_int_equal(s.n, 1);
+    assert_int_equal(s.hits[0].sensor, 7);
+    assert_true(fabs(s.hits[0].angle_rad + 0.2) < 1e-5);
+
+    /* a hidden station 0: station 1's sync is placed by its phase */
+    free(s.hits);
+    sink_init(&s, NULL);
+    slot(&s, 1000000, 1, 0, 0, 0);
+    flash(&s, 1000000 + 3 * LH1_SLOT_TICKS + PAIR_TICKS, 0, 14);
+    sink_push(&s, 9, 150, hit_start(1000000 + 3 * LH1_SLOT_TICKS + PAIR_TICKS + FLASH_MEDIAN, 0.5, 150));
+    sink_finish(&s);
+    assert_int_equal(s.n, 1);
+    assert_int_equal(s.hits[0].station, 1);
+    /* a capacity of 0 drops and counts */
+    lh1_decoder d;
+    lh1_decoder_init(&d, NULL);
+    for (int i = 0; i < 14; i++)
+        lh1_decoder_push(&d, (uint8_t)i, 3000, 1000000, NULL, 0);
+    lh1_decoder_push(&d, 3, 150, 1000000 + 200000, NULL, 0);
+    assert_int_equal(lh1_decoder_finish(&d, NULL, 0), 0);
+    assert_int_equal(d.counts.dropped_capacity, 1);
+    assert_int_equal(d.counts.hits, 0);
+    free(s.hits);
+}
+
+/* ---- the real capture ---- */
+
+static const char *capture_path(char *buf, size_t cap, const char *name)
+{
+    FILE *f = fopen(optics_fixture_capture_path(buf, cap, name), "rb");
+    if (!f)
+        print_message("captures not found at %s: skipping (set CAPTURES=DIR)\n", buf);
+    return f && !fclose(f) ? buf : NULL;
+}
+
+/* Pushes every light entry of the capture's 0x25 reports through s,
+ * unwrapping each entry's ticks against the newest seen (signed 32-bit
+ * steps: entries are not in time order). Returns the entries pushed. */
+static long replay_light(sink *s, const char *path)
+{
+    pcap_reader r;
+    char err[256];
+    if (pcap_reader_open(&r, path, err, sizeof err) != 0)
+        fail_msg("%s", err);
+    pcap_record rec;
+    long pushed = 0;
+    int started = 0;
+    uint32_t last = 0;
+    uint64_t value = 0;
+    while (pcap_reader_next(&r, &rec, err, sizeof err) == 1) {
+        usbmon_hdr h;
+        size_t hl = usbmon_decode(rec.data, rec.incl_len, r.linktype, &h);
+        if (!hl || h.type != 'C' || h.xfer != USBMON_XFER_INTR || !(h.endpoint & 0x80) || h.status)
+            continue;
+        vive_lightcap_result lc;
+        if (rec.incl_len - hl != VIVE_REPORT_LIGHTCAP_LEN || rec.data[hl] != VIVE_REPORT_LIGHTCAP ||
+            vive_decode_lightcap(rec.data + hl, rec.incl_len - hl, &lc) != HMD_SUCCESS)
+            continue;
+        for (int i = 0; i < lc.pulse_count; i++) {
+            const vive_light_pulse *p = &lc.pulses[i];
+            if (!started) {
+                started = 1;
+                value = p->ticks;
+                last = p->ticks;
+            }
+            int32_t step = (int32_t)(p->ticks - last);
+            uint64_t t = (uint64_t)((int64_t)value + step);
+            if (step > 0) {
+                value = t;
+                last = p->ticks;
+            }
+            sink_push(s, p->sensor, p->length_ticks, t);
+            pushed++;
+        }
+    }
+    pcap_reader_close(&r);
+    sink_finish(s);
+    return pushed;
+}
+
+static void test_vive_cal(void **state)
+{
+    (void)state;
+    char path[512];
+    if (!capture_path(path, sizeof path, "vive_cal.pcap.gz"))
+        skip();
+    sink s;
+    sink_init(&s, NULL);
+    long pushed = replay_light(&s, path);
+    const lh1_counts *c = &s.d.counts;
+    print_message("vive_cal: %ld pulses, %llu syncs, %llu hits (s0 %llu/%llu, s1 %llu/%llu)\n",
+                  pushed, (unsigned long long)c->syncs, (unsigned long long)c->hits,
+                  (unsigned long long)c->per_axis[0][0], (unsigned long long)c->per_axis[0][1],
+                  (unsigned long long)c->per_axis[1][0], (unsigned long long)c->per_axis[1][1]);
+    print_message("rejected: unknown %llu, length %llu, window %llu, no sweep %llu, in sync %llu, "
+                  "multi %llu, conflict %llu, bad sync %llu\n",
+                  (unsigned long long)c->sensor_unknown, (unsigned long long)c->bad_length,
+                  (unsigned long long)c->outside_window, (unsigned long long)c->no_sweep,
+                  (unsigned long long)c->in_sync, (unsigned long long)c->multi_hit,
+                  (unsigned long long)c->sync_conflict, (unsigned long long)c->sync_bad_length);
+    for (int i = 0; i < 2; i++) {
+        const lh_station_info *st = &s.d.station[i];
+        print_message("station %d: OOTX %llu frames, %llu bad CRC, %llu truncated; id %08x fw %u "
+                      "mode %u phase %.4f/%.4f tilt %.4f/%.4f gravity %.3f %.3f %.3f\n",
+                      i, (unsigned long long)s.d.ootx[i].counts.frames,
+                      (unsigned long long)s.d.ootx[i].counts.bad_crc,
+                      (unsigned long long)s.d.ootx[i].counts.truncated, (unsigned)st->id,
+                      st->fw_version, st->mode, st->axis[0].phase, st->axis[1].phase,
+                      st->axis[0].tilt, st->axis[1].tilt, st->gravity[0], st->gravity[1],
+                      st->gravity[2]);
+    }
+    assert_int_equal(pushed, 105864);
+    /* 22.7 s of 120 syncs/s, less the first 0.6 s before light */
+    assert_in_range(c->syncs, 5000, 5500);
+    /* both stations' frames, good CRC, the ids the info blocks carry */
+    assert_true(s.d.ootx[0].counts.frames >= 4);
+    assert_true(s.d.ootx[1].counts.frames >= 4);
+    assert_int_equal(s.d.ootx[0].counts.bad_crc + s.d.ootx[1].counts.bad_crc, 0);
+    assert_true(s.d.station[0].id == 0x0aa54f65u);
+    assert_true(s.d.station[1].id == 0xf77e21f3u);
+    /* 30 sweeps/s of each axis of each station over ~22 s, 11-14 sensors
+     * in view: 7000-8500 each */
+    for (int st = 0; st < 2; st++)
+        for (int ax = 0; ax < 2; ax++)
+            assert_in_range(c->per_axis[st][ax], 6500, 8600);
+    /* rejections: about 1 %, most of them the hits of a slot whose sync was
+     * missed (they fall a slot past the window of the last sync seen) */
+    uint64_t rejected = c->outside_window + c->no_sweep + c->multi_hit + c->bad_length + c->in_sync;
+    assert_true(rejected * 50 < c->hits);
+    assert_true(c->sync_bad_length < 20);
+    assert_int_equal(c->sensor_unknown, 0);
+    assert_int_equal(c->dropped_capacity, 0);
+    /* the headset sits in front of both stations: angles around 0 */
+    double sum[2][2] = {{0}}, lo = 0, hi = 0;
+    for (size_t i = 0; i < s.n; i++) {
+        double a = s.hits[i].angle_rad;
+        sum[s.hits[i].station][s.hits[i].axis] += a;
+        lo = a < lo ? a : lo;
+        hi = a > hi ? a : hi;
+    }
+    for (int st = 0; st < 2; st++)
+        for (int ax = 0; ax < 2; ax++) {
+            double mean = sum[st][ax] / (double)c->per_axis[st][ax];
+            print_message("station %d axis %d: mean angle %+.2f deg\n", st, ax, mean * 180 / M_PI);
+            assert_true(fabs(mean) < 0.5);
+        }
+    assert_true(lo > -0.6 && hi < 0.6);
+    free(s.hits);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_angles_known),
+        cmocka_unit_test(test_ootx_in_syncs),
+        cmocka_unit_test(test_bad_sync_length),
+        cmocka_unit_test(test_sensor_past_model),
+        cmocka_unit_test(test_strays),
+        cmocka_unit_test(test_vive_cal),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
