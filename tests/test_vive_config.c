@@ -13,6 +13,7 @@
 #include <cmocka.h>
 #include <zlib.h>
 
+#include "optics_fixtures.h"
 #include "vive/vive_config.h"
 #include "vive/vive_reports.h"
 
@@ -65,7 +66,8 @@ static const char VIVE_JSON[] =
     " 'device': {'eye_target_width_in_pixels': 1080, 'eye_target_height_in_pixels': 1200,"
     " 'physical_aspect_x_over_y': 0.9, 'persistence': 0.0111},"
     " 'lens_separation': 0.0622, 'display_edid': ['', ''],"
-    " 'lighthouse_config': {'modelNormals': [[1, 0, 0]]},"
+    " 'lighthouse_config': {'modelPoints': [[0.08, 0.01, 0.04], [-0.08, 0.01, 0.04]],"
+    " 'modelNormals': [[1, 0, 0], [-0.6, 0, 0.8]]},"
     " 'tracking_to_eye_transform': [" VIVE_EYE(0.0888, 0.0311) ", " VIVE_EYE(-0.0931, -0.0311) "]}";
 
 #define INDEX_EYE(CX, RY)                                                                      \
@@ -153,6 +155,14 @@ static void test_parse_vive(void **state)
     assert_float_equal(d.eye[1].channel[VIVE_CHANNEL_GREEN].center[0], -0.0931, 1e-12);
     assert_float_equal(d.eye[0].eye_to_head[0][3], 0.0311, 1e-12);
     assert_float_equal(d.eye[1].eye_to_head[0][3], -0.0311, 1e-12);
+    /* the sensor model: two sensors, no channelMap (identity, -1 past it) */
+    assert_int_equal(d.lighthouse.count, 2);
+    assert_float_equal(d.lighthouse.pos_m[1][0], -0.08, 1e-12);
+    assert_float_equal(d.lighthouse.normal[1][2], 0.8, 1e-12);
+    assert_int_equal(d.lighthouse.channel_map[0], 0);
+    assert_int_equal(d.lighthouse.channel_map[1], 1);
+    assert_int_equal(d.lighthouse.channel_map[2], -1);
+    assert_int_equal(d.lighthouse.channel_map[LH_MAX_SENSORS - 1], -1);
     free(j);
 }
 
@@ -358,6 +368,21 @@ static void test_bad_configs(void **state)
          "'tracking_to_eye_transform[0].intrinsics'"},
         {"[[1, 0, 0, 0.0311]", "[[1, 0, 0, 0.0311, 9]", "'tracking_to_eye_transform[0].extrinsics' must be a 3x3 or 3x4"},
         {"[[1, 0, 0, 0.0311]", "[[1, 0]", "'tracking_to_eye_transform[0].extrinsics'"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0.1, 0.8]]",
+         "'lighthouse_config.modelNormals[1]' has length 1.004988, not 1"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[0, 0, 0], [-0.6, 0, 0.8]]", "'lighthouse_config.modelNormals[0]' has length"},
+        {"[-0.08, 0.01, 0.04]", "[-1.08, 0.01, 0.04]", "'lighthouse_config.modelPoints[1]' is 1.081 m from"},
+        {"[-0.08, 0.01, 0.04]", "[-0.08, 0.01]", "'lighthouse_config.modelPoints[1]' must be an array of 3"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0]]", "'lighthouse_config.modelNormals' must be an array of 2"},
+        {"'modelPoints': [", "'modelPointz': [", "'lighthouse_config.modelPoints' must be an array"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': [0, 2]",
+         "'lighthouse_config.channelMap[1]' must be a sensor index 0..1"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': [1, 1]",
+         "'lighthouse_config.channelMap[1]' maps to sensor 1 a second time"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': [0.5, 1]",
+         "'lighthouse_config.channelMap[0]' must be a sensor index"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': 3",
+         "'lighthouse_config.channelMap' must be an array"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         char *t = replace(VIVE_JSON, cases[i].from, cases[i].to);
@@ -974,6 +999,49 @@ static void test_real_index_capture(void **state)
     assert_int_equal(d.info.eye_width_px, 1440);
     assert_int_equal(d.eye[0].channel[VIVE_CHANNEL_GREEN].type, VIVE_DISTORT_DPOLY3_SCALED);
     assert_true(d.info.imu.gyro_scale[0] == 1);
+    /* the Index's sensor model: 32 sensors and a shuffled channel map, each
+     * index once */
+    const lh_sensor_model *m = &d.lighthouse;
+    assert_int_equal(m->count, 32);
+    assert_int_equal(m->channel_map[0], 13);
+    assert_int_equal(m->channel_map[31], 23);
+    int seen[LH_MAX_SENSORS] = {0};
+    for (int i = 0; i < 32; i++)
+        seen[m->channel_map[i]]++;
+    for (int i = 0; i < 32; i++)
+        assert_int_equal(seen[i], 1);
+}
+
+/* The real Vive's sensor model, read through the device as a user opens it. */
+static void test_real_vive_lighthouse(void **state)
+{
+    (void)state;
+    char path[1024], err[512];
+    vive_device_desc d;
+    hmd_result r = optics_fixture_from_capture(
+        optics_fixture_capture_path(path, sizeof path, "vive_cal.pcap.gz"), &d, err, sizeof err);
+    if (r == HMD_ERROR_IO) {
+        print_message("skipping: %s\n", err);
+        skip();
+    }
+    assert_int_equal(r, HMD_SUCCESS);
+    const lh_sensor_model *m = &d.lighthouse;
+    assert_int_equal(m->count, 32);
+    double front = 0;
+    for (int i = 0; i < 32; i++) {
+        assert_int_equal(m->channel_map[i], i); /* the Vive's map is the identity */
+        double rr = 0, nn = 0;
+        for (int k = 0; k < 3; k++) {
+            rr += m->pos_m[i][k] * m->pos_m[i][k];
+            nn += m->normal[i][k] * m->normal[i][k];
+        }
+        /* on a shell about 10 cm around the origin, unit normals */
+        assert_true(sqrt(rr) > 0.05 && sqrt(rr) < 0.11);
+        assert_float_equal(sqrt(nn), 1.0, 1e-5);
+        front += m->normal[i][2];
+    }
+    /* the sensors sit on the front and sides: normals lean to +z on average */
+    assert_true(front / 32 > 0.2);
 }
 
 int main(void)
@@ -995,6 +1063,7 @@ int main(void)
         cmocka_unit_test(test_read_happy),
         cmocka_unit_test(test_read_failures),
         cmocka_unit_test(test_real_index_capture),
+        cmocka_unit_test(test_real_vive_lighthouse),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -17,6 +17,7 @@
 #include <stdint.h>
 
 #include "hmd/hmd.h"
+#include "lighthouse/lh_types.h"
 #include "transport/transport.h"
 #include "vive/vive_reports.h"
 
@@ -58,6 +59,10 @@ typedef struct vive_device_desc {
     vive_eye eye[2];             /* 0 left, 1 right */
     uint8_t edid[256];
     size_t edid_len;             /* 0 when the config has none */
+    /* lighthouse_config: sensor points and normals in the config's own
+     * tracking frame, as the config gives them (on the Vive and the Index
+     * the front sensors' normals point along +z); count 0 when absent. */
+    lh_sensor_model lighthouse;
 } vive_device_desc;
 
 /* Writes a message to err (when err_cap > 0) and returns r, so error paths
@@ -82,7 +87,10 @@ hmd_result vive_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, .
  * Refresh: from the EDID when it gives 30..240 Hz (refresh_from_edid = 1),
  * else vive_default_refresh_hz(variant). Ranges: n = 1 defaults (+-500 deg/s,
  * +-4 g) until vive_config_apply_ranges. Numbers must be finite; JSON nested
- * deeper than VIVE_CONFIG_JSON_DEPTH is refused without recursion. */
+ * deeper than VIVE_CONFIG_JSON_DEPTH is refused without recursion.
+ * lighthouse_config optional: modelPoints and modelNormals (same count,
+ * 1..LH_MAX_SENSORS, points within 1 m, normals unit to 1e-3), channelMap
+ * optional (identity; each entry an index into the model, none twice). */
 hmd_result vive_config_parse(const char *json, size_t len, vive_device_desc *out,
                              char *err, size_t err_cap);
 

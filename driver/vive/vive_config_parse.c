@@ -399,6 +399,87 @@ static hmd_result vive_parse_display(vive_parse *p, json_object *root, vive_devi
     return HMD_SUCCESS;
 }
 
+/* Element i of a JSON array as 3 finite numbers. */
+static hmd_result vive_vec3_at(vive_parse *p, json_object *arr, size_t i, const char *path,
+                               double out[3])
+{
+    json_object *v = json_object_array_get_idx(arr, i);
+    if (!v || !json_object_is_type(v, json_type_array) || json_object_array_length(v) != 3)
+        return vive_parse_fail(p, "config: '%s[%zu]' must be an array of 3 numbers", path, i);
+    for (size_t k = 0; k < 3; k++)
+        if (!vive_number(json_object_array_get_idx(v, k), &out[k]))
+            return vive_parse_fail(p, "config: '%s[%zu]' must be an array of 3 finite numbers",
+                                   path, i);
+    return HMD_SUCCESS;
+}
+
+/* lighthouse_config (optional: absent leaves count 0). Ranges: a sensor sits
+ * on the headset, so within 1 m of its origin; a normal is unit length to
+ * 1e-3 (the real configs' are to 1e-6); the channel map is a one-to-one map
+ * into the model (a duplicate would merge two sensors' hits). */
+static hmd_result vive_parse_lighthouse(vive_parse *p, json_object *root, lh_sensor_model *m)
+{
+    static const char *const pts_key = "lighthouse_config.modelPoints";
+    static const char *const nrm_key = "lighthouse_config.modelNormals";
+    static const char *const map_key = "lighthouse_config.channelMap";
+    json_object *lc = vive_member(root, "lighthouse_config");
+    if (!vive_present(lc))
+        return HMD_SUCCESS;
+    json_object *pts = vive_member(lc, "modelPoints"), *nrm = vive_member(lc, "modelNormals");
+    json_object *map = vive_member(lc, "channelMap");
+    if (!vive_present(pts) || !json_object_is_type(pts, json_type_array))
+        return vive_parse_fail(p, "config: '%s' must be an array of [x, y, z] points", pts_key);
+    size_t n = json_object_array_length(pts);
+    if (n == 0 || n > LH_MAX_SENSORS)
+        return vive_parse_fail(p, "config: '%s' has %zu sensors (1 to %d supported)", pts_key, n,
+                               LH_MAX_SENSORS);
+    if (!vive_present(nrm) || !json_object_is_type(nrm, json_type_array) ||
+        json_object_array_length(nrm) != n)
+        return vive_parse_fail(p, "config: '%s' must be an array of %zu normals, one per point",
+                               nrm_key, n);
+    hmd_result r;
+    for (size_t i = 0; i < n; i++) {
+        if ((r = vive_vec3_at(p, pts, i, pts_key, m->pos_m[i])) ||
+            (r = vive_vec3_at(p, nrm, i, nrm_key, m->normal[i])))
+            return r;
+        const double *q = m->pos_m[i], *v = m->normal[i];
+        double dist = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+        double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        if (dist > 1.0)
+            return vive_parse_fail(p, "config: '%s[%zu]' is %.3f m from the headset's origin "
+                                   "(at most 1 m)", pts_key, i, dist);
+        if (fabs(len - 1.0) > 1e-3)
+            return vive_parse_fail(p, "config: '%s[%zu]' has length %.6f, not 1", nrm_key, i, len);
+    }
+    for (int i = 0; i < LH_MAX_SENSORS; i++)
+        m->channel_map[i] = (int8_t)(i < (int)n ? i : -1);
+    if (vive_present(map)) {
+        if (!json_object_is_type(map, json_type_array) ||
+            json_object_array_length(map) > LH_MAX_SENSORS)
+            return vive_parse_fail(p, "config: '%s' must be an array of at most %d sensor indices",
+                                   map_key, LH_MAX_SENSORS);
+        size_t mn = json_object_array_length(map);
+        int used[LH_MAX_SENSORS] = {0};
+        for (size_t i = 0; i < LH_MAX_SENSORS; i++) {
+            double v;
+            if (i >= mn) {
+                m->channel_map[i] = -1;
+                continue;
+            }
+            if (!vive_number(json_object_array_get_idx(map, i), &v) || v != floor(v) || v < 0 ||
+                v >= (double)n)
+                return vive_parse_fail(p, "config: '%s[%zu]' must be a sensor index 0..%zu", map_key,
+                                       i, n - 1);
+            if (used[(int)v]++)
+                return vive_parse_fail(p, "config: '%s[%zu]' maps to sensor %d a second time",
+                                       map_key, i, (int)v);
+            m->channel_map[i] = (int8_t)v;
+        }
+    }
+    m->count = (int)n;
+    return HMD_SUCCESS;
+}
+
 static hmd_result vive_parse_root(vive_parse *p, json_object *root, vive_device_desc *d)
 {
     hmd_device_info *info = &d->info;
@@ -415,7 +496,8 @@ static hmd_result vive_parse_root(vive_parse *p, json_object *root, vive_device_
         return r;
     info->variant = vive_variant_from_model(info->model);
     vive_axis_remap_for_variant(info->variant, &d->remap);
-    if ((r = vive_parse_imu(p, root, d)) || (r = vive_parse_display(p, root, d)))
+    if ((r = vive_parse_imu(p, root, d)) || (r = vive_parse_display(p, root, d)) ||
+        (r = vive_parse_lighthouse(p, root, &d->lighthouse)))
         return r;
     return HMD_SUCCESS;
 }
