@@ -4,7 +4,11 @@
  * turns the headset's lines back into what the device would have sent: `i`
  * samples into 52-byte 0x20 reports (with the ring of the last three
  * samples), and its CONFIG JSON into the 0x10/0x11 feature replies of a
- * config read (the JSON zlib-compressed, in 62-byte chunks).
+ * config read (the JSON zlib-compressed, in 62-byte chunks). Its light lines
+ * (W raw LH2 hit, B libsurvive's angle, Y sync) become one
+ * TRANSPORT_REPORT_REC_LIGHT report each (transport.h); a field that is not
+ * a number, not finite or out of its range skips the line with
+ * HMD_ERROR_BAD_LINE and its line number, like a broken `i` line.
  */
 #include <errno.h>
 #include <json-c/json.h>
@@ -45,7 +49,8 @@ typedef struct rec_replay {
     imu_sample ring[3];         /* newest first */
     int nring;
     int have_report;            /* report waits for its pacing time */
-    uint8_t report[IMU_REPORT_LEN];
+    uint8_t report[IMU_REPORT_LEN]; /* also holds a light report (shorter) */
+    size_t report_len;
     int64_t report_arrival_ns;
     uint64_t report_line;
     uint64_t bad_lines;
@@ -274,7 +279,65 @@ static int parse_imu(char *rest, imu_sample *s)
     return 12;
 }
 
-/* Reads to the next IMU line of the headset and builds its report. */
+/* The names of a light line's fields, for the messages (W, B, Y). */
+static const char *const light_fields[3][5] = {
+    {"channel", "sensor", "ticks", "flag", NULL},          /* W */
+    {"channel", "sensor", "ticks", "plane", "angle"},      /* B */
+    {"channel", "ticks", "ootx", "gen", NULL},             /* Y */
+};
+
+/* `W ch sensor ticks flag`, `B ch sensor ticks plane angle`,
+ * `Y ch ticks ootx gen`. 0, or -1 with the reason in why. */
+static int parse_light(char op, char *rest, uint8_t *report, char *why, size_t why_len)
+{
+    int kind = op == 'W' ? 0 : op == 'B' ? 1 : 2, want = kind == 1 ? 5 : 4;
+    double v[5];
+    int n = 0;
+    char *save = NULL;
+    for (char *tok = strtok_r(rest, ws, &save); tok && n < want; tok = strtok_r(NULL, ws, &save)) {
+        char *end;
+        v[n] = strtod(tok, &end);
+        const char *name = light_fields[kind][n];
+        int ticks = !strcmp(name, "ticks"), angle = !strcmp(name, "angle");
+        double max = ticks ? 4294967295.0 : 255.0;
+        if (*end || !isfinite(v[n])) {
+            snprintf(why, why_len, "'%c' %s field '%.32s' is not a finite number", op, name, tok);
+            return -1;
+        }
+        if (!angle && (v[n] < 0 || v[n] > max || v[n] != floor(v[n]))) {
+            snprintf(why, why_len, "'%c' %s field %.32s is not an integer in 0..%.0f", op, name,
+                     tok, max);
+            return -1;
+        }
+        n++;
+    }
+    if (n < want) {
+        snprintf(why, why_len, "'%c' has %d of %d fields", op, n, want);
+        return -1;
+    }
+    memset(report, 0, TRANSPORT_REPORT_REC_LIGHT_LEN);
+    report[0] = TRANSPORT_REPORT_REC_LIGHT;
+    report[1] = (uint8_t)op;
+    report[2] = (uint8_t)v[0];
+    if (kind == 2) {
+        put_le(report + 4, (uint32_t)v[1], 4);
+        report[8] = (uint8_t)v[2];
+        report[9] = (uint8_t)v[3];
+    } else {
+        report[3] = (uint8_t)v[1];
+        put_le(report + 4, (uint32_t)v[2], 4);
+        report[8] = (uint8_t)v[3];
+    }
+    if (kind == 1) {
+        uint64_t bits;
+        memcpy(&bits, &v[4], sizeof bits);
+        put_le(report + 12, (uint32_t)bits, 4);
+        put_le(report + 16, (uint32_t)(bits >> 32), 4);
+    }
+    return 0;
+}
+
+/* Reads to the next IMU or light line of the headset and builds its report. */
 static hmd_result next_report(rec_replay *r)
 {
     for (;;) {
@@ -297,24 +360,41 @@ static hmd_result next_report(rec_replay *r)
             r->first_s = s;
             r->have_first = 1;
         }
-        if (strcmp(op, "i") || strcmp(device, r->device))
+        if (strcmp(device, r->device))
             continue;
-        imu_sample smp;
-        int n = parse_imu(rest, &smp);
-        if (n < 12) {
-            /* Skipped, counted, and said once: losing a sample silently would
-             * look like a device gap. */
-            r->bad_lines++;
-            r->base.record = r->lineno;
-            snprintf(r->base.error, sizeof r->base.error, "%s: line %llu: 'i' has %d of 12 fields",
-                     r->path, (unsigned long long)r->lineno, n);
-            return HMD_ERROR_BAD_LINE;
+        int light = !strcmp(op, "W") || !strcmp(op, "B") || !strcmp(op, "Y");
+        if (!light && strcmp(op, "i"))
+            continue;
+        if (light) {
+            char why[128];
+            if (parse_light(op[0], rest, r->report, why, sizeof why)) {
+                r->bad_lines++;
+                r->base.record = r->lineno;
+                snprintf(r->base.error, sizeof r->base.error, "%s: line %llu: %s", r->path,
+                         (unsigned long long)r->lineno, why);
+                return HMD_ERROR_BAD_LINE;
+            }
+            r->report_len = TRANSPORT_REPORT_REC_LIGHT_LEN;
+        } else {
+            imu_sample smp;
+            int n = parse_imu(rest, &smp);
+            if (n < 12) {
+                /* Skipped, counted, and said once: losing a sample silently
+                 * would look like a device gap. */
+                r->bad_lines++;
+                r->base.record = r->lineno;
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu: 'i' has %d of 12 fields", r->path,
+                         (unsigned long long)r->lineno, n);
+                return HMD_ERROR_BAD_LINE;
+            }
+            memmove(&r->ring[1], &r->ring[0], 2 * sizeof r->ring[0]);
+            r->ring[0] = smp;
+            if (r->nring < 3)
+                r->nring++;
+            build_report(r);
+            r->report_len = IMU_REPORT_LEN;
         }
-        memmove(&r->ring[1], &r->ring[0], 2 * sizeof r->ring[0]);
-        r->ring[0] = smp;
-        if (r->nring < 3)
-            r->nring++;
-        build_report(r);
         r->report_arrival_ns = transport_replay_arrival_ns(
             r->base_ns, transport_replay_seconds_to_ns(s - r->first_s), 0);
         r->report_line = r->lineno;
@@ -336,7 +416,7 @@ static hmd_result rec_read_input(transport *t, int timeout_ms, uint8_t *buf, siz
     if (res != HMD_SUCCESS)
         return res;
     transport_replay_entry e = {.arrival_ns = r->report_arrival_ns, .record = r->report_line,
-                      .len = IMU_REPORT_LEN};
+                      .len = r->report_len};
     r->have_report = 0;
     return transport_replay_deliver(t, &e, r->report, buf, cap, len_out, arrival_ns);
 }

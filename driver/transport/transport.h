@@ -31,6 +31,19 @@
 #define TRANSPORT_ERROR_MAX 512
 #define TRANSPORT_REPORT_MAX 1024 /* no HID report of interest is longer */
 
+/* A libsurvive recording's light line (W raw hit, B decoded angle, Y sync),
+ * as the .rec replay delivers it: an id no device sends, one line per
+ * report, fields little-endian (vive_lightcap_lh2.h decodes it):
+ *   0 u8 id   1 u8 op 'W' | 'B' | 'Y'   2 u8 channel   3 u8 sensor (W, B)
+ *   4 u32 ticks (the device's 32-bit timecode)
+ *   8 u8 flag (W: half-tick bit, B: plane, Y: OOTX bit)   9 u8 gen (Y)
+ *   10 u16 0   12 f64 angle (B; IEEE 754 bits)
+ * The replay turns its `i` lines into 0x20 reports; light has no HID form a
+ * .rec could be turned back into (libsurvive records mapped sensor ids and
+ * 32-bit times, the wire carries raw ids and 24-bit ones), hence this one. */
+#define TRANSPORT_REPORT_REC_LIGHT 0xf1
+#define TRANSPORT_REPORT_REC_LIGHT_LEN 20
+
 typedef struct transport transport;
 
 typedef struct transport_ops {

@@ -1,0 +1,61 @@
+/*
+ * vive_lightcap_lh2: the bytes of Lighthouse 2.0 light -> lh2_event.
+ *
+ * Two sources, one event form (lighthouse/lh2_decode.h turns events into
+ * angles):
+ *
+ * 1. The Index's report 0x28 on its lightcap endpoint (64 bytes; layout
+ *    worked out from index_lh2_cal.pcap.gz and libsurvive's driver_vive.c,
+ *    and checked against libsurvive's decode of that file):
+ *      0 u8 id 0x28   1 u8 n (bytes used)   2.. n bytes of entries, in order:
+ *      - a channel byte, bit 0 set: cccc_0k01 (c: channel of the entries
+ *        that follow, k: the receiver saw two stations on one channel).
+ *        Bits 1 and 3 set are an entry of unknown meaning: the rest of the
+ *        report is skipped, counted.
+ *      - a 32-bit little-endian word, bit 0 clear:
+ *        bit 1 clear, a sync:  xxxx g o t24 00  (t24: 24-bit 48 MHz time,
+ *                              o: OOTX data bit, g: the 'gen' bit)
+ *        bit 1 set, a sweep:   sssss t24 h 10   (s: report sensor id,
+ *                              h: the hit is half a tick later, 96 MHz)
+ *    A 24-bit time wraps every 0.35 s: it is unwrapped against the device's
+ *    newest IMU ticks (ref_ticks), as the two share one clock.
+ * 2. A libsurvive recording's W / B / Y line, as the .rec replay delivers it
+ *    (TRANSPORT_REPORT_REC_LIGHT, transport.h): 32-bit times, sensors
+ *    already model indices.
+ *
+ * Errors: HMD_ERROR_BAD_REPORT for a wrong id or length, a used-byte count
+ * past the report, or a word cut by it; the whole report is then rejected
+ * (no events), so a damaged report never yields half its hits. A word
+ * before any channel byte is skipped and counted.
+ * Thread rules: none (pure functions over caller-owned buffers).
+ */
+#ifndef HMD_VIVE_LIGHTCAP_LH2_H
+#define HMD_VIVE_LIGHTCAP_LH2_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "hmd/hmd.h"
+#include "lighthouse/lh2_decode.h"
+
+#define VIVE_LH2_REPORT_LEN 64
+#define VIVE_LH2_EVENTS_MAX 16 /* 62 bytes hold at most 15 words */
+
+typedef struct vive_lh2_report {
+    lh2_event ev[VIVE_LH2_EVENTS_MAX];
+    int count;
+    int unknown;      /* 1: an entry of unknown meaning ended the parse */
+    int no_channel;   /* words before any channel byte, skipped */
+    int conflict;     /* channel bytes with the two-stations flag */
+    const char *why;  /* on HMD_ERROR_BAD_REPORT: what was wrong */
+} vive_lh2_report;
+
+hmd_result vive_decode_lightcap_lh2(const uint8_t *buf, size_t len, uint64_t ref_ticks,
+                                    vive_lh2_report *out);
+
+/* One TRANSPORT_REPORT_REC_LIGHT report -> one event (B lines become ANGLE
+ * events). HMD_ERROR_BAD_REPORT for a wrong id, length or op. */
+hmd_result vive_decode_rec_light(const uint8_t *buf, size_t len, uint64_t ref_ticks,
+                                 lh2_event *out);
+
+#endif
