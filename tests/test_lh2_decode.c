@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "lighthouse/lh2_decode.h"
 #include "transport/transport.h"
@@ -122,7 +123,7 @@ static void test_rec_angles_match_b_lines(void **state)
     transport_close(t);
     print_message("index-yank-up-down: %llu W, %llu B, %llu B without our hit, "
                   "%llu plane differs, angle error max %.3g rad RMS %.3g rad; "
-                  "syncs %llu taken %llu off rate, %llu plane by order\n",
+                  "syncs %llu taken %llu off rate, %llu near half a turn\n",
                   (unsigned long long)w_lines, (unsigned long long)b_lines,
                   (unsigned long long)unmatched, (unsigned long long)e.plane_diff, e.max,
                   err_rms(&e), (unsigned long long)d.stats.syncs,
@@ -251,11 +252,304 @@ static void test_pcap_angles_match_survive(void **state)
     free(h);
 }
 
+/* ---- synthetic truth: syncs and hits at known times -------------------- */
+
+static lh2_event sync_at(uint64_t ticks, unsigned channel, int bit)
+{
+    return (lh2_event){.kind = LH2_EVENT_SYNC, .ticks = ticks, .channel = (uint8_t)channel,
+                       .ootx = (uint8_t)bit};
+}
+
+static lh2_event sweep_at(uint64_t ticks, unsigned channel, unsigned sensor)
+{
+    return (lh2_event){.kind = LH2_EVENT_SWEEP, .ticks = ticks, .channel = (uint8_t)channel,
+                       .sensor = (uint8_t)sensor, .sensor_mapped = 1};
+}
+
+/* A station turning at exactly its channel's rate: a hit at phase 2 pi / 3 +
+ * x is plane 0 at angle x, at 4 pi / 3 + x plane 1 at x, to 3 ticks (a tick
+ * is 2 pi * 50 / 48e6 = 6.5e-6 rad of phase; the sync, the hit and the
+ * measured turn are each rounded to one). */
+static void test_synthetic_angles(void **state)
+{
+    (void)state;
+    lh2_decoder d;
+    lh2_decoder_init(&d, NULL);
+    const unsigned ch = 2;
+    double turn = 48e6 / lh2_channel_hz(ch);
+    uint64_t t0 = 1000000000ull;
+    lh_hit h;
+    lh2_ootx_bits bits;
+    for (int k = 0; k < 3; k++) {
+        lh2_event ev = sync_at(t0 + (uint64_t)llround(k * turn), ch, k & 1);
+        assert_int_equal(lh2_decoder_push(&d, &ev, &h, &bits), 0);
+        assert_int_equal(bits.count, 1);
+        assert_int_equal(bits.bit[0], k & 1);
+    }
+    uint64_t last = t0 + (uint64_t)llround(2 * turn);
+    const double xs[] = {-0.9, -0.3, 0.0, 0.25, 0.8};
+    for (int plane = 0; plane < 2; plane++)
+        for (size_t i = 0; i < sizeof xs / sizeof xs[0]; i++) {
+            double phase = (plane ? 4.0 : 2.0) * M_PI / 3.0 + xs[i];
+            lh2_event ev = sweep_at(last + (uint64_t)llround(phase / (2 * M_PI) * turn), ch,
+                                    (unsigned)(i + 5 * plane));
+            assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 1);
+            assert_int_equal(h.axis, plane);
+            assert_int_equal(h.station, ch);
+            assert_int_equal(h.gen, LH_GEN2);
+            assert_true(fabs(h.angle_rad - xs[i]) < 3 * 2 * M_PI / turn);
+        }
+    /* Two turns later (a sync missed) the same phase gives the same angle. */
+    lh2_event ev = sweep_at(last + (uint64_t)llround((1 + 1.0 / 3.0) * turn), ch, 20);
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 1);
+    assert_true(fabs(h.angle_rad) < 3 * 2 * M_PI / turn);
+    /* A sync two turns on: one missed turn, its OOTX bit unknown (-1). */
+    ev = sync_at(last + (uint64_t)llround(2 * turn), ch, 1);
+    lh2_decoder_push(&d, &ev, &h, &bits);
+    assert_int_equal(bits.count, 2);
+    assert_int_equal(bits.bit[0], -1);
+    assert_int_equal(bits.bit[1], 1);
+    assert_int_equal(d.stats.missed_turns, 1);
+    /* A sync off the channel's rate is not taken. */
+    ev = sync_at(last + (uint64_t)llround(2.5 * turn), ch, 0);
+    lh2_decoder_push(&d, &ev, &h, &bits);
+    assert_int_equal(bits.count, 0);
+    assert_int_equal(d.stats.syncs_off_rate, 1);
+    assert_int_equal(d.stats.syncs, 4);
+}
+
+/* ---- bad input ------------------------------------------------------------ */
+
+static void test_bad_events(void **state)
+{
+    (void)state;
+    lh_sensor_model m = {.count = 24};
+    for (int i = 0; i < LH_MAX_SENSORS; i++)
+        m.channel_map[i] = (int8_t)(i < 24 ? 23 - i : -1);
+    lh2_decoder d;
+    lh2_decoder_init(&d, &m);
+    lh_hit h;
+    /* A hit before any sync of its station. */
+    lh2_event ev = sweep_at(5000, 3, 1);
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    assert_int_equal(d.stats.no_sync, 1);
+    ev = sync_at(1000000, 3, 0);
+    lh2_decoder_push(&d, &ev, &h, NULL);
+    /* A channel past 15 (a .rec can say anything). */
+    ev = sync_at(1000000, 17, 0);
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    ev = sweep_at(1000100, 17, 1);
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    assert_int_equal(d.stats.bad_channel, 2);
+    /* Sensors past the model: a model index >= count, and a report id the
+     * channel map does not answer. */
+    ev = sweep_at(1000200, 3, 24);
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    ev = sweep_at(1000300, 3, 30);
+    ev.sensor_mapped = 0;
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    ev = sweep_at(1000300, 3, 200);
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    assert_int_equal(d.stats.bad_sensor, 3);
+    /* Report id 2 maps to model index 21. */
+    ev = sweep_at(1000300, 3, 2);
+    ev.sensor_mapped = 0;
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 1);
+    assert_int_equal(h.sensor, 21);
+    /* A hit eleven turns after its sync is stale. */
+    ev = sweep_at(1000000 + 11 * 48000000ull / 50, 3, 1);
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    assert_int_equal(d.stats.stale, 1);
+    /* With no raw hit seen yet an angle is a hit; a NaN one is refused. */
+    lh2_decoder_init(&d, &m);
+    ev = (lh2_event){.kind = LH2_EVENT_ANGLE, .channel = 3, .sensor = 4, .sensor_mapped = 1,
+                     .angle_rad = NAN};
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    assert_int_equal(d.stats.bad_value, 1);
+    ev.angle_rad = 0.25;
+    ev.plane = 1;
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 1);
+    assert_int_equal(h.axis, 1);
+    assert_true(h.angle_rad == 0.25);
+}
+
+static void put32(uint8_t *p, uint32_t v)
+{
+    for (int i = 0; i < 4; i++)
+        p[i] = (uint8_t)(v >> (8 * i));
+}
+
+/* A 0x28 report: channel 6, a sync, channel 9, a sweep of sensor 5. */
+static size_t good_0x28(uint8_t b[64])
+{
+    memset(b, 0, 64);
+    b[0] = 0x28;
+    uint8_t *p = b + 2;
+    *p++ = 0x61;
+    put32(p, (0x123456u << 2) | (1u << 26)), p += 4;
+    *p++ = 0x91;
+    put32(p, (5u << 27) | (0x234567u << 3) | 0x4u | 0x2u), p += 4;
+    b[1] = (uint8_t)(p - (b + 2));
+    return 64;
+}
+
+static void test_bad_0x28(void **state)
+{
+    (void)state;
+    uint8_t b[64];
+    vive_lh2_report rep;
+    size_t len = good_0x28(b);
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0x7000000ull, &rep), HMD_SUCCESS);
+    assert_int_equal(rep.count, 2);
+    assert_int_equal(rep.ev[0].kind, LH2_EVENT_SYNC);
+    assert_int_equal(rep.ev[0].channel, 6);
+    assert_int_equal(rep.ev[0].ootx, 1);
+    assert_int_equal(rep.ev[0].ticks, 0x7123456ull);
+    assert_int_equal(rep.ev[1].kind, LH2_EVENT_SWEEP);
+    assert_int_equal(rep.ev[1].channel, 9);
+    assert_int_equal(rep.ev[1].sensor, 5);
+    assert_int_equal(rep.ev[1].half_tick, 1);
+    assert_int_equal(rep.ev[1].ticks, 0x7234567ull);
+    /* Cut short: fewer bytes than a 0x28 report has. */
+    assert_int_equal(vive_decode_lightcap_lh2(b, 40, 0, &rep), HMD_ERROR_BAD_REPORT);
+    assert_int_equal(rep.count, 0);
+    assert_non_null(rep.why);
+    assert_int_equal(vive_decode_lightcap_lh2(b, 1, 0, &rep), HMD_ERROR_BAD_REPORT);
+    /* A used-byte count past the report, and one that cuts the last word. */
+    b[1] = 63;
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_ERROR_BAD_REPORT);
+    assert_int_equal(rep.count, 0);
+    good_0x28(b);
+    b[1] = 9;
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_ERROR_BAD_REPORT);
+    assert_int_equal(rep.count, 0);
+    /* A word before any channel byte is skipped, counted. */
+    good_0x28(b);
+    memmove(b + 2, b + 3, 9);
+    b[1] = 9;
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_SUCCESS);
+    assert_int_equal(rep.no_channel, 1);
+    assert_int_equal(rep.count, 1);
+    assert_int_equal(rep.ev[0].channel, 9);
+    /* An entry of unknown meaning ends the parse; what came before stands. */
+    good_0x28(b);
+    b[7] = 0x0b;
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_SUCCESS);
+    assert_int_equal(rep.unknown, 1);
+    assert_int_equal(rep.count, 1);
+    /* The wrong report id. */
+    good_0x28(b);
+    b[0] = 0x25;
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_ERROR_BAD_REPORT);
+}
+
+/* A .rec's light lines with broken fields: each is skipped with its line
+ * number, the good lines around them arrive. */
+static void test_rec_bad_fields(void **state)
+{
+    (void)state;
+    char path[] = "/tmp/test_lh2_decode_XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    FILE *f = fdopen(fd, "w");
+    assert_non_null(f);
+    fputs("0.1 T20 CONFIG {\"device_class\" : \"hmd\"}\n"
+          "0.2 T20 Y 2 1000 1 0\n"
+          "0.3 T20 B 2 3 1500 0 nan\n"
+          "0.4 T20 W 2 3 1500 1\n"
+          "0.5 T20 B 2 3 1500 0 inf\n"
+          "0.6 T20 W 2 x3 1500 1\n"
+          "0.7 T20 W 2 3 99999999999 1\n"
+          "0.8 T20 W 2 3\n"
+          "0.9 T20 W 17 3 1600 0\n"
+          "1.0 T20 B 2 3 1500 1 -2.5e-01\n",
+          f);
+    fclose(f);
+    transport_open_info oi = {.path = path, .pacing = HMD_PACING_FAST};
+    transport *t = NULL;
+    char err[TRANSPORT_ERROR_MAX];
+    assert_int_equal(transport_open_replay(&oi, &t, err), HMD_SUCCESS);
+    uint8_t buf[TRANSPORT_REPORT_MAX];
+    size_t len;
+    int64_t at;
+    static const char *const expect[] = {
+        "good", "line 3: 'B' angle field 'nan' is not a finite number", "good",
+        "line 5: 'B' angle field 'inf'", "line 6: 'W' sensor field 'x3'",
+        "line 7: 'W' ticks field 99999999999 is not an integer", "line 8: 'W' has 2 of 4",
+        "good", "good",
+    };
+    lh2_event ev[4];
+    int good = 0;
+    for (size_t i = 0; i < sizeof expect / sizeof expect[0]; i++) {
+        hmd_result r = transport_read_input(t, 0, buf, sizeof buf, &len, &at);
+        if (!strcmp(expect[i], "good")) {
+            assert_int_equal(r, HMD_SUCCESS);
+            assert_int_equal(vive_decode_rec_light(buf, len, 0, &ev[good++]), HMD_SUCCESS);
+        } else {
+            assert_int_equal(r, HMD_ERROR_BAD_LINE);
+            if (!strstr(t->error, expect[i]))
+                fail_msg("'%s' does not say '%s'", t->error, expect[i]);
+        }
+    }
+    assert_int_equal(transport_read_input(t, 0, buf, sizeof buf, &len, &at), HMD_END_OF_STREAM);
+    transport_close(t);
+    remove(path);
+    assert_int_equal(ev[0].kind, LH2_EVENT_SYNC);
+    assert_int_equal(ev[0].ootx, 1);
+    assert_int_equal(ev[1].kind, LH2_EVENT_SWEEP);
+    assert_int_equal(ev[1].half_tick, 1);
+    assert_int_equal(ev[1].ticks, 1500);
+    assert_int_equal(ev[3].kind, LH2_EVENT_ANGLE);
+    assert_true(ev[3].angle_rad == -0.25);
+    /* The channel past 15 travels (a u8 field) and the decoder refuses it. */
+    lh2_decoder d;
+    lh2_decoder_init(&d, NULL);
+    lh_hit h;
+    assert_int_equal(ev[2].channel, 17);
+    assert_int_equal(lh2_decoder_push(&d, &ev[2], &h, NULL), 0);
+    assert_int_equal(d.stats.bad_channel, 1);
+}
+
+/* The LH2 OOTX payload of index_lh2_cal's channel-6 station, as its frame
+ * (good CRC) carries it: libsurvive names that station a4dbc8a4. */
+static void test_ootx_payload(void **state)
+{
+    (void)state;
+    static const char hex[] = "080aa4c8dba400006c985aaa9e29010f4bacba34007f0112414f41d09b3699"
+                              "8600193a5e3eb7b206b278e4";
+    uint8_t p[LH2_OOTX_PAYLOAD_LEN];
+    for (size_t i = 0; i < sizeof p; i++)
+        assert_int_equal(sscanf(hex + 2 * i, "%2hhx", &p[i]), 1);
+    lh_station_info s;
+    assert_int_equal(lh2_ootx_decode(p, sizeof p, &s), 0);
+    assert_int_equal(s.have_ootx, 1);
+    assert_int_equal(s.id, 0xa4dbc8a4u);
+    assert_int_equal(s.channel, 6);
+    assert_int_equal(s.fw_version, 0x0a08);
+    /* Factory terms are small corrections (radians), gravity is up (y). */
+    for (int a = 0; a < 2; a++) {
+        assert_true(fabsf(s.axis[a].phase) < 0.1f && fabsf(s.axis[a].tilt) < 0.1f);
+        assert_true(fabsf(s.axis[a].ogee_mag) < 0.5f && s.axis[a].ogee_mag != 0.0f);
+    }
+    assert_true(s.gravity[1] > 0.99f);
+    /* Short, and a NaN half float: refused, out untouched. */
+    lh_station_info before = s;
+    assert_int_equal(lh2_ootx_decode(p, sizeof p - 1, &s), -1);
+    p[11] = 0x7e; /* tilt[0] high byte: exponent all ones, mantissa set */
+    assert_int_equal(lh2_ootx_decode(p, sizeof p, &s), -1);
+    assert_memory_equal(&s, &before, sizeof s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_rec_angles_match_b_lines),
         cmocka_unit_test(test_pcap_angles_match_survive),
+        cmocka_unit_test(test_synthetic_angles),
+        cmocka_unit_test(test_bad_events),
+        cmocka_unit_test(test_bad_0x28),
+        cmocka_unit_test(test_rec_bad_fields),
+        cmocka_unit_test(test_ootx_payload),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

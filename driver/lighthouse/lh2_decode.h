@@ -13,8 +13,8 @@
  *
  * The model (facts from the base stations' behaviour, checked against
  * libsurvive's B lines in tests/test_lh2_decode.c):
- *  - A station on channel c (the wire's 4-bit field, 0..15; the station's
- *    "mode" 1..16 is c + 1) spins one rotor at a channel-specific rate near
+ *  - A station on channel c (the wire's 4-bit field, 0..15, the number
+ *    libsurvive and the station's own OOTX mode give it) spins one rotor at a channel-specific rate near
  *    50-54 Hz and flashes a sync once per turn; each sync carries one OOTX
  *    bit. A sync is taken when its spacing from the last taken sync, after
  *    removing whole missed turns, is within 1 Hz of the channel's rate;
@@ -133,8 +133,9 @@ uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t value, int bits);
  * fw_version u16, id u32, phase[2], tilt[2], unlock_count u8, model u8,
  * curve[2], accel_dir i8[3], gib_phase[2], gib_mag[2], mode u8, faults u8,
  * ogee_phase[2], ogee_mag[2], nonce u16. Fills *out (have_ootx = 1,
- * channel = mode & 0x7f). Returns 0, or -1 when len is too short or a
- * field is not finite (out untouched). */
+ * gravity normalised, channel = mode & 0x7f: on index_lh2_cal both
+ * stations' modes name the channel their syncs came on). Returns 0, or -1
+ * when len is too short or a field is not finite (out untouched). */
 #define LH2_OOTX_PAYLOAD_LEN 43
 int lh2_ootx_decode(const uint8_t *payload, size_t len, lh_station_info *out);
 

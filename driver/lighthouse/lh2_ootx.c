@@ -42,8 +42,13 @@ int lh2_ootx_decode(const uint8_t *p, size_t len, lh_station_info *out)
         s.axis[a] = (lh_axis_cal){v[0], v[1], v[2], v[3], v[4], v[5], v[6]};
     }
     /* p[14] rotor unlock count, p[15] OOTX model: not needed downstream. */
-    for (int k = 0; k < 3; k++)
+    float g2 = 0;
+    for (int k = 0; k < 3; k++) {
         s.gravity[k] = (float)(int8_t)p[20 + k];
+        g2 += s.gravity[k] * s.gravity[k];
+    }
+    for (int k = 0; k < 3 && g2 > 0; k++)
+        s.gravity[k] /= sqrtf(g2);
     s.mode = p[31];
     s.channel = p[31] & 0x7f;
     s.faults = p[32];

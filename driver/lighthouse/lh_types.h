@@ -17,7 +17,7 @@
 #include <stdint.h>
 
 #define LH_MAX_SENSORS 32   /* Vive and Index both carry 32 */
-#define LH_MAX_STATIONS 16  /* LH2 channels 1..16; LH1 uses slots 0 and 1 */
+#define LH_MAX_STATIONS 16  /* LH2 channels 0..15; LH1 uses slots 0 and 1 */
 
 typedef enum lh_gen { LH_GEN1 = 1, LH_GEN2 = 2 } lh_gen;
 
@@ -31,7 +31,7 @@ typedef struct lh_hit {
     double angle_rad;
     uint16_t length_ticks; /* pulse length where the wire gives one, else 0 */
     uint8_t gen;           /* lh_gen */
-    uint8_t station;       /* slot < LH_MAX_STATIONS: LH1 0/1, LH2 channel - 1 */
+    uint8_t station;       /* slot < LH_MAX_STATIONS: LH1 0/1, LH2 the channel */
     uint8_t axis;          /* 0 or 1 */
     uint8_t sensor;        /* model index (after the channel map) */
 } lh_hit;
@@ -48,7 +48,7 @@ typedef struct lh_station_info {
     int have_ootx;         /* 0 until a frame with a good CRC decoded */
     uint32_t id;           /* serial id from OOTX */
     uint16_t fw_version;
-    uint8_t channel;       /* LH2 mode/channel (1..16); LH1 0 */
+    uint8_t channel;       /* LH2 channel (0..15, OOTX mode & 0x7f); LH1 0 */
     uint8_t mode;
     uint8_t faults;
     float gravity[3];      /* station's gravity direction, its own frame */
