@@ -357,11 +357,13 @@ static void test_lightcap(void **state)
     assert_int_equal(vive_decode_lightcap(b, 64, &r), HMD_SUCCESS);
     assert_int_equal(r.vsync_count + r.pulse_count + r.camera_count, 0);
 
-    b[0] = 0x28; /* Index id, same layout */
     lc_slot(b, 5, 0xfe, 0, 77);
     assert_int_equal(vive_decode_lightcap(b, 64, &r), HMD_SUCCESS);
     assert_int_equal(r.vsync_count, 1);
     assert_true(r.vsync_ticks[0] == 77);
+    b[0] = 0x28; /* the Index's LH2 report has another layout (vive_lightcap_lh2) */
+    assert_int_equal(vive_decode_lightcap(b, 64, &r), HMD_ERROR_BAD_REPORT);
+    b[0] = 0x25;
 
     assert_int_equal(vive_decode_lightcap(b, 63, &r), HMD_ERROR_BAD_REPORT);
     assert_int_equal(vive_decode_lightcap(b, 0, &r), HMD_ERROR_BAD_REPORT);

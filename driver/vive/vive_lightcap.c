@@ -1,7 +1,6 @@
 /*
- * vive_lightcap: the 0x25 light-capture report (PROTOCOL.md 5), and Index
- * 0x28, assumed to share its 64-byte slot layout (PROTOCOL.md gives 0x28 no
- * layout of its own; unverified, no Index capture holds one). What matters to
+ * vive_lightcap: the 0x25 light-capture report (PROTOCOL.md 5). The Index's
+ * 0x28 has a layout of its own (vive_lightcap_lh2.h). What matters to
  * libhmd is the panel vsync entry (sensor 0xfe); light pulses are only
  * counted, since tracking from lighthouses is out of scope.
  */
@@ -17,8 +16,7 @@ hmd_result vive_decode_lightcap(const uint8_t *buf, size_t len, vive_lightcap_re
     if (!out)
         return HMD_ERROR_INVALID_ARGUMENT;
     memset(out, 0, sizeof *out);
-    if (!buf || len != VIVE_REPORT_LIGHTCAP_LEN ||
-        (buf[0] != VIVE_REPORT_LIGHTCAP && buf[0] != VIVE_REPORT_LIGHTCAP_INDEX))
+    if (!buf || len != VIVE_REPORT_LIGHTCAP_LEN || buf[0] != VIVE_REPORT_LIGHTCAP)
         return HMD_ERROR_BAD_REPORT;
     for (int i = 0; i < VIVE_LIGHTCAP_SLOTS; i++) {
         const uint8_t *p = buf + 1 + VIVE_LIGHTCAP_SLOT_LEN * i;

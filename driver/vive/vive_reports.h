@@ -83,7 +83,7 @@ typedef struct vive_imu_state {
 hmd_result vive_decode_imu(vive_imu_state *st, const uint8_t *buf, size_t len,
                            vive_raw_sample out[3], int *count_out);
 
-/* Light capture 0x25 (and Index 0x28, same slot layout): vsync entries out,
+/* Light capture 0x25 (0x28 is not this layout: vive_lightcap_lh2.h): vsync entries out,
  * light pulses only counted. */
 typedef struct vive_lightcap_result {
     uint32_t vsync_ticks[9];
