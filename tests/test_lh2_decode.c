@@ -316,6 +316,24 @@ static void test_synthetic_angles(void **state)
     assert_int_equal(bits.count, 0);
     assert_int_equal(d.stats.syncs_off_rate, 1);
     assert_int_equal(d.stats.syncs, 4);
+    /* Twenty turns without a sync: the station starts over (one unknown bit,
+     * no missed turns counted), and hits use the nominal turn until the
+     * next sync measures one. */
+    uint64_t again = last + (uint64_t)llround(22 * turn) + 12345;
+    ev = sync_at(again, ch, 0);
+    lh2_decoder_push(&d, &ev, &h, &bits);
+    assert_int_equal(d.stats.restarts, 1);
+    assert_int_equal(d.stats.missed_turns, 1);
+    assert_int_equal(bits.count, 2);
+    assert_int_equal(bits.bit[0], -1);
+    ev = sweep_at(again + (uint64_t)llround((2.0 / 3.0 + 0.1 / (2 * M_PI)) * turn), ch, 21);
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 1);
+    assert_int_equal(h.axis, 1);
+    assert_true(fabs(h.angle_rad - 0.1) < 3 * 2 * M_PI / turn);
+    /* A sync from before the last one (a stale entry) also starts over. */
+    ev = sync_at(again - 100 * (uint64_t)turn, ch, 1);
+    lh2_decoder_push(&d, &ev, &h, &bits);
+    assert_int_equal(d.stats.restarts, 2);
 }
 
 /* ---- bad input ------------------------------------------------------------ */

@@ -66,18 +66,24 @@ static int push_sync(lh2_decoder *d, const lh2_event *ev, lh2_ootx_bits *bits)
         int64_t nominal = (int64_t)nominal_turn(ev->channel);
         int64_t delta = (int64_t)(ev->ticks - s->last_sync_ticks);
         skipped = (delta + nominal / 2) / nominal - 1;
-        delta -= nominal * skipped;
-        double hz = delta > 0 ? LH2_TICK_HZ / (double)delta : 0.0;
-        if (!(fabs(hz - lh2_hz[ev->channel]) <= LH2_RATE_TOLERANCE_HZ)) {
-            if (skipped > LH2_MAX_TURNS)
-                s->last_sync_ticks = 0; /* lost the station: start over */
-            d->stats.syncs_off_rate++;
-            return 0;
+        if (skipped > LH2_MAX_TURNS || skipped < -1) {
+            /* Lost the station (or a stale sync before it): this sync
+             * starts it over, its turn not yet measured. */
+            d->stats.restarts++;
+            s->turn_ticks = 0;
+            skipped = 1; /* one unknown OOTX bit: the stream broke */
+        } else {
+            delta -= nominal * skipped;
+            double hz = delta > 0 ? LH2_TICK_HZ / (double)delta : 0.0;
+            if (!(fabs(hz - lh2_hz[ev->channel]) <= LH2_RATE_TOLERANCE_HZ)) {
+                d->stats.syncs_off_rate++;
+                return 0;
+            }
+            if (skipped < 0)
+                skipped = 0;
+            s->turn_ticks = (uint64_t)delta;
+            d->stats.missed_turns += (uint64_t)skipped;
         }
-        if (skipped < 0)
-            skipped = 0;
-        s->turn_ticks = (uint64_t)delta;
-        d->stats.missed_turns += (uint64_t)skipped;
     }
     s->last_sync_ticks = ev->ticks;
     s->turns += (uint64_t)skipped + 1;

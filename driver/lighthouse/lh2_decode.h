@@ -17,8 +17,11 @@
  *    libsurvive and the station's own OOTX mode give it) spins one rotor at a channel-specific rate near
  *    50-54 Hz and flashes a sync once per turn; each sync carries one OOTX
  *    bit. A sync is taken when its spacing from the last taken sync, after
- *    removing whole missed turns, is within 1 Hz of the channel's rate;
- *    after more than 10 missed turns the station starts over.
+ *    removing whole missed turns, is within 1 Hz of the channel's rate.
+ *    A sync more than 10 turns after the last (or before it) starts the
+ *    station over: no rate can be judged across such a gap, and a stale
+ *    sync left in the device's first report would otherwise pass as
+ *    thousands of missed turns.
  *  - A sweep hit's rotor phase is its time since the station's last taken
  *    sync (plus half a tick where the receiver flags its 96 MHz bit), modulo
  *    the measured turn (the nominal one while the measurement is off by
@@ -76,6 +79,7 @@ typedef struct lh2_stats {
     uint64_t syncs;            /* taken */
     uint64_t syncs_off_rate;   /* spacing not within 1 Hz of the channel's rate */
     uint64_t missed_turns;     /* turns without a sync between two taken ones */
+    uint64_t restarts;         /* syncs taken as a station's first again */
     uint64_t hits;             /* sweeps that became an lh_hit */
     uint64_t angles;           /* ANGLE events that became an lh_hit */
     uint64_t angles_ignored;   /* ANGLE events while raw sweeps are present */
@@ -117,8 +121,9 @@ void lh2_decoder_init(lh2_decoder *d, const lh_sensor_model *model);
 
 /* One event. Returns 1 and fills *hit for a sweep (or angle) that became a
  * hit, 0 otherwise (a sync, or a rejected event: see d->stats). A taken sync
- * fills *bits (when non-NULL) with the OOTX bits it adds; bits->count is 0
- * for any other event. */
+ * fills *bits (when non-NULL) with the OOTX bits it adds: -1 first for each
+ * missed turn (one -1 for a restart), then its own; bits->count is 0 for
+ * any other event. */
 int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_bits *bits);
 
 /* The channel's nominal rotor rate (Hz), 0 past 15. */
