@@ -84,11 +84,11 @@ hmd_result vive_decode_imu(vive_imu_state *st, const uint8_t *buf, size_t len,
                            vive_raw_sample out[3], int *count_out);
 
 /* Light capture 0x25 (Vive 28de:2000 interface 1 on ep 0x82; Vive Pro /
- * Index 28de:2300 on ep 0x83; and Index 0x28, accepted with the same slot
- * layout for its vsync entries only): vsync entries, and every light pulse
- * as the wire gives it (sensor id as sent, before any channel map; length
- * and start in raw u32 ticks, not unwrapped; report order, which is not
- * time order: entries of one sync flash come in sensor order). */
+ * Index 28de:2300 on ep 0x83; the Index's 0x28 is not this layout:
+ * vive_lightcap_lh2.h): vsync entries, and every light pulse as the wire
+ * gives it (sensor id as sent, before any channel map; length and start in
+ * raw u32 ticks, not unwrapped; report order, which is not time order:
+ * entries of one sync flash come in sensor order). */
 typedef struct vive_light_pulse {
     uint8_t sensor;
     uint16_t length_ticks;
