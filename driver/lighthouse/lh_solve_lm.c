@@ -1,0 +1,250 @@
+/* lh_solve_lm: the iterative solvers (Gauss-Newton, robust LM) and the
+ * dispatcher (contract in lh_solve.h). */
+#include <math.h>
+#include <string.h>
+
+#include "lighthouse/lh_linalg.h"
+#include "lighthouse/lh_solve.h"
+
+#define HUBER_DEFAULT 2e-4
+#define GATE_DEFAULT 2e-3
+#define MAX_RESIDUAL_DEFAULT 1e-3
+#define MAX_ITER_DEFAULT 20
+
+enum { HIT_OFF = 0, HIT_ON = 1, HIT_GATED = 2, HIT_FACING = 3 };
+
+static const lh_axis_cal *hit_cal(const lh_scene *sc, const lh_hit *h, int nominal)
+{
+    static const lh_axis_cal zero;
+    return nominal ? &zero : &sc->st[h->station].cal[h->axis];
+}
+
+/* Sum of weighted squares and (when jtj) the normal equations at pose. */
+static double accumulate(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t *state,
+                         const lh_pose *pose, int nominal, double huber, double *jtj, double *jtr)
+{
+    double cost = 0.0;
+    if (jtj) {
+        memset(jtj, 0, 36 * sizeof *jtj);
+        memset(jtr, 0, 6 * sizeof *jtr);
+    }
+    for (int i = 0; i < n; i++) {
+        if (state[i] != HIT_ON)
+            continue;
+        const lh_hit *h = &hits[i];
+        double J[6];
+        double a = lh_project_sensor(sc->gen, h->axis, hit_cal(sc, h, nominal),
+                                     &sc->st[h->station].world_from_station, pose,
+                                     sc->model->pos_m[h->sensor], jtj ? J : NULL);
+        double r = h->angle_rad - a;
+        double w = 1.0, ar = fabs(r);
+        if (huber > 0 && ar > huber)
+            w = huber / ar;
+        cost += huber > 0 && ar > huber ? huber * (2.0 * ar - huber) : r * r;
+        if (!jtj)
+            continue;
+        for (int p = 0; p < 6; p++) {
+            jtr[p] += w * J[p] * r;
+            for (int k = p; k < 6; k++)
+                jtj[p * 6 + k] += w * J[p] * J[k];
+        }
+    }
+    if (jtj)
+        for (int p = 0; p < 6; p++)
+            for (int k = 0; k < p; k++)
+                jtj[p * 6 + k] = jtj[k * 6 + p];
+    return cost;
+}
+
+static lh_pose step_pose(const lh_pose *pose, const double d[6])
+{
+    lh_pose out = *pose;
+    for (int k = 0; k < 3; k++)
+        out.p[k] += d[k];
+    out.q = quat_normalize(quat_mul(quat_exp(d + 3), pose->q));
+    return out;
+}
+
+/* Iterates from pose; returns iterations, -1 on a singular system. With
+ * lm, damping adapts (Marquardt's diagonal scaling); without, plain GN. */
+static int iterate(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t *state, lh_pose *pose,
+                   int nominal, double huber, int lm, int max_iter)
+{
+    double jtj[36], jtr[6], lambda = 1e-3;
+    double cost = accumulate(sc, hits, n, state, pose, nominal, huber, jtj, jtr);
+    for (int it = 0; it < max_iter; it++) {
+        double a[36], d[6];
+        memcpy(a, jtj, sizeof a);
+        memcpy(d, jtr, sizeof d);
+        if (lm)
+            for (int p = 0; p < 6; p++)
+                a[p * 6 + p] *= 1.0 + lambda;
+        if (lh_chol_solve(6, a, d) != 0)
+            return -1;
+        lh_pose cand = step_pose(pose, d);
+        double step = fabs(d[0]) + fabs(d[1]) + fabs(d[2]) + fabs(d[3]) + fabs(d[4]) + fabs(d[5]);
+        if (lm) {
+            double c2 = accumulate(sc, hits, n, state, &cand, nominal, huber, NULL, NULL);
+            if (!(c2 <= cost)) {
+                lambda *= 10.0;
+                if (lambda > 1e8)
+                    return it + 1;
+                continue;
+            }
+            lambda = fmax(lambda * 0.1, 1e-9);
+        }
+        *pose = cand;
+        cost = accumulate(sc, hits, n, state, pose, nominal, huber, jtj, jtr);
+        if (step < 1e-9)
+            return it + 1;
+    }
+    return max_iter;
+}
+
+static int cold_start(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t *state, int nominal,
+                      lh_pose *out)
+{
+    int count[LH_MAX_STATIONS] = {0};
+    for (int i = 0; i < n; i++)
+        if (state[i] == HIT_ON)
+            count[hits[i].station]++;
+    /* Try the stations by falling hit count until one gives a pose. */
+    for (int tries = 0; tries < LH_MAX_STATIONS; tries++) {
+        int best = -1;
+        for (int s = 0; s < LH_MAX_STATIONS; s++)
+            if (count[s] > 0 && (best < 0 || count[s] > count[best]))
+                best = s;
+        if (best < 0)
+            return -1;
+        lh_pose sfh;
+        static const lh_axis_cal zero[2];
+        if (lh_solve_linear_station(sc->model, sc->gen, hits, n, best, nominal ? zero : sc->st[best].cal,
+                                    &sfh) == 0) {
+            *out = lh_pose_compose(&sc->st[best].world_from_station, &sfh);
+            return 0;
+        }
+        count[best] = 0;
+    }
+    return -1;
+}
+
+static void summarise(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t *state, int nominal,
+                      lh_solution *out)
+{
+    double ss = 0.0;
+    int seen[LH_MAX_STATIONS] = {0};
+    out->used = out->rejected = out->facing_away = out->stations = 0;
+    for (int i = 0; i < n; i++) {
+        if (state[i] != HIT_ON) {
+            out->rejected++;
+            out->facing_away += state[i] == HIT_FACING;
+            continue;
+        }
+        const lh_hit *h = &hits[i];
+        double r = h->angle_rad - lh_project_sensor(sc->gen, h->axis, hit_cal(sc, h, nominal),
+                                                    &sc->st[h->station].world_from_station,
+                                                    &out->world_from_head, sc->model->pos_m[h->sensor], NULL);
+        ss += r * r;
+        out->used++;
+        if (!seen[h->station]++)
+            out->stations++;
+    }
+    out->residual_rad = out->used ? sqrt(ss / out->used) : INFINITY;
+}
+
+int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess,
+             const lh_solve_opts *opts, lh_solution *out, uint8_t *used_out)
+{
+    static const lh_solve_opts defaults;
+    if (!opts)
+        opts = &defaults;
+    if (!sc || !sc->model || !out || (!hits && n > 0))
+        return -1;
+    memset(out, 0, sizeof *out);
+    if (n > LH_SOLVE_MAX_HITS)
+        n = LH_SOLVE_MAX_HITS;
+    if (n < 0)
+        n = 0;
+    double huber = opts->huber_rad > 0 ? opts->huber_rad : HUBER_DEFAULT;
+    double gate = opts->gate_rad > 0 ? opts->gate_rad : GATE_DEFAULT;
+    double max_res = opts->max_residual_rad > 0 ? opts->max_residual_rad : MAX_RESIDUAL_DEFAULT;
+    int max_iter = opts->max_iter > 0 ? opts->max_iter : MAX_ITER_DEFAULT;
+    int nominal = opts->nominal;
+
+    uint8_t state[LH_SOLVE_MAX_HITS];
+    int on = 0;
+    for (int i = 0; i < n; i++) {
+        const lh_hit *h = &hits[i];
+        int good = h->station < LH_MAX_STATIONS && sc->st[h->station].known && h->sensor < sc->model->count &&
+                   h->axis <= 1 && h->gen == sc->gen && isfinite(h->angle_rad) && fabs(h->angle_rad) < M_PI_2;
+        state[i] = good ? HIT_ON : HIT_OFF;
+        on += good;
+    }
+    int rc = -1;
+    lh_pose pose;
+    if (on >= LH_SOLVE_MIN_HITS) {
+        if (guess && opts->solver != LH_SOLVER_LINEAR) {
+            pose = *guess;
+            rc = 0;
+        } else {
+            rc = cold_start(sc, hits, n, state, nominal, &pose);
+        }
+    }
+    if (rc == 0 && opts->solver != LH_SOLVER_LINEAR) {
+        int lm = opts->solver == LH_SOLVER_LM;
+        int it = iterate(sc, hits, n, state, &pose, nominal, lm ? huber : 0.0, lm, max_iter);
+        if (it < 0) {
+            rc = -1;
+        } else {
+            out->iterations = it;
+            /* LM: gate and facing test, then one more solve on what is left. */
+            int dropped = 0;
+            for (int i = 0; lm && i < n; i++) {
+                if (state[i] != HIT_ON)
+                    continue;
+                const lh_hit *h = &hits[i];
+                const lh_scene_station *st = &sc->st[h->station];
+                if (!lh_visible(&st->world_from_station, &pose, sc->model->pos_m[h->sensor],
+                                sc->model->normal[h->sensor], 0.0)) {
+                    state[i] = HIT_FACING;
+                    dropped++;
+                    continue;
+                }
+                double r = h->angle_rad - lh_project_sensor(sc->gen, h->axis, hit_cal(sc, h, nominal),
+                                                            &st->world_from_station, &pose,
+                                                            sc->model->pos_m[h->sensor], NULL);
+                if (fabs(r) > gate) {
+                    state[i] = HIT_GATED;
+                    dropped++;
+                }
+            }
+            if (dropped) {
+                int left = 0;
+                for (int i = 0; i < n; i++)
+                    left += state[i] == HIT_ON;
+                it = left >= LH_SOLVE_MIN_HITS ? iterate(sc, hits, n, state, &pose, nominal, huber, 1, max_iter)
+                                               : -1;
+                if (it < 0)
+                    rc = -1;
+                else
+                    out->iterations += it;
+            }
+        }
+    }
+    if (rc != 0) {
+        out->used = 0;
+        out->rejected = n;
+        out->residual_rad = INFINITY;
+        if (used_out)
+            memset(used_out, 0, (size_t)n);
+        return -1;
+    }
+    out->world_from_head = pose;
+    summarise(sc, hits, n, state, nominal, out);
+    out->ok = out->used >= LH_SOLVE_MIN_HITS && out->residual_rad <= max_res && quat_is_finite(pose.q) &&
+              isfinite(pose.p[0]) && isfinite(pose.p[1]) && isfinite(pose.p[2]);
+    if (used_out)
+        for (int i = 0; i < n; i++)
+            used_out[i] = state[i] == HIT_ON;
+    return 0;
+}

@@ -1,0 +1,151 @@
+/* lh_synth_hits: synthetic hits with known truth (contract in lh_synth_hits.h). */
+#include "lh_synth_hits.h"
+
+#include "lighthouse/lh_linalg.h"
+
+#include <math.h>
+#include <string.h>
+
+static const char *const names[LHS_COUNT] = {"still",         "slow-walk", "fast-turn", "one-hidden",
+                                             "half-occluded", "reflections"};
+
+const char *lhs_scene_name(lhs_scene s) { return (unsigned)s < LHS_COUNT ? names[s] : "?"; }
+
+static lh_pose looking_at(const double from[3], const double at[3])
+{
+    /* A station frame at `from` whose -z points at `at`, x level. */
+    double f[3] = {at[0] - from[0], at[1] - from[1], at[2] - from[2]};
+    double fl = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+    double z[3] = {-f[0] / fl, -f[1] / fl, -f[2] / fl};
+    double up[3] = {0, 1, 0}, x[3], y[3];
+    x[0] = up[1] * z[2] - up[2] * z[1];
+    x[1] = up[2] * z[0] - up[0] * z[2];
+    x[2] = up[0] * z[1] - up[1] * z[0];
+    double xl = sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+    for (int i = 0; i < 3; i++)
+        x[i] /= xl;
+    y[0] = z[1] * x[2] - z[2] * x[1];
+    y[1] = z[2] * x[0] - z[0] * x[2];
+    y[2] = z[0] * x[1] - z[1] * x[0];
+    double r[9] = {x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2]}; /* columns x, y, z */
+    return (lh_pose){lh_quat_from_matrix(r), {from[0], from[1], from[2]}};
+}
+
+static double urange(synth_rng *r, double lo, double hi) { return lo + (hi - lo) * synth_rng_uniform(r); }
+
+void lhs_world_init(lhs_world *w, int gen, uint64_t seed, int calibrated)
+{
+    memset(w, 0, sizeof *w);
+    w->gen = gen;
+    w->sigma_rad = gen == LH_GEN1 ? 1.5e-5 : 2e-5;
+    w->min_cos = 0.25;
+    /* 32 sensors on the front half of an ellipsoid (the Vive's faceplate
+     * wraps round to its sides and top): 8 azimuths x 4 elevations. */
+    lh_sensor_model *m = &w->model;
+    m->count = LH_MAX_SENSORS;
+    for (int i = 0; i < LH_MAX_SENSORS; i++) {
+        double az = (-105.0 + 30.0 * (i % 8)) * M_PI / 180.0, el = (-25.0 + 22.0 * (i / 8)) * M_PI / 180.0;
+        double d[3] = {sin(az) * cos(el), sin(el), -cos(az) * cos(el)};
+        double ax[3] = {0.09, 0.06, 0.07};
+        for (int k = 0; k < 3; k++) {
+            m->pos_m[i][k] = ax[k] * d[k] + (k == 2 ? -0.02 : 0.0);
+            m->normal[i][k] = d[k] / (ax[k] * ax[k]); /* ellipsoid normal */
+        }
+        double nl = sqrt(m->normal[i][0] * m->normal[i][0] + m->normal[i][1] * m->normal[i][1] +
+                         m->normal[i][2] * m->normal[i][2]);
+        for (int k = 0; k < 3; k++)
+            m->normal[i][k] /= nl;
+        m->channel_map[i] = (int8_t)i;
+    }
+    double head[3] = {0, 0, 0};
+    double a[3] = {-2.0, 1.0, -2.2}, b[3] = {2.3, 0.9, -1.6};
+    w->world_from_station[0] = looking_at(a, head);
+    w->world_from_station[1] = looking_at(b, head);
+    if (!calibrated)
+        return;
+    synth_rng r;
+    synth_rng_seed(&r, seed, 77);
+    for (int s = 0; s < 2; s++)
+        for (int ax = 0; ax < 2; ax++) {
+            lh_axis_cal *c = &w->cal[s][ax];
+            c->phase = (float)urange(&r, -0.05, 0.05);
+            c->tilt = (float)urange(&r, -0.04, 0.04);
+            c->curve = (float)urange(&r, -0.005, 0.005);
+            c->gib_phase = (float)urange(&r, -M_PI, M_PI);
+            c->gib_mag = (float)urange(&r, -0.005, 0.005);
+            if (gen == LH_GEN2) {
+                c->ogee_phase = (float)urange(&r, -M_PI, M_PI);
+                c->ogee_mag = (float)urange(&r, -0.3, 0.3);
+            }
+        }
+}
+
+void lhs_head_pose(lhs_scene s, double t, lh_pose *out)
+{
+    double yaw = 0.0, pitch = 0.0, p[3] = {0, 0, 0};
+    switch (s) {
+    case LHS_STILL:
+    case LHS_ONE_HIDDEN:
+        yaw = 0.3, pitch = -0.1;
+        break;
+    case LHS_SLOW_WALK:
+    case LHS_HALF_OCCLUDED:
+    case LHS_REFLECTIONS: {
+        double w = 0.6; /* rad/s round a 0.5 m circle: 0.3 m/s */
+        p[0] = 0.5 * sin(w * t);
+        p[2] = 0.5 * (1.0 - cos(w * t));
+        p[1] = 0.03 * sin(2.1 * t);
+        yaw = 0.6 * sin(0.5 * t);
+        pitch = 0.2 * sin(0.7 * t);
+        break;
+    }
+    case LHS_FAST_TURN:
+        /* yaw = A sin(wt): peak rate A w = 300 deg/s, +-60 deg */
+        yaw = (60.0 * M_PI / 180.0) * sin(5.0 * t);
+        pitch = -0.1;
+        break;
+    default:
+        break;
+    }
+    double ry[3] = {0, yaw, 0}, rx[3] = {pitch, 0, 0};
+    out->q = quat_normalize(quat_mul(quat_exp(ry), quat_exp(rx)));
+    memcpy(out->p, p, sizeof p);
+}
+
+int lhs_slot_hits(const lhs_world *w, lhs_scene s, synth_rng *rng, int64_t k, lh_hit *out, int cap)
+{
+    int st = (int)(k % 2), n = 0;
+    if (s == LHS_ONE_HIDDEN && st == 1)
+        return 0;
+    double t = (double)k * LHS_SLOT_S;
+    lh_pose head;
+    lhs_head_pose(s, t, &head);
+    int ax0 = w->gen == LH_GEN1 ? (int)((k / 2) % 2) : 0, ax1 = w->gen == LH_GEN1 ? ax0 : 1;
+    for (int ax = ax0; ax <= ax1; ax++)
+        for (int i = 0; i < w->model.count; i++) {
+            if (s == LHS_HALF_OCCLUDED && (i & 1))
+                continue;
+            if (!lh_visible(&w->world_from_station[st], &head, w->model.pos_m[i], w->model.normal[i], w->min_cos))
+                continue;
+            double a = lh_project_sensor(w->gen, ax, &w->cal[st][ax], &w->world_from_station[st], &head,
+                                         w->model.pos_m[i], NULL);
+            a += w->sigma_rad * synth_rng_gauss(rng);
+            if (!(fabs(a) < 1.0) || n >= cap) /* outside the sweep's field */
+                continue;
+            lh_hit h = {0};
+            h.ticks = (uint64_t)(k * LHS_SLOT_TICKS + LHS_SLOT_TICKS / 2) + (uint64_t)llround(a / M_PI * 400000.0);
+            h.angle_rad = a;
+            h.gen = (uint8_t)w->gen;
+            h.station = (uint8_t)st;
+            h.axis = (uint8_t)ax;
+            h.sensor = (uint8_t)i;
+            out[n++] = h;
+            if (s == LHS_REFLECTIONS && synth_rng_uniform(rng) < 0.05 && n < cap) {
+                /* a reflection off a wall: the same sweep, seen later */
+                h.angle_rad = a + urange(rng, 0.02, 0.3);
+                h.sensor = (uint8_t)synth_rng_range(rng, 0, w->model.count - 1);
+                out[n++] = h;
+            }
+        }
+    return n;
+}

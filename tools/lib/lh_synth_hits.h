@@ -1,0 +1,56 @@
+/*
+ * lh_synth_hits: in-process synthetic lighthouse hits with known truth, for
+ * the solver tests and the lighthouse bench. Hits are made by lh_project
+ * itself (the model under test) from true station poses and a true factory
+ * calibration, with Gaussian angle noise, occlusion by sensor normal and the
+ * scene's faults (a hidden station, half the sensors covered, reflections).
+ * hmd-synth's light on the wire is the end-to-end check; this is the model
+ * check, without the decoder in the loop.
+ *
+ * World frame of the scenes: y up, the headset near the origin at 1.7 m
+ * below nothing in particular (stations 2 m up, 2.5-3.5 m away, looking down
+ * at it). Sweep slots follow the hardware's order: LH1 slot k is station
+ * k % 2, axis (k / 2) % 2, 8.33 ms each (400,000 ticks); LH2 slot k is
+ * station k % 2 with both planes, 8.33 ms each.
+ *
+ * Thread rules: pure functions on caller state.
+ */
+#ifndef HMD_TOOLS_LH_SYNTH_HITS_H
+#define HMD_TOOLS_LH_SYNTH_HITS_H
+
+#include "lighthouse/lh_project.h"
+#include "synth_rng.h"
+
+typedef enum lhs_scene {
+    LHS_STILL = 0,
+    LHS_SLOW_WALK,     /* 0.3 m/s circle of 0.5 m, slow look-around */
+    LHS_FAST_TURN,     /* yaw swings peaking at 300 deg/s */
+    LHS_ONE_HIDDEN,    /* still, station 1 never seen */
+    LHS_HALF_OCCLUDED, /* slow walk, every odd sensor covered */
+    LHS_REFLECTIONS,   /* slow walk, 5 % of hits joined by a reflection */
+    LHS_COUNT
+} lhs_scene;
+
+#define LHS_SLOT_TICKS 400000
+#define LHS_SLOT_S (LHS_SLOT_TICKS / 48e6)
+
+typedef struct lhs_world {
+    int gen;                 /* lh_gen */
+    lh_sensor_model model;
+    lh_pose world_from_station[2];
+    lh_axis_cal cal[2][2];   /* the true factory calibration */
+    double sigma_rad;        /* angle noise, 1 sigma */
+    double min_cos;          /* a sensor sees a station within acos(min_cos) */
+} lhs_world;
+
+const char *lhs_scene_name(lhs_scene s);
+/* A Vive-like 32-sensor headset, two stations, a random calibration of
+ * realistic size from seed (calibrated = 0: all zero). */
+void lhs_world_init(lhs_world *w, int gen, uint64_t seed, int calibrated);
+/* The true headset pose of a scene at t seconds. */
+void lhs_head_pose(lhs_scene s, double t, lh_pose *out);
+/* The hits of sweep slot k (at t = k * LHS_SLOT_S) into out (cap entries);
+ * returns how many. */
+int lhs_slot_hits(const lhs_world *w, lhs_scene s, synth_rng *rng, int64_t k, lh_hit *out, int cap);
+
+#endif
