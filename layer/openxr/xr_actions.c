@@ -1,31 +1,40 @@
 /*
  * xr_actions: an honest, small action system. The headset has no
- * controllers in this runtime, so bindings are accepted (for the common
- * interaction profiles) and remembered nowhere, and every action state is
- * inactive; the spec's call-order and validity errors are all there.
+ * controllers in this runtime, so bindings are checked (against the spec's
+ * interaction-profile tables, xr_profiles.h) and remembered nowhere, and
+ * every action state is inactive; the spec's call-order and validity errors
+ * are all there.
  */
 #include <stdlib.h>
 #include <string.h>
 
 #include "xr_entry.h"
-
-static const char *const profiles[] = {
-    "/interaction_profiles/khr/simple_controller",   "/interaction_profiles/htc/vive_controller",
-    "/interaction_profiles/htc/vive_pro",            "/interaction_profiles/valve/index_controller",
-    "/interaction_profiles/oculus/touch_controller", "/interaction_profiles/oculus/go_controller",
-    "/interaction_profiles/microsoft/motion_controller", "/interaction_profiles/microsoft/xbox_controller",
-    "/interaction_profiles/google/daydream_controller",
-};
+#include "xr_profiles.h"
 
 static const char *const user_paths[] = {"/user/hand/left", "/user/hand/right", "/user/head", "/user/gamepad",
                                          "/user/treadmill"};
 
-static int name_valid(const char *s, size_t cap)
+/* An action or action set name: NAME_INVALID when empty (or unterminated),
+ * PATH_FORMAT_INVALID when it is not a well-formed path element. */
+static XrResult name_check(const char *s, size_t cap)
 {
-    if (!memchr(s, 0, cap) || !s[0]) return 0;
+    if (!memchr(s, 0, cap) || !s[0]) return XR_ERROR_NAME_INVALID;
     for (; *s; s++)
-        if (!((*s >= 'a' && *s <= 'z') || (*s >= '0' && *s <= '9') || *s == '-' || *s == '_' || *s == '.')) return 0;
-    return 1;
+        if (!((*s >= 'a' && *s <= 'z') || (*s >= '0' && *s <= '9') || *s == '-' || *s == '_' || *s == '.'))
+            return XR_ERROR_PATH_FORMAT_INVALID;
+    return XR_SUCCESS;
+}
+
+/* A subaction path given to a state query, a haptic call or an action
+ * space: NULL_PATH means all; otherwise it must be a path (PATH_INVALID)
+ * the action was created with (PATH_UNSUPPORTED). */
+static XrResult subaction_check(const xr_action *a, XrPath p)
+{
+    if (p == XR_NULL_PATH) return XR_SUCCESS;
+    if (!xr_path_string(a->set->inst, p)) return XR_ERROR_PATH_INVALID;
+    for (uint32_t i = 0; i < a->n_subaction; i++)
+        if (a->subaction[i] == p) return XR_SUCCESS;
+    return XR_ERROR_PATH_UNSUPPORTED;
 }
 
 static int localized_valid(const char *s, size_t cap)
@@ -67,7 +76,8 @@ XrResult hxr_CreateActionSet(XrInstance h, const XrActionSetCreateInfo *ci, XrAc
     xr_instance *inst = xr_instance_get(h);
     if (!inst) return XR_ERROR_HANDLE_INVALID;
     if (!ci || !out || ci->type != XR_TYPE_ACTION_SET_CREATE_INFO) return XR_ERROR_VALIDATION_FAILURE;
-    if (!name_valid(ci->actionSetName, sizeof ci->actionSetName)) return XR_ERROR_PATH_FORMAT_INVALID;
+    XrResult r = name_check(ci->actionSetName, sizeof ci->actionSetName);
+    if (r != XR_SUCCESS) return r;
     if (!localized_valid(ci->localizedActionSetName, sizeof ci->localizedActionSetName))
         return XR_ERROR_LOCALIZED_NAME_INVALID;
     for (xr_action_set *as = inst->action_sets; as; as = as->next) {
@@ -111,7 +121,8 @@ XrResult hxr_CreateAction(XrActionSet h, const XrActionCreateInfo *ci, XrAction 
     if (!as) return XR_ERROR_HANDLE_INVALID;
     if (!ci || !out || ci->type != XR_TYPE_ACTION_CREATE_INFO) return XR_ERROR_VALIDATION_FAILURE;
     if (as->attached) return XR_ERROR_ACTIONSETS_ALREADY_ATTACHED;
-    if (!name_valid(ci->actionName, sizeof ci->actionName)) return XR_ERROR_PATH_FORMAT_INVALID;
+    XrResult r = name_check(ci->actionName, sizeof ci->actionName);
+    if (r != XR_SUCCESS) return r;
     if (!localized_valid(ci->localizedActionName, sizeof ci->localizedActionName)) return XR_ERROR_LOCALIZED_NAME_INVALID;
     switch (ci->actionType) {
     case XR_ACTION_TYPE_BOOLEAN_INPUT: case XR_ACTION_TYPE_FLOAT_INPUT: case XR_ACTION_TYPE_VECTOR2F_INPUT:
@@ -176,21 +187,15 @@ XrResult hxr_SuggestInteractionProfileBindings(XrInstance h, const XrInteraction
         return XR_ERROR_VALIDATION_FAILURE;
     const char *prof = xr_path_string(inst, sb->interactionProfile);
     if (!prof) return XR_ERROR_PATH_INVALID;
-    int known = 0;
-    for (size_t i = 0; i < sizeof profiles / sizeof profiles[0]; i++) known |= !strcmp(prof, profiles[i]);
-    if (!known) return XR_ERROR_PATH_UNSUPPORTED;
+    const xr_profile *ip = xr_profile_find(prof);
+    if (!ip) return XR_ERROR_PATH_UNSUPPORTED;
     for (uint32_t i = 0; i < sb->countSuggestedBindings; i++) {
         xr_action *a = xr_get(XR_H(sb->suggestedBindings[i].action), XR_HT_ACTION);
         if (!a) return XR_ERROR_HANDLE_INVALID;
         if (a->set->attached) return XR_ERROR_ACTIONSETS_ALREADY_ATTACHED;
         const char *b = xr_path_string(inst, sb->suggestedBindings[i].binding);
         if (!b) return XR_ERROR_PATH_INVALID;
-        int user = 0;
-        for (size_t u = 0; u < sizeof user_paths / sizeof user_paths[0]; u++) {
-            size_t n = strlen(user_paths[u]);
-            user |= !strncmp(b, user_paths[u], n) && b[n] == '/';
-        }
-        if (!user || (!strstr(b, "/input/") && !strstr(b, "/output/"))) return XR_ERROR_PATH_UNSUPPORTED;
+        if (!xr_profile_binding_ok(ip, b, xr_instance_has, inst)) return XR_ERROR_PATH_UNSUPPORTED;
     }
     return XR_SUCCESS;
 }
@@ -241,12 +246,7 @@ static XrResult state_action(xr_session **s, XrSession h, const XrActionStateGet
     if (!a) return XR_ERROR_HANDLE_INVALID;
     if (!a->set->attached) return XR_ERROR_ACTIONSET_NOT_ATTACHED;
     if (a->type != want) return XR_ERROR_ACTION_TYPE_MISMATCH;
-    if (gi->subactionPath != XR_NULL_PATH) {
-        int ok = 0;
-        for (uint32_t i = 0; i < a->n_subaction; i++) ok |= a->subaction[i] == gi->subactionPath;
-        if (!ok) return XR_ERROR_PATH_UNSUPPORTED;
-    }
-    return XR_SUCCESS;
+    return subaction_check(a, gi->subactionPath);
 }
 
 XrResult hxr_GetActionStateBoolean(XrSession h, const XrActionStateGetInfo *gi, XrActionStateBoolean *st)
@@ -309,6 +309,12 @@ XrResult hxr_SyncActions(XrSession h, const XrActionsSyncInfo *si)
         xr_action_set *as = xr_get(XR_H(si->activeActionSets[i].actionSet), XR_HT_ACTION_SET);
         if (!as) return XR_ERROR_HANDLE_INVALID;
         if (!as->attached) return XR_ERROR_ACTIONSET_NOT_ATTACHED;
+        XrPath sp = si->activeActionSets[i].subactionPath;
+        if (sp == XR_NULL_PATH) continue;
+        if (!xr_path_string(s->inst, sp)) return XR_ERROR_PATH_INVALID;
+        int declared = 0;
+        for (xr_action *a = as->actions; a && !declared; a = a->next) declared = subaction_check(a, sp) == XR_SUCCESS;
+        if (!declared) return XR_ERROR_PATH_UNSUPPORTED;
     }
     if (s->sm.lost) return XR_SESSION_LOSS_PENDING;
     if (s->sm.state != XR_SESSION_STATE_FOCUSED) return XR_SESSION_NOT_FOCUSED;
@@ -354,6 +360,8 @@ static XrResult haptic_action(XrSession h, const XrHapticActionInfo *hi)
     if (!a) return XR_ERROR_HANDLE_INVALID;
     if (!a->set->attached) return XR_ERROR_ACTIONSET_NOT_ATTACHED;
     if (a->type != XR_ACTION_TYPE_VIBRATION_OUTPUT) return XR_ERROR_ACTION_TYPE_MISMATCH;
+    XrResult r = subaction_check(a, hi->subactionPath);
+    if (r != XR_SUCCESS) return r;
     if (s->sm.state != XR_SESSION_STATE_FOCUSED) return XR_SESSION_NOT_FOCUSED;
     return XR_SUCCESS;
 }
@@ -384,10 +392,7 @@ XrResult hxr_CreateActionSpace(XrSession h, const XrActionSpaceCreateInfo *ci, X
     xr_action *a = xr_get(XR_H(ci->action), XR_HT_ACTION);
     if (!a) return XR_ERROR_HANDLE_INVALID;
     if (a->type != XR_ACTION_TYPE_POSE_INPUT) return XR_ERROR_ACTION_TYPE_MISMATCH;
-    if (ci->subactionPath != XR_NULL_PATH) {
-        int ok = 0;
-        for (uint32_t i = 0; i < a->n_subaction; i++) ok |= a->subaction[i] == ci->subactionPath;
-        if (!ok) return XR_ERROR_PATH_UNSUPPORTED;
-    }
+    XrResult r = subaction_check(a, ci->subactionPath);
+    if (r != XR_SUCCESS) return r;
     return xr_action_space_create(s, ci, out);
 }

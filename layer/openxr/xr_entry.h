@@ -82,6 +82,10 @@ xr_instance *xr_instance_get(XrInstance h);
 xr_session *xr_session_get(XrSession h);
 /* XR_ERROR_SYSTEM_INVALID unless id is this runtime's system and xrGetSystem succeeded. */
 XrResult xr_system_check(xr_instance *inst, XrSystemId id);
+/* Nonzero when the instance has `requires`: "XR_VERSION_1_1" (its API
+ * version is 1.1 or later) or an extension it enabled. ctx is the
+ * xr_instance (the shape xr_profile_binding_ok takes). */
+int xr_instance_has(const char *requires, void *inst);
 /* Path table. */
 const char *xr_path_string(const xr_instance *inst, XrPath p);
 /* Destroys everything a session owns (spaces, swapchains) and the session. */

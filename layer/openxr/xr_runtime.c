@@ -85,6 +85,15 @@ static int ext_enabled(const xr_instance *inst, int ext)
     return 0;
 }
 
+int xr_instance_has(const char *requires, void *ctx)
+{
+    const xr_instance *inst = ctx;
+    if (!strcmp(requires, "XR_VERSION_1_1")) return inst->api_version >= XR_MAKE_VERSION(1, 1, 0);
+    for (size_t i = 0; i < N_EXTENSIONS; i++)
+        if (!strcmp(requires, extensions[i].name)) return ext_enabled(inst, EXT_VULKAN + (int)i);
+    return 0; /* an extension this runtime does not offer */
+}
+
 xr_instance *xr_instance_get(XrInstance h)
 {
     return xr_get(XR_H(h), XR_HT_INSTANCE);
@@ -344,10 +353,8 @@ XrResult hxr_GetSystem(XrInstance h, const XrSystemGetInfo *gi, XrSystemId *id)
     xr_instance *inst = xr_instance_get(h);
     if (!inst) return XR_ERROR_HANDLE_INVALID;
     if (!gi || !id || gi->type != XR_TYPE_SYSTEM_GET_INFO) return XR_ERROR_VALIDATION_FAILURE;
-    if (gi->formFactor != XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY) {
-        if (gi->formFactor == XR_FORM_FACTOR_HANDHELD_DISPLAY) return XR_ERROR_FORM_FACTOR_UNSUPPORTED;
-        return XR_ERROR_VALIDATION_FAILURE;
-    }
+    /* Any other value, known or not, is a form factor this runtime lacks. */
+    if (gi->formFactor != XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY) return XR_ERROR_FORM_FACTOR_UNSUPPORTED;
     XrResult err = XR_SUCCESS;
     if (!xr_instance_headset(inst, &err)) return err;
     if (inst->hs.lost) return XR_ERROR_FORM_FACTOR_UNAVAILABLE;

@@ -10,6 +10,7 @@
 
 #include "vive/vive_config.h"
 #include "xr_entry.h"
+#include "xr_layers.h"
 #include "xr_math.h"
 
 #define STAGE_EYE_HEIGHT_M 1.6f /* LOCAL's origin above STAGE's floor */
@@ -102,7 +103,6 @@ XrResult hxr_CreateVulkanInstanceKHR(XrInstance h, const XrVulkanInstanceCreateI
     int ok = ci && out && vr && ci->type == XR_TYPE_VULKAN_INSTANCE_CREATE_INFO_KHR;
     XrResult r = vk2_args_check(h, ok, ok ? &ci->systemId : NULL, &inst);
     if (r != XR_SUCCESS) return r;
-    if (!inst->graphics_requirements_queried) return XR_ERROR_GRAPHICS_REQUIREMENTS_CALL_MISSING;
     if (!ci->pfnGetInstanceProcAddr || !ci->vulkanCreateInfo || ci->createFlags) return XR_ERROR_VALIDATION_FAILURE;
     PFN_vkCreateInstance create = (PFN_vkCreateInstance)ci->pfnGetInstanceProcAddr(VK_NULL_HANDLE, "vkCreateInstance");
     if (!create) return XR_ERROR_RUNTIME_FAILURE;
@@ -117,7 +117,6 @@ XrResult hxr_CreateVulkanDeviceKHR(XrInstance h, const XrVulkanDeviceCreateInfoK
     int ok = ci && out && vr && ci->type == XR_TYPE_VULKAN_DEVICE_CREATE_INFO_KHR;
     XrResult r = vk2_args_check(h, ok, ok ? &ci->systemId : NULL, &inst);
     if (r != XR_SUCCESS) return r;
-    if (!inst->graphics_requirements_queried) return XR_ERROR_GRAPHICS_REQUIREMENTS_CALL_MISSING;
     if (!ci->pfnGetInstanceProcAddr || !ci->vulkanCreateInfo || !ci->vulkanPhysicalDevice || ci->createFlags)
         return XR_ERROR_VALIDATION_FAILURE;
     /* vkCreateDevice is resolved on the instance of the physical device; the
@@ -143,6 +142,8 @@ XrResult hxr_CreateSession(XrInstance h, const XrSessionCreateInfo *ci, XrSessio
         if (n->type == XR_TYPE_GRAPHICS_BINDING_VULKAN_KHR) b = (const XrGraphicsBindingVulkanKHR *)n;
     if (!b) return XR_ERROR_GRAPHICS_DEVICE_INVALID;
     if (!inst->ext_vulkan && !inst->ext_vulkan2) return XR_ERROR_GRAPHICS_DEVICE_INVALID;
+    /* Only here: GRAPHICS_REQUIREMENTS_CALL_MISSING is not a result the
+     * xrCreateVulkan*KHR calls may return. */
     if (!inst->graphics_requirements_queried) return XR_ERROR_GRAPHICS_REQUIREMENTS_CALL_MISSING;
     if (!b->instance || !b->physicalDevice || !b->device) return XR_ERROR_GRAPHICS_DEVICE_INVALID;
     if (inst->session) return XR_ERROR_LIMIT_REACHED;
@@ -377,12 +378,7 @@ XrResult hxr_CreateReferenceSpace(XrSession h, const XrReferenceSpaceCreateInfo 
     if (!ci || !out || ci->type != XR_TYPE_REFERENCE_SPACE_CREATE_INFO) return XR_ERROR_VALIDATION_FAILURE;
     int known = 0;
     for (size_t i = 0; i < 3; i++) known |= ci->referenceSpaceType == ref_spaces[i];
-    if (!known) {
-        if (ci->referenceSpaceType == XR_REFERENCE_SPACE_TYPE_UNBOUNDED_MSFT ||
-            ci->referenceSpaceType == XR_REFERENCE_SPACE_TYPE_COMBINED_EYE_VARJO)
-            return XR_ERROR_REFERENCE_SPACE_UNSUPPORTED;
-        return XR_ERROR_VALIDATION_FAILURE;
-    }
+    if (!known) return XR_ERROR_REFERENCE_SPACE_UNSUPPORTED; /* the spec's answer for any type not enumerated */
     if (!xr_quat_valid(ci->poseInReferenceSpace.orientation)) return XR_ERROR_POSE_INVALID;
     return space_new(s, (int)ci->referenceSpaceType, ci->poseInReferenceSpace, out);
 }
@@ -394,7 +390,10 @@ XrResult hxr_GetReferenceSpaceBoundsRect(XrSession h, XrReferenceSpaceType t, Xr
     if (!bounds) return XR_ERROR_VALIDATION_FAILURE;
     int known = 0;
     for (size_t i = 0; i < 3; i++) known |= t == ref_spaces[i];
-    if (!known) return XR_ERROR_REFERENCE_SPACE_UNSUPPORTED;
+    if (!known)
+        return t == XR_REFERENCE_SPACE_TYPE_UNBOUNDED_MSFT || t == XR_REFERENCE_SPACE_TYPE_COMBINED_EYE_VARJO
+                   ? XR_ERROR_REFERENCE_SPACE_UNSUPPORTED /* a real type, not offered */
+                   : XR_ERROR_VALIDATION_FAILURE;         /* not a type at all */
     bounds->width = 0;
     bounds->height = 0;
     return XR_SPACE_BOUNDS_UNAVAILABLE; /* no chaperone in a 3-DoF runtime */
@@ -828,31 +827,17 @@ XrResult hxr_BeginFrame(XrSession h, const XrFrameBeginInfo *bi)
     return XR_SUCCESS;
 }
 
-static XrResult check_projection(xr_session *s, const XrCompositionLayerProjection *p, xr_vk_view views[2])
+/* The views of a projection layer xr_layer_check passed. */
+static void projection_views(const XrCompositionLayerProjection *p, xr_vk_view views[2])
 {
-    (void)s;
-    if (!xr_get(XR_H(p->space), XR_HT_SPACE)) return XR_ERROR_HANDLE_INVALID;
-    if (p->viewCount != 2 || !p->views) return XR_ERROR_VALIDATION_FAILURE;
     for (uint32_t i = 0; i < 2; i++) {
-        const XrCompositionLayerProjectionView *v = &p->views[i];
-        if (v->type != XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW) return XR_ERROR_VALIDATION_FAILURE;
-        if (!xr_quat_valid(v->pose.orientation)) return XR_ERROR_POSE_INVALID;
-        xr_swapchain *sc = xr_get(XR_H(v->subImage.swapchain), XR_HT_SWAPCHAIN);
-        if (!sc) return XR_ERROR_HANDLE_INVALID;
-        if (sc->last_released < 0) return XR_ERROR_LAYER_INVALID;
-        const XrRect2Di *rc = &v->subImage.imageRect;
-        if (rc->offset.x < 0 || rc->offset.y < 0 || rc->extent.width <= 0 || rc->extent.height <= 0 ||
-            (uint32_t)(rc->offset.x + rc->extent.width) > sc->info.width ||
-            (uint32_t)(rc->offset.y + rc->extent.height) > sc->info.height)
-            return XR_ERROR_SWAPCHAIN_RECT_INVALID;
-        if (v->subImage.imageArrayIndex >= sc->info.arraySize) return XR_ERROR_VALIDATION_FAILURE;
-        if (sc->depth) return XR_ERROR_LAYER_INVALID;
+        const XrSwapchainSubImage *si = &p->views[i].subImage;
+        const xr_swapchain *sc = xr_get(XR_H(si->swapchain), XR_HT_SWAPCHAIN);
         views[i].sc = sc;
         views[i].image = (uint32_t)sc->last_released;
-        views[i].layer = v->subImage.imageArrayIndex;
-        views[i].rect = *rc;
+        views[i].layer = si->imageArrayIndex;
+        views[i].rect = si->imageRect;
     }
-    return XR_SUCCESS;
 }
 
 static void composite(xr_session *s, const xr_vk_view views[2])
@@ -926,23 +911,13 @@ XrResult hxr_EndFrame(XrSession h, const XrFrameEndInfo *ei)
     int64_t t0 = xr_now_ns(), c0 = xr_thread_cpu_ns();
     xr_vk_view views[2];
     int have_projection = 0;
-    for (uint32_t i = 0; i < ei->layerCount; i++) {
-        const XrCompositionLayerBaseHeader *l = ei->layers[i];
-        if (!l) return XR_ERROR_LAYER_INVALID;
-        if (l->type == XR_TYPE_COMPOSITION_LAYER_PROJECTION) {
-            xr_vk_view v[2];
-            r = check_projection(s, (const XrCompositionLayerProjection *)l, v);
-            if (r != XR_SUCCESS) return r;
-            if (!have_projection) memcpy(views, v, sizeof views);
-            have_projection = 1;
-        } else if (l->type == XR_TYPE_COMPOSITION_LAYER_QUAD) {
-            const XrCompositionLayerQuad *q = (const XrCompositionLayerQuad *)l;
-            if (!xr_get(XR_H(q->space), XR_HT_SPACE) || !xr_get(XR_H(q->subImage.swapchain), XR_HT_SWAPCHAIN))
-                return XR_ERROR_HANDLE_INVALID;
-            /* accepted, not drawn yet (the compositor has no quad pass) */
-        } else {
-            return XR_ERROR_LAYER_INVALID;
-        }
+    for (uint32_t i = 0; i < ei->layerCount; i++)
+        if ((r = xr_layer_check(ei->layers[i])) != XR_SUCCESS) return r;
+    for (uint32_t i = 0; i < ei->layerCount && !have_projection; i++) {
+        /* The first projection layer is composited; quads are checked, not drawn yet. */
+        if (ei->layers[i]->type != XR_TYPE_COMPOSITION_LAYER_PROJECTION) continue;
+        projection_views((const XrCompositionLayerProjection *)ei->layers[i], views);
+        have_projection = 1;
     }
     s->frame_begun = 0;
     s->frames_ended++;

@@ -168,15 +168,16 @@ XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, 
     if (u & XR_SWAPCHAIN_USAGE_SAMPLED_BIT) usage |= VK_IMAGE_USAGE_SAMPLED_BIT;
     if (u & XR_SWAPCHAIN_USAGE_INPUT_ATTACHMENT_BIT_MND) usage |= VK_IMAGE_USAGE_INPUT_ATTACHMENT_BIT;
     if (!sc->depth) usage |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT; /* the read-back */
-    if (sc->depth && !(usage & VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT))
-        return XR_ERROR_SWAPCHAIN_FORMAT_UNSUPPORTED;
-    if (!sc->depth && (usage & VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT))
-        return XR_ERROR_SWAPCHAIN_FORMAT_UNSUPPORTED;
+    /* The format is one this runtime lists (xrCreateSwapchain checked), so
+     * what the device refuses is the usage: FEATURE_UNSUPPORTED, as the spec
+     * says for usage flags a runtime cannot honour (lavapipe has no storage
+     * on sRGB formats). */
+    if (sc->depth != !!(usage & VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT)) return XR_ERROR_FEATURE_UNSUPPORTED;
     VkImageCreateFlags flags = (u & XR_SWAPCHAIN_USAGE_MUTABLE_FORMAT_BIT) ? VK_IMAGE_CREATE_MUTABLE_FORMAT_BIT : 0;
     VkImageFormatProperties ifp;
     VkResult r = vkGetPhysicalDeviceImageFormatProperties(s->vk_phys, f, VK_IMAGE_TYPE_2D, VK_IMAGE_TILING_OPTIMAL,
                                                           usage, flags, &ifp);
-    if (r == VK_ERROR_FORMAT_NOT_SUPPORTED) return XR_ERROR_SWAPCHAIN_FORMAT_UNSUPPORTED;
+    if (r == VK_ERROR_FORMAT_NOT_SUPPORTED) return XR_ERROR_FEATURE_UNSUPPORTED;
     if (r != VK_SUCCESS) return vk_fail("vkGetPhysicalDeviceImageFormatProperties", r);
     if (ci->width > ifp.maxExtent.width || ci->height > ifp.maxExtent.height ||
         ci->arraySize > ifp.maxArrayLayers || ci->mipCount > ifp.maxMipLevels)

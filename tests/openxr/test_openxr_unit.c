@@ -18,6 +18,7 @@
 #include "compositor.h"
 #include "xr_entry.h"
 #include "xr_loader.h"
+#include "xr_profiles.h"
 
 /* ---- handle table ---- */
 
@@ -405,6 +406,127 @@ static void test_actions(void **state)
     assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
 }
 
+/* ---- names and binding paths (the CTS's xrCreateAction*, xrSuggestInteractionProfileBindings) ---- */
+
+static void test_action_names(void **state)
+{
+    (void)state;
+    XrInstance inst;
+    assert_int_equal(make_instance(XR_CURRENT_API_VERSION, NULL, 0, &inst), XR_SUCCESS);
+    XrActionSetCreateInfo sci = {.type = XR_TYPE_ACTION_SET_CREATE_INFO};
+    strcpy(sci.localizedActionSetName, "Set");
+    XrActionSet set;
+    assert_int_equal(hxr_CreateActionSet(inst, &sci, &set), XR_ERROR_NAME_INVALID); /* empty name */
+    strcpy(sci.actionSetName, "a/b");
+    assert_int_equal(hxr_CreateActionSet(inst, &sci, &set), XR_ERROR_PATH_FORMAT_INVALID);
+    strcpy(sci.actionSetName, "set");
+    assert_int_equal(hxr_CreateActionSet(inst, &sci, &set), XR_SUCCESS);
+    XrActionCreateInfo aci = {.type = XR_TYPE_ACTION_CREATE_INFO, .actionType = XR_ACTION_TYPE_BOOLEAN_INPUT};
+    strcpy(aci.localizedActionName, "Act");
+    XrAction a;
+    assert_int_equal(hxr_CreateAction(set, &aci, &a), XR_ERROR_NAME_INVALID);
+    strcpy(aci.actionName, "A");
+    assert_int_equal(hxr_CreateAction(set, &aci, &a), XR_ERROR_PATH_FORMAT_INVALID);
+    strcpy(aci.actionName, "act");
+    aci.localizedActionName[0] = 0;
+    assert_int_equal(hxr_CreateAction(set, &aci, &a), XR_ERROR_LOCALIZED_NAME_INVALID);
+    assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
+}
+
+/* An action set "set" and in it an action named name of type t. */
+static void make_set_action(XrInstance inst, XrActionSet *set, const char *name, XrActionType t, uint32_t n_sub,
+                            const XrPath *subs, XrAction *a)
+{
+    if (*set == XR_NULL_HANDLE) {
+        XrActionSetCreateInfo sci = {.type = XR_TYPE_ACTION_SET_CREATE_INFO};
+        strcpy(sci.actionSetName, "set");
+        strcpy(sci.localizedActionSetName, "Set");
+        assert_int_equal(hxr_CreateActionSet(inst, &sci, set), XR_SUCCESS);
+    }
+    XrActionCreateInfo aci = {.type = XR_TYPE_ACTION_CREATE_INFO, .actionType = t, .countSubactionPaths = n_sub,
+                              .subactionPaths = subs};
+    snprintf(aci.actionName, sizeof aci.actionName, "%s", name);
+    snprintf(aci.localizedActionName, sizeof aci.localizedActionName, "localized %s", name);
+    assert_int_equal(hxr_CreateAction(*set, &aci, a), XR_SUCCESS);
+}
+
+static XrResult suggest(XrInstance inst, XrAction a, const char *profile, const char *binding)
+{
+    XrPath ip, bp;
+    if (hxr_StringToPath(inst, profile, &ip) != XR_SUCCESS || hxr_StringToPath(inst, binding, &bp) != XR_SUCCESS)
+        return XR_ERROR_RUNTIME_FAILURE;
+    XrActionSuggestedBinding b = {a, bp};
+    XrInteractionProfileSuggestedBinding sb = {.type = XR_TYPE_INTERACTION_PROFILE_SUGGESTED_BINDING,
+                                               .interactionProfile = ip, .countSuggestedBindings = 1,
+                                               .suggestedBindings = &b};
+    return hxr_SuggestInteractionProfileBindings(inst, &sb);
+}
+
+static int has_all(const char *requires, void *ctx)
+{
+    (void)requires;
+    (void)ctx;
+    return 1;
+}
+
+static void test_binding_paths(void **state)
+{
+    (void)state;
+    /* The table against the spec's lists: the nine 1.0 profiles, the Vive
+     * controller's 13 core components (system, squeeze, menu, trigger
+     * click/value, trackpad, x, y, click, touch, grip, aim, haptic). */
+    assert_int_equal(xr_profile_count, 9);
+    const xr_profile *vive = xr_profile_find("/interaction_profiles/htc/vive_controller");
+    assert_non_null(vive);
+    uint32_t core = 0;
+    for (uint32_t i = 0; i < vive->n_components; i++) core += vive->components[i].requires == NULL;
+    assert_int_equal(core, 13);
+    assert_null(xr_profile_find("/interaction_profiles/htc/vive_cosmos_controller")); /* an extension's */
+
+    XrInstance inst;
+    assert_int_equal(make_instance(XR_CURRENT_API_VERSION, NULL, 0, &inst), XR_SUCCESS);
+    XrActionSet set = XR_NULL_HANDLE;
+    XrAction a;
+    make_set_action(inst, &set, "act", XR_ACTION_TYPE_BOOLEAN_INPUT, 0, NULL, &a);
+#define SIMPLE "/interaction_profiles/khr/simple_controller"
+#define TOUCH "/interaction_profiles/oculus/touch_controller"
+#define VIVE_PRO "/interaction_profiles/htc/vive_pro"
+    static const struct {
+        const char *profile, *binding;
+        XrResult want;
+    } cases[] = {
+        {SIMPLE, "/user/hand/left/input/select/click", XR_SUCCESS},
+        {SIMPLE, "/user/hand/left/input/select", XR_SUCCESS}, /* an identifier: the runtime picks */
+        {SIMPLE, "/user/hand/right/input/select/click/invalid", XR_ERROR_PATH_UNSUPPORTED},
+        {SIMPLE, "/user/hand/right/input", XR_ERROR_PATH_UNSUPPORTED},
+        {SIMPLE, "/user/hand/right", XR_ERROR_PATH_UNSUPPORTED},
+        {SIMPLE, "/user/hand/left/input_bad/menu/click", XR_ERROR_PATH_UNSUPPORTED},
+        {SIMPLE, "/user/head/input/select/click", XR_ERROR_PATH_UNSUPPORTED},
+        /* 1.1 and extension paths on a 1.0 instance without the extensions */
+        {SIMPLE, "/user/hand/left/input/grip_surface/pose", XR_ERROR_PATH_UNSUPPORTED},
+        {SIMPLE, "/user/hand/left/input/palm_ext/pose", XR_ERROR_PATH_UNSUPPORTED},
+        {TOUCH, "/user/hand/left/input/trigger/proximity", XR_ERROR_PATH_UNSUPPORTED},
+        {TOUCH, "/user/hand/left/input/thumbstick/dpad_up", XR_ERROR_PATH_UNSUPPORTED},
+        {TOUCH, "/user/hand/left/input/trigger/proximity_fb", XR_ERROR_PATH_UNSUPPORTED},
+        /* per-hand components: X on the left Touch only, system on the right */
+        {TOUCH, "/user/hand/left/input/x/click", XR_SUCCESS},
+        {TOUCH, "/user/hand/right/input/x/click", XR_ERROR_PATH_UNSUPPORTED},
+        {TOUCH, "/user/hand/right/input/system/click", XR_SUCCESS},
+        {VIVE_PRO, "/user/head/input/volume_up/click", XR_SUCCESS},
+        {VIVE_PRO, "/user/hand/left/input/system/click", XR_ERROR_PATH_UNSUPPORTED},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        XrResult r = suggest(inst, a, cases[i].profile, cases[i].binding);
+        if (r != cases[i].want) fail_msg("%s %s: %d, want %d", cases[i].profile, cases[i].binding, r, cases[i].want);
+    }
+    /* the same table with every requirement met takes the gated paths */
+    const xr_profile *sp = xr_profile_find(SIMPLE);
+    assert_true(xr_profile_binding_ok(sp, "/user/hand/left/input/grip_surface/pose", has_all, NULL));
+    assert_false(xr_profile_binding_ok(sp, "/user/hand/left/input/grip_surface/pose", xr_instance_has,
+                                       xr_instance_get(inst)));
+    assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
+}
+
 /* ---- system and session on lavapipe ---- */
 
 typedef struct vk_fixture {
@@ -718,6 +840,171 @@ static void test_session_frames(void **state)
     assert_int_equal(hxr_BeginSession(s, &bi), XR_ERROR_HANDLE_INVALID);
 }
 
+/* ---- the CTS's validation cases on a running session ---- */
+
+static XrResult end_with(XrSession s, XrTime t, const void *layer)
+{
+    const XrCompositionLayerBaseHeader *l = layer;
+    XrFrameEndInfo ei = {.type = XR_TYPE_FRAME_END_INFO, .displayTime = t,
+                         .environmentBlendMode = XR_ENVIRONMENT_BLEND_MODE_OPAQUE, .layerCount = 1, .layers = &l};
+    return hxr_EndFrame(s, &ei);
+}
+
+static void test_session_validation(void **state)
+{
+    vk_fixture *f = *state;
+    XrSystemGetInfo gi = {.type = XR_TYPE_SYSTEM_GET_INFO, .formFactor = XR_FORM_FACTOR_MAX_ENUM};
+    XrSystemId id;
+    assert_int_equal(hxr_GetSystem(f->inst, &gi, &id), XR_ERROR_FORM_FACTOR_UNSUPPORTED);
+    /* xrCreateVulkanInstanceKHR before the requirements call: only
+     * xrCreateSession may answer GRAPHICS_REQUIREMENTS_CALL_MISSING. */
+    VkApplicationInfo ai = {.sType = VK_STRUCTURE_TYPE_APPLICATION_INFO, .apiVersion = VK_API_VERSION_1_1};
+    VkInstanceCreateInfo ici = {.sType = VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO, .pApplicationInfo = &ai};
+    XrVulkanInstanceCreateInfoKHR xci = {.type = XR_TYPE_VULKAN_INSTANCE_CREATE_INFO_KHR, .systemId = f->sys,
+                                         .pfnGetInstanceProcAddr = vkGetInstanceProcAddr, .vulkanCreateInfo = &ici};
+    VkInstance early = VK_NULL_HANDLE;
+    VkResult vr;
+    XrResult r = hxr_CreateVulkanInstanceKHR(f->inst, &xci, &early, &vr);
+    if (early) vkDestroyInstance(early, NULL);
+    if (r != XR_SUCCESS && vr == VK_ERROR_INCOMPATIBLE_DRIVER) {
+        skip(); /* no Vulkan here */
+        return;
+    }
+    assert_int_equal(r, XR_SUCCESS);
+    if (make_vulkan(f)) {
+        skip();
+        return;
+    }
+    XrGraphicsBindingVulkanKHR b = {.type = XR_TYPE_GRAPHICS_BINDING_VULKAN_KHR, .instance = f->vki,
+                                    .physicalDevice = f->phys, .device = f->dev, .queueFamilyIndex = 0};
+    XrSessionCreateInfo sci = {.type = XR_TYPE_SESSION_CREATE_INFO, .next = &b, .systemId = f->sys};
+    XrSession s;
+    assert_int_equal(hxr_CreateSession(f->inst, &sci, &s), XR_SUCCESS);
+    XrSessionBeginInfo bi = {.type = XR_TYPE_SESSION_BEGIN_INFO,
+                             .primaryViewConfigurationType = XR_VIEW_CONFIGURATION_TYPE_PRIMARY_STEREO};
+    assert_int_equal(hxr_BeginSession(s, &bi), XR_SUCCESS);
+
+    /* reference spaces: any type not enumerated is UNSUPPORTED at creation */
+    XrReferenceSpaceCreateInfo rci = {.type = XR_TYPE_REFERENCE_SPACE_CREATE_INFO,
+                                      .referenceSpaceType = XR_REFERENCE_SPACE_TYPE_MAX_ENUM,
+                                      .poseInReferenceSpace = {{0, 0, 0, 1}, {0, 0, 0}}};
+    XrSpace local;
+    assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &local), XR_ERROR_REFERENCE_SPACE_UNSUPPORTED);
+    rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_UNBOUNDED_MSFT;
+    assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &local), XR_ERROR_REFERENCE_SPACE_UNSUPPORTED);
+    XrExtent2Df ext;
+    assert_int_equal(hxr_GetReferenceSpaceBoundsRect(s, XR_REFERENCE_SPACE_TYPE_MAX_ENUM, &ext),
+                     XR_ERROR_VALIDATION_FAILURE);
+    rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_LOCAL;
+    assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &local), XR_SUCCESS);
+
+    /* swapchains: usage the device cannot give a listed format is FEATURE_UNSUPPORTED */
+    XrSwapchainCreateInfo cci = {.type = XR_TYPE_SWAPCHAIN_CREATE_INFO,
+                                 .usageFlags = XR_SWAPCHAIN_USAGE_COLOR_ATTACHMENT_BIT |
+                                               XR_SWAPCHAIN_USAGE_UNORDERED_ACCESS_BIT,
+                                 .format = VK_FORMAT_R8G8B8A8_SRGB, .sampleCount = 1, .width = 64, .height = 64,
+                                 .faceCount = 1, .arraySize = 1, .mipCount = 1};
+    VkImageFormatProperties ifp;
+    VkResult storage = vkGetPhysicalDeviceImageFormatProperties(
+        f->phys, VK_FORMAT_R8G8B8A8_SRGB, VK_IMAGE_TYPE_2D, VK_IMAGE_TILING_OPTIMAL,
+        VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, 0, &ifp);
+    XrSwapchain sc, never;
+    r = hxr_CreateSwapchain(s, &cci, &sc);
+    assert_int_equal(r, storage == VK_SUCCESS ? XR_SUCCESS : XR_ERROR_FEATURE_UNSUPPORTED);
+    if (r == XR_SUCCESS) hxr_DestroySwapchain(sc);
+    cci.usageFlags = XR_SWAPCHAIN_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT; /* depth usage on a colour format */
+    assert_int_equal(hxr_CreateSwapchain(s, &cci, &sc), XR_ERROR_FEATURE_UNSUPPORTED);
+    cci.usageFlags = XR_SWAPCHAIN_USAGE_COLOR_ATTACHMENT_BIT | XR_SWAPCHAIN_USAGE_SAMPLED_BIT;
+    assert_int_equal(hxr_CreateSwapchain(s, &cci, &sc), XR_SUCCESS);
+    assert_int_equal(hxr_CreateSwapchain(s, &cci, &never), XR_SUCCESS); /* never acquired */
+    uint32_t idx;
+    XrSwapchainImageWaitInfo wi = {.type = XR_TYPE_SWAPCHAIN_IMAGE_WAIT_INFO, .timeout = XR_INFINITE_DURATION};
+    assert_int_equal(hxr_AcquireSwapchainImage(sc, NULL, &idx), XR_SUCCESS);
+    assert_int_equal(hxr_WaitSwapchainImage(sc, &wi), XR_SUCCESS);
+    assert_int_equal(hxr_ReleaseSwapchainImage(sc, NULL), XR_SUCCESS);
+
+    /* layers: each bad field gets its own result, quads as projections */
+    XrFrameState fs = {.type = XR_TYPE_FRAME_STATE};
+    assert_int_equal(hxr_WaitFrame(s, NULL, &fs), XR_SUCCESS);
+    assert_int_equal(hxr_BeginFrame(s, NULL), XR_SUCCESS);
+    XrTime t = fs.predictedDisplayTime;
+    const XrCompositionLayerQuad good = {.type = XR_TYPE_COMPOSITION_LAYER_QUAD, .space = local,
+                                         .eyeVisibility = XR_EYE_VISIBILITY_BOTH,
+                                         .subImage = {sc, {{0, 0}, {64, 64}}, 0},
+                                         .pose = {{0, 0, 0, 1}, {0, 0, -1}}, .size = {1, 1}};
+    XrCompositionLayerQuad q = good;
+    q.subImage.swapchain = never;
+    assert_int_equal(end_with(s, t, &q), XR_ERROR_LAYER_INVALID);
+    q = good;
+    q.pose.orientation = (XrQuaternionf){0, 0, 0, 0.98f};
+    assert_int_equal(end_with(s, t, &q), XR_ERROR_POSE_INVALID);
+    q = good;
+    q.subImage.imageRect.offset = (XrOffset2Di){-1, -1};
+    assert_int_equal(end_with(s, t, &q), XR_ERROR_SWAPCHAIN_RECT_INVALID);
+    q.subImage.imageRect.offset = (XrOffset2Di){1, 1};
+    assert_int_equal(end_with(s, t, &q), XR_ERROR_SWAPCHAIN_RECT_INVALID);
+    q.subImage.imageRect.offset = (XrOffset2Di){INT32_MAX, 0}; /* offset + extent overflows int32 */
+    assert_int_equal(end_with(s, t, &q), XR_ERROR_SWAPCHAIN_RECT_INVALID);
+    q = good;
+    q.subImage.imageArrayIndex = 1;
+    assert_int_equal(end_with(s, t, &q), XR_ERROR_VALIDATION_FAILURE);
+    q = good;
+    q.eyeVisibility = (XrEyeVisibility)7;
+    assert_int_equal(end_with(s, t, &q), XR_ERROR_VALIDATION_FAILURE);
+    XrCompositionLayerProjectionView pv[2] = {
+        {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW, .pose = {{0, 0, 0, 1}, {0, 0, 0}},
+         .subImage = {sc, {{0, 0}, {64, 64}}, 0}},
+        {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW, .pose = {{0, 0, 0, 1}, {0, 0, 0}},
+         .subImage = {never, {{0, 0}, {64, 64}}, 0}}};
+    XrCompositionLayerProjection proj = {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION, .space = local,
+                                         .viewCount = 2, .views = pv};
+    assert_int_equal(end_with(s, t, &proj), XR_ERROR_LAYER_INVALID);
+    pv[1].subImage.swapchain = sc;
+    pv[1].subImage.imageArrayIndex = 1;
+    assert_int_equal(end_with(s, t, &proj), XR_ERROR_VALIDATION_FAILURE);
+    pv[1].subImage.imageArrayIndex = 0;
+    q = good;
+    q.size = (XrExtent2Df){0, 0}; /* legal: nothing to see */
+    assert_int_equal(end_with(s, t, &q), XR_SUCCESS);
+
+    /* action state queries and haptics: a non-path is PATH_INVALID, a path
+     * the action was not created with PATH_UNSUPPORTED */
+    XrPath left, right, gamepad;
+    hxr_StringToPath(f->inst, "/user/hand/left", &left);
+    hxr_StringToPath(f->inst, "/user/hand/right", &right);
+    hxr_StringToPath(f->inst, "/user/gamepad", &gamepad);
+    XrActionSet set = XR_NULL_HANDLE;
+    XrPath hands[2] = {left, right};
+    XrAction press, buzz;
+    make_set_action(f->inst, &set, "press", XR_ACTION_TYPE_BOOLEAN_INPUT, 2, hands, &press);
+    make_set_action(f->inst, &set, "buzz", XR_ACTION_TYPE_VIBRATION_OUTPUT, 2, hands, &buzz);
+    XrSessionActionSetsAttachInfo at = {.type = XR_TYPE_SESSION_ACTION_SETS_ATTACH_INFO, .countActionSets = 1,
+                                        .actionSets = &set};
+    assert_int_equal(hxr_AttachSessionActionSets(s, &at), XR_SUCCESS);
+    XrActionStateGetInfo sgi = {.type = XR_TYPE_ACTION_STATE_GET_INFO, .action = press, .subactionPath = left};
+    XrActionStateBoolean bs = {.type = XR_TYPE_ACTION_STATE_BOOLEAN};
+    assert_int_equal(hxr_GetActionStateBoolean(s, &sgi, &bs), XR_SUCCESS);
+    sgi.subactionPath = (XrPath)0x1234;
+    assert_int_equal(hxr_GetActionStateBoolean(s, &sgi, &bs), XR_ERROR_PATH_INVALID);
+    sgi.subactionPath = gamepad;
+    assert_int_equal(hxr_GetActionStateBoolean(s, &sgi, &bs), XR_ERROR_PATH_UNSUPPORTED);
+    XrHapticActionInfo hai = {.type = XR_TYPE_HAPTIC_ACTION_INFO, .action = buzz, .subactionPath = gamepad};
+    XrHapticVibration vib = {.type = XR_TYPE_HAPTIC_VIBRATION, .duration = XR_MIN_HAPTIC_DURATION,
+                             .frequency = XR_FREQUENCY_UNSPECIFIED, .amplitude = 0.5f};
+    assert_int_equal(hxr_ApplyHapticFeedback(s, &hai, (const XrHapticBaseHeader *)&vib), XR_ERROR_PATH_UNSUPPORTED);
+    assert_int_equal(hxr_StopHapticFeedback(s, &hai), XR_ERROR_PATH_UNSUPPORTED);
+    hai.subactionPath = (XrPath)0x1234;
+    assert_int_equal(hxr_ApplyHapticFeedback(s, &hai, (const XrHapticBaseHeader *)&vib), XR_ERROR_PATH_INVALID);
+    XrActiveActionSet aas = {set, (XrPath)0x1234};
+    XrActionsSyncInfo si = {.type = XR_TYPE_ACTIONS_SYNC_INFO, .countActiveActionSets = 1, .activeActionSets = &aas};
+    assert_int_equal(hxr_SyncActions(s, &si), XR_ERROR_PATH_INVALID);
+    aas.subactionPath = gamepad;
+    assert_int_equal(hxr_SyncActions(s, &si), XR_ERROR_PATH_UNSUPPORTED);
+    aas.subactionPath = right;
+    assert_true(XR_SUCCEEDED(hxr_SyncActions(s, &si)));
+    assert_int_equal(hxr_DestroySession(s), XR_SUCCESS);
+}
+
 int main(void)
 {
     setenv("HMD_XR_QUIET", "1", 1);
@@ -735,8 +1022,11 @@ int main(void)
         cmocka_unit_test(test_two_call),
         cmocka_unit_test(test_timespec),
         cmocka_unit_test(test_actions),
+        cmocka_unit_test(test_action_names),
+        cmocka_unit_test(test_binding_paths),
         cmocka_unit_test_setup_teardown(test_system, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_frames, vk_setup, vk_teardown),
+        cmocka_unit_test_setup_teardown(test_session_validation, vk_setup, vk_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
