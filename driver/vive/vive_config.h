@@ -87,7 +87,9 @@ hmd_result vive_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, .
  * Refresh: from the EDID when it gives 30..240 Hz (refresh_from_edid = 1),
  * else vive_default_refresh_hz(variant). Ranges: n = 1 defaults (+-500 deg/s,
  * +-4 g) until vive_config_apply_ranges. Numbers must be finite; JSON nested
- * deeper than VIVE_CONFIG_JSON_DEPTH is refused without recursion.
+ * deeper than VIVE_CONFIG_JSON_DEPTH is refused without recursion. Every
+ * calibration and lens number has a physical range (vive_config_parse.c);
+ * outside it the message names the key, the value and the range.
  * lighthouse_config optional: modelPoints and modelNormals (same count,
  * 1..LH_MAX_SENSORS, points within 1 m, normals unit to 1e-3), channelMap
  * optional (identity; each entry an index into the model, none twice). */
