@@ -6,61 +6,36 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include <time.h>
 #include <zlib.h>
 
 #include "transport/replay_internal.h"
 
 typedef struct gz_cookie {
-    gzFile gz;
+    transport_replay_src *src;
     transport_replay_gz_status *status;
 } gz_cookie;
-
-const char *transport_replay_gz_reason(const char *gzerror_text)
-{
-    /* zlib's own messages hold no ": ", so the last one ends the path. */
-    const char *p = gzerror_text, *q;
-    while ((q = strstr(p, ": ")) != NULL)
-        p = q + 2;
-    return p;
-}
-
-double transport_replay_gz_progress(gzFile gz, long long file_size)
-{
-    if (file_size <= 0)
-        return 1.0;
-    double p = (double)gzoffset(gz) / (double)file_size;
-    return p < 0 ? 0 : p > 1 ? 1 : p;
-}
-
-long long transport_replay_file_size(const char *path)
-{
-    struct stat st;
-    return stat(path, &st) == 0 ? (long long)st.st_size : 0;
-}
 
 static ssize_t gz_cookie_read(void *c, char *buf, size_t size)
 {
     gz_cookie *k = c;
     if (size > (unsigned)INT32_MAX)
         size = INT32_MAX;
-    int n = gzread(k->gz, buf, (unsigned)size);
-    k->status->progress = transport_replay_gz_progress(k->gz, k->status->file_size);
+    int n = transport_replay_src_read(k->src, buf, (unsigned)size);
+    k->status->progress = transport_replay_src_progress(k->src);
     int zerr = 0;
-    const char *msg = gzerror(k->gz, &zerr);
+    const char *msg = transport_replay_src_error(k->src, &zerr);
     /* gzread reports a gzip stream cut short as a plain end of file
      * (Z_BUF_ERROR): remember it, or a cut capture would look complete. */
     if (n == 0 && zerr == Z_BUF_ERROR) {
         k->status->failed = 1;
-        snprintf(k->status->message, sizeof k->status->message, "%s",
-                 transport_replay_gz_reason(msg));
+        snprintf(k->status->message, sizeof k->status->message, "%s", msg);
         return 0;
     }
     if (n < 0) {
         k->status->failed = 1;
         snprintf(k->status->message, sizeof k->status->message, "%s",
-                 zerr == Z_ERRNO ? strerror(errno) : transport_replay_gz_reason(msg));
+                 zerr == Z_ERRNO ? strerror(errno) : msg);
         errno = EIO;
         return -1;
     }
@@ -70,12 +45,13 @@ static ssize_t gz_cookie_read(void *c, char *buf, size_t size)
 static int gz_cookie_close(void *c)
 {
     gz_cookie *k = c;
-    int rc = gzclose_r(k->gz);
+    transport_replay_src_close(k->src);
     free(k);
-    return rc == Z_OK ? 0 : EOF;
+    return 0;
 }
 
-FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *status, char *err)
+FILE *transport_replay_gz_fopen(const char *path, const void *data, size_t size,
+                                transport_replay_gz_status *status, char *err)
 {
     memset(status, 0, sizeof *status);
     gz_cookie *k = calloc(1, sizeof *k);
@@ -83,24 +59,17 @@ FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *st
         snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", path);
         return NULL;
     }
-    errno = 0;
-    k->gz = gzopen(path, "rb");
-    if (!k->gz) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path,
-                 errno ? strerror(errno) : "cannot open");
+    k->src = transport_replay_src_open(path, data, size, err);
+    if (!k->src) {
         free(k);
         return NULL;
     }
-    /* zlib's default 8 KiB buffer makes inflate the bottleneck; 256 KiB
-     * brings replay close to zcat speed. */
-    gzbuffer(k->gz, 256 * 1024);
     k->status = status;
-    status->file_size = transport_replay_file_size(path);
     cookie_io_functions_t io = {.read = gz_cookie_read, .close = gz_cookie_close};
     FILE *f = fopencookie(k, "rb", io);
     if (!f) {
         snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path, strerror(errno));
-        gzclose_r(k->gz);
+        transport_replay_src_close(k->src);
         free(k);
         return NULL;
     }

@@ -45,25 +45,39 @@ static inline size_t transport_replay_queue_bytes(const transport_replay_queue *
 }
 void transport_replay_queue_free(transport_replay_queue *q);
 
-/* A FILE* that reads through zlib, so libpcap reads .gz and plain files alike
- * (gzread passes non-gzip data through). Read errors are written to *status,
+/* Where a replay's bytes come from: the file at path (plain or gzip, through
+ * zlib's gzFile), or, when data is not NULL, the caller's buffer of size bytes
+ * (plain, read in place, or gzip, inflated as it is read; path then only
+ * names it in messages). The buffer must outlive the source; nothing is
+ * copied or written anywhere. Both give the parsers above the same bytes and
+ * the same errors, so the fuzzers (the buffer's only users) test the code a
+ * file replay runs. The calls follow zlib's gzread, gzgets, gzerror
+ * (without the path), gzrewind and gzclose_r. */
+typedef struct transport_replay_src transport_replay_src;
+transport_replay_src *transport_replay_src_open(const char *path, const void *data, size_t size,
+                                                char *err);
+/* Bytes read, 0 at the end (or a stream cut short: see _error), -1 on error. */
+int transport_replay_src_read(transport_replay_src *s, void *buf, unsigned n);
+char *transport_replay_src_gets(transport_replay_src *s, char *buf, int n);
+/* The reason of the last failure; *zerr Z_OK when none, Z_BUF_ERROR when the
+ * compressed data ends early. */
+const char *transport_replay_src_error(transport_replay_src *s, int *zerr);
+int transport_replay_src_rewind(transport_replay_src *s);
+/* Share of the input consumed, 0..1. */
+double transport_replay_src_progress(transport_replay_src *s);
+void transport_replay_src_close(transport_replay_src *s);
+
+/* A FILE* over a source (libpcap reads FILE*s), so libpcap reads .gz and
+ * plain files and buffers alike. Read errors are written to *status,
  * which the caller owns and which outlives the FILE (pcap_close fcloses it). */
 typedef struct transport_replay_gz_status {
     int failed;
     char message[256];
-    double progress;     /* compressed bytes consumed / file size */
-    long long file_size; /* 0 when unknown */
+    double progress;     /* share of the input consumed */
 } transport_replay_gz_status;
 
-FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *status, char *err);
-/* zlib's gzerror text without the "path: " it starts with (callers name the
- * file themselves). */
-const char *transport_replay_gz_reason(const char *gzerror_text);
-
-/* Share of a file that a gzFile has consumed, 0..1 (1 when size is 0). */
-double transport_replay_gz_progress(gzFile gz, long long file_size);
-long long transport_replay_file_size(const char *path);
-
+FILE *transport_replay_gz_fopen(const char *path, const void *data, size_t size,
+                                transport_replay_gz_status *status, char *err);
 int64_t transport_replay_now_ns(void);
 /* Arrival of a record: base_ns + (ts_ns - first_ns), saturating. A corrupt
  * capture's timestamps can be anything (pcapng has 64-bit ones, a .rec any

@@ -1,6 +1,6 @@
 /*
  * transport_open_replay: pick the backend by content, not by file name, so a
- * renamed or gzip'd capture still opens.
+ * renamed or gzip'd capture still opens (a file's or a buffer's alike).
  */
 #include <errno.h>
 #include <stdio.h>
@@ -43,14 +43,19 @@ hmd_result transport_open_replay(const transport_open_info *info, transport **ou
         return HMD_ERROR_INVALID_ARGUMENT;
     }
     const char *path = info->path;
-    FILE *f = fopen(path, "rb");
-    if (!f) {
+    uint8_t raw[2];
+    size_t nraw = info->data ? (info->size < sizeof raw ? info->size : sizeof raw) : 0;
+    if (info->data)
+        memcpy(raw, info->data, nraw);
+    FILE *f = info->data ? NULL : fopen(path, "rb");
+    if (!info->data && !f) {
         snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path, strerror(errno));
         return HMD_ERROR_IO;
     }
-    uint8_t raw[2];
-    size_t nraw = fread(raw, 1, sizeof raw, f);
-    fclose(f);
+    if (f) {
+        nraw = fread(raw, 1, sizeof raw, f);
+        fclose(f);
+    }
     if (nraw == 0) {
         snprintf(err, TRANSPORT_ERROR_MAX, "%s: empty file", path);
         return HMD_ERROR_FILE_FORMAT;
@@ -60,10 +65,10 @@ hmd_result transport_open_replay(const transport_open_info *info, transport **ou
     /* gzread passes plain files through, so one read path peeks at both. */
     uint8_t head[64];
     int n = 0;
-    gzFile gz = gzopen(path, "rb");
-    if (gz) {
-        n = gzread(gz, head, sizeof head);
-        gzclose_r(gz);
+    transport_replay_src *src = transport_replay_src_open(path, info->data, info->size, err);
+    if (src) {
+        n = transport_replay_src_read(src, head, sizeof head);
+        transport_replay_src_close(src);
     }
     if (n <= 0) {
         snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path,

@@ -29,6 +29,8 @@ typedef struct pending_urb {
 typedef struct pcap_replay {
     transport base;
     char *path;
+    const void *data;           /* a buffer replayed instead of the file, or NULL */
+    size_t size;
     hmd_pacing pacing;
     pcap_t *pcap;
     transport_replay_gz_status gz;
@@ -93,7 +95,7 @@ static hmd_result map_read_error(pcap_replay *r, const char *pcap_msg, uint64_t 
 
 static hmd_result open_pcap(pcap_replay *r, char *err)
 {
-    FILE *f = transport_replay_gz_fopen(r->path, &r->gz, err);
+    FILE *f = transport_replay_gz_fopen(r->path, r->data, r->size, &r->gz, err);
     if (!f)
         return HMD_ERROR_IO;
     char ebuf[PCAP_ERRBUF_SIZE] = "";
@@ -396,6 +398,8 @@ void transport_replay_pcap_set_readahead_max(transport *t, size_t bytes)
  * only fills in its vid:pid; otherwise picks the first sensors device. */
 static int read_sidecar(pcap_replay *r)
 {
+    if (r->data)
+        return 0; /* a buffer has no file beside it */
     size_t n = strlen(r->path) + sizeof ".usbdevs";
     char *name = malloc(n);
     if (!name)
@@ -487,6 +491,8 @@ hmd_result transport_replay_pcap_open(const transport_open_info *info, transport
     }
     r->base.ops = &pcap_ops;
     snprintf(r->base.name, sizeof r->base.name, "%s", info->path);
+    r->data = info->data;
+    r->size = info->size;
     r->pacing = info->pacing;
     r->readahead_max = READAHEAD_MAX_DEFAULT;
     r->want_bus = info->usb_devnum ? info->usb_bus : 0;

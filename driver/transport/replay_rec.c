@@ -31,7 +31,7 @@ typedef struct rec_replay {
     transport base;
     char *path;
     hmd_pacing pacing;
-    gzFile gz;
+    transport_replay_src *src;
     char *line;
     size_t line_cap;
     uint64_t lineno;
@@ -50,7 +50,6 @@ typedef struct rec_replay {
     uint64_t report_line;
     uint64_t bad_lines;
     hmd_result read_error;      /* why read_line last failed */
-    long long file_size;        /* for progress */
 } rec_replay;
 
 /* One line, any length, without its end of line. 1, 0 at end, -1 on error. */
@@ -70,16 +69,16 @@ static int read_line(rec_replay *r, char *err)
             r->line = p;
             r->line_cap = cap;
         }
-        if (!gzgets(r->gz, r->line + n, (int)(r->line_cap - n > INT32_MAX ? INT32_MAX
+        if (!transport_replay_src_gets(r->src, r->line + n, (int)(r->line_cap - n > INT32_MAX ? INT32_MAX
                                                                             : r->line_cap - n))) {
             int zerr = 0;
-            const char *msg = gzerror(r->gz, &zerr);
+            const char *msg = transport_replay_src_error(r->src, &zerr);
             if (zerr != Z_OK && zerr != Z_STREAM_END) {
                 /* Z_BUF_ERROR: the gzip stream was cut short. */
                 snprintf(err, TRANSPORT_ERROR_MAX, "%s: line %llu: %s (%s)", r->path,
                          (unsigned long long)(r->lineno + 1),
                          zerr == Z_BUF_ERROR ? "compressed data ends early" : "read failed",
-                         zerr == Z_ERRNO ? strerror(errno) : transport_replay_gz_reason(msg));
+                         zerr == Z_ERRNO ? strerror(errno) : msg);
                 r->read_error = zerr == Z_BUF_ERROR ? HMD_ERROR_TRUNCATED : HMD_ERROR_IO;
                 return -1;
             }
@@ -288,7 +287,7 @@ static hmd_result next_report(rec_replay *r)
             return HMD_END_OF_STREAM;
         }
         if ((r->lineno & 1023) == 0)
-            r->base.progress = transport_replay_gz_progress(r->gz, r->file_size);
+            r->base.progress = transport_replay_src_progress(r->src);
         double s;
         char *device, *op, *rest;
         if (split_head(r->line, &s, &device, &op, &rest))
@@ -386,8 +385,7 @@ static hmd_result rec_send_feature(transport *t, const uint8_t *buf, size_t len)
 
 static void rec_free(rec_replay *r)
 {
-    if (r->gz)
-        gzclose_r(r->gz);
+    transport_replay_src_close(r->src);
     free(r->zconfig);
     free(r->line);
     free(r->path);
@@ -414,18 +412,13 @@ hmd_result transport_replay_rec_open(const transport_open_info *info, transport 
     r->base.ops = &rec_ops;
     snprintf(r->base.name, sizeof r->base.name, "%s", info->path);
     r->pacing = info->pacing;
-    errno = 0;
-    r->gz = gzopen(info->path, "rb");
-    if (!r->gz) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", info->path,
-                 errno ? strerror(errno) : "cannot open");
+    r->src = transport_replay_src_open(info->path, info->data, info->size, err);
+    if (!r->src) {
         rec_free(r);
         return HMD_ERROR_IO;
     }
-    gzbuffer(r->gz, 256 * 1024);
-    r->file_size = transport_replay_file_size(info->path);
     hmd_result res = choose_device(r, err);
-    if (res == HMD_SUCCESS && gzrewind(r->gz) != 0) {
+    if (res == HMD_SUCCESS && transport_replay_src_rewind(r->src) != 0) {
         snprintf(err, TRANSPORT_ERROR_MAX, "%s: cannot rewind", info->path);
         res = HMD_ERROR_IO;
     }

@@ -62,6 +62,8 @@ struct transport {
 
 typedef struct transport_open_info {
     const char *path;         /* replay: capture; live: NULL */
+    const void *data;         /* replay: not NULL = read these size bytes instead of */
+    size_t size;              /* the file; path only names them (fuzzers, tests) */
     const char *serial;       /* live: NULL = first headset */
     hmd_pacing pacing;
     int usb_bus, usb_devnum;  /* 0 = auto (sidecar, then traffic) */

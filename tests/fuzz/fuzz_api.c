@@ -25,17 +25,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (slen + 1 > size)
         slen = size - 1;
     const uint8_t *script = data + 1;
-    const char *path = fuzz_write_input(data + 1 + slen, size - 1 - slen, "input.cap");
-    if (!path)
-        return 0;
-
     hmd_context *ctx = NULL;
     if (hmd_context_create(NULL, &ctx) != HMD_SUCCESS)
         abort();
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path,
-                               .pacing = HMD_PACING_FAST};
     hmd_device *dev = NULL;
-    if (hmd_device_open(ctx, &oi, &dev) != HMD_SUCCESS) {
+    if (fuzz_open_buffer(ctx, data + 1 + slen, size - 1 - slen, "input.cap", &dev) !=
+        HMD_SUCCESS) {
         hmd_context_destroy(ctx);
         return 0;
     }

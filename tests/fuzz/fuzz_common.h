@@ -1,46 +1,33 @@
 /*
- * What the capture harnesses share: the replay transport opens captures by
- * path, so each input is written to one file in a per-process temp folder
- * (made once, removed at exit) and opened from there.
+ * What the capture harnesses share: the input is replayed from memory
+ * (transport_open_replay with .data, driver/transport/replay_internal.h):
+ * the same parsers as a file replay, without a file, a syscall or a copy
+ * per input.
  */
 #ifndef HMD_FUZZ_COMMON_H
 #define HMD_FUZZ_COMMON_H
 
 #include <stdint.h>
-#include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
-#include <unistd.h>
 
-static char fuzz_dir[64];
-static char fuzz_path[128];
+#include "api/api_internal.h"
 
-static void fuzz_cleanup(void)
+/* Opens a replay of data[0, size) in ctx (FAST pacing, the headset found by
+ * traffic as for a file without a sidecar). `name` only names it in
+ * messages. The result of the open, as hmd_device_open returns it. */
+static hmd_result fuzz_open_buffer(hmd_context *ctx, const uint8_t *data, size_t size,
+                                   const char *name, hmd_device **dev)
 {
-    unlink(fuzz_path);
-    rmdir(fuzz_dir);
-}
-
-/* Writes the input to the temp file; returns its path, NULL on I/O trouble
- * (the harness then skips the input: that is the fuzzer's disk, not a bug). */
-static const char *fuzz_write_input(const uint8_t *data, size_t size, const char *name)
-{
-    if (!fuzz_dir[0]) {
-        strcpy(fuzz_dir, "/tmp/hmd-fuzz-XXXXXX");
-        if (!mkdtemp(fuzz_dir)) {
-            fuzz_dir[0] = '\0';
-            return NULL;
-        }
-        snprintf(fuzz_path, sizeof fuzz_path, "%s/%s", fuzz_dir, name);
-        atexit(fuzz_cleanup);
-    }
-    FILE *f = fopen(fuzz_path, "wb");
-    if (!f)
-        return NULL;
-    size_t w = size ? fwrite(data, 1, size, f) : 0;
-    if (fclose(f) != 0 || w != size)
-        return NULL;
-    return fuzz_path;
+    static const uint8_t none[1];
+    transport_open_info ti = {.path = name, .data = size ? data : none, .size = size,
+                              .pacing = HMD_PACING_FAST};
+    char err[TRANSPORT_ERROR_MAX] = "";
+    transport *t = NULL;
+    *dev = NULL;
+    hmd_result r = transport_open_replay(&ti, &t, err);
+    if (r != HMD_SUCCESS)
+        return api_fail(ctx, r, "%s", err[0] ? err : hmd_result_string(r));
+    return api_device_open_on(ctx, t, dev);
 }
 
 #endif

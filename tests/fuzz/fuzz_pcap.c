@@ -1,6 +1,6 @@
 /*
  * The pcap/pcapng reader (and the usbmon decode, config read, pump behind
- * it) on an arbitrary file: open it through the public API, read every
+ * it) on an arbitrary capture, replayed from memory: open it, read every
  * sample, the vsyncs and the stats, close.
  */
 #include <stdint.h>
@@ -20,16 +20,11 @@
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    const char *path = fuzz_write_input(data, size, FUZZ_CAPTURE_NAME);
-    if (!path)
-        return 0;
     hmd_context *ctx = NULL;
     if (hmd_context_create(NULL, &ctx) != HMD_SUCCESS)
         abort();
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path,
-                               .pacing = HMD_PACING_FAST};
     hmd_device *dev = NULL;
-    hmd_result r = hmd_device_open(ctx, &oi, &dev);
+    hmd_result r = fuzz_open_buffer(ctx, data, size, FUZZ_CAPTURE_NAME, &dev);
     if (r == HMD_SUCCESS) {
         hmd_device_info info;
         if (hmd_device_get_info(dev, &info) != HMD_SUCCESS)
