@@ -352,16 +352,25 @@ static void test_lightcap(void **state)
     assert_true(r.vsync_ticks[1] == 0x102u);
     assert_int_equal(r.pulse_count, 2);
     assert_int_equal(r.camera_count, 1);
+    /* the pulses themselves, in report order */
+    assert_int_equal(r.pulses[0].sensor, 3);
+    assert_int_equal(r.pulses[0].length_ticks, 120);
+    assert_true(r.pulses[0].ticks == 1000);
+    assert_int_equal(r.pulses[1].sensor, 0);
+    assert_int_equal(r.pulses[1].length_ticks, 30);
+    assert_true(r.pulses[1].ticks == 2000);
 
     memset(b + 1, 0xff, 63);
     assert_int_equal(vive_decode_lightcap(b, 64, &r), HMD_SUCCESS);
     assert_int_equal(r.vsync_count + r.pulse_count + r.camera_count, 0);
 
-    b[0] = 0x28; /* Index id, same layout */
     lc_slot(b, 5, 0xfe, 0, 77);
     assert_int_equal(vive_decode_lightcap(b, 64, &r), HMD_SUCCESS);
     assert_int_equal(r.vsync_count, 1);
     assert_true(r.vsync_ticks[0] == 77);
+    b[0] = 0x28; /* the Index's LH2 report has another layout (vive_lightcap_lh2) */
+    assert_int_equal(vive_decode_lightcap(b, 64, &r), HMD_ERROR_BAD_REPORT);
+    b[0] = 0x25;
 
     assert_int_equal(vive_decode_lightcap(b, 63, &r), HMD_ERROR_BAD_REPORT);
     assert_int_equal(vive_decode_lightcap(b, 0, &r), HMD_ERROR_BAD_REPORT);
