@@ -45,6 +45,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #define COMPOSITOR_ERROR_NO_DEVICE (-1)   /* no Vulkan instance/device: callers may skip */
 #define COMPOSITOR_ERROR_VULKAN (-2)      /* a Vulkan call failed (VkResult in the message) */
@@ -300,7 +301,11 @@ void compositor_panel_size(const compositor *c, uint32_t *w, uint32_t *h);
  * that validation's object tracker reports leaks at vkDestroyDevice. */
 int compositor_debug_leak_object(compositor *c);
 
-/* PNG output (libpng), RGBA8 in, RGB8 written. 0 or -1 with err. */
+/* A new or truncated file for writing at path, never through a symlink
+ * (O_NOFOLLOW); NULL with err. */
+FILE *compositor_create_file(const char *path, const char *mode, char *err, size_t err_cap);
+/* PNG output (libpng), RGBA8 in, RGB8 written, through compositor_create_file.
+ * 0 or -1 with err. */
 int compositor_write_png(const char *path, const uint8_t *rgba, uint32_t w, uint32_t h,
                          char *err, size_t err_cap);
 /* Per-pixel max channel difference of two RGBA8 images; max and p99 over

@@ -3,22 +3,39 @@
  * the tests and the bench.
  */
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <png.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "compositor.h"
+
+FILE *compositor_create_file(const char *path, const char *mode, char *err, size_t err_cap)
+{
+    /* O_NOFOLLOW: a symlink planted at the name is refused, never written
+     * through (the runtime writes these where an app's user points it). */
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0644);
+    FILE *f = fd >= 0 ? fdopen(fd, mode) : NULL;
+    if (!f) {
+        int e = errno;
+        if (fd >= 0)
+            close(fd);
+        snprintf(err, err_cap, "%s: %s", path,
+                 e == ELOOP ? "is a symbolic link (not followed)" : strerror(e));
+        return NULL;
+    }
+    return f;
+}
 
 int compositor_write_png(const char *path, const uint8_t *rgba, uint32_t w, uint32_t h,
                          char *err, size_t err_cap)
 {
-    FILE *f = fopen(path, "wb");
-    if (!f) {
-        snprintf(err, err_cap, "%s: %s", path, strerror(errno));
+    FILE *f = compositor_create_file(path, "wb", err, err_cap);
+    if (!f)
         return -1;
-    }
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
     png_infop info = png ? png_create_info_struct(png) : NULL;
     uint8_t *row = malloc((size_t)w * 3);

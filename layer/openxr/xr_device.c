@@ -1,9 +1,12 @@
 #include "xr_device.h"
 
+#include <errno.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -37,21 +40,38 @@ static int open_replay(xr_headset *h, const char *path, char *err, size_t cap)
     return 0;
 }
 
+/* The default capture lives in a file without a name: a memfd, or where
+ * memfd_create is missing an O_TMPFILE file in $XDG_RUNTIME_DIR (else
+ * $TMPDIR, /tmp). Nothing is created in a shared directory, so there is no
+ * name to plant a symlink at, and nothing is left behind on exit, a crash
+ * or SIGKILL: the file goes with its last descriptor. The synthesiser and
+ * the replay reach it as /proc/self/fd/N. */
+static int synth_fd_open(char *err, size_t cap)
+{
+    int fd = memfd_create("libhmd-openxr-default.pcap", MFD_CLOEXEC);
+    if (fd >= 0)
+        return fd;
+    const char *dirs[] = {getenv("XDG_RUNTIME_DIR"), getenv("TMPDIR"), "/tmp"};
+    for (size_t i = 0; i < sizeof dirs / sizeof dirs[0]; i++) {
+        if (!dirs[i] || !*dirs[i])
+            continue;
+        fd = open(dirs[i], O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+        if (fd >= 0)
+            return fd;
+    }
+    snprintf(err, cap, "cannot create an unnamed file for the synthesised capture: %s",
+             strerror(errno));
+    return -1;
+}
+
 static int write_synth(xr_headset *h, char *err, size_t cap)
 {
-    const char *tmp = getenv("TMPDIR");
-    snprintf(h->synth_path, sizeof h->synth_path, "%s/libhmd-openxr-XXXXXX.pcap",
-             tmp && *tmp ? tmp : "/tmp");
-    int fd = mkstemps(h->synth_path, 5);
-    if (fd < 0) {
-        snprintf(err, cap, "cannot create a temp file %s for the synthesised capture",
-                 h->synth_path);
-        h->synth_path[0] = 0;
+    h->synth_fd = synth_fd_open(err, cap);
+    if (h->synth_fd < 0)
         return -1;
-    }
-    close(fd);
+    snprintf(h->synth_path, sizeof h->synth_path, "/proc/self/fd/%d", h->synth_fd);
     synth_options so = {.seed = 1, .profile = SYNTH_PROFILE_LOOK_AROUND, .seconds = 60,
-                        .out_path = h->synth_path, .truth_path = ""};
+                        .out_path = h->synth_path, .truth_path = "", .no_sidecar = 1};
     char e[512] = "";
     if (synth_write_capture(&so, NULL, e, sizeof e)) {
         snprintf(err, cap, "synthesising the default capture: %s", e);
@@ -79,7 +99,8 @@ int xr_headset_open(xr_headset *h, char *err, size_t cap)
             h->dev = NULL;
             if (write_synth(h, err, cap)) goto fail;
             snprintf(h->source, sizeof h->source,
-                     "synthesised default capture %s (no headset plugged in, no HMD_CAPTURE)",
+                     "synthesised default capture (in memory, %s; no headset plugged in, no "
+                     "HMD_CAPTURE)",
                      h->synth_path);
             h->loop = 1;
             if (open_replay(h, h->synth_path, err, cap)) goto fail;
@@ -98,10 +119,7 @@ fail:
 static void remove_synth(xr_headset *h)
 {
     if (!h->synth_path[0]) return;
-    char side[300];
-    unlink(h->synth_path);
-    snprintf(side, sizeof side, "%s.usbdevs", h->synth_path);
-    unlink(side);
+    close(h->synth_fd);
     h->synth_path[0] = 0;
 }
 

@@ -5,7 +5,8 @@
  *   HMD_CAPTURE=path          that capture, replayed in real time; when it
  *                             ends the device is gone (sessions: LOSS_PENDING)
  *   neither                   the synthesised default capture (synth.h, seed
- *                             1, look-around, 60 s) in a temp file, replayed
+ *                             1, look-around, 60 s) in an unnamed file
+ *                             (memfd; nothing on disk, nothing left), replayed
  *                             in real time and reopened when it ends, so a
  *                             session can run for as long as the app likes
  * Thread rules: the runtime's lock; the device's own lock is taken only to
@@ -28,7 +29,8 @@ typedef struct xr_headset {
     hmd_device *dev;
     hmd_device_info info;
     char source[600];          /* for messages: "live", "replay of PATH", … */
-    char synth_path[256];      /* the temp capture, removed at close; "" none */
+    char synth_path[256];      /* /proc/self/fd/N of the default capture; "" none */
+    int synth_fd;              /* its unnamed file, closed at close */
     int loop;                  /* reopen when the replay ends */
     int lost;
     uint64_t reopens;

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "compositor.h"
 #include "vive/vive_config.h"
 #include "xr_entry.h"
 #include "xr_layers.h"
@@ -217,7 +218,10 @@ static void write_stats(xr_session *s)
             ps.late_p99_ns / 1e6, ps.skipped);
     const char *path = getenv("HMD_XR_STATS");
     if (path && *path) {
-        FILE *f = fopen(path, "w");
+        char ferr[600];
+        FILE *f = compositor_create_file(path, "w", ferr, sizeof ferr);
+        if (!f)
+            fprintf(stderr, "libhmd openxr: HMD_XR_STATS %s\n", ferr);
         if (f) {
             fprintf(f,
                     "frames_waited=%" PRIu64 "\nframes_submitted=%" PRIu64 "\nframes_composited=%" PRIu64

@@ -11,11 +11,15 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <dirent.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmocka.h>
 
 #include "compositor.h"
+#include "xr_device.h"
 #include "xr_entry.h"
 #include "xr_loader.h"
 #include "xr_profiles.h"
@@ -1005,6 +1009,91 @@ static void test_session_validation(void **state)
     assert_int_equal(hxr_DestroySession(s), XR_SUCCESS);
 }
 
+/* ---- files the runtime writes ---- */
+
+static int dir_entries(const char *path)
+{
+    DIR *d = opendir(path);
+    assert_non_null(d);
+    int n = 0;
+    struct dirent *e;
+    while ((e = readdir(d)))
+        n += strcmp(e->d_name, ".") && strcmp(e->d_name, "..");
+    closedir(d);
+    return n;
+}
+
+/* With no headset and no HMD_CAPTURE, the default capture has no name in
+ * any directory (TMPDIR and XDG_RUNTIME_DIR stay empty while it runs, so a
+ * SIGKILL leaves nothing either) and nothing is written through a path. */
+static void test_default_capture_unnamed(void **state)
+{
+    (void)state;
+    char tmp[] = "/tmp/hmd-xrtmp-XXXXXX", run[] = "/tmp/hmd-xrrun-XXXXXX";
+    assert_non_null(mkdtemp(tmp));
+    assert_non_null(mkdtemp(run));
+    char *old_tmp = getenv("TMPDIR") ? strdup(getenv("TMPDIR")) : NULL;
+    char *old_run = getenv("XDG_RUNTIME_DIR") ? strdup(getenv("XDG_RUNTIME_DIR")) : NULL;
+    setenv("TMPDIR", tmp, 1);
+    setenv("XDG_RUNTIME_DIR", run, 1);
+    unsetenv("HMD_CAPTURE");
+    xr_headset h;
+    char err[512] = "";
+    int rc = xr_headset_open(&h, err, sizeof err);
+    if (rc == 0 && strncmp(h.source, "live", 4) == 0) {
+        xr_headset_close(&h);
+        skip();
+    }
+    if (rc)
+        fail_msg("xr_headset_open: %s", err);
+    assert_non_null(strstr(h.source, "synthesised default capture (in memory"));
+    assert_int_equal(dir_entries(tmp), 0);
+    assert_int_equal(dir_entries(run), 0);
+    assert_true(h.info.refresh_hz > 1);
+    xr_headset_close(&h);
+    assert_int_equal(dir_entries(tmp), 0);
+    assert_int_equal(dir_entries(run), 0);
+    if (old_tmp) setenv("TMPDIR", old_tmp, 1); else unsetenv("TMPDIR");
+    if (old_run) setenv("XDG_RUNTIME_DIR", old_run, 1); else unsetenv("XDG_RUNTIME_DIR");
+    free(old_tmp);
+    free(old_run);
+    rmdir(tmp);
+    rmdir(run);
+}
+
+/* HMD_XR_DUMP_PNG and HMD_XR_STATS (and hmd-composite -o) write through
+ * compositor_create_file: a symlink at the name is refused, its target
+ * untouched. */
+static void test_outputs_not_through_symlinks(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/hmd-xrlink-XXXXXX", victim[64], link[64], ok[64];
+    assert_non_null(mkdtemp(dir));
+    snprintf(victim, sizeof victim, "%s/victim", dir);
+    snprintf(link, sizeof link, "%s/link", dir);
+    snprintf(ok, sizeof ok, "%s/ok.png", dir);
+    FILE *v = fopen(victim, "w");
+    assert_non_null(v);
+    fputs("precious\n", v);
+    fclose(v);
+    assert_int_equal(symlink(victim, link), 0);
+    char err[256] = "";
+    assert_null(compositor_create_file(link, "w", err, sizeof err));
+    assert_non_null(strstr(err, "is a symbolic link (not followed)"));
+    uint8_t rgba[4 * 4 * 4] = {0};
+    assert_int_equal(compositor_write_png(link, rgba, 4, 4, err, sizeof err), -1);
+    struct stat st;
+    assert_int_equal(stat(victim, &st), 0);
+    assert_int_equal(st.st_size, 9);
+    assert_int_equal(compositor_write_png(ok, rgba, 4, 4, err, sizeof err), 0);
+    assert_int_equal(stat(ok, &st), 0);
+    assert_true(st.st_size > 8);
+    unlink(ok);
+    unlink(link);
+    unlink(victim);
+    rmdir(dir);
+}
+
 int main(void)
 {
     setenv("HMD_XR_QUIET", "1", 1);
@@ -1013,6 +1102,8 @@ int main(void)
     unsetenv("HMD_XR_DUMP_PNG");
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_handle_table),
+        cmocka_unit_test(test_default_capture_unnamed),
+        cmocka_unit_test(test_outputs_not_through_symlinks),
         cmocka_unit_test(test_state_machine_lifecycle),
         cmocka_unit_test(test_state_machine_loss),
         cmocka_unit_test(test_state_machine_restart),

@@ -39,6 +39,7 @@ typedef struct synth_options {
     const char *augment_path;   /* non-NULL: add vsyncs to this real capture instead */
     int clean;                  /* 1: no drops, bursts, jitter, pulses; fixed delay */
     int noiseless;              /* 1: no sensor noise or bias walk (exact truth) */
+    int no_sidecar;             /* 1: no OUT.usbdevs (OUT has no directory to put it in) */
 } synth_options;
 
 /* What a synthesis did, for the CLI's summary and for tests. */

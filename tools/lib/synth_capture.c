@@ -283,6 +283,6 @@ out:
     free(cfg.r);
     free(imu);
     free(vs);
-    if (rc == 0) rc = write_sidecar(opt->out_path, err, errcap);
+    if (rc == 0 && !opt->no_sidecar) rc = write_sidecar(opt->out_path, err, errcap);
     return rc;
 }
