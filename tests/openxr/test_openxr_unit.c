@@ -1046,9 +1046,9 @@ static void test_default_capture_unnamed(void **state)
     }
     if (rc)
         fail_msg("xr_headset_open: %s", err);
-    assert_non_null(strstr(h.source, "synthesised default capture (in memory"));
     assert_int_equal(dir_entries(tmp), 0);
     assert_int_equal(dir_entries(run), 0);
+    assert_non_null(strstr(h.source, "synthesised default capture (in memory"));
     assert_true(h.info.refresh_hz > 1);
     xr_headset_close(&h);
     assert_int_equal(dir_entries(tmp), 0);
