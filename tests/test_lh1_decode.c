@@ -14,10 +14,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "lighthouse/lh1_decode.h"
 #include "optics_fixtures.h"
 #include "pcap_reader.h"
+#include "synth.h"
 #include "usbmon.h"
 #include "vive/vive_reports.h"
 
@@ -383,6 +385,220 @@ static void test_vive_cal(void **state)
     free(s.hits);
 }
 
+
+/* ---- synthetic light (hmd-synth --light): decoded against its truth ---- */
+
+typedef struct truth_hit {
+    int station, axis, sensor;
+    uint64_t mid;
+    double angle;
+} truth_hit;
+
+typedef struct synth_run {
+    char dir[64], path[128], truth[160];
+    truth_hit *hits;
+    size_t n_hits;
+    uint32_t id[2];
+    float cal[2][2][5];
+} synth_run;
+
+static int truth_cmp(const void *a, const void *b)
+{
+    const truth_hit *x = a, *y = b;
+    if (x->mid != y->mid)
+        return x->mid < y->mid ? -1 : 1;
+    return x->sensor - y->sensor;
+}
+
+/* Synthesises a capture with light and reads its truth's station and hit rows. */
+static void synth_light_run(synth_run *r, uint64_t seed, synth_profile p, double seconds, int clean,
+                            int reflections)
+{
+    memset(r, 0, sizeof *r);
+    snprintf(r->dir, sizeof r->dir, "/tmp/test_lh1_XXXXXX");
+    assert_non_null(mkdtemp(r->dir));
+    snprintf(r->path, sizeof r->path, "%s/light.pcap", r->dir);
+    snprintf(r->truth, sizeof r->truth, "%s/light.csv", r->dir);
+    synth_options o = {0};
+    o.seed = seed;
+    o.profile = p;
+    o.seconds = seconds;
+    o.out_path = r->path;
+    o.truth_path = r->truth;
+    o.clean = clean;
+    o.noiseless = clean;
+    o.light = 1;
+    o.reflections = reflections;
+    char err[512] = "";
+    if (synth_write_capture(&o, NULL, err, sizeof err))
+        fail_msg("synth: %s", err);
+    FILE *f = fopen(r->truth, "r");
+    assert_non_null(f);
+    size_t cap = 1 << 16;
+    r->hits = malloc(cap * sizeof *r->hits);
+    char line[1024];
+    while (fgets(line, sizeof line, f)) {
+        truth_hit h;
+        unsigned long long mid;
+        int st;
+        unsigned id;
+        float c[10];
+        if (sscanf(line, "hit,%d,%d,%d,%llu,%lf", &h.station, &h.axis, &h.sensor, &mid, &h.angle) ==
+            5) {
+            h.mid = mid;
+            if (r->n_hits == cap)
+                r->hits = realloc(r->hits, (cap *= 2) * sizeof *r->hits);
+            r->hits[r->n_hits++] = h;
+        } else if (sscanf(line,
+                          "station,%d,%x,%*f,%*f,%*f,%*f,%*f,%*f,%*f,%*d,%f,%f,%f,%f,%f,%f,%f,%f,%f,%f",
+                          &st, &id, &c[0], &c[1], &c[2], &c[3], &c[4], &c[5], &c[6], &c[7], &c[8],
+                          &c[9]) == 12 &&
+                   st >= 0 && st < 2) {
+            r->id[st] = id;
+            memcpy(r->cal[st], c, sizeof c);
+        }
+    }
+    fclose(f);
+    qsort(r->hits, r->n_hits, sizeof *r->hits, truth_cmp);
+}
+
+static void synth_run_free(synth_run *r)
+{
+    unlink(r->path);
+    unlink(r->truth);
+    char dev[160];
+    snprintf(dev, sizeof dev, "%s.usbdevs", r->path);
+    unlink(dev);
+    rmdir(r->dir);
+    free(r->hits);
+}
+
+static const truth_hit *truth_find(const synth_run *r, const lh_hit *h)
+{
+    truth_hit key = {h->station, h->axis, h->sensor, h->ticks, 0};
+    const truth_hit *t = bsearch(&key, r->hits, r->n_hits, sizeof *r->hits, truth_cmp);
+    return t && t->station == h->station && t->axis == h->axis ? t : NULL;
+}
+
+/* Decodes r's capture. Returns the RMS and max angle error of the decoded
+ * hits that are true ones, the fraction of true hits decoded, and how many
+ * decoded hits are no true hit (a reflection whose true twin was in a lost
+ * report: nothing on the wire tells it apart). */
+static void synth_check(const synth_run *r, sink *s, double *rms, double *max, double *found,
+                        size_t *bogus)
+{
+    sink_init(s, NULL);
+    replay_light(s, r->path);
+    double se = 0, mx = 0;
+    *bogus = 0;
+    for (size_t i = 0; i < s->n; i++) {
+        const truth_hit *t = truth_find(r, &s->hits[i]);
+        if (!t) {
+            (*bogus)++;
+            continue;
+        }
+        double e = fabs(s->hits[i].angle_rad - t->angle);
+        se += e * e;
+        mx = e > mx ? e : mx;
+    }
+    *rms = s->n > *bogus ? sqrt(se / (double)(s->n - *bogus)) : 0;
+    *max = mx;
+    *found = r->n_hits ? (double)s->n / (double)r->n_hits : 0;
+    /* OOTX: both stations' info blocks, as the truth states them */
+    for (int st = 0; st < 2; st++) {
+        assert_true(s->d.ootx[st].counts.frames >= 1);
+        assert_int_equal(s->d.ootx[st].counts.bad_crc, 0);
+        assert_true(s->d.station[st].id == r->id[st]);
+        for (int a = 0; a < 2; a++) {
+            const lh_axis_cal *c = &s->d.station[st].axis[a];
+            const float want[5] = {c->phase, c->tilt, c->curve, c->gib_phase, c->gib_mag};
+            for (int k = 0; k < 5; k++) /* half-float precision: 2^-11 relative */
+                assert_true(fabsf(want[k] - r->cal[st][a][k]) <= 1e-3f * fabsf(r->cal[st][a][k]) + 1e-6f);
+        }
+    }
+}
+
+static void test_synth_clean(void **state)
+{
+    (void)state;
+    synth_run r;
+    synth_light_run(&r, 5, SYNTH_PROFILE_LOOK_AROUND, 5.0, 1, 0);
+    sink s;
+    double rms, max, found;
+    size_t bogus;
+    synth_check(&r, &s, &rms, &max, &found, &bogus);
+    print_message("clean look-around: %zu true hits, %zu decoded (%.2f %%), angle error RMS %.3g "
+                  "max %.3g rad\n", r.n_hits, s.n, 100 * found, rms, max);
+    assert_int_equal(bogus, 0);
+    /* exact flash times, no timing noise: only the start's rounding to a
+     * tick (half a tick of 400,000 per pi) */
+    assert_true(max <= M_PI / 800000.0 + 1e-9);
+    /* the first sweep (before any sync) and the last (cut by the end) */
+    assert_true(found > 0.995);
+    assert_int_equal(s.d.counts.multi_hit + s.d.counts.outside_window + s.d.counts.bad_length, 0);
+    free(s.hits);
+    synth_run_free(&r);
+}
+
+static void test_synth_walk_reflections(void **state)
+{
+    (void)state;
+    synth_run r;
+    synth_light_run(&r, 7, SYNTH_PROFILE_WALK, 8.0, 0, 1);
+    sink s;
+    double rms, max, found;
+    size_t bogus;
+    synth_check(&r, &s, &rms, &max, &found, &bogus);
+    const lh1_counts *c = &s.d.counts;
+    print_message("walk with reflections: %zu true hits, %zu decoded (%.2f %%, %zu no true hit), "
+                  "angle error RMS %.3g max %.3g rad; rejected: multi %llu, window %llu, no "
+                  "sweep %llu\n",
+                  r.n_hits, s.n, 100 * found, bogus, rms, max, (unsigned long long)c->multi_hit,
+                  (unsigned long long)c->outside_window, (unsigned long long)c->no_sweep);
+    assert_true(bogus * 1000 < s.n);
+    /* timing noise (1.5 ticks) and the flash's median start (starts spread
+     * +-40 ticks over the sensors in view): a few ticks */
+    assert_true(rms < 8e-5);
+    assert_true(max < 4e-4);
+    /* reflections were rejected (both hits of the sensor), strays too, and
+     * lost reports cost whole sweeps: most true hits still come out */
+    assert_true(c->multi_hit > 0);
+    assert_true(c->outside_window > 0);
+    assert_true(found > 0.9);
+    free(s.hits);
+    synth_run_free(&r);
+}
+
+/* Occlusion: on a still headset facing both stations, the sensors on its
+ * left side face station 0 (on the left) and never station 1, and the
+ * right side the other way round. */
+static void test_synth_occlusion(void **state)
+{
+    (void)state;
+    synth_run r;
+    synth_light_run(&r, 9, SYNTH_PROFILE_STILL, 3.0, 1, 0);
+    uint64_t seen[2][LH_MAX_SENSORS] = {{0}};
+    for (size_t i = 0; i < r.n_hits; i++)
+        seen[r.hits[i].station][r.hits[i].sensor]++;
+    lh_sensor_model m;
+    memset(&m, 0, sizeof m);
+    for (int i = 0; i < LH_MAX_SENSORS; i++)
+        m.channel_map[i] = (int8_t)i;
+    int left = 0, right = 0;
+    for (int i = 0; i < LH_MAX_SENSORS; i++) {
+        /* the synthetic model: sensors 8-13 on the left side, 14-19 right */
+        if (i >= 8 && i < 14) {
+            assert_int_equal(seen[1][i], 0);
+            left += seen[0][i] > 0;
+        } else if (i >= 14 && i < 20) {
+            assert_int_equal(seen[0][i], 0);
+            right += seen[1][i] > 0;
+        }
+    }
+    assert_true(left >= 3 && right >= 3);
+    synth_run_free(&r);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -392,6 +608,9 @@ int main(void)
         cmocka_unit_test(test_sensor_past_model),
         cmocka_unit_test(test_strays),
         cmocka_unit_test(test_vive_cal),
+        cmocka_unit_test(test_synth_clean),
+        cmocka_unit_test(test_synth_walk_reflections),
+        cmocka_unit_test(test_synth_occlusion),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

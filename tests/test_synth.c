@@ -561,6 +561,31 @@ static void test_motion_kinematics(void **state)
             assert_true(fabs(a.force[1] - 9.80665) < 1e-12);
         }
     }
+    /* Position: the force is the world acceleration of pos (numerically)
+     * plus gravity, seen in the headset frame; on the walk as everywhere. */
+    for (int p = 0; p < SYNTH_PROFILE_COUNT; p++) {
+        synth_motion m;
+        synth_motion_init(&m, (synth_profile)p, 7);
+        const double h = 1e-3;
+        for (double t = 0.1; t < 6.0; t += 0.371) {
+            synth_truth a, b, c;
+            synth_motion_eval(&m, t - h, &a);
+            synth_motion_eval(&m, t, &b);
+            synth_motion_eval(&m, t + h, &c);
+            const double *q = b.q;
+            double R[3][3];
+            synth_quat_to_rot(q, R);
+            double acc[3];
+            for (int k = 0; k < 3; k++)
+                acc[k] = (a.pos[k] - 2 * b.pos[k] + c.pos[k]) / (h * h) + (k == 1 ? 9.80665 : 0);
+            for (int k = 0; k < 3; k++) {
+                double f = R[0][k] * acc[0] + R[1][k] * acc[1] + R[2][k] * acc[2];
+                assert_true(fabs(f - b.force[k]) < 2e-3 * (1 + fabs(f)));
+            }
+            assert_true(b.pos[1] > 1.3 && b.pos[1] < 1.8); /* head height */
+        }
+    }
+    assert_int_equal(synth_profile_from_name("walk"), SYNTH_PROFILE_WALK);
     assert_int_equal(synth_profile_from_name("fast-turn"), SYNTH_PROFILE_FAST_TURN);
     assert_string_equal(synth_profile_name(SYNTH_PROFILE_LOOK_AROUND), "look-around");
     assert_int_equal(synth_profile_from_name("nope"), -1);

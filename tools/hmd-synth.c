@@ -16,6 +16,7 @@ static void usage(FILE *f)
     fprintf(f,
             "usage: hmd-synth [--seed N] [--profile P] [--seconds S] -o OUT.pcap\n"
             "                 [--truth FILE | --no-truth] [--clean] [--noiseless]\n"
+            "                 [--light [--reflections]]\n"
             "       hmd-synth --augment REAL.pcap[.gz] [--seed N] -o OUT.pcap [--truth FILE]\n"
             "\n"
             "Writes a synthetic HTC Vive capture (28de:2000, bus 1 dev 5) as usbmon pcap\n"
@@ -25,7 +26,8 @@ static void usage(FILE *f)
             "turns. The same options always give the same bytes.\n"
             "\n"
             "  --seed N        seed of everything random (default 1)\n"
-            "  --profile P     still | look-around | fast-turn | shake (default look-around)\n"
+            "  --profile P     still | look-around | fast-turn | shake | walk (default\n"
+            "                  look-around; walk moves the head over +-0.5 m)\n"
             "  --seconds S     seconds of IMU data (default 10)\n"
             "  -o OUT          the capture; OUT.usbdevs is written beside it\n"
             "  --truth FILE    ground truth CSV (default OUT.truth.csv; its '#' lines\n"
@@ -33,6 +35,10 @@ static void usage(FILE *f)
             "  --no-truth      write no truth CSV\n"
             "  --clean         no drops, bursts, jitter or light pulses; fixed USB delay\n"
             "  --noiseless     no sensor noise or bias drift\n"
+            "  --light         two Lighthouse 1.0 base stations: sync flashes (with OOTX) and\n"
+            "                  sweep hits as 0x25 light entries, the sensor model in the config;\n"
+            "                  the truth gains station and hit rows\n"
+            "  --reflections   with --light: extra pulses (reflections, strays)\n"
             "  --augment REAL  copy REAL (classic pcap, plain or .gz, link type 189/220)\n"
             "                  adding 0x25 vsync reports timed by its IMU ticks\n"
             "  -h, --help      this text\n");
@@ -75,7 +81,8 @@ int main(int argc, char **argv)
             int p = synth_profile_from_name(v);
             if (p < 0) {
                 fprintf(stderr,
-                        "hmd-synth: unknown profile '%s' (still, look-around, fast-turn, shake)\n",
+                        "hmd-synth: unknown profile '%s' (still, look-around, fast-turn, shake, "
+                        "walk)\n",
                         v);
                 return 2;
             }
@@ -99,6 +106,10 @@ int main(int argc, char **argv)
             opt.clean = 1;
         } else if (!strcmp(a, "--noiseless")) {
             opt.noiseless = 1;
+        } else if (!strcmp(a, "--light")) {
+            opt.light = 1;
+        } else if (!strcmp(a, "--reflections")) {
+            opt.reflections = 1;
         } else {
             fprintf(stderr, "hmd-synth: unknown argument '%s' (try --help)\n", a);
             return 2;
@@ -127,5 +138,10 @@ int main(int argc, char **argv)
                opt.out_path, s.records, s.imu_samples, s.imu_reports, s.imu_reports_dropped,
                s.imu_gaps, s.imu_bursts, s.vsyncs, s.vsyncs_dropped, s.wrap_at_s,
                s.clock_skew_ppm);
+    if (opt.light)
+        printf("light: %" PRIu64 " syncs, %" PRIu64 " sweep hits, %" PRIu64
+               " extra pulses, in %" PRIu64 " reports (%" PRIu64 " lost)\n",
+               s.light_syncs, s.light_hits, s.light_extra, s.light_reports,
+               s.light_reports_dropped);
     return 0;
 }

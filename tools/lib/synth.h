@@ -39,6 +39,9 @@ typedef struct synth_options {
     const char *augment_path;   /* non-NULL: add vsyncs to this real capture instead */
     int clean;                  /* 1: no drops, bursts, jitter, pulses; fixed delay */
     int noiseless;              /* 1: no sensor noise or bias walk (exact truth) */
+    int light;                  /* 1: two LH1 base stations light the headset (synth_light.h);
+                                 * the config gains its lighthouse_config */
+    int reflections;            /* with light: extra pulses (reflections, strays) */
 } synth_options;
 
 /* What a synthesis did, for the CLI's summary and for tests. */
@@ -51,6 +54,7 @@ typedef struct synth_summary {
     double wrap_at_s;           /* when the u32 tick counter wraps, from sample 0 */
     int64_t clock_offset_ns;
     double clock_skew_ppm;
+    uint64_t light_syncs, light_hits, light_extra, light_reports, light_reports_dropped;
 } synth_summary;
 
 /* Writes the capture (or the augmented copy). 0 on success; -1 with a

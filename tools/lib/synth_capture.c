@@ -9,6 +9,7 @@
 #include "pcap_writer.h"
 #include "synth.h"
 #include "synth_config.h"
+#include "synth_light.h"
 #include "synth_stream.h"
 
 #define CAPTURE_EPOCH_S 1700000000LL /* capture wall clock starts near here */
@@ -25,8 +26,11 @@ void synth_truth_header(FILE *f)
           "# imu,seq,ticks_unwrapped,device_t_ns,host_arrival_ns,qw,qx,qy,qz,wx,wy,wz,"
           "acc_x,acc_y,acc_z,gyro_cal_x,gyro_cal_y,gyro_cal_z,acc_cal_x,acc_cal_y,acc_cal_z,"
           "gyro_bias_x,gyro_bias_y,gyro_bias_z,raw_acc_x,raw_acc_y,raw_acc_z,"
-          "raw_gyro_x,raw_gyro_y,raw_gyro_z,saturated,host_event_ns\n"
+          "raw_gyro_x,raw_gyro_y,raw_gyro_z,saturated,host_event_ns,pos_x,pos_y,pos_z\n"
           "# vsync,index,ticks_unwrapped,device_t_ns,delivered,host_arrival_ns\n"
+          "# station,index,id,px,py,pz,qw,qx,qy,qz,cal_applied,phase0,tilt0,curve0,gib_phase0,"
+          "gib_mag0,phase1,tilt1,curve1,gib_phase1,gib_mag1\n"
+          "# hit,station,axis,sensor,mid_ticks,angle_rad\n"
           "#\n"
           "# Frames: headset x right, y up, z back (OpenXR); world gravity is -y.\n"
           "# ticks_unwrapped: 48 MHz device ticks, unwrapped from the first IMU sample's u32\n"
@@ -41,9 +45,18 @@ void synth_truth_header(FILE *f)
           "#   gyro_bias: the residual gyro bias (random walk) inside gyro_cal, headset frame;\n"
           "#   raw_*: the counts on the wire, SENSOR frame (headset = (raw_x, -raw_y, -raw_z));\n"
           "#   saturated: HMD_SAMPLE_*_SATURATED bits (headset axes) where raw hit the int16 ends;\n"
-          "#   host_event_ns: when the sample was taken, on the host clock (no USB delay).\n"
+          "#   host_event_ns: when the sample was taken, on the host clock (no USB delay);\n"
+          "#   pos: the headset's position (its origin is the IMU) in the world, m; with q\n"
+          "#     the headset->world pose. World: y up, origin on the floor under the neck pivot.\n"
           "# vsync: delivered 1 when a 0x25 report carried it (host_arrival_ns its pcap time),\n"
-          "#   0 when that report was lost (host_arrival_ns -1).\n",
+          "#   0 when that report was lost (host_arrival_ns -1).\n"
+          "# station (with --light, before the rows of time): a Lighthouse 1.0 base station,\n"
+          "#   index 0 the one whose sync comes first in each slot; pose station->world (the\n"
+          "#   station looks along its -z, y up); id and factory calibration as its OOTX carries\n"
+          "#   them; cal_applied 0: the angles follow the nominal model (no calibration).\n"
+          "# hit: a true sweep hit: mid_ticks = pulse start + length/2 (unwrapped ticks),\n"
+          "#   angle_rad the true angle (station frame: axis 0 atan2(x, -z), axis 1 atan2(y, -z))\n"
+          "#   of the sensor (index into the config's lighthouse_config) at that time.\n",
           f);
 }
 
@@ -95,10 +108,10 @@ static void config_get_report(config_stream *c, const synth_bus *b, int64_t *t_n
     *t_ns = r->t_ns + 60000;
 }
 
-static int build_config(config_stream *c, uint64_t seed, const synth_bus *b, int64_t t_ns,
-                        char *err, size_t errcap)
+static int build_config(config_stream *c, uint64_t seed, const lh_sensor_model *model,
+                        const synth_bus *b, int64_t t_ns, char *err, size_t errcap)
 {
-    char *json = synth_config_json(seed);
+    char *json = synth_config_json_lighthouse(seed, model);
     if (!json) {
         snprintf(err, errcap, "config: out of memory");
         return -1;
@@ -209,12 +222,17 @@ int synth_write_capture(const synth_options *opt, synth_summary *summary, char *
     config_stream cfg = {0};
     synth_imu_stream *imu = NULL;
     synth_vsync_stream *vs = NULL;
+    synth_light *light = NULL;
+    lh_sensor_model model;
+    synth_light_model(&model);
     FILE *truth = NULL;
     char *truth_buf = NULL;
     pcap_writer w = {0};
     int rc = -1;
 
-    if (build_config(&cfg, opt->seed, &bus, t0_ns + CONFIG_AT_NS, err, errcap)) goto out;
+    if (build_config(&cfg, opt->seed, opt->light ? &model : NULL, &bus, t0_ns + CONFIG_AT_NS, err,
+                     errcap))
+        goto out;
     if (open_truth(opt, &truth, &truth_buf, err, errcap)) goto out;
     if (truth) fprintf(truth, "clock,%" PRId64 ",%.9f\n", clock.offset_ns, clock.skew_ppm);
     imu = malloc(sizeof *imu);
@@ -229,6 +247,18 @@ int synth_write_capture(const synth_options *opt, synth_summary *summary, char *
         tick0 + (uint64_t)llround((double)(imu->n_samples - 1) * SYNTH_IMU_PERIOD_TICKS);
     synth_vsync_stream_init(vs, opt->seed, &clock, &bus, tick0 + vsync_phase, last_ticks,
                             opt->clean, t0_ns + SUBMIT_AT_NS + 8000, truth);
+    if (opt->light) {
+        light = malloc(sizeof *light);
+        if (!light) {
+            snprintf(err, errcap, "out of memory");
+            goto out;
+        }
+        /* light from 50 ms after the first IMU sample, at a seeded phase */
+        uint64_t first = tick0 + 2400000 + (uint64_t)(synth_rng_uniform(&crng) * SYNTH_LH_SLOT_TICKS);
+        synth_light_init(light, opt->seed, opt->profile, tick0, first, last_ticks, opt->clean,
+                         opt->reflections, truth);
+        vs->light = light;
+    }
     if (pcap_writer_open(&w, opt->out_path, PCAP_LINKTYPE_USB_LINUX_MMAPPED, 1, err, errcap))
         goto out;
 
@@ -267,6 +297,13 @@ int synth_write_capture(const synth_options *opt, synth_summary *summary, char *
         summary->wrap_at_s = (double)((1ull << 32) - tick0) / SYNTH_TICK_HZ;
         summary->clock_offset_ns = clock.offset_ns;
         summary->clock_skew_ppm = clock.skew_ppm;
+        if (light) {
+            summary->light_syncs = light->syncs;
+            summary->light_hits = light->hits;
+            summary->light_extra = light->extra_pulses;
+            summary->light_reports = vs->light_reports;
+            summary->light_reports_dropped = vs->light_dropped;
+        }
     }
     rc = 0;
 out:
@@ -283,6 +320,7 @@ out:
     free(cfg.r);
     free(imu);
     free(vs);
+    free(light);
     if (rc == 0) rc = write_sidecar(opt->out_path, err, errcap);
     return rc;
 }

@@ -191,6 +191,27 @@ static void sb_eye(strbuf *b, double mirror)
 
 char *synth_config_json(uint64_t seed)
 {
+    return synth_config_json_lighthouse(seed, NULL);
+}
+
+static void sb_lighthouse(strbuf *b, const lh_sensor_model *m)
+{
+    static const char *const keys[2] = {"modelPoints", "modelNormals"};
+    sb_printf(b, "  \"lighthouse_config\": {\n    \"channelMap\": [");
+    for (int i = 0; i < m->count; i++)
+        sb_printf(b, "%s%d", i ? ", " : "", m->channel_map[i]);
+    for (int k = 0; k < 2; k++) {
+        sb_printf(b, "],\n    \"%s\": [", keys[k]);
+        for (int i = 0; i < m->count; i++) {
+            if (i) sb_printf(b, ", ");
+            sb_vec(b, k ? m->normal[i] : m->pos_m[i], 3);
+        }
+    }
+    sb_printf(b, "]\n  },\n");
+}
+
+char *synth_config_json_lighthouse(uint64_t seed, const lh_sensor_model *model)
+{
     strbuf b = {0};
     b.cap = 8192;
     b.p = malloc(b.cap);
@@ -220,6 +241,7 @@ char *synth_config_json(uint64_t seed)
                   "    \"first_eye\": \"eEYE_LEFT\",\n    \"last_eye\": \"eEYE_RIGHT\",\n"
                   "    \"num_windows\": 1,\n    \"physical_aspect_x_over_y\": 0.9,\n"
                   "    \"persistence\": 0.011111\n  },\n");
+    if (model) sb_lighthouse(&b, model);
     sb_printf(&b, "  \"display_edid\": \"");
     for (int i = 0; i < SYNTH_EDID_LEN; i++) sb_printf(&b, "%02x", edid[i]);
     sb_printf(&b, "\",\n  \"tracking_to_eye_transform\": [\n");

@@ -12,6 +12,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "lighthouse/lh_types.h"
+
 #define SYNTH_EDID_LEN 128
 #define SYNTH_PIXEL_CLOCK_HZ 297000000.0
 #define SYNTH_H_TOTAL (2160 + 106)
@@ -34,6 +36,9 @@ void synth_config_edid(uint8_t edid[SYNTH_EDID_LEN]);
 /* The config JSON for a seed, NUL-terminated, malloc'd (caller frees).
  * NULL on allocation failure. */
 char *synth_config_json(uint64_t seed);
+/* The same with a lighthouse_config block for model (NULL: none, the same
+ * bytes as synth_config_json). */
+char *synth_config_json_lighthouse(uint64_t seed, const lh_sensor_model *model);
 
 /* The 64-byte GET_REPORT 0x11 replies for the JSON: {0x11, len, payload[62]},
  * payloads concatenating to a zlib stream, the last reply with len 0.

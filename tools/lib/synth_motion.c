@@ -9,7 +9,7 @@ static const double k_pi = 3.14159265358979323846;
 static const double k_deg = 3.14159265358979323846 / 180.0;
 
 static const char *const k_names[SYNTH_PROFILE_COUNT] = {"still", "look-around", "fast-turn",
-                                                         "shake"};
+                                                         "shake", "walk"};
 
 const char *synth_profile_name(synth_profile p)
 {
@@ -64,6 +64,16 @@ void synth_motion_init(synth_motion *m, synth_profile p, uint64_t phase_seed)
         m->yaw[0] = wave(5, 4.0, &r);
         m->pitch[0] = wave(3, 3.0, &r);
         m->roll[0] = wave(2, 5.0, &r);
+        break;
+    case SYNTH_PROFILE_WALK:
+        /* Pivot speed at most 0.5·2π·0.09 + 0.3·2π·0.06 ≈ 0.40 m/s, a 2 cm
+         * step bob at 1.8 Hz; the head turns 25° at 0.1 Hz and looks up and
+         * down 10°. Waves take degrees; the walk's amplitudes are metres. */
+        m->walk[0][0] = wave(0.5 / k_deg, 0.09, &r);
+        m->walk[2][0] = wave(0.3 / k_deg, 0.06, &r);
+        m->walk[1][0] = wave(0.02 / k_deg, 1.8, &r);
+        m->yaw[0] = wave(25, 0.1, &r);
+        m->pitch[0] = wave(10, 0.17, &r);
         break;
     default:
         break;
@@ -154,6 +164,19 @@ static void cross(const double a[3], const double b[3], double o[3])
     o[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+void synth_quat_to_rot(const double q[4], double R[3][3])
+{
+    R[0][0] = 1 - 2 * (q[2] * q[2] + q[3] * q[3]);
+    R[0][1] = 2 * (q[1] * q[2] - q[0] * q[3]);
+    R[0][2] = 2 * (q[1] * q[3] + q[0] * q[2]);
+    R[1][0] = 2 * (q[1] * q[2] + q[0] * q[3]);
+    R[1][1] = 1 - 2 * (q[1] * q[1] + q[3] * q[3]);
+    R[1][2] = 2 * (q[2] * q[3] - q[0] * q[1]);
+    R[2][0] = 2 * (q[1] * q[3] - q[0] * q[2]);
+    R[2][1] = 2 * (q[2] * q[3] + q[0] * q[1]);
+    R[2][2] = 1 - 2 * (q[1] * q[1] + q[2] * q[2]);
+}
+
 void synth_motion_omega(const synth_motion *m, double t, double omega[3])
 {
     angles a;
@@ -188,4 +211,21 @@ void synth_motion_eval(const synth_motion *m, double t, synth_truth *out)
     cross(out->omega, m->lever_m, wr);
     cross(out->omega, wr, c2);
     for (int i = 0; i < 3; i++) out->force[i] = c1[i] + c2[i] + SYNTH_GRAVITY * up[i];
+
+    /* Position: pivot (+ walk) + R·lever; the walk's acceleration, seen in
+     * the headset frame (Rᵀ·a), adds to the force. */
+    double R[3][3];
+    synth_quat_to_rot(q, R);
+    double walk[3][3];
+    for (int i = 0; i < 3; i++)
+        waves(m->walk[i], 2, t, walk[i]);
+    for (int i = 0; i < 3; i++) {
+        out->pos[i] = walk[i][0] + (i == 1 ? SYNTH_PIVOT_Y : 0.0);
+        for (int k = 0; k < 3; k++)
+            out->pos[i] += R[i][k] * m->lever_m[k];
+    }
+    if (m->profile == SYNTH_PROFILE_WALK)
+        for (int i = 0; i < 3; i++)
+            for (int k = 0; k < 3; k++)
+                out->force[i] += R[k][i] * walk[k][2];
 }

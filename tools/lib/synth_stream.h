@@ -114,7 +114,11 @@ void synth_imu_stream_init(synth_imu_stream *s, uint64_t seed, synth_profile p, 
 /* Generates one sample (and its report); sets done after the last. */
 int synth_imu_stream_step(synth_imu_stream *s);
 
-/* The light-capture endpoint: panel vsync. */
+/* The light-capture endpoint: panel vsync, and light when `light` is set
+ * (synth_light entries, up to 9 a report: a report goes when full or when
+ * the next entry ends more than 1 ms after its first; a vsync entry keeps a
+ * report of its own, as without light). */
+struct synth_light;
 typedef struct synth_vsync_stream {
     synth_usb_delay usb;
     synth_rng rng;
@@ -130,6 +134,10 @@ typedef struct synth_vsync_stream {
     FILE *truth;
     synth_fifo fifo;
     int done;
+    struct synth_light *light;  /* NULL: vsync only (set after init) */
+    int have_next, vsync_done;
+    uint64_t next_ticks;        /* the next vsync's ticks, jitter drawn */
+    uint64_t light_reports, light_entries, light_dropped;
 } synth_vsync_stream;
 
 void synth_vsync_stream_init(synth_vsync_stream *s, uint64_t seed, const synth_clock *clock,

@@ -55,13 +55,13 @@ static void write_truth(const synth_imu_stream *s, const struct synth_imu_pendin
             "imu,%u,%" PRIu64 ",%" PRId64 ",%" PRId64
             ",%.12f,%.12f,%.12f,%.12f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g"
             ",%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g"
-            ",%d,%d,%d,%d,%d,%d,%u,%" PRId64 "\n",
+            ",%d,%d,%d,%d,%d,%d,%u,%" PRId64 ",%.9f,%.9f,%.9f\n",
             p->seq, p->ticks, synth_ticks_to_ns(p->ticks), p->arrival_ns, t->q[0], t->q[1],
             t->q[2], t->q[3], t->omega[0], t->omega[1], t->omega[2], t->force[0], t->force[1],
             t->force[2], m->cal_gyro[0], m->cal_gyro[1], m->cal_gyro[2], m->cal_acc[0],
             m->cal_acc[1], m->cal_acc[2], m->gyro_resid[0], m->gyro_resid[1], m->gyro_resid[2],
             m->raw_acc[0], m->raw_acc[1], m->raw_acc[2], m->raw_gyro[0], m->raw_gyro[1],
-            m->raw_gyro[2], m->saturated, p->host_event_ns);
+            m->raw_gyro[2], m->saturated, p->host_event_ns, t->pos[0], t->pos[1], t->pos[2]);
 }
 
 /* Decides report r's fate: 0 dropped, else its arrival time in *arrival. */

@@ -105,8 +105,14 @@ int tsynth_read_truth(const char *path, tsynth_truth *t)
                 rc = -1;
                 break;
             }
-            /* host_event_ns is the last field. */
-            const char *last = strrchr(line, ',');
+            /* host_event_ns is field 30 (0-based) after "imu,"; more columns follow. */
+            const char *last = line + 3;
+            for (int field = 0; field < 30 && last; field++)
+                last = strchr(last + 1, ',');
+            if (!last) {
+                rc = -1;
+                break;
+            }
             if (tsynth_push((void **)&t->imu, &cap_imu, t->n_imu, sizeof *t->imu)) {
                 rc = -1;
                 break;

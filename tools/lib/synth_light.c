@@ -1,0 +1,359 @@
+/* synth_light: LH1 base stations and their pulses (contract in synth_light.h). */
+#include "synth_light.h"
+
+#include <inttypes.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "lighthouse/lh_ootx.h"
+
+#define SYNC_SPREAD_TICKS 40   /* flash starts: +- this about the sync time */
+#define SYNC_LEN_SPREAD 100    /* flash lengths: +- this about 2950 + 500 k */
+#define HIT_NOISE_TICKS 1.5    /* sweep timing noise, sigma */
+#define FOV_RAD (60.0 * M_PI / 180.0)
+#define P_REFLECTION 0.3       /* per slot, with reflections on */
+#define P_STRAY 0.1
+
+static void norm3(double v[3])
+{
+    double n = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int i = 0; i < 3; i++)
+        v[i] /= n;
+}
+
+static void cross3(const double a[3], const double b[3], double o[3])
+{
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+void synth_light_model(lh_sensor_model *m)
+{
+    memset(m, 0, sizeof *m);
+    int n = 0;
+#define SENSOR(X, Y, Z, NX, NY, NZ)                                                            \
+    do {                                                                                       \
+        double nv[3] = {NX, NY, NZ};                                                           \
+        norm3(nv);                                                                             \
+        m->pos_m[n][0] = X, m->pos_m[n][1] = Y, m->pos_m[n][2] = Z;                            \
+        memcpy(m->normal[n], nv, sizeof nv);                                                   \
+        n++;                                                                                   \
+    } while (0)
+    /* front face: 8, tilted outwards with their position */
+    for (int iy = 0; iy < 2; iy++)
+        for (int ix = 0; ix < 4; ix++) {
+            double x = -0.06 + 0.04 * ix, y = -0.025 + 0.05 * iy;
+            SENSOR(x, y, -0.07, 3 * x, 3 * y, -1);
+        }
+    /* sides: 6 each, facing out and a little forward */
+    for (int side = -1; side <= 1; side += 2)
+        for (int iy = 0; iy < 3; iy++)
+            for (int iz = 0; iz < 2; iz++)
+                SENSOR(0.09 * side, -0.03 + 0.03 * iy, -0.045 + 0.03 * iz, side, 0, -0.35);
+    /* top and bottom: 6 each */
+    for (int tb = -1; tb <= 1; tb += 2)
+        for (int ix = 0; ix < 3; ix++)
+            for (int iz = 0; iz < 2; iz++)
+                SENSOR(-0.05 + 0.05 * ix, 0.05 * tb, -0.05 + 0.03 * iz, 0, tb, -0.35);
+#undef SENSOR
+    m->count = n;
+    for (int i = 0; i < LH_MAX_SENSORS; i++)
+        m->channel_map[i] = (int8_t)(i < n ? i : -1);
+}
+
+uint16_t synth_half_from_float(float f)
+{
+    if (f == 0)
+        return signbit(f) ? 0x8000 : 0;
+    uint16_t sign = signbit(f) ? 0x8000 : 0;
+    double a = fabs((double)f);
+    if (a >= 65520.0)
+        return sign | 0x7c00;
+    int e;
+    double m = frexp(a, &e); /* a = m * 2^e, m in [0.5, 1) */
+    int be = e - 1 + 15;     /* biased exponent of 1.xxx form */
+    if (be <= 0) /* subnormal: units of 2^-24 */
+        return sign | (uint16_t)lrint(a / ldexp(1.0, -24));
+    long mant = lrint((m * 2.0 - 1.0) * 1024.0);
+    if (mant == 1024) {
+        mant = 0;
+        be++;
+    }
+    if (be >= 31)
+        return sign | 0x7c00;
+    return sign | (uint16_t)(be << 10) | (uint16_t)mant;
+}
+
+static void put16(uint8_t *p, uint16_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+}
+
+/* The 33-byte LH1 info block (lh_ootx_decode_lh1's layout) for a station. */
+static void info_block(const lh_station_info *s, uint8_t out[LH1_OOTX_PAYLOAD_LEN])
+{
+    memset(out, 0, LH1_OOTX_PAYLOAD_LEN);
+    put16(out + 0, s->fw_version);
+    for (int i = 0; i < 4; i++)
+        out[2 + i] = (uint8_t)(s->id >> (8 * i));
+    for (int a = 0; a < 2; a++) {
+        put16(out + 6 + 2 * a, synth_half_from_float(s->axis[a].phase));
+        put16(out + 10 + 2 * a, synth_half_from_float(s->axis[a].tilt));
+        put16(out + 16 + 2 * a, synth_half_from_float(s->axis[a].curve));
+        put16(out + 23 + 2 * a, synth_half_from_float(s->axis[a].gib_phase));
+        put16(out + 27 + 2 * a, synth_half_from_float(s->axis[a].gib_mag));
+    }
+    for (int i = 0; i < 3; i++)
+        out[20 + i] = (uint8_t)(int8_t)lrint(127.0 * s->gravity[i]);
+    out[31] = s->mode;
+    out[32] = s->faults;
+}
+
+/* A station at pos looking at target (its -z towards it), y as up as can be. */
+static void look_at(synth_lh_station *st, const double pos[3], const double target[3])
+{
+    double z[3], x[3], y[3], up[3] = {0, 1, 0};
+    for (int i = 0; i < 3; i++)
+        z[i] = pos[i] - target[i]; /* -z looks at the target */
+    norm3(z);
+    cross3(up, z, x);
+    norm3(x);
+    cross3(z, x, y);
+    memcpy(st->pos, pos, sizeof st->pos);
+    for (int i = 0; i < 3; i++) {
+        st->rot[i][0] = x[i];
+        st->rot[i][1] = y[i];
+        st->rot[i][2] = z[i];
+    }
+}
+
+static void rot_to_quat(const double r[3][3], double q[4])
+{
+    double tr = r[0][0] + r[1][1] + r[2][2];
+    if (tr > 0) {
+        double s = sqrt(tr + 1.0) * 2;
+        q[0] = s / 4, q[1] = (r[2][1] - r[1][2]) / s, q[2] = (r[0][2] - r[2][0]) / s,
+        q[3] = (r[1][0] - r[0][1]) / s;
+    } else if (r[0][0] > r[1][1] && r[0][0] > r[2][2]) {
+        double s = sqrt(1.0 + r[0][0] - r[1][1] - r[2][2]) * 2;
+        q[0] = (r[2][1] - r[1][2]) / s, q[1] = s / 4, q[2] = (r[0][1] + r[1][0]) / s,
+        q[3] = (r[0][2] + r[2][0]) / s;
+    } else if (r[1][1] > r[2][2]) {
+        double s = sqrt(1.0 + r[1][1] - r[0][0] - r[2][2]) * 2;
+        q[0] = (r[0][2] - r[2][0]) / s, q[1] = (r[0][1] + r[1][0]) / s, q[2] = s / 4,
+        q[3] = (r[1][2] + r[2][1]) / s;
+    } else {
+        double s = sqrt(1.0 + r[2][2] - r[0][0] - r[1][1]) * 2;
+        q[0] = (r[1][0] - r[0][1]) / s, q[1] = (r[0][2] + r[2][0]) / s,
+        q[2] = (r[1][2] + r[2][1]) / s, q[3] = s / 4;
+    }
+}
+
+void synth_light_init(synth_light *l, uint64_t seed, synth_profile profile, uint64_t tick0,
+                      uint64_t first_ticks, uint64_t end_ticks, int clean, int reflections,
+                      FILE *truth)
+{
+    memset(l, 0, sizeof *l);
+    synth_light_model(&l->model);
+    synth_motion_init(&l->motion, profile, seed);
+    synth_rng_seed(&l->rng, seed, 0x6c69676874ull /* "light" */);
+    l->tick0 = tick0;
+    l->slot0 = first_ticks;
+    l->end_ticks = end_ticks;
+    l->clean = clean;
+    l->reflections = reflections;
+    l->truth = truth;
+    /* Two stations high in the front corners, both aimed at the head. */
+    static const double pos[2][3] = {{-1.6, 2.3, -2.2}, {1.7, 2.2, -2.0}};
+    static const double target[3] = {0, SYNTH_PIVOT_Y, 0};
+    /* Factory terms of the size the real stations carry. */
+    static const lh_axis_cal cal[2][2] = {
+        {{0.0586f, 0.0013f, 0.0021f, 1.12f, 0.0042f, 0, 0}, {0.0622f, 0.0001f, -0.0013f, 2.31f, -0.0031f, 0, 0}},
+        {{0.0228f, -0.0095f, 0.0008f, -0.52f, 0.0051f, 0, 0}, {0.0291f, -0.0079f, 0.0017f, 1.71f, 0.0022f, 0, 0}}};
+    for (int s = 0; s < SYNTH_LH_STATIONS; s++) {
+        synth_lh_station *st = &l->st[s];
+        look_at(st, pos[s], target);
+        lh_station_info *in = &st->info;
+        in->have_ootx = 1;
+        in->id = 0x5e7e0000u + (uint32_t)(seed & 0xfff) * 2 + (uint32_t)s;
+        in->fw_version = 0x6d06;
+        in->mode = (uint8_t)(s + 1);
+        in->axis[0] = cal[s][0];
+        in->axis[1] = cal[s][1];
+        /* what its accelerometer reads: world up in the station's frame */
+        for (int i = 0; i < 3; i++)
+            in->gravity[i] = (float)st->rot[1][i];
+        uint8_t block[LH1_OOTX_PAYLOAD_LEN];
+        info_block(in, block);
+        st->ootx_len = lh_ootx_encode(block, LH1_OOTX_PAYLOAD_LEN, st->ootx_bits,
+                                      SYNTH_LH_OOTX_BITS_MAX);
+        /* start each station's stream somewhere in its frame, as a real
+         * capture does */
+        st->ootx_pos = (size_t)synth_rng_range(&l->rng, 0, (int64_t)st->ootx_len - 1);
+        if (truth) {
+            double q[4];
+            rot_to_quat(st->rot, q);
+            fprintf(truth, "station,%d,%08x,%.9f,%.9f,%.9f,%.12f,%.12f,%.12f,%.12f,0", s,
+                    (unsigned)in->id, st->pos[0], st->pos[1], st->pos[2], q[0], q[1], q[2], q[3]);
+            for (int a = 0; a < 2; a++)
+                fprintf(truth, ",%.6g,%.6g,%.6g,%.6g,%.6g", in->axis[a].phase, in->axis[a].tilt,
+                        in->axis[a].curve, in->axis[a].gib_phase, in->axis[a].gib_mag);
+            fprintf(truth, "\n");
+        }
+    }
+}
+
+/* The headset's pose at device ticks t. */
+static void pose_at(const synth_light *l, double ticks, synth_truth *tr)
+{
+    synth_motion_eval(&l->motion, (ticks - (double)l->tick0) / 48e6, tr);
+}
+
+/* Sensor i in the station's frame, and whether it faces the station. */
+static int sensor_in_station(const synth_light *l, const synth_truth *tr, int i, int s,
+                             double ps[3])
+{
+    const double *q = tr->q;
+    double R[3][3];
+    synth_quat_to_rot(q, R);
+    const synth_lh_station *st = &l->st[s];
+    double pw[3], nw[3], d[3];
+    for (int r = 0; r < 3; r++) {
+        pw[r] = tr->pos[r];
+        nw[r] = 0;
+        for (int k = 0; k < 3; k++) {
+            pw[r] += R[r][k] * l->model.pos_m[i][k];
+            nw[r] += R[r][k] * l->model.normal[i][k];
+        }
+    }
+    for (int r = 0; r < 3; r++)
+        d[r] = pw[r] - st->pos[r];
+    for (int r = 0; r < 3; r++)
+        ps[r] = st->rot[0][r] * d[0] + st->rot[1][r] * d[1] + st->rot[2][r] * d[2];
+    double facing = -(nw[0] * d[0] + nw[1] * d[1] + nw[2] * d[2]);
+    return facing > 0 && ps[2] < 0;
+}
+
+/* Nominal angles of a station-frame point; 0 outside the field of view. */
+static int angles_of(const double ps[3], double ang[2])
+{
+    ang[0] = atan2(ps[0], -ps[2]);
+    ang[1] = atan2(ps[1], -ps[2]);
+    return fabs(ang[0]) < FOV_RAD && fabs(ang[1]) < FOV_RAD;
+}
+
+static void push_entry(synth_light *l, int sensor, int length, double start)
+{
+    if (l->qn >= SYNTH_LH_QUEUE_MAX)
+        return;
+    l->q[l->qn++] = (synth_light_entry){(uint8_t)sensor, (uint16_t)length, (uint64_t)llround(start)};
+}
+
+static int entry_end_cmp(const void *a, const void *b)
+{
+    const synth_light_entry *x = a, *y = b;
+    uint64_t ex = x->start + x->length, ey = y->start + y->length;
+    if (ex != ey)
+        return ex < ey ? -1 : 1;
+    return (int)x->sensor - (int)y->sensor;
+}
+
+static void gen_slot(synth_light *l)
+{
+    uint64_t k = l->slot++;
+    double t0 = (double)l->slot0 + (double)k * SYNTH_LH_SLOT_TICKS;
+    int sweeper = (int)((k >> 1) & 1), axis = (int)(k & 1);
+    l->qn = l->qpos = 0;
+    double t_sync[2] = {t0, t0 + SYNTH_LH_PAIR_TICKS};
+    for (int s = 0; s < SYNTH_LH_STATIONS; s++) {
+        synth_lh_station *st = &l->st[s];
+        int bit = st->ootx_bits[st->ootx_pos];
+        st->ootx_pos = (st->ootx_pos + 1) % st->ootx_len;
+        int code = 4 * (s != sweeper) + 2 * bit + axis;
+        synth_truth tr;
+        pose_at(l, t_sync[s], &tr);
+        for (int i = 0; i < l->model.count; i++) {
+            double ps[3], ang[2];
+            if (!sensor_in_station(l, &tr, i, s, ps) || !angles_of(ps, ang))
+                continue;
+            double ds = l->clean ? 0 : synth_rng_range(&l->rng, -SYNC_SPREAD_TICKS, SYNC_SPREAD_TICKS);
+            int dl = l->clean ? 0 : (int)synth_rng_range(&l->rng, -SYNC_LEN_SPREAD, SYNC_LEN_SPREAD);
+            push_entry(l, i, 2950 + 500 * code + dl, t_sync[s] + ds);
+        }
+        l->syncs++;
+    }
+    /* the sweep: each sensor the sweeping station sees, at its own time */
+    int hit_sensor[LH_MAX_SENSORS], nh = 0;
+    for (int i = 0; i < l->model.count; i++) {
+        double t_hit = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2, ang[2] = {0, 0}, ps[3];
+        int seen = 0;
+        for (int it = 0; it < 3; it++) {
+            synth_truth tr;
+            pose_at(l, t_hit, &tr);
+            seen = sensor_in_station(l, &tr, i, sweeper, ps) && angles_of(ps, ang);
+            if (!seen)
+                break;
+            t_hit = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2 + ang[axis] * SYNTH_LH_SLOT_TICKS / M_PI;
+        }
+        if (!seen) {
+            l->occluded++;
+            continue;
+        }
+        double noise = l->clean ? 0 : HIT_NOISE_TICKS * synth_rng_gauss(&l->rng);
+        int len = l->clean ? 150 : (int)synth_rng_range(&l->rng, 80, 240);
+        double start = t_hit + noise - len / 2.0;
+        push_entry(l, i, len, start);
+        hit_sensor[nh++] = i;
+        l->hits++;
+        if (l->truth)
+            fprintf(l->truth, "hit,%d,%d,%d,%" PRIu64 ",%.12f\n", sweeper, axis, i,
+                    (uint64_t)llround(start) + (uint64_t)len / 2, ang[axis]);
+    }
+    if (l->reflections && nh > 0 && synth_rng_uniform(&l->rng) < P_REFLECTION) {
+        /* a second hit on a sensor the sweep already hit */
+        int i = hit_sensor[synth_rng_range(&l->rng, 0, nh - 1)];
+        double a = (synth_rng_uniform(&l->rng) - 0.5) * 1.2;
+        push_entry(l, i, (int)synth_rng_range(&l->rng, 60, 200),
+                   t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2 + a * SYNTH_LH_SLOT_TICKS / M_PI);
+        l->extra_pulses++;
+    }
+    if (l->reflections && synth_rng_uniform(&l->rng) < P_STRAY) {
+        /* a stray pulse between the syncs and the sweep window */
+        push_entry(l, (int)synth_rng_range(&l->rng, 0, l->model.count - 1),
+                   (int)synth_rng_range(&l->rng, 40, 300),
+                   t0 + SYNTH_LH_PAIR_TICKS + 8000 + synth_rng_range(&l->rng, 0, 20000));
+        l->extra_pulses++;
+    }
+    qsort(l->q, (size_t)l->qn, sizeof l->q[0], entry_end_cmp);
+}
+
+const synth_light_entry *synth_light_peek(synth_light *l, int i)
+{
+    /* keep at least i + 1 entries queued: carry the rest over a new slot */
+    while (l->qpos + i >= l->qn) {
+        uint64_t next = l->slot0 + l->slot * (uint64_t)SYNTH_LH_SLOT_TICKS;
+        if (next >= l->end_ticks)
+            return NULL;
+        synth_light_entry keep[SYNTH_LH_QUEUE_MAX];
+        int nk = l->qn - l->qpos;
+        memcpy(keep, l->q + l->qpos, (size_t)nk * sizeof keep[0]);
+        gen_slot(l);
+        int ng = l->qn;
+        if (nk + ng > SYNTH_LH_QUEUE_MAX)
+            ng = SYNTH_LH_QUEUE_MAX - nk;
+        memmove(l->q + nk, l->q, (size_t)ng * sizeof l->q[0]);
+        memcpy(l->q, keep, (size_t)nk * sizeof keep[0]);
+        l->qn = nk + ng;
+        l->qpos = 0;
+    }
+    return &l->q[l->qpos + i];
+}
+
+void synth_light_pop(synth_light *l)
+{
+    if (l->qpos < l->qn)
+        l->qpos++;
+}
