@@ -386,6 +386,36 @@ static void test_vive_cal(void **state)
 }
 
 
+/* The Index on Lighthouse 2.0 base stations (28de:2300, ep 0x83) sends a
+ * few 0x25 reports at the start of index_lh2_cal: no LH1 sync among them
+ * (lengths of 0x8000 + n and LH2 hits), so nothing may come out, and the
+ * config's channelMap (an Index's) maps every id. */
+static void test_index_lh2_capture(void **state)
+{
+    (void)state;
+    char path[512], err[512];
+    if (!capture_path(path, sizeof path, "index_lh2_cal.pcap.gz"))
+        skip();
+    vive_device_desc desc;
+    assert_int_equal(optics_fixture_from_capture(path, &desc, err, sizeof err), HMD_SUCCESS);
+    assert_int_equal(desc.lighthouse.count, 32);
+    sink s;
+    sink_init(&s, &desc.lighthouse);
+    long pushed = replay_light(&s, path);
+    const lh1_counts *c = &s.d.counts;
+    print_message("index_lh2_cal 0x25: %ld entries, %llu LH1 syncs, %llu hits; impossible syncs "
+                  "%llu, no sweep %llu, unknown %llu\n",
+                  pushed, (unsigned long long)c->syncs, (unsigned long long)c->hits,
+                  (unsigned long long)c->sync_bad_length, (unsigned long long)c->no_sweep,
+                  (unsigned long long)c->sensor_unknown);
+    assert_int_equal(pushed, 19 * 9);
+    assert_int_equal(c->hits, 0);
+    assert_int_equal(c->syncs, 0);
+    assert_int_equal(c->sensor_unknown, 0);
+    assert_true(c->sync_bad_length > 0);
+    free(s.hits);
+}
+
 /* ---- synthetic light (hmd-synth --light): decoded against its truth ---- */
 
 typedef struct truth_hit {
@@ -608,6 +638,7 @@ int main(void)
         cmocka_unit_test(test_sensor_past_model),
         cmocka_unit_test(test_strays),
         cmocka_unit_test(test_vive_cal),
+        cmocka_unit_test(test_index_lh2_capture),
         cmocka_unit_test(test_synth_clean),
         cmocka_unit_test(test_synth_walk_reflections),
         cmocka_unit_test(test_synth_occlusion),
