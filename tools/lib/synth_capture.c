@@ -53,10 +53,10 @@ void synth_truth_header(FILE *f)
           "# station (with --light, before the rows of time): a Lighthouse 1.0 base station,\n"
           "#   index 0 the one whose sync comes first in each slot; pose station->world (the\n"
           "#   station looks along its -z, y up); id and factory calibration as its OOTX carries\n"
-          "#   them; cal_applied 0: the angles follow the nominal model (no calibration).\n"
+          "#   them; cal_applied 1: the angles follow lh_project with that calibration.\n"
           "# hit: a true sweep hit: mid_ticks = pulse start + length/2 (unwrapped ticks),\n"
-          "#   angle_rad the true angle (station frame: axis 0 atan2(x, -z), axis 1 atan2(y, -z))\n"
-          "#   of the sensor (index into the config's lighthouse_config) at that time.\n",
+          "#   angle_rad the true angle (lh_project's model and signs, calibration applied) of\n"
+          "#   the sensor (index into the config's lighthouse_config) at that time.\n",
           f);
 }
 

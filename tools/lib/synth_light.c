@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "lighthouse/lh_ootx.h"
+#include "lighthouse/lh_project.h"
 
 #define SYNC_SPREAD_TICKS 40   /* flash starts: +- this about the sync time */
 #define SYNC_LEN_SPREAD 100    /* flash lengths: +- this about 2950 + 500 k */
@@ -196,7 +197,7 @@ void synth_light_init(synth_light *l, uint64_t seed, synth_profile profile, uint
         if (truth) {
             double q[4];
             rot_to_quat(st->rot, q);
-            fprintf(truth, "station,%d,%08x,%.9f,%.9f,%.9f,%.12f,%.12f,%.12f,%.12f,0", s,
+            fprintf(truth, "station,%d,%08x,%.9f,%.9f,%.9f,%.12f,%.12f,%.12f,%.12f,1", s,
                     (unsigned)in->id, st->pos[0], st->pos[1], st->pos[2], q[0], q[1], q[2], q[3]);
             for (int a = 0; a < 2; a++)
                 fprintf(truth, ",%.6g,%.6g,%.6g,%.6g,%.6g", in->axis[a].phase, in->axis[a].tilt,
@@ -212,37 +213,29 @@ static void pose_at(const synth_light *l, double ticks, synth_truth *tr)
     synth_motion_eval(&l->motion, (ticks - (double)l->tick0) / 48e6, tr);
 }
 
-/* Sensor i in the station's frame, and whether it faces the station. */
-static int sensor_in_station(const synth_light *l, const synth_truth *tr, int i, int s,
-                             double ps[3])
+static lh_pose station_pose(const synth_lh_station *st)
 {
-    const double *q = tr->q;
-    double R[3][3];
-    synth_quat_to_rot(q, R);
-    const synth_lh_station *st = &l->st[s];
-    double pw[3], nw[3], d[3];
-    for (int r = 0; r < 3; r++) {
-        pw[r] = tr->pos[r];
-        nw[r] = 0;
-        for (int k = 0; k < 3; k++) {
-            pw[r] += R[r][k] * l->model.pos_m[i][k];
-            nw[r] += R[r][k] * l->model.normal[i][k];
-        }
-    }
-    for (int r = 0; r < 3; r++)
-        d[r] = pw[r] - st->pos[r];
-    for (int r = 0; r < 3; r++)
-        ps[r] = st->rot[0][r] * d[0] + st->rot[1][r] * d[1] + st->rot[2][r] * d[2];
-    double facing = -(nw[0] * d[0] + nw[1] * d[1] + nw[2] * d[2]);
-    return facing > 0 && ps[2] < 0;
+    double q[4];
+    rot_to_quat(st->rot, q);
+    return (lh_pose){{q[0], q[1], q[2], q[3]}, {st->pos[0], st->pos[1], st->pos[2]}};
 }
 
-/* Nominal angles of a station-frame point; 0 outside the field of view. */
-static int angles_of(const double ps[3], double ang[2])
+/* Sensor i seen by station s on a headset at tr: the axis's angle (the
+ * shared forward model, lh_project, with the station's calibration), and
+ * whether the sensor faces the station and lies within the field of view. */
+static int sensor_angle(const synth_light *l, const synth_truth *tr, int i, int s, int axis,
+                        double *angle)
 {
-    ang[0] = atan2(ps[0], -ps[2]);
-    ang[1] = atan2(ps[1], -ps[2]);
-    return fabs(ang[0]) < FOV_RAD && fabs(ang[1]) < FOV_RAD;
+    lh_pose head = {{tr->q[0], tr->q[1], tr->q[2], tr->q[3]}, {tr->pos[0], tr->pos[1], tr->pos[2]}};
+    lh_pose sta = station_pose(&l->st[s]);
+    if (!lh_visible(&sta, &head, l->model.pos_m[i], l->model.normal[i], 0.0))
+        return 0;
+    double a[2];
+    for (int k = 0; k < 2; k++)
+        a[k] = lh_project_sensor(LH_GEN1, k, &l->st[s].info.axis[k], &sta, &head, l->model.pos_m[i],
+                                 NULL);
+    *angle = a[axis];
+    return fabs(a[0]) < FOV_RAD && fabs(a[1]) < FOV_RAD;
 }
 
 static void push_entry(synth_light *l, int sensor, int length, double start)
@@ -276,8 +269,8 @@ static void gen_slot(synth_light *l)
         synth_truth tr;
         pose_at(l, t_sync[s], &tr);
         for (int i = 0; i < l->model.count; i++) {
-            double ps[3], ang[2];
-            if (!sensor_in_station(l, &tr, i, s, ps) || !angles_of(ps, ang))
+            double ang;
+            if (!sensor_angle(l, &tr, i, s, axis, &ang))
                 continue;
             double ds = l->clean ? 0 : synth_rng_range(&l->rng, -SYNC_SPREAD_TICKS, SYNC_SPREAD_TICKS);
             int dl = l->clean ? 0 : (int)synth_rng_range(&l->rng, -SYNC_LEN_SPREAD, SYNC_LEN_SPREAD);
@@ -288,15 +281,15 @@ static void gen_slot(synth_light *l)
     /* the sweep: each sensor the sweeping station sees, at its own time */
     int hit_sensor[LH_MAX_SENSORS], nh = 0;
     for (int i = 0; i < l->model.count; i++) {
-        double t_hit = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2, ang[2] = {0, 0}, ps[3];
+        double t_hit = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2, ang = 0;
         int seen = 0;
         for (int it = 0; it < 3; it++) {
             synth_truth tr;
             pose_at(l, t_hit, &tr);
-            seen = sensor_in_station(l, &tr, i, sweeper, ps) && angles_of(ps, ang);
+            seen = sensor_angle(l, &tr, i, sweeper, axis, &ang);
             if (!seen)
                 break;
-            t_hit = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2 + ang[axis] * SYNTH_LH_SLOT_TICKS / M_PI;
+            t_hit = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2 + ang * SYNTH_LH_SLOT_TICKS / M_PI;
         }
         if (!seen) {
             l->occluded++;
@@ -310,7 +303,7 @@ static void gen_slot(synth_light *l)
         l->hits++;
         if (l->truth)
             fprintf(l->truth, "hit,%d,%d,%d,%" PRIu64 ",%.12f\n", sweeper, axis, i,
-                    (uint64_t)llround(start) + (uint64_t)len / 2, ang[axis]);
+                    (uint64_t)llround(start) + (uint64_t)len / 2, ang);
     }
     if (l->reflections && nh > 0 && synth_rng_uniform(&l->rng) < P_REFLECTION) {
         /* a second hit on a sensor the sweep already hit */

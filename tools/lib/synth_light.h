@@ -12,17 +12,17 @@
  *   ticks, k = 4 skip + 2 data + axis, the data bit the station's next OOTX
  *   bit (its info block, repeated frame after frame);
  * - a sensor sees a station (flash and sweep) only when its normal faces
- *   it and the station sees it within +-60 degrees on both axes;
+ *   it and both axes' angles are within +-60 degrees;
  * - a hit's centre is at sync + 200,000 + angle * 400,000 / pi ticks, the
  *   angle that of the headset's pose at the hit's own time (iterated), with
  *   timing noise; flash starts spread +-40 ticks and lengths +-100 around
  *   their nominal values (none of it when clean);
  * - optional reflections: a second hit on a sensor already hit in a sweep,
  *   and stray short pulses between sweeps.
- * Angles: station frame x right, y up, looking along -z; axis 0 angle
- * atan2(x, -z), axis 1 atan2(y, -z), nominal (no factory calibration
- * applied: the station rows of the truth say so); the calibration is only
- * carried in OOTX.
+ * Angles: lh_project's forward model (driver/lighthouse/lh_project.h: its
+ * frames and signs) with each station's factory calibration applied, the
+ * same terms its OOTX carries (the truth's station rows say cal_applied 1);
+ * a sensor lights when lh_visible says its normal faces the station.
  *
  * Truth (rows in the capture's truth CSV, kinds in synth_truth_header):
  * "station" rows (once, at the start: pose station->world and the info
