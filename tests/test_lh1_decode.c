@@ -260,6 +260,72 @@ static void test_strays(void **state)
     free(s.hits);
 }
 
+/* Random pulses (any id, length and step, time running backwards too):
+ * whatever comes out is a well-formed hit, and every pulse is accounted
+ * for. ASan and UBSan watch the rest. */
+static void test_random_pulses(void **state)
+{
+    (void)state;
+    lh_sensor_model m;
+    memset(&m, 0, sizeof m);
+    m.count = 24;
+    for (int i = 0; i < LH_MAX_SENSORS; i++)
+        m.channel_map[i] = (int8_t)(i < 24 ? (i * 7) % 24 : -1);
+    uint64_t x = 0x9e3779b97f4a7c15ull;
+    for (int round = 0; round < 4; round++) {
+        lh1_decoder d;
+        lh1_decoder_init(&d, round & 1 ? &m : NULL);
+        uint64_t t = 1000000, out = 0;
+        for (int i = 0; i < 200000; i++) {
+            x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+            uint8_t id = (uint8_t)(x & 0x3f);
+            uint16_t len = (uint16_t)(x >> 8);
+            if (round >= 2) /* mostly plausible lengths: syncs and hits */
+                len = (x >> 30) & 1 ? (uint16_t)(2600 + (x >> 40) % 4500) : (uint16_t)((x >> 40) % 400);
+            int64_t step = (int64_t)((x >> 20) % 60000) - 5000;
+            if (((x >> 50) & 0xff) == 0)
+                step = -(int64_t)((x >> 24) % 900000); /* far back */
+            t = (uint64_t)((int64_t)t + step);
+            lh_hit h[LH1_HITS_PER_PUSH];
+            size_t n = lh1_decoder_push(&d, id, len, t, h, (size_t)(i % 3 ? LH1_HITS_PER_PUSH : 3));
+            for (size_t k = 0; k < n; k++) {
+                assert_true(isfinite(h[k].angle_rad) && fabs(h[k].angle_rad) < 1.2);
+                assert_true(h[k].station < 2 && h[k].axis < 2);
+                assert_true(h[k].sensor < (round & 1 ? 24 : LH_MAX_SENSORS));
+                assert_true(h[k].length_ticks > 0 && h[k].length_ticks <= LH1_HIT_MAX_TICKS);
+            }
+            out += n;
+        }
+        lh_hit h[LH1_HITS_PER_PUSH];
+        out += lh1_decoder_finish(&d, h, LH1_HITS_PER_PUSH);
+        const lh1_counts *c = &d.counts;
+        assert_int_equal(c->pulses, 200000);
+        assert_int_equal(c->hits, out);
+        assert_true(c->hits + c->sensor_unknown + c->bad_length + c->outside_window + c->no_sweep +
+                        c->in_sync + c->multi_hit + c->dropped_capacity <= c->pulses);
+        print_message("random pulses, round %d: %llu syncs, %llu hits, %llu impossible syncs\n",
+                      round, (unsigned long long)c->syncs, (unsigned long long)c->hits,
+                      (unsigned long long)c->sync_bad_length);
+        if (round & 1)
+            assert_true(c->sensor_unknown > 0);
+        if (round >= 2) /* the plausible rounds do reach the hit path */
+            assert_true(c->syncs > 0 && c->hits > 0);
+    }
+    /* random bits into OOTX: counted, never a frame with a bad CRC */
+    lh_ootx o;
+    lh_ootx_init(&o);
+    for (int i = 0; i < 1000000; i++) {
+        x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+        /* long zero runs now and then, so preambles occur */
+        lh_ootx_push_bit(&o, ((x >> 10) & 0x7) ? (int)(x & 1) : 0);
+    }
+    assert_int_equal(o.counts.bits, 1000000);
+    print_message("random OOTX bits: %llu frames, %llu bad CRC, %llu truncated, %llu too long\n",
+                  (unsigned long long)o.counts.frames, (unsigned long long)o.counts.bad_crc,
+                  (unsigned long long)o.counts.truncated, (unsigned long long)o.counts.too_long);
+    assert_true(o.counts.truncated + o.counts.bad_crc + o.counts.too_long > 0);
+}
+
 /* ---- the real capture ---- */
 
 static const char *capture_path(char *buf, size_t cap, const char *name)
@@ -637,6 +703,7 @@ int main(void)
         cmocka_unit_test(test_bad_sync_length),
         cmocka_unit_test(test_sensor_past_model),
         cmocka_unit_test(test_strays),
+        cmocka_unit_test(test_random_pulses),
         cmocka_unit_test(test_vive_cal),
         cmocka_unit_test(test_index_lh2_capture),
         cmocka_unit_test(test_synth_clean),
