@@ -618,7 +618,7 @@ static void test_synth_clean(void **state)
 {
     (void)state;
     synth_run r;
-    synth_light_run(&r, 5, SYNTH_PROFILE_LOOK_AROUND, 5.0, 1, 0);
+    synth_light_run(&r, 5, SYNTH_PROFILE_LOOK_AROUND, 7.0, 1, 0); /* 7 s: two OOTX frames (3 s each) wherever the stream starts */
     sink s;
     double rms, max, found;
     size_t bogus;
@@ -652,10 +652,11 @@ static void test_synth_walk_reflections(void **state)
                   r.n_hits, s.n, 100 * found, bogus, rms, max, (unsigned long long)c->multi_hit,
                   (unsigned long long)c->outside_window, (unsigned long long)c->no_sweep);
     assert_true(bogus * 1000 < s.n);
-    /* timing noise (1.5 ticks) and the flash's median start (starts spread
-     * +-40 ticks over the sensors in view): a few ticks */
-    assert_true(rms < 8e-5);
-    assert_true(max < 4e-4);
+    /* timing noise (1.5 ticks) and the flash's median start, which moves
+     * when the set of sensors in view changes (each sees the flash at its
+     * own offset): a few ticks of 7.85 urad */
+    assert_true(rms < 5e-5);
+    assert_true(max < 2e-4);
     /* reflections were rejected (both hits of the sensor), strays too, and
      * lost reports cost whole sweeps: most true hits still come out */
     assert_true(c->multi_hit > 0);

@@ -9,7 +9,9 @@
 #include "lighthouse/lh_ootx.h"
 #include "lighthouse/lh_project.h"
 
-#define SYNC_SPREAD_TICKS 40   /* flash starts: +- this about the sync time */
+#define SYNC_OFFSET_TICKS 10   /* a sensor's flash start: a fixed offset of +- this, */
+#define SYNC_LATE_P 0.2        /* or, for one sensor-station pair in five, 20-170 late, */
+#define SYNC_NOISE_TICKS 1.0   /* and noise of this sigma (vive_cal: 0.3-2 per pair) */
 #define SYNC_LEN_SPREAD 100    /* flash lengths: +- this about 2950 + 500 k */
 #define HIT_NOISE_TICKS 1.5    /* sweep timing noise, sigma */
 #define FOV_RAD (60.0 * M_PI / 180.0)
@@ -194,6 +196,12 @@ void synth_light_init(synth_light *l, uint64_t seed, synth_profile profile, uint
         /* start each station's stream somewhere in its frame, as a real
          * capture does */
         st->ootx_pos = (size_t)synth_rng_range(&l->rng, 0, (int64_t)st->ootx_len - 1);
+        for (int i = 0; i < l->model.count; i++) {
+            double off = synth_rng_range(&l->rng, -SYNC_OFFSET_TICKS, SYNC_OFFSET_TICKS);
+            if (synth_rng_uniform(&l->rng) < SYNC_LATE_P)
+                off += (double)synth_rng_range(&l->rng, 20, 170);
+            l->flash_offset[s][i] = off;
+        }
         if (truth) {
             double q[4];
             rot_to_quat(st->rot, q);
@@ -272,7 +280,7 @@ static void gen_slot(synth_light *l)
             double ang;
             if (!sensor_angle(l, &tr, i, s, axis, &ang))
                 continue;
-            double ds = l->clean ? 0 : synth_rng_range(&l->rng, -SYNC_SPREAD_TICKS, SYNC_SPREAD_TICKS);
+            double ds = l->clean ? 0 : l->flash_offset[s][i] + SYNC_NOISE_TICKS * synth_rng_gauss(&l->rng);
             int dl = l->clean ? 0 : (int)synth_rng_range(&l->rng, -SYNC_LEN_SPREAD, SYNC_LEN_SPREAD);
             push_entry(l, i, 2950 + 500 * code + dl, t_sync[s] + ds);
         }

@@ -15,8 +15,11 @@
  *   it and both axes' angles are within +-60 degrees;
  * - a hit's centre is at sync + 200,000 + angle * 400,000 / pi ticks, the
  *   angle that of the headset's pose at the hit's own time (iterated), with
- *   timing noise; flash starts spread +-40 ticks and lengths +-100 around
- *   their nominal values (none of it when clean);
+ *   timing noise; each sensor sees a station's flash start at its own
+ *   fixed offset (as on vive_cal, where one sensor's offset from the
+ *   flash's median varies by 0.3-2 ticks while the offsets spread over
+ *   -10..+170), and lengths +-100 around their nominal values (none of it
+ *   when clean);
  * - optional reflections: a second hit on a sensor already hit in a sweep,
  *   and stray short pulses between sweeps.
  * Angles: lh_project's forward model (driver/lighthouse/lh_project.h: its
@@ -73,6 +76,7 @@ typedef struct synth_light {
     int qn, qpos;
     FILE *truth;
     uint64_t syncs, hits, extra_pulses, occluded;
+    double flash_offset[SYNTH_LH_STATIONS][LH_MAX_SENSORS]; /* ticks */
 } synth_light;
 
 /* The synthetic headset's 32 sensors: points on the front, sides, top and
