@@ -12,9 +12,16 @@
 #include <cmocka.h>
 
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
+#include "lighthouse/lh2_decode.h"
 #include "lighthouse/lh_ootx.h"
+#include "optics_fixtures.h"
+#include "transport/transport.h"
+#include "vive/vive_lightcap_lh2.h"
+#include "vive/vive_reports.h"
 
 /* vive_cal.pcap.gz, station 0 (first sync of each slot) and station 1. */
 static const uint8_t vive_cal_station0[33] = {
@@ -199,6 +206,86 @@ static void test_decode_lh1(void **state)
     assert_non_null(strstr(err, "not finite"));
 }
 
+/* The framing is the LH2 one too: index_lh2_cal's 0x28 syncs (lh2_decode's
+ * OOTX bits, a missed turn breaking the stream) frame into good-CRC info
+ * blocks for both channels, which lh2_ootx_decode reads with the mode
+ * naming the channel (PROTOCOL.md 7: OOTX completes after about 14 s). */
+static void test_lh2_capture_frames(void **state)
+{
+    (void)state;
+    char path[512];
+    FILE *f = fopen(optics_fixture_capture_path(path, sizeof path, "index_lh2_cal.pcap.gz"), "rb");
+    if (!f) {
+        print_message("captures not found at %s: skipping (set CAPTURES=DIR)\n", path);
+        skip();
+    }
+    fclose(f);
+    transport_open_info oi = {.path = path, .pacing = HMD_PACING_FAST};
+    transport *t = NULL;
+    char terr[TRANSPORT_ERROR_MAX];
+    assert_int_equal(transport_open_replay(&oi, &t, terr), HMD_SUCCESS);
+    lh2_decoder d;
+    lh2_decoder_init(&d, NULL);
+    lh_ootx o[LH2_CHANNELS];
+    lh_station_info info[LH2_CHANNELS];
+    double first_frame_s[LH2_CHANNELS];
+    for (int c = 0; c < LH2_CHANNELS; c++) {
+        lh_ootx_init(&o[c]);
+        info[c].have_ootx = 0;
+        first_frame_s[c] = -1;
+    }
+    vive_tick_unwrap u = {0};
+    uint64_t ref = 0;
+    int64_t first_at = 0;
+    uint8_t buf[TRANSPORT_REPORT_MAX];
+    size_t len;
+    int64_t at;
+    while (transport_read_input(t, 0, buf, sizeof buf, &len, &at) == HMD_SUCCESS) {
+        first_at = first_at ? first_at : at;
+        if (len == VIVE_REPORT_IMU_LEN && buf[0] == VIVE_REPORT_IMU)
+            ref = vive_tick_unwrap_push(&u, vive_le32(buf + 1 + 12));
+        vive_lh2_report rep;
+        if (len < 1 || buf[0] != VIVE_REPORT_LIGHTCAP_INDEX ||
+            vive_decode_lightcap_lh2(buf, len, ref, &rep) != HMD_SUCCESS)
+            continue;
+        for (int i = 0; i < rep.count; i++) {
+            lh_hit h;
+            lh2_ootx_bits bits;
+            lh2_decoder_push(&d, &rep.ev[i], &h, &bits);
+            for (int k = 0; k < bits.count; k++) {
+                lh_ootx *s = &o[bits.station];
+                if (bits.bit[k] < 0) {
+                    lh_ootx_break(s);
+                    continue;
+                }
+                if (lh_ootx_push_bit(s, bits.bit[k]) == LH_OOTX_FRAME &&
+                    lh2_ootx_decode(s->payload, s->payload_len, &info[bits.station]) == 0 &&
+                    first_frame_s[bits.station] < 0)
+                    first_frame_s[bits.station] = (double)(at - first_at) / 1e9;
+            }
+        }
+    }
+    transport_close(t);
+    int stations = 0;
+    for (int c = 0; c < LH2_CHANNELS; c++) {
+        if (!o[c].counts.bits)
+            continue;
+        print_message("LH2 channel %d: %llu bits, %llu frames (first %.2f s into the capture), "
+                      "%llu bad CRC, %llu truncated; id %08x mode %u\n",
+                      c, (unsigned long long)o[c].counts.bits, (unsigned long long)o[c].counts.frames,
+                      first_frame_s[c], (unsigned long long)o[c].counts.bad_crc,
+                      (unsigned long long)o[c].counts.truncated, (unsigned)info[c].id, info[c].mode);
+        if (o[c].counts.frames) {
+            stations++;
+            assert_int_equal(o[c].counts.bad_crc, 0);
+            assert_int_equal(info[c].have_ootx, 1);
+            assert_int_equal(info[c].channel, c);
+            assert_true(first_frame_s[c] > 5 && first_frame_s[c] < 19.6);
+        }
+    }
+    assert_int_equal(stations, 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -208,6 +295,7 @@ int main(void)
         cmocka_unit_test(test_too_long),
         cmocka_unit_test(test_half),
         cmocka_unit_test(test_decode_lh1),
+        cmocka_unit_test(test_lh2_capture_frames),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
