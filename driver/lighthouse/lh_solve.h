@@ -58,6 +58,12 @@ typedef struct lh_solve_opts {
     double gate_rad;            /* 0: 2e-3 (LM only) */
     double max_residual_rad;    /* 0: 1e-3 */
     int max_iter;               /* 0: 20 */
+    /* Motion within the batch: NULL, or velocity (m/s) then angular
+     * velocity (rad/s), world frame; each hit is then seen from the pose
+     * moved from ref_ticks to its own ticks, and the pose solved is the one
+     * at ref_ticks. */
+    const double *motion;
+    uint64_t ref_ticks;
 } lh_solve_opts;
 
 typedef struct lh_solution {

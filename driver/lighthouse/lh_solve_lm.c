@@ -13,30 +13,48 @@
 
 enum { HIT_OFF = 0, HIT_ON = 1, HIT_GATED = 2, HIT_FACING = 3 };
 
-static const lh_axis_cal *hit_cal(const lh_scene *sc, const lh_hit *h, int nominal)
+/* One solve's inputs, as the helpers below share them. */
+typedef struct solve_ctx {
+    const lh_scene *sc;
+    const lh_hit *hits;
+    int n;
+    uint8_t *state;
+    int nominal;
+    const double *motion;
+    uint64_t ref_ticks;
+} solve_ctx;
+
+/* The angle hit h should have at the (reference) pose, and its Jacobian. */
+static double predict(const solve_ctx *c, const lh_hit *h, const lh_pose *pose, double J[6])
 {
     static const lh_axis_cal zero;
-    return nominal ? &zero : &sc->st[h->station].cal[h->axis];
+    const lh_scene *sc = c->sc;
+    lh_pose at = *pose;
+    if (c->motion) {
+        double dt = (double)(int64_t)(h->ticks - c->ref_ticks) / 48e6;
+        double rv[3] = {c->motion[3] * dt, c->motion[4] * dt, c->motion[5] * dt};
+        for (int k = 0; k < 3; k++)
+            at.p[k] += c->motion[k] * dt;
+        at.q = quat_mul(quat_exp(rv), pose->q);
+    }
+    return lh_project_sensor(sc->gen, h->axis, c->nominal ? &zero : &sc->st[h->station].cal[h->axis],
+                             &sc->st[h->station].world_from_station, &at, sc->model->pos_m[h->sensor], J);
 }
 
 /* Sum of weighted squares and (when jtj) the normal equations at pose. */
-static double accumulate(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t *state,
-                         const lh_pose *pose, int nominal, double huber, double *jtj, double *jtr)
+static double accumulate(const solve_ctx *c, const lh_pose *pose, double huber, double *jtj, double *jtr)
 {
     double cost = 0.0;
     if (jtj) {
         memset(jtj, 0, 36 * sizeof *jtj);
         memset(jtr, 0, 6 * sizeof *jtr);
     }
-    for (int i = 0; i < n; i++) {
-        if (state[i] != HIT_ON)
+    for (int i = 0; i < c->n; i++) {
+        if (c->state[i] != HIT_ON)
             continue;
-        const lh_hit *h = &hits[i];
+        const lh_hit *h = &c->hits[i];
         double J[6];
-        double a = lh_project_sensor(sc->gen, h->axis, hit_cal(sc, h, nominal),
-                                     &sc->st[h->station].world_from_station, pose,
-                                     sc->model->pos_m[h->sensor], jtj ? J : NULL);
-        double r = h->angle_rad - a;
+        double r = h->angle_rad - predict(c, h, pose, jtj ? J : NULL);
         double w = 1.0, ar = fabs(r);
         if (huber > 0 && ar > huber)
             w = huber / ar;
@@ -67,11 +85,10 @@ static lh_pose step_pose(const lh_pose *pose, const double d[6])
 
 /* Iterates from pose; returns iterations, -1 on a singular system. With
  * lm, damping adapts (Marquardt's diagonal scaling); without, plain GN. */
-static int iterate(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t *state, lh_pose *pose,
-                   int nominal, double huber, int lm, int max_iter)
+static int iterate(const solve_ctx *c, lh_pose *pose, double huber, int lm, int max_iter)
 {
     double jtj[36], jtr[6], lambda = 1e-3;
-    double cost = accumulate(sc, hits, n, state, pose, nominal, huber, jtj, jtr);
+    double cost = accumulate(c, pose, huber, jtj, jtr);
     for (int it = 0; it < max_iter; it++) {
         double a[36], d[6];
         memcpy(a, jtj, sizeof a);
@@ -84,7 +101,7 @@ static int iterate(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t 
         lh_pose cand = step_pose(pose, d);
         double step = fabs(d[0]) + fabs(d[1]) + fabs(d[2]) + fabs(d[3]) + fabs(d[4]) + fabs(d[5]);
         if (lm) {
-            double c2 = accumulate(sc, hits, n, state, &cand, nominal, huber, NULL, NULL);
+            double c2 = accumulate(c, &cand, huber, NULL, NULL);
             if (!(c2 <= cost)) {
                 lambda *= 10.0;
                 if (lambda > 1e8)
@@ -94,20 +111,20 @@ static int iterate(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t 
             lambda = fmax(lambda * 0.1, 1e-9);
         }
         *pose = cand;
-        cost = accumulate(sc, hits, n, state, pose, nominal, huber, jtj, jtr);
+        cost = accumulate(c, pose, huber, jtj, jtr);
         if (step < 1e-9)
             return it + 1;
     }
     return max_iter;
 }
 
-static int cold_start(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t *state, int nominal,
-                      lh_pose *out)
+static int cold_start(const solve_ctx *c, lh_pose *out)
 {
+    const lh_scene *sc = c->sc;
     int count[LH_MAX_STATIONS] = {0};
-    for (int i = 0; i < n; i++)
-        if (state[i] == HIT_ON)
-            count[hits[i].station]++;
+    for (int i = 0; i < c->n; i++)
+        if (c->state[i] == HIT_ON)
+            count[c->hits[i].station]++;
     /* Try the stations by falling hit count until one gives a pose. */
     for (int tries = 0; tries < LH_MAX_STATIONS; tries++) {
         int best = -1;
@@ -118,7 +135,7 @@ static int cold_start(const lh_scene *sc, const lh_hit *hits, int n, const uint8
             return -1;
         lh_pose sfh;
         static const lh_axis_cal zero[2];
-        if (lh_solve_linear_station(sc->model, sc->gen, hits, n, best, nominal ? zero : sc->st[best].cal,
+        if (lh_solve_linear_station(sc->model, sc->gen, c->hits, c->n, best, c->nominal ? zero : sc->st[best].cal,
                                     &sfh) == 0) {
             *out = lh_pose_compose(&sc->st[best].world_from_station, &sfh);
             return 0;
@@ -128,22 +145,19 @@ static int cold_start(const lh_scene *sc, const lh_hit *hits, int n, const uint8
     return -1;
 }
 
-static void summarise(const lh_scene *sc, const lh_hit *hits, int n, const uint8_t *state, int nominal,
-                      lh_solution *out)
+static void summarise(const solve_ctx *c, lh_solution *out)
 {
     double ss = 0.0;
     int seen[LH_MAX_STATIONS] = {0};
     out->used = out->rejected = out->facing_away = out->stations = 0;
-    for (int i = 0; i < n; i++) {
-        if (state[i] != HIT_ON) {
+    for (int i = 0; i < c->n; i++) {
+        if (c->state[i] != HIT_ON) {
             out->rejected++;
-            out->facing_away += state[i] == HIT_FACING;
+            out->facing_away += c->state[i] == HIT_FACING;
             continue;
         }
-        const lh_hit *h = &hits[i];
-        double r = h->angle_rad - lh_project_sensor(sc->gen, h->axis, hit_cal(sc, h, nominal),
-                                                    &sc->st[h->station].world_from_station,
-                                                    &out->world_from_head, sc->model->pos_m[h->sensor], NULL);
+        const lh_hit *h = &c->hits[i];
+        double r = h->angle_rad - predict(c, h, &out->world_from_head, NULL);
         ss += r * r;
         out->used++;
         if (!seen[h->station]++)
@@ -169,9 +183,8 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
     double gate = opts->gate_rad > 0 ? opts->gate_rad : GATE_DEFAULT;
     double max_res = opts->max_residual_rad > 0 ? opts->max_residual_rad : MAX_RESIDUAL_DEFAULT;
     int max_iter = opts->max_iter > 0 ? opts->max_iter : MAX_ITER_DEFAULT;
-    int nominal = opts->nominal;
-
     uint8_t state[LH_SOLVE_MAX_HITS];
+    solve_ctx c = {sc, hits, n, state, opts->nominal, opts->motion, opts->ref_ticks};
     int on = 0;
     for (int i = 0; i < n; i++) {
         const lh_hit *h = &hits[i];
@@ -187,12 +200,12 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
             pose = *guess;
             rc = 0;
         } else {
-            rc = cold_start(sc, hits, n, state, nominal, &pose);
+            rc = cold_start(&c, &pose);
         }
     }
     if (rc == 0 && opts->solver != LH_SOLVER_LINEAR) {
         int lm = opts->solver == LH_SOLVER_LM;
-        int it = iterate(sc, hits, n, state, &pose, nominal, lm ? huber : 0.0, lm, max_iter);
+        int it = iterate(&c, &pose, lm ? huber : 0.0, lm, max_iter);
         if (it < 0) {
             rc = -1;
         } else {
@@ -210,9 +223,7 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
                     dropped++;
                     continue;
                 }
-                double r = h->angle_rad - lh_project_sensor(sc->gen, h->axis, hit_cal(sc, h, nominal),
-                                                            &st->world_from_station, &pose,
-                                                            sc->model->pos_m[h->sensor], NULL);
+                double r = h->angle_rad - predict(&c, h, &pose, NULL);
                 if (fabs(r) > gate) {
                     state[i] = HIT_GATED;
                     dropped++;
@@ -222,8 +233,7 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
                 int left = 0;
                 for (int i = 0; i < n; i++)
                     left += state[i] == HIT_ON;
-                it = left >= LH_SOLVE_MIN_HITS ? iterate(sc, hits, n, state, &pose, nominal, huber, 1, max_iter)
-                                               : -1;
+                it = left >= LH_SOLVE_MIN_HITS ? iterate(&c, &pose, huber, 1, max_iter) : -1;
                 if (it < 0)
                     rc = -1;
                 else
@@ -240,7 +250,7 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
         return -1;
     }
     out->world_from_head = pose;
-    summarise(sc, hits, n, state, nominal, out);
+    summarise(&c, out);
     out->ok = out->used >= LH_SOLVE_MIN_HITS && out->residual_rad <= max_res && quat_is_finite(pose.q) &&
               isfinite(pose.p[0]) && isfinite(pose.p[1]) && isfinite(pose.p[2]);
     if (used_out)

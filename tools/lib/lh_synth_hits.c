@@ -83,6 +83,7 @@ void lhs_world_init(lhs_world *w, int gen, uint64_t seed, int calibrated)
 void lhs_head_pose(lhs_scene s, double t, lh_pose *out)
 {
     double yaw = 0.0, pitch = 0.0, p[3] = {0, 0, 0};
+    t = t > LHS_STILL_START_S ? t - LHS_STILL_START_S : 0.0;
     switch (s) {
     case LHS_STILL:
     case LHS_ONE_HIDDEN:
@@ -112,28 +113,41 @@ void lhs_head_pose(lhs_scene s, double t, lh_pose *out)
     memcpy(out->p, p, sizeof p);
 }
 
+/* The angle a sensor sees in slot k, and its ticks: the pose at the hit's
+ * own time (two passes: the time follows from the angle). */
+static double slot_angle(const lhs_world *w, lhs_scene s, int64_t k, int st, int ax, int i, lh_pose *head,
+                         uint64_t *ticks)
+{
+    double a = 0.0;
+    for (int pass = 0; pass < 2; pass++) {
+        *ticks = (uint64_t)(k * LHS_SLOT_TICKS + LHS_SLOT_TICKS / 2) + (uint64_t)llround(a / M_PI * 400000.0);
+        lhs_head_pose(s, (double)*ticks / 48e6, head);
+        a = lh_project_sensor(w->gen, ax, &w->cal[st][ax], &w->world_from_station[st], head, w->model.pos_m[i],
+                              NULL);
+    }
+    return a;
+}
+
 int lhs_slot_hits(const lhs_world *w, lhs_scene s, synth_rng *rng, int64_t k, lh_hit *out, int cap)
 {
     int st = (int)(k % 2), n = 0;
     if (s == LHS_ONE_HIDDEN && st == 1)
         return 0;
-    double t = (double)k * LHS_SLOT_S;
-    lh_pose head;
-    lhs_head_pose(s, t, &head);
     int ax0 = w->gen == LH_GEN1 ? (int)((k / 2) % 2) : 0, ax1 = w->gen == LH_GEN1 ? ax0 : 1;
     for (int ax = ax0; ax <= ax1; ax++)
         for (int i = 0; i < w->model.count; i++) {
             if (s == LHS_HALF_OCCLUDED && (i & 1))
                 continue;
+            lh_pose head;
+            uint64_t ticks;
+            double a = slot_angle(w, s, k, st, ax, i, &head, &ticks);
             if (!lh_visible(&w->world_from_station[st], &head, w->model.pos_m[i], w->model.normal[i], w->min_cos))
                 continue;
-            double a = lh_project_sensor(w->gen, ax, &w->cal[st][ax], &w->world_from_station[st], &head,
-                                         w->model.pos_m[i], NULL);
             a += w->sigma_rad * synth_rng_gauss(rng);
             if (!(fabs(a) < 1.0) || n >= cap) /* outside the sweep's field */
                 continue;
             lh_hit h = {0};
-            h.ticks = (uint64_t)(k * LHS_SLOT_TICKS + LHS_SLOT_TICKS / 2) + (uint64_t)llround(a / M_PI * 400000.0);
+            h.ticks = ticks;
             h.angle_rad = a;
             h.gen = (uint8_t)w->gen;
             h.station = (uint8_t)st;
@@ -146,6 +160,13 @@ int lhs_slot_hits(const lhs_world *w, lhs_scene s, synth_rng *rng, int64_t k, lh
                 h.sensor = (uint8_t)synth_rng_range(rng, 0, w->model.count - 1);
                 out[n++] = h;
             }
+        }
+    /* in time order, as a decoder emits them */
+    for (int i = 1; i < n; i++)
+        for (int j = i; j > 0 && out[j].ticks < out[j - 1].ticks; j--) {
+            lh_hit tmp = out[j];
+            out[j] = out[j - 1];
+            out[j - 1] = tmp;
         }
     return n;
 }

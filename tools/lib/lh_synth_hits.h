@@ -11,7 +11,9 @@
  * below nothing in particular (stations 2 m up, 2.5-3.5 m away, looking down
  * at it). Sweep slots follow the hardware's order: LH1 slot k is station
  * k % 2, axis (k / 2) % 2, 8.33 ms each (400,000 ticks); LH2 slot k is
- * station k % 2 with both planes, 8.33 ms each.
+ * station k % 2 with both planes, 8.33 ms each. Every scene holds still
+ * for its first LHS_STILL_START_S (the start pose a tracker's world is made
+ * from), then moves.
  *
  * Thread rules: pure functions on caller state.
  */
@@ -33,6 +35,7 @@ typedef enum lhs_scene {
 
 #define LHS_SLOT_TICKS 400000
 #define LHS_SLOT_S (LHS_SLOT_TICKS / 48e6)
+#define LHS_STILL_START_S 1.0
 
 typedef struct lhs_world {
     int gen;                 /* lh_gen */

@@ -1,0 +1,274 @@
+/* lh_tracker: hits in, poses out (contract in lh_tracker.h); the stations'
+ * placement is in lh_tracker_stations.c. */
+#include <math.h>
+#include <string.h>
+
+#include "lighthouse/lh_tracker_internal.h"
+
+#define SOLVE_GAP_TICKS (LH_TRACKER_SLOT_TICKS / 2)
+#define GUESS_MAX_AGE_TICKS ((uint64_t)(0.1 * LH_TICKS_PER_S))
+/* Velocity from the pose about this long before; below the dead band the
+ * headset is taken as still (the noise of a difference would otherwise
+ * move every hit). */
+#define VEL_BASE_TICKS ((uint64_t)(0.030 * LH_TICKS_PER_S))
+#define VEL_DEAD_M_S 0.02
+#define VEL_DEAD_RAD_S 0.05
+
+void lh_tracker_init(lh_tracker *t, const lh_tracker_config *cfg, const lh_sensor_model *model)
+{
+    memset(t, 0, sizeof *t);
+    if (cfg)
+        t->cfg = *cfg;
+    if (!(t->cfg.boot_s > 0))
+        t->cfg.boot_s = 0.3;
+    if (!(t->cfg.refine_s > 0))
+        t->cfg.refine_s = 2.0;
+    if (!(t->cfg.window_s > 0))
+        t->cfg.window_s = 4 * LH_TRACKER_SLOT_TICKS / LH_TICKS_PER_S;
+    t->gen = t->cfg.gen;
+    t->boot_min_n = LH_TRACKER_BOOT_MIN_N;
+    t->world_from_head0 = lh_pose_identity();
+    lh_tracker_set_model(t, model);
+}
+
+void lh_tracker_set_model(lh_tracker *t, const lh_sensor_model *model)
+{
+    if (model && model->count > 0 && model->count <= LH_MAX_SENSORS)
+        t->model = *model;
+}
+
+void lh_tracker_set_gravity(lh_tracker *t, const double acc_head[3])
+{
+    double n2 = acc_head[0] * acc_head[0] + acc_head[1] * acc_head[1] + acc_head[2] * acc_head[2];
+    if (t->world || !(n2 > 1.0) || !isfinite(n2))
+        return;
+    memcpy(t->gravity_head, acc_head, sizeof t->gravity_head);
+    t->have_gravity = 1;
+}
+
+void lh_tracker_scene(const lh_tracker *t, lh_scene *sc)
+{
+    memset(sc, 0, sizeof *sc);
+    sc->gen = t->gen;
+    sc->model = &t->model;
+    for (int s = 0; s < LH_MAX_STATIONS; s++) {
+        const lh_tracker_station *st = &t->station[s];
+        sc->st[s].known = st->calibrated;
+        sc->st[s].world_from_station = st->world_from_station;
+        if (st->cal_in_use)
+            memcpy(sc->st[s].cal, st->info.axis, sizeof sc->st[s].cal);
+    }
+}
+
+static int hit_ok(const lh_tracker *t, const lh_hit *h)
+{
+    return h->station < LH_MAX_STATIONS && h->axis <= 1 && h->sensor < t->model.count &&
+           isfinite(h->angle_rad) && fabs(h->angle_rad) < M_PI_2 && (h->gen == LH_GEN1 || h->gen == LH_GEN2);
+}
+
+static void window_add(lh_tracker *t, const lh_hit *h)
+{
+    if (t->win_n == LH_TRACKER_WINDOW_HITS) {
+        memmove(t->win, t->win + 1, (size_t)(t->win_n - 1) * sizeof *t->win);
+        memmove(t->win_counted, t->win_counted + 1, (size_t)(t->win_n - 1));
+        t->win_n--;
+    }
+    t->win[t->win_n] = *h;
+    t->win_counted[t->win_n] = 0;
+    t->win_n++;
+}
+
+static void window_trim(lh_tracker *t)
+{
+    uint64_t span = (uint64_t)(t->cfg.window_s * LH_TICKS_PER_S);
+    int drop = 0;
+    while (drop < t->win_n && t->newest_ticks - t->win[drop].ticks > span)
+        drop++;
+    if (!drop)
+        return;
+    memmove(t->win, t->win + drop, (size_t)(t->win_n - drop) * sizeof *t->win);
+    memmove(t->win_counted, t->win_counted + drop, (size_t)(t->win_n - drop));
+    t->win_n -= drop;
+}
+
+/* The last pose moved to ticks by the velocity: the solve's start. */
+static int guess_at(const lh_tracker *t, uint64_t ticks, lh_pose *g)
+{
+    if (!t->hist_n)
+        return 0;
+    const lh_tracker_pose *last = &t->hist[t->hist_n - 1];
+    if (ticks - last->ticks > GUESS_MAX_AGE_TICKS)
+        return 0;
+    double dt = (double)(int64_t)(ticks - last->ticks) / LH_TICKS_PER_S;
+    double rv[3] = {t->vel[3] * dt, t->vel[4] * dt, t->vel[5] * dt};
+    *g = last->world_from_head;
+    for (int k = 0; k < 3; k++)
+        g->p[k] += t->vel[k] * dt;
+    g->q = quat_normalize(quat_mul(quat_exp(rv), g->q));
+    return 1;
+}
+
+int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
+{
+    lh_scene sc;
+    lh_tracker_scene(t, &sc);
+    lh_pose g;
+    int have_guess = guess_at(t, t->newest_ticks, &g);
+    int moving = t->vel[0] != 0 || t->vel[1] != 0 || t->vel[2] != 0 || t->vel[3] != 0 || t->vel[4] != 0 ||
+                 t->vel[5] != 0;
+    lh_solve_opts o = {.solver = t->cfg.solver,
+                       .max_residual_rad = LH_TRACKER_MAX_RESIDUAL_RAD,
+                       .motion = have_guess && moving && !t->cfg.no_motion ? t->vel : NULL,
+                       .ref_ticks = t->newest_ticks};
+    lh_solution sol;
+    t->stats.solves++;
+    if (lh_solve(&sc, t->win, t->win_n, have_guess ? &g : NULL, &o, &sol, used) != 0 || !sol.ok) {
+        t->stats.solves_failed++;
+        return -1;
+    }
+    memset(out, 0, sizeof *out);
+    out->ticks = t->newest_ticks;
+    out->world_from_head = sol.world_from_head;
+    out->residual_rad = sol.residual_rad;
+    out->used = sol.used;
+    out->rejected = sol.rejected;
+    out->stations = sol.stations;
+    int calibrated = 1;
+    for (int i = 0; i < t->win_n; i++)
+        if (sc.st[t->win[i].station].known && !t->station[t->win[i].station].cal_in_use)
+            calibrated = 0;
+    out->flags = (calibrated ? LH_POSE_CALIBRATED : 0) | (t->refining ? LH_POSE_REFINING : 0) |
+                 (have_guess ? 0 : LH_POSE_COLD);
+    return 0;
+}
+
+static void update_velocity(lh_tracker *t, const lh_tracker_pose *p)
+{
+    /* the newest stored pose at least VEL_BASE_TICKS older */
+    const lh_tracker_pose *old = NULL;
+    for (int i = t->hist_n - 1; i >= 0; i--)
+        if (p->ticks - t->hist[i].ticks >= VEL_BASE_TICKS) {
+            old = &t->hist[i];
+            break;
+        }
+    memset(t->vel, 0, sizeof t->vel);
+    if (!old || p->ticks - old->ticks > 4 * VEL_BASE_TICKS)
+        return;
+    double dt = (double)(p->ticks - old->ticks) / LH_TICKS_PER_S, v[6], rv[3];
+    for (int k = 0; k < 3; k++)
+        v[k] = (p->world_from_head.p[k] - old->world_from_head.p[k]) / dt;
+    quat_log(quat_mul(p->world_from_head.q, quat_conj(old->world_from_head.q)), rv);
+    for (int k = 0; k < 3; k++)
+        v[3 + k] = rv[k] / dt;
+    double sp = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), sw = sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5]);
+    if (sp > VEL_DEAD_M_S || sw > VEL_DEAD_RAD_S)
+        memcpy(t->vel, v, sizeof v);
+}
+
+static void history_add(lh_tracker *t, const lh_tracker_pose *p)
+{
+    update_velocity(t, p);
+    if (t->hist_n == LH_TRACKER_HISTORY) {
+        memmove(t->hist, t->hist + 1, (LH_TRACKER_HISTORY - 1) * sizeof *t->hist);
+        t->hist_n--;
+    }
+    t->hist[t->hist_n++] = *p;
+}
+
+int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *out, int cap)
+{
+    int off = 0, on = 0, fresh = 0;
+    for (int i = 0; i < n; i++) {
+        const lh_hit *h = &hits[i];
+        if (t->gen == 0 && (h->gen == LH_GEN1 || h->gen == LH_GEN2))
+            t->gen = h->gen;
+        if (!hit_ok(t, h) || h->gen != t->gen) {
+            t->stats.hits_bad++;
+            continue;
+        }
+        t->stats.hits_in++;
+        if (!t->stats.have_first_hit) {
+            t->stats.have_first_hit = 1;
+            t->stats.first_hit_ticks = h->ticks;
+            t->boot_t0 = h->ticks;
+        }
+        if (h->ticks > t->newest_ticks)
+            t->newest_ticks = h->ticks;
+        t->station[h->station].hits++;
+        if (!t->world || t->refining) {
+            if (lh_tracker_boot_add(t, h))
+                off++;
+            else
+                on++;
+        }
+        window_add(t, h);
+        fresh++;
+    }
+    if (!fresh)
+        return 0;
+    window_trim(t);
+    /* Most of a push's hits off their means: the headset moved. */
+    if (off >= 4 && off > on) {
+        if (!t->world) {
+            lh_tracker_boot_reset(t);
+            t->boot_t0 = t->newest_ticks;
+            t->stats.boot_restarts++;
+        } else {
+            t->refining = 0;
+        }
+    }
+    uint64_t now = t->newest_ticks;
+    if (!t->world && now - t->stats.first_hit_ticks >= (uint64_t)(LH_TRACKER_BOOT_FALLBACK_S * LH_TICKS_PER_S) &&
+        now - t->boot_t0 < (uint64_t)(t->cfg.boot_s * LH_TICKS_PER_S)) {
+        /* never still long enough: the window's hits are the means */
+        lh_tracker_boot_reset(t);
+        for (int i = 0; i < t->win_n; i++)
+            lh_tracker_boot_add(t, &t->win[i]);
+        t->boot_min_n = 1;
+        t->boot_t0 = 0;
+    }
+    if (!t->world && now - t->boot_t0 >= (uint64_t)(t->cfg.boot_s * LH_TICKS_PER_S)) {
+        for (int s = 0; s < LH_MAX_STATIONS; s++)
+            if (lh_tracker_place_from_boot(t, s) == 0)
+                t->world = t->refining = 1;
+        t->refining = t->refining && t->boot_min_n > 1;
+        t->last_refine_ticks = now;
+    } else if (t->refining && t->stats.have_first_pose &&
+               now - t->stats.first_pose_ticks >= (uint64_t)(t->cfg.refine_s * LH_TICKS_PER_S)) {
+        t->refining = 0;
+    } else if (t->refining && now - t->last_refine_ticks >= (uint64_t)(0.25 * LH_TICKS_PER_S)) {
+        for (int s = 0; s < LH_MAX_STATIONS; s++)
+            lh_tracker_place_from_boot(t, s);
+        t->last_refine_ticks = now;
+    }
+    if (!t->world || (t->hist_n && now - t->last_solve_ticks < SOLVE_GAP_TICKS))
+        return 0;
+    t->last_solve_ticks = now;
+    lh_tracker_pose p;
+    uint8_t used[LH_TRACKER_WINDOW_HITS];
+    int rc = lh_tracker_solve_window(t, &p, used);
+    for (int i = 0; i < t->win_n; i++) {
+        if (t->win_counted[i])
+            continue;
+        t->win_counted[i] = 1;
+        if (rc == 0 && used[i])
+            t->stats.hits_used++;
+        else
+            t->stats.hits_rejected++;
+    }
+    if (rc != 0)
+        return 0;
+    if (!t->stats.have_first_pose) {
+        t->stats.have_first_pose = 1;
+        t->stats.first_pose_ticks = p.ticks;
+    }
+    t->stats.last_pose_ticks = p.ticks;
+    t->stats.poses++;
+    history_add(t, &p);
+    if (!t->refining)
+        lh_tracker_place_late(t, &p);
+    if (cap < 1 || !out)
+        return 0;
+    out[0] = p;
+    return 1;
+}

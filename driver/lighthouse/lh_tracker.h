@@ -1,0 +1,147 @@
+/*
+ * lh_tracker: sweep hits and base-station info in, headset poses from light
+ * out. It calibrates the base stations from the data alone and keeps the
+ * world frame fixed while it does.
+ *
+ * World frame: the origin is the headset's position at its start (the
+ * boot window below), y up, the headset's start heading along -z. Chosen
+ * over "under the first station" because it exists with any number of
+ * stations, and because an error in a station's pose then turns the world
+ * about the place where the headset is, so it moves the poses least there.
+ * Up is the IMU's gravity at the start when the caller gives it
+ * (lh_tracker_set_gravity), else the headset's own start orientation. It is
+ * never re-levelled later: turning the world after the first pose is the
+ * jump the world frame must not make (the stations' OOTX gravity is kept
+ * for comparison: lh_tracker_station.info).
+ *
+ * Base stations. Boot: from the first hit on, per station, sensor and axis,
+ * the mean angle while the headset holds still (a hit more than a gate off
+ * its mean is a reflection; a sweep in which most hits are off means the
+ * headset moved, and the boot starts again). After boot_s, every station
+ * with enough means gets its pose from them (lh_solve in that station's
+ * frame: station_from_head0), and the world exists. Until refine_s after
+ * the first pose, while the headset stays still, the means keep growing and
+ * the station poses are re-solved from them (refinement; flag
+ * LH_POSE_REFINING). A headset that never holds still for boot_s within
+ * its first second of light gets its world from the hits of one window (the
+ * pose at that moment is the start). A station first seen later is placed from the headset's
+ * tracked poses (the average of LH_TRACKER_LATE_SOLVES single-station
+ * solves).
+ *
+ * Calibration: nominal (zero) until a station's OOTX arrives
+ * (lh_tracker_set_station_info), then its factory terms. A station placed
+ * from the boot means is re-solved from the same means with the new terms:
+ * the world is still the headset's start, so it does not move; the pose
+ * change at the switch is measured and kept (stats.switch_jump_m).
+ *
+ * Poses: after each push that brings a new sweep (at most one solve per
+ * half slot), the hits of the last window_s are solved together, with the
+ * motion since each hit taken out by the velocity of the last poses
+ * (constant-velocity, light only). A pose comes out only when the solve is
+ * ok (lh_solve.h): enough hits, residual small.
+ *
+ * Units: ticks are unwrapped 48 MHz ticks; metres, radians.
+ * Thread rules: one tracker per thread; no shared state, no allocation.
+ */
+#ifndef HMD_LH_TRACKER_H
+#define HMD_LH_TRACKER_H
+
+#include "lighthouse/lh_solve.h"
+
+#define LH_TRACKER_WINDOW_HITS 256
+#define LH_TRACKER_LATE_SOLVES 30
+#define LH_TRACKER_HISTORY 8
+
+/* lh_tracker_pose.flags */
+#define LH_POSE_CALIBRATED 0x1 /* every station used had its OOTX terms applied */
+#define LH_POSE_REFINING 0x2   /* station poses still being refined */
+#define LH_POSE_COLD 0x4       /* no previous pose to start from: linear start */
+
+/* Zero is the default for every field. */
+typedef struct lh_tracker_config {
+    int gen;           /* lh_gen; 0: the first hit's */
+    lh_solver solver;  /* per-pose solver; 0: LM */
+    int nominal;       /* 1: never apply OOTX calibration */
+    int no_motion;     /* 1: no motion compensation */
+    double boot_s;     /* 0: 0.3 */
+    double refine_s;   /* 0: 2.0 */
+    double window_s;   /* 0: 4 slots, 33.3 ms */
+} lh_tracker_config;
+
+typedef struct lh_tracker_pose {
+    uint64_t ticks;
+    lh_pose world_from_head;
+    uint32_t flags;
+    double residual_rad;
+    int used, rejected, stations;
+} lh_tracker_pose;
+
+typedef struct lh_tracker_station {
+    uint64_t hits;       /* seen */
+    int calibrated;      /* pose known */
+    int from_boot;       /* placed from the boot means */
+    lh_pose world_from_station;
+    lh_station_info info;/* last OOTX (info.have_ootx) */
+    int cal_in_use;      /* its OOTX terms are applied */
+    /* private: late placement */
+    int late_n;
+    double late_p[3];
+    quat late_q_sum;
+} lh_tracker_station;
+
+typedef struct lh_tracker_stats {
+    uint64_t hits_in, hits_used, hits_rejected;
+    uint64_t hits_bad;        /* bad station, sensor, axis or angle */
+    uint64_t solves, solves_failed, poses;
+    uint64_t boot_restarts;   /* the headset moved during the boot */
+    uint64_t cal_switches;
+    double switch_jump_m;     /* largest pose change at a calibration switch */
+    int have_first_hit, have_first_pose;
+    uint64_t first_hit_ticks, first_pose_ticks, last_pose_ticks;
+} lh_tracker_stats;
+
+typedef struct lh_boot_mean {
+    uint32_t n;
+    double sum, sumsq;
+} lh_boot_mean;
+
+typedef struct lh_tracker {
+    /* private */
+    lh_tracker_config cfg;
+    lh_sensor_model model;
+    int gen;
+    int world;                 /* the world frame exists */
+    int refining;
+    uint64_t boot_t0, last_refine_ticks;
+    int boot_min_n;            /* samples a boot mean needs */
+    lh_boot_mean boot[LH_MAX_STATIONS][LH_MAX_SENSORS][2];
+    int have_gravity;
+    double gravity_head[3];
+    lh_pose world_from_head0;
+    lh_hit win[LH_TRACKER_WINDOW_HITS];
+    uint8_t win_counted[LH_TRACKER_WINDOW_HITS];
+    int win_n;
+    uint64_t newest_ticks, last_solve_ticks;
+    lh_tracker_pose hist[LH_TRACKER_HISTORY]; /* last poses, newest last */
+    int hist_n;
+    double vel[6];             /* world: m/s, rad/s; zero when still */
+    /* public, read-only */
+    lh_tracker_station station[LH_MAX_STATIONS];
+    lh_tracker_stats stats;
+} lh_tracker;
+
+/* model is copied; may be NULL or empty until the config is read
+ * (lh_tracker_set_model), hits are then counted bad. */
+void lh_tracker_init(lh_tracker *t, const lh_tracker_config *cfg, const lh_sensor_model *model);
+void lh_tracker_set_model(lh_tracker *t, const lh_sensor_model *model);
+/* Mean specific force (m/s^2, headset frame) of the IMU while still: the
+ * up direction at the start. Used when the world is made; later calls are
+ * ignored. */
+void lh_tracker_set_gravity(lh_tracker *t, const double acc_head[3]);
+/* A station's OOTX decode (slot as lh_hit.station). */
+void lh_tracker_set_station_info(lh_tracker *t, int station, const lh_station_info *info);
+/* Hits in (in time order, as a decoder emits them); writes the poses this
+ * push produced into out (up to cap) and returns how many. */
+int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *out, int cap);
+
+#endif

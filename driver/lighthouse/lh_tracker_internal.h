@@ -1,0 +1,34 @@
+/* lh_tracker's parts shared between its two files (lh_tracker.c: hits,
+ * solves and poses; lh_tracker_stations.c: the stations' placement and
+ * calibration). Not a public contract: see lh_tracker.h. */
+#ifndef HMD_LH_TRACKER_INTERNAL_H
+#define HMD_LH_TRACKER_INTERNAL_H
+
+#include "lighthouse/lh_tracker.h"
+
+#define LH_TICKS_PER_S 48e6
+#define LH_TRACKER_SLOT_TICKS 400000
+/* A hit this far from its boot mean is a reflection or motion; the largest
+ * residual a solve may keep and still be a pose. */
+#define LH_TRACKER_BOOT_GATE_RAD 2e-3
+#define LH_TRACKER_MAX_RESIDUAL_RAD 3e-3
+#define LH_TRACKER_BOOT_MIN_N 3
+/* Light this long without a still boot: the world from one window. */
+#define LH_TRACKER_BOOT_FALLBACK_S 1.0
+
+/* The scene the tracker's stations make now (model pointing into t). */
+void lh_tracker_scene(const lh_tracker *t, lh_scene *sc);
+/* Places station s from its boot means; 0 when it was placed. */
+int lh_tracker_place_from_boot(lh_tracker *t, int s);
+/* Adds a hit to the boot means; 1 when it was more than the gate off its
+ * mean (not added). */
+int lh_tracker_boot_add(lh_tracker *t, const lh_hit *h);
+void lh_tracker_boot_reset(lh_tracker *t);
+/* One late-placement step for every unplaced station, from the pose just
+ * solved. */
+void lh_tracker_place_late(lh_tracker *t, const lh_tracker_pose *pose);
+/* Solves the window as it stands, at its newest hit; 0 and *out when a
+ * pose came out. used (win_n entries) may be NULL. */
+int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used);
+
+#endif
