@@ -23,10 +23,14 @@
  *   a thread of its own; otherwise reports are read inside
  *   hmd_device_read_samples (and, live or in real time, inside the locate and
  *   vsync calls, without blocking). Destroying a context, or closing a device,
- *   while another thread uses it is the caller's bug. The last-error text is
+ *   while another thread is inside a call on it is the caller's bug; any call
+ *   after it, from any thread, gets HMD_ERROR_INVALID_HANDLE. Destroying a
+ *   context closes the devices still open on it. The last-error text is
  *   per context: with several threads, read it with
  *   hmd_context_copy_last_error(). hmd_result_string() is safe anywhere.
- *   The library has no global state (hidapi's own init aside).
+ *   The library's only global state is its table of live handles (a mutex
+ *   and a fixed array: handles are looked up there, never dereferenced, so a
+ *   stale one is refused safely); hidapi's own init aside.
  *
  * Growth
  *   Later versions add calls (prediction, timing, optics); existing structs
@@ -62,7 +66,7 @@ typedef enum hmd_result {
     HMD_PHASE_UNKNOWN = 3,       /* answered from the nominal period: no vsync seen */
 
     HMD_ERROR_INVALID_ARGUMENT = -1,
-    HMD_ERROR_INVALID_HANDLE = -2,   /* NULL, closed or foreign handle */
+    HMD_ERROR_INVALID_HANDLE = -2,   /* NULL, closed, destroyed or foreign handle */
     HMD_ERROR_OUT_OF_MEMORY = -3,
     HMD_ERROR_IO = -4,               /* open/read failed (errno in the message) */
     HMD_ERROR_FILE_FORMAT = -5,      /* empty file, wrong magic, not a capture */
@@ -90,7 +94,8 @@ typedef enum hmd_source {
 
 typedef enum hmd_pacing {
     HMD_PACING_FAST = 0,     /* deliver reports as fast as they can be read */
-    HMD_PACING_REALTIME = 1  /* deliver each report at its captured time */
+    HMD_PACING_REALTIME = 1  /* deliver each report at its captured time; a gap over
+                                10 s in the capture is skipped, not slept (noted) */
 } hmd_pacing;
 
 typedef enum hmd_variant {
@@ -109,7 +114,7 @@ typedef struct hmd_device_open_info {
     hmd_source source;
     const char *serial;       /* live: open this serial; NULL = first headset */
     const char *path;         /* replay: capture file */
-    hmd_pacing pacing;        /* replay only */
+    hmd_pacing pacing;        /* replay only; another value: HMD_ERROR_INVALID_ARGUMENT */
     int usb_bus;              /* 0 = find the headset by traffic or sidecar */
     int usb_devnum;
     int reader_thread;        /* 1: a library thread reads reports as they come
@@ -212,7 +217,8 @@ HMD_API hmd_result hmd_device_get_stats(hmd_device *dev, hmd_device_stats *out);
 /*
  * Reads decoded samples. With capacity 0, *count_out is the number already
  * decoded and waiting (no I/O). Otherwise, when none is waiting, it reads
- * reports for up to timeout_ms (0 = poll, -1 = block) and returns up to
+ * reports for up to timeout_ms (0 = poll, -1 = block; below -1 is
+ * HMD_ERROR_INVALID_ARGUMENT) and returns up to
  * capacity samples, oldest first. HMD_END_OF_STREAM once a replay is drained.
  */
 HMD_API hmd_result hmd_device_read_samples(hmd_device *dev, int timeout_ms, uint32_t capacity,
