@@ -16,6 +16,7 @@
 #include "hmd/hmd.h"
 #include "optics_report.h"
 #include "predict_eval.h"
+#include "replay_light.h"
 #include "replay_summary.h"
 #include "timing_replay.h"
 
@@ -24,7 +25,7 @@ static void usage(FILE *f)
     fprintf(f,
             "usage: hmd-replay CAPTURE [--device BUS:DEV] [--csv FILE] [--realtime]\n"
             "                  [--optics] [--timing [--truth FILE]]\n"
-            "                  [--predict MS [--fusion NAME] [--predictor NAME]]\n"
+            "                  [--predict MS [--fusion NAME] [--predictor NAME]] [--poses FILE]\n"
             "\n"
             "Replays a usbmon capture (pcap/pcapng, .gz ok) or a libsurvive .rec(.gz)\n"
             "through libhmd and prints a summary of the headset and its IMU stream.\n"
@@ -46,7 +47,10 @@ static void usage(FILE *f)
             "                    only as that reference), mean/p50/p99/max in degrees\n"
             "  --fusion NAME     gyro, complementary, mahony, madgwick, eskf (default eskf)\n"
             "  --predictor NAME  hold, const-vel, const-acc, speed-scaled, des, kalman,\n"
-            "                    adaptive (default adaptive)\n");
+            "                    adaptive (default adaptive)\n"
+            "  --poses FILE      one row per pose solved from the lighthouses' light:\n"
+            "                    t_ns,ticks,px,py,pz,qw,qx,qy,qz,flags,residual (metres,\n"
+            "                    headset to world, origin at the headset's start; rad)\n");
 }
 
 static int parse_device(const char *s, int *bus, int *dev)
@@ -83,7 +87,7 @@ static void progress_bar(double share)
 
 typedef struct replay_opts {
     hmd_device_open_info open;
-    const char *csv_path, *truth_path;
+    const char *csv_path, *truth_path, *poses_path;
     int optics, timing, predict;
     double predict_ms;
     fusion_method fusion;
@@ -112,7 +116,7 @@ static int parse_args(int argc, char **argv, replay_opts *o)
         {"optics", no_argument, NULL, 'o'},       {"timing", no_argument, NULL, 't'},
         {"truth", required_argument, NULL, 'T'},  {"predict", required_argument, NULL, 'p'},
         {"fusion", required_argument, NULL, 'f'}, {"predictor", required_argument, NULL, 'P'},
-        {NULL, 0, NULL, 0}};
+        {"poses", required_argument, NULL, 'L'},  {NULL, 0, NULL, 0}};
     int c, m;
     char *end;
     while ((c = getopt_long(argc, argv, "d:c:rh", opts, NULL)) != -1) {
@@ -124,6 +128,7 @@ static int parse_args(int argc, char **argv, replay_opts *o)
             }
             break;
         case 'c': o->csv_path = optarg; break;
+        case 'L': o->poses_path = optarg; break;
         case 'r': o->open.pacing = HMD_PACING_REALTIME; break;
         case 'o': o->optics = 1; break;
         case 't': o->timing = 1; break;
@@ -263,6 +268,13 @@ int main(int argc, char **argv)
         }
     }
 
+    replay_light light;
+    FILE *poses = o.poses_path ? fopen(o.poses_path, "w") : NULL;
+    if (o.poses_path && !poses) {
+        fprintf(stderr, "hmd-replay: %s: %s\n", o.poses_path, strerror(errno));
+        rc = 1;
+    }
+    replay_light_init(&light, poses);
     replay_summary sum;
     replay_summary_init(&sum);
     sample_store store = {0};
@@ -281,6 +293,7 @@ int main(int argc, char **argv)
             if (o.timing)
                 timing_replay_imu(&tr, buf[i].ticks, buf[i].host_ns);
         }
+        replay_light_drain(&light, dev);
         if (o.predict && store_add(&store, buf, n) != 0) {
             fprintf(stderr, "hmd-replay: out of memory keeping samples for --predict\n");
             rc = 1;
@@ -311,6 +324,12 @@ int main(int argc, char **argv)
     hmd_device_stats st;
     hmd_device_get_stats(dev, &st);
     replay_summary_print(stdout, o.open.path, &info, &st, &sum);
+    replay_light_drain(&light, dev);
+    replay_light_print(stdout, dev);
+    if (poses && fclose(poses) != 0) {
+        fprintf(stderr, "hmd-replay: %s: %s\n", o.poses_path, strerror(errno));
+        rc = 1;
+    }
     if (st.bad_reports)
         printf("last problem: %s\n", hmd_context_last_error(ctx));
     for (int eye = 0; o.optics && eye < 2; eye++) {

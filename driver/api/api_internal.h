@@ -102,6 +102,7 @@ struct api_device {
     hmd_tracking_config tracking_config;
     int64_t fused_sample_ns;       /* host time of the newest fused sample */
     int optics_warp_built[2];
+    struct api_light *light;       /* the light path (api_light.c) */
 };
 
 /* Sets up (or restarts) the timing and tracking state from dev->desc. */

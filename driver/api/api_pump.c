@@ -3,6 +3,8 @@
 #include <string.h>
 
 #include "api_internal.h"
+#include "api_light.h"
+#include "vive/vive_lightcap_lh2.h"
 
 /* Vsync ticks share the IMU's 48 MHz clock, so they are unwrapped against the
  * IMU's 64-bit count (they are never far from the newest IMU sample); a
@@ -81,6 +83,7 @@ static hmd_result api_on_imu(api_device *dev, const uint8_t *buf, size_t len, in
             dev->stats.saturated_samples++;
         s.sample_ns = clock_update(&dev->clock, s.ticks, s.host_ns, NULL);
         api_tracking_on_sample(dev, &s);
+        api_light_on_sample(dev, &s);
         if (dev->samples.count >= API_SAMPLES_UNREAD_MAX) {
             /* Nobody reads samples (an app that only locates): keep the
              * newest minute rather than grow without bound. */
@@ -104,6 +107,9 @@ static hmd_result api_on_lightcap(api_device *dev, const uint8_t *buf, size_t le
     if (r != HMD_SUCCESS)
         return api_note_bad_report(dev, r, buf, len, VIVE_REPORT_LIGHTCAP_LEN);
     dev->stats.light_pulses += (uint64_t)lc.pulse_count;
+    for (int i = 0; i < lc.pulse_count; i++)
+        api_light_on_pulse(dev, lc.pulses[i].sensor, lc.pulses[i].length_ticks,
+                           api_unwrap_vsync(dev, lc.pulses[i].ticks));
     for (int i = 0; i < lc.vsync_count; i++) {
         hmd_vsync_event ev = {.host_ns = arrival_ns, .ticks = api_unwrap_vsync(dev, lc.vsync_ticks[i])};
         api_timing_on_vsync(dev, ev.ticks, arrival_ns);
@@ -119,6 +125,18 @@ static hmd_result api_on_lightcap(api_device *dev, const uint8_t *buf, size_t le
                             dev->transport->name);
         dev->stats.vsync_events++;
     }
+    return HMD_SUCCESS;
+}
+
+/* Index 0x28: LH2 syncs and sweeps (vive_lightcap_lh2.h). */
+static hmd_result api_on_lightcap_lh2(api_device *dev, const uint8_t *buf, size_t len)
+{
+    vive_lh2_report rep;
+    if (vive_decode_lightcap_lh2(buf, len, dev->imu_ticks.value, &rep) != HMD_SUCCESS)
+        return api_note_bad_report(dev, HMD_ERROR_BAD_REPORT, buf, len, 0);
+    dev->stats.light_pulses += (uint64_t)rep.count;
+    for (int i = 0; i < rep.count; i++)
+        api_light_on_lh2(dev, &rep.ev[i]);
     return HMD_SUCCESS;
 }
 
@@ -159,10 +177,15 @@ hmd_result api_device_dispatch(api_device *dev, hmd_result r, const uint8_t *buf
     case VIVE_REPORT_LIGHTCAP:
         return api_on_lightcap(dev, buf, len, arrival_ns);
     case VIVE_REPORT_LIGHTCAP_INDEX:
-        /* Index light capture: its layout is not in PROTOCOL.md, so it is
-         * counted, not guessed at. */
+        return api_on_lightcap_lh2(dev, buf, len);
+    case TRANSPORT_REPORT_REC_LIGHT: {
+        lh2_event ev;
+        if (vive_decode_rec_light(buf, len, dev->imu_ticks.value, &ev) != HMD_SUCCESS)
+            return api_note_bad_report(dev, HMD_ERROR_BAD_REPORT, buf, len, TRANSPORT_REPORT_REC_LIGHT_LEN);
         dev->stats.light_pulses++;
+        api_light_on_lh2(dev, &ev);
         return HMD_SUCCESS;
+    }
     case VIVE_REPORT_STATUS: {
         vive_status st;
         if (vive_decode_status(buf, len, &st) != HMD_SUCCESS)

@@ -5,6 +5,7 @@
 #include <time.h>
 
 #include "api_internal.h"
+#include "api_light.h"
 
 #define API_QUEUE_START 4096
 
@@ -13,6 +14,7 @@ void api_device_free(api_device *dev)
     api_handle_remove((uintptr_t)dev->handle, API_HANDLE_DEVICE); /* if still there */
     api_reader_stop(dev);
     api_optics_free(dev);
+    api_light_free(dev);
     transport_close(dev->transport);
     api_queue_free(&dev->samples);
     api_queue_free(&dev->vsyncs);
@@ -148,6 +150,10 @@ static hmd_result api_device_open_transport(api_context *ctx, api_device *dev, h
     di->usb_devnum = dev->transport->usb_devnum;
     api_timing_init(dev);
     api_tracking_init(dev);
+    if (api_light_init(dev) != 0) {
+        api_device_free(dev);
+        return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "hmd_device_open: out of memory for the light path");
+    }
     *out = dev->handle;
     return HMD_SUCCESS;
 }

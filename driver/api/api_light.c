@@ -1,0 +1,178 @@
+/* api_light: light entries in, tracker poses out (contract in api_light.h). */
+#include "api_light.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api_internal.h"
+#include "lighthouse/lh_ootx.h"
+
+/* The start's up direction: the mean specific force of samples turning
+ * slower than this (a headset held still), handed on every few samples
+ * until the tracker makes its world. */
+#define STILL_GYRO_RAD_S 0.05
+#define GRAVITY_EVERY 50
+
+struct api_light {
+    lh_sensor_model model;  /* the decoders point here */
+    lh1_decoder lh1;
+    lh2_decoder lh2;
+    lh_ootx lh2_ootx[LH2_CHANNELS];
+    uint32_t lh1_ootx_frames[2]; /* frames handed on, per LH1 station */
+    lh_tracker tracker;
+    api_queue poses;            /* lh_tracker_pose */
+    double acc_sum[3];
+    uint32_t acc_n;
+};
+
+int api_light_init(api_device *dev)
+{
+    api_light_free(dev);
+    struct api_light *l = calloc(1, sizeof *l);
+    if (!l || api_queue_init(&l->poses, sizeof(lh_tracker_pose), 256) != 0) {
+        free(l);
+        return -1;
+    }
+    l->model = dev->desc.lighthouse;
+    lh1_decoder_init(&l->lh1, &l->model);
+    lh2_decoder_init(&l->lh2, l->model.count > 0 ? &l->model : NULL);
+    for (int c = 0; c < LH2_CHANNELS; c++)
+        lh_ootx_init(&l->lh2_ootx[c]);
+    lh_tracker_init(&l->tracker, NULL, &l->model);
+    dev->light = l;
+    return 0;
+}
+
+void api_light_free(api_device *dev)
+{
+    if (!dev->light)
+        return;
+    api_queue_free(&dev->light->poses);
+    free(dev->light);
+    dev->light = NULL;
+}
+
+void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
+{
+    struct api_light *l = dev->light;
+    if (!l || l->tracker.world)
+        return;
+    double w2 = 0;
+    for (int k = 0; k < 3; k++)
+        w2 += s->gyro_rad_s[k] * s->gyro_rad_s[k];
+    if (!(w2 < STILL_GYRO_RAD_S * STILL_GYRO_RAD_S))
+        return;
+    for (int k = 0; k < 3; k++)
+        l->acc_sum[k] += s->acc_m_s2[k];
+    if (++l->acc_n % GRAVITY_EVERY == 0) {
+        double m[3] = {l->acc_sum[0] / l->acc_n, l->acc_sum[1] / l->acc_n, l->acc_sum[2] / l->acc_n};
+        lh_tracker_set_gravity(&l->tracker, m);
+    }
+}
+
+static void push_hits(struct api_light *l, const lh_hit *hits, int n)
+{
+    lh_tracker_pose p[2];
+    int np = lh_tracker_push(&l->tracker, hits, n, p, 2);
+    for (int i = 0; i < np; i++)
+        (void)api_queue_push(&l->poses, &p[i]); /* out of memory: the pose is lost, tracking goes on */
+}
+
+void api_light_on_pulse(api_device *dev, uint8_t sensor_id, uint16_t length_ticks, uint64_t start_ticks)
+{
+    struct api_light *l = dev->light;
+    if (!l)
+        return;
+    lh_hit hits[LH1_HITS_PER_PUSH];
+    size_t n = lh1_decoder_push(&l->lh1, sensor_id, length_ticks, start_ticks, hits, LH1_HITS_PER_PUSH);
+    for (int s = 0; s < 2; s++) {
+        uint32_t frames = (uint32_t)l->lh1.ootx[s].counts.frames;
+        if (frames != l->lh1_ootx_frames[s] && l->lh1.station[s].have_ootx) {
+            l->lh1_ootx_frames[s] = frames;
+            lh_tracker_set_station_info(&l->tracker, s, &l->lh1.station[s]);
+        }
+    }
+    if (n)
+        push_hits(l, hits, (int)n);
+}
+
+void api_light_on_lh2(api_device *dev, const lh2_event *ev)
+{
+    struct api_light *l = dev->light;
+    if (!l)
+        return;
+    lh_hit hit;
+    lh2_ootx_bits bits = {0};
+    int got = lh2_decoder_push(&l->lh2, ev, &hit, &bits);
+    if (bits.count && bits.station < LH2_CHANNELS) {
+        lh_ootx *o = &l->lh2_ootx[bits.station];
+        for (int i = 0; i < bits.count; i++) {
+            if (bits.bit[i] < 0) {
+                lh_ootx_break(o);
+                continue;
+            }
+            lh_station_info info;
+            if (lh_ootx_push_bit(o, bits.bit[i]) == LH_OOTX_FRAME &&
+                lh2_ootx_decode(o->payload, o->payload_len, &info) == 0)
+                lh_tracker_set_station_info(&l->tracker, bits.station, &info);
+        }
+    }
+    if (got == 1)
+        push_hits(l, &hit, 1);
+}
+
+static hmd_result locked_read_poses(api_device *dev, uint32_t cap, uint32_t *count_out, lh_tracker_pose *out)
+{
+    if (!count_out || (cap && !out))
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "api_light_read_poses: NULL argument");
+    *count_out = dev->light ? (uint32_t)api_queue_pop(&dev->light->poses, out, cap) : 0;
+    return HMD_SUCCESS;
+}
+
+hmd_result api_light_read_poses(hmd_device *handle, uint32_t cap, uint32_t *count_out, lh_tracker_pose *out)
+{
+    API_DEVICE_LOCKED(handle, locked_read_poses(dev, cap, count_out, out));
+}
+
+static double up_against_ootx(const lh_tracker *t)
+{
+    /* The first placed station with OOTX: its gravity direction in the world
+     * against the world's -y (the accelerometer reads up; its gravity
+     * vector as decoded points as it reads). */
+    for (int s = 0; s < LH_MAX_STATIONS; s++) {
+        const lh_tracker_station *st = &t->station[s];
+        if (!st->calibrated || !st->info.have_ootx)
+            continue;
+        double g[3] = {st->info.gravity[0], st->info.gravity[1], st->info.gravity[2]}, w[3];
+        quat_rotate(st->world_from_station.q, g, w);
+        double n = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+        if (!(n > 0))
+            continue;
+        return acos(fmin(1.0, fabs(w[1]) / n));
+    }
+    return NAN;
+}
+
+static hmd_result locked_get_info(api_device *dev, api_light_info *out)
+{
+    if (!out)
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "api_light_get_info: out is NULL");
+    memset(out, 0, sizeof *out);
+    out->up_ootx_angle_rad = NAN;
+    const struct api_light *l = dev->light;
+    if (!l)
+        return HMD_SUCCESS;
+    memcpy(out->station, l->tracker.station, sizeof out->station);
+    out->tracker = l->tracker.stats;
+    out->lh1 = l->lh1.counts;
+    out->lh2 = l->lh2.stats;
+    out->gen = l->tracker.gen;
+    out->up_ootx_angle_rad = up_against_ootx(&l->tracker);
+    return HMD_SUCCESS;
+}
+
+hmd_result api_light_get_info(hmd_device *handle, api_light_info *out)
+{
+    API_DEVICE_LOCKED(handle, locked_get_info(dev, out));
+}

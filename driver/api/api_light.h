@@ -1,0 +1,44 @@
+/*
+ * api_light: the device's light path. The pump hands it every light entry
+ * (0x25 pulses to lh1_decode; 0x28 reports and a .rec's light lines to
+ * lh2_decode), the IMU samples (for the up direction at the start), and the
+ * decoded hits and OOTX go to the device's lh_tracker. Its poses wait in a
+ * queue for the tools (api_light_read_poses); the public 6-DoF API is the
+ * next tracking issue's.
+ *
+ * Thread rules: called with the device lock held (the pump's hooks); the
+ * two accessors below take it themselves.
+ */
+#ifndef HMD_API_LIGHT_H
+#define HMD_API_LIGHT_H
+
+#include "hmd/hmd.h"
+#include "lighthouse/lh1_decode.h"
+#include "lighthouse/lh2_decode.h"
+#include "lighthouse/lh_tracker.h"
+
+typedef struct api_device api_device;
+
+/* What a tool may read of the light path. */
+typedef struct api_light_info {
+    lh_tracker_station station[LH_MAX_STATIONS];
+    lh_tracker_stats tracker;
+    lh1_counts lh1;
+    lh2_stats lh2;
+    int gen;                      /* lh_gen seen; 0 none */
+    double up_ootx_angle_rad;     /* the world's up against station OOTX gravity; NAN unknown */
+} api_light_info;
+
+/* Set up at open, after the config read; 0, or -1 out of memory. */
+int api_light_init(api_device *dev);
+void api_light_free(api_device *dev);
+void api_light_on_sample(api_device *dev, const hmd_imu_sample *s);
+void api_light_on_pulse(api_device *dev, uint8_t sensor_id, uint16_t length_ticks, uint64_t start_ticks);
+void api_light_on_lh2(api_device *dev, const lh2_event *ev);
+
+/* For libhmd's own tools (not installed): poses solved so far, oldest first
+ * (up to cap; *count_out how many), and the light path's state. */
+hmd_result api_light_read_poses(hmd_device *handle, uint32_t cap, uint32_t *count_out, lh_tracker_pose *out);
+hmd_result api_light_get_info(hmd_device *handle, api_light_info *out);
+
+#endif

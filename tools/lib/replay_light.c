@@ -1,0 +1,74 @@
+/* replay_light: --poses and the light summary (contract in replay_light.h). */
+#include "replay_light.h"
+
+#include <math.h>
+
+#include "api/api_light.h"
+
+void replay_light_init(replay_light *rl, FILE *csv)
+{
+    rl->csv = csv;
+    rl->poses = 0;
+    if (csv)
+        fprintf(csv, "t_ns,ticks,px,py,pz,qw,qx,qy,qz,flags,residual\n");
+}
+
+void replay_light_drain(replay_light *rl, hmd_device *dev)
+{
+    lh_tracker_pose p[64];
+    uint32_t n;
+    while (api_light_read_poses(dev, 64, &n, p) == HMD_SUCCESS && n > 0) {
+        rl->poses += n;
+        for (uint32_t i = 0; rl->csv && i < n; i++) {
+            int64_t t_ns = 0;
+            hmd_device_ticks_to_host(dev, p[i].ticks, &t_ns);
+            const lh_pose *w = &p[i].world_from_head;
+            fprintf(rl->csv, "%lld,%llu,%.6f,%.6f,%.6f,%.7f,%.7f,%.7f,%.7f,%u,%.3e\n", (long long)t_ns,
+                    (unsigned long long)p[i].ticks, w->p[0], w->p[1], w->p[2], w->q.w, w->q.x, w->q.y, w->q.z,
+                    (unsigned)p[i].flags, p[i].residual_rad);
+        }
+    }
+}
+
+void replay_light_print(FILE *f, hmd_device *dev)
+{
+    api_light_info li;
+    if (api_light_get_info(dev, &li) != HMD_SUCCESS || !li.tracker.have_first_hit)
+        return;
+    const lh_tracker_stats *s = &li.tracker;
+    fprintf(f, "lighthouse   LH%d, %llu hits used, %llu rejected, %llu bad; %llu solves (%llu failed)\n", li.gen,
+            (unsigned long long)s->hits_used, (unsigned long long)s->hits_rejected,
+            (unsigned long long)s->hits_bad, (unsigned long long)s->solves, (unsigned long long)s->solves_failed);
+    for (int k = 0; k < LH_MAX_STATIONS; k++) {
+        const lh_tracker_station *st = &li.station[k];
+        if (!st->hits)
+            continue;
+        char ootx[64];
+        if (st->info.have_ootx)
+            snprintf(ootx, sizeof ootx, "OOTX id %08x%s", (unsigned)st->info.id, st->cal_in_use ? ", applied" : "");
+        else
+            snprintf(ootx, sizeof ootx, "no OOTX");
+        if (st->calibrated)
+            fprintf(f, "  station  %s %d: %s, %llu hits, at [%.3f, %.3f, %.3f] m, q [%.4f, %.4f, %.4f, %.4f]\n",
+                    li.gen == 2 ? "channel" : "slot", li.gen == 2 ? k + 1 : k, ootx, (unsigned long long)st->hits,
+                    st->world_from_station.p[0], st->world_from_station.p[1], st->world_from_station.p[2],
+                    st->world_from_station.q.w, st->world_from_station.q.x, st->world_from_station.q.y,
+                    st->world_from_station.q.z);
+        else
+            fprintf(f, "  station  %s %d: %s, %llu hits, not placed\n", li.gen == 2 ? "channel" : "slot",
+                    li.gen == 2 ? k + 1 : k, ootx, (unsigned long long)st->hits);
+    }
+    if (!s->have_first_pose) {
+        fprintf(f, "poses        none\n");
+        return;
+    }
+    double span = (double)(s->last_pose_ticks - s->first_pose_ticks) / 48e6;
+    fprintf(f, "poses        %llu, %.1f Hz; first light to first pose %.3f s; calibration switches %llu "
+               "(largest move %.3f mm)\n",
+            (unsigned long long)s->poses, span > 0 ? (double)(s->poses - 1) / span : 0.0,
+            (double)(s->first_pose_ticks - s->first_hit_ticks) / 48e6, (unsigned long long)s->cal_switches,
+            1000 * s->switch_jump_m);
+    if (isfinite(li.up_ootx_angle_rad))
+        fprintf(f, "world up     from the IMU; %.2f deg from a station's OOTX gravity\n",
+                li.up_ootx_angle_rad * 180 / M_PI);
+}
