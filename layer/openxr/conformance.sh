@@ -104,7 +104,7 @@ failed = []
 try:
     for case in ET.parse(sys.argv[2]).getroot().iter("testcase"):
         if case.find("failure") is not None or case.find("error") is not None:
-            name = case.get("classname", "").split(".")[-1] or case.get("name")
+            name = case.get("name", "").split("/")[0]  # "TestCase/section/..." (classname is "global")
             if name not in failed:
                 failed.append(name)
 except (OSError, ET.ParseError) as e:
