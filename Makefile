@@ -123,7 +123,7 @@ check:
 	$(MAKE) --no-print-directory tsan-test BUILD=$(BUILD)/tsan TSAN=1
 
 # The thread rules under ThreadSanitizer: the tests that run threads.
-TSAN_TESTS := $(BUILD)/tests/test_threads
+TSAN_TESTS := $(BUILD)/tests/test_threads $(EXTRA_TSAN_TESTS)
 tsan-test: $(TSAN_TESTS)
 	@TSAN_OPTIONS=halt_on_error=1 sh tests/run.sh $(BUILD) $(CAPTURES) $(TSAN_TESTS)
 

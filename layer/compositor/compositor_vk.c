@@ -94,6 +94,7 @@ struct compositor {
     VkFramebuffer panel_fb;
     VkRenderPass panel_pass;
     cbuffer readback;
+    cbuffer staging[2];        /* compositor_upload_eye's, made on first use, kept */
 
     VkSampler sampler;
     VkDescriptorSetLayout dsl;
@@ -913,6 +914,7 @@ uint32_t compositor_destroy(compositor *c)
         if (c->dsl) vkDestroyDescriptorSetLayout(c->dev, c->dsl, NULL);
         if (c->sampler) vkDestroySampler(c->dev, c->sampler, NULL);
         buffer_destroy(c, &c->readback);
+        for (int i = 0; i < 2; i++) buffer_destroy(c, &c->staging[i]);
         if (c->panel_fb) vkDestroyFramebuffer(c->dev, c->panel_fb, NULL);
         image_destroy(c, &c->copy_dst);
         image_destroy(c, &c->panel);
@@ -1332,15 +1334,20 @@ int compositor_upload_eye(compositor *c, int eye, const uint8_t *rgba, size_t st
     if (stride < (size_t)r[2] * 4)
         return fail(c, COMPOSITOR_ERROR_ARGUMENT, "compositor_upload_eye: stride %zu < %u bytes",
                     stride, r[2] * 4);
-    cbuffer staging;
-    int rc = buffer_create(c, (VkDeviceSize)r[2] * r[3] * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, 0,
-                           &staging);
-    if (rc) {
-        buffer_destroy(c, &staging);
+    /* The staging buffer lives as long as the compositor: a new one per
+     * frame cost page faults and zeroing of its megabytes every time. */
+    cbuffer *st = &c->staging[eye];
+    int rc = 0;
+    if (!st->buf &&
+        (rc = buffer_create(c, (VkDeviceSize)r[2] * r[3] * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, 0, st))) {
+        buffer_destroy(c, st);
         return rc;
     }
-    for (uint32_t y = 0; y < r[3]; y++)
-        memcpy((uint8_t *)staging.map + (size_t)y * r[2] * 4, rgba + y * stride, (size_t)r[2] * 4);
+    if (stride == (size_t)r[2] * 4)
+        memcpy(st->map, rgba, (size_t)r[2] * r[3] * 4);
+    else
+        for (uint32_t y = 0; y < r[3]; y++)
+            memcpy((uint8_t *)st->map + (size_t)y * r[2] * 4, rgba + y * stride, (size_t)r[2] * 4);
     VkImage img = c->eye_img[c->n_images == 2 ? eye : 0].image;
     if (!(rc = cmd_begin(c))) {
         barrier(c->cmd, img, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
@@ -1350,14 +1357,13 @@ int compositor_upload_eye(compositor *c, int eye, const uint8_t *rgba, size_t st
         VkBufferImageCopy bc = {.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1},
                                 .imageOffset = {(int32_t)r[0], (int32_t)r[1], 0},
                                 .imageExtent = {r[2], r[3], 1}};
-        vkCmdCopyBufferToImage(c->cmd, staging.buf, img, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &bc);
+        vkCmdCopyBufferToImage(c->cmd, st->buf, img, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &bc);
         barrier(c->cmd, img, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
                 VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_ACCESS_TRANSFER_WRITE_BIT,
                 VK_ACCESS_SHADER_READ_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
                 VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT);
         rc = cmd_submit_wait(c, NULL);
     }
-    buffer_destroy(c, &staging);
     return rc;
 }
 

@@ -50,6 +50,8 @@ install-openxr: $(XR_SO)
 
 EXTRA_ALL     += $(XR_SO) $(XR_JSON)
 EXTRA_TESTS   += $(XR_TEST)
+# The frame loop beside the compositor thread (test_pipelined_frames) under TSan too.
+EXTRA_TSAN_TESTS += $(XR_TEST)
 EXTRA_CHECK   += check-openxr
 EXTRA_INSTALL += install-openxr
 

@@ -8,11 +8,13 @@
  * Why host rows: the compositor owns its VkInstance and VkDevice, the app
  * owns its own, and lavapipe has one queue per device. Copying the
  * released swapchain image on the app's queue into a host-visible buffer
- * and uploading that into the compositor's device needs no external-memory
- * support, no cross-device semaphores and no use of the app's device by the
- * compositor; on lavapipe "device memory" is host memory, so the copy is a
- * memcpy either way. A GPU would want external memory (VK_KHR_external_
- * memory_fd) instead; that is the one function to change.
+ * (a frame slot, xr_present.h) and uploading that into the compositor's
+ * device needs no external-memory support, no cross-device semaphores and
+ * no use of the app's device by the compositor; on lavapipe "device memory"
+ * is host memory, so the copy is a memcpy either way. A GPU would want
+ * external memory (VK_KHR_external_memory_fd: import the swapchain images
+ * and sample them) instead; not done yet, the read-back is the only path
+ * (HMD_XR_STATS says frame_source=read-back).
  *
  * When compositor_create fails (no Vulkan device for it) the adapter falls
  * back to a CPU blit of both eyes side by side into a panel-sized buffer, so
@@ -21,7 +23,8 @@
  * without the distortion pass); =mesh or =per-pixel picks the distortion
  * pipeline, by default compositor_default_pipeline() (per-pixel on lavapipe,
  * where it is exact and cheaper, and needs no mesh build).
- * Thread rules: one thread at a time (the runtime's lock).
+ * Thread rules: one thread at a time: the compositor thread (xr_present.h)
+ * makes, uses and (after it stops) dumps it.
  */
 #ifndef HMD_XR_COMPOSITOR_H
 #define HMD_XR_COMPOSITOR_H

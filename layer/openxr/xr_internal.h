@@ -20,6 +20,7 @@
 #include "xr_compositor.h"
 #include "xr_device.h"
 #include "xr_handle.h"
+#include "xr_present.h"
 #include "xr_state.h"
 
 #define XR_HMD_SYSTEM_ID ((XrSystemId)1)
@@ -69,16 +70,12 @@ typedef struct xr_swapchain {
     uint32_t next;           /* index the next acquire returns */
     int last_released;       /* -1: none yet */
     uint64_t acquires;
+    /* Which frame slot's copy last read each image, and that write's gen
+     * (0: none): xrWaitSwapchainImage waits for that copy. */
+    int read_slot[XR_SWAPCHAIN_IMAGES];
+    uint64_t read_gen[XR_SWAPCHAIN_IMAGES];
     struct xr_swapchain *next_sc;
 } xr_swapchain;
-
-typedef struct xr_readback {
-    VkBuffer buf;
-    VkDeviceMemory mem;
-    VkDeviceSize size;
-    void *map;
-    int coherent;
-} xr_readback;
 
 struct xr_session {
     uint64_t handle;
@@ -95,21 +92,26 @@ struct xr_session {
     VkCommandBuffer cmd;
     VkFence fence;
     VkPhysicalDeviceMemoryProperties mem_props;
-    xr_readback readback[2];
+    xr_present_slot slots[XR_PRESENT_SLOTS]; /* frames on their way to the compositor thread */
     /* Frame loop. */
     pacer pacer;
     uint32_t frames_waited_unbegun; /* xrWaitFrame calls not yet matched by xrBeginFrame */
     int frame_begun;
     int64_t last_woke_ns, last_display_ns, period_ns;
-    /* Compositor. */
-    xr_comp *comp;
-    int comp_failed;
+    int64_t woke_ns[4];     /* xrWaitFrame returns not yet begun, oldest first (pipelined frames) */
+    int64_t frame_woke_ns;  /* the wake of the frame begun last */
+    int64_t app_reports[4][2]; /* xrEndFrame's (cpu, gpu) for the pacer, until the next xrWaitFrame */
+    uint32_t n_app_reports;
+    /* Compositor thread (xr_present.h), started with the first frame. */
+    xr_present *present;
+    int present_failed;
     int comp_validation;
     uint32_t comp_validation_messages;
+    int32_t *end_us;        /* xrEndFrame call durations, for p50/p99 */
+    uint32_t n_end_us, cap_end_us;
     /* Stats for the exit line and HMD_XR_STATS. */
-    uint64_t frames_waited, frames_begun, frames_ended, frames_discarded, frames_composited,
-        frames_empty;
-    int64_t first_end_ns, last_end_ns, composite_ns_total, copy_ns_total;
+    uint64_t frames_waited, frames_begun, frames_ended, frames_discarded, frames_empty;
+    int64_t first_end_ns, last_end_ns, copy_ns_total; /* copy: xrEndFrame's hand-over to the thread */
     int64_t cpu_ns_total;   /* runtime CPU time inside the frame calls */
     uint64_t pacer_resets, pacer_fallbacks; /* see hxr_WaitFrame */
     int64_t ahead_ns_total; /* predictedDisplayTime - return of xrWaitFrame, summed */
@@ -173,14 +175,19 @@ void xr_vk_session_fini(xr_session *s);
 VkPhysicalDevice xr_vk_choose_physical_device(VkInstance inst, char *name, size_t cap);
 XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, xr_swapchain *sc);
 void xr_vk_swapchain_destroy(xr_session *s, xr_swapchain *sc);
-/* Copies n views (image, rect, layer) into host RGBA8 sRGB rows. */
+/* One sub-image of a layer: which image, array layer and rect. */
 typedef struct xr_vk_view {
     const xr_swapchain *sc;
     uint32_t image, layer;
     XrRect2Di rect;
 } xr_vk_view;
-XrResult xr_vk_read_views(xr_session *s, const xr_vk_view *views, uint32_t n,
-                          const uint8_t *rgba[], size_t stride[]);
+/* Records and submits, on the app's queue, the copy of both eyes (rects of
+ * equal size) and n_quads quad sub-images into the slot's buffers, with the
+ * slot's fence; does not wait. */
+XrResult xr_vk_submit_slot(xr_session *s, xr_present_slot *slot, const xr_vk_view eyes[2],
+                           const xr_vk_view *quads, uint32_t n_quads);
+/* Waits (up to timeout) for the copy that last read image of sc. */
+XrResult xr_vk_wait_image_read(xr_session *s, const xr_swapchain *sc, uint32_t image, XrDuration timeout_ns);
 extern const int64_t xr_vk_formats[];
 extern const uint32_t xr_vk_format_count;
 

@@ -175,44 +175,69 @@ XrResult hxr_CreateSession(XrInstance h, const XrSessionCreateInfo *ci, XrSessio
     return XR_SUCCESS;
 }
 
+/* Appends a duration (ns, stored in us) to a growing array: doubling, so
+ * amortised no allocation per frame; capped at a million samples. */
+static void push_us(int32_t **a, uint32_t *n, uint32_t *cap, int64_t ns)
+{
+    if (*n >= 1000000) return;
+    if (*n == *cap) {
+        uint32_t c = *cap ? *cap * 2 : 1024;
+        int32_t *p = realloc(*a, c * sizeof *p);
+        if (!p) return;
+        *a = p;
+        *cap = c;
+    }
+    (*a)[(*n)++] = (int32_t)(ns / 1000);
+}
+
 static int cmp_i32(const void *a, const void *b)
 {
     int32_t x = *(const int32_t *)a, y = *(const int32_t *)b;
     return (x > y) - (x < y);
 }
 
-static double frame_pct_ms(xr_session *s, double q)
+/* The q-quantile of n sorted durations (us), in ms. */
+static double pct_ms(const int32_t *us, uint32_t n, double q)
 {
-    if (!s->n_frame_us) return 0;
-    size_t i = (size_t)(q * (double)(s->n_frame_us - 1) + 0.5);
-    return s->frame_us[i] / 1000.0;
+    if (!n) return 0;
+    size_t i = (size_t)(q * (double)(n - 1) + 0.5);
+    return us[i] / 1000.0;
 }
 
-static void write_stats(xr_session *s)
+static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
 {
     if (s->n_frame_us) qsort(s->frame_us, s->n_frame_us, sizeof s->frame_us[0], cmp_i32);
+    if (s->n_end_us) qsort(s->end_us, s->n_end_us, sizeof s->end_us[0], cmp_i32);
+    xr_present_stats cs = {0};
+    if (ps_comp) cs = *ps_comp;
     double secs = s->frames_ended > 1 ? (double)(s->last_end_ns - s->first_end_ns) / 1e9 : 0;
     double sub = secs > 0 ? (double)(s->frames_ended - 1) / secs : 0;
-    double comp = secs > 0 && s->frames_composited > 1 ? (double)(s->frames_composited - 1) / secs : 0;
+    double comp = secs > 0 && cs.composited > 1 ? (double)(cs.composited - 1) / secs : 0;
     pacer_stats ps;
     pacer_get_stats(&s->pacer, &ps);
     double lit = -1;
     const char *png = getenv("HMD_XR_DUMP_PNG");
-    if (s->comp && s->frames_composited) {
+    xr_comp *xc = s->present ? xr_present_comp(s->present) : NULL;
+    if (xc && cs.composited) {
         char err[512];
-        if (xr_comp_dump_png(s->comp, png && *png ? png : NULL, &lit, err, sizeof err))
+        if (xr_comp_dump_png(xc, png && *png ? png : NULL, &lit, err, sizeof err))
             fprintf(stderr, "libhmd openxr: HMD_XR_DUMP_PNG %s: %s\n", png, err);
     }
     uint32_t pw = 0, ph = 0;
-    if (s->comp) xr_comp_panel_size(s->comp, &pw, &ph);
-    double cms = s->frames_composited ? (double)s->composite_ns_total / 1e6 / (double)s->frames_composited : 0;
-    double rms = s->frames_composited ? (double)s->copy_ns_total / 1e6 / (double)s->frames_composited : 0;
+    if (xc) xr_comp_panel_size(xc, &pw, &ph);
+    double cms = cs.composited ? (double)cs.composite_ns_total / 1e6 / (double)cs.composited : 0;
+    double rms = s->frames_ended ? (double)s->copy_ns_total / 1e6 / (double)s->frames_ended : 0;
+    double win = cs.cpu_window_s > 0 ? cs.cpu_window_s : 0;
+    double comp_share = win > 0 ? cs.comp_cpu_s / win : 0;
+    double app_share = win > 0 ? (cs.process_cpu_s - cs.comp_cpu_s) / win : 0;
+    double e50 = pct_ms(s->end_us, s->n_end_us, 0.5), e99 = pct_ms(s->end_us, s->n_end_us, 0.99);
     fprintf(stderr,
             "libhmd openxr: %" PRIu64 " frames submitted, %" PRIu64 " composited into the %ux%u panel in %.2f s "
-            "(%.1f submitted/s, %.1f composited/s); read-back %.2f ms, composite %.2f ms per frame; "
+            "(%.1f submitted/s, %.1f composited/s, %" PRIu64 " dropped); xrEndFrame p50 %.2f ms p99 %.2f ms, "
+            "composite %.2f ms per frame on the compositor thread; CPU app %.2f cores, compositor %.2f; "
             "frame p50 %.1f ms p99 %.1f ms; xrWaitFrame lateness p50 %.3f ms p99 %.3f ms, %" PRIu64 " vblanks skipped\n",
-            s->frames_ended, s->frames_composited, pw, ph, secs, sub, comp, rms, cms, frame_pct_ms(s, 0.5),
-            frame_pct_ms(s, 0.99), ps.late_p50_ns / 1e6,
+            s->frames_ended, cs.composited, pw, ph, secs, sub, comp, cs.dropped, e50, e99, cms, app_share, comp_share,
+            pct_ms(s->frame_us, s->n_frame_us, 0.5), pct_ms(s->frame_us, s->n_frame_us, 0.99), ps.late_p50_ns / 1e6,
             ps.late_p99_ns / 1e6, ps.skipped);
     const char *path = getenv("HMD_XR_STATS");
     if (path && *path) {
@@ -220,18 +245,25 @@ static void write_stats(xr_session *s)
         if (f) {
             fprintf(f,
                     "frames_waited=%" PRIu64 "\nframes_submitted=%" PRIu64 "\nframes_composited=%" PRIu64
+                    "\nframes_dropped=%" PRIu64 "\ncompositor_repeats=%" PRIu64 "\ncompositor_vblanks_skipped=%" PRIu64
                     "\nframes_discarded=%" PRIu64 "\nframes_empty=%" PRIu64 "\nseconds=%.3f\nsubmitted_per_s=%.2f\n"
-                    "composited_per_s=%.2f\npanel=%ux%u\ncompositor=%s\ncompositor_pipeline=%s\nreadback_ms=%.3f\ncomposite_ms=%.3f\n"
+                    "composited_per_s=%.2f\npanel=%ux%u\ncompositor=%s\ncompositor_pipeline=%s\n"
+                    "frame_source=read-back (copy into frame slots on the app's queue)\n"
+                    "readback_ms=%.3f\ncomposite_ms=%.3f\nendframe_p50_ms=%.3f\nendframe_p99_ms=%.3f\n"
                     "wait_late_p50_ms=%.4f\nwait_late_p99_ms=%.4f\nwait_late_max_ms=%.4f\nvblanks_skipped=%" PRIu64
-                    "\ndisplay_ahead_ms=%.3f\nframe_p50_ms=%.3f\nframe_p99_ms=%.3f\npacer_resets=%" PRIu64 "\npacer_fallbacks=%" PRIu64 "\nruntime_cpu_ms=%.1f\nruntime_cpu_share=%.4f\nlit_share=%.4f\ncompositor_validation_messages=%u\nreplay_reopens=%" PRIu64
-                    "\n",
-                    s->frames_waited, s->frames_ended, s->frames_composited, s->frames_discarded, s->frames_empty,
-                    secs, sub, comp, pw, ph, s->comp ? xr_comp_backend(s->comp) : "none",
-                    s->comp ? xr_comp_pipeline(s->comp) : "none", rms, cms,
-                    ps.late_p50_ns / 1e6, ps.late_p99_ns / 1e6, ps.late_max_ns / 1e6, ps.skipped,
+                    "\ndisplay_ahead_ms=%.3f\nframe_p50_ms=%.3f\nframe_p99_ms=%.3f\npacer_resets=%" PRIu64
+                    "\npacer_fallbacks=%" PRIu64 "\nruntime_cpu_ms=%.1f\nruntime_cpu_share=%.4f\ncpu_window_s=%.3f\n"
+                    "app_cpu_share=%.4f\ncompositor_cpu_share=%.4f\ncompositor_threads=%u\nlit_share=%.4f\n"
+                    "compositor_validation_messages=%u\nreplay_reopens=%" PRIu64 "\n",
+                    s->frames_waited, s->frames_ended, cs.composited, cs.dropped, cs.repeats, cs.vblanks_skipped,
+                    s->frames_discarded, s->frames_empty, secs, sub, comp, pw, ph, xc ? xr_comp_backend(xc) : "none",
+                    xc ? xr_comp_pipeline(xc) : "none", rms, cms, e50, e99, ps.late_p50_ns / 1e6,
+                    ps.late_p99_ns / 1e6, ps.late_max_ns / 1e6, ps.skipped,
                     s->frames_waited ? s->ahead_ns_total / 1e6 / (double)s->frames_waited : 0,
-                    frame_pct_ms(s, 0.5), frame_pct_ms(s, 0.99), s->pacer_resets, s->pacer_fallbacks, s->cpu_ns_total / 1e6,
-                    secs > 0 ? s->cpu_ns_total / 1e9 / secs : 0, lit, s->comp_validation_messages, s->inst->hs.reopens);
+                    pct_ms(s->frame_us, s->n_frame_us, 0.5), pct_ms(s->frame_us, s->n_frame_us, 0.99),
+                    s->pacer_resets, s->pacer_fallbacks, s->cpu_ns_total / 1e6,
+                    secs > 0 ? s->cpu_ns_total / 1e9 / secs : 0, win, app_share, comp_share, cs.comp_threads, lit,
+                    s->comp_validation_messages + cs.validation_messages, s->inst->hs.reopens);
             fclose(f);
         }
     }
@@ -239,10 +271,14 @@ static void write_stats(xr_session *s)
 
 void xr_session_free(xr_session *s)
 {
-    if (s->frames_waited || s->frames_ended) {
-        if (s->comp) s->comp_validation_messages += xr_comp_validation_messages(s->comp);
-        write_stats(s);
+    xr_present_stats cs;
+    if (s->present) {
+        /* The newest frame onto the panel, then the thread ends (the app's
+         * images and device must outlive it). */
+        xr_present_flush(s->present);
+        xr_present_stop(s->present, &cs);
     }
+    if (s->frames_waited || s->frames_ended) write_stats(s, s->present ? &cs : NULL);
     while (s->spaces) {
         xr_space *sp = s->spaces;
         s->spaces = sp->next;
@@ -256,11 +292,12 @@ void xr_session_free(xr_session *s)
         xr_vk_swapchain_destroy(s, sc);
         free(sc);
     }
-    uint32_t msgs = xr_comp_destroy(s->comp);
+    uint32_t msgs = xr_present_destroy(s->present);
     if (s->comp_validation)
         fprintf(stderr, "libhmd openxr: compositor Vulkan validation: %u messages\n", msgs);
     xr_vk_session_fini(s);
     free(s->frame_us);
+    free(s->end_us);
     xr_handle_release(&xr_handles, s->handle, XR_HT_SESSION);
     if (s->inst->session == s) s->inst->session = NULL;
     /* Events for a destroyed session would name a dead handle. */
@@ -705,10 +742,11 @@ XrResult hxr_WaitSwapchainImage(XrSwapchain h, const XrSwapchainImageWaitInfo *w
     if (!sc) return XR_ERROR_HANDLE_INVALID;
     if (!wi || wi->type != XR_TYPE_SWAPCHAIN_IMAGE_WAIT_INFO) return XR_ERROR_VALIDATION_FAILURE;
     if (sc->n_acquired == 0 || sc->waited) return XR_ERROR_CALL_ORDER_INVALID;
-    /* The compositor is done with an image before xrEndFrame returns, so an
-     * acquired image is always ready: no wait, no timeout. */
-    sc->waited = 1;
-    return XR_SUCCESS;
+    /* The image is the app's again once the copy that read it is done (the
+     * compositor reads the copy, not the image). */
+    XrResult r = xr_vk_wait_image_read(sc->session, sc, sc->acquired[0], wi->timeout);
+    if (r == XR_SUCCESS) sc->waited = 1;
+    return r;
 }
 
 XrResult hxr_ReleaseSwapchainImage(XrSwapchain h, const XrSwapchainImageReleaseInfo *ri)
@@ -761,6 +799,9 @@ XrResult hxr_WaitFrame(XrSession h, const XrFrameWaitInfo *wi, XrFrameState *fs)
     vsync_est v;
     clock_est c;
     xr_headset_timing(&s->inst->hs, &v, &c);
+    if (s->present) xr_present_set_timing(s->present, &v, &c);
+    for (uint32_t i = 0; i < s->n_app_reports; i++) pacer_report_app(&s->pacer, s->app_reports[i][0], s->app_reports[i][1]);
+    s->n_app_reports = 0;
     pacer_frame f;
     uint64_t handle = s->handle;
     /* The pacer never targets a vblank at or before its last target. When the
@@ -800,6 +841,8 @@ XrResult hxr_WaitFrame(XrSession h, const XrFrameWaitInfo *wi, XrFrameState *fs)
     xr_sm_on_wait_frame(&s->sm);
     xr_session_flush_states(s);
     fs->shouldRender = xr_sm_should_render(&s->sm) ? XR_TRUE : XR_FALSE;
+    if (s->frames_waited_unbegun < sizeof s->woke_ns / sizeof s->woke_ns[0])
+        s->woke_ns[s->frames_waited_unbegun] = now;
     s->frames_waited_unbegun++;
     s->frames_waited++;
     s->cpu_ns_total += xr_thread_cpu_ns() - c0;
@@ -817,6 +860,9 @@ XrResult hxr_BeginFrame(XrSession h, const XrFrameBeginInfo *bi)
     XrResult r = frame_session(h, &s);
     if (r != XR_SUCCESS) return r;
     if (s->frames_waited_unbegun == 0) return XR_ERROR_CALL_ORDER_INVALID;
+    /* This frame's wake: the oldest xrWaitFrame not yet begun. */
+    s->frame_woke_ns = s->woke_ns[0];
+    memmove(s->woke_ns, s->woke_ns + 1, sizeof s->woke_ns - sizeof s->woke_ns[0]);
     s->frames_waited_unbegun--;
     s->frames_begun++;
     if (s->frame_begun) {
@@ -855,7 +901,65 @@ static XrResult check_projection(xr_session *s, const XrCompositionLayerProjecti
     return XR_SUCCESS;
 }
 
-static void composite(xr_session *s, const xr_vk_view views[2])
+/* The compositor thread, started with the first frame that has something to
+ * show; NULL (once, with a message) when it cannot be. */
+static xr_present *session_present(xr_session *s)
+{
+    if (s->present || s->present_failed) return s->present;
+    xr_present_info pi = {.desc = *xr_headset_desc(&s->inst->hs), .validation = s->comp_validation,
+                          .app_device = s->vk_device, .slots = s->slots, .period_ns = s->period_ns};
+    /* The compositor's own VkDevice on the app's physical device. */
+    VkPhysicalDeviceProperties pp;
+    vkGetPhysicalDeviceProperties(s->vk_phys, &pp);
+    snprintf(pi.device_name, sizeof pi.device_name, "%s", pp.deviceName);
+    char err[512];
+    if (xr_present_start(&pi, &s->present, err, sizeof err)) {
+        fprintf(stderr, "libhmd openxr: %s\n", err);
+        s->present_failed = 1;
+    }
+    return s->present;
+}
+
+/* The quads after the first projection layer (the projection is opaque:
+ * a quad before it is covered), each placed in both eyes' view frames at
+ * the frame's display time. */
+static uint32_t frame_quads(xr_session *s, const XrFrameEndInfo *ei, xr_present_slot *sl, xr_vk_view *qv)
+{
+    const XrCompositionLayerProjection *proj = NULL;
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < ei->layerCount && n < XR_PRESENT_QUADS; i++) {
+        const XrCompositionLayerBaseHeader *l = ei->layers[i];
+        if (l->type == XR_TYPE_COMPOSITION_LAYER_PROJECTION && !proj) {
+            proj = (const XrCompositionLayerProjection *)l;
+            continue;
+        }
+        if (!proj || l->type != XR_TYPE_COMPOSITION_LAYER_QUAD) continue;
+        const XrCompositionLayerQuad *q = (const XrCompositionLayerQuad *)l;
+        const xr_swapchain *sc = xr_get(XR_H(q->subImage.swapchain), XR_HT_SWAPCHAIN);
+        const xr_space *qs = xr_get(XR_H(q->space), XR_HT_SPACE), *ps = xr_get(XR_H(proj->space), XR_HT_SPACE);
+        if (!sc || !qs || !ps || sc->last_released < 0 || sc->depth) continue;
+        XrPosef a, b;
+        uint32_t fa, fb;
+        if (!space_pose(s, qs, ei->displayTime, &a, &fa) || !space_pose(s, ps, ei->displayTime, &b, &fb)) continue;
+        /* quad in the projection's space, then in each eye's view */
+        XrPosef in_proj = xr_pose_mul(xr_pose_mul(xr_pose_inv(b), a), q->pose);
+        xr_present_quad *pq = &sl->quad[n];
+        for (int e = 0; e < 2; e++) pq->eye_from_quad[e] = xr_pose_mul(xr_pose_inv(proj->views[e].pose), in_proj);
+        pq->size_m = q->size;
+        pq->eyes = q->eyeVisibility;
+        pq->flags = q->layerFlags;
+        qv[n] = (xr_vk_view){.sc = sc, .image = (uint32_t)sc->last_released, .layer = q->subImage.imageArrayIndex,
+                             .rect = q->subImage.imageRect};
+        n++;
+    }
+    if (proj)
+        for (int e = 0; e < 2; e++) sl->fov[e] = proj->views[e].fov;
+    return n;
+}
+
+/* Hands the frame to the compositor thread: its layers are copied into a
+ * frame slot on the app's queue; nothing here waits for the composite. */
+static void composite(xr_session *s, const xr_vk_view views[2], const XrFrameEndInfo *ei)
 {
     uint32_t w = (uint32_t)views[0].rect.extent.width, hh = (uint32_t)views[0].rect.extent.height;
     if ((uint32_t)views[1].rect.extent.width != w || (uint32_t)views[1].rect.extent.height != hh) {
@@ -863,45 +967,32 @@ static void composite(xr_session *s, const xr_vk_view views[2])
         if ((uint32_t)views[1].rect.extent.width < w) w = (uint32_t)views[1].rect.extent.width;
         if ((uint32_t)views[1].rect.extent.height < hh) hh = (uint32_t)views[1].rect.extent.height;
     }
-    if (s->comp) {
-        uint32_t cw, ch;
-        xr_comp_eye_size(s->comp, &cw, &ch);
-        if (cw != w || ch != hh) {
-            s->comp_validation_messages += xr_comp_destroy(s->comp);
-            s->comp = NULL;
-        }
-    }
-    char err[512] = "";
-    if (!s->comp && !s->comp_failed) {
-        /* The compositor's own VkDevice on the app's physical device. */
-        VkPhysicalDeviceProperties pp;
-        vkGetPhysicalDeviceProperties(s->vk_phys, &pp);
-        xr_comp_info ci = {.desc = xr_headset_desc(&s->inst->hs), .eye_width = w, .eye_height = hh,
-                           .device_name = pp.deviceName, .validation = s->comp_validation};
-        if (xr_comp_create(&ci, &s->comp, err, sizeof err)) {
-            fprintf(stderr, "libhmd openxr: compositor: %s\n", err);
-            s->comp_failed = 1;
-        }
-    }
-    if (!s->comp) return;
+    xr_present *p = session_present(s);
+    if (!p) return;
     int64_t t0 = xr_now_ns();
     xr_vk_view v2[2] = {views[0], views[1]};
     for (int e = 0; e < 2; e++) {
         v2[e].rect.extent.width = (int32_t)w;
         v2[e].rect.extent.height = (int32_t)hh;
     }
-    const uint8_t *rgba[2];
-    size_t stride[2];
-    if (xr_vk_read_views(s, v2, 2, rgba, stride) != XR_SUCCESS) return;
-    int64_t t1 = xr_now_ns();
-    if (xr_comp_submit(s->comp, rgba, stride, (uint32_t)s->frames_composited, err, sizeof err)) {
-        fprintf(stderr, "libhmd openxr: composite: %s\n", err);
-        return;
+    int stolen;
+    int k = xr_present_begin_write(p, &stolen);
+    if (k < 0) return;
+    xr_present_slot *sl = &s->slots[k];
+    xr_vk_view qv[XR_PRESENT_QUADS];
+    uint32_t nq = frame_quads(s, ei, sl, qv);
+    int ok = xr_vk_submit_slot(s, sl, v2, qv, nq) == XR_SUCCESS;
+    if (ok) {
+        /* Which copy read each image: xrWaitSwapchainImage waits for it. */
+        for (uint32_t i = 0; i < 2 + nq; i++) {
+            xr_swapchain *sc = (xr_swapchain *)(i < 2 ? v2[i].sc : qv[i - 2].sc);
+            uint32_t img = i < 2 ? v2[i].image : qv[i - 2].image;
+            sc->read_slot[img] = k;
+            sc->read_gen[img] = sl->gen;
+        }
     }
-    int64_t t2 = xr_now_ns();
-    s->copy_ns_total += t1 - t0;
-    s->composite_ns_total += t2 - t1;
-    s->frames_composited++;
+    xr_present_end_write(p, k, ok);
+    s->copy_ns_total += xr_now_ns() - t0;
 }
 
 XrResult hxr_EndFrame(XrSession h, const XrFrameEndInfo *ei)
@@ -946,20 +1037,10 @@ XrResult hxr_EndFrame(XrSession h, const XrFrameEndInfo *ei)
     }
     s->frame_begun = 0;
     s->frames_ended++;
-    if (s->last_end_ns && s->n_frame_us < 1000000) {
-        if (s->n_frame_us == s->cap_frame_us) {
-            uint32_t cap = s->cap_frame_us ? s->cap_frame_us * 2 : 1024;
-            int32_t *p = realloc(s->frame_us, cap * sizeof *p);
-            if (p) {
-                s->frame_us = p;
-                s->cap_frame_us = cap;
-            }
-        }
-        if (s->n_frame_us < s->cap_frame_us) s->frame_us[s->n_frame_us++] = (int32_t)((t0 - s->last_end_ns) / 1000);
-    }
+    if (s->last_end_ns) push_us(&s->frame_us, &s->n_frame_us, &s->cap_frame_us, t0 - s->last_end_ns);
     s->last_end_ns = t0; /* the first frame's are set after it, below */
     if (have_projection)
-        composite(s, views);
+        composite(s, views, ei);
     else
         s->frames_empty++;
     int64_t t1 = xr_now_ns();
@@ -968,12 +1049,20 @@ XrResult hxr_EndFrame(XrSession h, const XrFrameEndInfo *ei)
      * start-up, not a frame. */
     if (s->frames_ended == 1)
         s->first_end_ns = s->last_end_ns = t1;
-    /* The app's frame: from its wake to its submit (CPU), our pass as "GPU". */
-    pacer_report_app(&s->pacer, t0 - s->last_woke_ns, t1 - t0);
+    /* The app's frame: from its wake to its submit (CPU); then the
+     * compositor's running start, which must find it complete ("GPU"). */
+    if (s->n_app_reports < 4) {
+        /* Applied by the next xrWaitFrame: its pacer_wait runs without the
+         * lock, so the pacer is only ever touched by xrWaitFrame. */
+        s->app_reports[s->n_app_reports][0] = t0 - s->frame_woke_ns;
+        s->app_reports[s->n_app_reports][1] = s->present ? xr_present_need_ns(s->present) : 0;
+        s->n_app_reports++;
+    }
     s->cpu_ns_total += xr_thread_cpu_ns() - c0;
     xr_sm_on_end_frame(&s->sm);
     if (s->exit_after_frames && s->frames_ended >= s->exit_after_frames && !s->sm.exit_requested)
         xr_sm_request_exit(&s->sm); /* as a runtime's "quit" menu would */
     xr_session_flush_states(s);
+    if (s->frames_ended > 1) push_us(&s->end_us, &s->n_end_us, &s->cap_end_us, xr_now_ns() - t0);
     return XR_SUCCESS;
 }

@@ -6,15 +6,18 @@
  * runtime uses the app's queue (the binding's queue family and index) at two
  * points only, both inside calls during which the spec makes the app keep
  * off that queue: the first layout transition in xrCreateSwapchain and the
- * read-back in xrEndFrame. Queue order makes the read-back see the app's
- * rendering (submitted before xrReleaseSwapchainImage); its fence is waited
- * before xrEndFrame returns, so images are free again when it does.
+ * copy of a frame's layers into a frame slot (xr_present.h) in xrEndFrame.
+ * Queue order makes the copy see the app's rendering (submitted before
+ * xrReleaseSwapchainImage); xrEndFrame does not wait for it: the slot's
+ * fence is waited by xrWaitSwapchainImage on an image that copy read, and
+ * by the compositor thread's pick (its status) before it reads the slot.
  * Calls go through the Vulkan loader's trampolines (the app's instance and
  * device come from the same loader in this process).
  */
+#include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <math.h>
 #include <string.h>
 
 #include "xr_internal.h"
@@ -103,6 +106,13 @@ XrResult xr_vk_session_init(xr_session *s, const XrGraphicsBindingVulkanKHR *b)
     VkFenceCreateInfo fci = {.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     if ((r = vkCreateFence(s->vk_device, &fci, NULL, &s->fence)) != VK_SUCCESS)
         return vk_fail("vkCreateFence", r);
+    /* The frame slots' command buffers and fences, for the session's life. */
+    for (int i = 0; i < XR_PRESENT_SLOTS; i++) {
+        if ((r = vkAllocateCommandBuffers(s->vk_device, &ai, &s->slots[i].cmd)) != VK_SUCCESS)
+            return vk_fail("vkAllocateCommandBuffers", r);
+        if ((r = vkCreateFence(s->vk_device, &fci, NULL, &s->slots[i].fence)) != VK_SUCCESS)
+            return vk_fail("vkCreateFence", r);
+    }
     return XR_SUCCESS;
 }
 
@@ -118,7 +128,13 @@ void xr_vk_session_fini(xr_session *s)
 {
     if (!s->vk_device) return;
     if (s->queue) vkQueueWaitIdle(s->queue);
-    for (int e = 0; e < 2; e++) readback_free(s, &s->readback[e]);
+    for (int i = 0; i < XR_PRESENT_SLOTS; i++) {
+        xr_present_slot *sl = &s->slots[i];
+        for (int e = 0; e < 2; e++) readback_free(s, &sl->eye[e]);
+        for (int q = 0; q < XR_PRESENT_QUADS; q++) readback_free(s, &sl->quad[q].rb);
+        if (sl->fence) vkDestroyFence(s->vk_device, sl->fence, NULL);
+        sl->fence = VK_NULL_HANDLE;
+    }
     if (s->fence) vkDestroyFence(s->vk_device, s->fence, NULL);
     if (s->pool) vkDestroyCommandPool(s->vk_device, s->pool, NULL);
     s->fence = VK_NULL_HANDLE;
@@ -244,6 +260,7 @@ void xr_vk_swapchain_destroy(xr_session *s, xr_swapchain *sc)
     }
 }
 
+/* Grows rb to hold size bytes; kept for the session (no allocation per frame). */
 static VkResult readback_ensure(xr_session *s, xr_readback *rb, VkDeviceSize size)
 {
     if (rb->buf && rb->size >= size) return VK_SUCCESS;
@@ -274,11 +291,12 @@ static VkResult readback_ensure(xr_session *s, xr_readback *rb, VkDeviceSize siz
     return VK_SUCCESS;
 }
 
-/* Linear -> sRGB for UNORM swapchains (their values are linear light). */
+/* Linear -> sRGB for UNORM swapchains (their values are linear light); the
+ * table is made once per process, whichever thread asks first. */
 static uint8_t srgb_lut[256];
+static pthread_once_t srgb_once = PTHREAD_ONCE_INIT;
 static void srgb_lut_init(void)
 {
-    if (srgb_lut[255]) return;
     for (int i = 0; i < 256; i++) {
         double l = i / 255.0;
         double v = l <= 0.0031308 ? 12.92 * l : 1.055 * pow(l, 1 / 2.4) - 0.055;
@@ -286,12 +304,12 @@ static void srgb_lut_init(void)
     }
 }
 
-static void convert_rows(uint8_t *p, size_t pixels, VkFormat f)
+void xr_vk_convert_rows(uint8_t *p, size_t pixels, VkFormat f)
 {
     int bgra = f == VK_FORMAT_B8G8R8A8_SRGB || f == VK_FORMAT_B8G8R8A8_UNORM;
     int unorm = f == VK_FORMAT_R8G8B8A8_UNORM || f == VK_FORMAT_B8G8R8A8_UNORM;
     if (!bgra && !unorm) return;
-    if (unorm) srgb_lut_init();
+    if (unorm) pthread_once(&srgb_once, srgb_lut_init);
     for (size_t i = 0; i < pixels; i++, p += 4) {
         if (bgra) {
             uint8_t t = p[0];
@@ -306,62 +324,92 @@ static void convert_rows(uint8_t *p, size_t pixels, VkFormat f)
     }
 }
 
-XrResult xr_vk_read_views(xr_session *s, const xr_vk_view *views, uint32_t n, const uint8_t *rgba[],
-                          size_t stride[])
+/* Records the copy of one view's sub-image into rb: to TRANSFER_SRC, copy,
+ * back to the layout the app was handed. */
+static void record_copy(xr_session *s, VkCommandBuffer cmd, const xr_vk_view *v, VkBuffer dst)
 {
-    if (n > 2) n = 2;
+    VkImage img = v->sc->images[v->image];
+    VkImageLayout lay = handed_out_layout(v->sc);
+    VkImageSubresourceRange range = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, v->layer, 1};
+    VkImageMemoryBarrier to = {.sType = VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER,
+                               .srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_SHADER_WRITE_BIT |
+                                                VK_ACCESS_TRANSFER_WRITE_BIT,
+                               .dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT,
+                               .oldLayout = lay,
+                               .newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                               .srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+                               .dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+                               .image = img,
+                               .subresourceRange = range};
+    (void)s;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, NULL, 0,
+                         NULL, 1, &to);
+    VkBufferImageCopy bc = {.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, v->layer, 1},
+                            .imageOffset = {v->rect.offset.x, v->rect.offset.y, 0},
+                            .imageExtent = {(uint32_t)v->rect.extent.width, (uint32_t)v->rect.extent.height, 1}};
+    vkCmdCopyImageToBuffer(cmd, img, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, dst, 1, &bc);
+    VkImageMemoryBarrier back = to;
+    back.srcAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+    back.dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_COLOR_ATTACHMENT_READ_BIT;
+    back.oldLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+    back.newLayout = lay;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 0, NULL, 0,
+                         NULL, 1, &back);
+}
+
+static VkDeviceSize view_bytes(const xr_vk_view *v)
+{
+    return (VkDeviceSize)v->rect.extent.width * (VkDeviceSize)v->rect.extent.height * 4;
+}
+
+XrResult xr_vk_submit_slot(xr_session *s, xr_present_slot *sl, const xr_vk_view eyes[2], const xr_vk_view *quads,
+                           uint32_t n_quads)
+{
     VkResult r;
-    for (uint32_t i = 0; i < n; i++) {
-        VkDeviceSize size = (VkDeviceSize)views[i].rect.extent.width * views[i].rect.extent.height * 4;
-        if ((r = readback_ensure(s, &s->readback[i], size)) != VK_SUCCESS) return vk_fail("read-back buffer", r);
+    if (n_quads > XR_PRESENT_QUADS) n_quads = XR_PRESENT_QUADS;
+    for (int e = 0; e < 2; e++)
+        if ((r = readback_ensure(s, &sl->eye[e], view_bytes(&eyes[e]))) != VK_SUCCESS)
+            return vk_fail("frame slot buffer", r);
+    for (uint32_t q = 0; q < n_quads; q++)
+        if ((r = readback_ensure(s, &sl->quad[q].rb, view_bytes(&quads[q]))) != VK_SUCCESS)
+            return vk_fail("frame slot buffer", r);
+    vkResetCommandBuffer(sl->cmd, 0);
+    VkCommandBufferBeginInfo bi = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO,
+                                   .flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT};
+    if ((r = vkBeginCommandBuffer(sl->cmd, &bi)) != VK_SUCCESS) return vk_fail("vkBeginCommandBuffer", r);
+    for (int e = 0; e < 2; e++) {
+        record_copy(s, sl->cmd, &eyes[e], sl->eye[e].buf);
+        sl->format[e] = eyes[e].sc->format;
     }
-    if ((r = cmd_begin(s)) != VK_SUCCESS) return vk_fail("vkBeginCommandBuffer", r);
-    for (uint32_t i = 0; i < n; i++) {
-        const xr_vk_view *v = &views[i];
-        VkImage img = v->sc->images[v->image];
-        VkImageLayout lay = handed_out_layout(v->sc);
-        VkImageSubresourceRange range = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, v->layer, 1};
-        VkImageMemoryBarrier to = {.sType = VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER,
-                                   .srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_SHADER_WRITE_BIT |
-                                                    VK_ACCESS_TRANSFER_WRITE_BIT,
-                                   .dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT,
-                                   .oldLayout = lay,
-                                   .newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                                   .srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
-                                   .dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
-                                   .image = img,
-                                   .subresourceRange = range};
-        vkCmdPipelineBarrier(s->cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, NULL,
-                             0, NULL, 1, &to);
-        VkBufferImageCopy bc = {.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, v->layer, 1},
-                                .imageOffset = {v->rect.offset.x, v->rect.offset.y, 0},
-                                .imageExtent = {(uint32_t)v->rect.extent.width, (uint32_t)v->rect.extent.height, 1}};
-        vkCmdCopyImageToBuffer(s->cmd, img, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s->readback[i].buf, 1, &bc);
-        VkImageMemoryBarrier back = to;
-        back.srcAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
-        back.dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_COLOR_ATTACHMENT_READ_BIT;
-        back.oldLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-        back.newLayout = lay;
-        vkCmdPipelineBarrier(s->cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 0, NULL,
-                             0, NULL, 1, &back);
+    sl->w = (uint32_t)eyes[0].rect.extent.width;
+    sl->h = (uint32_t)eyes[0].rect.extent.height;
+    for (uint32_t q = 0; q < n_quads; q++) {
+        record_copy(s, sl->cmd, &quads[q], sl->quad[q].rb.buf);
+        sl->quad[q].w = (uint32_t)quads[q].rect.extent.width;
+        sl->quad[q].h = (uint32_t)quads[q].rect.extent.height;
+        sl->quad[q].format = quads[q].sc->format;
     }
+    sl->n_quads = n_quads;
     VkMemoryBarrier host = {.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER, .srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT,
                             .dstAccessMask = VK_ACCESS_HOST_READ_BIT};
-    vkCmdPipelineBarrier(s->cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &host, 0, NULL, 0,
-                         NULL);
-    if ((r = vkEndCommandBuffer(s->cmd)) != VK_SUCCESS) return vk_fail("vkEndCommandBuffer", r);
-    if ((r = submit_wait(s)) != VK_SUCCESS) return vk_fail("vkQueueSubmit (read-back)", r);
-    for (uint32_t i = 0; i < n; i++) {
-        xr_readback *rb = &s->readback[i];
-        size_t px = (size_t)views[i].rect.extent.width * views[i].rect.extent.height;
-        if (!rb->coherent) {
-            VkMappedMemoryRange mr = {.sType = VK_STRUCTURE_TYPE_MAPPED_MEMORY_RANGE, .memory = rb->mem,
-                                      .size = VK_WHOLE_SIZE};
-            vkInvalidateMappedMemoryRanges(s->vk_device, 1, &mr);
-        }
-        convert_rows(rb->map, px, views[i].sc->format);
-        rgba[i] = rb->map;
-        stride[i] = (size_t)views[i].rect.extent.width * 4;
-    }
+    vkCmdPipelineBarrier(sl->cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &host, 0, NULL,
+                         0, NULL);
+    if ((r = vkEndCommandBuffer(sl->cmd)) != VK_SUCCESS) return vk_fail("vkEndCommandBuffer", r);
+    VkSubmitInfo si = {.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO, .commandBufferCount = 1, .pCommandBuffers = &sl->cmd};
+    if ((r = vkQueueSubmit(s->queue, 1, &si, sl->fence)) != VK_SUCCESS) return vk_fail("vkQueueSubmit (frame copy)", r);
+    sl->submitted = 1;
     return XR_SUCCESS;
+}
+
+XrResult xr_vk_wait_image_read(xr_session *s, const xr_swapchain *sc, uint32_t image, XrDuration timeout_ns)
+{
+    int k = sc->read_slot[image];
+    if (!sc->read_gen[image] || k < 0 || k >= XR_PRESENT_SLOTS) return XR_SUCCESS;
+    const xr_present_slot *sl = &s->slots[k];
+    /* A newer write of the slot waited for this copy before it reused it. */
+    if (sl->gen != sc->read_gen[image] || !sl->submitted) return XR_SUCCESS;
+    uint64_t t = timeout_ns < 0 ? 0 : (uint64_t)timeout_ns;
+    VkResult r = vkWaitForFences(s->vk_device, 1, &sl->fence, VK_TRUE, t);
+    if (r == VK_TIMEOUT) return XR_TIMEOUT_EXPIRED;
+    return r == VK_SUCCESS ? XR_SUCCESS : vk_fail("vkWaitForFences (swapchain image)", r);
 }

@@ -14,10 +14,15 @@
 #include <string.h>
 
 #include <cmocka.h>
+#include <math.h>
+#include <png.h>
+#include <pthread.h>
+#include <unistd.h>
 
 #include "compositor.h"
 #include "xr_entry.h"
 #include "xr_loader.h"
+#include "xr_math.h"
 
 /* ---- handle table ---- */
 
@@ -643,7 +648,12 @@ static void test_session_frames(void **state)
     assert_int_equal(poll_state(f->inst, &st), XR_SUCCESS);
     assert_int_equal(st, XR_SESSION_STATE_FOCUSED);
     xr_session *xs = xr_session_get(s);
-    assert_int_equal(xs->frames_composited, 1);
+    assert_non_null(xs->present);
+    xr_present_flush(xs->present); /* xrEndFrame handed it over; the thread composites it */
+    xr_present_stats ps;
+    xr_present_get_stats(xs->present, &ps);
+    assert_int_equal(ps.submitted, 1);
+    assert_int_equal(ps.composited, 1);
     /* two waits, then two begins: the second discards */
     assert_int_equal(hxr_WaitFrame(s, NULL, &fs), XR_SUCCESS);
     XrTime t1 = fs.predictedDisplayTime;
@@ -718,6 +728,308 @@ static void test_session_frames(void **state)
     assert_int_equal(hxr_BeginSession(s, &bi), XR_ERROR_HANDLE_INVALID);
 }
 
+/* ---- frames beside the compositor thread ---- */
+
+/* A running session on the fixture's device (IDLE, READY polled, begun) and
+ * a VIEW space in it; XR_NULL_HANDLE when there is no Vulkan device. */
+static XrSession running_session(vk_fixture *f, XrSpace *view)
+{
+    if (make_vulkan(f)) return XR_NULL_HANDLE;
+    XrGraphicsBindingVulkanKHR b = {.type = XR_TYPE_GRAPHICS_BINDING_VULKAN_KHR, .instance = f->vki,
+                                    .physicalDevice = f->phys, .device = f->dev, .queueFamilyIndex = 0};
+    XrSessionCreateInfo sci = {.type = XR_TYPE_SESSION_CREATE_INFO, .next = &b, .systemId = f->sys};
+    XrSession s;
+    assert_int_equal(hxr_CreateSession(f->inst, &sci, &s), XR_SUCCESS);
+    XrSessionState st;
+    for (int i = 0; i < 2; i++) assert_int_equal(poll_state(f->inst, &st), XR_SUCCESS);
+    XrSessionBeginInfo bi = {.type = XR_TYPE_SESSION_BEGIN_INFO,
+                             .primaryViewConfigurationType = XR_VIEW_CONFIGURATION_TYPE_PRIMARY_STEREO};
+    assert_int_equal(hxr_BeginSession(s, &bi), XR_SUCCESS);
+    XrReferenceSpaceCreateInfo rci = {.type = XR_TYPE_REFERENCE_SPACE_CREATE_INFO,
+                                      .referenceSpaceType = XR_REFERENCE_SPACE_TYPE_VIEW,
+                                      .poseInReferenceSpace = {{0, 0, 0, 1}, {0, 0, 0}}};
+    assert_int_equal(hxr_CreateReferenceSpace(s, &rci, view), XR_SUCCESS);
+    return s;
+}
+
+static XrSwapchain color_swapchain(XrSession s, uint32_t w, uint32_t h, VkImage img[3])
+{
+    XrSwapchainCreateInfo ci = {.type = XR_TYPE_SWAPCHAIN_CREATE_INFO,
+                                .usageFlags = XR_SWAPCHAIN_USAGE_COLOR_ATTACHMENT_BIT | XR_SWAPCHAIN_USAGE_TRANSFER_DST_BIT,
+                                .format = VK_FORMAT_R8G8B8A8_SRGB, .sampleCount = 1, .width = w, .height = h,
+                                .faceCount = 1, .arraySize = 1, .mipCount = 1};
+    XrSwapchain sc;
+    assert_int_equal(hxr_CreateSwapchain(s, &ci, &sc), XR_SUCCESS);
+    XrSwapchainImageVulkanKHR im[3];
+    for (int i = 0; i < 3; i++) im[i] = (XrSwapchainImageVulkanKHR){.type = XR_TYPE_SWAPCHAIN_IMAGE_VULKAN_KHR};
+    uint32_t n;
+    assert_int_equal(hxr_EnumerateSwapchainImages(sc, 3, &n, (XrSwapchainImageBaseHeader *)im), XR_SUCCESS);
+    for (int i = 0; i < 3; i++) img[i] = im[i].image;
+    return sc;
+}
+
+/* The app's rendering: the acquired image cleared to one colour on the
+ * app's queue (left in COLOR_ATTACHMENT_OPTIMAL, as it was handed out). */
+static void render_clear(vk_fixture *f, XrSwapchain sc, const VkImage img[3], float r, float g, float b)
+{
+    uint32_t idx;
+    assert_int_equal(hxr_AcquireSwapchainImage(sc, NULL, &idx), XR_SUCCESS);
+    XrSwapchainImageWaitInfo wi = {.type = XR_TYPE_SWAPCHAIN_IMAGE_WAIT_INFO, .timeout = XR_INFINITE_DURATION};
+    assert_int_equal(hxr_WaitSwapchainImage(sc, &wi), XR_SUCCESS);
+    VkCommandPoolCreateInfo pci = {.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO, .queueFamilyIndex = 0};
+    VkCommandPool pool;
+    assert_int_equal(vkCreateCommandPool(f->dev, &pci, NULL, &pool), VK_SUCCESS);
+    VkCommandBufferAllocateInfo ai = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO, .commandPool = pool,
+                                      .level = VK_COMMAND_BUFFER_LEVEL_PRIMARY, .commandBufferCount = 1};
+    VkCommandBuffer cmd;
+    assert_int_equal(vkAllocateCommandBuffers(f->dev, &ai, &cmd), VK_SUCCESS);
+    VkCommandBufferBeginInfo bi = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    vkBeginCommandBuffer(cmd, &bi);
+    VkImageSubresourceRange range = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+    VkImageMemoryBarrier to = {.sType = VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER,
+                               .srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT,
+                               .dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT,
+                               .oldLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL,
+                               .newLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                               .srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED,
+                               .dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED, .image = img[idx],
+                               .subresourceRange = range};
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, NULL, 0,
+                         NULL, 1, &to);
+    VkClearColorValue c = {.float32 = {r, g, b, 1}};
+    vkCmdClearColorImage(cmd, img[idx], VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &c, 1, &range);
+    VkImageMemoryBarrier back = to;
+    back.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    back.dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
+    back.oldLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+    back.newLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 0, NULL, 0,
+                         NULL, 1, &back);
+    vkEndCommandBuffer(cmd);
+    VkQueue q;
+    vkGetDeviceQueue(f->dev, 0, 0, &q);
+    VkSubmitInfo si = {.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO, .commandBufferCount = 1, .pCommandBuffers = &cmd};
+    assert_int_equal(vkQueueSubmit(q, 1, &si, VK_NULL_HANDLE), VK_SUCCESS);
+    assert_int_equal(hxr_ReleaseSwapchainImage(sc, NULL), XR_SUCCESS);
+    /* The runtime's copy is queued behind this on the same queue; the pool
+     * may go once the queue is idle. */
+    vkQueueWaitIdle(q);
+    vkDestroyCommandPool(f->dev, pool, NULL);
+}
+
+typedef struct pipe_frames {
+    vk_fixture *f;
+    XrSession s;
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    XrFrameState queued[64];
+    uint32_t head, count, done, n;
+    XrResult wait_rc;
+} pipe_frames;
+
+/* The CTS's Timed_Pipelined_Frame_Submission shape: xrWaitFrame on its own
+ * thread, handing frame states to the render thread, which begins, renders
+ * and ends them; frame N+1's wait runs while frame N renders. */
+static void *wait_thread(void *arg)
+{
+    pipe_frames *p = arg;
+    for (uint32_t i = 0; i < p->n; i++) {
+        XrFrameState fs = {.type = XR_TYPE_FRAME_STATE};
+        XrResult r = hxr_WaitFrame(p->s, NULL, &fs);
+        pthread_mutex_lock(&p->mu);
+        if (r != XR_SUCCESS) p->wait_rc = r;
+        p->queued[(p->head + p->count++) % 64] = fs;
+        pthread_cond_signal(&p->cv);
+        pthread_mutex_unlock(&p->mu);
+        if (r != XR_SUCCESS) break;
+    }
+    pthread_mutex_lock(&p->mu);
+    p->done = 1;
+    pthread_cond_signal(&p->cv);
+    pthread_mutex_unlock(&p->mu);
+    return NULL;
+}
+
+static void test_pipelined_frames(void **state)
+{
+    vk_fixture *f = *state;
+    XrSpace view;
+    XrSession s = running_session(f, &view);
+    if (!s) skip();
+    VkImage img[3];
+    XrSwapchain sc = color_swapchain(s, 64, 64, img);
+    pipe_frames p = {.f = f, .s = s, .n = 40, .wait_rc = XR_SUCCESS};
+    pthread_mutex_init(&p.mu, NULL);
+    pthread_cond_init(&p.cv, NULL);
+    pthread_t t;
+    assert_int_equal(pthread_create(&t, NULL, wait_thread, &p), 0);
+    XrTime last = 0;
+    int64_t period = 0;
+    uint32_t ended = 0, off_grid = 0;
+    for (;;) {
+        pthread_mutex_lock(&p.mu);
+        while (!p.count && !p.done) pthread_cond_wait(&p.cv, &p.mu);
+        if (!p.count) {
+            pthread_mutex_unlock(&p.mu);
+            break;
+        }
+        XrFrameState fs = p.queued[p.head];
+        p.head = (p.head + 1) % 64;
+        p.count--;
+        pthread_mutex_unlock(&p.mu);
+        /* Each frame aims at a later vblank than the one before, on the grid. */
+        assert_true(fs.predictedDisplayTime > last);
+        if (last) {
+            double k = (double)(fs.predictedDisplayTime - last) / (double)fs.predictedDisplayPeriod;
+            if (fabs(k - floor(k + 0.5)) > 0.1) off_grid++;
+        }
+        last = fs.predictedDisplayTime;
+        period = fs.predictedDisplayPeriod;
+        assert_int_equal(hxr_BeginFrame(s, NULL), XR_SUCCESS);
+        render_clear(f, sc, img, 0.5f, 0.5f, 0.5f);
+        XrCompositionLayerProjectionView pv[2];
+        for (int e = 0; e < 2; e++)
+            pv[e] = (XrCompositionLayerProjectionView){.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW,
+                                                       .pose = {{0, 0, 0, 1}, {0, 0, 0}},
+                                                       .fov = {-0.8f, 0.8f, 0.8f, -0.8f},
+                                                       .subImage = {sc, {{0, 0}, {64, 64}}, 0}};
+        XrCompositionLayerProjection proj = {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION, .space = view,
+                                             .viewCount = 2, .views = pv};
+        const XrCompositionLayerBaseHeader *layer = (const XrCompositionLayerBaseHeader *)&proj;
+        XrFrameEndInfo ei = {.type = XR_TYPE_FRAME_END_INFO, .displayTime = fs.predictedDisplayTime,
+                             .environmentBlendMode = XR_ENVIRONMENT_BLEND_MODE_OPAQUE, .layerCount = 1,
+                             .layers = &layer};
+        assert_int_equal(hxr_EndFrame(s, &ei), XR_SUCCESS);
+        ended++;
+    }
+    pthread_join(t, NULL);
+    assert_int_equal(p.wait_rc, XR_SUCCESS);
+    assert_int_equal(ended, p.n);
+    assert_true(period > 10000000 && period < 12000000);
+    assert_true(off_grid <= 2); /* the vsync model may re-anchor once as real vsyncs arrive */
+    /* Every submitted frame was either composited or dropped for a newer one. */
+    xr_session *xs = xr_session_get(s);
+    xr_present_flush(xs->present);
+    xr_present_stats ps;
+    xr_present_get_stats(xs->present, &ps);
+    assert_int_equal(ps.submitted, p.n);
+    assert_true(ps.composited >= 1);
+    assert_int_equal(ps.composited + ps.dropped, ps.submitted);
+    assert_int_equal(hxr_DestroySession(s), XR_SUCCESS);
+    pthread_cond_destroy(&p.cv);
+    pthread_mutex_destroy(&p.mu);
+}
+
+/* The panel as the runtime dumped it (HMD_XR_DUMP_PNG), RGBA. */
+static uint8_t *read_png(const char *path, uint32_t *w, uint32_t *h)
+{
+    png_image im;
+    memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_file(&im, path)) return NULL;
+    im.format = PNG_FORMAT_RGBA;
+    uint8_t *buf = malloc(PNG_IMAGE_SIZE(im));
+    if (buf && !png_image_finish_read(&im, NULL, buf, 0, NULL)) {
+        free(buf);
+        return NULL;
+    }
+    *w = im.width;
+    *h = im.height;
+    return buf;
+}
+
+/* A quad layer 1 m ahead (view space), 0.5 m square, green over a black
+ * projection: in the copy compositor (no distortion: each eye image scaled
+ * onto its panel half) it covers the pixels its corners project to through
+ * the views' fov, and only those. */
+static void test_quad_layer(void **state)
+{
+    vk_fixture *f = *state;
+    const uint32_t ew = 200, eh = 200;
+    XrSpace view;
+    XrSession s = running_session(f, &view);
+    if (!s) skip();
+    VkImage pimg[3], qimg[3];
+    XrSwapchain psc = color_swapchain(s, ew, eh, pimg), qsc = color_swapchain(s, 32, 32, qimg);
+    XrFrameState fs = {.type = XR_TYPE_FRAME_STATE};
+    assert_int_equal(hxr_WaitFrame(s, NULL, &fs), XR_SUCCESS);
+    assert_int_equal(hxr_BeginFrame(s, NULL), XR_SUCCESS);
+    XrViewLocateInfo li = {.type = XR_TYPE_VIEW_LOCATE_INFO,
+                           .viewConfigurationType = XR_VIEW_CONFIGURATION_TYPE_PRIMARY_STEREO,
+                           .displayTime = fs.predictedDisplayTime, .space = view};
+    XrViewState vs = {.type = XR_TYPE_VIEW_STATE};
+    XrView views[2] = {{.type = XR_TYPE_VIEW}, {.type = XR_TYPE_VIEW}};
+    uint32_t n;
+    assert_int_equal(hxr_LocateViews(s, &li, &vs, 2, &n, views), XR_SUCCESS);
+    render_clear(f, psc, pimg, 0, 0, 0);
+    render_clear(f, qsc, qimg, 0, 1, 0);
+    XrCompositionLayerProjectionView pv[2];
+    for (int e = 0; e < 2; e++)
+        pv[e] = (XrCompositionLayerProjectionView){.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW,
+                                                   .pose = views[e].pose, .fov = views[e].fov,
+                                                   .subImage = {psc, {{0, 0}, {(int32_t)ew, (int32_t)eh}}, 0}};
+    XrCompositionLayerProjection proj = {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION, .space = view,
+                                         .viewCount = 2, .views = pv};
+    XrCompositionLayerQuad quad = {.type = XR_TYPE_COMPOSITION_LAYER_QUAD, .space = view,
+                                   .eyeVisibility = XR_EYE_VISIBILITY_BOTH,
+                                   .subImage = {qsc, {{0, 0}, {32, 32}}, 0},
+                                   .pose = {{0, 0, 0, 1}, {0, 0, -1}}, .size = {0.5f, 0.5f}};
+    const XrCompositionLayerBaseHeader *layers[2] = {(const XrCompositionLayerBaseHeader *)&proj,
+                                                     (const XrCompositionLayerBaseHeader *)&quad};
+    XrFrameEndInfo ei = {.type = XR_TYPE_FRAME_END_INFO, .displayTime = fs.predictedDisplayTime,
+                         .environmentBlendMode = XR_ENVIRONMENT_BLEND_MODE_OPAQUE, .layerCount = 2,
+                         .layers = layers};
+    assert_int_equal(hxr_EndFrame(s, &ei), XR_SUCCESS);
+    char png[] = "/tmp/libhmd-test-quad-XXXXXX";
+    int fd = mkstemp(png);
+    assert_true(fd >= 0);
+    close(fd);
+    setenv("HMD_XR_DUMP_PNG", png, 1);
+    assert_int_equal(hxr_DestroySession(s), XR_SUCCESS); /* the last frame composited and dumped */
+    unsetenv("HMD_XR_DUMP_PNG");
+    uint32_t pw = 0, ph = 0;
+    uint8_t *panel = read_png(png, &pw, &ph);
+    unlink(png);
+    assert_non_null(panel);
+    uint32_t half = pw / 2;
+    for (int e = 0; e < 2; e++) {
+        /* Where the corners land in the eye image, through the view's fov
+         * (the eye is offset from the view space's origin). */
+        XrPosef inv = xr_pose_inv(views[e].pose);
+        double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
+        const XrFovf *fv = &views[e].fov;
+        double tl = tan(fv->angleLeft), tr = tan(fv->angleRight), tu = tan(fv->angleUp), td = tan(fv->angleDown);
+        for (int c = 0; c < 4; c++) {
+            XrVector3f corner = {(c & 1) ? 0.25f : -0.25f, (c & 2) ? 0.25f : -0.25f, -1};
+            XrVector3f q = xr_quat_rotate(inv.orientation, corner);
+            q.x += inv.position.x, q.y += inv.position.y, q.z += inv.position.z;
+            double px = (q.x / -q.z - tl) / (tr - tl) * ew, py = (q.y / -q.z - tu) / (td - tu) * eh;
+            x0 = fmin(x0, px), x1 = fmax(x1, px), y0 = fmin(y0, py), y1 = fmax(y1, py);
+        }
+        assert_true(x0 > 2 && x1 < ew - 2 && y0 > 2 && y1 < eh - 2); /* inside the image */
+        /* The green bounding box of this eye's panel half, in eye pixels. */
+        double gx0 = 1e9, gx1 = -1e9, gy0 = 1e9, gy1 = -1e9;
+        uint32_t green = 0, other = 0;
+        for (uint32_t y = 0; y < ph; y++)
+            for (uint32_t x = 0; x < half; x++) {
+                const uint8_t *px = panel + ((size_t)y * pw + (size_t)e * half + x) * 4;
+                double ex = ((double)x + 0.5) * ew / half, ey = ((double)y + 0.5) * eh / ph;
+                if (px[1] > 200 && px[0] < 30 && px[2] < 30) {
+                    green++;
+                    gx0 = fmin(gx0, ex), gx1 = fmax(gx1, ex), gy0 = fmin(gy0, ey), gy1 = fmax(gy1, ey);
+                } else if (px[0] > 30 || px[1] > 30 || px[2] > 30) {
+                    other++; /* neither the quad nor the black projection */
+                }
+            }
+        assert_true(green > 0);
+        assert_int_equal(other, 0);
+        /* Within one eye pixel (plus the half-pixel of nearest scaling). */
+        assert_true(fabs(gx0 - x0) < 1.5 && fabs(gx1 - x1) < 1.5);
+        assert_true(fabs(gy0 - y0) < 1.5 && fabs(gy1 - y1) < 1.5);
+    }
+    free(panel);
+}
+
 int main(void)
 {
     setenv("HMD_XR_QUIET", "1", 1);
@@ -737,6 +1049,8 @@ int main(void)
         cmocka_unit_test(test_actions),
         cmocka_unit_test_setup_teardown(test_system, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_frames, vk_setup, vk_teardown),
+        cmocka_unit_test_setup_teardown(test_pipelined_frames, vk_setup, vk_teardown),
+        cmocka_unit_test_setup_teardown(test_quad_layer, vk_setup, vk_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
