@@ -4,7 +4,11 @@
  * turns the headset's lines back into what the device would have sent: `i`
  * samples into 52-byte 0x20 reports (with the ring of the last three
  * samples), and its CONFIG JSON into the 0x10/0x11 feature replies of a
- * config read (the JSON zlib-compressed, in 62-byte chunks).
+ * config read (the JSON zlib-compressed, in 62-byte chunks). Its light lines
+ * (W raw LH2 hit, B libsurvive's angle, Y sync) become one
+ * TRANSPORT_REPORT_REC_LIGHT report each (transport.h); a field that is not
+ * a number, not finite or out of its range skips the line with
+ * HMD_ERROR_BAD_LINE and its line number, like a broken `i` line.
  */
 #include <errno.h>
 #include <json-c/json.h>
@@ -31,7 +35,7 @@ typedef struct rec_replay {
     transport base;
     char *path;
     hmd_pacing pacing;
-    gzFile gz;
+    transport_replay_src *src;
     char *line;
     size_t line_cap;
     uint64_t lineno;
@@ -45,12 +49,12 @@ typedef struct rec_replay {
     imu_sample ring[3];         /* newest first */
     int nring;
     int have_report;            /* report waits for its pacing time */
-    uint8_t report[IMU_REPORT_LEN];
+    uint8_t report[IMU_REPORT_LEN]; /* also holds a light report (shorter) */
+    size_t report_len;
     int64_t report_arrival_ns;
     uint64_t report_line;
     uint64_t bad_lines;
     hmd_result read_error;      /* why read_line last failed */
-    long long file_size;        /* for progress */
 } rec_replay;
 
 /* One line, any length, without its end of line. 1, 0 at end, -1 on error. */
@@ -70,16 +74,16 @@ static int read_line(rec_replay *r, char *err)
             r->line = p;
             r->line_cap = cap;
         }
-        if (!gzgets(r->gz, r->line + n, (int)(r->line_cap - n > INT32_MAX ? INT32_MAX
+        if (!transport_replay_src_gets(r->src, r->line + n, (int)(r->line_cap - n > INT32_MAX ? INT32_MAX
                                                                             : r->line_cap - n))) {
             int zerr = 0;
-            const char *msg = gzerror(r->gz, &zerr);
+            const char *msg = transport_replay_src_error(r->src, &zerr);
             if (zerr != Z_OK && zerr != Z_STREAM_END) {
                 /* Z_BUF_ERROR: the gzip stream was cut short. */
                 snprintf(err, TRANSPORT_ERROR_MAX, "%s: line %llu: %s (%s)", r->path,
                          (unsigned long long)(r->lineno + 1),
                          zerr == Z_BUF_ERROR ? "compressed data ends early" : "read failed",
-                         zerr == Z_ERRNO ? strerror(errno) : transport_replay_gz_reason(msg));
+                         zerr == Z_ERRNO ? strerror(errno) : msg);
                 r->read_error = zerr == Z_BUF_ERROR ? HMD_ERROR_TRUNCATED : HMD_ERROR_IO;
                 return -1;
             }
@@ -274,7 +278,65 @@ static int parse_imu(char *rest, imu_sample *s)
     return 12;
 }
 
-/* Reads to the next IMU line of the headset and builds its report. */
+/* The names of a light line's fields, for the messages (W, B, Y). */
+static const char *const light_fields[3][5] = {
+    {"channel", "sensor", "ticks", "flag", NULL},          /* W */
+    {"channel", "sensor", "ticks", "plane", "angle"},      /* B */
+    {"channel", "ticks", "ootx", "gen", NULL},             /* Y */
+};
+
+/* `W ch sensor ticks flag`, `B ch sensor ticks plane angle`,
+ * `Y ch ticks ootx gen`. 0, or -1 with the reason in why. */
+static int parse_light(char op, char *rest, uint8_t *report, char *why, size_t why_len)
+{
+    int kind = op == 'W' ? 0 : op == 'B' ? 1 : 2, want = kind == 1 ? 5 : 4;
+    double v[5];
+    int n = 0;
+    char *save = NULL;
+    for (char *tok = strtok_r(rest, ws, &save); tok && n < want; tok = strtok_r(NULL, ws, &save)) {
+        char *end;
+        v[n] = strtod(tok, &end);
+        const char *name = light_fields[kind][n];
+        int ticks = !strcmp(name, "ticks"), angle = !strcmp(name, "angle");
+        double max = ticks ? 4294967295.0 : 255.0;
+        if (*end || !isfinite(v[n])) {
+            snprintf(why, why_len, "'%c' %s field '%.32s' is not a finite number", op, name, tok);
+            return -1;
+        }
+        if (!angle && (v[n] < 0 || v[n] > max || v[n] != floor(v[n]))) {
+            snprintf(why, why_len, "'%c' %s field %.32s is not an integer in 0..%.0f", op, name,
+                     tok, max);
+            return -1;
+        }
+        n++;
+    }
+    if (n < want) {
+        snprintf(why, why_len, "'%c' has %d of %d fields", op, n, want);
+        return -1;
+    }
+    memset(report, 0, TRANSPORT_REPORT_REC_LIGHT_LEN);
+    report[0] = TRANSPORT_REPORT_REC_LIGHT;
+    report[1] = (uint8_t)op;
+    report[2] = (uint8_t)v[0];
+    if (kind == 2) {
+        put_le(report + 4, (uint32_t)v[1], 4);
+        report[8] = (uint8_t)v[2];
+        report[9] = (uint8_t)v[3];
+    } else {
+        report[3] = (uint8_t)v[1];
+        put_le(report + 4, (uint32_t)v[2], 4);
+        report[8] = (uint8_t)v[3];
+    }
+    if (kind == 1) {
+        uint64_t bits;
+        memcpy(&bits, &v[4], sizeof bits);
+        put_le(report + 12, (uint32_t)bits, 4);
+        put_le(report + 16, (uint32_t)(bits >> 32), 4);
+    }
+    return 0;
+}
+
+/* Reads to the next IMU or light line of the headset and builds its report. */
 static hmd_result next_report(rec_replay *r)
 {
     for (;;) {
@@ -288,7 +350,7 @@ static hmd_result next_report(rec_replay *r)
             return HMD_END_OF_STREAM;
         }
         if ((r->lineno & 1023) == 0)
-            r->base.progress = transport_replay_gz_progress(r->gz, r->file_size);
+            r->base.progress = transport_replay_src_progress(r->src);
         double s;
         char *device, *op, *rest;
         if (split_head(r->line, &s, &device, &op, &rest))
@@ -297,24 +359,41 @@ static hmd_result next_report(rec_replay *r)
             r->first_s = s;
             r->have_first = 1;
         }
-        if (strcmp(op, "i") || strcmp(device, r->device))
+        if (strcmp(device, r->device))
             continue;
-        imu_sample smp;
-        int n = parse_imu(rest, &smp);
-        if (n < 12) {
-            /* Skipped, counted, and said once: losing a sample silently would
-             * look like a device gap. */
-            r->bad_lines++;
-            r->base.record = r->lineno;
-            snprintf(r->base.error, sizeof r->base.error, "%s: line %llu: 'i' has %d of 12 fields",
-                     r->path, (unsigned long long)r->lineno, n);
-            return HMD_ERROR_BAD_LINE;
+        int light = !strcmp(op, "W") || !strcmp(op, "B") || !strcmp(op, "Y");
+        if (!light && strcmp(op, "i"))
+            continue;
+        if (light) {
+            char why[128];
+            if (parse_light(op[0], rest, r->report, why, sizeof why)) {
+                r->bad_lines++;
+                r->base.record = r->lineno;
+                snprintf(r->base.error, sizeof r->base.error, "%s: line %llu: %s", r->path,
+                         (unsigned long long)r->lineno, why);
+                return HMD_ERROR_BAD_LINE;
+            }
+            r->report_len = TRANSPORT_REPORT_REC_LIGHT_LEN;
+        } else {
+            imu_sample smp;
+            int n = parse_imu(rest, &smp);
+            if (n < 12) {
+                /* Skipped, counted, and said once: losing a sample silently
+                 * would look like a device gap. */
+                r->bad_lines++;
+                r->base.record = r->lineno;
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu: 'i' has %d of 12 fields", r->path,
+                         (unsigned long long)r->lineno, n);
+                return HMD_ERROR_BAD_LINE;
+            }
+            memmove(&r->ring[1], &r->ring[0], 2 * sizeof r->ring[0]);
+            r->ring[0] = smp;
+            if (r->nring < 3)
+                r->nring++;
+            build_report(r);
+            r->report_len = IMU_REPORT_LEN;
         }
-        memmove(&r->ring[1], &r->ring[0], 2 * sizeof r->ring[0]);
-        r->ring[0] = smp;
-        if (r->nring < 3)
-            r->nring++;
-        build_report(r);
         r->report_arrival_ns = transport_replay_arrival_ns(
             r->base_ns, transport_replay_seconds_to_ns(s - r->first_s), 0);
         r->report_line = r->lineno;
@@ -336,7 +415,7 @@ static hmd_result rec_read_input(transport *t, int timeout_ms, uint8_t *buf, siz
     if (res != HMD_SUCCESS)
         return res;
     transport_replay_entry e = {.arrival_ns = r->report_arrival_ns, .record = r->report_line,
-                      .len = IMU_REPORT_LEN};
+                      .len = r->report_len};
     r->have_report = 0;
     return transport_replay_deliver(t, &e, r->report, buf, cap, len_out, arrival_ns);
 }
@@ -386,8 +465,7 @@ static hmd_result rec_send_feature(transport *t, const uint8_t *buf, size_t len)
 
 static void rec_free(rec_replay *r)
 {
-    if (r->gz)
-        gzclose_r(r->gz);
+    transport_replay_src_close(r->src);
     free(r->zconfig);
     free(r->line);
     free(r->path);
@@ -414,18 +492,13 @@ hmd_result transport_replay_rec_open(const transport_open_info *info, transport 
     r->base.ops = &rec_ops;
     snprintf(r->base.name, sizeof r->base.name, "%s", info->path);
     r->pacing = info->pacing;
-    errno = 0;
-    r->gz = gzopen(info->path, "rb");
-    if (!r->gz) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", info->path,
-                 errno ? strerror(errno) : "cannot open");
+    r->src = transport_replay_src_open(info->path, info->data, info->size, err);
+    if (!r->src) {
         rec_free(r);
         return HMD_ERROR_IO;
     }
-    gzbuffer(r->gz, 256 * 1024);
-    r->file_size = transport_replay_file_size(info->path);
     hmd_result res = choose_device(r, err);
-    if (res == HMD_SUCCESS && gzrewind(r->gz) != 0) {
+    if (res == HMD_SUCCESS && transport_replay_src_rewind(r->src) != 0) {
         snprintf(err, TRANSPORT_ERROR_MAX, "%s: cannot rewind", info->path);
         res = HMD_ERROR_IO;
     }
