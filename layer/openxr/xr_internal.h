@@ -147,6 +147,9 @@ struct xr_action_set {
 
 /* The lock and the handle table (xr_runtime.c). */
 extern pthread_mutex_t xr_lock;
+/* Signalled (with xr_lock) when a frame is begun or a session stops: a
+ * second xrWaitFrame waits on it for the previous frame's xrBeginFrame. */
+extern pthread_cond_t xr_frame_cv;
 extern xr_handle_table xr_handles;
 static inline void xr_unlock_cleanup(int *locked)
 {

@@ -16,6 +16,7 @@
 #define RUNTIME_VERSION XR_MAKE_VERSION(0, 1, 0)
 
 pthread_mutex_t xr_lock = PTHREAD_MUTEX_INITIALIZER;
+pthread_cond_t xr_frame_cv = PTHREAD_COND_INITIALIZER;
 xr_handle_table xr_handles;
 
 /* ---- extensions and the function table ---- */

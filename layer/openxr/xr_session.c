@@ -272,6 +272,7 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
 
 void xr_session_free(xr_session *s)
 {
+    pthread_cond_broadcast(&xr_frame_cv); /* a blocked xrWaitFrame sees the handle gone */
     xr_present_stats cs;
     if (s->present) {
         /* The newest frame onto the panel, then the thread ends (the app's
@@ -356,6 +357,7 @@ XrResult hxr_EndSession(XrSession h)
     if (r == XR_SUCCESS) {
         s->frame_begun = 0;
         s->frames_waited_unbegun = 0;
+        pthread_cond_broadcast(&xr_frame_cv);
         xr_session_flush_states(s);
     }
     return r;
@@ -784,6 +786,15 @@ XrResult hxr_WaitFrame(XrSession h, const XrFrameWaitInfo *wi, XrFrameState *fs)
     }
     XrResult r = frame_session(h, &s);
     if (r < 0) return r;
+    /* The spec: a second xrWaitFrame blocks until the previous frame has
+     * been begun (and no longer than that: not until it ends). So the
+     * waiting thread runs at most one frame ahead of the rendering one. */
+    while (s->frames_waited_unbegun > 0 && s->sm.running && !s->sm.lost) {
+        uint64_t hs = s->handle;
+        pthread_cond_wait(&xr_frame_cv, &xr_lock);
+        if (xr_session_get((XrSession)(uintptr_t)hs) != s) return XR_ERROR_HANDLE_INVALID; /* destroyed meanwhile */
+    }
+    if ((r = frame_session(h, &s)) < 0) return r;
     int64_t t0 = xr_now_ns(), c0 = xr_thread_cpu_ns();
     if (r == XR_SESSION_LOSS_PENDING || xr_headset_poll(&s->inst->hs)) {
         xr_sm_lose(&s->sm);
@@ -863,6 +874,7 @@ XrResult hxr_BeginFrame(XrSession h, const XrFrameBeginInfo *bi)
     s->frame_woke_ns = s->woke_ns[0];
     memmove(s->woke_ns, s->woke_ns + 1, sizeof s->woke_ns - sizeof s->woke_ns[0]);
     s->frames_waited_unbegun--;
+    pthread_cond_broadcast(&xr_frame_cv); /* a blocked xrWaitFrame goes on */
     s->frames_begun++;
     if (s->frame_begun) {
         /* The previous frame never ended: it is discarded, this one goes on. */

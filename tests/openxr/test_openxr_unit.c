@@ -945,13 +945,14 @@ typedef struct pipe_frames {
     pthread_mutex_t mu;
     pthread_cond_t cv;
     XrFrameState queued[64];
-    uint32_t head, count, done, n;
+    uint32_t head, count, done, n, max_depth;
     XrResult wait_rc;
 } pipe_frames;
 
 /* The CTS's Timed_Pipelined_Frame_Submission shape: xrWaitFrame on its own
  * thread, handing frame states to the render thread, which begins, renders
- * and ends them; frame N+1's wait runs while frame N renders. */
+ * and ends them; frame N+1's wait runs while frame N renders. Every fourth
+ * render is slow: the waits must not run ahead of the begins. */
 static void *wait_thread(void *arg)
 {
     pipe_frames *p = arg;
@@ -961,6 +962,7 @@ static void *wait_thread(void *arg)
         pthread_mutex_lock(&p->mu);
         if (r != XR_SUCCESS) p->wait_rc = r;
         p->queued[(p->head + p->count++) % 64] = fs;
+        if (p->count > p->max_depth) p->max_depth = p->count;
         pthread_cond_signal(&p->cv);
         pthread_mutex_unlock(&p->mu);
         if (r != XR_SUCCESS) break;
@@ -1009,6 +1011,7 @@ static void test_pipelined_frames(void **state)
         period = fs.predictedDisplayPeriod;
         assert_int_equal(hxr_BeginFrame(s, NULL), XR_SUCCESS);
         render_clear(f, sc, img, 0.5f, 0.5f, 0.5f);
+        if (ended % 4 == 0) usleep(25000); /* now and then a render slower than two vblanks */
         XrCompositionLayerProjectionView pv[2];
         for (int e = 0; e < 2; e++)
             pv[e] = (XrCompositionLayerProjectionView){.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW,
@@ -1029,6 +1032,9 @@ static void test_pipelined_frames(void **state)
     assert_int_equal(ended, p.n);
     assert_true(period > 10000000 && period < 12000000);
     assert_true(off_grid <= 2); /* the vsync model may re-anchor once as real vsyncs arrive */
+    /* xrWaitFrame blocked until the previous frame was begun: never more
+     * than one frame state waiting for the render thread. */
+    assert_int_equal(p.max_depth, 1);
     /* Every submitted frame was either composited or dropped for a newer one. */
     xr_session *xs = xr_session_get(s);
     xr_present_flush(xs->present);
