@@ -166,10 +166,37 @@ static void test_warp_mesh(void **state)
     assert_int_equal(lo.warp_grid, 0); /* not asked for: not built */
 }
 
+/* hmd_device_open_info.render_scale is the scale the recommended size takes
+ * when the caller passes 0 (the runtime's HMD_XR_RENDER_SCALE); out of range
+ * it fails the open. */
+static void test_render_scale(void **state)
+{
+    fixture *f = *state;
+    uint32_t w1, h1, wh, hh, w0, h0;
+    assert_int_equal(hmd_device_get_recommended_size(f->dev, HMD_EYE_LEFT, 0, &w1, &h1), HMD_SUCCESS);
+    assert_int_equal(hmd_device_get_recommended_size(f->dev, HMD_EYE_LEFT, 0.5, &wh, &hh), HMD_SUCCESS);
+    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path, .render_scale = 0.5};
+    hmd_device *d;
+    assert_int_equal(hmd_device_open(f->ctx, &oi, &d), HMD_SUCCESS);
+    assert_int_equal(hmd_device_get_recommended_size(d, HMD_EYE_LEFT, 0, &w0, &h0), HMD_SUCCESS);
+    assert_int_equal(w0, wh);
+    assert_int_equal(h0, hh);
+    assert_true(w0 < w1 && h0 < h1);
+    /* An explicit scale still wins over the device's. */
+    assert_int_equal(hmd_device_get_recommended_size(d, HMD_EYE_LEFT, 1, &w0, &h0), HMD_SUCCESS);
+    assert_int_equal(w0, w1);
+    assert_int_equal(h0, h1);
+    hmd_device_close(d);
+    oi.render_scale = 100;
+    assert_int_equal(hmd_device_open(f->ctx, &oi, &d), HMD_ERROR_INVALID_ARGUMENT);
+    assert_non_null(strstr(hmd_context_last_error(f->ctx), "render_scale"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bad_arguments),
+        cmocka_unit_test(test_render_scale),
         cmocka_unit_test(test_distortion_and_projection),
         cmocka_unit_test(test_visibility_mask_two_call),
         cmocka_unit_test(test_warp_mesh),

@@ -102,6 +102,7 @@ struct api_device {
     hmd_tracking_config tracking_config;
     int64_t fused_sample_ns;       /* host time of the newest fused sample */
     int optics_warp_built[2];
+    double render_scale;           /* hmd_device_open_info.render_scale, 1 when 0 */
 };
 
 /* Sets up (or restarts) the timing and tracking state from dev->desc. */

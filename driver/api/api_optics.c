@@ -140,7 +140,7 @@ static hmd_result api_locked_device_get_recommended_size(api_device *dev, hmd_ey
                         "get_recommended_size: scale %g is outside %g..%g (or 0 for 1)", scale,
                         API_RENDER_SCALE_MIN, API_RENDER_SCALE_MAX);
     optics_recommended_size s;
-    optics_recommended_size_get(&oe->lens, scale > 0 ? scale : 1.0, &s);
+    optics_recommended_size_get(&oe->lens, scale > 0 ? scale : dev->render_scale, &s);
     *width_px = s.width_px;
     *height_px = s.height_px;
     return HMD_SUCCESS;

@@ -89,6 +89,11 @@ hmd_result hmd_device_open(hmd_context *ctx_handle, const hmd_device_open_info *
                         "hmd_device_open: pacing %d is neither HMD_PACING_FAST (0) nor "
                         "HMD_PACING_REALTIME (1)",
                         (int)info->pacing);
+    if (info->render_scale != 0 &&
+        !(info->render_scale >= API_RENDER_SCALE_MIN && info->render_scale <= API_RENDER_SCALE_MAX))
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "hmd_device_open: render_scale %g is outside %g..%g (or 0 for 1)",
+                        info->render_scale, API_RENDER_SCALE_MIN, API_RENDER_SCALE_MAX);
     if (info->usb_bus < 0 || info->usb_devnum < 0)
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,
                         "hmd_device_open: usb bus %d / device %d must be 0 (any) or more",
@@ -114,6 +119,7 @@ hmd_result hmd_device_open(hmd_context *ctx_handle, const hmd_device_open_info *
     }
 
     dev->pacing_live = info->source == HMD_SOURCE_LIVE || info->pacing == HMD_PACING_REALTIME;
+    dev->render_scale = info->render_scale > 0 ? info->render_scale : 1.0;
     if (info->reader_thread && !dev->pacing_live) {
         api_device_free(dev);
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,

@@ -119,6 +119,10 @@ typedef struct hmd_device_open_info {
     int usb_devnum;
     int reader_thread;        /* 1: a library thread reads reports as they come
                                  (live or HMD_PACING_REALTIME only) */
+    double render_scale;      /* the scale hmd_device_get_recommended_size uses when
+                                 passed 0: 0 = 1, the optics' recommendation (1:1
+                                 pixels at the lens centre); lower trades sharpness
+                                 for frame rate, as SteamVR's supersampling. 0.05..16 */
 } hmd_device_open_info;
 
 /* Per raw-axis calibration, applied as value = raw*full_scale/32768*scale - bias. */

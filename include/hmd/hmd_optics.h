@@ -78,8 +78,9 @@ typedef struct hmd_eye_optics {
 HMD_API hmd_result hmd_device_compute_distortion(hmd_device *dev, hmd_eye eye, float u, float v,
                                                  hmd_distortion_uv *out);
 HMD_API hmd_result hmd_device_get_projection_raw(hmd_device *dev, hmd_eye eye, hmd_fov_tan *out);
-/* Render-target size for 1:1 pixels at the lens centre times scale (0 = 1;
- * lower for slower GPUs; otherwise 0.05..16, else HMD_ERROR_INVALID_ARGUMENT). */
+/* Render-target size for 1:1 pixels at the lens centre times scale (0: the
+ * device's hmd_device_open_info.render_scale, itself 1 by default; lower for
+ * slower GPUs; otherwise 0.05..16, else HMD_ERROR_INVALID_ARGUMENT). */
 HMD_API hmd_result hmd_device_get_recommended_size(hmd_device *dev, hmd_eye eye, double scale,
                                                    uint32_t *width_px, uint32_t *height_px);
 /* XR_KHR_visibility_mask form; two-call idiom on both arrays. */

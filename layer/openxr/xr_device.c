@@ -24,10 +24,26 @@ int64_t xr_thread_cpu_ns(void)
     return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
+/* HMD_XR_RENDER_SCALE: the recommended eye size's scale (0 or unset: the
+ * optics' recommendation); a value that is not a number is reported and
+ * ignored (one out of range fails the open with libhmd's message). */
+static double render_scale_from_env(void)
+{
+    const char *v = getenv("HMD_XR_RENDER_SCALE");
+    if (!v || !*v) return 0;
+    char *end;
+    double s = strtod(v, &end);
+    if (*end || s < 0) {
+        fprintf(stderr, "libhmd openxr: HMD_XR_RENDER_SCALE=%s ignored (a number, e.g. 0.7)\n", v);
+        return 0;
+    }
+    return s;
+}
+
 static int open_replay(xr_headset *h, const char *path, char *err, size_t cap)
 {
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path,
-                               .pacing = HMD_PACING_REALTIME, .reader_thread = 1};
+    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path, .pacing = HMD_PACING_REALTIME,
+                               .reader_thread = 1, .render_scale = render_scale_from_env()};
     hmd_result r = hmd_device_open(h->ctx, &oi, &h->dev);
     if (r != HMD_SUCCESS) {
         snprintf(err, cap, "%s", hmd_context_last_error(h->ctx));
@@ -72,7 +88,8 @@ int xr_headset_open(xr_headset *h, char *err, size_t cap)
         snprintf(h->source, sizeof h->source, "replay of %s (HMD_CAPTURE)", capture);
         if (open_replay(h, capture, err, cap)) goto fail;
     } else {
-        hmd_device_open_info oi = {.source = HMD_SOURCE_LIVE, .reader_thread = 1};
+        hmd_device_open_info oi = {.source = HMD_SOURCE_LIVE, .reader_thread = 1,
+                                   .render_scale = render_scale_from_env()};
         if (hmd_device_open(h->ctx, &oi, &h->dev) == HMD_SUCCESS) {
             snprintf(h->source, sizeof h->source, "live headset");
         } else {
