@@ -51,7 +51,7 @@ static const bench_area areas[] = {
     {"optics", bench_optics, "warp error against grid size, inverse map, mesh pictures"},
     {"compositor", bench_compositor_tool,
      "the distortion pass: ms per frame (GPU, wall, CPU) vs warp error, the blit floor"},
-    {"openxr", bench_openxr, "hello_xr on the runtime: frames/s, CPU share, frame times, wake lateness"},
+    {"openxr", bench_openxr, "hello_xr on the runtime, copy and distortion pass at two render scales: app and composited frames/s, drops, xrEndFrame p50/p99, app and compositor CPU"},
 };
 
 /* mkdir -p: the default build/bench from a fresh tree, or any --out. */

@@ -224,8 +224,11 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
         if (xr_comp_dump_png(xc, png && *png ? png : NULL, &lit, err, sizeof err))
             fprintf(stderr, "libhmd openxr: HMD_XR_DUMP_PNG %s: %s\n", png, err);
     }
-    uint32_t pw = 0, ph = 0;
-    if (xc) xr_comp_panel_size(xc, &pw, &ph);
+    uint32_t pw = 0, ph = 0, ew = 0, eh = 0;
+    if (xc) {
+        xr_comp_panel_size(xc, &pw, &ph);
+        xr_comp_eye_size(xc, &ew, &eh);
+    }
     double cms = cs.composited ? (double)cs.composite_ns_total / 1e6 / (double)cs.composited : 0;
     double rms = s->frames_ended ? (double)s->copy_ns_total / 1e6 / (double)s->frames_ended : 0;
     double win = cs.cpu_window_s > 0 ? cs.cpu_window_s : 0;
@@ -248,7 +251,7 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
                     "frames_waited=%" PRIu64 "\nframes_submitted=%" PRIu64 "\nframes_composited=%" PRIu64
                     "\nframes_dropped=%" PRIu64 "\ncompositor_repeats=%" PRIu64 "\ncompositor_vblanks_skipped=%" PRIu64
                     "\nframes_discarded=%" PRIu64 "\nframes_empty=%" PRIu64 "\nseconds=%.3f\nsubmitted_per_s=%.2f\n"
-                    "composited_per_s=%.2f\npanel=%ux%u\ncompositor=%s\ncompositor_pipeline=%s\n"
+                    "composited_per_s=%.2f\npanel=%ux%u\neye=%ux%u\ncompositor=%s\ncompositor_pipeline=%s\n"
                     "frame_source=read-back (copy into frame slots on the app's queue)\n"
                     "readback_ms=%.3f\ncomposite_ms=%.3f\nendframe_p50_ms=%.3f\nendframe_p99_ms=%.3f\n"
                     "wait_late_p50_ms=%.4f\nwait_late_p99_ms=%.4f\nwait_late_max_ms=%.4f\nvblanks_skipped=%" PRIu64
@@ -257,7 +260,7 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
                     "app_cpu_share=%.4f\ncompositor_cpu_share=%.4f\ncompositor_threads=%u\nlit_share=%.4f\n"
                     "compositor_validation_messages=%u\nreplay_reopens=%" PRIu64 "\n",
                     s->frames_waited, s->frames_ended, cs.composited, cs.dropped, cs.repeats, cs.vblanks_skipped,
-                    s->frames_discarded, s->frames_empty, secs, sub, comp, pw, ph, xc ? xr_comp_backend(xc) : "none",
+                    s->frames_discarded, s->frames_empty, secs, sub, comp, pw, ph, ew, eh, xc ? xr_comp_backend(xc) : "none",
                     xc ? xr_comp_pipeline(xc) : "none", rms, cms, e50, e99, ps.late_p50_ns / 1e6,
                     ps.late_p99_ns / 1e6, ps.late_max_ns / 1e6, ps.skipped,
                     s->frames_waited ? s->ahead_ns_total / 1e6 / (double)s->frames_waited : 0,
