@@ -127,11 +127,11 @@ static hmd_result open_pcap(pcap_replay *r, char *err)
             return early ? HMD_ERROR_TRUNCATED : HMD_ERROR_IO;
         }
         if (contains(ebuf, "truncated")) {
-            snprintf(err, TRANSPORT_ERROR_MAX, "%s: the file header is truncated (%s)", r->base.name,
+            snprintf(err, TRANSPORT_ERROR_MAX, "%.160s: the file header is truncated (%s)", r->base.name,
                      ebuf);
             return HMD_ERROR_TRUNCATED;
         }
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: not a pcap or pcapng capture (%s)", r->base.name,
+        snprintf(err, TRANSPORT_ERROR_MAX, "%.160s: not a pcap or pcapng capture (%s)", r->base.name,
                  ebuf);
         return HMD_ERROR_FILE_FORMAT;
     }
