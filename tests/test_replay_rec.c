@@ -164,6 +164,7 @@ static void test_bad_and_backward_times(void **state)
     assert_int_equal(p.st.bad_reports, 3);
     assert_msg(&p, "line 9: time 0.150000 s goes back from 0.204000 s (line 6)", NULL);
     replay_close(&p);
+    rec_remove(&r);
 
     /* The nan one alone, to see its message. */
     rec_begin(&r, NULL, NULL);
