@@ -14,7 +14,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include "hmd/hmd.h"
 #include "synth_config.h"
@@ -236,6 +238,47 @@ static void test_line_too_long(void **state)
     rec_remove(&r);
 }
 
+/* A 1 MB gzip whose second line inflates to 256 MB: refused at the cap, and
+ * the peak memory of the process grows by far less than the line. */
+static void test_inflated_line_bounded(void **state)
+{
+    (void)state;
+    rec_file r;
+    rec_begin(&r, NULL, NULL);
+    rec_end(&r);
+    char gzpath[128];
+    snprintf(gzpath, sizeof gzpath, "%s.gz", r.path);
+    FILE *plain = fopen(r.path, "r");
+    assert_non_null(plain);
+    gzFile gz = gzopen(gzpath, "wb9");
+    assert_non_null(gz);
+    char buf[1 << 16];
+    size_t k;
+    while ((k = fread(buf, 1, sizeof buf, plain)) > 0)
+        assert_int_equal(gzwrite(gz, buf, (unsigned)k), (int)k);
+    fclose(plain);
+    gzputs(gz, "0.300 HMD i 3 ");
+    memset(buf, '7', sizeof buf);
+    for (int i = 0; i < 4096; i++)
+        assert_int_equal(gzwrite(gz, buf, sizeof buf), (int)sizeof buf);
+    gzputs(gz, "\n");
+    assert_int_equal(gzclose(gz), Z_OK);
+    struct rusage before, after;
+    getrusage(RUSAGE_SELF, &before);
+    replay p;
+    assert_int_equal(replay_open(&p, gzpath, HMD_PACING_FAST), HMD_SUCCESS);
+    replay_drain(&p, 0);
+    assert_int_equal(p.end, HMD_ERROR_RECORD_TOO_LONG);
+    assert_msg(&p, "line 2 is longer than", NULL);
+    replay_close(&p);
+    getrusage(RUSAGE_SELF, &after);
+    long grew_kb = after.ru_maxrss - before.ru_maxrss;
+    print_message("  256 MB line: peak RSS grew by %ld KB\n", grew_kb);
+    assert_true(grew_kb < 32 * 1024);
+    unlink(gzpath);
+    rec_remove(&r);
+}
+
 /* A jump of 1e9 s under real-time pacing: skipped with a note, not slept.
  * Without the bound the read after the jump would time out for ever. */
 static void test_realtime_gap_skipped(void **state)
@@ -282,6 +325,7 @@ int main(void)
         cmocka_unit_test(test_bad_and_backward_times),
         cmocka_unit_test(test_truncated_rec),
         cmocka_unit_test(test_line_too_long),
+        cmocka_unit_test(test_inflated_line_bounded),
         cmocka_unit_test(test_realtime_gap_skipped),
         cmocka_unit_test(test_config_out_of_range),
     };
