@@ -114,9 +114,12 @@ static void capture_free(capture *c)
     free(c->r);
 }
 
-static void synth(fixture *fx, uint64_t seed, synth_profile p, double seconds, const char *name)
+static void synth_opts(fixture *fx, uint64_t seed, synth_profile p, double seconds,
+                       const char *name, int light)
 {
     synth_options o = {0};
+    o.light = light;
+    o.reflections = light;
     o.seed = seed;
     o.profile = p;
     o.seconds = seconds;
@@ -128,6 +131,11 @@ static void synth(fixture *fx, uint64_t seed, synth_profile p, double seconds, c
     int rc = synth_write_capture(&o, NULL, err, sizeof err);
     if (rc) fprintf(stderr, "synth: %s\n", err);
     assert_int_equal(rc, 0);
+}
+
+static void synth(fixture *fx, uint64_t seed, synth_profile p, double seconds, const char *name)
+{
+    synth_opts(fx, seed, p, seconds, name, 0);
 }
 
 static int setup(void **state)
@@ -479,6 +487,65 @@ static void test_deterministic(void **state)
 
 /* The truth's arrival times are the pcap times of reports that exist, and
  * the samples it says were never carried are missing from the capture. */
+/* --light: the same bytes for a seed; light entries in 0x25 reports of
+ * their own on the lightcap endpoint (a vsync keeps its report, with the
+ * random pulses it always had), by pulse end within a report, up to 9 each,
+ * reports in arrival order. */
+static void test_light(void **state)
+{
+    fixture *fx = *state;
+    size_t na, nb;
+    synth_opts(fx, 42, SYNTH_PROFILE_WALK, 2.0, "la", 1);
+    uint8_t *a = slurp(fx->path, &na);
+    synth_opts(fx, 42, SYNTH_PROFILE_WALK, 2.0, "lb", 1);
+    uint8_t *b = slurp(fx->path, &nb);
+    assert_int_equal(na, nb);
+    assert_memory_equal(a, b, na);
+    free(a);
+    free(b);
+    capture c;
+    parse(&c, fx->path);
+    uint64_t reports = 0, entries = 0, syncs = 0;
+    int64_t last_t = 0;
+    for (size_t i = 0; i < c.n; i++) {
+        const rec *r = &c.r[i];
+        if (r->type != 'C' || r->ep != 0x82 || r->data_len != 64 || r->data[0] != 0x25)
+            continue;
+        assert_true(r->t_ns >= last_t);
+        last_t = r->t_ns;
+        if (r->data[1] == 0xfe) /* a vsync's report, with the old random pulses */
+            continue;
+        uint32_t prev_end = 0;
+        int n = 0, light = 0;
+        for (int k = 0; k < 9; k++) {
+            const uint8_t *e = r->data + 1 + 7 * k;
+            if (e[0] == 0xff) {
+                n = n ? n : k;
+                continue;
+            }
+            assert_int_equal(n, 0); /* no entry after an empty slot */
+            if (e[0] >= 0xfd)
+                continue;
+            light = 1;
+            assert_true(e[0] < 32);
+            uint16_t len = (uint16_t)(e[1] | (e[2] << 8));
+            uint32_t end = rd32(e + 3) + len;
+            assert_true(prev_end == 0 || (int32_t)(end - prev_end) >= 0); /* by pulse end */
+            prev_end = end;
+            syncs += len > 2500;
+            entries++;
+        }
+        reports += (uint64_t)light;
+    }
+    print_message("light: %llu reports, %llu entries (%llu of syncs)\n",
+                  (unsigned long long)reports, (unsigned long long)entries,
+                  (unsigned long long)syncs);
+    /* 2 s: 240 slots of two flashes seen by ~20 sensors and a sweep of ~25 */
+    assert_true(reports > 1000 && entries > 5 * reports);
+    assert_true(syncs > entries / 3 && syncs < entries);
+    capture_free(&c);
+}
+
 static void test_truth_matches_capture(void **state)
 {
     fixture *fx = *state;
@@ -739,6 +806,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_fast_turn_saturates, setup, teardown),
         cmocka_unit_test_setup_teardown(test_vsync_spacing, setup, teardown),
         cmocka_unit_test_setup_teardown(test_deterministic, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_light, setup, teardown),
         cmocka_unit_test_setup_teardown(test_truth_matches_capture, setup, teardown),
         cmocka_unit_test(test_motion_kinematics),
         cmocka_unit_test_setup_teardown(test_augment_synthetic, setup, teardown),
