@@ -17,9 +17,11 @@
 #include <unistd.h>
 
 #include "lighthouse/lh1_decode.h"
+#include "lighthouse/lh_solve.h"
 #include "optics_fixtures.h"
 #include "pcap_reader.h"
 #include "synth.h"
+#include "synth_light.h"
 #include "usbmon.h"
 #include "vive/vive_reports.h"
 
@@ -496,6 +498,8 @@ typedef struct synth_run {
     size_t n_hits;
     uint32_t id[2];
     float cal[2][2][5];
+    double st_pos[2][3], st_q[2][4]; /* station -> world */
+    double head_pos[3], head_q[4];   /* the first IMU row's pose */
 } synth_run;
 
 static int truth_cmp(const void *a, const void *b)
@@ -533,7 +537,9 @@ static void synth_light_run(synth_run *r, uint64_t seed, synth_profile p, double
     size_t cap = 1 << 16;
     r->hits = malloc(cap * sizeof *r->hits);
     char line[1024];
+    int have_imu = 0;
     while (fgets(line, sizeof line, f)) {
+        double pq[7];
         truth_hit h;
         unsigned long long mid;
         int st;
@@ -545,13 +551,28 @@ static void synth_light_run(synth_run *r, uint64_t seed, synth_profile p, double
             if (r->n_hits == cap)
                 r->hits = realloc(r->hits, (cap *= 2) * sizeof *r->hits);
             r->hits[r->n_hits++] = h;
-        } else if (sscanf(line,
-                          "station,%d,%x,%*f,%*f,%*f,%*f,%*f,%*f,%*f,%*d,%f,%f,%f,%f,%f,%f,%f,%f,%f,%f",
-                          &st, &id, &c[0], &c[1], &c[2], &c[3], &c[4], &c[5], &c[6], &c[7], &c[8],
-                          &c[9]) == 12 &&
+        } else if (sscanf(line, "station,%d,%x,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%*d,%f,%f,%f,%f,%f,%f,%f,%f,%f,%f",
+                          &st, &id, &pq[0], &pq[1], &pq[2], &pq[3], &pq[4], &pq[5], &pq[6], &c[0],
+                          &c[1], &c[2], &c[3], &c[4], &c[5], &c[6], &c[7], &c[8], &c[9]) == 19 &&
                    st >= 0 && st < 2) {
             r->id[st] = id;
             memcpy(r->cal[st], c, sizeof c);
+            memcpy(r->st_pos[st], pq, sizeof r->st_pos[st]);
+            memcpy(r->st_q[st], pq + 3, sizeof r->st_q[st]);
+        } else if (!have_imu && !strncmp(line, "imu,", 4)) {
+            /* q is fields 4-7 after "imu,", pos the last three */
+            const char *f4 = line + 3;
+            for (int k = 0; k < 5 && f4; k++)
+                f4 = strchr(f4 + 1, ',');
+            const char *last3 = line + strlen(line);
+            for (int k = 0; k < 3 && last3 > line; k++)
+                while (--last3 > line && *last3 != ',')
+                    ;
+            assert_int_equal(sscanf(f4 + 1, "%lf,%lf,%lf,%lf", &r->head_q[0], &r->head_q[1],
+                                    &r->head_q[2], &r->head_q[3]), 4);
+            assert_int_equal(sscanf(last3 + 1, "%lf,%lf,%lf", &r->head_pos[0], &r->head_pos[1],
+                                    &r->head_pos[2]), 3);
+            have_imu = 1;
         }
     }
     fclose(f);
@@ -585,7 +606,8 @@ static void synth_check(const synth_run *r, sink *s, double *rms, double *max, d
 {
     sink_init(s, NULL);
     replay_light(s, r->path);
-    double se = 0, mx = 0;
+    double se = 0, mx = 0, bias[2] = {0, 0};
+    size_t nb[2] = {0, 0};
     *bogus = 0;
     for (size_t i = 0; i < s->n; i++) {
         const truth_hit *t = truth_find(r, &s->hits[i]);
@@ -594,10 +616,14 @@ static void synth_check(const synth_run *r, sink *s, double *rms, double *max, d
             continue;
         }
         double e = fabs(s->hits[i].angle_rad - t->angle);
+        bias[t->station] += s->hits[i].angle_rad - t->angle;
+        nb[t->station]++;
         se += e * e;
         mx = e > mx ? e : mx;
     }
     *rms = s->n > *bogus ? sqrt(se / (double)(s->n - *bogus)) : 0;
+    print_message("mean angle error: station 0 %+.3g rad, station 1 %+.3g rad\n",
+                  nb[0] ? bias[0] / (double)nb[0] : 0, nb[1] ? bias[1] / (double)nb[1] : 0);
     *max = mx;
     *found = r->n_hits ? (double)s->n / (double)r->n_hits : 0;
     /* OOTX: both stations' info blocks, as the truth states them */
@@ -666,6 +692,81 @@ static void test_synth_walk_reflections(void **state)
     synth_run_free(&r);
 }
 
+/* End to end on a still headset: wire -> decoder -> lhsolve's LM solver
+ * with the true stations and calibration, one solve per four slots (each
+ * station's two axes), against the pose the truth states. The check that the
+ * synthetic light, the decoder and lh_project agree on frames and signs.
+ * Returns the solves; position RMS and max (m), orientation max (rad). */
+static int solve_still(int clean, double *rms, double *worst, double *ang_worst)
+{
+    synth_run r;
+    synth_light_run(&r, 11, SYNTH_PROFILE_STILL, 4.0, clean, 0);
+    sink s;
+    sink_init(&s, NULL);
+    replay_light(&s, r.path);
+    lh_sensor_model model;
+    synth_light_model(&model);
+    lh_scene sc;
+    memset(&sc, 0, sizeof sc);
+    sc.gen = LH_GEN1;
+    sc.model = &model;
+    for (int st = 0; st < 2; st++) {
+        sc.st[st].known = 1;
+        sc.st[st].world_from_station = (lh_pose){{r.st_q[st][0], r.st_q[st][1], r.st_q[st][2], r.st_q[st][3]},
+                                                 {r.st_pos[st][0], r.st_pos[st][1], r.st_pos[st][2]}};
+        for (int a = 0; a < 2; a++) { /* the truth's (OOTX may come late in 4 s) */
+            const float *c = r.cal[st][a];
+            sc.st[st].cal[a] = (lh_axis_cal){c[0], c[1], c[2], c[3], c[4], 0, 0};
+        }
+    }
+    quat q_true = {r.head_q[0], r.head_q[1], r.head_q[2], r.head_q[3]};
+    double se = 0;
+    *worst = *ang_worst = 0;
+    int solves = 0;
+    size_t i = 0;
+    while (i < s.n) {
+        size_t j = i;
+        while (j < s.n && s.hits[j].ticks < s.hits[i].ticks + 4 * LH1_SLOT_TICKS && j - i < LH_SOLVE_MAX_HITS)
+            j++;
+        lh_solve_opts o = {0};
+        lh_solution sol;
+        if (j - i >= 20 && lh_solve(&sc, s.hits + i, (int)(j - i), NULL, &o, &sol, NULL) == 0 && sol.ok) {
+            double e2 = 0;
+            for (int k = 0; k < 3; k++) {
+                double d = sol.world_from_head.p[k] - r.head_pos[k];
+                e2 += d * d;
+            }
+            se += e2;
+            *worst = sqrt(e2) > *worst ? sqrt(e2) : *worst;
+            double ang = quat_angle_between(sol.world_from_head.q, q_true);
+            *ang_worst = ang > *ang_worst ? ang : *ang_worst;
+            solves++;
+        }
+        i = j;
+    }
+    *rms = solves ? sqrt(se / solves) : 0;
+    print_message("still%s, solved from decoded synthetic light: %d solves, position error RMS "
+                  "%.3f mm max %.3f mm, orientation max %.4f deg\n", clean ? " (clean)" : "",
+                  solves, 1e3 * *rms, 1e3 * *worst, *ang_worst * 180 / M_PI);
+    free(s.hits);
+    synth_run_free(&r);
+    return solves;
+}
+
+static void test_synth_solve_still(void **state)
+{
+    (void)state;
+    double rms, worst, ang;
+    /* no noise: only the ticks' rounding (4 s, 30 cycles/s: all solve) */
+    assert_true(solve_still(1, &rms, &worst, &ang) > 100);
+    assert_true(rms < 2e-5 && worst < 1e-4 && ang < 0.01 * M_PI / 180);
+    /* timing noise and each sensor's own flash offset, which biases the
+     * flash's median start (hence every angle of a station) by a few ticks
+     * while the same sensors stay in view */
+    assert_true(solve_still(0, &rms, &worst, &ang) > 100);
+    assert_true(rms < 5e-4 && worst < 1e-3 && ang < 0.15 * M_PI / 180);
+}
+
 /* Occlusion: on a still headset facing both stations, the sensors on its
  * left side face station 0 (on the left) and never station 1, and the
  * right side the other way round. */
@@ -709,6 +810,7 @@ int main(void)
         cmocka_unit_test(test_index_lh2_capture),
         cmocka_unit_test(test_synth_clean),
         cmocka_unit_test(test_synth_walk_reflections),
+        cmocka_unit_test(test_synth_solve_still),
         cmocka_unit_test(test_synth_occlusion),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
