@@ -70,9 +70,11 @@ static int src_inflate_start(transport_replay_src *s)
 transport_replay_src *transport_replay_src_open(const char *path, const void *data, size_t size,
                                                 char *err)
 {
+    char shown[TRANSPORT_PATH_SHOWN + 1];
+    transport_replay_shown_path(path, shown);
     transport_replay_src *s = calloc(1, sizeof *s);
     if (!s) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", path);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", shown);
         return NULL;
     }
     if (data) {
@@ -84,7 +86,7 @@ transport_replay_src *transport_replay_src_open(const char *path, const void *da
             return s;
         }
         if (!(s->win = malloc(SRC_WINDOW)) || src_inflate_start(s) != Z_OK) {
-            snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", path);
+            snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", shown);
             free(s->win);
             free(s);
             return NULL;
@@ -94,7 +96,7 @@ transport_replay_src *transport_replay_src_open(const char *path, const void *da
     errno = 0;
     s->gz = gzopen(path, "rb");
     if (!s->gz) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path, errno ? strerror(errno) : "cannot open");
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown, errno ? strerror(errno) : "cannot open");
         free(s);
         return NULL;
     }

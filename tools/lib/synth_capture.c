@@ -321,6 +321,6 @@ out:
     free(imu);
     free(vs);
     free(light);
-    if (rc == 0) rc = write_sidecar(opt->out_path, err, errcap);
+    if (rc == 0 && !opt->no_sidecar) rc = write_sidecar(opt->out_path, err, errcap);
     return rc;
 }
