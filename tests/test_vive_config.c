@@ -156,14 +156,42 @@ static void test_parse_vive(void **state)
     assert_float_equal(d.eye[1].channel[VIVE_CHANNEL_GREEN].center[0], -0.0931, 1e-12);
     assert_float_equal(d.eye[0].eye_to_head[0][3], 0.0311, 1e-12);
     assert_float_equal(d.eye[1].eye_to_head[0][3], -0.0311, 1e-12);
-    /* the sensor model: two sensors, no channelMap (identity, -1 past it) */
+    /* the sensor model: two sensors, no channelMap (identity, -1 past it);
+     * no head block, so the Vive's tracking frame: x and z turned over */
     assert_int_equal(d.lighthouse.count, 2);
-    assert_float_equal(d.lighthouse.pos_m[1][0], -0.08, 1e-12);
-    assert_float_equal(d.lighthouse.normal[1][2], 0.8, 1e-12);
+    assert_float_equal(d.lighthouse.pos_m[1][0], 0.08, 1e-12);
+    assert_float_equal(d.lighthouse.pos_m[1][1], 0.01, 1e-12);
+    assert_float_equal(d.lighthouse.pos_m[1][2], -0.04, 1e-12);
+    assert_float_equal(d.lighthouse.normal[1][0], 0.6, 1e-12);
+    assert_float_equal(d.lighthouse.normal[1][2], -0.8, 1e-12);
     assert_int_equal(d.lighthouse.channel_map[0], 0);
     assert_int_equal(d.lighthouse.channel_map[1], 1);
     assert_int_equal(d.lighthouse.channel_map[2], -1);
     assert_int_equal(d.lighthouse.channel_map[LH_MAX_SENSORS - 1], -1);
+    free(j);
+}
+
+/* A head block moves the sensor model into the headset frame: axes and
+ * origin as the block states them. */
+static void test_lighthouse_head_block(void **state)
+{
+    (void)state;
+    char *t = replace(VIVE_JSON, "'lighthouse_config': {",
+                      "'head': {'plus_x': [0, 0, 1], 'plus_z': [-1, 0, 0], 'position': [0.01, 0.02, 0.03]}, "
+                      "'lighthouse_config': {");
+    char *j = js(t);
+    vive_device_desc d;
+    char err[256];
+    assert_int_equal(parse_str(j, &d, err, sizeof err), HMD_SUCCESS);
+    /* sensor 1 at (-0.08, 0.01, 0.04), normal (-0.6, 0, 0.8) in the config's
+     * frame; head x = config +z, head z = config -x, head y = config y */
+    assert_float_equal(d.lighthouse.pos_m[1][0], 0.04 - 0.03, 1e-12);
+    assert_float_equal(d.lighthouse.pos_m[1][1], 0.01 - 0.02, 1e-12);
+    assert_float_equal(d.lighthouse.pos_m[1][2], 0.08 + 0.01, 1e-12);
+    assert_float_equal(d.lighthouse.normal[1][0], 0.8, 1e-12);
+    assert_float_equal(d.lighthouse.normal[1][1], 0.0, 1e-12);
+    assert_float_equal(d.lighthouse.normal[1][2], 0.6, 1e-12);
+    free(t);
     free(j);
 }
 
@@ -402,6 +430,12 @@ static void test_bad_configs(void **state)
          "'lighthouse_config.channelMap[0]' must be a sensor index"},
         {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': 3",
          "'lighthouse_config.channelMap' must be an array"},
+        {"'lighthouse_config': {", "'head': {'plus_x': [1, 0, 0], 'plus_z': [0.6, 0, 0.8]}, 'lighthouse_config': {",
+         "'head.plus_x' and 'head.plus_z' must be unit and at right angles"},
+        {"'lighthouse_config': {", "'head': {'plus_x': [1, 0, 0], 'plus_z': [0, 0, 2]}, 'lighthouse_config': {",
+         "'head.plus_z[2]' is 2, outside -1..1"},
+        {"'lighthouse_config': {", "'head': {'plus_x': [1, 0], 'plus_z': [0, 0, 1]}, 'lighthouse_config': {",
+         "'head.plus_x' must be an array of 3"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         char *t = replace(VIVE_JSON, cases[i].from, cases[i].to);
@@ -1072,10 +1106,19 @@ static void test_real_index_capture(void **state)
     assert_int_equal(m->channel_map[0], 13);
     assert_int_equal(m->channel_map[31], 23);
     int seen[LH_MAX_SENSORS] = {0};
-    for (int i = 0; i < 32; i++)
+    double front = 0, ahead = 0;
+    for (int i = 0; i < 32; i++) {
         seen[m->channel_map[i]]++;
+        front += m->normal[i][2];
+        ahead += m->pos_m[i][2];
+    }
     for (int i = 0; i < 32; i++)
         assert_int_equal(seen[i], 1);
+    /* through its head block (plus_x -x, plus_z -z, origin 11 mm behind the
+     * config's): the sensors sit in front of the head's origin (-z) and
+     * face forward on average */
+    assert_true(ahead / 32 < -0.04);
+    assert_true(front / 32 < -0.05);
 }
 
 /* The real Vive's sensor model, read through the device as a user opens it. */
@@ -1106,8 +1149,9 @@ static void test_real_vive_lighthouse(void **state)
         assert_float_equal(sqrt(nn), 1.0, 1e-5);
         front += m->normal[i][2];
     }
-    /* the sensors sit on the front and sides: normals lean to +z on average */
-    assert_true(front / 32 > 0.2);
+    /* the sensors sit on the front and sides: in the headset frame (z back)
+     * their normals lean to -z on average */
+    assert_true(front / 32 < -0.2);
 }
 
 int main(void)
@@ -1115,6 +1159,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_parse_vive),
         cmocka_unit_test(test_parse_index),
+        cmocka_unit_test(test_lighthouse_head_block),
         cmocka_unit_test(test_variants),
         cmocka_unit_test(test_edid_in_config),
         cmocka_unit_test(test_bad_configs),

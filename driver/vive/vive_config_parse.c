@@ -472,6 +472,50 @@ static hmd_result vive_vec3_at(vive_parse *p, json_object *arr, size_t i, const 
     return HMD_SUCCESS;
 }
 
+/* The sensor model comes in the config's tracking-reference frame; the
+ * headset frame (x right, y up, z back: the IMU samples' frame) is, in it,
+ * the config's "head" block (plus_x, plus_z, position: the Index) or, where
+ * there is none (the Vive), x and z turned over: a half turn about y, as
+ * the Index's head block states it. Checked on vive_cal: with the half
+ * turn, the IMU's gravity and the stations' OOTX gravity agree to 1.7
+ * degrees; without it, to 24.5 (twice the headset's pitch). */
+static hmd_result vive_lighthouse_to_head(vive_parse *p, json_object *root, lh_sensor_model *m,
+                                          size_t n)
+{
+    static const double half_x[3] = {-1, 0, 0}, half_z[3] = {0, 0, -1}, zero[3] = {0, 0, 0};
+    double ax[3][3], pos[3];
+    json_object *head = vive_member(root, "head");
+    hmd_result r;
+    /* position: the head's origin within the sensors' 1 m */
+    static const vive_range axis_range = {-1, 1, ""}, pos_range = {-1, 1, " m"};
+    if ((r = vive_get_vec(p, head, "head", "plus_x", 0, 3, half_x, &axis_range, ax[0])) ||
+        (r = vive_get_vec(p, head, "head", "plus_z", 0, 3, half_z, &axis_range, ax[2])) ||
+        (r = vive_get_vec(p, head, "head", "position", 0, 3, zero, &pos_range, pos)))
+        return r;
+    double lx = sqrt(ax[0][0] * ax[0][0] + ax[0][1] * ax[0][1] + ax[0][2] * ax[0][2]);
+    double lz = sqrt(ax[2][0] * ax[2][0] + ax[2][1] * ax[2][1] + ax[2][2] * ax[2][2]);
+    double dot = ax[0][0] * ax[2][0] + ax[0][1] * ax[2][1] + ax[0][2] * ax[2][2];
+    if (fabs(lx - 1) > 1e-3 || fabs(lz - 1) > 1e-3 || fabs(dot) > 1e-3)
+        return vive_parse_fail(p, "config: 'head.plus_x' and 'head.plus_z' must be unit and "
+                               "at right angles (lengths %.6f, %.6f, dot %.6f)", lx, lz, dot);
+    /* y = z x x */
+    ax[1][0] = ax[2][1] * ax[0][2] - ax[2][2] * ax[0][1];
+    ax[1][1] = ax[2][2] * ax[0][0] - ax[2][0] * ax[0][2];
+    ax[1][2] = ax[2][0] * ax[0][1] - ax[2][1] * ax[0][0];
+    for (size_t i = 0; i < n; i++) {
+        double q[3], v[3];
+        for (int k = 0; k < 3; k++) {
+            q[k] = m->pos_m[i][k] - pos[k];
+            v[k] = m->normal[i][k];
+        }
+        for (int a = 0; a < 3; a++) {
+            m->pos_m[i][a] = ax[a][0] * q[0] + ax[a][1] * q[1] + ax[a][2] * q[2];
+            m->normal[i][a] = ax[a][0] * v[0] + ax[a][1] * v[1] + ax[a][2] * v[2];
+        }
+    }
+    return HMD_SUCCESS;
+}
+
 /* lighthouse_config (optional: absent leaves count 0). Ranges: a sensor sits
  * on the headset, so within 1 m of its origin; a normal is unit length to
  * 1e-3 (the real configs' are to 1e-6); the channel map is a one-to-one map
@@ -510,6 +554,8 @@ static hmd_result vive_parse_lighthouse(vive_parse *p, json_object *root, lh_sen
         if (fabs(len - 1.0) > 1e-3)
             return vive_parse_fail(p, "config: '%s[%zu]' has length %.6f, not 1", nrm_key, i, len);
     }
+    if ((r = vive_lighthouse_to_head(p, root, m, n)))
+        return r;
     for (int i = 0; i < LH_MAX_SENSORS; i++)
         m->channel_map[i] = (int8_t)(i < (int)n ? i : -1);
     if (vive_present(map)) {

@@ -207,7 +207,9 @@ static void sb_lighthouse(strbuf *b, const lh_sensor_model *m)
             sb_vec(b, k ? m->normal[i] : m->pos_m[i], 3);
         }
     }
-    sb_printf(b, "]\n  },\n");
+    /* the model is in the headset frame already: the head block says so */
+    sb_printf(b, "]\n  },\n  \"head\": {\"plus_x\": [1, 0, 0], \"plus_z\": [0, 0, 1], "
+                 "\"position\": [0, 0, 0]},\n");
 }
 
 char *synth_config_json_lighthouse(uint64_t seed, const lh_sensor_model *model)
