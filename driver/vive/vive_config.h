@@ -59,9 +59,10 @@ typedef struct vive_device_desc {
     vive_eye eye[2];             /* 0 left, 1 right */
     uint8_t edid[256];
     size_t edid_len;             /* 0 when the config has none */
-    /* lighthouse_config: sensor points and normals in the config's own
-     * tracking frame, as the config gives them (on the Vive and the Index
-     * the front sensors' normals point along +z); count 0 when absent. */
+    /* lighthouse_config: sensor points and normals in the headset frame
+     * (the IMU samples' frame), moved there from the config's tracking
+     * frame (front +z) by its head block or, without one, a half turn
+     * about y; count 0 when absent. */
     lh_sensor_model lighthouse;
 } vive_device_desc;
 
@@ -92,7 +93,10 @@ hmd_result vive_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, .
  * outside it the message names the key, the value and the range.
  * lighthouse_config optional: modelPoints and modelNormals (same count,
  * 1..LH_MAX_SENSORS, points within 1 m, normals unit to 1e-3), channelMap
- * optional (identity; each entry an index into the model, none twice). */
+ * optional (identity; each entry an index into the model, none twice);
+ * head optional (plus_x, plus_z unit and at right angles, position within
+ * 1 m: the headset frame in the tracking frame; absent: a half turn about
+ * y, the Vive's). */
 hmd_result vive_config_parse(const char *json, size_t len, vive_device_desc *out,
                              char *err, size_t err_cap);
 
