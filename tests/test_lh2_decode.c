@@ -49,6 +49,25 @@ static transport *open_capture(const char *name)
     return t;
 }
 
+/* The capture's sensor model (its config's lighthouse_config). */
+static void read_model(transport *t, lh_sensor_model *m)
+{
+    static vive_device_desc desc; /* large; the tests run one at a time */
+    char err[256];
+    assert_int_equal(vive_config_read(t, &desc, err, sizeof err), HMD_SUCCESS);
+    assert_int_equal(desc.lighthouse.count, LH_MAX_SENSORS);
+    *m = desc.lighthouse;
+}
+
+/* A capture and its sensor model, or NULL when the captures are absent. */
+static transport *open_with_model(const char *name, lh_sensor_model *m)
+{
+    transport *t = open_capture(name);
+    if (t)
+        read_model(t, m);
+    return t;
+}
+
 /* The newest IMU ticks of a 0x20 report, unwrapped: the light's time base. */
 static void track_imu(vive_tick_unwrap *u, uint64_t *ref, const uint8_t *buf, size_t len)
 {
@@ -85,28 +104,44 @@ static double err_rms(const err_stats *e)
 
 /* ---- the .rec: W lines decoded here against libsurvive's B lines ------- */
 
-static void test_rec_angles_match_b_lines(void **state)
+/* A .rec's light events in order, their times unwrapped against its IMU. */
+typedef struct rec_reader {
+    transport *t;
+    vive_tick_unwrap u;
+    uint64_t ref;
+    hmd_result end; /* why the stream stopped */
+} rec_reader;
+
+static int rec_next(rec_reader *rr, lh2_event *ev)
 {
-    (void)state;
-    transport *t = open_capture("index-yank-up-down.rec.gz");
-    if (!t)
-        skip();
-    lh2_decoder d;
-    lh2_decoder_init(&d, NULL);
-    vive_tick_unwrap u = {0};
-    uint64_t ref = 0, w_lines = 0, b_lines = 0, unmatched = 0;
-    lh_hit last = {0};
-    int have_last = 0;
-    err_stats e = {0};
     uint8_t buf[TRANSPORT_REPORT_MAX];
     size_t len;
     int64_t at;
-    hmd_result r;
-    while ((r = transport_read_input(t, 0, buf, sizeof buf, &len, &at)) == HMD_SUCCESS) {
-        track_imu(&u, &ref, buf, len);
-        lh2_event ev;
-        if (vive_decode_rec_light(buf, len, ref, &ev) != HMD_SUCCESS)
-            continue;
+    while ((rr->end = transport_read_input(rr->t, 0, buf, sizeof buf, &len, &at)) ==
+           HMD_SUCCESS) {
+        track_imu(&rr->u, &rr->ref, buf, len);
+        if (vive_decode_rec_light(buf, len, rr->ref, ev) == HMD_SUCCESS)
+            return 1;
+    }
+    return 0;
+}
+
+static void test_rec_angles_match_b_lines(void **state)
+{
+    (void)state;
+    lh_sensor_model model;
+    transport *t = open_with_model("index-yank-up-down.rec.gz", &model);
+    if (!t)
+        skip();
+    lh2_decoder d;
+    lh2_decoder_init(&d, &model);
+    rec_reader rr = {.t = t};
+    uint64_t w_lines = 0, b_lines = 0, unmatched = 0;
+    lh_hit last = {0};
+    int have_last = 0;
+    err_stats e = {0};
+    lh2_event ev;
+    while (rec_next(&rr, &ev)) {
         if (ev.kind == LH2_EVENT_ANGLE) {
             b_lines++;
             if (have_last && last.station == ev.channel && last.sensor == ev.sensor &&
@@ -119,7 +154,7 @@ static void test_rec_angles_match_b_lines(void **state)
         w_lines += ev.kind == LH2_EVENT_SWEEP;
         have_last = lh2_decoder_push(&d, &ev, &last, NULL);
     }
-    assert_int_equal(r, HMD_END_OF_STREAM);
+    assert_int_equal(rr.end, HMD_END_OF_STREAM);
     transport_close(t);
     print_message("index-yank-up-down: %llu W, %llu B, %llu B without our hit, "
                   "%llu plane differs, angle error max %.3g rad RMS %.3g rad; "
@@ -130,6 +165,7 @@ static void test_rec_angles_match_b_lines(void **state)
                   (unsigned long long)d.stats.syncs_off_rate,
                   (unsigned long long)d.stats.plane_border);
     assert_true(b_lines > 10000);
+    assert_int_equal(b_lines, w_lines);
     assert_int_equal(unmatched, 0);
     assert_int_equal(e.plane_diff, 0);
     assert_true(e.max < 1e-6);
@@ -173,8 +209,9 @@ static survive_b *read_fixture(size_t *n)
 
 /* Every hit of index_lh2_cal's 0x28 reports, in order. */
 static lh_hit *decode_pcap(transport *t, const lh_sensor_model *model, size_t *n,
-                           lh2_decoder *d, uint64_t *bad_reports)
+                           lh2_decoder *d, uint64_t *bad_reports, double ootx_s[LH2_CHANNELS])
 {
+    int64_t first_ns = -1;
     lh2_decoder_init(d, model);
     vive_tick_unwrap u = {0};
     uint64_t ref = 0;
@@ -187,6 +224,8 @@ static lh_hit *decode_pcap(transport *t, const lh_sensor_model *model, size_t *n
     size_t len;
     int64_t at;
     while (transport_read_input(t, 0, buf, sizeof buf, &len, &at) == HMD_SUCCESS) {
+        if (first_ns < 0)
+            first_ns = at;
         track_imu(&u, &ref, buf, len);
         if (len < 1 || buf[0] != VIVE_REPORT_LIGHTCAP_INDEX)
             continue;
@@ -200,6 +239,10 @@ static lh_hit *decode_pcap(transport *t, const lh_sensor_model *model, size_t *n
                 assert_non_null(hits = realloc(hits, (cap *= 2) * sizeof *hits));
             *n += (size_t)lh2_decoder_push(d, &rep.ev[i], &hits[*n], NULL);
         }
+        for (int c = 0; c < LH2_CHANNELS && ootx_s; c++)
+            if (d->ootx_new & (1u << c))
+                ootx_s[c] = (double)(at - first_ns) / 1e9;
+        d->ootx_new = 0;
     }
     return hits;
 }
@@ -207,20 +250,19 @@ static lh_hit *decode_pcap(transport *t, const lh_sensor_model *model, size_t *n
 static void test_pcap_angles_match_survive(void **state)
 {
     (void)state;
-    transport *t = open_capture("index_lh2_cal.pcap.gz");
+    lh_sensor_model model;
+    transport *t = open_with_model("index_lh2_cal.pcap.gz", &model);
     if (!t)
         skip();
     size_t nb, nh;
     survive_b *b = read_fixture(&nb);
     lh2_decoder d;
     uint64_t bad;
-    lh_hit *h = decode_pcap(t, NULL, &nh, &d, &bad);
+    lh_hit *h = decode_pcap(t, &model, &nh, &d, &bad, NULL);
     transport_close(t);
     /* Both lists are in report order: merge them on (channel, 24-bit ticks). */
     size_t k = 0, ours_extra = 0, missing = 0;
-    int map[LH_MAX_SENSORS];
-    memset(map, -1, sizeof map);
-    int map_conflicts = 0;
+    size_t sensor_differs = 0;
     err_stats e = {0};
     for (size_t i = 0; i < nb; i++) {
         size_t j = k;
@@ -233,23 +275,89 @@ static void test_pcap_angles_match_survive(void **state)
         }
         ours_extra += j - k;
         k = j + 1;
-        if (map[h[j].sensor] < 0)
-            map[h[j].sensor] = (int)b[i].sensor;
-        map_conflicts += map[h[j].sensor] != (int)b[i].sensor;
+        sensor_differs += h[j].sensor != b[i].sensor;
         err_add(&e, &h[j], (int)b[i].plane, b[i].angle);
     }
     print_message("index_lh2_cal: %zu fixture B lines, %zu not found, %zu of our hits between "
                   "them without one, %llu plane differs, angle error max %.3g rad RMS %.3g rad, "
-                  "%d sensor-map conflicts; whole file: %zu hits, %llu bad reports\n",
+                  "%zu sensors differ; whole file: %zu hits, %llu bad reports\n",
                   nb, missing, ours_extra, (unsigned long long)e.plane_diff, e.max, err_rms(&e),
-                  map_conflicts, nh, (unsigned long long)bad);
+                  sensor_differs, nh, (unsigned long long)bad);
     assert_true(nb >= 500);
     assert_int_equal(missing, 0);
     assert_int_equal(e.plane_diff, 0);
     assert_true(e.max < 1e-6);
-    assert_int_equal(map_conflicts, 0);
+    assert_int_equal(sensor_differs, 0);
+    assert_int_equal(bad, 0);
     free(b);
     free(h);
+}
+
+/* index_lh2_cal's OOTX, from its 0x28 syncs alone: both stations' frames
+ * complete (good CRC, about 8.6 s each: 43 bytes and framing at one bit per
+ * turn) and name the stations as libsurvive does ("Got OOTX packet 6
+ * a4dbc8a4", "9 dadd6923"), each with the mode of its own channel. */
+static void test_pcap_ootx(void **state)
+{
+    (void)state;
+    lh_sensor_model model;
+    transport *t = open_with_model("index_lh2_cal.pcap.gz", &model);
+    if (!t)
+        skip();
+    lh2_decoder d;
+    uint64_t bad;
+    size_t nh;
+    double at_s[LH2_CHANNELS] = {0};
+    free(decode_pcap(t, &model, &nh, &d, &bad, at_s));
+    transport_close(t);
+    for (int c = 0; c < LH2_CHANNELS; c++)
+        if (d.ootx[c].counts.bits)
+            print_message("index_lh2_cal channel %d: %llu OOTX bits, %llu frames (%llu bad CRC, "
+                          "%llu truncated), id %08x mode 0x%02x, first at %.2f s\n",
+                          c, (unsigned long long)d.ootx[c].counts.bits,
+                          (unsigned long long)d.ootx[c].counts.frames,
+                          (unsigned long long)d.ootx[c].counts.bad_crc,
+                          (unsigned long long)d.ootx[c].counts.truncated, d.station[c].id,
+                          d.station[c].mode, at_s[c]);
+    assert_int_equal(d.stats.ootx_frames, 2);
+    assert_int_equal(d.stats.ootx_bad_payload, 0);
+    assert_int_equal(d.station[6].have_ootx, 1);
+    assert_int_equal(d.station[6].id, 0xa4dbc8a4u);
+    assert_int_equal(d.station[6].channel, 6);
+    assert_int_equal(d.station[9].have_ootx, 1);
+    assert_int_equal(d.station[9].id, 0xdadd6923u);
+    assert_int_equal(d.station[9].channel, 9);
+    for (int c = 0; c < LH2_CHANNELS; c++) {
+        assert_int_equal(d.ootx[c].counts.bad_crc, 0);
+        if (c != 6 && c != 9)
+            assert_int_equal(d.station[c].have_ootx, 0);
+    }
+    /* A frame is 43 bytes and its framing (about 430 bits) at ~51 bits/s. */
+    assert_true(at_s[6] > 8.0 && at_s[6] < 19.6);
+    assert_true(at_s[9] > 8.0 && at_s[9] < 19.6);
+}
+
+/* index-yank-up-down's 7 s hold no whole OOTX frame (libsurvive never gets
+ * one either): no station gets a calibration, and none is made up. */
+static void test_rec_ootx_incomplete(void **state)
+{
+    (void)state;
+    transport *t = open_capture("index-yank-up-down.rec.gz");
+    if (!t)
+        skip();
+    lh2_decoder d;
+    lh2_decoder_init(&d, NULL);
+    rec_reader rr = {.t = t};
+    lh2_event ev;
+    lh_hit h;
+    while (rec_next(&rr, &ev))
+        lh2_decoder_push(&d, &ev, &h, NULL);
+    transport_close(t);
+    assert_true(d.ootx[2].counts.bits > 300 && d.ootx[8].counts.bits > 300);
+    assert_int_equal(d.stats.ootx_frames, 0);
+    assert_int_equal(d.ootx[2].counts.bad_crc + d.ootx[8].counts.bad_crc, 0);
+    assert_int_equal(d.ootx_new, 0);
+    assert_int_equal(d.station[2].have_ootx + d.station[8].have_ootx, 0);
 }
 
 /* ---- synthetic truth: syncs and hits at known times -------------------- */
@@ -539,7 +647,7 @@ static void test_ootx_payload(void **state)
     for (size_t i = 0; i < sizeof p; i++)
         assert_int_equal(sscanf(hex + 2 * i, "%2hhx", &p[i]), 1);
     lh_station_info s;
-    assert_int_equal(lh2_ootx_decode(p, sizeof p, &s), 0);
+    assert_int_equal(lh2_ootx_decode(p, sizeof p, &s, NULL, 0), HMD_SUCCESS);
     assert_int_equal(s.have_ootx, 1);
     assert_int_equal(s.id, 0xa4dbc8a4u);
     assert_int_equal(s.channel, 6);
@@ -552,9 +660,12 @@ static void test_ootx_payload(void **state)
     assert_true(s.gravity[1] > 0.99f);
     /* Short, and a NaN half float: refused, out untouched. */
     lh_station_info before = s;
-    assert_int_equal(lh2_ootx_decode(p, sizeof p - 1, &s), -1);
+    char err[128] = "";
+    assert_int_equal(lh2_ootx_decode(p, sizeof p - 1, &s, err, sizeof err), HMD_ERROR_BAD_REPORT);
+    assert_non_null(strstr(err, "43 bytes"));
     p[11] = 0x7e; /* tilt[0] high byte: exponent all ones, mantissa set */
-    assert_int_equal(lh2_ootx_decode(p, sizeof p, &s), -1);
+    assert_int_equal(lh2_ootx_decode(p, sizeof p, &s, err, sizeof err), HMD_ERROR_BAD_REPORT);
+    assert_non_null(strstr(err, "not finite"));
     assert_memory_equal(&s, &before, sizeof s);
 }
 
@@ -563,6 +674,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_rec_angles_match_b_lines),
         cmocka_unit_test(test_pcap_angles_match_survive),
+        cmocka_unit_test(test_pcap_ootx),
+        cmocka_unit_test(test_rec_ootx_incomplete),
         cmocka_unit_test(test_synthetic_angles),
         cmocka_unit_test(test_bad_events),
         cmocka_unit_test(test_bad_0x28),

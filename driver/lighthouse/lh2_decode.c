@@ -50,6 +50,27 @@ void lh2_decoder_init(lh2_decoder *d, const lh_sensor_model *model)
 {
     memset(d, 0, sizeof *d);
     d->model = model;
+    for (int c = 0; c < LH2_CHANNELS; c++)
+        lh_ootx_init(&d->ootx[c]);
+}
+
+/* A taken sync's bit (after a break for each missed turn) into its station's
+ * OOTX stream. */
+static void ootx_feed(lh2_decoder *d, unsigned ch, int64_t missed, int bit)
+{
+    lh_ootx *o = &d->ootx[ch];
+    if (missed > 0)
+        lh_ootx_break(o);
+    if (lh_ootx_push_bit(o, bit) != LH_OOTX_FRAME)
+        return;
+    lh_station_info info;
+    if (lh2_ootx_decode(o->payload, o->payload_len, &info, NULL, 0) != HMD_SUCCESS) {
+        d->stats.ootx_bad_payload++;
+        return;
+    }
+    d->station[ch] = info;
+    d->ootx_new |= (uint16_t)(1u << ch);
+    d->stats.ootx_frames++;
 }
 
 /* Nominal turn in whole ticks, as the stations' spacing is judged. */
@@ -88,6 +109,7 @@ static int push_sync(lh2_decoder *d, const lh2_event *ev, lh2_ootx_bits *bits)
     s->last_sync_ticks = ev->ticks;
     s->turns += (uint64_t)skipped + 1;
     d->stats.syncs++;
+    ootx_feed(d, ev->channel, skipped, ev->ootx & 1);
     if (bits) {
         bits->station = ev->channel;
         int n = 0;

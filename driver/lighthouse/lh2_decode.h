@@ -42,6 +42,12 @@
  * 15, a sensor id the model does not know (past model->count, or unmapped by
  * the channel map), a hit before its station's first sync, a stale hit.
  *
+ * OOTX: each taken sync's data bit feeds its station's lh_ootx (a missed
+ * turn or a restart breaks the stream: the frame in progress is dropped, as
+ * a guessed bit would fail the CRC anyway); a frame with a good CRC is
+ * decoded (lh2_ootx_decode) into station[channel], and the channel's bit is
+ * set in ootx_new for the caller to see and clear.
+ *
  * Units: ticks are unwrapped 48 MHz device ticks; angles radians.
  * Thread rules: one thread at a time per decoder.
  */
@@ -51,6 +57,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "hmd/hmd.h"
+#include "lighthouse/lh_ootx.h"
 #include "lighthouse/lh_types.h"
 
 #define LH2_CHANNELS 16
@@ -89,6 +97,8 @@ typedef struct lh2_stats {
     uint64_t bad_sensor;       /* sensor id the model does not know */
     uint64_t bad_value;        /* ANGLE not finite or plane past 1 */
     uint64_t plane_border;     /* hits near half a turn (plane judged, see above) */
+    uint64_t ootx_frames;      /* good CRC and a payload that decoded */
+    uint64_t ootx_bad_payload; /* good CRC, payload refused by lh2_ootx_decode */
 } lh2_stats;
 
 /* OOTX bits of one station, oldest first, as its syncs are taken: -1 for a
@@ -113,6 +123,9 @@ typedef struct lh2_decoder {
     const lh_sensor_model *model; /* NULL: sensor ids taken as model indices < 32 */
     int have_raw;                 /* a SWEEP was seen: ANGLE events only compare */
     lh2_station_state st[LH2_CHANNELS];
+    lh_ootx ootx[LH2_CHANNELS];   /* framing counts: ootx[c].counts */
+    lh_station_info station[LH2_CHANNELS]; /* have_ootx 0 until a frame decodes */
+    uint16_t ootx_new;            /* bit c: station[c] decoded since the caller cleared it */
     lh2_stats stats;
 } lh2_decoder;
 
@@ -139,9 +152,11 @@ uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t value, int bits);
  * curve[2], accel_dir i8[3], gib_phase[2], gib_mag[2], mode u8, faults u8,
  * ogee_phase[2], ogee_mag[2], nonce u16. Fills *out (have_ootx = 1,
  * gravity normalised, channel = mode & 0x7f: on index_lh2_cal both
- * stations' modes name the channel their syncs came on). Returns 0, or -1
- * when len is too short or a field is not finite (out untouched). */
+ * stations' modes name the channel their syncs came on).
+ * HMD_ERROR_BAD_REPORT (message in err when err_len > 0, out untouched)
+ * when len is short or a value is not finite. */
 #define LH2_OOTX_PAYLOAD_LEN 43
-int lh2_ootx_decode(const uint8_t *payload, size_t len, lh_station_info *out);
+hmd_result lh2_ootx_decode(const uint8_t *payload, size_t len, lh_station_info *out,
+                           char *err, size_t err_len);
 
 #endif

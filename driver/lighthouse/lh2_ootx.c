@@ -4,30 +4,28 @@
  * mode against the channel the station's syncs came on).
  */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "lighthouse/lh2_decode.h"
+#include "lighthouse/lh_ootx.h"
 
 static uint16_t le16(const uint8_t *p) { return (uint16_t)(p[0] | (p[1] << 8)); }
 
-/* IEEE 754 binary16, little-endian. */
-static float half_le(const uint8_t *p)
+static hmd_result lh2_ootx_bad(char *err, size_t err_len, const char *what)
 {
-    unsigned h = le16(p), e = (h >> 10) & 0x1f, m = h & 0x3ff;
-    float v;
-    if (e == 0)
-        v = ldexpf((float)m, -24);
-    else if (e == 31)
-        v = m ? NAN : INFINITY;
-    else
-        v = ldexpf((float)(m | 0x400), (int)e - 25);
-    return (h & 0x8000) ? -v : v;
+    if (err && err_len)
+        snprintf(err, err_len, "LH2 OOTX payload: %s", what);
+    return HMD_ERROR_BAD_REPORT;
 }
 
-int lh2_ootx_decode(const uint8_t *p, size_t len, lh_station_info *out)
+hmd_result lh2_ootx_decode(const uint8_t *p, size_t len, lh_station_info *out, char *err,
+                           size_t err_len)
 {
-    if (!p || !out || len < LH2_OOTX_PAYLOAD_LEN)
-        return -1;
+    if (!p || !out)
+        return HMD_ERROR_INVALID_ARGUMENT;
+    if (len < LH2_OOTX_PAYLOAD_LEN)
+        return lh2_ootx_bad(err, err_len, "shorter than the 43 bytes of its layout");
     lh_station_info s = {0};
     s.have_ootx = 1;
     s.fw_version = le16(p);
@@ -37,8 +35,8 @@ int lh2_ootx_decode(const uint8_t *p, size_t len, lh_station_info *out)
         static const int off[7] = {6, 10, 16, 23, 27, 33, 37};
         float v[7];
         for (int k = 0; k < 7; k++)
-            if (!isfinite(v[k] = half_le(p + off[k] + 2 * a)))
-                return -1;
+            if (!isfinite(v[k] = lh_half_to_float(le16(p + off[k] + 2 * a))))
+                return lh2_ootx_bad(err, err_len, "a calibration value is not finite");
         s.axis[a] = (lh_axis_cal){v[0], v[1], v[2], v[3], v[4], v[5], v[6]};
     }
     /* p[14] rotor unlock count, p[15] OOTX model: not needed downstream. */
@@ -53,5 +51,5 @@ int lh2_ootx_decode(const uint8_t *p, size_t len, lh_station_info *out)
     s.channel = p[31] & 0x7f;
     s.faults = p[32];
     *out = s;
-    return 0;
+    return HMD_SUCCESS;
 }

@@ -513,26 +513,26 @@ static hmd_result vive_parse_lighthouse(vive_parse *p, json_object *root, lh_sen
     for (int i = 0; i < LH_MAX_SENSORS; i++)
         m->channel_map[i] = (int8_t)(i < (int)n ? i : -1);
     if (vive_present(map)) {
-        if (!json_object_is_type(map, json_type_array) ||
-            json_object_array_length(map) > LH_MAX_SENSORS)
-            return vive_parse_fail(p, "config: '%s' must be an array of at most %d sensor indices",
-                                   map_key, LH_MAX_SENSORS);
+        /* channelMap[i] is the report id of model sensor i (libsurvive reads
+         * it so, and with that reading its decode of index_lh2_cal and ours
+         * name the same sensor for every hit); channel_map is the inverse. */
+        if (!json_object_is_type(map, json_type_array) || json_object_array_length(map) > n)
+            return vive_parse_fail(p, "config: '%s' must be an array of at most %zu report ids "
+                                   "(one per model sensor)", map_key, n);
         size_t mn = json_object_array_length(map);
         int used[LH_MAX_SENSORS] = {0};
-        for (size_t i = 0; i < LH_MAX_SENSORS; i++) {
+        for (size_t i = 0; i < LH_MAX_SENSORS; i++)
+            m->channel_map[i] = -1;
+        for (size_t i = 0; i < mn; i++) {
             double v;
-            if (i >= mn) {
-                m->channel_map[i] = -1;
-                continue;
-            }
             if (!vive_number(json_object_array_get_idx(map, i), &v) || v != floor(v) || v < 0 ||
-                v >= (double)n)
-                return vive_parse_fail(p, "config: '%s[%zu]' must be a sensor index 0..%zu", map_key,
-                                       i, n - 1);
+                v >= LH_MAX_SENSORS)
+                return vive_parse_fail(p, "config: '%s[%zu]' must be a report id 0..%d", map_key,
+                                       i, LH_MAX_SENSORS - 1);
             if (used[(int)v]++)
-                return vive_parse_fail(p, "config: '%s[%zu]' maps to sensor %d a second time",
+                return vive_parse_fail(p, "config: '%s[%zu]' names report id %d a second time",
                                        map_key, i, (int)v);
-            m->channel_map[i] = (int8_t)v;
+            m->channel_map[(int)v] = (int8_t)i;
         }
     }
     m->count = (int)n;
