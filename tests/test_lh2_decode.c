@@ -636,6 +636,71 @@ static void test_rec_bad_fields(void **state)
     assert_int_equal(d.stats.bad_channel, 1);
 }
 
+/* Deterministic noise for the random test (xorshift64*). */
+static uint64_t rnd(uint64_t *s)
+{
+    *s ^= *s >> 12;
+    *s ^= *s << 25;
+    *s ^= *s >> 27;
+    return *s * 2685821657736338717ull;
+}
+
+/* 200,000 random 0x28 reports (any used count, any bytes, the time base
+ * stepping on, back, far) through the report parser and the decoder, with
+ * a shuffled model of 24 sensors: every hit is well-formed, every event is
+ * counted once, and the OOTX framers find no frame in noise (a chance CRC
+ * match is 2^-32 per candidate frame). */
+static void test_random_reports(void **state)
+{
+    (void)state;
+    lh_sensor_model m = {.count = 24};
+    for (int i = 0; i < LH_MAX_SENSORS; i++)
+        m.channel_map[i] = (int8_t)(i < 28 ? (i * 7) % 28 - 4 : -1); /* -4..23 */
+    lh2_decoder d;
+    lh2_decoder_init(&d, &m);
+    uint64_t seed = 0x1234567, ref = 1ull << 33, events = 0, hits = 0, bad = 0;
+    uint8_t b[64];
+    for (int k = 0; k < 200000; k++) {
+        for (int i = 0; i < 64; i += 8) {
+            uint64_t r = rnd(&seed);
+            memcpy(b + i, &r, 8);
+        }
+        b[0] = 0x28;
+        b[1] = (uint8_t)(rnd(&seed) % 70);
+        uint64_t step = rnd(&seed) % 16;
+        ref += step < 12 ? rnd(&seed) % 100000 : step < 14 ? (uint64_t)-(int64_t)(rnd(&seed) % 1000000)
+                                                           : rnd(&seed) % (1ull << 30);
+        vive_lh2_report rep;
+        if (vive_decode_lightcap_lh2(b, 64, ref, &rep) != HMD_SUCCESS) {
+            assert_int_equal(rep.count, 0);
+            bad++;
+            continue;
+        }
+        assert_true(rep.count >= 0 && rep.count <= VIVE_LH2_EVENTS_MAX);
+        for (int i = 0; i < rep.count; i++) {
+            lh_hit h;
+            events++;
+            if (!lh2_decoder_push(&d, &rep.ev[i], &h, NULL))
+                continue;
+            hits++;
+            assert_true(h.station < LH2_CHANNELS && h.axis < 2 && h.sensor < m.count);
+            assert_true(h.gen == LH_GEN2 && isfinite(h.angle_rad));
+            assert_true(h.angle_rad >= -4 * M_PI / 3 && h.angle_rad <= 2 * M_PI);
+        }
+    }
+    const lh2_stats *s = &d.stats;
+    uint64_t counted = s->syncs + s->syncs_off_rate + s->hits + s->angles + s->angles_ignored +
+                       s->no_sync + s->stale + s->bad_channel + s->bad_sensor + s->bad_value;
+    print_message("random 0x28: %llu refused, %llu events, %llu hits, %llu syncs taken, "
+                  "%llu bad sensors\n",
+                  (unsigned long long)bad, (unsigned long long)events, (unsigned long long)hits,
+                  (unsigned long long)s->syncs, (unsigned long long)s->bad_sensor);
+    assert_int_equal(counted, events);
+    assert_int_equal(s->hits, hits);
+    assert_true(bad > 0 && hits > 0 && s->bad_sensor > 0);
+    assert_int_equal(s->ootx_frames, 0);
+}
+
 /* The LH2 OOTX payload of index_lh2_cal's channel-6 station, as its frame
  * (good CRC) carries it: libsurvive names that station a4dbc8a4. */
 static void test_ootx_payload(void **state)
@@ -680,6 +745,7 @@ int main(void)
         cmocka_unit_test(test_bad_events),
         cmocka_unit_test(test_bad_0x28),
         cmocka_unit_test(test_rec_bad_fields),
+        cmocka_unit_test(test_random_reports),
         cmocka_unit_test(test_ootx_payload),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

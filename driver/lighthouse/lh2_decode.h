@@ -82,12 +82,12 @@ typedef struct lh2_event {
     uint8_t gen;           /* SYNC: the 'g' bit (meaning unknown; kept) */
 } lh2_event;
 
-/* Counted outcomes; every pushed event lands in exactly one of them. */
+/* Counted outcomes. Every pushed event lands in exactly one of syncs,
+ * syncs_off_rate, hits, angles, angles_ignored, no_sync, stale,
+ * bad_channel, bad_sensor, bad_value; the others count within those. */
 typedef struct lh2_stats {
     uint64_t syncs;            /* taken */
     uint64_t syncs_off_rate;   /* spacing not within 1 Hz of the channel's rate */
-    uint64_t missed_turns;     /* turns without a sync between two taken ones */
-    uint64_t restarts;         /* syncs taken as a station's first again */
     uint64_t hits;             /* sweeps that became an lh_hit */
     uint64_t angles;           /* ANGLE events that became an lh_hit */
     uint64_t angles_ignored;   /* ANGLE events while raw sweeps are present */
@@ -95,7 +95,9 @@ typedef struct lh2_stats {
     uint64_t stale;            /* sweep more than 10 turns after its sync */
     uint64_t bad_channel;      /* channel past 15 */
     uint64_t bad_sensor;       /* sensor id the model does not know */
-    uint64_t bad_value;        /* ANGLE not finite or plane past 1 */
+    uint64_t bad_value;        /* ANGLE not finite or plane past 1; unknown kind */
+    uint64_t missed_turns;     /* turns without a sync between two taken ones */
+    uint64_t restarts;         /* syncs taken as a station's first again */
     uint64_t plane_border;     /* hits near half a turn (plane judged, see above) */
     uint64_t ootx_frames;      /* good CRC and a payload that decoded */
     uint64_t ootx_bad_payload; /* good CRC, payload refused by lh2_ootx_decode */
