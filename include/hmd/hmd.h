@@ -119,6 +119,10 @@ typedef struct hmd_device_open_info {
     int usb_devnum;
     int reader_thread;        /* 1: a library thread reads reports as they come
                                  (live or HMD_PACING_REALTIME only) */
+    double render_scale;      /* the scale hmd_device_get_recommended_size uses when
+                                 passed 0: 0 = 1, the optics' recommendation (1:1
+                                 pixels at the lens centre); lower trades sharpness
+                                 for frame rate, as SteamVR's supersampling. 0.05..16 */
 } hmd_device_open_info;
 
 /* Per raw-axis calibration, applied as value = raw*full_scale/32768*scale - bias. */
@@ -196,6 +200,7 @@ typedef struct hmd_device_stats {
     uint64_t unread_dropped;   /* oldest samples dropped: over 65536 were never read */
     uint64_t vsyncs_unread_dropped; /* the same for vsync events (over 8192) */
     double replay_progress;    /* share of the capture file consumed, 0..1; 0 live */
+    uint64_t pacing_gaps_skipped; /* real-time replay: capture gaps over 10 s not slept */
 } hmd_device_stats;
 
 HMD_API const char *hmd_result_string(hmd_result result);
