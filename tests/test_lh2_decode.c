@@ -68,11 +68,11 @@ static transport *open_with_model(const char *name, lh_sensor_model *m)
     return t;
 }
 
-/* The newest IMU ticks of a 0x20 report, unwrapped: the light's time base. */
-static void track_imu(vive_tick_unwrap *u, uint64_t *ref, const uint8_t *buf, size_t len)
+/* The newest IMU ticks of a 0x20 report: the light's time base. */
+static void track_imu(vive_tick_unwrap *u, const uint8_t *buf, size_t len)
 {
     if (len == VIVE_REPORT_IMU_LEN && buf[0] == VIVE_REPORT_IMU)
-        *ref = vive_tick_unwrap_push(u, vive_le32(buf + 1 + 12));
+        (void)vive_tick_unwrap_push(u, vive_le32(buf + 1 + 12));
 }
 
 /* Angle differences against a reference, in radians. */
@@ -108,7 +108,6 @@ static double err_rms(const err_stats *e)
 typedef struct rec_reader {
     transport *t;
     vive_tick_unwrap u;
-    uint64_t ref;
     hmd_result end; /* why the stream stopped */
 } rec_reader;
 
@@ -119,8 +118,8 @@ static int rec_next(rec_reader *rr, lh2_event *ev)
     int64_t at;
     while ((rr->end = transport_read_input(rr->t, 0, buf, sizeof buf, &len, &at)) ==
            HMD_SUCCESS) {
-        track_imu(&rr->u, &rr->ref, buf, len);
-        if (vive_decode_rec_light(buf, len, rr->ref, ev) == HMD_SUCCESS)
+        track_imu(&rr->u, buf, len);
+        if (vive_decode_rec_light(buf, len, &rr->u, ev) == HMD_SUCCESS)
             return 1;
     }
     return 0;
@@ -214,7 +213,6 @@ static lh_hit *decode_pcap(transport *t, const lh_sensor_model *model, size_t *n
     int64_t first_ns = -1;
     lh2_decoder_init(d, model);
     vive_tick_unwrap u = {0};
-    uint64_t ref = 0;
     size_t cap = 1 << 16;
     lh_hit *hits = malloc(cap * sizeof *hits);
     assert_non_null(hits);
@@ -226,11 +224,11 @@ static lh_hit *decode_pcap(transport *t, const lh_sensor_model *model, size_t *n
     while (transport_read_input(t, 0, buf, sizeof buf, &len, &at) == HMD_SUCCESS) {
         if (first_ns < 0)
             first_ns = at;
-        track_imu(&u, &ref, buf, len);
+        track_imu(&u, buf, len);
         if (len < 1 || buf[0] != VIVE_REPORT_LIGHTCAP_INDEX)
             continue;
         vive_lh2_report rep;
-        if (vive_decode_lightcap_lh2(buf, len, ref, &rep) != HMD_SUCCESS) {
+        if (vive_decode_lightcap_lh2(buf, len, &u, &rep) != HMD_SUCCESS) {
             (*bad_reports)++;
             continue;
         }
@@ -525,48 +523,64 @@ static void test_bad_0x28(void **state)
     uint8_t b[64];
     vive_lh2_report rep;
     size_t len = good_0x28(b);
-    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0x7000000ull, &rep), HMD_SUCCESS);
+    /* The device's count re-based 2^32 + 5 ticks ahead of the raw ticks (a
+     * reset): times follow the count, by their distance from the raw ticks. */
+    vive_tick_unwrap imu = {.started = 1, .last = 0x7000000u, .value = 0x107000005ull};
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, &imu, &rep), HMD_SUCCESS);
     assert_int_equal(rep.count, 2);
     assert_int_equal(rep.ev[0].kind, LH2_EVENT_SYNC);
     assert_int_equal(rep.ev[0].channel, 6);
     assert_int_equal(rep.ev[0].ootx, 1);
-    assert_int_equal(rep.ev[0].ticks, 0x7123456ull);
+    assert_int_equal(rep.ev[0].ticks, 0x107123456ull + 5);
     assert_int_equal(rep.ev[1].kind, LH2_EVENT_SWEEP);
     assert_int_equal(rep.ev[1].channel, 9);
     assert_int_equal(rep.ev[1].sensor, 5);
     assert_int_equal(rep.ev[1].half_tick, 1);
-    assert_int_equal(rep.ev[1].ticks, 0x7234567ull);
+    assert_int_equal(rep.ev[1].ticks, 0x107234567ull + 5);
+    /* A time just before the raw reference wrapped past 2^24: behind it. */
+    imu.last = 0x7fffff0u;
+    imu.value = 0x7fffff0u;
+    put32(b + 3, 0x000010u << 2);
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, &imu, &rep), HMD_SUCCESS);
+    assert_int_equal(rep.ev[0].ticks, 0x8000010ull);
+    put32(b + 3, 0xffffe0u << 2);
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, &imu, &rep), HMD_SUCCESS);
+    assert_int_equal(rep.ev[0].ticks, 0x7ffffe0ull);
+    good_0x28(b);
+    /* No IMU yet: the wire's 24 bits as they are. */
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, NULL, &rep), HMD_SUCCESS);
+    assert_int_equal(rep.ev[0].ticks, 0x123456ull);
     /* Cut short: fewer bytes than a 0x28 report has. */
-    assert_int_equal(vive_decode_lightcap_lh2(b, 40, 0, &rep), HMD_ERROR_BAD_REPORT);
+    assert_int_equal(vive_decode_lightcap_lh2(b, 40, NULL, &rep), HMD_ERROR_BAD_REPORT);
     assert_int_equal(rep.count, 0);
     assert_non_null(rep.why);
-    assert_int_equal(vive_decode_lightcap_lh2(b, 1, 0, &rep), HMD_ERROR_BAD_REPORT);
+    assert_int_equal(vive_decode_lightcap_lh2(b, 1, NULL, &rep), HMD_ERROR_BAD_REPORT);
     /* A used-byte count past the report, and one that cuts the last word. */
     b[1] = 63;
-    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_ERROR_BAD_REPORT);
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, NULL, &rep), HMD_ERROR_BAD_REPORT);
     assert_int_equal(rep.count, 0);
     good_0x28(b);
     b[1] = 9;
-    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_ERROR_BAD_REPORT);
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, NULL, &rep), HMD_ERROR_BAD_REPORT);
     assert_int_equal(rep.count, 0);
     /* A word before any channel byte is skipped, counted. */
     good_0x28(b);
     memmove(b + 2, b + 3, 9);
     b[1] = 9;
-    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_SUCCESS);
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, NULL, &rep), HMD_SUCCESS);
     assert_int_equal(rep.no_channel, 1);
     assert_int_equal(rep.count, 1);
     assert_int_equal(rep.ev[0].channel, 9);
     /* An entry of unknown meaning ends the parse; what came before stands. */
     good_0x28(b);
     b[7] = 0x0b;
-    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_SUCCESS);
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, NULL, &rep), HMD_SUCCESS);
     assert_int_equal(rep.unknown, 1);
     assert_int_equal(rep.count, 1);
     /* The wrong report id. */
     good_0x28(b);
     b[0] = 0x25;
-    assert_int_equal(vive_decode_lightcap_lh2(b, len, 0, &rep), HMD_ERROR_BAD_REPORT);
+    assert_int_equal(vive_decode_lightcap_lh2(b, len, NULL, &rep), HMD_ERROR_BAD_REPORT);
 }
 
 /* A .rec's light lines with broken fields: each is skipped with its line
@@ -610,7 +624,7 @@ static void test_rec_bad_fields(void **state)
         hmd_result r = transport_read_input(t, 0, buf, sizeof buf, &len, &at);
         if (!strcmp(expect[i], "good")) {
             assert_int_equal(r, HMD_SUCCESS);
-            assert_int_equal(vive_decode_rec_light(buf, len, 0, &ev[good++]), HMD_SUCCESS);
+            assert_int_equal(vive_decode_rec_light(buf, len, NULL, &ev[good++]), HMD_SUCCESS);
         } else {
             assert_int_equal(r, HMD_ERROR_BAD_LINE);
             if (!strstr(t->error, expect[i]))
@@ -671,7 +685,8 @@ static void test_random_reports(void **state)
         ref += step < 12 ? rnd(&seed) % 100000 : step < 14 ? (uint64_t)-(int64_t)(rnd(&seed) % 1000000)
                                                            : rnd(&seed) % (1ull << 30);
         vive_lh2_report rep;
-        if (vive_decode_lightcap_lh2(b, 64, ref, &rep) != HMD_SUCCESS) {
+        vive_tick_unwrap imu = {.started = 1, .last = (uint32_t)(ref * 3), .value = ref};
+        if (vive_decode_lightcap_lh2(b, 64, &imu, &rep) != HMD_SUCCESS) {
             assert_int_equal(rep.count, 0);
             bad++;
             continue;

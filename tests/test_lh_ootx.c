@@ -235,7 +235,6 @@ static void test_lh2_capture_frames(void **state)
         first_frame_s[c] = -1;
     }
     vive_tick_unwrap u = {0};
-    uint64_t ref = 0;
     int64_t first_at = 0;
     uint8_t buf[TRANSPORT_REPORT_MAX];
     size_t len;
@@ -243,10 +242,10 @@ static void test_lh2_capture_frames(void **state)
     while (transport_read_input(t, 0, buf, sizeof buf, &len, &at) == HMD_SUCCESS) {
         first_at = first_at ? first_at : at;
         if (len == VIVE_REPORT_IMU_LEN && buf[0] == VIVE_REPORT_IMU)
-            ref = vive_tick_unwrap_push(&u, vive_le32(buf + 1 + 12));
+            (void)vive_tick_unwrap_push(&u, vive_le32(buf + 1 + 12));
         vive_lh2_report rep;
         if (len < 1 || buf[0] != VIVE_REPORT_LIGHTCAP_INDEX ||
-            vive_decode_lightcap_lh2(buf, len, ref, &rep) != HMD_SUCCESS)
+            vive_decode_lightcap_lh2(buf, len, &u, &rep) != HMD_SUCCESS)
             continue;
         for (int i = 0; i < rep.count; i++) {
             lh_hit h;

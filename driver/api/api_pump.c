@@ -132,7 +132,7 @@ static hmd_result api_on_lightcap(api_device *dev, const uint8_t *buf, size_t le
 static hmd_result api_on_lightcap_lh2(api_device *dev, const uint8_t *buf, size_t len)
 {
     vive_lh2_report rep;
-    if (vive_decode_lightcap_lh2(buf, len, dev->imu_ticks.value, &rep) != HMD_SUCCESS)
+    if (vive_decode_lightcap_lh2(buf, len, &dev->imu_ticks, &rep) != HMD_SUCCESS)
         return api_note_bad_report(dev, HMD_ERROR_BAD_REPORT, buf, len, 0);
     dev->stats.light_pulses += (uint64_t)rep.count;
     for (int i = 0; i < rep.count; i++)
@@ -185,7 +185,7 @@ hmd_result api_device_dispatch(api_device *dev, hmd_result r, const uint8_t *buf
         return api_on_lightcap_lh2(dev, buf, len);
     case TRANSPORT_REPORT_REC_LIGHT: {
         lh2_event ev;
-        if (vive_decode_rec_light(buf, len, dev->imu_ticks.value, &ev) != HMD_SUCCESS)
+        if (vive_decode_rec_light(buf, len, &dev->imu_ticks, &ev) != HMD_SUCCESS)
             return api_note_bad_report(dev, HMD_ERROR_BAD_REPORT, buf, len, TRANSPORT_REPORT_REC_LIGHT_LEN);
         dev->stats.light_pulses++;
         api_light_on_lh2(dev, &ev);

@@ -29,21 +29,21 @@ double lh2_channel_hz(unsigned channel)
     return channel < LH2_CHANNELS ? lh2_hz[channel] : 0.0;
 }
 
-uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t value, int bits)
+uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t ref_raw, uint32_t value, int bits)
 {
     if (bits < 1 || bits > 32)
-        return value;
+        bits = 32;
     uint64_t span = (uint64_t)1 << bits, mask = span - 1;
     uint64_t v = value & mask;
     if (ref_ticks == 0)
         return v;
-    uint64_t cand = (ref_ticks & ~mask) | v;
-    /* Nearest of cand - span, cand, cand + span to ref. */
-    if (cand > ref_ticks && cand - ref_ticks > span / 2 && cand >= span)
-        cand -= span;
-    else if (cand < ref_ticks && ref_ticks - cand > span / 2 && cand + span > cand)
-        cand += span;
-    return cand;
+    /* Signed distance from the reference, within half the span. */
+    int64_t d = (int64_t)((v - ref_raw) & mask);
+    if (d >= (int64_t)(span / 2))
+        d -= (int64_t)span;
+    if (d < 0 && (uint64_t)-d > ref_ticks)
+        return 0;
+    return (uint64_t)((int64_t)ref_ticks + d);
 }
 
 void lh2_decoder_init(lh2_decoder *d, const lh_sensor_model *model)

@@ -144,10 +144,13 @@ int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_
 /* The channel's nominal rotor rate (Hz), 0 past 15. */
 double lh2_channel_hz(unsigned channel);
 
-/* The value congruent to `value` modulo 2^bits (bits 1..32) nearest to
- * ref_ticks: unwraps the wire's 24-bit and a .rec's 32-bit times against the
- * device's unwrapped IMU ticks. ref_ticks 0 (no IMU yet) gives value itself. */
-uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t value, int bits);
+/* A device time of `bits` bits (1..32: the wire's 24, a .rec's 32) as
+ * unwrapped ticks, by its signed distance from the newest IMU sample:
+ * ref_raw is that sample's raw 32-bit ticks, ref_ticks its unwrapped count.
+ * The two differ by more than the wraps when the device count was re-based
+ * (a reset, or a stale first report), so the low bits of ref_ticks must not
+ * be trusted. ref_ticks 0 (no IMU yet) gives value itself. */
+uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t ref_raw, uint32_t value, int bits);
 
 /* The LH2 OOTX payload (43 bytes at least; little-endian, half floats):
  * fw_version u16, id u32, phase[2], tilt[2], unlock_count u8, model u8,

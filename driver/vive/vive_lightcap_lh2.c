@@ -20,24 +20,30 @@ static hmd_result lh2_bad(vive_lh2_report *out, const char *why)
     return HMD_ERROR_BAD_REPORT;
 }
 
-static lh2_event lh2_word(uint32_t w, uint8_t channel, uint64_t ref_ticks)
+static uint64_t lh2_time(const vive_tick_unwrap *imu, uint32_t value, int bits)
+{
+    return imu && imu->started ? lh2_unwrap(imu->value, imu->last, value, bits)
+                               : lh2_unwrap(0, 0, value, bits);
+}
+
+static lh2_event lh2_word(uint32_t w, uint8_t channel, const vive_tick_unwrap *imu)
 {
     lh2_event e = {.channel = channel};
     if (w & LH2_SWEEP) {
         e.kind = LH2_EVENT_SWEEP;
         e.half_tick = (w >> 2) & 1u;
-        e.ticks = lh2_unwrap(ref_ticks, (w >> 3) & 0xffffffu, 24);
+        e.ticks = lh2_time(imu, (w >> 3) & 0xffffffu, 24);
         e.sensor = (uint8_t)(w >> 27);
     } else {
         e.kind = LH2_EVENT_SYNC;
-        e.ticks = lh2_unwrap(ref_ticks, (w >> 2) & 0xffffffu, 24);
+        e.ticks = lh2_time(imu, (w >> 2) & 0xffffffu, 24);
         e.ootx = (w >> 26) & 1u;
         e.gen = (w >> 27) & 1u;
     }
     return e;
 }
 
-hmd_result vive_decode_lightcap_lh2(const uint8_t *buf, size_t len, uint64_t ref_ticks,
+hmd_result vive_decode_lightcap_lh2(const uint8_t *buf, size_t len, const vive_tick_unwrap *imu,
                                     vive_lh2_report *out)
 {
     if (!out)
@@ -72,19 +78,19 @@ hmd_result vive_decode_lightcap_lh2(const uint8_t *buf, size_t len, uint64_t ref
             continue;
         }
         if (out->count < VIVE_LH2_EVENTS_MAX)
-            out->ev[out->count++] = lh2_word(w, (uint8_t)channel, ref_ticks);
+            out->ev[out->count++] = lh2_word(w, (uint8_t)channel, imu);
     }
     return HMD_SUCCESS;
 }
 
-hmd_result vive_decode_rec_light(const uint8_t *buf, size_t len, uint64_t ref_ticks,
+hmd_result vive_decode_rec_light(const uint8_t *buf, size_t len, const vive_tick_unwrap *imu,
                                  lh2_event *out)
 {
     if (!buf || !out || len != TRANSPORT_REPORT_REC_LIGHT_LEN ||
         buf[0] != TRANSPORT_REPORT_REC_LIGHT)
         return HMD_ERROR_BAD_REPORT;
     lh2_event e = {.channel = buf[2], .sensor = buf[3], .sensor_mapped = 1,
-                   .ticks = lh2_unwrap(ref_ticks, vive_le32(buf + 4), 32)};
+                   .ticks = lh2_time(imu, vive_le32(buf + 4), 32)};
     switch (buf[1]) {
     case 'W':
         e.kind = LH2_EVENT_SWEEP;

@@ -18,7 +18,7 @@
  *        bit 1 set, a sweep:   sssss t24 h 10   (s: report sensor id,
  *                              h: the hit is half a tick later, 96 MHz)
  *    A 24-bit time wraps every 0.35 s: it is unwrapped against the device's
- *    newest IMU ticks (ref_ticks), as the two share one clock.
+ *    newest IMU sample (its tick unwrapper), as the two share one clock.
  * 2. A libsurvive recording's W / B / Y line, as the .rec replay delivers it
  *    (TRANSPORT_REPORT_REC_LIGHT, transport.h): 32-bit times, sensors
  *    already model indices.
@@ -37,6 +37,7 @@
 
 #include "hmd/hmd.h"
 #include "lighthouse/lh2_decode.h"
+#include "vive/vive_reports.h"
 
 #define VIVE_LH2_REPORT_LEN 64
 #define VIVE_LH2_EVENTS_MAX 16 /* 62 bytes hold at most 15 words */
@@ -50,12 +51,14 @@ typedef struct vive_lh2_report {
     const char *why;  /* on HMD_ERROR_BAD_REPORT: what was wrong */
 } vive_lh2_report;
 
-hmd_result vive_decode_lightcap_lh2(const uint8_t *buf, size_t len, uint64_t ref_ticks,
+/* imu: the device's IMU tick unwrapper (its newest sample: raw and
+ * unwrapped ticks); NULL or not started: times are taken as they are. */
+hmd_result vive_decode_lightcap_lh2(const uint8_t *buf, size_t len, const vive_tick_unwrap *imu,
                                     vive_lh2_report *out);
 
 /* One TRANSPORT_REPORT_REC_LIGHT report -> one event (B lines become ANGLE
  * events). HMD_ERROR_BAD_REPORT for a wrong id, length or op. */
-hmd_result vive_decode_rec_light(const uint8_t *buf, size_t len, uint64_t ref_ticks,
+hmd_result vive_decode_rec_light(const uint8_t *buf, size_t len, const vive_tick_unwrap *imu,
                                  lh2_event *out);
 
 #endif
