@@ -132,8 +132,12 @@ static hmd_result api_on_lightcap(api_device *dev, const uint8_t *buf, size_t le
 static hmd_result api_on_lightcap_lh2(api_device *dev, const uint8_t *buf, size_t len)
 {
     vive_lh2_report rep;
-    if (vive_decode_lightcap_lh2(buf, len, &dev->imu_ticks, &rep) != HMD_SUCCESS)
-        return api_note_bad_report(dev, HMD_ERROR_BAD_REPORT, buf, len, 0);
+    if (vive_decode_lightcap_lh2(buf, len, &dev->imu_ticks, &rep) != HMD_SUCCESS) {
+        dev->stats.bad_reports++;
+        api_fail(dev->ctx, HMD_ERROR_BAD_REPORT, "%s: record %llu: %s (%zu bytes)",
+                 dev->transport->name, (unsigned long long)dev->transport->record, rep.why, len);
+        return HMD_SUCCESS; /* counted, the stream goes on */
+    }
     dev->stats.light_pulses += (uint64_t)rep.count;
     for (int i = 0; i < rep.count; i++)
         api_light_on_lh2(dev, &rep.ev[i]);
