@@ -148,6 +148,8 @@ static void test_rec_angles_match_b_lines(void **state)
                 err_add(&e, &last, ev.plane, ev.angle_rad);
             else
                 unmatched++;
+            lh_hit none;
+            assert_int_equal(lh2_decoder_push(&d, &ev, &none, NULL), 0); /* compares only */
             continue;
         }
         w_lines += ev.kind == LH2_EVENT_SWEEP;
@@ -165,6 +167,10 @@ static void test_rec_angles_match_b_lines(void **state)
                   (unsigned long long)d.stats.plane_border);
     assert_true(b_lines > 10000);
     assert_int_equal(b_lines, w_lines);
+    /* The decoder's own comparison says the same. */
+    assert_int_equal(d.stats.angles_compared, b_lines);
+    assert_int_equal(d.stats.angles_plane_differs, 0);
+    assert_true(d.stats.angles_max_err_rad <= e.max);
     assert_int_equal(unmatched, 0);
     assert_int_equal(e.plane_diff, 0);
     assert_true(e.max < 1e-6);
@@ -704,7 +710,8 @@ static void test_random_reports(void **state)
         }
     }
     const lh2_stats *s = &d.stats;
-    uint64_t counted = s->syncs + s->syncs_off_rate + s->hits + s->angles + s->angles_ignored +
+    uint64_t counted = s->syncs + s->syncs_off_rate + s->hits + s->angles + s->angles_compared +
+                       s->angles_ignored +
                        s->no_sync + s->stale + s->bad_channel + s->bad_sensor + s->bad_value;
     print_message("random 0x28: %llu refused, %llu events, %llu hits, %llu syncs taken, "
                   "%llu bad sensors\n",

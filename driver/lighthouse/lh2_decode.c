@@ -197,12 +197,23 @@ static int push_sweep(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *h
 
 static int push_angle(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *hit)
 {
-    if (d->have_raw) {
-        d->stats.angles_ignored++;
-        return 0;
-    }
     if (!isfinite(ev->angle_rad) || ev->plane > 1) {
         d->stats.bad_value++;
+        return 0;
+    }
+    if (d->have_raw) {
+        const lh_hit *l = &d->last;
+        if (!d->have_last || l->station != ev->channel || l->sensor != sensor ||
+            l->ticks != ev->ticks) {
+            d->stats.angles_ignored++;
+            return 0;
+        }
+        d->stats.angles_compared++;
+        double e = fabs(l->angle_rad - ev->angle_rad);
+        if (l->axis != ev->plane)
+            d->stats.angles_plane_differs++;
+        else if (e > d->stats.angles_max_err_rad)
+            d->stats.angles_max_err_rad = e;
         return 0;
     }
     *hit = (lh_hit){.ticks = ev->ticks,
@@ -215,7 +226,7 @@ static int push_angle(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *h
     return 1;
 }
 
-int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_bits *bits)
+static int push_one(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_bits *bits)
 {
     if (bits)
         bits->count = 0;
@@ -236,4 +247,13 @@ int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_
         return push_angle(d, ev, sensor, hit);
     d->stats.bad_value++;
     return 0;
+}
+
+int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_bits *bits)
+{
+    int got = push_one(d, ev, hit, bits);
+    d->have_last = got && ev->kind == LH2_EVENT_SWEEP;
+    if (d->have_last)
+        d->last = *hit;
+    return got;
 }

@@ -7,7 +7,8 @@
  *  - a libsurvive recording's W / Y lines (the transport's rec-light report:
  *    32-bit times, sensor ids already through the model's channel map, since
  *    libsurvive maps them before it records), and its B lines (its decoded
- *    angle), used as hits only when a recording holds no raw W hits.
+ *    angle), used as hits only when a recording holds no raw W hits; with
+ *    raw hits, a B line is compared with the hit of the W line before it.
  * Push events in arrival order: lh2_decoder_push() returns the hit a sweep
  * event gives (0 or 1). The decoder is pure: no I/O, no allocation, no clock.
  *
@@ -83,14 +84,15 @@ typedef struct lh2_event {
 } lh2_event;
 
 /* Counted outcomes. Every pushed event lands in exactly one of syncs,
- * syncs_off_rate, hits, angles, angles_ignored, no_sync, stale,
- * bad_channel, bad_sensor, bad_value; the others count within those. */
+ * syncs_off_rate, hits, angles, angles_compared, angles_ignored, no_sync,
+ * stale, bad_channel, bad_sensor, bad_value; the others count within those. */
 typedef struct lh2_stats {
     uint64_t syncs;            /* taken */
     uint64_t syncs_off_rate;   /* spacing not within 1 Hz of the channel's rate */
     uint64_t hits;             /* sweeps that became an lh_hit */
     uint64_t angles;           /* ANGLE events that became an lh_hit */
-    uint64_t angles_ignored;   /* ANGLE events while raw sweeps are present */
+    uint64_t angles_compared;  /* ANGLE events that follow the hit of their raw sweep */
+    uint64_t angles_ignored;   /* ANGLE events while raw sweeps are present, no such hit */
     uint64_t no_sync;          /* sweep before its station's first sync */
     uint64_t stale;            /* sweep more than 10 turns after its sync */
     uint64_t bad_channel;      /* channel past 15 */
@@ -101,6 +103,8 @@ typedef struct lh2_stats {
     uint64_t plane_border;     /* hits near half a turn (plane judged, see above) */
     uint64_t ootx_frames;      /* good CRC and a payload that decoded */
     uint64_t ootx_bad_payload; /* good CRC, payload refused by lh2_ootx_decode */
+    uint64_t angles_plane_differs; /* compared, and the recorded plane is not ours */
+    double angles_max_err_rad;     /* largest |ours - recorded| of the others */
 } lh2_stats;
 
 /* OOTX bits of one station, oldest first, as its syncs are taken: -1 for a
@@ -124,6 +128,8 @@ typedef struct lh2_station_state {
 typedef struct lh2_decoder {
     const lh_sensor_model *model; /* NULL: sensor ids taken as model indices < 32 */
     int have_raw;                 /* a SWEEP was seen: ANGLE events only compare */
+    int have_last;                /* last: the hit of the event before, if it made one */
+    lh_hit last;
     lh2_station_state st[LH2_CHANNELS];
     lh_ootx ootx[LH2_CHANNELS];   /* framing counts: ootx[c].counts */
     lh_station_info station[LH2_CHANNELS]; /* have_ootx 0 until a frame decodes */

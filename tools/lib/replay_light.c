@@ -68,6 +68,11 @@ void replay_light_print(FILE *f, hmd_device *dev)
             (unsigned long long)s->poses, span > 0 ? (double)(s->poses - 1) / span : 0.0,
             (double)(s->first_pose_ticks - s->first_hit_ticks) / 48e6, (unsigned long long)s->cal_switches,
             1000 * s->switch_jump_m);
+    if (li.lh2.angles_compared)
+        fprintf(f, "recorded     %llu LH2 angles (B lines) against ours from their raw hits: "
+                   "%llu planes differ, largest difference %.1e rad\n",
+                (unsigned long long)li.lh2.angles_compared,
+                (unsigned long long)li.lh2.angles_plane_differs, li.lh2.angles_max_err_rad);
     if (isfinite(li.up_ootx_angle_rad))
         fprintf(f, "world up     from the IMU; %.2f deg from a station's OOTX gravity\n",
                 li.up_ootx_angle_rad * 180 / M_PI);
