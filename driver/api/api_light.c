@@ -17,8 +17,7 @@
 struct api_light {
     lh_sensor_model model;  /* the decoders point here */
     lh1_decoder lh1;
-    lh2_decoder lh2;
-    lh_ootx lh2_ootx[LH2_CHANNELS];
+    lh2_decoder lh2;            /* frames each channel's OOTX itself */
     uint32_t lh1_ootx_frames[2]; /* frames handed on, per LH1 station */
     lh_tracker tracker;
     api_queue poses;            /* lh_tracker_pose */
@@ -37,8 +36,6 @@ int api_light_init(api_device *dev)
     l->model = dev->desc.lighthouse;
     lh1_decoder_init(&l->lh1, &l->model);
     lh2_decoder_init(&l->lh2, l->model.count > 0 ? &l->model : NULL);
-    for (int c = 0; c < LH2_CHANNELS; c++)
-        lh_ootx_init(&l->lh2_ootx[c]);
     lh_tracker_init(&l->tracker, NULL, &l->model);
     dev->light = l;
     return 0;
@@ -103,21 +100,11 @@ void api_light_on_lh2(api_device *dev, const lh2_event *ev)
     if (!l)
         return;
     lh_hit hit;
-    lh2_ootx_bits bits = {0};
-    int got = lh2_decoder_push(&l->lh2, ev, &hit, &bits);
-    if (bits.count && bits.station < LH2_CHANNELS) {
-        lh_ootx *o = &l->lh2_ootx[bits.station];
-        for (int i = 0; i < bits.count; i++) {
-            if (bits.bit[i] < 0) {
-                lh_ootx_break(o);
-                continue;
-            }
-            lh_station_info info;
-            if (lh_ootx_push_bit(o, bits.bit[i]) == LH_OOTX_FRAME &&
-                lh2_ootx_decode(o->payload, o->payload_len, &info) == 0)
-                lh_tracker_set_station_info(&l->tracker, bits.station, &info);
-        }
-    }
+    int got = lh2_decoder_push(&l->lh2, ev, &hit, NULL);
+    for (int c = 0; l->lh2.ootx_new && c < LH2_CHANNELS; c++)
+        if (l->lh2.ootx_new & (1u << c))
+            lh_tracker_set_station_info(&l->tracker, c, &l->lh2.station[c]);
+    l->lh2.ootx_new = 0;
     if (got == 1)
         push_hits(l, &hit, 1);
 }

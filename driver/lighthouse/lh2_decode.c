@@ -29,27 +29,48 @@ double lh2_channel_hz(unsigned channel)
     return channel < LH2_CHANNELS ? lh2_hz[channel] : 0.0;
 }
 
-uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t value, int bits)
+uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t ref_raw, uint32_t value, int bits)
 {
     if (bits < 1 || bits > 32)
-        return value;
+        bits = 32;
     uint64_t span = (uint64_t)1 << bits, mask = span - 1;
     uint64_t v = value & mask;
     if (ref_ticks == 0)
         return v;
-    uint64_t cand = (ref_ticks & ~mask) | v;
-    /* Nearest of cand - span, cand, cand + span to ref. */
-    if (cand > ref_ticks && cand - ref_ticks > span / 2 && cand >= span)
-        cand -= span;
-    else if (cand < ref_ticks && ref_ticks - cand > span / 2 && cand + span > cand)
-        cand += span;
-    return cand;
+    /* Signed distance from the reference, within half the span. */
+    int64_t d = (int64_t)((v - ref_raw) & mask);
+    if (d >= (int64_t)(span / 2))
+        d -= (int64_t)span;
+    if (d < 0 && (uint64_t)-d > ref_ticks)
+        return 0;
+    return (uint64_t)((int64_t)ref_ticks + d);
 }
 
 void lh2_decoder_init(lh2_decoder *d, const lh_sensor_model *model)
 {
     memset(d, 0, sizeof *d);
     d->model = model;
+    for (int c = 0; c < LH2_CHANNELS; c++)
+        lh_ootx_init(&d->ootx[c]);
+}
+
+/* A taken sync's bit (after a break for each missed turn) into its station's
+ * OOTX stream. */
+static void ootx_feed(lh2_decoder *d, unsigned ch, int64_t missed, int bit)
+{
+    lh_ootx *o = &d->ootx[ch];
+    if (missed > 0)
+        lh_ootx_break(o);
+    if (lh_ootx_push_bit(o, bit) != LH_OOTX_FRAME)
+        return;
+    lh_station_info info;
+    if (lh2_ootx_decode(o->payload, o->payload_len, &info, NULL, 0) != HMD_SUCCESS) {
+        d->stats.ootx_bad_payload++;
+        return;
+    }
+    d->station[ch] = info;
+    d->ootx_new |= (uint16_t)(1u << ch);
+    d->stats.ootx_frames++;
 }
 
 /* Nominal turn in whole ticks, as the stations' spacing is judged. */
@@ -88,6 +109,7 @@ static int push_sync(lh2_decoder *d, const lh2_event *ev, lh2_ootx_bits *bits)
     s->last_sync_ticks = ev->ticks;
     s->turns += (uint64_t)skipped + 1;
     d->stats.syncs++;
+    ootx_feed(d, ev->channel, skipped, ev->ootx & 1);
     if (bits) {
         bits->station = ev->channel;
         int n = 0;
@@ -175,12 +197,23 @@ static int push_sweep(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *h
 
 static int push_angle(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *hit)
 {
-    if (d->have_raw) {
-        d->stats.angles_ignored++;
-        return 0;
-    }
     if (!isfinite(ev->angle_rad) || ev->plane > 1) {
         d->stats.bad_value++;
+        return 0;
+    }
+    if (d->have_raw) {
+        const lh_hit *l = &d->last;
+        if (!d->have_last || l->station != ev->channel || l->sensor != sensor ||
+            l->ticks != ev->ticks) {
+            d->stats.angles_ignored++;
+            return 0;
+        }
+        d->stats.angles_compared++;
+        double e = fabs(l->angle_rad - ev->angle_rad);
+        if (l->axis != ev->plane)
+            d->stats.angles_plane_differs++;
+        else if (e > d->stats.angles_max_err_rad)
+            d->stats.angles_max_err_rad = e;
         return 0;
     }
     *hit = (lh_hit){.ticks = ev->ticks,
@@ -193,7 +226,7 @@ static int push_angle(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *h
     return 1;
 }
 
-int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_bits *bits)
+static int push_one(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_bits *bits)
 {
     if (bits)
         bits->count = 0;
@@ -214,4 +247,13 @@ int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_
         return push_angle(d, ev, sensor, hit);
     d->stats.bad_value++;
     return 0;
+}
+
+int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_bits *bits)
+{
+    int got = push_one(d, ev, hit, bits);
+    d->have_last = got && ev->kind == LH2_EVENT_SWEEP;
+    if (d->have_last)
+        d->last = *hit;
+    return got;
 }

@@ -7,7 +7,8 @@
  *  - a libsurvive recording's W / Y lines (the transport's rec-light report:
  *    32-bit times, sensor ids already through the model's channel map, since
  *    libsurvive maps them before it records), and its B lines (its decoded
- *    angle), used as hits only when a recording holds no raw W hits.
+ *    angle), used as hits only when a recording holds no raw W hits; with
+ *    raw hits, a B line is compared with the hit of the W line before it.
  * Push events in arrival order: lh2_decoder_push() returns the hit a sweep
  * event gives (0 or 1). The decoder is pure: no I/O, no allocation, no clock.
  *
@@ -42,6 +43,12 @@
  * 15, a sensor id the model does not know (past model->count, or unmapped by
  * the channel map), a hit before its station's first sync, a stale hit.
  *
+ * OOTX: each taken sync's data bit feeds its station's lh_ootx (a missed
+ * turn or a restart breaks the stream: the frame in progress is dropped, as
+ * a guessed bit would fail the CRC anyway); a frame with a good CRC is
+ * decoded (lh2_ootx_decode) into station[channel], and the channel's bit is
+ * set in ootx_new for the caller to see and clear.
+ *
  * Units: ticks are unwrapped 48 MHz device ticks; angles radians.
  * Thread rules: one thread at a time per decoder.
  */
@@ -51,6 +58,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "hmd/hmd.h"
+#include "lighthouse/lh_ootx.h"
 #include "lighthouse/lh_types.h"
 
 #define LH2_CHANNELS 16
@@ -74,21 +83,28 @@ typedef struct lh2_event {
     uint8_t gen;           /* SYNC: the 'g' bit (meaning unknown; kept) */
 } lh2_event;
 
-/* Counted outcomes; every pushed event lands in exactly one of them. */
+/* Counted outcomes. Every pushed event lands in exactly one of syncs,
+ * syncs_off_rate, hits, angles, angles_compared, angles_ignored, no_sync,
+ * stale, bad_channel, bad_sensor, bad_value; the others count within those. */
 typedef struct lh2_stats {
     uint64_t syncs;            /* taken */
     uint64_t syncs_off_rate;   /* spacing not within 1 Hz of the channel's rate */
-    uint64_t missed_turns;     /* turns without a sync between two taken ones */
-    uint64_t restarts;         /* syncs taken as a station's first again */
     uint64_t hits;             /* sweeps that became an lh_hit */
     uint64_t angles;           /* ANGLE events that became an lh_hit */
-    uint64_t angles_ignored;   /* ANGLE events while raw sweeps are present */
+    uint64_t angles_compared;  /* ANGLE events that follow the hit of their raw sweep */
+    uint64_t angles_ignored;   /* ANGLE events while raw sweeps are present, no such hit */
     uint64_t no_sync;          /* sweep before its station's first sync */
     uint64_t stale;            /* sweep more than 10 turns after its sync */
     uint64_t bad_channel;      /* channel past 15 */
     uint64_t bad_sensor;       /* sensor id the model does not know */
-    uint64_t bad_value;        /* ANGLE not finite or plane past 1 */
+    uint64_t bad_value;        /* ANGLE not finite or plane past 1; unknown kind */
+    uint64_t missed_turns;     /* turns without a sync between two taken ones */
+    uint64_t restarts;         /* syncs taken as a station's first again */
     uint64_t plane_border;     /* hits near half a turn (plane judged, see above) */
+    uint64_t ootx_frames;      /* good CRC and a payload that decoded */
+    uint64_t ootx_bad_payload; /* good CRC, payload refused by lh2_ootx_decode */
+    uint64_t angles_plane_differs; /* compared, and the recorded plane is not ours */
+    double angles_max_err_rad;     /* largest |ours - recorded| of the others */
 } lh2_stats;
 
 /* OOTX bits of one station, oldest first, as its syncs are taken: -1 for a
@@ -112,7 +128,12 @@ typedef struct lh2_station_state {
 typedef struct lh2_decoder {
     const lh_sensor_model *model; /* NULL: sensor ids taken as model indices < 32 */
     int have_raw;                 /* a SWEEP was seen: ANGLE events only compare */
+    int have_last;                /* last: the hit of the event before, if it made one */
+    lh_hit last;
     lh2_station_state st[LH2_CHANNELS];
+    lh_ootx ootx[LH2_CHANNELS];   /* framing counts: ootx[c].counts */
+    lh_station_info station[LH2_CHANNELS]; /* have_ootx 0 until a frame decodes */
+    uint16_t ootx_new;            /* bit c: station[c] decoded since the caller cleared it */
     lh2_stats stats;
 } lh2_decoder;
 
@@ -129,19 +150,24 @@ int lh2_decoder_push(lh2_decoder *d, const lh2_event *ev, lh_hit *hit, lh2_ootx_
 /* The channel's nominal rotor rate (Hz), 0 past 15. */
 double lh2_channel_hz(unsigned channel);
 
-/* The value congruent to `value` modulo 2^bits (bits 1..32) nearest to
- * ref_ticks: unwraps the wire's 24-bit and a .rec's 32-bit times against the
- * device's unwrapped IMU ticks. ref_ticks 0 (no IMU yet) gives value itself. */
-uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t value, int bits);
+/* A device time of `bits` bits (1..32: the wire's 24, a .rec's 32) as
+ * unwrapped ticks, by its signed distance from the newest IMU sample:
+ * ref_raw is that sample's raw 32-bit ticks, ref_ticks its unwrapped count.
+ * The two differ by more than the wraps when the device count was re-based
+ * (a reset, or a stale first report), so the low bits of ref_ticks must not
+ * be trusted. ref_ticks 0 (no IMU yet) gives value itself. */
+uint64_t lh2_unwrap(uint64_t ref_ticks, uint32_t ref_raw, uint32_t value, int bits);
 
 /* The LH2 OOTX payload (43 bytes at least; little-endian, half floats):
  * fw_version u16, id u32, phase[2], tilt[2], unlock_count u8, model u8,
  * curve[2], accel_dir i8[3], gib_phase[2], gib_mag[2], mode u8, faults u8,
  * ogee_phase[2], ogee_mag[2], nonce u16. Fills *out (have_ootx = 1,
  * gravity normalised, channel = mode & 0x7f: on index_lh2_cal both
- * stations' modes name the channel their syncs came on). Returns 0, or -1
- * when len is too short or a field is not finite (out untouched). */
+ * stations' modes name the channel their syncs came on).
+ * HMD_ERROR_BAD_REPORT (message in err when err_len > 0, out untouched)
+ * when len is short or a value is not finite. */
 #define LH2_OOTX_PAYLOAD_LEN 43
-int lh2_ootx_decode(const uint8_t *payload, size_t len, lh_station_info *out);
+hmd_result lh2_ootx_decode(const uint8_t *payload, size_t len, lh_station_info *out,
+                           char *err, size_t err_len);
 
 #endif

@@ -93,10 +93,11 @@ hmd_result vive_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, .
  * outside it the message names the key, the value and the range.
  * lighthouse_config optional: modelPoints and modelNormals (same count,
  * 1..LH_MAX_SENSORS, points within 1 m, normals unit to 1e-3), channelMap
- * optional (identity; each entry an index into the model, none twice);
- * head optional (plus_x, plus_z unit and at right angles, position within
- * 1 m: the headset frame in the tracking frame; absent: a half turn about
- * y, the Vive's). */
+ * optional (identity; entry i the report id of model sensor i, each id
+ * 0..31 once; lh_sensor_model.channel_map is its inverse); head optional
+ * (plus_x, plus_z unit and at right angles, position within 1 m: the
+ * headset frame in the tracking frame; absent: a half turn about y, the
+ * Vive's). */
 hmd_result vive_config_parse(const char *json, size_t len, vive_device_desc *out,
                              char *err, size_t err_cap);
 
