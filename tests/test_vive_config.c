@@ -394,12 +394,14 @@ static void test_bad_configs(void **state)
         {"[-0.08, 0.01, 0.04]", "[-0.08, 0.01]", "'lighthouse_config.modelPoints[1]' must be an array of 3"},
         {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0]]", "'lighthouse_config.modelNormals' must be an array of 2"},
         {"'modelPoints': [", "'modelPointz': [", "'lighthouse_config.modelPoints' must be an array"},
-        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': [0, 2]",
-         "'lighthouse_config.channelMap[1]' must be a sensor index 0..1"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': [0, 32]",
+         "'lighthouse_config.channelMap[1]' must be a report sensor id 0..31"},
         {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': [1, 1]",
-         "'lighthouse_config.channelMap[1]' maps to sensor 1 a second time"},
+         "'lighthouse_config.channelMap[1]' names report id 1 a second time"},
         {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': [0.5, 1]",
-         "'lighthouse_config.channelMap[0]' must be a sensor index"},
+         "'lighthouse_config.channelMap[0]' must be a report sensor id"},
+        {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': [0, 1, 2]",
+         "'lighthouse_config.channelMap' has 3 entries for 2 sensors"},
         {"[[1, 0, 0], [-0.6, 0, 0.8]]", "[[1, 0, 0], [-0.6, 0, 0.8]], 'channelMap': 3",
          "'lighthouse_config.channelMap' must be an array"},
     };
@@ -1066,11 +1068,12 @@ static void test_real_index_capture(void **state)
     assert_int_equal(d.eye[0].channel[VIVE_CHANNEL_GREEN].type, VIVE_DISTORT_DPOLY3_SCALED);
     assert_true(d.info.imu.gyro_scale[0] == 1);
     /* the Index's sensor model: 32 sensors and a shuffled channel map, each
-     * index once */
+     * index once; the config's channelMap starts 13 and ends 23: model
+     * sensor 0 is sent as report id 13, sensor 31 as 23 */
     const lh_sensor_model *m = &d.lighthouse;
     assert_int_equal(m->count, 32);
-    assert_int_equal(m->channel_map[0], 13);
-    assert_int_equal(m->channel_map[31], 23);
+    assert_int_equal(m->channel_map[13], 0);
+    assert_int_equal(m->channel_map[23], 31);
     int seen[LH_MAX_SENSORS] = {0};
     for (int i = 0; i < 32; i++)
         seen[m->channel_map[i]]++;

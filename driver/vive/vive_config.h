@@ -92,7 +92,8 @@ hmd_result vive_fail(hmd_result r, char *err, size_t err_cap, const char *fmt, .
  * outside it the message names the key, the value and the range.
  * lighthouse_config optional: modelPoints and modelNormals (same count,
  * 1..LH_MAX_SENSORS, points within 1 m, normals unit to 1e-3), channelMap
- * optional (identity; each entry an index into the model, none twice). */
+ * optional (identity; entry i is the report id model sensor i is sent as,
+ * as libsurvive reads it, none twice; kept inverted: report id -> index). */
 hmd_result vive_config_parse(const char *json, size_t len, vive_device_desc *out,
                              char *err, size_t err_cap);
 

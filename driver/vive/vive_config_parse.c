@@ -518,21 +518,23 @@ static hmd_result vive_parse_lighthouse(vive_parse *p, json_object *root, lh_sen
             return vive_parse_fail(p, "config: '%s' must be an array of at most %d sensor indices",
                                    map_key, LH_MAX_SENSORS);
         size_t mn = json_object_array_length(map);
-        int used[LH_MAX_SENSORS] = {0};
-        for (size_t i = 0; i < LH_MAX_SENSORS; i++) {
+        if (mn > n)
+            return vive_parse_fail(p, "config: '%s' has %zu entries for %zu sensors", map_key, mn, n);
+        /* Entry i is the report id model sensor i is sent as (libsurvive
+         * reads it so: channel_map[values[i]] = i); the model keeps the
+         * inverse, report id -> model index. */
+        for (size_t i = 0; i < LH_MAX_SENSORS; i++)
+            m->channel_map[i] = -1;
+        for (size_t i = 0; i < mn; i++) {
             double v;
-            if (i >= mn) {
-                m->channel_map[i] = -1;
-                continue;
-            }
             if (!vive_number(json_object_array_get_idx(map, i), &v) || v != floor(v) || v < 0 ||
-                v >= (double)n)
-                return vive_parse_fail(p, "config: '%s[%zu]' must be a sensor index 0..%zu", map_key,
-                                       i, n - 1);
-            if (used[(int)v]++)
-                return vive_parse_fail(p, "config: '%s[%zu]' maps to sensor %d a second time",
+                v >= (double)LH_MAX_SENSORS)
+                return vive_parse_fail(p, "config: '%s[%zu]' must be a report sensor id 0..%d", map_key,
+                                       i, LH_MAX_SENSORS - 1);
+            if (m->channel_map[(int)v] >= 0)
+                return vive_parse_fail(p, "config: '%s[%zu]' names report id %d a second time",
                                        map_key, i, (int)v);
-            m->channel_map[i] = (int8_t)v;
+            m->channel_map[(int)v] = (int8_t)i;
         }
     }
     m->count = (int)n;
