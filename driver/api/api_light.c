@@ -14,6 +14,24 @@
 #define STILL_GYRO_RAD_S 0.05
 #define GRAVITY_EVERY 50
 
+/* The config's tracking frame (the sensor model's) is the headset frame
+ * turned half a turn about y: its z is the headset's forward. The same
+ * half turn about the world's y makes the start's forward the world's -z. */
+static const quat HALF_TURN_Y = {0.0, 0.0, 1.0, 0.0};
+
+static lh_pose to_head_frame(const lh_pose *world_from_model)
+{
+    lh_pose w = {HALF_TURN_Y, {0, 0, 0}}, m = {HALF_TURN_Y, {0, 0, 0}};
+    lh_pose a = lh_pose_compose(&w, world_from_model);
+    return lh_pose_compose(&a, &m);
+}
+
+static lh_pose station_to_head_world(const lh_pose *world_from_station)
+{
+    lh_pose w = {HALF_TURN_Y, {0, 0, 0}};
+    return lh_pose_compose(&w, world_from_station);
+}
+
 struct api_light {
     lh_sensor_model model;  /* the decoders point here */
     lh1_decoder lh1;
@@ -24,7 +42,20 @@ struct api_light {
     api_queue poses;            /* lh_tracker_pose */
     double acc_sum[3];
     uint32_t acc_n;
+    uint64_t first_light_ticks;  /* 0: none yet */
 };
+
+/* The first light entry near the IMU's time (a capture's first report can
+ * hold entries from long before it: PROTOCOL.md 5). */
+static void note_light(api_device *dev, uint64_t ticks)
+{
+    struct api_light *l = dev->light;
+    if (l->first_light_ticks || !dev->have_imu_ticks)
+        return;
+    uint64_t ref = dev->imu_ticks.value, d = ticks > ref ? ticks - ref : ref - ticks;
+    if (d < 48000000u)
+        l->first_light_ticks = ticks;
+}
 
 int api_light_init(api_device *dev)
 {
@@ -66,8 +97,9 @@ void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
     for (int k = 0; k < 3; k++)
         l->acc_sum[k] += s->acc_m_s2[k];
     if (++l->acc_n % GRAVITY_EVERY == 0) {
-        double m[3] = {l->acc_sum[0] / l->acc_n, l->acc_sum[1] / l->acc_n, l->acc_sum[2] / l->acc_n};
-        lh_tracker_set_gravity(&l->tracker, m);
+        double m[3] = {l->acc_sum[0] / l->acc_n, l->acc_sum[1] / l->acc_n, l->acc_sum[2] / l->acc_n}, g[3];
+        quat_rotate_unit(HALF_TURN_Y, m, g); /* into the tracking frame */
+        lh_tracker_set_gravity(&l->tracker, g);
     }
 }
 
@@ -75,8 +107,10 @@ static void push_hits(struct api_light *l, const lh_hit *hits, int n)
 {
     lh_tracker_pose p[2];
     int np = lh_tracker_push(&l->tracker, hits, n, p, 2);
-    for (int i = 0; i < np; i++)
+    for (int i = 0; i < np; i++) {
+        p[i].world_from_head = to_head_frame(&p[i].world_from_head);
         (void)api_queue_push(&l->poses, &p[i]); /* out of memory: the pose is lost, tracking goes on */
+    }
 }
 
 void api_light_on_pulse(api_device *dev, uint8_t sensor_id, uint16_t length_ticks, uint64_t start_ticks)
@@ -84,6 +118,7 @@ void api_light_on_pulse(api_device *dev, uint8_t sensor_id, uint16_t length_tick
     struct api_light *l = dev->light;
     if (!l)
         return;
+    note_light(dev, start_ticks);
     lh_hit hits[LH1_HITS_PER_PUSH];
     size_t n = lh1_decoder_push(&l->lh1, sensor_id, length_ticks, start_ticks, hits, LH1_HITS_PER_PUSH);
     for (int s = 0; s < 2; s++) {
@@ -102,6 +137,7 @@ void api_light_on_lh2(api_device *dev, const lh2_event *ev)
     struct api_light *l = dev->light;
     if (!l)
         return;
+    note_light(dev, ev->ticks);
     lh_hit hit;
     lh2_ootx_bits bits = {0};
     int got = lh2_decoder_push(&l->lh2, ev, &hit, &bits);
@@ -142,7 +178,7 @@ static double up_against_ootx(const lh_tracker *t)
      * vector as decoded points as it reads). */
     for (int s = 0; s < LH_MAX_STATIONS; s++) {
         const lh_tracker_station *st = &t->station[s];
-        if (!st->calibrated || !st->info.have_ootx)
+        if (!st->calibrated || !st->info.have_ootx || !t->have_gravity)
             continue;
         double g[3] = {st->info.gravity[0], st->info.gravity[1], st->info.gravity[2]}, w[3];
         quat_rotate(st->world_from_station.q, g, w);
@@ -164,10 +200,13 @@ static hmd_result locked_get_info(api_device *dev, api_light_info *out)
     if (!l)
         return HMD_SUCCESS;
     memcpy(out->station, l->tracker.station, sizeof out->station);
+    for (int s = 0; s < LH_MAX_STATIONS; s++)
+        out->station[s].world_from_station = station_to_head_world(&out->station[s].world_from_station);
     out->tracker = l->tracker.stats;
     out->lh1 = l->lh1.counts;
     out->lh2 = l->lh2.stats;
     out->gen = l->tracker.gen;
+    out->first_light_ticks = l->first_light_ticks;
     out->up_ootx_angle_rad = up_against_ootx(&l->tracker);
     return HMD_SUCCESS;
 }

@@ -6,6 +6,14 @@
  * queue for the tools (api_light_read_poses); the public 6-DoF API is the
  * next tracking issue's.
  *
+ * Frames. The tracker works in the config's tracking frame, the sensor
+ * model's, which on the Vive and the Index is the headset frame (x right, y
+ * up, z back) turned half a turn about y (its z is forward: the front
+ * sensors' normals point along +z). Gravity goes into it, poses come out of
+ * it: a pose here maps the headset frame to the world, whose origin is the
+ * headset's start, y up, the start's forward along -z (lh_tracker.h says
+ * why). Station poses: station frame (lh_project.h) to that world.
+ *
  * Thread rules: called with the device lock held (the pump's hooks); the
  * two accessors below take it themselves.
  */
@@ -26,6 +34,7 @@ typedef struct api_light_info {
     lh1_counts lh1;
     lh2_stats lh2;
     int gen;                      /* lh_gen seen; 0 none */
+    uint64_t first_light_ticks;   /* first light entry near the IMU's time; 0 none */
     double up_ootx_angle_rad;     /* the world's up against station OOTX gravity; NAN unknown */
 } api_light_info;
 

@@ -50,13 +50,13 @@ void replay_light_print(FILE *f, hmd_device *dev)
             snprintf(ootx, sizeof ootx, "no OOTX");
         if (st->calibrated)
             fprintf(f, "  station  %s %d: %s, %llu hits, at [%.3f, %.3f, %.3f] m, q [%.4f, %.4f, %.4f, %.4f]\n",
-                    li.gen == 2 ? "channel" : "slot", li.gen == 2 ? k + 1 : k, ootx, (unsigned long long)st->hits,
+                    li.gen == 2 ? "channel" : "slot", k, ootx, (unsigned long long)st->hits,
                     st->world_from_station.p[0], st->world_from_station.p[1], st->world_from_station.p[2],
                     st->world_from_station.q.w, st->world_from_station.q.x, st->world_from_station.q.y,
                     st->world_from_station.q.z);
         else
             fprintf(f, "  station  %s %d: %s, %llu hits, not placed\n", li.gen == 2 ? "channel" : "slot",
-                    li.gen == 2 ? k + 1 : k, ootx, (unsigned long long)st->hits);
+                    k, ootx, (unsigned long long)st->hits);
     }
     if (!s->have_first_pose) {
         fprintf(f, "poses        none\n");
@@ -66,7 +66,7 @@ void replay_light_print(FILE *f, hmd_device *dev)
     fprintf(f, "poses        %llu, %.1f Hz; first light to first pose %.3f s; calibration switches %llu "
                "(largest move %.3f mm)\n",
             (unsigned long long)s->poses, span > 0 ? (double)(s->poses - 1) / span : 0.0,
-            (double)(s->first_pose_ticks - s->first_hit_ticks) / 48e6, (unsigned long long)s->cal_switches,
+            li.first_light_ticks ? ((double)s->first_pose_ticks - (double)li.first_light_ticks) / 48e6 : NAN, (unsigned long long)s->cal_switches,
             1000 * s->switch_jump_m);
     if (isfinite(li.up_ootx_angle_rad))
         fprintf(f, "world up     from the IMU; %.2f deg from a station's OOTX gravity\n",
