@@ -22,6 +22,7 @@ typedef struct solve_ctx {
     int nominal;
     const double *motion;
     uint64_t ref_ticks;
+    double *resid;  /* per hit, at the pose iterate() last accepted */
 } solve_ctx;
 
 /* The angle hit h should have at the (reference) pose, and its Jacobian. */
@@ -41,36 +42,34 @@ static double predict(const solve_ctx *c, const lh_hit *h, const lh_pose *pose, 
                              &sc->st[h->station].world_from_station, &at, sc->model->pos_m[h->sensor], J);
 }
 
-/* Sum of weighted squares and (when jtj) the normal equations at pose. */
-static double accumulate(const solve_ctx *c, const lh_pose *pose, double huber, double *jtj, double *jtr)
+/* Sum of weighted squares, the normal equations and each hit's residual
+ * (into resid) at pose: one evaluation of the model per hit. */
+static double accumulate(const solve_ctx *c, const lh_pose *pose, double huber, double *jtj, double *jtr,
+                         double *resid)
 {
     double cost = 0.0;
-    if (jtj) {
-        memset(jtj, 0, 36 * sizeof *jtj);
-        memset(jtr, 0, 6 * sizeof *jtr);
-    }
+    memset(jtj, 0, 36 * sizeof *jtj);
+    memset(jtr, 0, 6 * sizeof *jtr);
     for (int i = 0; i < c->n; i++) {
         if (c->state[i] != HIT_ON)
             continue;
         const lh_hit *h = &c->hits[i];
         double J[6];
-        double r = h->angle_rad - predict(c, h, pose, jtj ? J : NULL);
+        double r = h->angle_rad - predict(c, h, pose, J);
+        resid[i] = r;
         double w = 1.0, ar = fabs(r);
         if (huber > 0 && ar > huber)
             w = huber / ar;
         cost += huber > 0 && ar > huber ? huber * (2.0 * ar - huber) : r * r;
-        if (!jtj)
-            continue;
         for (int p = 0; p < 6; p++) {
             jtr[p] += w * J[p] * r;
             for (int k = p; k < 6; k++)
                 jtj[p * 6 + k] += w * J[p] * J[k];
         }
     }
-    if (jtj)
-        for (int p = 0; p < 6; p++)
-            for (int k = 0; k < p; k++)
-                jtj[p * 6 + k] = jtj[k * 6 + p];
+    for (int p = 0; p < 6; p++)
+        for (int k = 0; k < p; k++)
+            jtj[p * 6 + k] = jtj[k * 6 + p];
     return cost;
 }
 
@@ -88,7 +87,8 @@ static lh_pose step_pose(const lh_pose *pose, const double d[6])
 static int iterate(const solve_ctx *c, lh_pose *pose, double huber, int lm, int max_iter)
 {
     double jtj[36], jtr[6], lambda = 1e-3;
-    double cost = accumulate(c, pose, huber, jtj, jtr);
+    double cost = accumulate(c, pose, huber, jtj, jtr, c->resid);
+    double scratch[LH_SOLVE_MAX_HITS];
     for (int it = 0; it < max_iter; it++) {
         double a[36], d[6];
         memcpy(a, jtj, sizeof a);
@@ -100,19 +100,25 @@ static int iterate(const solve_ctx *c, lh_pose *pose, double huber, int lm, int 
             return -1;
         lh_pose cand = step_pose(pose, d);
         double step = fabs(d[0]) + fabs(d[1]) + fabs(d[2]) + fabs(d[3]) + fabs(d[4]) + fabs(d[5]);
-        if (lm) {
-            double c2 = accumulate(c, &cand, huber, NULL, NULL);
-            if (!(c2 <= cost)) {
-                lambda *= 10.0;
-                if (lambda > 1e8)
-                    return it + 1;
-                continue;
-            }
-            lambda = fmax(lambda * 0.1, 1e-9);
+        /* the candidate's cost and its normal equations in one pass: an
+         * accepted step (the common case) needs no second evaluation */
+        double cj[36], cr[6];
+        double c2 = accumulate(c, &cand, huber, cj, cr, scratch);
+        if (lm && !(c2 <= cost)) {
+            lambda *= 10.0;
+            if (lambda > 1e8)
+                return it + 1;
+            continue;
         }
+        if (lm)
+            lambda = fmax(lambda * 0.1, 1e-9);
         *pose = cand;
-        cost = accumulate(c, pose, huber, jtj, jtr);
-        if (step < 1e-9)
+        cost = c2;
+        memcpy(jtj, cj, sizeof jtj);
+        memcpy(jtr, cr, sizeof jtr);
+        memcpy(c->resid, scratch, (size_t)c->n * sizeof *scratch);
+        /* 1e-6 m and rad: a hundredth of the noise of one solve */
+        if (step < 1e-6)
             return it + 1;
     }
     return max_iter;
@@ -157,7 +163,7 @@ static void summarise(const solve_ctx *c, lh_solution *out)
             continue;
         }
         const lh_hit *h = &c->hits[i];
-        double r = h->angle_rad - predict(c, h, &out->world_from_head, NULL);
+        double r = c->resid[i];
         ss += r * r;
         out->used++;
         if (!seen[h->station]++)
@@ -184,7 +190,8 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
     double max_res = opts->max_residual_rad > 0 ? opts->max_residual_rad : MAX_RESIDUAL_DEFAULT;
     int max_iter = opts->max_iter > 0 ? opts->max_iter : MAX_ITER_DEFAULT;
     uint8_t state[LH_SOLVE_MAX_HITS];
-    solve_ctx c = {sc, hits, n, state, opts->nominal, opts->motion, opts->ref_ticks};
+    double resid[LH_SOLVE_MAX_HITS];
+    solve_ctx c = {sc, hits, n, state, opts->nominal, opts->motion, opts->ref_ticks, resid};
     int on = 0;
     for (int i = 0; i < n; i++) {
         const lh_hit *h = &hits[i];
@@ -223,8 +230,7 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
                     dropped++;
                     continue;
                 }
-                double r = h->angle_rad - predict(&c, h, &pose, NULL);
-                if (fabs(r) > gate) {
+                if (fabs(resid[i]) > gate) {
                     state[i] = HIT_GATED;
                     dropped++;
                 }
@@ -250,6 +256,10 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
         return -1;
     }
     out->world_from_head = pose;
+    if (opts->solver == LH_SOLVER_LINEAR) /* no iteration filled them */
+        for (int i = 0; i < n; i++)
+            if (state[i] == HIT_ON)
+                resid[i] = hits[i].angle_rad - predict(&c, &hits[i], &pose, NULL);
     summarise(&c, out);
     out->ok = out->used >= LH_SOLVE_MIN_HITS && out->residual_rad <= max_res && quat_is_finite(pose.q) &&
               isfinite(pose.p[0]) && isfinite(pose.p[1]) && isfinite(pose.p[2]);

@@ -7,12 +7,14 @@
 
 #define SOLVE_GAP_TICKS (LH_TRACKER_SLOT_TICKS / 2)
 #define GUESS_MAX_AGE_TICKS ((uint64_t)(0.1 * LH_TICKS_PER_S))
-/* Velocity from the pose about this long before; below the dead band the
- * headset is taken as still (the noise of a difference would otherwise
- * move every hit). */
-#define VEL_BASE_TICKS ((uint64_t)(0.030 * LH_TICKS_PER_S))
-#define VEL_DEAD_M_S 0.02
-#define VEL_DEAD_RAD_S 0.05
+/* Velocity from the pose two windows before: over a shorter baseline the
+ * compensation feeds its own noise back (a velocity error moves the pose,
+ * which moves the next velocity: the loop gain is about window / (2
+ * baseline)). Below the dead band the headset is taken as still, since on
+ * a still headset the difference is noise and would move every hit. */
+#define VEL_BASE_WINDOWS 2
+#define VEL_DEAD_M_S 0.03
+#define VEL_DEAD_RAD_S 0.2
 
 void lh_tracker_init(lh_tracker *t, const lh_tracker_config *cfg, const lh_sensor_model *model)
 {
@@ -144,15 +146,16 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
 
 static void update_velocity(lh_tracker *t, const lh_tracker_pose *p)
 {
-    /* the newest stored pose at least VEL_BASE_TICKS older */
+    /* the newest stored pose at least the baseline older */
     const lh_tracker_pose *old = NULL;
+    uint64_t base = (uint64_t)(VEL_BASE_WINDOWS * t->cfg.window_s * LH_TICKS_PER_S);
     for (int i = t->hist_n - 1; i >= 0; i--)
-        if (p->ticks - t->hist[i].ticks >= VEL_BASE_TICKS) {
+        if (p->ticks - t->hist[i].ticks >= base) {
             old = &t->hist[i];
             break;
         }
     memset(t->vel, 0, sizeof t->vel);
-    if (!old || p->ticks - old->ticks > 4 * VEL_BASE_TICKS)
+    if (!old || p->ticks - old->ticks > 2 * base)
         return;
     double dt = (double)(p->ticks - old->ticks) / LH_TICKS_PER_S, v[6], rv[3];
     for (int k = 0; k < 3; k++)

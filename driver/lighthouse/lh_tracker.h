@@ -50,7 +50,7 @@
 
 #define LH_TRACKER_WINDOW_HITS 256
 #define LH_TRACKER_LATE_SOLVES 30
-#define LH_TRACKER_HISTORY 8
+#define LH_TRACKER_HISTORY 32
 
 /* lh_tracker_pose.flags */
 #define LH_POSE_CALIBRATED 0x1 /* every station used had its OOTX terms applied */
