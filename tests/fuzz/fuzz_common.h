@@ -26,7 +26,7 @@ static hmd_result fuzz_open_buffer(hmd_context *ctx, const uint8_t *data, size_t
     *dev = NULL;
     hmd_result r = transport_open_replay(&ti, &t, err);
     if (r != HMD_SUCCESS)
-        return api_fail(ctx, r, "%s", err[0] ? err : hmd_result_string(r));
+        return api_fail(api_context_get(ctx), r, "%s", err[0] ? err : hmd_result_string(r));
     return api_device_open_on(ctx, t, dev);
 }
 
