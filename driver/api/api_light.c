@@ -14,21 +14,31 @@
 #define STILL_GYRO_RAD_S 0.05
 #define GRAVITY_EVERY 50
 
-/* The config's tracking frame (the sensor model's) is the headset frame
- * turned half a turn about y: its z is the headset's forward. The same
- * half turn about the world's y makes the start's forward the world's -z. */
-static const quat HALF_TURN_Y = {0.0, 0.0, 1.0, 0.0};
-
-static lh_pose to_head_frame(const lh_pose *world_from_model)
+/* The sensor model's frame against the headset frame: the frame whose
+ * front the sensors face. A real config's (Vive, Index) has its front
+ * sensors' normals along +z, the headset's back: it is the headset frame
+ * turned half a turn about y; a model whose normals lean to -z is in the
+ * headset frame already. */
+static quat model_from_head(const lh_sensor_model *m)
 {
-    lh_pose w = {HALF_TURN_Y, {0, 0, 0}}, m = {HALF_TURN_Y, {0, 0, 0}};
+    double z = 0;
+    for (int i = 0; i < m->count; i++)
+        z += m->normal[i][2];
+    return z > 0 ? (quat){0.0, 0.0, 1.0, 0.0} : quat_identity();
+}
+
+/* The tracker's world is levelled in the model frame; turning it as the
+ * model is turned makes the start's forward the world's -z. */
+static lh_pose to_head_frame(quat mh, const lh_pose *world_from_model)
+{
+    lh_pose w = {mh, {0, 0, 0}}, m = {mh, {0, 0, 0}};
     lh_pose a = lh_pose_compose(&w, world_from_model);
     return lh_pose_compose(&a, &m);
 }
 
-static lh_pose station_to_head_world(const lh_pose *world_from_station)
+static lh_pose station_to_head_world(quat mh, const lh_pose *world_from_station)
 {
-    lh_pose w = {HALF_TURN_Y, {0, 0, 0}};
+    lh_pose w = {mh, {0, 0, 0}};
     return lh_pose_compose(&w, world_from_station);
 }
 
@@ -38,6 +48,7 @@ struct api_light {
     lh2_decoder lh2;
     lh_ootx lh2_ootx[LH2_CHANNELS];
     uint32_t lh1_ootx_frames[2]; /* frames handed on, per LH1 station */
+    quat model_from_head;
     lh_tracker tracker;
     api_queue poses;            /* lh_tracker_pose */
     double acc_sum[3];
@@ -66,6 +77,7 @@ int api_light_init(api_device *dev)
         return -1;
     }
     l->model = dev->desc.lighthouse;
+    l->model_from_head = model_from_head(&l->model);
     lh1_decoder_init(&l->lh1, &l->model);
     lh2_decoder_init(&l->lh2, l->model.count > 0 ? &l->model : NULL);
     for (int c = 0; c < LH2_CHANNELS; c++)
@@ -98,7 +110,7 @@ void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
         l->acc_sum[k] += s->acc_m_s2[k];
     if (++l->acc_n % GRAVITY_EVERY == 0) {
         double m[3] = {l->acc_sum[0] / l->acc_n, l->acc_sum[1] / l->acc_n, l->acc_sum[2] / l->acc_n}, g[3];
-        quat_rotate_unit(HALF_TURN_Y, m, g); /* into the tracking frame */
+        quat_rotate_unit(l->model_from_head, m, g); /* into the model's frame */
         lh_tracker_set_gravity(&l->tracker, g);
     }
 }
@@ -108,7 +120,7 @@ static void push_hits(struct api_light *l, const lh_hit *hits, int n)
     lh_tracker_pose p[2];
     int np = lh_tracker_push(&l->tracker, hits, n, p, 2);
     for (int i = 0; i < np; i++) {
-        p[i].world_from_head = to_head_frame(&p[i].world_from_head);
+        p[i].world_from_head = to_head_frame(l->model_from_head, &p[i].world_from_head);
         (void)api_queue_push(&l->poses, &p[i]); /* out of memory: the pose is lost, tracking goes on */
     }
 }
@@ -201,7 +213,8 @@ static hmd_result locked_get_info(api_device *dev, api_light_info *out)
         return HMD_SUCCESS;
     memcpy(out->station, l->tracker.station, sizeof out->station);
     for (int s = 0; s < LH_MAX_STATIONS; s++)
-        out->station[s].world_from_station = station_to_head_world(&out->station[s].world_from_station);
+        out->station[s].world_from_station =
+            station_to_head_world(l->model_from_head, &out->station[s].world_from_station);
     out->tracker = l->tracker.stats;
     out->lh1 = l->lh1.counts;
     out->lh2 = l->lh2.stats;

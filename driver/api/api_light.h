@@ -6,11 +6,11 @@
  * queue for the tools (api_light_read_poses); the public 6-DoF API is the
  * next tracking issue's.
  *
- * Frames. The tracker works in the config's tracking frame, the sensor
- * model's, which on the Vive and the Index is the headset frame (x right, y
- * up, z back) turned half a turn about y (its z is forward: the front
- * sensors' normals point along +z). Gravity goes into it, poses come out of
- * it: a pose here maps the headset frame to the world, whose origin is the
+ * Frames. The tracker works in the sensor model's frame, which on the Vive
+ * and the Index is the headset frame (x right, y up, z back) turned half a
+ * turn about y (the front sensors' normals point along +z); a model whose
+ * normals lean to -z (hmd-synth's) is taken as in the headset frame. Gravity
+ * goes into it, poses come out of it: a pose here maps the headset frame to the world, whose origin is the
  * headset's start, y up, the start's forward along -z (lh_tracker.h says
  * why). Station poses: station frame (lh_project.h) to that world.
  *
