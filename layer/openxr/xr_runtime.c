@@ -326,6 +326,24 @@ XrResult hxr_StructureTypeToString(XrInstance h, XrStructureType t, char buf[XR_
 
 /* ---- system ---- */
 
+/* Waits, at most FIRST_POSE_WAIT_NS, for the first valid head pose. A headset
+ * or replay just opened has no orientation until its first IMU samples are
+ * fused (a real-time replay takes about 150 ms), and apps locate their views
+ * right after xrCreateSession: the CTS's projection tests require
+ * ORIENTATION_VALID on the first frame. */
+#define FIRST_POSE_WAIT_NS 1000000000LL
+static void wait_first_pose(xr_headset *hs)
+{
+    int64_t t0 = xr_now_ns();
+    for (int64_t now = t0; now - t0 < FIRST_POSE_WAIT_NS; now = xr_now_ns()) {
+        hmd_pose p;
+        memset(&p, 0, sizeof p);
+        if (hmd_device_locate(hs->dev, now, &p) >= 0 && (p.flags & HMD_POSE_VALID)) return;
+        struct timespec ts = {0, 2000000};
+        nanosleep(&ts, NULL);
+    }
+}
+
 xr_headset *xr_instance_headset(xr_instance *inst, XrResult *err)
 {
     if (inst->headset_open) return &inst->hs;
@@ -336,6 +354,7 @@ xr_headset *xr_instance_headset(xr_instance *inst, XrResult *err)
         return NULL;
     }
     inst->headset_open = 1;
+    wait_first_pose(&inst->hs);
     if (!getenv("HMD_XR_QUIET"))
         fprintf(stderr, "libhmd openxr: %s, %s\n", inst->hs.info.model, inst->hs.source);
     return &inst->hs;

@@ -527,6 +527,24 @@ static void test_binding_paths(void **state)
     assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
 }
 
+/* ---- the system is tracked when xrGetSystem returns ---- */
+
+static void test_system_pose_ready(void **state)
+{
+    (void)state;
+    XrInstance inst;
+    assert_int_equal(make_instance(XR_CURRENT_API_VERSION, NULL, 0, &inst), XR_SUCCESS);
+    XrSystemGetInfo gi = {.type = XR_TYPE_SYSTEM_GET_INFO, .formFactor = XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY};
+    XrSystemId id;
+    assert_int_equal(hxr_GetSystem(inst, &gi, &id), XR_SUCCESS);
+    /* at once, as the CTS's first xrLocateViews does: orientation valid */
+    hmd_pose p;
+    memset(&p, 0, sizeof p);
+    assert_true(hmd_device_locate(xr_instance_get(inst)->hs.dev, xr_now_ns(), &p) >= 0);
+    assert_true(p.flags & HMD_POSE_VALID);
+    assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
+}
+
 /* ---- system and session on lavapipe ---- */
 
 typedef struct vk_fixture {
@@ -1024,6 +1042,7 @@ int main(void)
         cmocka_unit_test(test_actions),
         cmocka_unit_test(test_action_names),
         cmocka_unit_test(test_binding_paths),
+        cmocka_unit_test(test_system_pose_ready),
         cmocka_unit_test_setup_teardown(test_system, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_frames, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_validation, vk_setup, vk_teardown),
