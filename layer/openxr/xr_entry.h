@@ -75,6 +75,43 @@ XE(XrResult, GetVisibilityMaskKHR, (XrSession, XrViewConfigurationType, uint32_t
 /* XR_KHR_convert_timespec_time */
 XE(XrResult, ConvertTimespecTimeToTimeKHR, (XrInstance, const struct timespec *, XrTime *))
 XE(XrResult, ConvertTimeToTimespecTimeKHR, (XrInstance, XrTime, struct timespec *))
+/* OpenXR 1.1's xrLocateSpaces, resolved on every instance: the CTS 1.1.41
+ * expects xrGetInstanceProcAddr to return it (its function table has no
+ * version for it). The system headers are 1.0's, so the structures are
+ * spelled here as the 1.1 registry has them. */
+#define XR_TYPE_SPACES_LOCATE_INFO_1_1 ((XrStructureType)1000471000)
+#define XR_TYPE_SPACE_LOCATIONS_1_1 ((XrStructureType)1000471001)
+#define XR_TYPE_SPACE_VELOCITIES_1_1 ((XrStructureType)1000471002)
+typedef struct xr_spaces_locate_info {
+    XrStructureType type;
+    const void *next;
+    XrSpace baseSpace;
+    XrTime time;
+    uint32_t spaceCount;
+    const XrSpace *spaces;
+} xr_spaces_locate_info;
+typedef struct xr_space_location_data {
+    XrSpaceLocationFlags locationFlags;
+    XrPosef pose;
+} xr_space_location_data;
+typedef struct xr_space_locations {
+    XrStructureType type;
+    void *next;
+    uint32_t locationCount;
+    xr_space_location_data *locations;
+} xr_space_locations;
+typedef struct xr_space_velocity_data {
+    XrSpaceVelocityFlags velocityFlags;
+    XrVector3f linearVelocity;
+    XrVector3f angularVelocity;
+} xr_space_velocity_data;
+typedef struct xr_space_velocities {
+    XrStructureType type;
+    void *next;
+    uint32_t velocityCount;
+    xr_space_velocity_data *velocities;
+} xr_space_velocities;
+XE(XrResult, LocateSpaces, (XrSession, const xr_spaces_locate_info *, xr_space_locations *))
 #undef XE
 
 /* Shared checks. */

@@ -62,6 +62,7 @@ static const struct {
     F(GetActionStatePose, EXT_CORE), F(SyncActions, EXT_CORE),
     F(EnumerateBoundSourcesForAction, EXT_CORE), F(GetInputSourceLocalizedName, EXT_CORE),
     F(ApplyHapticFeedback, EXT_CORE), F(StopHapticFeedback, EXT_CORE),
+    F(LocateSpaces, EXT_CORE), /* 1.1; see xr_entry.h */
     F(GetVulkanInstanceExtensionsKHR, EXT_VULKAN), F(GetVulkanDeviceExtensionsKHR, EXT_VULKAN),
     F(GetVulkanGraphicsDeviceKHR, EXT_VULKAN), F(GetVulkanGraphicsRequirementsKHR, EXT_VULKAN),
     F(CreateVulkanInstanceKHR, EXT_VULKAN2), F(CreateVulkanDeviceKHR, EXT_VULKAN2),

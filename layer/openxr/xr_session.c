@@ -460,6 +460,37 @@ static int space_pose(xr_session *s, const xr_space *sp, XrTime t, XrPosef *out,
     return 1;
 }
 
+/* sp located in base at t: the fields of an XrSpaceLocation, and of an
+ * XrSpaceVelocity when vflags is not NULL. */
+static void locate(const xr_space *sp, const xr_space *base, XrTime t, XrSpaceLocationFlags *flags, XrPosef *pose,
+                   XrSpaceVelocityFlags *vflags, XrVector3f *lin, XrVector3f *ang)
+{
+    XrPosef a, b;
+    uint32_t fa = 0, fb = 0;
+    *flags = 0;
+    *pose = xr_pose_identity();
+    if (vflags) {
+        *vflags = 0;
+        memset(lin, 0, sizeof *lin);
+        memset(ang, 0, sizeof *ang);
+    }
+    if (!space_pose(sp->session, sp, t, &a, &fa) || !space_pose(base->session, base, t, &b, &fb)) return;
+    if (!(fa & HMD_POSE_VALID) || !(fb & HMD_POSE_VALID)) return;
+    *pose = xr_pose_mul(xr_pose_inv(b), a);
+    /* 3-DoF: orientation is tracked; position is valid (neck model), not tracked. */
+    *flags = XR_SPACE_LOCATION_ORIENTATION_VALID_BIT | XR_SPACE_LOCATION_ORIENTATION_TRACKED_BIT |
+             XR_SPACE_LOCATION_POSITION_VALID_BIT;
+    if (sp->kind != XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW)
+        *flags |= XR_SPACE_LOCATION_POSITION_TRACKED_BIT; /* fixed relative to each other */
+    if (vflags && sp->kind == XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW) {
+        XrPosef hp;
+        XrVector3f w = {0, 0, 0};
+        head_pose(sp->session, t, &hp, &w);
+        *ang = xr_quat_rotate(xr_pose_inv(b).orientation, w);
+        *vflags = XR_SPACE_VELOCITY_ANGULAR_VALID_BIT;
+    }
+}
+
 XrResult hxr_LocateSpace(XrSpace h, XrSpace base_h, XrTime t, XrSpaceLocation *loc)
 {
     XR_GUARD;
@@ -467,33 +498,36 @@ XrResult hxr_LocateSpace(XrSpace h, XrSpace base_h, XrTime t, XrSpaceLocation *l
     if (!sp || !base) return XR_ERROR_HANDLE_INVALID;
     if (!loc || loc->type != XR_TYPE_SPACE_LOCATION) return XR_ERROR_VALIDATION_FAILURE;
     if (t <= 0) return XR_ERROR_TIME_INVALID;
-    XrPosef a, b;
-    uint32_t fa = 0, fb = 0;
-    loc->locationFlags = 0;
-    loc->pose = xr_pose_identity();
     XrSpaceVelocity *vel = NULL;
     for (XrBaseOutStructure *n = loc->next; n; n = n->next)
         if (n->type == XR_TYPE_SPACE_VELOCITY) vel = (XrSpaceVelocity *)n;
-    if (vel) vel->velocityFlags = 0;
-    if (!space_pose(sp->session, sp, t, &a, &fa) || !space_pose(base->session, base, t, &b, &fb)) return XR_SUCCESS;
-    if (!(fa & HMD_POSE_VALID) || !(fb & HMD_POSE_VALID)) return XR_SUCCESS;
-    loc->pose = xr_pose_mul(xr_pose_inv(b), a);
-    /* 3-DoF: orientation is tracked; position is valid (neck model), not tracked. */
-    loc->locationFlags = XR_SPACE_LOCATION_ORIENTATION_VALID_BIT | XR_SPACE_LOCATION_ORIENTATION_TRACKED_BIT |
-                         XR_SPACE_LOCATION_POSITION_VALID_BIT;
-    if (sp->kind != XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW)
-        loc->locationFlags |= XR_SPACE_LOCATION_POSITION_TRACKED_BIT; /* fixed relative to each other */
-    if (vel) {
-        memset(&vel->linearVelocity, 0, sizeof vel->linearVelocity);
-        memset(&vel->angularVelocity, 0, sizeof vel->angularVelocity);
-        if (sp->kind == XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW) {
-            XrPosef hp;
-            XrVector3f w = {0, 0, 0};
-            head_pose(sp->session, t, &hp, &w);
-            XrQuaternionf binv = xr_pose_inv(b).orientation;
-            vel->angularVelocity = xr_quat_rotate(binv, w);
-            vel->velocityFlags = XR_SPACE_VELOCITY_ANGULAR_VALID_BIT;
-        }
+    locate(sp, base, t, &loc->locationFlags, &loc->pose, vel ? &vel->velocityFlags : NULL,
+           vel ? &vel->linearVelocity : NULL, vel ? &vel->angularVelocity : NULL);
+    return XR_SUCCESS;
+}
+
+XrResult hxr_LocateSpaces(XrSession h, const xr_spaces_locate_info *li, xr_space_locations *out)
+{
+    XR_GUARD;
+    xr_session *s = xr_session_get(h);
+    if (!s) return XR_ERROR_HANDLE_INVALID;
+    if (!li || !out || li->type != XR_TYPE_SPACES_LOCATE_INFO_1_1 || out->type != XR_TYPE_SPACE_LOCATIONS_1_1 ||
+        li->spaceCount == 0 || !li->spaces || out->locationCount != li->spaceCount || !out->locations)
+        return XR_ERROR_VALIDATION_FAILURE;
+    xr_space_velocities *vel = NULL;
+    for (XrBaseOutStructure *n = out->next; n; n = n->next)
+        if (n->type == XR_TYPE_SPACE_VELOCITIES_1_1) vel = (xr_space_velocities *)n;
+    if (vel && (vel->velocityCount != li->spaceCount || !vel->velocities)) return XR_ERROR_VALIDATION_FAILURE;
+    xr_space *base = xr_get(XR_H(li->baseSpace), XR_HT_SPACE);
+    if (!base) return XR_ERROR_HANDLE_INVALID;
+    for (uint32_t i = 0; i < li->spaceCount; i++)
+        if (!xr_get(XR_H(li->spaces[i]), XR_HT_SPACE)) return XR_ERROR_HANDLE_INVALID;
+    if (li->time <= 0) return XR_ERROR_TIME_INVALID;
+    for (uint32_t i = 0; i < li->spaceCount; i++) {
+        xr_space_location_data *l = &out->locations[i];
+        xr_space_velocity_data *v = vel ? &vel->velocities[i] : NULL;
+        locate(xr_get(XR_H(li->spaces[i]), XR_HT_SPACE), base, li->time, &l->locationFlags, &l->pose,
+               v ? &v->velocityFlags : NULL, v ? &v->linearVelocity : NULL, v ? &v->angularVelocity : NULL);
     }
     return XR_SUCCESS;
 }

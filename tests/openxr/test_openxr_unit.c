@@ -916,6 +916,38 @@ static void test_session_validation(void **state)
     rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_LOCAL;
     assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &local), XR_SUCCESS);
 
+    /* xrLocateSpaces (1.1) as xrLocateSpace, one space at a time */
+    PFN_xrVoidFunction fn = NULL;
+    assert_int_equal(hxr_GetInstanceProcAddr(f->inst, "xrLocateSpaces", &fn), XR_SUCCESS);
+    assert_ptr_equal(fn, (PFN_xrVoidFunction)hxr_LocateSpaces);
+    XrSpace view;
+    rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_VIEW;
+    assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &view), XR_SUCCESS);
+    XrTime now = xr_now_ns();
+    XrSpace both[2] = {view, local};
+    xr_spaces_locate_info sli = {.type = XR_TYPE_SPACES_LOCATE_INFO_1_1, .baseSpace = local, .time = now,
+                                 .spaceCount = 2, .spaces = both};
+    xr_space_location_data ld[2];
+    xr_space_velocity_data vd[2];
+    xr_space_velocities svel = {.type = XR_TYPE_SPACE_VELOCITIES_1_1, .velocityCount = 2, .velocities = vd};
+    xr_space_locations sl = {.type = XR_TYPE_SPACE_LOCATIONS_1_1, .next = &svel, .locationCount = 2, .locations = ld};
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_SUCCESS);
+    XrSpaceLocation one = {.type = XR_TYPE_SPACE_LOCATION};
+    assert_int_equal(hxr_LocateSpace(view, local, now, &one), XR_SUCCESS);
+    assert_int_equal(ld[0].locationFlags, one.locationFlags);
+    assert_true(ld[0].locationFlags & XR_SPACE_LOCATION_ORIENTATION_VALID_BIT);
+    /* same time; the reader thread may fuse a sample between the two calls */
+    assert_float_equal(ld[0].pose.orientation.w, one.pose.orientation.w, 1e-3);
+    assert_float_equal(ld[0].pose.orientation.y, one.pose.orientation.y, 1e-3);
+    assert_true(vd[0].velocityFlags & XR_SPACE_VELOCITY_ANGULAR_VALID_BIT);
+    assert_float_equal(ld[1].pose.orientation.w, 1, 1e-6); /* local in local */
+    sl.locationCount = 1;
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_ERROR_VALIDATION_FAILURE);
+    sl.locationCount = 2;
+    sli.time = 0;
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_ERROR_TIME_INVALID);
+    rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_LOCAL;
+
     /* swapchains: usage the device cannot give a listed format is FEATURE_UNSUPPORTED */
     XrSwapchainCreateInfo cci = {.type = XR_TYPE_SWAPCHAIN_CREATE_INFO,
                                  .usageFlags = XR_SWAPCHAIN_USAGE_COLOR_ATTACHMENT_BIT |
