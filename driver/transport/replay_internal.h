@@ -45,24 +45,45 @@ static inline size_t transport_replay_queue_bytes(const transport_replay_queue *
 }
 void transport_replay_queue_free(transport_replay_queue *q);
 
-/* A FILE* that reads through zlib, so libpcap reads .gz and plain files alike
- * (gzread passes non-gzip data through). Read errors are written to *status,
+/* Where a replay's bytes come from: the file at path (plain or gzip, through
+ * zlib's gzFile), or, when data is not NULL, the caller's buffer of size bytes
+ * (plain, read in place, or gzip, inflated as it is read; path then only
+ * names it in messages). The buffer must outlive the source; nothing is
+ * copied or written anywhere. Both give the parsers above the same bytes and
+ * the same errors, so the fuzzers (the buffer's only users) test the code a
+ * file replay runs. The calls follow zlib's gzread, gzgets, gzerror
+ * (without the path), gzrewind and gzclose_r. */
+typedef struct transport_replay_src transport_replay_src;
+transport_replay_src *transport_replay_src_open(const char *path, const void *data, size_t size,
+                                                char *err);
+/* Bytes read, 0 at the end (or a stream cut short: see _error), -1 on error. */
+int transport_replay_src_read(transport_replay_src *s, void *buf, unsigned n);
+char *transport_replay_src_gets(transport_replay_src *s, char *buf, int n);
+/* The reason of the last failure; *zerr Z_OK when none, Z_BUF_ERROR when the
+ * compressed data ends early. */
+const char *transport_replay_src_error(transport_replay_src *s, int *zerr);
+int transport_replay_src_rewind(transport_replay_src *s);
+/* Share of the input consumed, 0..1. */
+double transport_replay_src_progress(transport_replay_src *s);
+void transport_replay_src_close(transport_replay_src *s);
+
+/* A FILE* over a source (libpcap reads FILE*s), so libpcap reads .gz and
+ * plain files and buffers alike. Read errors are written to *status,
  * which the caller owns and which outlives the FILE (pcap_close fcloses it). */
 typedef struct transport_replay_gz_status {
     int failed;
     char message[256];
-    double progress;     /* compressed bytes consumed / file size */
-    long long file_size; /* 0 when unknown */
+    double progress;     /* share of the input consumed */
 } transport_replay_gz_status;
 
-FILE *transport_replay_gz_fopen(const char *path, transport_replay_gz_status *status, char *err);
-/* zlib's gzerror text without the "path: " it starts with (callers name the
- * file themselves). */
-const char *transport_replay_gz_reason(const char *gzerror_text);
+FILE *transport_replay_gz_fopen(const char *path, const void *data, size_t size,
+                                transport_replay_gz_status *status, char *err);
 
-/* Share of a file that a gzFile has consumed, 0..1 (1 when size is 0). */
-double transport_replay_gz_progress(gzFile gz, long long file_size);
-long long transport_replay_file_size(const char *path);
+/* A path as messages show it: whole up to TRANSPORT_PATH_SHOWN bytes, else
+ * "..." and its tail (the file name is what a user needs), so that a long
+ * path never pushes the reason out of a TRANSPORT_ERROR_MAX message. */
+#define TRANSPORT_PATH_SHOWN 160
+void transport_replay_shown_path(const char *path, char out[TRANSPORT_PATH_SHOWN + 1]);
 
 int64_t transport_replay_now_ns(void);
 /* Arrival of a record: base_ns + (ts_ns - first_ns), saturating. A corrupt
@@ -73,9 +94,17 @@ int64_t transport_replay_now_ns(void);
 int64_t transport_replay_arrival_ns(int64_t base_ns, int64_t ts_ns, int64_t first_ns);
 /* Seconds to ns, rounded, saturating at +-TRANSPORT_REPLAY_NS_MAX (NaN: 0). */
 int64_t transport_replay_seconds_to_ns(double s);
-/* Realtime pacing: sleeps until arrival_ns (HMD_SUCCESS) or, when that is more
- * than timeout_ms away (timeout_ms >= 0), for timeout_ms (HMD_TIMEOUT). */
-hmd_result transport_replay_pace(hmd_pacing pacing, int64_t arrival_ns, int timeout_ms);
+/* Realtime pacing: sleeps until *arrival_ns (HMD_SUCCESS) or, when that is
+ * more than timeout_ms away (timeout_ms >= 0), for timeout_ms (HMD_TIMEOUT).
+ * A report more than TRANSPORT_REPLAY_GAP_MAX_NS ahead of the clock is a gap
+ * in the capture (a pause, a corrupt timestamp): it is not slept but skipped,
+ * counted in t->pacing_gaps_skipped and described in t->error; this and
+ * every later arrival move back by the time skipped (*arrival_ns is the
+ * moved one). Ten seconds: far longer than any USB or host stall, and short
+ * enough that a user waiting on a replay notices nothing wrong. */
+#define TRANSPORT_REPLAY_GAP_MAX_NS 10000000000LL
+hmd_result transport_replay_pace(transport *t, hmd_pacing pacing, int64_t *arrival_ns,
+                                 int timeout_ms);
 
 /* Copies a queued report out, refusing (not cutting) one longer than cap. */
 hmd_result transport_replay_deliver(transport *t, const transport_replay_entry *e,
