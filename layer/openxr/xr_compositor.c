@@ -12,6 +12,7 @@ struct xr_comp {
     compositor *c;          /* NULL: CPU fallback */
     uint32_t eye_w, eye_h, panel_w, panel_h;
     uint8_t *cpu_panel;     /* fallback panel, RGBA */
+    uint32_t *cpu_col;      /* fallback: the eye column of each panel-half column */
     compositor_pipeline pipe;
     int have_frame;
 };
@@ -83,11 +84,15 @@ int xr_comp_create(const xr_comp_info *info, xr_comp **out, char *err, size_t ca
     fprintf(stderr, "libhmd openxr: compositor unavailable (%s); CPU copy into the panel instead\n", e);
     x->c = NULL;
     x->cpu_panel = calloc((size_t)x->panel_w * x->panel_h, 4);
-    if (!x->cpu_panel) {
+    x->cpu_col = calloc(x->panel_w / 2 + 1, sizeof *x->cpu_col);
+    if (!x->cpu_panel || !x->cpu_col) {
+        free(x->cpu_panel);
+        free(x->cpu_col);
         free(x);
         snprintf(err, cap, "out of memory");
         return -1;
     }
+    for (uint32_t px = 0; px < x->panel_w / 2; px++) x->cpu_col[px] = px * x->eye_w / (x->panel_w / 2);
     *out = x;
     return 0;
 }
@@ -97,6 +102,7 @@ uint32_t xr_comp_destroy(xr_comp *x)
     if (!x) return 0;
     uint32_t msgs = x->c ? compositor_destroy(x->c) : 0;
     free(x->cpu_panel);
+    free(x->cpu_col);
     free(x);
     return msgs;
 }
@@ -128,16 +134,22 @@ const char *xr_comp_pipeline(const xr_comp *x)
     return x->c ? compositor_pipeline_name(x->pipe) : "copy";
 }
 
-/* The fallback: nearest-neighbour scale of each eye into its panel half. */
+/* The fallback: nearest-neighbour scale of each eye into its panel half,
+ * whole pixels as 32-bit words through the column table (no division per
+ * pixel). */
 static void cpu_blit(xr_comp *x, const uint8_t *const rgba[2], const size_t stride[2])
 {
     uint32_t half = x->panel_w / 2;
+    const uint32_t *col = x->cpu_col;
     for (int e = 0; e < 2; e++)
         for (uint32_t y = 0; y < x->panel_h; y++) {
             const uint8_t *src = rgba[e] + (size_t)(y * x->eye_h / x->panel_h) * stride[e];
             uint8_t *dst = x->cpu_panel + ((size_t)y * x->panel_w + (size_t)e * half) * 4;
-            for (uint32_t px = 0; px < half; px++)
-                memcpy(dst + px * 4, src + (size_t)(px * x->eye_w / half) * 4, 4);
+            for (uint32_t px = 0; px < half; px++) {
+                uint32_t v;
+                memcpy(&v, src + (size_t)col[px] * 4, 4);
+                memcpy(dst + (size_t)px * 4, &v, 4);
+            }
         }
 }
 
