@@ -92,6 +92,7 @@ struct api_device {
     int ended;                     /* replay drained */
     hmd_result pending_error;      /* fatal error held back until queued samples are read */
     optics_eye *optics[2];         /* built on first use (api_optics.c) */
+    optics_eye_params optics_params; /* zero: the defaults; fuzzers ask for coarse, cheap builds */
     int pacing_live;               /* live or real-time: "now" is the host clock */
     int64_t newest_arrival_ns;     /* of the newest report read */
     clock_est clock;               /* device ticks -> host ns (api_timing.c) */

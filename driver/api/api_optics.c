@@ -62,7 +62,8 @@ static hmd_result api_optics_eye(api_device *dev, hmd_eye eye, int want_warp, op
         optics_eye *oe = calloc(1, sizeof *oe);
         if (!oe)
             return api_fail(dev->ctx, HMD_ERROR_OUT_OF_MEMORY, "optics: out of memory");
-        optics_eye_params p = {.skip_warp = 1};
+        optics_eye_params p = dev->optics_params;
+        p.skip_warp = 1;
         hmd_result r = optics_eye_build(oe, &dev->desc, (int)eye, &p, err, sizeof err);
         if (r != HMD_SUCCESS) {
             free(oe);
@@ -72,7 +73,7 @@ static hmd_result api_optics_eye(api_device *dev, hmd_eye eye, int want_warp, op
     }
     optics_eye *oe = dev->optics[eye];
     if (want_warp && !dev->optics_warp_built[eye]) {
-        warp_params wp = {0};
+        warp_params wp = dev->optics_params.warp;
         hmd_result r = warp_mesh_build(&oe->warp, &oe->lens, oe->hidden, &wp, err, sizeof err);
         if (r != HMD_SUCCESS)
             return api_fail(dev->ctx, r, "%s: warp mesh of eye %d: %s", dev->transport->name, (int)eye,

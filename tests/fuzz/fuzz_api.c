@@ -1,103 +1,380 @@
 /*
- * The API surface driven by a fuzzed capture and a fuzzed call script.
- * Input: u8 script_len (taken mod 64), script_len script bytes, then the
- * capture. The script is replayed in a loop until the stream ends or fails;
- * each byte picks one call and its arguments (capacities 0, 1, 2, 3, 7, 64,
- * 4096; timeout 0), so the two-call idiom, partial pops and interleaving of
- * reads with info/stats are exercised. A bad-argument call is mixed in.
+ * The whole API driven by a fuzzed capture and a fuzzed call script:
+ * the reads, tracking (set_tracking with any method, locate at any time),
+ * timing (vsync and photon prediction, ticks to host at any frame and tick),
+ * optics (size, projection, distortion, visibility mask and hidden-area mesh,
+ * any eye, scale, kind and capacity; not the warp mesh, whose build measures
+ * every panel pixel: 2.7 s per input under the sanitizers even on a fixed
+ * grid, so tests/test_optics_warp.c and test_api_optics.c cover it),
+ * and the lighthouse decoders (LH1 pulses, LH2 0x28 reports) on the sensor
+ * model of the capture's own config.
+ *
+ * Input: capture bytes, script bytes, u16 LE script length (clamped to what
+ * is there). The script sits after the capture, so a mutation of the capture
+ * leaves the calls as they were. Each op byte picks a call (op % 8) and the
+ * bytes after it its arguments (zeros once the script runs out); between ops
+ * the stream is pumped, so calls interleave with samples arriving. What each
+ * call returns is checked against its contract: a result the header allows,
+ * a message on every error, unit quaternions, predictions that go forward
+ * with the frame, two-call idioms that agree with themselves.
  */
+#include <math.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "fuzz_common.h"
 #include "hmd/hmd.h"
+#include "lighthouse/lh1_decode.h"
+#include "lighthouse/lh2_decode.h"
+#include "vive/vive_lightcap_lh2.h"
 
-#define FUZZ_MAX_CALLS 200000
+#define FUZZ_ROUNDS 64    /* passes over the script; each pumps the stream */
+#define FUZZ_MESH_MAX 65536
+#define FUZZ_HIDDEN_RT_PX 32
+
+typedef struct script {
+    const uint8_t *p;
+    size_t n, off;
+} script;
+
+static uint8_t s_u8(script *s) { return s->off < s->n ? s->p[s->off++] : 0; }
+
+static uint64_t s_bytes(script *s, int k)
+{
+    uint64_t v = 0;
+    for (int i = 0; i < k; i++)
+        v |= (uint64_t)s_u8(s) << (8 * i);
+    return v;
+}
+
+static double s_double(script *s)
+{
+    uint64_t b = s_bytes(s, 8);
+    double d;
+    memcpy(&d, &b, sizeof d);
+    return d;
+}
+
+/* A time or count near `base` (most of the range the API accepts) or,
+ * one time in four, any 64-bit value at all. */
+static int64_t s_near(script *s, int64_t base, int64_t unit)
+{
+    uint8_t mode = s_u8(s);
+    if ((mode & 3) == 0)
+        return (int64_t)s_bytes(s, 8);
+    int64_t d = (int16_t)s_bytes(s, 2);
+    if (base > INT64_MAX / 2 || base < INT64_MIN / 2)
+        return base;
+    return base + d * unit * ((mode >> 2) + 1);
+}
+
+static hmd_context *g_ctx;
+
+/* Every call's result: a value the header defines; errors say why. A
+ * broken contract is a crash, with the call named for the triage. */
+static hmd_result check_result(hmd_result r, const char *call)
+{
+    if (r > HMD_PHASE_UNKNOWN || r < HMD_ERROR_BAD_LINE || (r < 0 && !hmd_context_last_error(g_ctx)[0])) {
+        fprintf(stderr, "fuzz_api: %s returned %d, message '%s'\n", call, (int)r,
+                hmd_context_last_error(g_ctx));
+        abort();
+    }
+    return r;
+}
+#define check(call) check_result((call), #call)
+
+static void unit_quat(const double q[4])
+{
+    double n = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+    if (!(fabs(n - 1.0) < 1e-6))
+        abort();
+}
+
+static void op_tracking(hmd_device *dev, script *s)
+{
+    uint8_t b = s_u8(s);
+    if (b & 1) {
+        hmd_tracking_config c = {.fusion = (hmd_fusion_method)(s_u8(s) % 8),
+                                 .predictor = (hmd_predictor)(s_u8(s) % 10),
+                                 .neck_model_disabled = (b >> 1) & 1};
+        if (b & 4)
+            c.eye_above_pivot_m = s_double(s);
+        if (b & 8)
+            c.eye_forward_m = s_double(s);
+        hmd_result r = check(hmd_device_set_tracking(dev, (b & 16) ? NULL : &c));
+        if (!(b & 16) && (c.fusion > HMD_FUSION_ESKF || c.predictor > HMD_PREDICTOR_ADAPTIVE) &&
+            r != HMD_ERROR_INVALID_ARGUMENT)
+            abort();
+        return;
+    }
+    hmd_pose p;
+    hmd_device_info info;
+    check(hmd_device_get_info(dev, &info));
+    hmd_result r;
+    if (b & 2) {
+        double sec = (b & 4) ? s_double(s) : (int16_t)s_bytes(s, 2) * 1e-3;
+        r = check(hmd_device_locate_from_now(dev, sec, &p));
+    } else {
+        hmd_pose now;
+        check(hmd_device_locate_from_now(dev, 0.0, &now));
+        int64_t at = s_near(s, now.time_ns, 1000000);
+        r = check(hmd_device_locate(dev, at, &p));
+    }
+    if (r == HMD_SUCCESS && (p.flags & HMD_POSE_VALID))
+        unit_quat(p.orientation);
+    if (r == HMD_SUCCESS && (p.flags & ~15u))
+        abort();
+}
+
+static void op_timing(hmd_device *dev, script *s)
+{
+    hmd_timing_info ti;
+    check(hmd_device_get_timing(dev, &ti));
+    uint8_t b = s_u8(s);
+    int64_t a = 0, c = 0;
+    hmd_result r1, r2;
+    switch (b % 4) {
+    case 0: {
+        uint64_t f = (uint64_t)s_near(s, (int64_t)(ti.frame_id & (UINT64_MAX >> 2)), 1);
+        r1 = check(hmd_device_predict_vsync(dev, f, &a));
+        r2 = check(hmd_device_predict_vsync(dev, f + 1, &c));
+        break;
+    }
+    case 1: {
+        uint64_t f = (uint64_t)s_near(s, (int64_t)(ti.frame_id & (UINT64_MAX >> 2)), 1);
+        r1 = check(hmd_device_photon_time(dev, f, &a));
+        r2 = check(hmd_device_photon_time(dev, f + 1, &c));
+        break;
+    }
+    case 2: {
+        uint64_t t = (uint64_t)s_near(s, 48000000, 480000);
+        r1 = check(hmd_device_ticks_to_host(dev, t, &a));
+        r2 = check(hmd_device_ticks_to_host(dev, t + 48000, &c));
+        break;
+    }
+    default: {
+        double sec;
+        uint64_t id;
+        check(hmd_device_time_since_last_vsync(dev, &sec, &id));
+        return;
+    }
+    }
+    /* The next frame, or a later tick, is never earlier. */
+    if (r1 >= 0 && r2 >= 0 && c < a)
+        abort();
+}
+
+static hmd_eye s_eye(script *s)
+{
+    uint8_t e = s_u8(s);
+    return (hmd_eye)(e < 250 ? e & 1 : e); /* now and then an eye that does not exist */
+}
+
+/* The two-call idiom: count, then fill with exactly that capacity. */
+static void op_optics(hmd_device *dev, script *s)
+{
+    static hmd_vec2f v[FUZZ_MESH_MAX];
+    static uint32_t idx[FUZZ_MESH_MAX * 3];
+    uint8_t b = s_u8(s);
+    hmd_eye eye = s_eye(s);
+    uint32_t nv = 0, ni = 0, nv2 = 0, ni2 = 0;
+    hmd_result r;
+    switch (b % 6) {
+    case 0: {
+        hmd_distortion_uv d;
+        float u, w;
+        uint32_t bu = (uint32_t)s_bytes(s, 4), bw = (uint32_t)s_bytes(s, 4);
+        memcpy(&u, &bu, 4);
+        memcpy(&w, &bw, 4);
+        if (b & 8) { /* mostly the panel's own range */
+            u = (float)(bu % 1201) / 1000.0f - 0.1f;
+            w = (float)(bw % 1201) / 1000.0f - 0.1f;
+        }
+        r = check(hmd_device_compute_distortion(dev, eye, u, w, &d));
+        if (r == HMD_SUCCESS && d.valid && !(isfinite(d.green[0]) && isfinite(d.green[1])))
+            abort();
+        return;
+    }
+    case 1: {
+        hmd_fov_tan f;
+        r = check(hmd_device_get_projection_raw(dev, eye, &f));
+        if (r == HMD_SUCCESS && !(f.left < f.right && f.top < f.bottom)) /* v down: top < bottom */
+            abort();
+        return;
+    }
+    case 2: {
+        uint32_t wpx = 0, hpx = 0;
+        double scale = (b & 8) ? s_double(s) : s_u8(s) / 16.0;
+        r = check(hmd_device_get_recommended_size(dev, eye, scale, &wpx, &hpx));
+        if (r == HMD_SUCCESS && (wpx == 0 || hpx == 0 || wpx > 65536 || hpx > 65536))
+            abort();
+        return;
+    }
+    case 3: {
+        hmd_visibility_mask_kind k = (hmd_visibility_mask_kind)(s_u8(s) % 5);
+        r = check(hmd_device_get_visibility_mask(dev, eye, k, 0, &nv, NULL, 0, &ni, NULL));
+        if (r != HMD_SUCCESS || nv > FUZZ_MESH_MAX || ni > 3 * FUZZ_MESH_MAX)
+            return;
+        r = check(hmd_device_get_visibility_mask(dev, eye, k, nv, &nv2, v, ni, &ni2, idx));
+        if (r != HMD_SUCCESS || nv2 != nv || ni2 != ni)
+            abort();
+        for (uint32_t i = 0; i < ni; i++)
+            if (idx[i] >= nv)
+                abort();
+        if (nv && ni && (b & 8)) /* one short: refused, never cut */
+            if (hmd_device_get_visibility_mask(dev, eye, k, nv - 1, &nv2, v, ni, &ni2, idx) !=
+                HMD_ERROR_SIZE_INSUFFICIENT)
+                abort();
+        return;
+    }
+    case 4: {
+        hmd_visibility_mask_kind k = (hmd_visibility_mask_kind)(s_u8(s) % 5);
+        r = check(hmd_device_get_hidden_area_mesh(dev, eye, k, 0, &nv, NULL));
+        if (r != HMD_SUCCESS || nv > FUZZ_MESH_MAX)
+            return;
+        r = check(hmd_device_get_hidden_area_mesh(dev, eye, k, nv, &nv2, v));
+        if (r != HMD_SUCCESS || nv2 != nv)
+            abort();
+        return;
+    }
+    default: {
+        hmd_eye_optics o;
+        check(hmd_device_get_eye_optics(dev, eye, 0, &o)); /* no warp mesh: see the top */
+        return;
+    }
+    }
+}
+
+/* The lighthouse decoders on the device's own sensor model: LH1 pulses
+ * (sensor, length, start step) and LH2 0x28 reports, both from the script. */
+static void op_lighthouse(hmd_device *dev, script *s, lh1_decoder *lh1, lh2_decoder *lh2,
+                          uint64_t *ticks)
+{
+    (void)dev;
+    uint8_t b = s_u8(s);
+    lh_hit hits[LH1_HITS_PER_PUSH];
+    if (b & 1) {
+        for (int i = 0, n = 1 + (b >> 1) % 16; i < n; i++) {
+            uint8_t sensor = s_u8(s);
+            uint16_t len = (uint16_t)s_bytes(s, 2);
+            *ticks += s_bytes(s, 2) * ((b & 2) ? 64 : 1);
+            size_t nh = lh1_decoder_push(lh1, sensor, len, *ticks, hits, LH1_HITS_PER_PUSH);
+            if (nh > LH1_HITS_PER_PUSH)
+                abort();
+        }
+        return;
+    }
+    uint8_t rep[VIVE_LH2_REPORT_LEN] = {0x28};
+    for (int i = 1; i < VIVE_LH2_REPORT_LEN; i++)
+        rep[i] = s_u8(s);
+    vive_lh2_report out;
+    *ticks += 48000;
+    if (vive_decode_lightcap_lh2(rep, sizeof rep, *ticks, &out) != HMD_SUCCESS)
+        return;
+    if (out.count < 0 || out.count > VIVE_LH2_EVENTS_MAX)
+        abort();
+    for (int i = 0; i < out.count; i++) {
+        lh2_ootx_bits bits;
+        lh_hit hit;
+        lh2_decoder_push(lh2, &out.ev[i], &hit, &bits);
+        if (bits.count < 0 || bits.count > LH2_OOTX_BITS_MAX)
+            abort();
+    }
+}
 
 static const uint32_t fuzz_caps[8] = {0, 1, 2, 3, 7, 64, 4096, 5};
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    if (size < 1)
+    if (size < 2)
         return 0;
-    size_t slen = data[0] % 64;
-    if (slen + 1 > size)
-        slen = size - 1;
-    const uint8_t *script = data + 1;
-    hmd_context *ctx = NULL;
-    if (hmd_context_create(NULL, &ctx) != HMD_SUCCESS)
+    size_t slen = (size_t)data[size - 2] | (size_t)data[size - 1] << 8;
+    if (slen > size - 2)
+        slen = size - 2;
+    size_t clen = size - 2 - slen;
+    script sc = {.p = data + clen, .n = slen};
+
+    if (hmd_context_create(NULL, &g_ctx) != HMD_SUCCESS)
         abort();
     hmd_device *dev = NULL;
-    if (fuzz_open_buffer(ctx, data + 1 + slen, size - 1 - slen, "input.cap", &dev) !=
-        HMD_SUCCESS) {
-        hmd_context_destroy(ctx);
+    if (fuzz_open_buffer(g_ctx, data, clen, "input.cap", &dev) != HMD_SUCCESS) {
+        hmd_context_destroy(g_ctx);
         return 0;
     }
-    static hmd_imu_sample s[4096];
-    static hmd_vsync_event v[4096];
-    uint64_t delivered = 0;
-    int done = 0;
-    uint8_t dflt[1] = {0x05};
-    if (slen == 0) {
-        script = dflt;
-        slen = 1;
+    static hmd_imu_sample smp[4096];
+    static hmd_vsync_event vs[4096];
+    static lh1_decoder lh1;
+    static lh2_decoder lh2;
+    const api_device *ad = api_device_get(dev);
+    if (!ad)
+        abort();
+    /* A coarse hidden-area boundary: traced to 1 px of the full render target
+     * (the default) it costs 330 ms per input under the sanitizers; on a
+     * FUZZ_HIDDEN_RT_PX square target to 2 px, about 2 ms. The code run is the
+     * same, with fewer march steps and subdivisions. */
+    ((api_device *)ad)->optics_params = (optics_eye_params){
+        .hidden = {.tol_px = 2, .rt_width_px = FUZZ_HIDDEN_RT_PX, .rt_height_px = FUZZ_HIDDEN_RT_PX}};
+    lh1_decoder_init(&lh1, &ad->desc.lighthouse);
+    lh2_decoder_init(&lh2, &ad->desc.lighthouse);
+    uint64_t lh_ticks = 0, delivered = 0;
+    int ended = 0;
+    for (int round = 0; round < FUZZ_ROUNDS && (!ended || round == 0); round++) {
+        sc.off = 0;
+        do {
+            uint8_t op = s_u8(&sc);
+            uint32_t n = 0, cap = fuzz_caps[(op >> 3) & 7];
+            hmd_result r;
+            switch (op & 7) {
+            case 0:
+                r = check(hmd_device_read_samples(dev, 0, cap, &n, smp));
+                if (cap && n > cap)
+                    abort();
+                delivered += cap ? n : 0;
+                break;
+            case 1:
+                r = check(hmd_device_read_vsyncs(dev, cap, &n, vs));
+                if (r != HMD_SUCCESS || (cap && n > cap))
+                    abort();
+                break;
+            case 2: {
+                hmd_device_stats st;
+                check(hmd_device_get_stats(dev, &st));
+                if (st.samples < delivered || !(st.replay_progress >= 0 && st.replay_progress <= 1))
+                    abort();
+                break;
+            }
+            case 3:
+            case 4:
+                op_tracking(dev, &sc);
+                break;
+            case 5:
+                op_timing(dev, &sc);
+                break;
+            case 6:
+                op_optics(dev, &sc);
+                break;
+            default:
+                op_lighthouse(dev, &sc, &lh1, &lh2, &lh_ticks);
+                break;
+            }
+        } while (sc.off < sc.n);
+        /* Between passes the stream moves on by one read. */
+        uint32_t n = 0;
+        hmd_result r = check(hmd_device_read_samples(dev, 0, 64, &n, smp));
+        delivered += n;
+        ended = r != HMD_SUCCESS && r != HMD_TIMEOUT;
     }
-    for (int i = 0; i < FUZZ_MAX_CALLS && !done; i++) {
-        uint8_t op = script[(size_t)i % slen];
-        uint32_t cap = fuzz_caps[(op >> 3) & 7];
-        uint32_t n = 0xdeadbeef;
-        hmd_result r;
-        switch (op & 7) {
-        case 0:
-        case 1:
-        case 5:
-            r = hmd_device_read_samples(dev, 0, cap, &n, s);
-            if (r == HMD_SUCCESS && cap && n > cap)
-                abort();
-            if (cap)
-                delivered += n;
-            if (r != HMD_SUCCESS && r != HMD_TIMEOUT)
-                done = 1;
-            break;
-        case 2:
-            r = hmd_device_read_vsyncs(dev, cap, &n, v);
-            if (r != HMD_SUCCESS || (cap && n > cap))
-                abort();
-            break;
-        case 3: {
-            hmd_device_info info;
-            if (hmd_device_get_info(dev, &info) != HMD_SUCCESS)
-                abort();
-            break;
-        }
-        case 4: {
-            hmd_device_stats st;
-            if (hmd_device_get_stats(dev, &st) != HMD_SUCCESS)
-                abort();
-            if (st.samples < delivered)
-                abort(); /* delivered more than were decoded */
-            break;
-        }
-        case 6:
-            if (hmd_device_read_samples(dev, 0, 4, &n, NULL) != HMD_ERROR_INVALID_ARGUMENT)
-                abort();
-            break;
-        default:
-            /* capacity 0: count only, no I/O */
-            if (hmd_device_read_samples(dev, 0, 0, &n, NULL) != HMD_SUCCESS)
-                abort();
-            break;
-        }
-    }
-    /* Sticky end: once done, reading again must not deliver or crash. */
-    uint32_t n = 0;
-    (void)hmd_device_read_samples(dev, 0, 64, &n, s);
-    hmd_device_stats st;
-    if (hmd_device_get_stats(dev, &st) != HMD_SUCCESS)
+    lh_hit hits[LH1_HITS_PER_PUSH];
+    if (lh1_decoder_finish(&lh1, hits, LH1_HITS_PER_PUSH) > LH1_HITS_PER_PUSH)
         abort();
     if (hmd_device_close(dev) != HMD_SUCCESS)
         abort();
-    hmd_context_destroy(ctx);
+    /* A closed handle is refused, never used. */
+    if (hmd_device_get_stats(dev, &(hmd_device_stats){0}) != HMD_ERROR_INVALID_HANDLE)
+        abort();
+    hmd_context_destroy(g_ctx);
     return 0;
 }

@@ -25,8 +25,10 @@ static hmd_result fuzz_open_buffer(hmd_context *ctx, const uint8_t *data, size_t
     transport *t = NULL;
     *dev = NULL;
     hmd_result r = transport_open_replay(&ti, &t, err);
-    if (r != HMD_SUCCESS)
-        return api_fail(ctx, r, "%s", err[0] ? err : hmd_result_string(r));
+    if (r != HMD_SUCCESS) {
+        api_context *c = api_context_get(ctx);
+        return c ? api_fail(c, r, "%s", err[0] ? err : hmd_result_string(r)) : r;
+    }
     return api_device_open_on(ctx, t, dev);
 }
 

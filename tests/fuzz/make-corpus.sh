@@ -1,6 +1,7 @@
 #!/bin/sh
-# Seed corpora for the libFuzzer harnesses, in BUILD/fuzz/corpus/NAME.
-# Usage: tests/fuzz/make-corpus.sh BUILD [CAPTURES]
+# Seed corpora for the libFuzzer harnesses, in OUT/NAME (default
+# BUILD/fuzz/corpus).
+# Usage: tests/fuzz/make-corpus.sh BUILD [CAPTURES [OUT]]
 # From hmd-synth (short captures, several profiles), a few hand-made inputs
 # and, when CAPTURES exists, the first KB of the real captures decompressed
 # (truncated captures are fine seeds). Nothing here is committed: the real
@@ -8,28 +9,39 @@
 set -eu
 build=$1; captures=${2:-}
 synth=$build/hmd-synth
-out=$build/fuzz/corpus
+out=${3:-$build/fuzz/corpus}
 [ -x "$synth" ] || { echo "make-corpus: $synth missing (make all first)" >&2; exit 1; }
 rm -rf "$out"
 for n in fuzz_imu_report fuzz_config fuzz_pcap fuzz_rec fuzz_api fuzz_transport; do mkdir -p "$out/$n"; done
 tmp=$(mktemp -d /tmp/hmd-corpus-XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 
-# Synthesised captures: the config read, then ~0.2 s of reports.
+# Synthesised captures: the config read (5 KB), then 20-50 ms of reports, so
+# a seed stays under the harnesses' max_len (fuzz.mk) with its script.
 i=0
-for spec in "still 1 0.15" "look-around 2 0.25" "fast-turn 3 0.2" "shake 4 0.2" \
-            "look-around 5 0.1 --clean" "still 6 0.1 --noiseless --clean"; do
+for spec in "still 1 0.03" "look-around 2 0.05" "fast-turn 3 0.04" "shake 4 0.04" \
+            "look-around 5 0.02 --clean" "still 6 0.02 --noiseless --clean"; do
     set -- $spec
     i=$((i + 1))
     "$synth" --profile "$1" --seed "$2" --seconds "$3" --no-truth ${4:-} ${5:-} \
         -o "$tmp/synth$i.pcap" >/dev/null
     cp "$tmp/synth$i.pcap" "$out/fuzz_pcap/synth-$1-$2.pcap"
 done
-# The API harness: one script byte count, script, capture (see fuzz_api.c).
-printf '\000' > "$out/fuzz_api/noscript-synth1"; cat "$tmp/synth1.pcap" >> "$out/fuzz_api/noscript-synth1"
-printf '\010\005\013\023\002\003\004\045\007' > "$out/fuzz_api/script-synth2"
-cat "$tmp/synth2.pcap" >> "$out/fuzz_api/script-synth2"
-printf '\003\015\001\062' > "$out/fuzz_api/script-synth5"; cat "$tmp/synth5.pcap" >> "$out/fuzz_api/script-synth5"
+# The API harness: capture, call script, u16 LE script length (see fuzz_api.c).
+# api_seed OUT CAPTURE SCRIPT(printf format)
+api_seed() {
+    { cat "$2"; printf "$3"; } > "$1"
+    n=$(printf "$3" | wc -c)
+    printf "\\$(printf %03o $((n % 256)))\\$(printf %03o $((n / 256)))" >> "$1"
+}
+# Every area once: reads, locate near now, set_tracking, vsync and tick
+# predictions, size, visibility mask, warp mesh, LH1 pulses, LH2 report, stats.
+api_all='\050\003\000\001\020\000\004\001\002\003\005\000\001\001\000\005\002\001\005\000'
+api_all="$api_all"'\006\002\000\020\006\003\001\001\006\005\000\007\003\001\000\020\000\001\002\000\010\000\001'
+api_all="$api_all"'\007\000\002\240\000\001\002\003\004\005\006\007\010\002\001'
+api_seed "$out/fuzz_api/noscript-synth1" "$tmp/synth1.pcap" ''
+api_seed "$out/fuzz_api/script-synth2" "$tmp/synth2.pcap" "$api_all"
+api_seed "$out/fuzz_api/script-synth5" "$tmp/synth5.pcap" '\003\015\001\062\006\004\001\002\006\006\000\010'
 
 # The transport harness (see fuzz_transport.c): synth config, then ops.
 printf '\000\000\000\000\000\000\004\000\006\200\000\000\001\064\040\005\000' > "$out/fuzz_transport/ops"
@@ -50,7 +62,7 @@ if [ -n "$captures" ] && [ -d "$captures" ]; then
         for kb in 16 64; do
             gzip -dcf "$f" | head -c $((kb * 1024)) > "$out/fuzz_pcap/real-$kb-$b" || true
         done
-        { printf '\000'; cat "$out/fuzz_pcap/real-64-$b"; } > "$out/fuzz_api/real-64-$b"
+        api_seed "$out/fuzz_api/real-64-$b" "$out/fuzz_pcap/real-64-$b" "$api_all"
     done
     for f in "$captures"/*.rec.gz "$captures"/*.rec; do
         [ -f "$f" ] || continue
@@ -95,7 +107,7 @@ if z:
     open(os.path.join(out, 'fuzz_config', 'synth-config.zlib'), 'wb').write(z)
     open(os.path.join(out, 'fuzz_config', 'synth-config.json'), 'wb').write(zlib.decompress(z))
     open(os.path.join(out, 'fuzz_config', 'synth-config-cut.zlib'), 'wb').write(z[:len(z) // 2])
-# The same capture as pcapng (SHB, IDB with ns resolution, EPBs), first 300
+# The same capture as pcapng (SHB, IDB with ns resolution, EPBs), first 200
 # records: libpcap's other reader, and 64-bit timestamps.
 def blk(t, body):
     body += bytes((-len(body)) % 4)
@@ -104,14 +116,14 @@ def blk(t, body):
 ng = blk(0x0A0D0D0A, struct.pack('<IHHq', 0x1A2B3C4D, 1, 0, -1))
 ng += blk(1, struct.pack('<HHI', 220, 0, 65535) + struct.pack('<HHB', 9, 1, 9) + bytes(3) + bytes(4))
 off, k = 24, 0
-while off + 16 <= len(data) and k < 300:
+while off + 16 <= len(data) and k < 200:
     sec, frac, incl, orig = struct.unpack(endian + 'IIII', data[off:off + 16])
     ts = sec * 1000000000 + frac
     ng += blk(6, struct.pack('<IIIII', 0, ts >> 32, ts & 0xffffffff, incl, orig) + data[off + 16:off + 16 + incl])
     off += 16 + incl
     k += 1
 open(os.path.join(out, 'fuzz_pcap', 'synth2.pcapng'), 'wb').write(ng)
-open(os.path.join(out, 'fuzz_api', 'synth2.pcapng'), 'wb').write(b'\x02\x05\x03' + ng)
+open(os.path.join(out, 'fuzz_api', 'synth2.pcapng'), 'wb').write(ng + b'\x05\x03\x02\x00')
 # A .rec made from the synth config and IMU reports (the newest slot of each
 # ring), so the .rec seeds reach the headset's stream without real captures.
 import json as _json
@@ -127,7 +139,7 @@ if z:
         v = struct.unpack('<6hIB', sl)
         lines.append('%.6f T20 i 3 %d %d %d %d %d %d %d 0 0 0 %d' % (0.2 + 0.001 * k, v[6], v[0], v[1], v[2], v[3], v[4], v[5], v[7]))
         k += 1
-        if k == 150:
+        if k == 60:
             break
     open(os.path.join(out, 'fuzz_rec', 'synth.rec'), 'w').write('\n'.join(lines) + '\n')
 imu = [r for r in reports if r[0] == 0x20][:40]
