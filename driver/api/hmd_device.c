@@ -5,6 +5,7 @@
 #include <time.h>
 
 #include "api_internal.h"
+#include "api_light.h"
 
 #define API_QUEUE_START 4096
 
@@ -13,6 +14,7 @@ void api_device_free(api_device *dev)
     api_handle_remove((uintptr_t)dev->handle, API_HANDLE_DEVICE); /* if still there */
     api_reader_stop(dev);
     api_optics_free(dev);
+    api_light_free(dev);
     transport_close(dev->transport);
     api_queue_free(&dev->samples);
     api_queue_free(&dev->vsyncs);
@@ -89,6 +91,11 @@ hmd_result hmd_device_open(hmd_context *ctx_handle, const hmd_device_open_info *
                         "hmd_device_open: pacing %d is neither HMD_PACING_FAST (0) nor "
                         "HMD_PACING_REALTIME (1)",
                         (int)info->pacing);
+    if (info->render_scale != 0 &&
+        !(info->render_scale >= API_RENDER_SCALE_MIN && info->render_scale <= API_RENDER_SCALE_MAX))
+        return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,
+                        "hmd_device_open: render_scale %g is outside %g..%g (or 0 for 1)",
+                        info->render_scale, API_RENDER_SCALE_MIN, API_RENDER_SCALE_MAX);
     if (info->usb_bus < 0 || info->usb_devnum < 0)
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,
                         "hmd_device_open: usb bus %d / device %d must be 0 (any) or more",
@@ -114,6 +121,7 @@ hmd_result hmd_device_open(hmd_context *ctx_handle, const hmd_device_open_info *
     }
 
     dev->pacing_live = info->source == HMD_SOURCE_LIVE || info->pacing == HMD_PACING_REALTIME;
+    dev->render_scale = info->render_scale > 0 ? info->render_scale : 1.0;
     if (info->reader_thread && !dev->pacing_live) {
         api_device_free(dev);
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT,
@@ -148,6 +156,10 @@ static hmd_result api_device_open_transport(api_context *ctx, api_device *dev, h
     di->usb_devnum = dev->transport->usb_devnum;
     api_timing_init(dev);
     api_tracking_init(dev);
+    if (api_light_init(dev) != 0) {
+        api_device_free(dev);
+        return api_fail(ctx, HMD_ERROR_OUT_OF_MEMORY, "hmd_device_open: out of memory for the light path");
+    }
     *out = dev->handle;
     return HMD_SUCCESS;
 }
@@ -185,6 +197,7 @@ static hmd_result api_locked_device_get_stats(api_device *dev, hmd_device_stats 
     out->gaps = dev->imu_state.gaps;
     out->tick_wraps = dev->imu_ticks.wraps;
     out->replay_progress = dev->transport->progress;
+    out->pacing_gaps_skipped = dev->transport->pacing_gaps_skipped;
     return HMD_SUCCESS;
 }
 
