@@ -12,6 +12,7 @@
 #define LH1_SYNC_CODES 8
 #define LH1_SLOT_SLACK_TICKS 20000 /* a station's syncs one slot apart, +- this */
 #define LH1_PHASE_MEMORY_TICKS 48000000ull /* trust a station-0 phase for 1 s */
+#define LH1_FLASH_OFF_RATE (1.0 / 32)      /* running mean of a sensor's flash offset */
 
 void lh1_decoder_init(lh1_decoder *d, const lh_sensor_model *model)
 {
@@ -59,15 +60,40 @@ static size_t lh1_finish_sweep(lh1_decoder *d, lh_hit *out, size_t capacity)
 }
 
 /* The median of n values (n >= 1), sorting them in place (n <= 32). */
-static uint64_t lh1_median(uint64_t *v, int n)
+static double lh1_median(double *v, int n)
 {
     for (int i = 1; i < n; i++)
         for (int j = i; j > 0 && v[j - 1] > v[j]; j--) {
-            uint64_t t = v[j];
+            double t = v[j];
             v[j] = v[j - 1];
             v[j - 1] = t;
         }
     return v[n / 2];
+}
+
+/* The flash's time on the station's own reference: each start less the
+ * sensor's learned offset (a sensor seen for the first time counts at the
+ * raw median, and learns its offset from it); then the offsets learn. */
+static double lh1_flash_time(lh1_decoder *d, int station, double t_raw)
+{
+    int n = d->acc_n;
+    double c[LH_MAX_SENSORS];
+    for (int i = 0; i < n; i++) {
+        int s = d->acc_sensor[i];
+        c[i] = d->flash_seen[station][s] ? (double)d->acc_start[i] - d->flash_off[station][s] : t_raw;
+    }
+    double t = lh1_median(c, n);
+    for (int i = 0; i < n; i++) {
+        int s = d->acc_sensor[i];
+        double off = (double)d->acc_start[i] - t;
+        if (!d->flash_seen[station][s]) {
+            d->flash_off[station][s] = off;
+            d->flash_seen[station][s] = 1;
+        } else {
+            d->flash_off[station][s] += LH1_FLASH_OFF_RATE * (off - d->flash_off[station][s]);
+        }
+    }
+    return t;
 }
 
 static int lh1_in_pair_range(uint64_t dt)
@@ -95,14 +121,16 @@ static void lh1_ootx_bit(lh1_decoder *d, int station, uint64_t t, int bit)
 static size_t lh1_close_flash(lh1_decoder *d, lh_hit *out, size_t capacity)
 {
     int n = d->acc_n;
-    d->acc_n = 0;
-    uint64_t lens[LH_MAX_SENSORS];
-    for (int i = 0; i < n; i++)
+    double lens[LH_MAX_SENSORS], starts[LH_MAX_SENSORS];
+    for (int i = 0; i < n; i++) {
         lens[i] = d->acc_len[i];
-    uint64_t t = lh1_median(d->acc_start, n);
+        starts[i] = (double)d->acc_start[i];
+    }
+    uint64_t t = (uint64_t)lh1_median(starts, n);
     int len = (int)lh1_median(lens, n);
     if (len < LH1_SYNC_BASE_TICKS ||
         len >= LH1_SYNC_BASE_TICKS + LH1_SYNC_CODES * LH1_SYNC_STEP_TICKS) {
+        d->acc_n = 0;
         d->counts.sync_bad_length++;
         return 0;
     }
@@ -120,6 +148,8 @@ static size_t lh1_close_flash(lh1_decoder *d, lh_hit *out, size_t capacity)
              lh1_in_pair_range((t - d->last_sync_t[0]) % LH1_SLOT_TICKS))
         station = 1; /* station 0's flash was missed: its phase says so */
 
+    double t_sync = lh1_flash_time(d, station, (double)t);
+    d->acc_n = 0;
     size_t emitted = 0;
     int conflict = 0;
     if (!paired) {
@@ -132,7 +162,7 @@ static size_t lh1_close_flash(lh1_decoder *d, lh_hit *out, size_t capacity)
     if (!skip && !conflict) {
         d->sweeper = station;
         d->sweep_axis = axis;
-        d->sweep_t0 = t;
+        d->sweep_t0 = t_sync;
     }
     lh1_ootx_bit(d, station, t, data);
     d->have_sync[station] = 1;
@@ -150,8 +180,8 @@ static void lh1_place_hit(lh1_decoder *d, int sensor, uint16_t len, uint64_t sta
         return;
     }
     uint64_t mid = start + len / 2;
-    int64_t off = (int64_t)(mid - d->sweep_t0) - LH1_SLOT_TICKS / 2;
-    if (mid < d->sweep_t0 || off < -LH1_WINDOW_HALF_TICKS || off > LH1_WINDOW_HALF_TICKS) {
+    double off = ((double)mid - d->sweep_t0) - LH1_SLOT_TICKS / 2;
+    if (!(off >= -LH1_WINDOW_HALF_TICKS && off <= LH1_WINDOW_HALF_TICKS)) {
         d->counts.outside_window++;
         return;
     }
@@ -161,7 +191,7 @@ static void lh1_place_hit(lh1_decoder *d, int sensor, uint16_t len, uint64_t sta
     }
     lh_hit *h = &d->pend[d->pend_n++];
     h->ticks = mid;
-    h->angle_rad = (double)off * M_PI / LH1_SLOT_TICKS;
+    h->angle_rad = off * M_PI / LH1_SLOT_TICKS;
     h->length_ticks = len;
     h->gen = LH_GEN1;
     h->station = (uint8_t)d->sweeper;
@@ -188,6 +218,7 @@ size_t lh1_decoder_push(lh1_decoder *d, uint8_t sensor_id, uint16_t length_ticks
             if (d->acc_n < LH_MAX_SENSORS) {
                 d->acc_start[d->acc_n] = start_ticks;
                 d->acc_len[d->acc_n] = length_ticks;
+                d->acc_sensor[d->acc_n] = (uint8_t)sensor;
                 d->acc_n++;
             }
             return 0;
@@ -197,6 +228,7 @@ size_t lh1_decoder_push(lh1_decoder *d, uint8_t sensor_id, uint16_t length_ticks
         d->acc_t0 = start_ticks;
         d->acc_start[0] = start_ticks;
         d->acc_len[0] = length_ticks;
+        d->acc_sensor[0] = (uint8_t)sensor;
         d->acc_n = 1;
         return n;
     }

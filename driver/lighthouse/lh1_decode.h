@@ -27,8 +27,12 @@
  *   hidden master does not swap the two.
  * - The sensors of one flash report starts spread over ~170 ticks (p99
  *   700) and lengths over ~200: a flash is every long pulse within
- *   LH1_SYNC_MERGE_TICKS of the first, merged into one sync event at the
- *   median start and median length. The median length is 2950 + 500 k
+ *   LH1_SYNC_MERGE_TICKS of the first, merged into one sync event. Each
+ *   sensor sees a station's flash at its own steady offset (0.3-2 ticks of
+ *   noise, offsets from -10 to +600), so the sync time is the median of
+ *   the starts less each sensor's learned offset (a running mean, per
+ *   station): it does not move when a sensor comes into or out of view, as
+ *   the plain median does. The median length is 2950 + 500 k
  *   (k = 4 skip + 2 data + axis), so k = (length - 2750) / 500; a merged
  *   length outside [2750, 6750) is an impossible sync: counted, dropped.
  * - Sweep hits last 50-250 ticks. Angle = (t_mid - t_sync - 200,000) *
@@ -100,6 +104,10 @@ typedef struct lh1_decoder {
     uint64_t acc_t0;
     uint64_t acc_start[LH_MAX_SENSORS];
     uint16_t acc_len[LH_MAX_SENSORS];
+    uint8_t acc_sensor[LH_MAX_SENSORS];
+    /* each sensor's flash start, relative to the flash, per station */
+    double flash_off[2][LH_MAX_SENSORS];
+    uint8_t flash_seen[2][LH_MAX_SENSORS];
     /* the last sync events */
     int have_prev;
     uint64_t prev_t;
@@ -109,7 +117,7 @@ typedef struct lh1_decoder {
     /* the sweep being collected */
     int sweeper;              /* -1: none */
     int sweep_axis;
-    uint64_t sweep_t0;
+    double sweep_t0;          /* the sweeping station's sync, ticks */
     int pend_n;
     lh_hit pend[LH1_PENDING_MAX];
     uint8_t sensor_hits[LH_MAX_SENSORS];
