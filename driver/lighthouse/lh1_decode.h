@@ -21,8 +21,8 @@
  * What the wire carries (PROTOCOL.md 8, checked on vive_cal.pcap.gz):
  * - A slot is 400,000 ticks (8.33 ms). In each, station 0 (the master, mode
  *   B on vive_cal) flashes a sync seen by every sensor, station 1 (the
- *   slave) flashes ~19,550 ticks (407 us) later, and one rotor of one of
- *   them sweeps. lh_hit.station is that order: 0 first, 1 second; a sync
+ *   slave) flashes ~19,600 ticks (408 us) later, and one rotor of one of
+ *   them sweeps (vive_cal's cycle: 1/axis 0, 1/1, 0/0, 0/1). lh_hit.station is that order: 0 first, 1 second; a sync
  *   alone is placed by its phase against the last station-0 sync, so a
  *   hidden master does not swap the two.
  * - The sensors of one flash report starts spread over ~170 ticks (p99
@@ -38,7 +38,10 @@
  * - Sweep hits last 50-250 ticks. Angle = (t_mid - t_sync - 200,000) *
  *   pi / 400,000 with t_mid the pulse's centre and t_sync the sweeping
  *   station's merged sync: on vive_cal, a headset in front of both stations,
- *   the angles lie within +-21 degrees of 0.
+ *   the angles lie within +-21 degrees of 0. The hits of one sweep agree
+ *   with each other far better than a sweep agrees with its flash: the
+ *   angle noise is a common shift of each whole sweep, which the
+ *   decoder cannot see (a reference smoothed over several flashes is worse).
  * Hits are held until the sweep ends (the next slot's sync) so that a
  * sensor hit twice in one sweep (a reflection) is seen: all its hits in that
  * sweep are dropped, since which one is direct cannot be told. Rejected and
