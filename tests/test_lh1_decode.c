@@ -678,11 +678,11 @@ static void test_synth_walk_reflections(void **state)
                   r.n_hits, s.n, 100 * found, bogus, rms, max, (unsigned long long)c->multi_hit,
                   (unsigned long long)c->outside_window, (unsigned long long)c->no_sweep);
     assert_true(bogus * 1000 < s.n);
-    /* timing noise (1.5 ticks) and the flash's median start, which moves
-     * when the set of sensors in view changes (each sees the flash at its
-     * own offset): a few ticks of 7.85 urad */
-    assert_true(rms < 5e-5);
-    assert_true(max < 2e-4);
+    /* timing noise (0.6 ticks a hit, 5.4 a whole sweep, as on vive_cal)
+     * and the constant bias of the flash offsets' reference (the first
+     * flash's median): a few ticks of 7.85 urad */
+    assert_true(rms < 8e-5);
+    assert_true(max < 3e-4);
     /* reflections were rejected (both hits of the sensor), strays too, and
      * lost reports cost whole sweeps: most true hits still come out */
     assert_true(c->multi_hit > 0);
@@ -760,11 +760,11 @@ static void test_synth_solve_still(void **state)
     /* no noise: only the ticks' rounding (4 s, 30 cycles/s: all solve) */
     assert_true(solve_still(1, &rms, &worst, &ang) > 100);
     assert_true(rms < 2e-5 && worst < 1e-4 && ang < 0.01 * M_PI / 180);
-    /* timing noise and each sensor's own flash offset, which biases the
-     * flash's median start (hence every angle of a station) by a few ticks
-     * while the same sensors stay in view */
+    /* timing noise (mostly the sweep's shift against its flash) and the
+     * bias of the flash's reference, each sensor seeing the flash at its
+     * own offset */
     assert_true(solve_still(0, &rms, &worst, &ang) > 100);
-    assert_true(rms < 5e-4 && worst < 1e-3 && ang < 0.15 * M_PI / 180);
+    assert_true(rms < 5e-4 && worst < 1e-3 && ang < 0.25 * M_PI / 180);
 }
 
 /* Occlusion: on a still headset facing both stations, the sensors on its

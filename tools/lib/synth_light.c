@@ -13,7 +13,8 @@
 #define SYNC_LATE_P 0.2        /* or, for one sensor-station pair in five, 20-170 late, */
 #define SYNC_NOISE_TICKS 1.0   /* and noise of this sigma (vive_cal: 0.3-2 per pair) */
 #define SYNC_LEN_SPREAD 100    /* flash lengths: +- this about 2950 + 500 k */
-#define HIT_NOISE_TICKS 1.5    /* sweep timing noise, sigma */
+#define HIT_NOISE_TICKS 0.6    /* a hit's own timing noise, sigma (vive_cal: 0.5-0.7) */
+#define SWEEP_JITTER_TICKS 5.4 /* the whole sweep against its flash, sigma (vive_cal) */
 #define FOV_RAD (60.0 * M_PI / 180.0)
 #define P_REFLECTION 0.3       /* per slot, with reflections on */
 #define P_STRAY 0.1
@@ -286,8 +287,10 @@ static void gen_slot(synth_light *l)
         }
         l->syncs++;
     }
-    /* the sweep: each sensor the sweeping station sees, at its own time */
+    /* the sweep: each sensor the sweeping station sees, at its own time,
+     * all of them shifted by the sweep's jitter against its flash */
     int hit_sensor[LH_MAX_SENSORS], nh = 0;
+    double jitter = l->clean ? 0 : SWEEP_JITTER_TICKS * synth_rng_gauss(&l->rng);
     for (int i = 0; i < l->model.count; i++) {
         double t_hit = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2, ang = 0;
         int seen = 0;
@@ -305,7 +308,7 @@ static void gen_slot(synth_light *l)
         }
         double noise = l->clean ? 0 : HIT_NOISE_TICKS * synth_rng_gauss(&l->rng);
         int len = l->clean ? 150 : (int)synth_rng_range(&l->rng, 80, 240);
-        double start = t_hit + noise - len / 2.0;
+        double start = t_hit + jitter + noise - len / 2.0;
         push_entry(l, i, len, start);
         hit_sensor[nh++] = i;
         l->hits++;

@@ -15,7 +15,9 @@
  *   it and both axes' angles are within +-60 degrees;
  * - a hit's centre is at sync + 200,000 + angle * 400,000 / pi ticks, the
  *   angle that of the headset's pose at the hit's own time (iterated), with
- *   timing noise; each sensor sees a station's flash start at its own
+ *   timing noise as vive_cal shows it: a small one per hit and a larger
+ *   one shared by every hit of a sweep; each sensor sees a station's flash
+ *   start at its own
  *   fixed offset (as on vive_cal, where one sensor's offset from the
  *   flash's median varies by 0.3-2 ticks while the offsets spread over
  *   -10..+170), and lengths +-100 around their nominal values (none of it
