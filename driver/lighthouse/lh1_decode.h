@@ -21,20 +21,27 @@
  * What the wire carries (PROTOCOL.md 8, checked on vive_cal.pcap.gz):
  * - A slot is 400,000 ticks (8.33 ms). In each, station 0 (the master, mode
  *   B on vive_cal) flashes a sync seen by every sensor, station 1 (the
- *   slave) flashes ~19,550 ticks (407 us) later, and one rotor of one of
- *   them sweeps. lh_hit.station is that order: 0 first, 1 second; a sync
+ *   slave) flashes ~19,600 ticks (408 us) later, and one rotor of one of
+ *   them sweeps (vive_cal's cycle: 1/axis 0, 1/1, 0/0, 0/1). lh_hit.station is that order: 0 first, 1 second; a sync
  *   alone is placed by its phase against the last station-0 sync, so a
  *   hidden master does not swap the two.
  * - The sensors of one flash report starts spread over ~170 ticks (p99
  *   700) and lengths over ~200: a flash is every long pulse within
- *   LH1_SYNC_MERGE_TICKS of the first, merged into one sync event at the
- *   median start and median length. The median length is 2950 + 500 k
+ *   LH1_SYNC_MERGE_TICKS of the first, merged into one sync event. Each
+ *   sensor sees a station's flash at its own steady offset (0.3-2 ticks of
+ *   noise, offsets from -10 to +600), so the sync time is the median of
+ *   the starts less each sensor's learned offset (a running mean, per
+ *   station): it does not move when a sensor comes into or out of view, as
+ *   the plain median does. The median length is 2950 + 500 k
  *   (k = 4 skip + 2 data + axis), so k = (length - 2750) / 500; a merged
  *   length outside [2750, 6750) is an impossible sync: counted, dropped.
  * - Sweep hits last 50-250 ticks. Angle = (t_mid - t_sync - 200,000) *
  *   pi / 400,000 with t_mid the pulse's centre and t_sync the sweeping
  *   station's merged sync: on vive_cal, a headset in front of both stations,
- *   the angles lie within +-21 degrees of 0.
+ *   the angles lie within +-21 degrees of 0. The hits of one sweep agree
+ *   with each other far better than a sweep agrees with its flash: the
+ *   angle noise is a common shift of each whole sweep, which the
+ *   decoder cannot see (a reference smoothed over several flashes is worse).
  * Hits are held until the sweep ends (the next slot's sync) so that a
  * sensor hit twice in one sweep (a reflection) is seen: all its hits in that
  * sweep are dropped, since which one is direct cannot be told. Rejected and
@@ -100,6 +107,10 @@ typedef struct lh1_decoder {
     uint64_t acc_t0;
     uint64_t acc_start[LH_MAX_SENSORS];
     uint16_t acc_len[LH_MAX_SENSORS];
+    uint8_t acc_sensor[LH_MAX_SENSORS];
+    /* each sensor's flash start, relative to the flash, per station */
+    double flash_off[2][LH_MAX_SENSORS];
+    uint8_t flash_seen[2][LH_MAX_SENSORS];
     /* the last sync events */
     int have_prev;
     uint64_t prev_t;
@@ -109,7 +120,7 @@ typedef struct lh1_decoder {
     /* the sweep being collected */
     int sweeper;              /* -1: none */
     int sweep_axis;
-    uint64_t sweep_t0;
+    double sweep_t0;          /* the sweeping station's sync, ticks */
     int pend_n;
     lh_hit pend[LH1_PENDING_MAX];
     uint8_t sensor_hits[LH_MAX_SENSORS];
