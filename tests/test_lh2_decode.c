@@ -189,9 +189,9 @@ typedef struct survive_b {
  * PLANE ANGLE`. */
 static survive_b *read_fixture(size_t *n)
 {
-    const char *build = getenv("HMD_FIXTURES");
+    const char *dir = getenv("HMD_FIXTURES");
     char path[1024];
-    snprintf(path, sizeof path, "%s/lh2_cal_survive_b.txt", build && build[0] ? build : "tests/data");
+    snprintf(path, sizeof path, "%s/lh2_cal_survive_b.txt", dir && dir[0] ? dir : "tests/data");
     FILE *f = fopen(path, "r");
     assert_non_null(f);
     size_t cap = 1024;
@@ -271,7 +271,8 @@ static void test_pcap_angles_match_survive(void **state)
     for (size_t i = 0; i < nb; i++) {
         size_t j = k;
         while (j < nh && j < k + 64 &&
-               !(h[j].station == b[i].channel && (h[j].ticks & 0xffffff) == (b[i].ticks & 0xffffff)))
+               !(h[j].station == b[i].channel &&
+                 (h[j].ticks & 0xffffff) == (b[i].ticks & 0xffffff)))
             j++;
         if (j >= nh || j >= k + 64) {
             missing++;
@@ -688,8 +689,12 @@ static void test_random_reports(void **state)
         b[0] = 0x28;
         b[1] = (uint8_t)(rnd(&seed) % 70);
         uint64_t step = rnd(&seed) % 16;
-        ref += step < 12 ? rnd(&seed) % 100000 : step < 14 ? (uint64_t)-(int64_t)(rnd(&seed) % 1000000)
-                                                           : rnd(&seed) % (1ull << 30);
+        if (step < 12)
+            ref += rnd(&seed) % 100000;
+        else if (step < 14)
+            ref -= rnd(&seed) % 1000000;
+        else
+            ref += rnd(&seed) % (1ull << 30);
         vive_lh2_report rep;
         vive_tick_unwrap imu = {.started = 1, .last = (uint32_t)(ref * 3), .value = ref};
         if (vive_decode_lightcap_lh2(b, 64, &imu, &rep) != HMD_SUCCESS) {

@@ -181,9 +181,8 @@ static int push_sweep(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *h
     }
     s->sensor_turn[sensor] = turn + 1;
     double angle = phase - (plane ? 4.0 : 2.0) * M_PI / 3.0;
-    s->plane_mean[plane] = s->plane_seen[plane]
-                               ? s->plane_mean[plane] + LH2_MEAN_WEIGHT * (angle - s->plane_mean[plane])
-                               : angle;
+    double *mean = &s->plane_mean[plane];
+    *mean = s->plane_seen[plane] ? *mean + LH2_MEAN_WEIGHT * (angle - *mean) : angle;
     s->plane_seen[plane] = 1;
     *hit = (lh_hit){.ticks = ev->ticks,
                     .angle_rad = angle,

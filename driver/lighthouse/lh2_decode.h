@@ -12,17 +12,28 @@
  * Push events in arrival order: lh2_decoder_push() returns the hit a sweep
  * event gives (0 or 1). The decoder is pure: no I/O, no allocation, no clock.
  *
+ *     lh2_decoder d;
+ *     lh2_decoder_init(&d, &desc.lighthouse);       // the config's sensor model
+ *     // per 0x28 report (imu: the device's IMU tick unwrapper):
+ *     vive_lh2_report rep;
+ *     if (vive_decode_lightcap_lh2(buf, len, &imu, &rep) == HMD_SUCCESS)
+ *         for (int i = 0; i < rep.count; i++)
+ *             if (lh2_decoder_push(&d, &rep.ev[i], &hit, NULL))
+ *                 ... hit ...
+ *     // a station's calibration arrived: bit c of d.ootx_new, d.station[c]
+ *     if (d.ootx_new) { ...; d.ootx_new = 0; }
+ *
  * The model (facts from the base stations' behaviour, checked against
  * libsurvive's B lines in tests/test_lh2_decode.c):
  *  - A station on channel c (the wire's 4-bit field, 0..15, the number
- *    libsurvive and the station's own OOTX mode give it) spins one rotor at a channel-specific rate near
- *    50-54 Hz and flashes a sync once per turn; each sync carries one OOTX
- *    bit. A sync is taken when its spacing from the last taken sync, after
- *    removing whole missed turns, is within 1 Hz of the channel's rate.
- *    A sync more than 10 turns after the last (or before it) starts the
- *    station over: no rate can be judged across such a gap, and a stale
- *    sync left in the device's first report would otherwise pass as
- *    thousands of missed turns.
+ *    libsurvive and the station's own OOTX mode give it) spins one rotor
+ *    at a channel-specific rate near 50-54 Hz and flashes a sync once per
+ *    turn; each sync carries one OOTX bit. A sync is taken when its spacing
+ *    from the last taken sync, after removing whole missed turns, is within
+ *    1 Hz of the channel's rate. A sync more than 10 turns after the last
+ *    (or before it) starts the station over: no rate can be judged across
+ *    such a gap, and a stale sync left in the device's first report would
+ *    otherwise pass as thousands of missed turns.
  *  - A sweep hit's rotor phase is its time since the station's last taken
  *    sync (plus half a tick where the receiver flags its 96 MHz bit), modulo
  *    the measured turn (the nominal one while the measurement is off by
@@ -43,9 +54,10 @@
  * 15, a sensor id the model does not know (past model->count, or unmapped by
  * the channel map), a hit before its station's first sync, a stale hit.
  *
- * OOTX: each taken sync's data bit feeds its station's lh_ootx (a missed
- * turn or a restart breaks the stream: the frame in progress is dropped, as
- * a guessed bit would fail the CRC anyway); a frame with a good CRC is
+ * OOTX: each taken sync's data bit feeds its station's lh_ootx. A missed
+ * turn or a restart breaks the stream and the frame in progress is dropped
+ * (libsurvive guesses the lost bit instead, right half the time); the
+ * station sends its frame again and again. A frame with a good CRC is
  * decoded (lh2_ootx_decode) into station[channel], and the channel's bit is
  * set in ootx_new for the caller to see and clear.
  *
