@@ -66,7 +66,7 @@ void replay_light_print(FILE *f, hmd_device *dev)
     fprintf(f, "poses        %llu, %.1f Hz; first light to first pose %.3f s; calibration switches %llu "
                "(largest move %.3f mm)\n",
             (unsigned long long)s->poses, span > 0 ? (double)(s->poses - 1) / span : 0.0,
-            (double)(s->first_pose_ticks - s->first_hit_ticks) / 48e6, (unsigned long long)s->cal_switches,
+            li.first_light_ticks ? ((double)s->first_pose_ticks - (double)li.first_light_ticks) / 48e6 : NAN, (unsigned long long)s->cal_switches,
             1000 * s->switch_jump_m);
     if (li.lh2.angles_compared)
         fprintf(f, "recorded     %llu LH2 angles (B lines) against ours from their raw hits: "
