@@ -491,12 +491,18 @@ static void test_bad_events(void **state)
     ev = sweep_at(1000000 + 11 * 48000000ull / 50, 3, 1);
     assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
     assert_int_equal(d.stats.stale, 1);
-    /* With no raw hit seen yet an angle is a hit; a NaN one is refused. */
+    /* With no raw hit seen yet an angle is a hit; a NaN one, one past pi and
+     * a plane past 1 are refused. */
     lh2_decoder_init(&d, &m);
     ev = (lh2_event){.kind = LH2_EVENT_ANGLE, .channel = 3, .sensor = 4, .sensor_mapped = 1,
                      .angle_rad = NAN};
     assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
-    assert_int_equal(d.stats.bad_value, 1);
+    ev.angle_rad = 4.0; /* past +-pi: no rotor phase gives it */
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    ev.angle_rad = 0.25;
+    ev.plane = 2;
+    assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 0);
+    assert_int_equal(d.stats.bad_value, 3);
     ev.angle_rad = 0.25;
     ev.plane = 1;
     assert_int_equal(lh2_decoder_push(&d, &ev, &h, NULL), 1);

@@ -196,7 +196,7 @@ static int push_sweep(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *h
 
 static int push_angle(lh2_decoder *d, const lh2_event *ev, int sensor, lh_hit *hit)
 {
-    if (!isfinite(ev->angle_rad) || ev->plane > 1) {
+    if (!(fabs(ev->angle_rad) <= M_PI) || ev->plane > 1) { /* NaN fails too */
         d->stats.bad_value++;
         return 0;
     }

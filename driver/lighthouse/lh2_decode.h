@@ -109,7 +109,7 @@ typedef struct lh2_stats {
     uint64_t stale;            /* sweep more than 10 turns after its sync */
     uint64_t bad_channel;      /* channel past 15 */
     uint64_t bad_sensor;       /* sensor id the model does not know */
-    uint64_t bad_value;        /* ANGLE not finite or plane past 1; unknown kind */
+    uint64_t bad_value;        /* ANGLE not within +-pi or plane past 1; unknown kind */
     uint64_t missed_turns;     /* turns without a sync between two taken ones */
     uint64_t restarts;         /* syncs taken as a station's first again */
     uint64_t plane_border;     /* hits near half a turn (plane judged, see above) */
