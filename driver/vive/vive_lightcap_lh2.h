@@ -10,8 +10,9 @@
  *      0 u8 id 0x28   1 u8 n (bytes used)   2.. n bytes of entries, in order:
  *      - a channel byte, bit 0 set: cccc_0k01 (c: channel of the entries
  *        that follow, k: the receiver saw two stations on one channel).
- *        Bits 1 and 3 set are an entry of unknown meaning: the rest of the
- *        report is skipped, counted.
+ *        With bit 1 or 3 set it is an entry of unknown meaning: the rest of
+ *        the report is skipped, counted. (index_lh2_cal holds 4,918 channel
+ *        bytes, all cccc_0001, and 1,978 syncs, all with xxxx = 0.)
  *      - a 32-bit little-endian word, bit 0 clear:
  *        bit 1 clear, a sync:  xxxx g o t24 00  (t24: 24-bit 48 MHz time,
  *                              o: OOTX data bit, g: the 'gen' bit)
