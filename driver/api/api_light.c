@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "api_internal.h"
 #include "lighthouse/lh_ootx.h"
@@ -54,6 +55,7 @@ struct api_light {
     double acc_sum[3];
     uint32_t acc_n;
     uint64_t first_light_ticks;  /* 0: none yet */
+    int64_t tracker_cpu_ns;      /* CPU time inside lh_tracker_push */
 };
 
 /* The first light entry near the IMU's time (a capture's first report can
@@ -115,10 +117,19 @@ void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
     }
 }
 
+static int64_t thread_cpu_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
 static void push_hits(struct api_light *l, const lh_hit *hits, int n)
 {
     lh_tracker_pose p[2];
+    int64_t t0 = thread_cpu_ns();
     int np = lh_tracker_push(&l->tracker, hits, n, p, 2);
+    l->tracker_cpu_ns += thread_cpu_ns() - t0;
     for (int i = 0; i < np; i++) {
         p[i].world_from_head = to_head_frame(l->model_from_head, &p[i].world_from_head);
         (void)api_queue_push(&l->poses, &p[i]); /* out of memory: the pose is lost, tracking goes on */
@@ -220,6 +231,7 @@ static hmd_result locked_get_info(api_device *dev, api_light_info *out)
     out->lh2 = l->lh2.stats;
     out->gen = l->tracker.gen;
     out->first_light_ticks = l->first_light_ticks;
+    out->tracker_cpu_s = (double)l->tracker_cpu_ns * 1e-9;
     out->up_ootx_angle_rad = up_against_ootx(&l->tracker);
     return HMD_SUCCESS;
 }

@@ -35,6 +35,7 @@ typedef struct api_light_info {
     lh2_stats lh2;
     int gen;                      /* lh_gen seen; 0 none */
     uint64_t first_light_ticks;   /* first light entry near the IMU's time; 0 none */
+    double tracker_cpu_s;         /* thread CPU time spent in the tracker (not the decoders) */
     double up_ootx_angle_rad;     /* the world's up against station OOTX gravity; NAN unknown */
 } api_light_info;
 

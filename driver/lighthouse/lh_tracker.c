@@ -118,13 +118,23 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
     int have_guess = guess_at(t, t->newest_ticks, &g);
     int moving = t->vel[0] != 0 || t->vel[1] != 0 || t->vel[2] != 0 || t->vel[3] != 0 || t->vel[4] != 0 ||
                  t->vel[5] != 0;
+    /* The Huber knee at a few times the residual the model reaches here
+     * (LH2's is several times LH1's): below it the loss is quadratic and LM
+     * converges in a few steps; a reflection (0.02 rad and more) still
+     * weighs little and is gated. */
+    double knee = t->hist_n ? 3.0 * t->hist[t->hist_n - 1].residual_rad : 0.0;
     lh_solve_opts o = {.solver = t->cfg.solver,
+                       .huber_rad = knee > 2e-4 ? knee : 2e-4,
+                       .max_iter = have_guess ? 8 : 0, /* from the last pose: a few steps reach the noise */
                        .max_residual_rad = LH_TRACKER_MAX_RESIDUAL_RAD,
                        .motion = have_guess && moving && !t->cfg.no_motion ? t->vel : NULL,
                        .ref_ticks = t->newest_ticks};
     lh_solution sol;
     t->stats.solves++;
-    if (lh_solve(&sc, t->win, t->win_n, have_guess ? &g : NULL, &o, &sol, used) != 0 || !sol.ok) {
+    int rc = lh_solve(&sc, t->win, t->win_n, have_guess ? &g : NULL, &o, &sol, used);
+    t->stats.iterations += (uint64_t)sol.iterations;
+    t->stats.hits_solved += (uint64_t)t->win_n;
+    if (rc != 0 || !sol.ok) {
         t->stats.solves_failed++;
         return -1;
     }

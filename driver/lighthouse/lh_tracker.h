@@ -93,6 +93,7 @@ typedef struct lh_tracker_stats {
     uint64_t hits_in, hits_used, hits_rejected;
     uint64_t hits_bad;        /* bad station, sensor, axis or angle */
     uint64_t solves, solves_failed, poses;
+    uint64_t iterations, hits_solved; /* LM steps and hits over all solves */
     uint64_t boot_restarts;   /* the headset moved during the boot */
     uint64_t cal_switches;
     double switch_jump_m;     /* largest pose change at a calibration switch */

@@ -68,6 +68,10 @@ void replay_light_print(FILE *f, hmd_device *dev)
             (unsigned long long)s->poses, span > 0 ? (double)(s->poses - 1) / span : 0.0,
             li.first_light_ticks ? ((double)s->first_pose_ticks - (double)li.first_light_ticks) / 48e6 : NAN, (unsigned long long)s->cal_switches,
             1000 * s->switch_jump_m);
+    if (span > 0)
+        fprintf(f, "light CPU    %.4f s per second of light in the tracker; %.1f LM steps, %.0f hits a solve\n",
+                li.tracker_cpu_s / span, s->solves ? (double)s->iterations / (double)s->solves : 0.0,
+                s->solves ? (double)s->hits_solved / (double)s->solves : 0.0);
     if (isfinite(li.up_ootx_angle_rad))
         fprintf(f, "world up     from the IMU; %.2f deg from a station's OOTX gravity\n",
                 li.up_ootx_angle_rad * 180 / M_PI);
