@@ -32,5 +32,6 @@ FILE *bench_open_csv(const bench_args *a, const char *name);
 int bench_predict(const bench_args *a);
 int bench_timing(const bench_args *a);
 int bench_optics(const bench_args *a);
+int bench_lighthouse(const bench_args *a);
 
 #endif

@@ -1,0 +1,62 @@
+# Charts for hmd-bench lighthouse (tools/lib/bench_lighthouse.c).
+# Usage: gnuplot -e "dir='build/bench'" tools/charts/lighthouse.gp
+# Reads DIR/lighthouse_{synth,real}.csv, writes DIR/lighthouse_*.png.
+# Rows are picked with awk so each line joins the points of one series.
+
+if (!exists("dir")) dir = "build/bench"
+synth = dir . "/lighthouse_synth.csv"
+real = dir . "/lighthouse_real.csv"
+
+set terminal pngcairo size 1100,640 noenhanced font ",11"
+set datafile separator ","
+set key outside right top
+set grid
+set logscale y
+
+cals = "nominal phase tilt curve all"
+solvers = "lm gn linear"
+scenes = "still slow-walk fast-turn one-hidden half-occluded reflections"
+
+# rows of generation G, solver S, calibration C, in scene order (column 14 = scene index)
+sel(g, s, c) = sprintf("< awk -F, 'BEGIN{split(\"%s\", sc, \" \"); for (i in sc) ix[sc[i]] = i - 1} NR > 1 && $1 == %d && $3 == \"%s\" && $4 == \"%s\" && $7 != \"inf\" {print $0 \",\" ix[$2]}' '%s'", scenes, g, s, c, synth)
+
+# 1. What each calibration term buys: RMS position error per scene, LM solver.
+set output dir . "/lighthouse_cal.png"
+set multiplot layout 1,2 title "Position error (RMS, mm) per scene and calibration terms told to the solver (LM solver)"
+set xlabel "scene"
+set ylabel "RMS |p - truth| (mm)"
+set xtics ("still" 0, "walk" 1, "turn" 2, "1 station" 3, "half occl." 4, "reflect." 5)
+set title "Lighthouse 1.0"
+plot for [c in cals] sel(1, "lm", c) using 14:7 with linespoints lw 2 title c
+set title "Lighthouse 2.0"
+plot for [c in cals] sel(2, "lm", c) using 14:7 with linespoints lw 2 title c
+unset multiplot
+
+# 2. What each solver buys: error against time per solve, full calibration.
+set output dir . "/lighthouse_solvers.png"
+set multiplot layout 1,2 title "p99 position error against wall time per solve, every scene (full calibration; LH1 left, LH2 right)"
+set xlabel "us per solve"
+set ylabel "p99 |p - truth| (mm)"
+set logscale x
+set xtics auto
+set title "Lighthouse 1.0"
+plot for [s in solvers] sel(1, s, "all") using 12:8 with points pointsize 1.6 title s
+set title "Lighthouse 2.0"
+plot for [s in solvers] sel(2, s, "all") using 12:8 with points pointsize 1.6 title s
+unset multiplot
+unset logscale x
+
+# 3. The real captures: still jitter (pose_jitter.py) and first light to first pose.
+set output dir . "/lighthouse_real.png"
+set title "Real captures: still jitter RMS / p99 (mm, pose_jitter.py; blank where it finds no still window) and first light to first pose (s)"
+unset logscale y
+set style data histograms
+set style histogram clustered gap 1
+set style fill solid 0.8 border -1
+set boxwidth 0.9
+set xlabel ""
+set ylabel "mm / s"
+set xtics auto
+set yrange [0:*]
+plot real every ::1 using 5:xtic(1) title "jitter RMS mm", '' every ::1 using 6 title "jitter p99 mm", \
+     '' every ::1 using 4 title "first pose s"

@@ -1,0 +1,168 @@
+/* hmd-bench lighthouse: pose from light, error against cost.
+ *
+ * Synthetic (lh_scene_run: hits from lh_project with a true factory
+ * calibration, 1 s still then the scene's motion, errors from 1 s on): per
+ * generation and scene, the LM solver told each level of the calibration
+ * (nominal, + phase, + tilt, + curve, all: what each term buys), and at
+ * full calibration the Gauss-Newton and linear solvers (what each solver
+ * buys). Time per solve is wall time in lh_tracker_push over its solves.
+ *
+ * Real captures (the three in CAPTURES): each replayed through the device as
+ * hmd-replay does; the poses go to lighthouse_poses_NAME.csv and
+ * CAPTURES/../tools/pose_jitter.py judges them (still jitter, first light
+ * to first pose), beside the device's own counts and tracker CPU.
+ *
+ * CSV (in a->out_dir):
+ *   lighthouse_synth.csv  gen,scene,solver,cal,poses,first_pose_s,rms_mm,p99_mm,max_mm,
+ *                         rms_deg,p99_deg,us_per_solve,switch_mm
+ *   lighthouse_real.csv   capture,poses,rate_hz,first_pose_s,jitter_rms_mm,jitter_p99_mm,
+ *                         jitter_rms_deg,jitter_p99_deg,tracker_cpu_s_per_s,switch_mm,hits_used,
+ *                         hits_rejected
+ * Charts: tools/charts/lighthouse.gp. Nothing here asserts.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api/api_light.h"
+#include "bench.h"
+#include "lh_scene_run.h"
+#include "replay_light.h"
+
+static const char *const solver_names[LH_SOLVER_COUNT] = {"lm", "gn", "linear"};
+
+static void synth_row(FILE *f, const lhs_run_opts *o, const lhs_run_result *r)
+{
+    fprintf(f, "%d,%s,%s,%s,%d,%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.4f\n", o->gen, lhs_scene_name(o->scene),
+            solver_names[o->cfg.solver], lhs_cal_terms_name(o->cal_terms), r->poses, r->first_pose_s, r->rms_mm,
+            r->p99_mm, r->max_mm, r->rms_deg, r->p99_deg, r->ns_per_solve / 1000.0, r->switch_jump_mm);
+}
+
+static int bench_synth(const bench_args *a)
+{
+    FILE *f = bench_open_csv(a, "lighthouse_synth.csv");
+    if (!f)
+        return 1;
+    fprintf(f, "gen,scene,solver,cal,poses,first_pose_s,rms_mm,p99_mm,max_mm,rms_deg,p99_deg,us_per_solve,"
+               "switch_mm\n");
+    double seconds = a->quick ? 2.5 : 6.0;
+    int scenes = a->quick ? 2 : LHS_COUNT;
+    for (int gen = LH_GEN1; gen <= LH_GEN2; gen++)
+        for (int s = 0; s < scenes; s++) {
+            lhs_scene scene = a->quick && s == 1 ? LHS_FAST_TURN : (lhs_scene)s;
+            lhs_run_opts o = {.gen = gen, .scene = scene, .seed = 21, .seconds = seconds, .ootx_s = 0.0,
+                              .eval_from_s = 1.0, .hide = -1};
+            lhs_run_result r;
+            for (int c = 0; c < LHS_CAL_COUNT; c++) {
+                o.cal_terms = (lhs_cal_terms)c;
+                if (lhs_run(&o, &r) != 0)
+                    goto oom;
+                synth_row(f, &o, &r);
+            }
+            o.cal_terms = LHS_CAL_ALL;
+            for (int sv = LH_SOLVER_GN; sv < LH_SOLVER_COUNT; sv++) {
+                o.cfg.solver = (lh_solver)sv;
+                if (lhs_run(&o, &r) != 0)
+                    goto oom;
+                synth_row(f, &o, &r);
+            }
+            fprintf(stderr, "hmd-bench lighthouse: LH%d %s done\n", gen, lhs_scene_name(scene));
+        }
+    fclose(f);
+    return 0;
+oom:
+    fclose(f);
+    fprintf(stderr, "hmd-bench lighthouse: out of memory\n");
+    return 1;
+}
+
+/* Replays one capture; the poses to csv_path. Returns 0, 1 when it cannot
+ * be opened. */
+static int replay_capture(const char *path, const char *csv_path, api_light_info *info, uint64_t *poses)
+{
+    hmd_context *ctx = NULL;
+    hmd_device *dev = NULL;
+    if (hmd_context_create(NULL, &ctx) != HMD_SUCCESS)
+        return 1;
+    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    if (hmd_device_open(ctx, &oi, &dev) != HMD_SUCCESS) {
+        fprintf(stderr, "hmd-bench lighthouse: %s\n", hmd_context_last_error(ctx));
+        hmd_context_destroy(ctx);
+        return 1;
+    }
+    FILE *csv = fopen(csv_path, "w");
+    replay_light rl;
+    replay_light_init(&rl, csv);
+    hmd_imu_sample s[1024];
+    uint32_t n;
+    hmd_result r;
+    do {
+        r = hmd_device_read_samples(dev, -1, 1024, &n, s);
+        replay_light_drain(&rl, dev);
+    } while (r == HMD_SUCCESS || r == HMD_TIMEOUT);
+    *poses = rl.poses;
+    api_light_get_info(dev, info);
+    if (csv)
+        fclose(csv);
+    hmd_device_close(dev);
+    hmd_context_destroy(ctx);
+    return 0;
+}
+
+static int bench_real(const bench_args *a)
+{
+    static const char *const names[] = {"vive_cal.pcap.gz", "index_lh2_cal.pcap.gz", "index-yank-up-down.rec.gz"};
+    FILE *f = bench_open_csv(a, "lighthouse_real.csv");
+    if (!f)
+        return 1;
+    fprintf(f, "capture,poses,rate_hz,first_pose_s,jitter_rms_mm,jitter_p99_mm,jitter_rms_deg,jitter_p99_deg,"
+               "tracker_cpu_s_per_s,switch_mm,hits_used,hits_rejected\n");
+    for (size_t k = 0; a->captures_dir && k < sizeof names / sizeof names[0]; k++) {
+        char path[2048], csv[2048], cmd[6144];
+        snprintf(path, sizeof path, "%s/%s", a->captures_dir, names[k]);
+        FILE *probe = fopen(path, "rb");
+        if (!probe) {
+            fprintf(stderr, "hmd-bench lighthouse: %s absent, skipped\n", path);
+            continue;
+        }
+        fclose(probe);
+        snprintf(csv, sizeof csv, "%s/lighthouse_poses_%s.csv", a->out_dir, names[k]);
+        api_light_info li;
+        uint64_t poses;
+        if (replay_capture(path, csv, &li, &poses) != 0)
+            continue;
+        const lh_tracker_stats *st = &li.tracker;
+        double span = st->have_first_pose ? (double)(st->last_pose_ticks - st->first_pose_ticks) / 48e6 : 0;
+        double first = st->have_first_pose && li.first_light_ticks
+                           ? ((double)st->first_pose_ticks - (double)li.first_light_ticks) / 48e6
+                           : NAN;
+        /* the outside judge: still windows from the raw gyro */
+        double jr = NAN, jp = NAN, dr = NAN, dp = NAN;
+        snprintf(cmd, sizeof cmd, "python3 '%s/../tools/pose_jitter.py' '%s' '%s' 2>/dev/null", a->captures_dir,
+                 path, csv);
+        FILE *pj = popen(cmd, "r");
+        char line[1024] = "";
+        if (pj) {
+            if (!fgets(line, sizeof line, pj))
+                line[0] = '\0';
+            pclose(pj);
+        }
+        const char *j = strstr(line, "jitter ");
+        if (j && sscanf(j, "jitter %lf / %lf mm %lf / %lf deg", &jr, &jp, &dr, &dp) != 4)
+            jr = jp = dr = dp = NAN;
+        fprintf(stderr, "hmd-bench lighthouse: %s: %s", names[k], line[0] ? line : "(no pose_jitter.py)\n");
+        fprintf(f, "%s,%llu,%.1f,%.3f,%.3f,%.3f,%.4f,%.4f,%.4f,%.4f,%llu,%llu\n", names[k], (unsigned long long)poses,
+                span > 0 ? (double)(poses - 1) / span : 0.0, first, jr, jp, dr, dp,
+                span > 0 ? li.tracker_cpu_s / span : NAN, 1000 * st->switch_jump_m,
+                (unsigned long long)st->hits_used, (unsigned long long)st->hits_rejected);
+    }
+    fclose(f);
+    return 0;
+}
+
+int bench_lighthouse(const bench_args *a)
+{
+    int rc = bench_synth(a);
+    return bench_real(a) || rc;
+}
