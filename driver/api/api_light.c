@@ -101,7 +101,12 @@ void api_light_free(api_device *dev)
 void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
 {
     struct api_light *l = dev->light;
-    if (!l || l->tracker.world)
+    if (!l)
+        return;
+    double rate[3];
+    quat_rotate_unit(l->model_from_head, s->gyro_rad_s, rate);
+    lh_tracker_set_rate(&l->tracker, s->ticks, rate);
+    if (l->tracker.world)
         return;
     double w2 = 0;
     for (int k = 0; k < 3; k++)

@@ -15,6 +15,10 @@
 #define VEL_BASE_WINDOWS 2
 #define VEL_DEAD_M_S 0.03
 #define VEL_DEAD_RAD_S 0.2
+/* The IMU's rate: taken when no older than this; its noise and residual
+ * bias are far under a differenced pose's, so its dead band is lower. */
+#define RATE_MAX_AGE_TICKS ((uint64_t)(0.05 * LH_TICKS_PER_S))
+#define RATE_DEAD_RAD_S 0.05
 
 void lh_tracker_init(lh_tracker *t, const lh_tracker_config *cfg, const lh_sensor_model *model)
 {
@@ -46,6 +50,34 @@ void lh_tracker_set_gravity(lh_tracker *t, const double acc_head[3])
         return;
     memcpy(t->gravity_head, acc_head, sizeof t->gravity_head);
     t->have_gravity = 1;
+}
+
+void lh_tracker_set_rate(lh_tracker *t, uint64_t ticks, const double rate_model[3])
+{
+    if (!isfinite(rate_model[0]) || !isfinite(rate_model[1]) || !isfinite(rate_model[2]))
+        return;
+    memcpy(t->rate, rate_model, sizeof t->rate);
+    t->rate_ticks = ticks ? ticks : 1;
+}
+
+/* The light comes a slot or two after the IMU's samples of its time:
+ * "recent" either way. */
+static int rate_recent(const lh_tracker *t, uint64_t ticks)
+{
+    int64_t d = (int64_t)(ticks - t->rate_ticks);
+    return t->rate_ticks && d < (int64_t)RATE_MAX_AGE_TICKS && d > -(int64_t)RATE_MAX_AGE_TICKS;
+}
+
+/* The IMU's rate in the world (through the guess's orientation) when a
+ * recent one is known and above the dead band; 0 and vel untouched else. */
+static int imu_rate_world(const lh_tracker *t, const lh_pose *g, double w[3])
+{
+    if (!rate_recent(t, t->newest_ticks))
+        return 0;
+    quat_rotate(g->q, t->rate, w);
+    if (!(w[0] * w[0] + w[1] * w[1] + w[2] * w[2] > RATE_DEAD_RAD_S * RATE_DEAD_RAD_S))
+        w[0] = w[1] = w[2] = 0.0;
+    return 1;
 }
 
 void lh_tracker_scene(const lh_tracker *t, lh_scene *sc)
@@ -102,7 +134,10 @@ static int guess_at(const lh_tracker *t, uint64_t ticks, lh_pose *g)
     if (ticks - last->ticks > GUESS_MAX_AGE_TICKS)
         return 0;
     double dt = (double)(int64_t)(ticks - last->ticks) / LH_TICKS_PER_S;
-    double rv[3] = {t->vel[3] * dt, t->vel[4] * dt, t->vel[5] * dt};
+    double w[3] = {t->vel[3], t->vel[4], t->vel[5]};
+    if (rate_recent(t, ticks))
+        quat_rotate(last->world_from_head.q, t->rate, w);
+    double rv[3] = {w[0] * dt, w[1] * dt, w[2] * dt};
     *g = last->world_from_head;
     for (int k = 0; k < 3; k++)
         g->p[k] += t->vel[k] * dt;
@@ -116,8 +151,12 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
     lh_tracker_scene(t, &sc);
     lh_pose g;
     int have_guess = guess_at(t, t->newest_ticks, &g);
-    int moving = t->vel[0] != 0 || t->vel[1] != 0 || t->vel[2] != 0 || t->vel[3] != 0 || t->vel[4] != 0 ||
-                 t->vel[5] != 0;
+    double motion[6];
+    memcpy(motion, t->vel, sizeof motion);
+    if (have_guess)
+        imu_rate_world(t, &g, motion + 3);
+    int moving = motion[0] != 0 || motion[1] != 0 || motion[2] != 0 || motion[3] != 0 || motion[4] != 0 ||
+                 motion[5] != 0;
     /* The Huber knee at a few times the residual the model reaches here
      * (LH2's is several times LH1's): below it the loss is quadratic and LM
      * converges in a few steps; a reflection (0.02 rad and more) still
@@ -127,7 +166,7 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
                        .huber_rad = knee > 2e-4 ? knee : 2e-4,
                        .max_iter = have_guess ? 8 : 0, /* from the last pose: a few steps reach the noise */
                        .max_residual_rad = LH_TRACKER_MAX_RESIDUAL_RAD,
-                       .motion = have_guess && moving && !t->cfg.no_motion ? t->vel : NULL,
+                       .motion = have_guess && moving && !t->cfg.no_motion ? motion : NULL,
                        .ref_ticks = t->newest_ticks};
     lh_solution sol;
     t->stats.solves++;

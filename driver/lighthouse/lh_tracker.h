@@ -36,8 +36,9 @@
  *
  * Poses: after each push that brings a new sweep (at most one solve per
  * half slot), the hits of the last window_s are solved together, with the
- * motion since each hit taken out by the velocity of the last poses
- * (constant-velocity, light only). A pose comes out only when the solve is
+ * motion since each hit taken out by a constant velocity: the last poses'
+ * for position, the IMU's rate for rotation when the caller gives it
+ * (lh_tracker_set_rate), else the last poses' too. A pose comes out only when the solve is
  * ok (lh_solve.h): enough hits, residual small.
  *
  * Units: ticks are unwrapped 48 MHz ticks; metres, radians.
@@ -126,6 +127,8 @@ typedef struct lh_tracker {
     lh_tracker_pose hist[LH_TRACKER_HISTORY]; /* last poses, newest last */
     int hist_n;
     double vel[6];             /* world: m/s, rad/s; zero when still */
+    double rate[3];            /* the IMU's, model frame */
+    uint64_t rate_ticks;       /* 0: none */
     /* public, read-only */
     lh_tracker_station station[LH_MAX_STATIONS];
     lh_tracker_stats stats;
@@ -139,6 +142,11 @@ void lh_tracker_set_model(lh_tracker *t, const lh_sensor_model *model);
  * up direction at the start. Used when the world is made; later calls are
  * ignored. */
 void lh_tracker_set_gravity(lh_tracker *t, const double acc_head[3]);
+/* The IMU's angular rate (rad/s, the sensor model's frame, body) at ticks.
+ * When a recent one is given, it turns each hit of the window to its own
+ * time instead of the rate differenced from the last poses (which lags a
+ * fast turn by a window). */
+void lh_tracker_set_rate(lh_tracker *t, uint64_t ticks, const double rate_model[3]);
 /* A station's OOTX decode (slot as lh_hit.station). */
 void lh_tracker_set_station_info(lh_tracker *t, int station, const lh_station_info *info);
 /* Hits in (in time order, as a decoder emits them); writes the poses this
