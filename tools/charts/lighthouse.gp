@@ -1,6 +1,6 @@
 # Charts for hmd-bench lighthouse (tools/lib/bench_lighthouse.c).
 # Usage: gnuplot -e "dir='build/bench'" tools/charts/lighthouse.gp
-# Reads DIR/lighthouse_{synth,real}.csv, writes DIR/lighthouse_*.png.
+# Reads DIR/lighthouse_{synth,wire,real}.csv, writes DIR/lighthouse_*.png.
 # Rows are picked with awk so each line joins the points of one series.
 
 if (!exists("dir")) dir = "build/bench"
@@ -46,17 +46,24 @@ plot for [s in solvers] sel(2, s, "all") using 12:8 with points pointsize 1.6 ti
 unset multiplot
 unset logscale x
 
-# 3. The real captures: still jitter (pose_jitter.py) and first light to first pose.
-set output dir . "/lighthouse_real.png"
-set title "Real captures: still jitter RMS / p99 (mm, pose_jitter.py; blank where it finds no still window) and first light to first pose (s)"
+# 3. On the wire: hmd-synth --light captures through the whole device, against their truth.
+wire = dir . "/lighthouse_wire.csv"
+set output dir . "/lighthouse_wire.png"
+set title "hmd-synth --light through the device: position error RMS / p99 (mm) per motion profile, without and with reflections"
 unset logscale y
 set style data histograms
 set style histogram clustered gap 1
 set style fill solid 0.8 border -1
 set boxwidth 0.9
 set xlabel ""
-set ylabel "mm / s"
+set ylabel "mm"
 set xtics auto
 set yrange [0:*]
+plot wire every ::1 using 5:xtic(stringcolumn(1) . (int(column(2)) ? " +refl" : "")) title "RMS", '' every ::1 using 6 title "p99"
+
+# 4. The real captures: still jitter (pose_jitter.py) and first light to first pose.
+set output dir . "/lighthouse_real.png"
+set title "Real captures: still jitter RMS / p99 (mm, pose_jitter.py; blank where it finds no still window) and first light to first pose (s)"
+set ylabel "mm / s"
 plot real every ::1 using 5:xtic(1) title "jitter RMS mm", '' every ::1 using 6 title "jitter p99 mm", \
      '' every ::1 using 4 title "first pose s"
