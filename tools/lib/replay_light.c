@@ -73,6 +73,10 @@ void replay_light_print(FILE *f, hmd_device *dev)
                    "%llu planes differ, largest difference %.1e rad\n",
                 (unsigned long long)li.lh2.angles_compared,
                 (unsigned long long)li.lh2.angles_plane_differs, li.lh2.angles_max_err_rad);
+    if (span > 0)
+        fprintf(f, "light CPU    %.4f s per second of light in the tracker; %.1f LM steps, %.0f hits a solve\n",
+                li.tracker_cpu_s / span, s->solves ? (double)s->iterations / (double)s->solves : 0.0,
+                s->solves ? (double)s->hits_solved / (double)s->solves : 0.0);
     if (isfinite(li.up_ootx_angle_rad))
         fprintf(f, "world up     from the IMU; %.2f deg from a station's OOTX gravity\n",
                 li.up_ootx_angle_rad * 180 / M_PI);
