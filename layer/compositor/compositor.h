@@ -264,6 +264,30 @@ typedef struct compositor_vk_handles {
     VkImage panel_image;      /* VK_FORMAT_R8G8B8A8_UNORM, TRANSFER_SRC_OPTIMAL after a submit */
 } compositor_vk_handles;
 void compositor_get_vk_handles(const compositor *c, compositor_vk_handles *out);
+
+/* An app's image shared with the compositor's device (VK_KHR_external_memory_fd,
+ * OPAQUE_FD, same device UUID), sampled by the pass directly: no copy. The
+ * compositor enables the extension where its device offers it. */
+typedef struct compositor_image compositor_image;
+typedef struct compositor_import_info {
+    int fd;                     /* vkGetMemoryFdKHR's (a dup): the import owns it, closed on failure */
+    VkDeviceSize size;          /* the exported allocation's size */
+    VkFormat format;            /* sampled through a view of this format */
+    uint32_t width, height, mip_levels, array_layers;
+    VkImageUsageFlags usage;    /* as the exporter made it (SAMPLED among them) */
+    VkImageCreateFlags flags;
+} compositor_import_info;
+/* 0 and the device's UUID when it can import (compare with the app's). */
+int compositor_device_uuid(const compositor *c, uint8_t uuid[VK_UUID_SIZE]);
+int compositor_import_image(compositor *c, const compositor_import_info *info, compositor_image **out);
+void compositor_image_destroy(compositor *c, compositor_image *im);
+/* The distortion pass on two imported images (array layer 0), each eye's
+ * sub-rectangle x, y, w, h in its pixels. The images are acquired from
+ * VK_QUEUE_FAMILY_EXTERNAL in SHADER_READ_ONLY_OPTIMAL and released back to
+ * it in that layout; the exporter releases and re-acquires them on its side.
+ * Waits, as compositor_submit. */
+int compositor_submit_images(compositor *c, compositor_pipeline pipe, compositor_image *const eye[2],
+                             const uint32_t rect[2][4], uint32_t frame_index);
 #endif
 
 /* GPU timing of one submission, from timestamp queries (the talk's

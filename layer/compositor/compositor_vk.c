@@ -17,6 +17,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <vulkan/vulkan.h>
 
@@ -116,7 +117,32 @@ struct compositor {
     uint32_t hid_first_index[2], hid_index_count[2];
     int have_hidden;
     int precise_occlusion;
+    /* Imports (compositor_import_image): VK_KHR_external_memory_fd enabled. */
+    int can_import;
+    uint8_t device_uuid[VK_UUID_SIZE];
+    VkDescriptorPool import_pool;
 };
+
+/* What one panel pass samples: per eye a descriptor set, its image's size and
+ * the sub-rectangle; ext[e] an imported image to take from (and give back
+ * to) VK_QUEUE_FAMILY_EXTERNAL, or VK_NULL_HANDLE for the compositor's own. */
+typedef struct pass_src {
+    VkDescriptorSet set[2];
+    uint32_t img_w[2], img_h[2];
+    uint32_t rect[2][4];
+    VkImage ext[2];
+} pass_src;
+
+static void own_src(const compositor *c, pass_src *s)
+{
+    memset(s, 0, sizeof *s);
+    for (int e = 0; e < 2; e++) {
+        s->set[e] = c->set[e];
+        s->img_w[e] = c->img_w;
+        s->img_h[e] = c->img_h;
+        memcpy(s->rect[e], c->rect[e], sizeof s->rect[e]);
+    }
+}
 
 static int fail(compositor *c, int code, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 static int fail(compositor *c, int code, const char *fmt, ...)
@@ -605,9 +631,24 @@ static int create_device(compositor *c)
     vkGetPhysicalDeviceFeatures(c->phys, &have);
     want.occlusionQueryPrecise = have.occlusionQueryPrecise;
     c->precise_occlusion = have.occlusionQueryPrecise == VK_TRUE;
+    /* Imports of an app's images need VK_KHR_external_memory_fd (memory
+     * import itself is core in 1.1), and the same device UUID as the app's. */
+    uint32_t ne = 0;
+    vkEnumerateDeviceExtensionProperties(c->phys, NULL, &ne, NULL);
+    VkExtensionProperties *ep = calloc(ne ? ne : 1, sizeof *ep);
+    if (ep && vkEnumerateDeviceExtensionProperties(c->phys, NULL, &ne, ep) >= 0)
+        for (uint32_t i = 0; i < ne; i++)
+            if (!strcmp(ep[i].extensionName, VK_KHR_EXTERNAL_MEMORY_FD_EXTENSION_NAME)) c->can_import = 1;
+    free(ep);
+    const char *dev_ext[1] = {VK_KHR_EXTERNAL_MEMORY_FD_EXTENSION_NAME};
+    VkPhysicalDeviceIDProperties idp = {.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_ID_PROPERTIES};
+    VkPhysicalDeviceProperties2 pp2 = {.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, .pNext = &idp};
+    vkGetPhysicalDeviceProperties2(c->phys, &pp2);
+    memcpy(c->device_uuid, idp.deviceUUID, VK_UUID_SIZE);
     VkDeviceCreateInfo di = {.sType = VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO,
                              .queueCreateInfoCount = 1, .pQueueCreateInfos = &qi,
-                             .pEnabledFeatures = &want};
+                             .enabledExtensionCount = c->can_import ? 1 : 0,
+                             .ppEnabledExtensionNames = dev_ext, .pEnabledFeatures = &want};
     VKC(vkCreateDevice(c->phys, &di, NULL, &c->dev));
     vkGetDeviceQueue(c->dev, c->qfam, 0, &c->queue);
     VkCommandPoolCreateInfo pi = {.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO,
@@ -911,6 +952,7 @@ uint32_t compositor_destroy(compositor *c)
         if (c->panel_layout) vkDestroyPipelineLayout(c->dev, c->panel_layout, NULL);
         if (c->pattern_layout) vkDestroyPipelineLayout(c->dev, c->pattern_layout, NULL);
         if (c->dpool) vkDestroyDescriptorPool(c->dev, c->dpool, NULL);
+        if (c->import_pool) vkDestroyDescriptorPool(c->dev, c->import_pool, NULL);
         if (c->dsl) vkDestroyDescriptorSetLayout(c->dev, c->dsl, NULL);
         if (c->sampler) vkDestroySampler(c->dev, c->sampler, NULL);
         buffer_destroy(c, &c->readback);
@@ -1139,15 +1181,16 @@ int compositor_render_test_pattern(compositor *c, int use_hidden_mesh,
 
 /* ---- the distortion pass --------------------------------------------------- */
 
-static void eye_constants(const compositor *c, int e, uint32_t frame, eye_push *pc)
+static void eye_constants(const compositor *c, const pass_src *src, int e, uint32_t frame, eye_push *pc)
 {
     const compositor_lens *l = &c->info.lens[e];
-    const uint32_t *r = c->rect[e];
+    const uint32_t *r = src->rect[e];
+    float iw = (float)src->img_w[e], ih = (float)src->img_h[e];
     memset(pc, 0, sizeof *pc);
-    pc->rect[0] = (float)r[0] / (float)c->img_w;
-    pc->rect[1] = (float)r[1] / (float)c->img_h;
-    pc->rect[2] = (float)r[2] / (float)c->img_w;
-    pc->rect[3] = (float)r[3] / (float)c->img_h;
+    pc->rect[0] = (float)r[0] / iw;
+    pc->rect[1] = (float)r[1] / ih;
+    pc->rect[2] = (float)r[2] / iw;
+    pc->rect[3] = (float)r[3] / ih;
     pc->c_rg[0] = l->channel[0].center[0];
     pc->c_rg[1] = l->channel[0].center[1];
     pc->c_rg[2] = l->channel[1].center[0];
@@ -1160,8 +1203,8 @@ static void eye_constants(const compositor *c, int e, uint32_t frame, eye_push *
     memcpy(pc->k_g, l->channel[1].k, sizeof pc->k_g);
     memcpy(pc->k_b, l->channel[2].k, sizeof pc->k_b);
     pc->misc[0] = l->r2_cutoff;
-    pc->misc[1] = (float)c->img_w;
-    pc->misc[3] = (float)c->img_h;
+    pc->misc[1] = iw;
+    pc->misc[3] = ih;
     pc->misc[2] = (float)(frame % 4096u);
     uint32_t ew = c->info.panel_width / 2;
     pc->eye_px[0] = (float)(e * ew);
@@ -1170,7 +1213,7 @@ static void eye_constants(const compositor *c, int e, uint32_t frame, eye_push *
     pc->eye_px[3] = (float)c->info.panel_height;
 }
 
-static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk_pipe,
+static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk_pipe, const pass_src *src,
                           uint32_t frame_index, compositor_timing *timing);
 
 int compositor_submit(compositor *c, compositor_pipeline pipe, uint32_t frame_index,
@@ -1178,7 +1221,9 @@ int compositor_submit(compositor *c, compositor_pipeline pipe, uint32_t frame_in
 {
     if (pipe == COMPOSITOR_PIPELINE_MESH && !c->have_mesh)
         return fail(c, COMPOSITOR_ERROR_ARGUMENT, "the mesh pipeline needs compositor_set_warp_mesh first");
-    return panel_pass_run(c, pipe, pipe == COMPOSITOR_PIPELINE_MESH ? c->mesh_pipe : c->ref_pipe,
+    pass_src src;
+    own_src(c, &src);
+    return panel_pass_run(c, pipe, pipe == COMPOSITOR_PIPELINE_MESH ? c->mesh_pipe : c->ref_pipe, &src,
                           frame_index, timing);
 }
 
@@ -1197,16 +1242,41 @@ int compositor_submit_ref_fetching(compositor *c, int channels, uint32_t frame_i
         int rc = ref_pipeline_create(c, &si, vp);
         if (rc) return rc;
     }
-    return panel_pass_run(c, COMPOSITOR_PIPELINE_REFERENCE, *vp, frame_index, timing);
+    pass_src src;
+    own_src(c, &src);
+    return panel_pass_run(c, COMPOSITOR_PIPELINE_REFERENCE, *vp, &src, frame_index, timing);
+}
+
+/* The queue-family transfer of imported images around a pass: acquired
+ * from VK_QUEUE_FAMILY_EXTERNAL before it, released back after, both in
+ * SHADER_READ_ONLY_OPTIMAL (the layout the app side hands them over in). */
+static void external_barriers(compositor *c, const pass_src *src, int acquire)
+{
+    for (int e = 0; e < 2; e++) {
+        if (!src->ext[e] || (e == 1 && src->ext[1] == src->ext[0])) continue;
+        VkImageMemoryBarrier b = {.sType = VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER,
+                                  .srcAccessMask = acquire ? 0 : VK_ACCESS_SHADER_READ_BIT,
+                                  .dstAccessMask = acquire ? VK_ACCESS_SHADER_READ_BIT : 0,
+                                  .oldLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
+                                  .newLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
+                                  .srcQueueFamilyIndex = acquire ? VK_QUEUE_FAMILY_EXTERNAL : c->qfam,
+                                  .dstQueueFamilyIndex = acquire ? c->qfam : VK_QUEUE_FAMILY_EXTERNAL,
+                                  .image = src->ext[e],
+                                  .subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1}};
+        vkCmdPipelineBarrier(c->cmd, acquire ? VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT : VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT,
+                             acquire ? VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT : VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0, 0,
+                             NULL, 0, NULL, 1, &b);
+    }
 }
 
 /* One panel pass: clear, both eyes with `vk_pipe` (a MESH or REFERENCE
- * pipeline, as `pipe` says), timestamps. */
-static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk_pipe,
+ * pipeline, as `pipe` says) sampling src, timestamps. */
+static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk_pipe, const pass_src *src,
                           uint32_t frame_index, compositor_timing *timing)
 {
     int rc = cmd_begin(c);
     if (rc) return rc;
+    external_barriers(c, src, 1);
     if (c->ts_bits) vkCmdResetQueryPool(c->cmd, c->ts_pool, 0, TS_COUNT);
     ts_write(c, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, TS_START);
     VkClearValue clear = {.color = {{0, 0, 0, 1}}};
@@ -1224,10 +1294,10 @@ static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk
     uint32_t ew = c->info.panel_width / 2;
     for (int e = 0; e < 2; e++) {
         eye_push pc;
-        eye_constants(c, e, frame_index, &pc);
+        eye_constants(c, src, e, frame_index, &pc);
         set_view(c->cmd, (float)(e * ew), 0.0f, (float)ew, (float)c->info.panel_height);
         vkCmdBindDescriptorSets(c->cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, c->panel_layout, 0, 1,
-                                &c->set[e], 0, NULL);
+                                &src->set[e], 0, NULL);
         vkCmdPushConstants(c->cmd, c->panel_layout,
                            VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof pc, &pc);
         if (e == 0) ts_write(c, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, TS_FIRST_DRAW);
@@ -1239,6 +1309,7 @@ static int panel_pass_run(compositor *c, compositor_pipeline pipe, VkPipeline vk
     }
     ts_write(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, TS_LAST_DRAW);
     vkCmdEndRenderPass(c->cmd);
+    external_barriers(c, src, 0);
     ts_write(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, TS_END);
     double wall = 0;
     if ((rc = cmd_submit_wait(c, &wall))) return rc;
@@ -1379,4 +1450,121 @@ void compositor_get_vk_handles(const compositor *c, compositor_vk_handles *out)
     out->eye_image[1] = c->eye_img[c->n_images == 2 ? 1 : 0].image;
     out->eye_format = VK_FORMAT_R8G8B8A8_SRGB;
     out->panel_image = c->panel.image;
+}
+
+/* ---- app images imported from an fd (VK_KHR_external_memory_fd) ------------ */
+
+struct compositor_image {
+    VkImage image;
+    VkDeviceMemory mem;
+    VkImageView view;
+    VkDescriptorSet set;
+    uint32_t w, h;
+};
+
+#define COMPOSITOR_IMPORTS_MAX 32 /* descriptor sets in the import pool */
+
+int compositor_device_uuid(const compositor *c, uint8_t uuid[VK_UUID_SIZE])
+{
+    if (!c->can_import) return fail((compositor *)c, COMPOSITOR_ERROR_ARGUMENT, "%s has no VK_KHR_external_memory_fd",
+                                    c->device_name);
+    memcpy(uuid, c->device_uuid, VK_UUID_SIZE);
+    return 0;
+}
+
+void compositor_image_destroy(compositor *c, compositor_image *im)
+{
+    if (!im) return;
+    if (im->set) vkFreeDescriptorSets(c->dev, c->import_pool, 1, &im->set);
+    if (im->view) vkDestroyImageView(c->dev, im->view, NULL);
+    if (im->image) vkDestroyImage(c->dev, im->image, NULL);
+    if (im->mem) vkFreeMemory(c->dev, im->mem, NULL);
+    free(im);
+}
+
+int compositor_import_image(compositor *c, const compositor_import_info *ii, compositor_image **out)
+{
+    *out = NULL;
+    if (!c->can_import) return fail(c, COMPOSITOR_ERROR_ARGUMENT, "%s cannot import memory", c->device_name);
+    if (!c->import_pool) {
+        VkDescriptorPoolSize ps = {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, COMPOSITOR_IMPORTS_MAX};
+        VkDescriptorPoolCreateInfo pi = {.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO,
+                                         .flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT,
+                                         .maxSets = COMPOSITOR_IMPORTS_MAX, .poolSizeCount = 1, .pPoolSizes = &ps};
+        VKC(vkCreateDescriptorPool(c->dev, &pi, NULL, &c->import_pool));
+    }
+    compositor_image *im = calloc(1, sizeof *im);
+    if (!im) return fail(c, COMPOSITOR_ERROR_VULKAN, "out of memory");
+    im->w = ii->width;
+    im->h = ii->height;
+    /* The same image the exporter made (same create parameters: the layout
+     * of the memory follows from them), bound to the imported memory. */
+    VkExternalMemoryImageCreateInfo ei = {.sType = VK_STRUCTURE_TYPE_EXTERNAL_MEMORY_IMAGE_CREATE_INFO,
+                                          .handleTypes = VK_EXTERNAL_MEMORY_HANDLE_TYPE_OPAQUE_FD_BIT};
+    VkImageCreateInfo ci = {.sType = VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO, .pNext = &ei, .flags = ii->flags,
+                            .imageType = VK_IMAGE_TYPE_2D, .format = ii->format,
+                            .extent = {ii->width, ii->height, 1}, .mipLevels = ii->mip_levels,
+                            .arrayLayers = ii->array_layers, .samples = VK_SAMPLE_COUNT_1_BIT,
+                            .tiling = VK_IMAGE_TILING_OPTIMAL, .usage = ii->usage,
+                            .sharingMode = VK_SHARING_MODE_EXCLUSIVE, .initialLayout = VK_IMAGE_LAYOUT_UNDEFINED};
+    VkResult r = vkCreateImage(c->dev, &ci, NULL, &im->image);
+    VkMemoryRequirements mr = {0};
+    if (r == VK_SUCCESS) vkGetImageMemoryRequirements(c->dev, im->image, &mr);
+    uint32_t type = 0;
+    int consumed = 0;
+    int rc = r == VK_SUCCESS ? find_memory(c, mr.memoryTypeBits, 0, 0, &type) : 0;
+    if (r == VK_SUCCESS && !rc) {
+        VkImportMemoryFdInfoKHR fi = {.sType = VK_STRUCTURE_TYPE_IMPORT_MEMORY_FD_INFO_KHR,
+                                      .handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_OPAQUE_FD_BIT, .fd = ii->fd};
+        VkMemoryAllocateInfo ai = {.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO, .pNext = &fi,
+                                   .allocationSize = ii->size > mr.size ? ii->size : mr.size, .memoryTypeIndex = type};
+        r = vkAllocateMemory(c->dev, &ai, NULL, &im->mem); /* owns the fd from here */
+        consumed = r == VK_SUCCESS;
+    }
+    if (r == VK_SUCCESS && !rc) r = vkBindImageMemory(c->dev, im->image, im->mem, 0);
+    if (r == VK_SUCCESS && !rc) {
+        VkImageViewCreateInfo vi = {.sType = VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO, .image = im->image,
+                                    .viewType = VK_IMAGE_VIEW_TYPE_2D, .format = ii->format,
+                                    .subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1}};
+        r = vkCreateImageView(c->dev, &vi, NULL, &im->view);
+    }
+    if (r == VK_SUCCESS && !rc) {
+        VkDescriptorSetAllocateInfo dai = {.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO,
+                                           .descriptorPool = c->import_pool, .descriptorSetCount = 1,
+                                           .pSetLayouts = &c->dsl};
+        r = vkAllocateDescriptorSets(c->dev, &dai, &im->set);
+    }
+    if (r != VK_SUCCESS || rc) {
+        if (!consumed) close(ii->fd);
+        compositor_image_destroy(c, im);
+        return rc ? rc : fail(c, COMPOSITOR_ERROR_VULKAN, "importing a %ux%u image: %s (%d)", ii->width, ii->height,
+                              vk_result_name(r), (int)r);
+    }
+    VkDescriptorImageInfo dii = {c->sampler, im->view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
+    VkWriteDescriptorSet w = {.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET, .dstSet = im->set, .dstBinding = 0,
+                              .descriptorCount = 1, .descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+                              .pImageInfo = &dii};
+    vkUpdateDescriptorSets(c->dev, 1, &w, 0, NULL);
+    *out = im;
+    return 0;
+}
+
+int compositor_submit_images(compositor *c, compositor_pipeline pipe, compositor_image *const eye[2],
+                             const uint32_t rect[2][4], uint32_t frame_index)
+{
+    if (pipe == COMPOSITOR_PIPELINE_MESH && !c->have_mesh)
+        return fail(c, COMPOSITOR_ERROR_ARGUMENT, "the mesh pipeline needs compositor_set_warp_mesh first");
+    pass_src src;
+    memset(&src, 0, sizeof src);
+    for (int e = 0; e < 2; e++) {
+        if (!eye[e] || rect[e][0] + rect[e][2] > eye[e]->w || rect[e][1] + rect[e][3] > eye[e]->h)
+            return fail(c, COMPOSITOR_ERROR_ARGUMENT, "compositor_submit_images: eye %d: no image or rect outside it", e);
+        src.set[e] = eye[e]->set;
+        src.img_w[e] = eye[e]->w;
+        src.img_h[e] = eye[e]->h;
+        memcpy(src.rect[e], rect[e], sizeof src.rect[e]);
+        src.ext[e] = eye[e]->image;
+    }
+    return panel_pass_run(c, pipe, pipe == COMPOSITOR_PIPELINE_MESH ? c->mesh_pipe : c->ref_pipe, &src,
+                          frame_index, NULL);
 }

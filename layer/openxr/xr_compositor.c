@@ -1,8 +1,10 @@
 #include "xr_compositor.h"
 
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "compositor.h"
 #include "vive/vive_config.h"
@@ -194,4 +196,55 @@ int xr_comp_dump_png(xr_comp *x, const char *path, double *lit_share, char *err,
     }
     if (x->c) free(buf);
     return rc;
+}
+
+/* ---- the shared path ---- */
+
+int xr_comp_can_import(const xr_comp *x, const VkPhysicalDeviceProperties *app)
+{
+    uint8_t uuid[VK_UUID_SIZE];
+    if (!x->c || compositor_device_uuid(x->c, uuid)) return 0;
+    compositor_vk_handles h;
+    compositor_get_vk_handles(x->c, &h);
+    VkPhysicalDeviceProperties p;
+    vkGetPhysicalDeviceProperties(h.physical_device, &p);
+    return !strcmp(p.deviceName, app->deviceName) && p.vendorID == app->vendorID && p.deviceID == app->deviceID &&
+           p.driverVersion == app->driverVersion;
+}
+
+int xr_comp_import(xr_comp *x, const xr_comp_import_info *in, xr_comp_image **out, char *err, size_t cap)
+{
+    *out = NULL;
+    int fd = dup(in->fd);
+    if (fd < 0) {
+        snprintf(err, cap, "dup of the swapchain image's fd: %s", strerror(errno));
+        return -1;
+    }
+    compositor_import_info ci = {.fd = fd, .size = in->size, .format = in->format, .width = in->width,
+                                 .height = in->height, .mip_levels = in->mip_levels,
+                                 .array_layers = in->array_layers, .usage = in->usage, .flags = in->flags};
+    compositor_image *im;
+    if (compositor_import_image(x->c, &ci, &im)) {
+        snprintf(err, cap, "%s", compositor_last_error(x->c));
+        return -1;
+    }
+    *out = (xr_comp_image *)im;
+    return 0;
+}
+
+void xr_comp_image_free(xr_comp *x, xr_comp_image *im)
+{
+    compositor_image_destroy(x->c, (compositor_image *)im);
+}
+
+int xr_comp_submit_images(xr_comp *x, xr_comp_image *const eye[2], const uint32_t rect[2][4], uint32_t frame_index,
+                          char *err, size_t cap)
+{
+    compositor_image *const ims[2] = {(compositor_image *)eye[0], (compositor_image *)eye[1]};
+    if (compositor_submit_images(x->c, x->pipe, ims, rect, frame_index + 1)) {
+        snprintf(err, cap, "%s", compositor_last_error(x->c));
+        return -1;
+    }
+    x->have_frame = 1;
+    return 0;
 }

@@ -11,10 +11,11 @@
  * (a frame slot, xr_present.h) and uploading that into the compositor's
  * device needs no external-memory support, no cross-device semaphores and
  * no use of the app's device by the compositor; on lavapipe "device memory"
- * is host memory, so the copy is a memcpy either way. A GPU would want
- * external memory (VK_KHR_external_memory_fd: import the swapchain images
- * and sample them) instead; not done yet, the read-back is the only path
- * (HMD_XR_STATS says frame_source=read-back).
+ * is host memory, so the copy is a memcpy either way. That is the fallback:
+ * where the app's device exports its memory (VK_KHR_external_memory_fd) and
+ * the compositor's is the same driver and device, the swapchain images are
+ * imported into the compositor's device and sampled there (xr_comp_import,
+ * xr_comp_submit_images; xr_present.h says when), no copy at all.
  *
  * When compositor_create fails (no Vulkan device for it) the adapter falls
  * back to a CPU blit of both eyes side by side into a panel-sized buffer, so
@@ -31,6 +32,8 @@
 
 #include <stddef.h>
 #include <stdint.h>
+
+#include <vulkan/vulkan.h>
 
 struct vive_device_desc;
 
@@ -58,5 +61,25 @@ int xr_comp_submit(xr_comp *c, const uint8_t *const rgba[2], const size_t stride
 /* Writes the last composited panel as PNG; *lit_share: share of pixels that are
  * not black (the "is it blank" check). */
 int xr_comp_dump_png(xr_comp *c, const char *path, double *lit_share, char *err, size_t cap);
+
+/* The shared path: the app's image memory (an OPAQUE_FD export) imported
+ * into the compositor's device and sampled there. */
+typedef struct xr_comp_import_info {
+    int fd;
+    VkDeviceSize size;
+    VkFormat format;
+    uint32_t width, height, mip_levels, array_layers;
+    VkImageUsageFlags usage;
+    VkImageCreateFlags flags;
+} xr_comp_import_info;
+typedef struct xr_comp_image xr_comp_image;
+/* 1 when the compositor can import from a device named by these properties
+ * (same name, vendor, device and driver version: the same driver here). */
+int xr_comp_can_import(const xr_comp *c, const VkPhysicalDeviceProperties *app_device);
+/* fd is dup'd: the caller keeps its own. */
+int xr_comp_import(xr_comp *c, const xr_comp_import_info *info, xr_comp_image **out, char *err, size_t cap);
+void xr_comp_image_free(xr_comp *c, xr_comp_image *im);
+int xr_comp_submit_images(xr_comp *c, xr_comp_image *const eye[2], const uint32_t rect[2][4], uint32_t frame_index,
+                          char *err, size_t cap);
 
 #endif

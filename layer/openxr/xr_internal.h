@@ -41,6 +41,7 @@ typedef struct xr_instance {
     int headset_open;
     xr_headset hs;
     int graphics_requirements_queried;
+    VkDevice ext_mem_device; /* made by xrCreateVulkanDeviceKHR with VK_KHR_external_memory_fd */
     char **paths;            /* XrPath p is paths[p - 1] */
     uint32_t n_paths, cap_paths;
     xr_session *session;     /* at most one at a time */
@@ -74,6 +75,17 @@ typedef struct xr_swapchain {
      * (0: none): xrWaitSwapchainImage waits for that copy. */
     int read_slot[XR_SWAPCHAIN_IMAGES];
     uint64_t read_gen[XR_SWAPCHAIN_IMAGES];
+    /* Shared with the compositor (VK_KHR_external_memory_fd): the memory's
+     * fd (-1: not exportable), and whether the image is with the compositor
+     * (released to VK_QUEUE_FAMILY_EXTERNAL) until xrWaitSwapchainImage. */
+    int fd[XR_SWAPCHAIN_IMAGES];
+    VkDeviceSize mem_size[XR_SWAPCHAIN_IMAGES];
+    VkImageUsageFlags vk_usage;
+    VkImageCreateFlags vk_flags;
+    int shared_out[XR_SWAPCHAIN_IMAGES];
+    VkCommandBuffer acq_cmd[XR_SWAPCHAIN_IMAGES]; /* the acquire back from the compositor */
+    VkFence acq_fence[XR_SWAPCHAIN_IMAGES];
+    int acq_pending[XR_SWAPCHAIN_IMAGES];
     struct xr_swapchain *next_sc;
 } xr_swapchain;
 
@@ -92,6 +104,7 @@ struct xr_session {
     VkCommandBuffer cmd;
     VkFence fence;
     VkPhysicalDeviceMemoryProperties mem_props;
+    PFN_vkGetMemoryFdKHR get_memory_fd; /* NULL: the app's device cannot share (read-back only) */
     xr_present_slot slots[XR_PRESENT_SLOTS]; /* frames on their way to the compositor thread */
     /* Frame loop. */
     pacer pacer;
@@ -191,6 +204,22 @@ XrResult xr_vk_submit_slot(xr_session *s, xr_present_slot *slot, const xr_vk_vie
                            const xr_vk_view *quads, uint32_t n_quads);
 /* Waits (up to timeout) for the copy that last read image of sc. */
 XrResult xr_vk_wait_image_read(xr_session *s, const xr_swapchain *sc, uint32_t image, XrDuration timeout_ns);
+/* The shared path: releases both eyes' images to VK_QUEUE_FAMILY_EXTERNAL
+ * (in SHADER_READ_ONLY_OPTIMAL) with the slot's fence; the slot names them. */
+XrResult xr_vk_submit_shared(xr_session *s, xr_present_slot *slot, const xr_vk_view eyes[2]);
+/* Takes an image back from the compositor (acquire from EXTERNAL into the
+ * layout the app was handed) on the app's queue; no wait. */
+XrResult xr_vk_reacquire(xr_session *s, xr_swapchain *sc, uint32_t image);
+/* 1 when both views can go to the compositor without a copy. */
+int xr_vk_can_share(const xr_session *s, const xr_vk_view eyes[2]);
+/* The extensions the shared path needs (space-separated, for the
+ * xrGetVulkan*ExtensionsKHR calls), and the same appended to an app's
+ * create info by xrCreateVulkanInstanceKHR / DeviceKHR. */
+extern const char xr_vk_instance_exts[], xr_vk_device_exts[];
+VkResult xr_vk_create_instance(PFN_vkGetInstanceProcAddr gipa, const VkInstanceCreateInfo *ci,
+                               const VkAllocationCallbacks *alloc, VkInstance *out);
+VkResult xr_vk_create_device(PFN_vkGetInstanceProcAddr gipa, VkPhysicalDevice phys, const VkDeviceCreateInfo *ci,
+                             const VkAllocationCallbacks *alloc, VkDevice *out, int *shared);
 extern const int64_t xr_vk_formats[];
 extern const uint32_t xr_vk_format_count;
 

@@ -17,6 +17,15 @@
 enum { SLOT_FREE, SLOT_WRITING, SLOT_PENDING, SLOT_BUSY };
 
 #define PRESENT_MAX_THREADS 64
+#define PRESENT_IMPORTS 16 /* imported swapchain images kept (3 per eye swapchain in use) */
+#define PRESENT_FORGETS 16
+
+/* A swapchain image imported into the compositor's device (the shared path). */
+typedef struct present_import {
+    uint64_t sc_id;
+    uint32_t image;
+    xr_comp_image *im;
+} present_import;
 
 struct xr_present {
     xr_present_info info;
@@ -38,6 +47,12 @@ struct xr_present {
     uint32_t frame_index;
     int tids[PRESENT_MAX_THREADS]; /* this thread and the Vulkan threads its compositor started */
     uint32_t n_tids;
+    int share_ok;               /* under mu: the shared path may be used (xr_present_share_ok) */
+    int share_off;              /* HMD_XR_SHARE=0, or an import failed */
+    uint64_t forget[PRESENT_FORGETS]; /* under mu: swapchains whose imports go */
+    uint32_t n_forget;
+    present_import imports[PRESENT_IMPORTS]; /* the thread's */
+    uint32_t n_imports;
     int64_t cpu_base_ns;        /* when the CPU window began (0: not yet) */
     double comp_cpu_base_s, process_cpu_base_s;
 };
@@ -115,6 +130,8 @@ static void comp_ensure(xr_present *p, uint32_t w, uint32_t h)
         uint32_t cw, ch;
         xr_comp_eye_size(p->comp, &cw, &ch);
         if (cw == w && ch == h) return;
+        for (uint32_t i = 0; i < p->n_imports; i++) xr_comp_image_free(p->comp, p->imports[i].im);
+        p->n_imports = 0;
         uint32_t m = xr_comp_destroy(p->comp);
         p->comp = NULL;
         pthread_mutex_lock(&p->mu);
@@ -133,6 +150,11 @@ static void comp_ensure(xr_present *p, uint32_t w, uint32_t h)
         p->comp_failed = 1;
         return;
     }
+    int share = !p->share_off && strcmp(xr_comp_pipeline(p->comp), "copy") &&
+                xr_comp_can_import(p->comp, &p->info.app_device_props);
+    pthread_mutex_lock(&p->mu);
+    p->share_ok = share;
+    pthread_mutex_unlock(&p->mu);
     int after[256];
     uint32_t na = list_tasks(after, 256);
     for (uint32_t i = 0; i < na && p->n_tids < PRESENT_MAX_THREADS; i++)
@@ -144,6 +166,65 @@ static void comp_ensure(xr_present *p, uint32_t w, uint32_t h)
         p->cpu_base_ns = xr_now_ns();
         p->comp_cpu_base_s = comp_cpu_s(p);
         p->process_cpu_base_s = clock_s(CLOCK_PROCESS_CPUTIME_ID);
+    }
+}
+
+/* The slot's image of eye e, imported on first use. */
+static xr_comp_image *import_of(xr_present *p, const xr_present_slot *s, int e)
+{
+    for (uint32_t i = 0; i < p->n_imports; i++)
+        if (p->imports[i].sc_id == s->sc_id[e] && p->imports[i].image == s->image[e]) return p->imports[i].im;
+    if (p->n_imports == PRESENT_IMPORTS) {
+        /* Full (swapchains made and destroyed without a forget reaching us
+         * yet): the oldest goes. */
+        xr_comp_image_free(p->comp, p->imports[0].im);
+        memmove(p->imports, p->imports + 1, (PRESENT_IMPORTS - 1) * sizeof p->imports[0]);
+        p->n_imports--;
+    }
+    char err[512];
+    xr_comp_image *im;
+    if (xr_comp_import(p->comp, &s->imp[e], &im, err, sizeof err)) {
+        fprintf(stderr, "libhmd openxr: importing a swapchain image failed (%s); copying frames from now on\n", err);
+        return NULL;
+    }
+    p->imports[p->n_imports++] = (present_import){s->sc_id[e], s->image[e], im};
+    return im;
+}
+
+/* The shared path: the pass samples the app's images. 0, or -1 when they
+ * cannot be imported (the app side then copies again). */
+static int composite_shared(xr_present *p, xr_present_slot *s)
+{
+    if (!p->comp) return -1;
+    xr_comp_image *im[2] = {import_of(p, s, 0), NULL};
+    if (im[0]) im[1] = import_of(p, s, 1);
+    if (!im[0] || !im[1]) {
+        p->share_off = 1;
+        pthread_mutex_lock(&p->mu);
+        p->share_ok = 0;
+        pthread_mutex_unlock(&p->mu);
+        return -1;
+    }
+    char err[512];
+    if (xr_comp_submit_images(p->comp, im, (const uint32_t(*)[4])s->rect, p->frame_index++, err, sizeof err)) {
+        fprintf(stderr, "libhmd openxr: composite: %s\n", err);
+        return -1;
+    }
+    return 0;
+}
+
+/* Frees the imports of swapchains the app destroyed. */
+static void forget_imports(xr_present *p, const uint64_t *ids, uint32_t n)
+{
+    for (uint32_t i = 0; i < p->n_imports;) {
+        int gone = 0;
+        for (uint32_t k = 0; k < n; k++) gone |= p->imports[i].sc_id == ids[k];
+        if (!gone) {
+            i++;
+            continue;
+        }
+        xr_comp_image_free(p->comp, p->imports[i].im);
+        p->imports[i] = p->imports[--p->n_imports];
     }
 }
 
@@ -262,14 +343,29 @@ static void *present_main(void *arg)
         }
         xr_present_slot *s = &p->info.slots[k];
         uint64_t seq = s->seq;
+        uint64_t gone[PRESENT_FORGETS];
+        uint32_t n_gone = p->n_forget;
+        memcpy(gone, p->forget, n_gone * sizeof gone[0]);
+        p->n_forget = 0;
         pthread_mutex_unlock(&p->mu);
+        if (n_gone && p->comp) forget_imports(p, gone, n_gone);
         if (flushing) vkWaitForFences(p->info.app_device, 1, &s->fence, VK_TRUE, UINT64_MAX);
         comp_ensure(p, s->w, s->h); /* start-up (or a new eye size), not a frame's cost */
         int64_t t0 = xr_now_ns();
-        composite(p, s);
+        int shown = 1;
+        if (s->shared)
+            shown = composite_shared(p, s) == 0;
+        else
+            composite(p, s);
         int64_t dt = xr_now_ns() - t0;
         pthread_mutex_lock(&p->mu);
         s->state = SLOT_FREE;
+        if (!shown) {
+            p->st.dropped++; /* its images could not be sampled */
+            pthread_cond_broadcast(&p->cv);
+            continue;
+        }
+        if (s->shared) p->st.shared++;
         p->st.composited++;
         p->st.composite_ns_total += dt;
         p->shown_seq = seq;
@@ -298,6 +394,8 @@ int xr_present_start(const xr_present_info *info, xr_present **out, char *err, s
         return -1;
     }
     p->info = *info;
+    const char *sh = getenv("HMD_XR_SHARE");
+    p->share_off = sh && !strcmp(sh, "0");
     pacer_init(&p->pacer, NULL);
     pthread_condattr_t ca;
     pthread_condattr_init(&ca);
@@ -390,6 +488,67 @@ void xr_present_flush(xr_present *p)
     pthread_mutex_unlock(&p->mu);
 }
 
+int xr_present_share_ok(xr_present *p)
+{
+    pthread_mutex_lock(&p->mu);
+    int ok = p->share_ok;
+    pthread_mutex_unlock(&p->mu);
+    return ok;
+}
+
+static int slot_names(const xr_present_slot *s, uint64_t sc_id, int image)
+{
+    for (int e = 0; e < 2; e++)
+        if (s->shared && s->sc_id[e] == sc_id && (image < 0 || s->image[e] == (uint32_t)image)) return 1;
+    return 0;
+}
+
+/* Drops the PENDING slots naming (sc_id, image: -1 any) and waits until no
+ * BUSY one does. Under mu. */
+static void release_images(xr_present *p, uint64_t sc_id, int image)
+{
+    for (;;) {
+        int busy = 0;
+        for (int i = 0; i < XR_PRESENT_SLOTS; i++) {
+            xr_present_slot *s = &p->info.slots[i];
+            if (!slot_names(s, sc_id, image)) continue;
+            if (s->state == SLOT_PENDING) {
+                s->state = SLOT_FREE;
+                p->st.dropped++;
+            } else if (s->state == SLOT_BUSY) {
+                busy = 1;
+            }
+        }
+        if (!busy || !p->running) return;
+        pthread_cond_wait(&p->cv, &p->mu);
+    }
+}
+
+int xr_present_image_busy(xr_present *p, uint64_t sc_id, uint32_t image)
+{
+    pthread_mutex_lock(&p->mu);
+    int busy = 0;
+    for (int i = 0; i < XR_PRESENT_SLOTS; i++)
+        busy |= p->info.slots[i].state == SLOT_BUSY && slot_names(&p->info.slots[i], sc_id, (int)image);
+    pthread_mutex_unlock(&p->mu);
+    return busy;
+}
+
+void xr_present_reclaim(xr_present *p, uint64_t sc_id, uint32_t image)
+{
+    pthread_mutex_lock(&p->mu);
+    release_images(p, sc_id, (int)image);
+    pthread_mutex_unlock(&p->mu);
+}
+
+void xr_present_forget(xr_present *p, uint64_t sc_id)
+{
+    pthread_mutex_lock(&p->mu);
+    release_images(p, sc_id, -1);
+    if (p->n_forget < PRESENT_FORGETS) p->forget[p->n_forget++] = sc_id;
+    pthread_mutex_unlock(&p->mu);
+}
+
 int64_t xr_present_need_ns(xr_present *p)
 {
     pthread_mutex_lock(&p->mu);
@@ -428,6 +587,7 @@ uint32_t xr_present_destroy(xr_present *p)
 {
     if (!p) return 0;
     xr_present_stop(p, NULL);
+    for (uint32_t i = 0; i < p->n_imports; i++) xr_comp_image_free(p->comp, p->imports[i].im);
     uint32_t m = xr_comp_destroy(p->comp);
     pthread_cond_destroy(&p->cv);
     pthread_mutex_destroy(&p->mu);

@@ -11,14 +11,27 @@
  * the display can no longer show on time); a vblank with nothing new is a
  * repeat (the panel keeps its last image; nothing is redone).
  *
- * Why slots of host rows and not the app's images: the compositor has its
- * own VkInstance and VkDevice (xr_compositor.h says why), so its queue is
- * never the app's: on lavapipe, which has one queue per device, each device
- * has its own llvmpipe context and rasteriser threads, and the app's
- * rendering and the composite run at the same time. The copy out of the
- * swapchain image is what lets the app reuse that image while the slot is
- * still being composited: an image is free again when its slot's fence is
- * (xrWaitSwapchainImage waits for it), not when the composite is done.
+ * The compositor has its own VkInstance and VkDevice (xr_compositor.h says
+ * why), so its queue is never the app's: on lavapipe, which has one queue
+ * per device, each device has its own llvmpipe context and rasteriser
+ * threads, and the app's rendering and the composite run at the same time.
+ *
+ * Two ways a frame reaches it:
+ *   shared     the slot names the app's images; their memory (exported at
+ *              xrCreateSwapchain, VK_KHR_external_memory_fd) is imported into
+ *              the compositor's device once per image and sampled there. The
+ *              app side releases them to VK_QUEUE_FAMILY_EXTERNAL in
+ *              xrEndFrame (the slot's fence), and takes each back in
+ *              xrWaitSwapchainImage: a frame not yet shown gives way, one
+ *              being composited is waited for; xrAcquireSwapchainImage passes
+ *              over the image being composited, so with three images the app
+ *              does not wait for a composite. Used once the compositor is
+ *              made and can import (same driver and device), for frames
+ *              without quads, unless HMD_XR_SHARE=0.
+ *   read-back  the slot holds copies (host rows) made on the app's queue; an
+ *              image is free again when its copy's fence is. The fallback:
+ *              the CPU copy compositor, quads (drawn into the copied eyes),
+ *              a device without the extension, the first frame.
  * XR_PRESENT_SLOTS = 3: one being composited, one complete and waiting for
  * the next vblank, one being written; with fewer the app would wait for the
  * compositor, with more only the dropped count would grow.
@@ -87,6 +100,13 @@ typedef struct xr_present_slot {
     XrFovf fov[2];              /* the projection views' fov (quads are drawn through it) */
     xr_present_quad quad[XR_PRESENT_QUADS];
     uint32_t n_quads;
+    /* The shared path (no copy): the eyes are the app's images themselves,
+     * imported into the compositor's device once per image. */
+    int shared;
+    uint64_t sc_id[2];          /* swapchain handles: the import cache's key */
+    uint32_t image[2];
+    uint32_t rect[2][4];        /* x, y, w, h in the image */
+    xr_comp_import_info imp[2]; /* fd: the swapchain's own (the thread dups it) */
     /* xr_present's, under its mutex */
     int state;
     uint64_t seq;
@@ -97,12 +117,14 @@ typedef struct xr_present_info {
     char device_name[256];      /* the compositor's Vulkan device ("" its choice) */
     int validation;
     VkDevice app_device;        /* the slots' fences and memory */
+    VkPhysicalDeviceProperties app_device_props; /* the shared path needs the same device */
     xr_present_slot *slots;     /* XR_PRESENT_SLOTS, owned by the caller, outliving the present */
     int64_t period_ns;          /* nominal refresh, until set_timing */
 } xr_present_info;
 
 typedef struct xr_present_stats {
     uint64_t submitted;         /* end_write with a frame */
+    uint64_t shared;            /* of those composited, sampled from the app's images (no copy) */
     uint64_t composited;
     uint64_t dropped;           /* complete frames never composited: superseded or stolen */
     uint64_t repeats;           /* vblanks with no new frame */
@@ -132,6 +154,17 @@ void xr_present_end_write(xr_present *p, int slot, int ok);
 /* Composites the newest submitted frame now, waiting for its copy, and
  * returns when it is on the panel (session end, the dump, tests). */
 void xr_present_flush(xr_present *p);
+/* 1 once the compositor can sample the app's images (same device, import
+ * offered, not the CPU copy, HMD_XR_SHARE not 0); 0 until it is made. */
+int xr_present_share_ok(xr_present *p);
+/* 1 while the compositor samples image `image` of swapchain sc_id. */
+int xr_present_image_busy(xr_present *p, uint64_t sc_id, uint32_t image);
+/* The app wants image `image` of swapchain sc_id back: a PENDING slot
+ * naming it is dropped, a BUSY one waited for (xrWaitSwapchainImage). */
+void xr_present_reclaim(xr_present *p, uint64_t sc_id, uint32_t image);
+/* The swapchain is going: slots naming it dropped or waited for, its
+ * imports freed by the thread. */
+void xr_present_forget(xr_present *p, uint64_t sc_id);
 /* The compositor's running-start need (composite time + margin), ns. */
 int64_t xr_present_need_ns(xr_present *p);
 void xr_present_get_stats(xr_present *p, xr_present_stats *out);

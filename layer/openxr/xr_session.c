@@ -59,8 +59,9 @@ XrResult hxr_GetVulkanInstanceExtensionsKHR(XrInstance h, XrSystemId id, uint32_
     xr_instance *inst;
     XrResult r = vk_system_check(h, id, 0, &inst);
     if (r != XR_SUCCESS) return r;
-    /* None needed: frames leave the app's device through a host read-back. */
-    return xr_two_call_string("", cap, count, buf);
+    /* For the shared path (xr_vulkan.c): the compositor samples the app's
+     * images through exported memory; without them frames are copied. */
+    return xr_two_call_string(xr_vk_instance_exts, cap, count, buf);
 }
 
 XrResult hxr_GetVulkanDeviceExtensionsKHR(XrInstance h, XrSystemId id, uint32_t cap, uint32_t *count, char *buf)
@@ -69,7 +70,7 @@ XrResult hxr_GetVulkanDeviceExtensionsKHR(XrInstance h, XrSystemId id, uint32_t 
     xr_instance *inst;
     XrResult r = vk_system_check(h, id, 0, &inst);
     if (r != XR_SUCCESS) return r;
-    return xr_two_call_string("", cap, count, buf);
+    return xr_two_call_string(xr_vk_device_exts, cap, count, buf);
 }
 
 XrResult hxr_GetVulkanGraphicsDeviceKHR(XrInstance h, XrSystemId id, VkInstance vk, VkPhysicalDevice *out)
@@ -104,9 +105,10 @@ XrResult hxr_CreateVulkanInstanceKHR(XrInstance h, const XrVulkanInstanceCreateI
     XrResult r = vk2_args_check(h, ok, ok ? &ci->systemId : NULL, &inst);
     if (r != XR_SUCCESS) return r;
     if (!ci->pfnGetInstanceProcAddr || !ci->vulkanCreateInfo || ci->createFlags) return XR_ERROR_VALIDATION_FAILURE;
-    PFN_vkCreateInstance create = (PFN_vkCreateInstance)ci->pfnGetInstanceProcAddr(VK_NULL_HANDLE, "vkCreateInstance");
-    if (!create) return XR_ERROR_RUNTIME_FAILURE;
-    *vr = create(ci->vulkanCreateInfo, ci->vulkanAllocator, out);
+    /* With the shared path's extensions where they can be had. */
+    *vr = xr_vk_create_instance(ci->pfnGetInstanceProcAddr, ci->vulkanCreateInfo, ci->vulkanAllocator, out);
+    if (*vr == VK_ERROR_INITIALIZATION_FAILED && !ci->pfnGetInstanceProcAddr(VK_NULL_HANDLE, "vkCreateInstance"))
+        return XR_ERROR_RUNTIME_FAILURE;
     return *vr == VK_SUCCESS ? XR_SUCCESS : XR_ERROR_VALIDATION_FAILURE;
 }
 
@@ -119,11 +121,10 @@ XrResult hxr_CreateVulkanDeviceKHR(XrInstance h, const XrVulkanDeviceCreateInfoK
     if (r != XR_SUCCESS) return r;
     if (!ci->pfnGetInstanceProcAddr || !ci->vulkanCreateInfo || !ci->vulkanPhysicalDevice || ci->createFlags)
         return XR_ERROR_VALIDATION_FAILURE;
-    /* vkCreateDevice is resolved on the instance of the physical device; the
-     * loader's trampoline dispatches from the physical device itself. */
-    PFN_vkCreateDevice create = (PFN_vkCreateDevice)ci->pfnGetInstanceProcAddr(VK_NULL_HANDLE, "vkCreateDevice");
-    if (!create) create = vkCreateDevice;
-    *vr = create(ci->vulkanPhysicalDevice, ci->vulkanCreateInfo, ci->vulkanAllocator, out);
+    int shared;
+    *vr = xr_vk_create_device(ci->pfnGetInstanceProcAddr, ci->vulkanPhysicalDevice, ci->vulkanCreateInfo,
+                              ci->vulkanAllocator, out, &shared);
+    if (*vr == VK_SUCCESS && shared) inst->ext_mem_device = *out;
     return *vr == VK_SUCCESS ? XR_SUCCESS : XR_ERROR_VALIDATION_FAILURE;
 }
 
@@ -237,10 +238,10 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
     double e50 = pct_ms(s->end_us, s->n_end_us, 0.5), e99 = pct_ms(s->end_us, s->n_end_us, 0.99);
     fprintf(stderr,
             "libhmd openxr: %" PRIu64 " frames submitted, %" PRIu64 " composited into the %ux%u panel in %.2f s "
-            "(%.1f submitted/s, %.1f composited/s, %" PRIu64 " dropped); xrEndFrame p50 %.2f ms p99 %.2f ms, "
+            "(%.1f submitted/s, %.1f composited/s, %" PRIu64 " dropped, %" PRIu64 " shared without a copy); xrEndFrame p50 %.2f ms p99 %.2f ms, "
             "composite %.2f ms per frame on the compositor thread; CPU app %.2f cores, compositor %.2f; "
             "frame p50 %.1f ms p99 %.1f ms; xrWaitFrame lateness p50 %.3f ms p99 %.3f ms, %" PRIu64 " vblanks skipped\n",
-            s->frames_ended, cs.composited, pw, ph, secs, sub, comp, cs.dropped, e50, e99, cms, app_share, comp_share,
+            s->frames_ended, cs.composited, pw, ph, secs, sub, comp, cs.dropped, cs.shared, e50, e99, cms, app_share, comp_share,
             pct_ms(s->frame_us, s->n_frame_us, 0.5), pct_ms(s->frame_us, s->n_frame_us, 0.99), ps.late_p50_ns / 1e6,
             ps.late_p99_ns / 1e6, ps.skipped);
     const char *path = getenv("HMD_XR_STATS");
@@ -252,7 +253,7 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
                     "\nframes_dropped=%" PRIu64 "\ncompositor_repeats=%" PRIu64 "\ncompositor_vblanks_skipped=%" PRIu64
                     "\nframes_discarded=%" PRIu64 "\nframes_empty=%" PRIu64 "\nseconds=%.3f\nsubmitted_per_s=%.2f\n"
                     "composited_per_s=%.2f\npanel=%ux%u\neye=%ux%u\ncompositor=%s\ncompositor_pipeline=%s\n"
-                    "frame_source=read-back (copy into frame slots on the app's queue)\n"
+                    "frame_source=%s\nframes_shared=%" PRIu64 "\n"
                     "readback_ms=%.3f\ncomposite_ms=%.3f\nendframe_p50_ms=%.3f\nendframe_p99_ms=%.3f\n"
                     "wait_late_p50_ms=%.4f\nwait_late_p99_ms=%.4f\nwait_late_max_ms=%.4f\nvblanks_skipped=%" PRIu64
                     "\ndisplay_ahead_ms=%.3f\nframe_p50_ms=%.3f\nframe_p99_ms=%.3f\npacer_resets=%" PRIu64
@@ -261,7 +262,11 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
                     "compositor_validation_messages=%u\nreplay_reopens=%" PRIu64 "\n",
                     s->frames_waited, s->frames_ended, cs.composited, cs.dropped, cs.repeats, cs.vblanks_skipped,
                     s->frames_discarded, s->frames_empty, secs, sub, comp, pw, ph, ew, eh, xc ? xr_comp_backend(xc) : "none",
-                    xc ? xr_comp_pipeline(xc) : "none", rms, cms, e50, e99, ps.late_p50_ns / 1e6,
+                    xc ? xr_comp_pipeline(xc) : "none",
+                    cs.shared == cs.composited && cs.shared ? "shared (the compositor samples the app's images)"
+                    : cs.shared ? "shared and read-back (frames with quads, or before the compositor was made, copied)"
+                                : "read-back (copied into frame slots on the app's queue)",
+                    cs.shared, rms, cms, e50, e99, ps.late_p50_ns / 1e6,
                     ps.late_p99_ns / 1e6, ps.late_max_ns / 1e6, ps.skipped,
                     s->frames_waited ? s->ahead_ns_total / 1e6 / (double)s->frames_waited : 0,
                     pct_ms(s->frame_us, s->n_frame_us, 0.5), pct_ms(s->frame_us, s->n_frame_us, 0.99),
@@ -693,6 +698,7 @@ XrResult hxr_DestroySwapchain(XrSwapchain h)
     xr_swapchain *sc = xr_get(XR_H(h), XR_HT_SWAPCHAIN);
     if (!sc) return XR_ERROR_HANDLE_INVALID;
     xr_session *s = sc->session;
+    if (s->present) xr_present_forget(s->present, sc->handle); /* no slot may name it after this */
     for (xr_swapchain **p = &s->swapchains; *p; p = &(*p)->next_sc)
         if (*p == sc) {
             *p = sc->next_sc;
@@ -732,9 +738,25 @@ XrResult hxr_AcquireSwapchainImage(XrSwapchain h, const XrSwapchainImageAcquireI
     if (sc->n_acquired == sc->n_images) return XR_ERROR_CALL_ORDER_INVALID;
     if ((sc->info.createFlags & XR_SWAPCHAIN_CREATE_STATIC_IMAGE_BIT) && sc->acquires > 0)
         return XR_ERROR_CALL_ORDER_INVALID;
-    *index = sc->next;
-    sc->acquired[sc->n_acquired++] = sc->next;
-    sc->next = (sc->next + 1) % sc->n_images;
+    /* The next image in turn that the app does not hold, passing over one
+     * the compositor is sampling right now (the shared path), so the app
+     * does not wait for a composite to finish. */
+    uint32_t pick = sc->n_images;
+    for (uint32_t k = 0; k < sc->n_images; k++) {
+        uint32_t i = (sc->next + k) % sc->n_images;
+        int held = 0;
+        for (uint32_t j = 0; j < sc->n_acquired; j++) held |= sc->acquired[j] == i;
+        if (held) continue;
+        if (pick == sc->n_images) pick = i;
+        if (!sc->shared_out[i] || !sc->session->present ||
+            !xr_present_image_busy(sc->session->present, sc->handle, i)) {
+            pick = i;
+            break;
+        }
+    }
+    *index = pick;
+    sc->acquired[sc->n_acquired++] = pick;
+    sc->next = (pick + 1) % sc->n_images;
     sc->acquires++;
     return XR_SUCCESS;
 }
@@ -748,7 +770,16 @@ XrResult hxr_WaitSwapchainImage(XrSwapchain h, const XrSwapchainImageWaitInfo *w
     if (sc->n_acquired == 0 || sc->waited) return XR_ERROR_CALL_ORDER_INVALID;
     /* The image is the app's again once the copy that read it is done (the
      * compositor reads the copy, not the image). */
-    XrResult r = xr_vk_wait_image_read(sc->session, sc, sc->acquired[0], wi->timeout);
+    uint32_t img = sc->acquired[0];
+    xr_session *s = sc->session;
+    XrResult r = XR_SUCCESS;
+    if (sc->shared_out[img]) {
+        /* With the compositor: a frame not yet shown gives way; one being
+         * composited is waited for; then the image comes back. */
+        if (s->present) xr_present_reclaim(s->present, sc->handle, img);
+        if ((r = xr_vk_reacquire(s, sc, img)) == XR_SUCCESS) sc->shared_out[img] = 0;
+    }
+    if (r == XR_SUCCESS) r = xr_vk_wait_image_read(s, sc, img, wi->timeout);
     if (r == XR_SUCCESS) sc->waited = 1;
     return r;
 }
@@ -912,6 +943,7 @@ static xr_present *session_present(xr_session *s)
     VkPhysicalDeviceProperties pp;
     vkGetPhysicalDeviceProperties(s->vk_phys, &pp);
     snprintf(pi.device_name, sizeof pi.device_name, "%s", pp.deviceName);
+    pi.app_device_props = pp;
     char err[512];
     if (xr_present_start(&pi, &s->present, err, sizeof err)) {
         fprintf(stderr, "libhmd openxr: %s\n", err);
@@ -981,7 +1013,13 @@ static void composite(xr_session *s, const xr_vk_view views[2], const XrFrameEnd
     xr_present_slot *sl = &s->slots[k];
     xr_vk_view qv[XR_PRESENT_QUADS];
     uint32_t nq = frame_quads(s, ei, sl, qv);
-    int ok = xr_vk_submit_slot(s, sl, v2, qv, nq) == XR_SUCCESS;
+    /* Shared (the compositor samples the images) where it can be; copied
+     * when not, and for frames with quads (drawn into the copied eyes). */
+    sl->shared = 0;
+    int share = !nq && xr_present_share_ok(p) && xr_vk_can_share(s, v2);
+    int ok = (share ? xr_vk_submit_shared(s, sl, v2) : xr_vk_submit_slot(s, sl, v2, qv, nq)) == XR_SUCCESS;
+    if (ok && share)
+        for (int e = 0; e < 2; e++) ((xr_swapchain *)v2[e].sc)->shared_out[v2[e].image] = 1;
     if (ok) {
         /* Which copy read each image: xrWaitSwapchainImage waits for it. */
         for (uint32_t i = 0; i < 2 + nq; i++) {

@@ -3,14 +3,19 @@
  *
  * Swapchain images are the app's: created on its device, handed out in
  * COLOR_ATTACHMENT_OPTIMAL (DEPTH_STENCIL_ATTACHMENT_OPTIMAL for depth). The
- * runtime uses the app's queue (the binding's queue family and index) at two
- * points only, both inside calls during which the spec makes the app keep
- * off that queue: the first layout transition in xrCreateSwapchain and the
- * copy of a frame's layers into a frame slot (xr_present.h) in xrEndFrame.
- * Queue order makes the copy see the app's rendering (submitted before
- * xrReleaseSwapchainImage); xrEndFrame does not wait for it: the slot's
- * fence is waited by xrWaitSwapchainImage on an image that copy read, and
- * by the compositor thread's pick (its status) before it reads the slot.
+ * runtime uses the app's queue (the binding's queue family and index) only
+ * inside calls during which the spec makes the app keep off that queue: the
+ * first layout transition in xrCreateSwapchain; in xrEndFrame, the copy of
+ * a frame's layers into a frame slot (xr_present.h), or on the shared path
+ * the release of its images to VK_QUEUE_FAMILY_EXTERNAL; in
+ * xrWaitSwapchainImage the acquire of a shared image back. Queue order
+ * makes either see the app's rendering (submitted before
+ * xrReleaseSwapchainImage); xrEndFrame does not wait: the slot's fence is
+ * waited by xrWaitSwapchainImage on an image that copy read, and by the
+ * compositor thread's pick (its status) before it reads the slot.
+ * Where the device has VK_KHR_external_memory_fd, swapchain memory is
+ * allocated exportable (OPAQUE_FD) and the images get SAMPLED usage, so the
+ * compositor's device can import and sample them.
  * Calls go through the Vulkan loader's trampolines (the app's instance and
  * device come from the same loader in this process).
  */
@@ -19,6 +24,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "xr_internal.h"
 
@@ -91,6 +97,12 @@ XrResult xr_vk_session_init(xr_session *s, const XrGraphicsBindingVulkanKHR *b)
     vkGetPhysicalDeviceQueueFamilyProperties(s->vk_phys, &nq, NULL);
     if (s->queue_family >= nq) return XR_ERROR_VALIDATION_FAILURE;
     vkGetPhysicalDeviceMemoryProperties(s->vk_phys, &s->mem_props);
+    /* NULL where the app's device has no VK_KHR_external_memory_fd (the
+     * xrGetVulkanDeviceExtensionsKHR list, or xrCreateVulkanDeviceKHR's
+     * addition, enables it); HMD_XR_SHARE=0 keeps to the read-back. */
+    const char *sh = getenv("HMD_XR_SHARE");
+    if (!(sh && !strcmp(sh, "0")))
+        s->get_memory_fd = (PFN_vkGetMemoryFdKHR)vkGetDeviceProcAddr(s->vk_device, "vkGetMemoryFdKHR");
     vkGetDeviceQueue(s->vk_device, s->queue_family, s->queue_index, &s->queue);
     VkCommandPoolCreateInfo pci = {.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO,
                                    .flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT,
@@ -184,6 +196,10 @@ XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, 
     if (u & XR_SWAPCHAIN_USAGE_SAMPLED_BIT) usage |= VK_IMAGE_USAGE_SAMPLED_BIT;
     if (u & XR_SWAPCHAIN_USAGE_INPUT_ATTACHMENT_BIT_MND) usage |= VK_IMAGE_USAGE_INPUT_ATTACHMENT_BIT;
     if (!sc->depth) usage |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT; /* the read-back */
+    /* Shared with the compositor when the device can export its memory: it
+     * samples the image itself. */
+    int share = s->get_memory_fd && !sc->depth && ci->sampleCount == 1;
+    if (share) usage |= VK_IMAGE_USAGE_SAMPLED_BIT;
     /* The format is one this runtime lists (xrCreateSwapchain checked), so
      * what the device refuses is the usage: FEATURE_UNSUPPORTED, as the spec
      * says for usage flags a runtime cannot honour (lavapipe has no storage
@@ -199,8 +215,16 @@ XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, 
         ci->arraySize > ifp.maxArrayLayers || ci->mipCount > ifp.maxMipLevels)
         return XR_ERROR_VALIDATION_FAILURE;
     sc->n_images = (ci->createFlags & XR_SWAPCHAIN_CREATE_STATIC_IMAGE_BIT) ? 1 : XR_SWAPCHAIN_IMAGES;
+    sc->vk_usage = usage;
+    sc->vk_flags = flags;
+    VkExternalMemoryImageCreateInfo emi = {.sType = VK_STRUCTURE_TYPE_EXTERNAL_MEMORY_IMAGE_CREATE_INFO,
+                                           .handleTypes = VK_EXTERNAL_MEMORY_HANDLE_TYPE_OPAQUE_FD_BIT};
+    VkExportMemoryAllocateInfo ema = {.sType = VK_STRUCTURE_TYPE_EXPORT_MEMORY_ALLOCATE_INFO,
+                                      .handleTypes = VK_EXTERNAL_MEMORY_HANDLE_TYPE_OPAQUE_FD_BIT};
+    for (uint32_t i = 0; i < XR_SWAPCHAIN_IMAGES; i++) sc->fd[i] = -1;
     for (uint32_t i = 0; i < sc->n_images; i++) {
         VkImageCreateInfo ii = {.sType = VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO,
+                                .pNext = share ? &emi : NULL,
                                 .flags = flags,
                                 .imageType = VK_IMAGE_TYPE_2D,
                                 .format = f,
@@ -219,12 +243,28 @@ XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, 
         int mt = memory_type(s, mr.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
         if (mt < 0) mt = memory_type(s, mr.memoryTypeBits, 0);
         VkMemoryAllocateInfo mai = {.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO,
+                                    .pNext = share ? &ema : NULL,
                                     .allocationSize = mr.size,
                                     .memoryTypeIndex = (uint32_t)mt};
         if ((r = vkAllocateMemory(s->vk_device, &mai, NULL, &sc->memory[i])) != VK_SUCCESS)
             return vk_fail("vkAllocateMemory", r);
         if ((r = vkBindImageMemory(s->vk_device, sc->images[i], sc->memory[i], 0)) != VK_SUCCESS)
             return vk_fail("vkBindImageMemory", r);
+        sc->mem_size[i] = mr.size;
+        if (share) {
+            VkMemoryGetFdInfoKHR gi = {.sType = VK_STRUCTURE_TYPE_MEMORY_GET_FD_INFO_KHR, .memory = sc->memory[i],
+                                       .handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_OPAQUE_FD_BIT};
+            if (s->get_memory_fd(s->vk_device, &gi, &sc->fd[i]) != VK_SUCCESS) sc->fd[i] = -1;
+        }
+        if (share) {
+            VkCommandBufferAllocateInfo cai = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO,
+                                               .commandPool = s->pool, .level = VK_COMMAND_BUFFER_LEVEL_PRIMARY,
+                                               .commandBufferCount = 1};
+            VkFenceCreateInfo fci = {.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+            if ((r = vkAllocateCommandBuffers(s->vk_device, &cai, &sc->acq_cmd[i])) != VK_SUCCESS ||
+                (r = vkCreateFence(s->vk_device, &fci, NULL, &sc->acq_fence[i])) != VK_SUCCESS)
+                return vk_fail("the swapchain's command buffers", r);
+        }
     }
     /* Hand them out in the layout the extension promises. */
     if ((r = cmd_begin(s)) != VK_SUCCESS) return vk_fail("vkBeginCommandBuffer", r);
@@ -254,6 +294,12 @@ void xr_vk_swapchain_destroy(xr_session *s, xr_swapchain *sc)
     if (!s->vk_device) return;
     vkQueueWaitIdle(s->queue);
     for (uint32_t i = 0; i < sc->n_images; i++) {
+        if (sc->fd[i] >= 0) close(sc->fd[i]);
+        sc->fd[i] = -1;
+        if (sc->acq_cmd[i]) vkFreeCommandBuffers(s->vk_device, s->pool, 1, &sc->acq_cmd[i]);
+        if (sc->acq_fence[i]) vkDestroyFence(s->vk_device, sc->acq_fence[i], NULL);
+        sc->acq_cmd[i] = VK_NULL_HANDLE;
+        sc->acq_fence[i] = VK_NULL_HANDLE;
         if (sc->images[i]) vkDestroyImage(s->vk_device, sc->images[i], NULL);
         if (sc->memory[i]) vkFreeMemory(s->vk_device, sc->memory[i], NULL);
         sc->images[i] = VK_NULL_HANDLE;
@@ -413,4 +459,168 @@ XrResult xr_vk_wait_image_read(xr_session *s, const xr_swapchain *sc, uint32_t i
     VkResult r = vkWaitForFences(s->vk_device, 1, &sl->fence, VK_TRUE, t);
     if (r == VK_TIMEOUT) return XR_TIMEOUT_EXPIRED;
     return r == VK_SUCCESS ? XR_SUCCESS : vk_fail("vkWaitForFences (swapchain image)", r);
+}
+
+/* ---- the shared path ---- */
+
+int xr_vk_can_share(const xr_session *s, const xr_vk_view eyes[2])
+{
+    if (!s->get_memory_fd) return 0;
+    for (int e = 0; e < 2; e++)
+        if (eyes[e].sc->fd[eyes[e].image] < 0 || eyes[e].layer != 0) return 0;
+    return 1;
+}
+
+/* The barrier that hands an image to the compositor (release = 1) or
+ * takes it back: a queue-family transfer with VK_QUEUE_FAMILY_EXTERNAL,
+ * the app's layout on this side, SHADER_READ_ONLY_OPTIMAL on the other. */
+static void external_barrier(const xr_session *s, VkCommandBuffer cmd, const xr_swapchain *sc, uint32_t image,
+                             int release)
+{
+    VkImageLayout app = handed_out_layout(sc);
+    VkImageMemoryBarrier b = {.sType = VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER,
+                              .srcAccessMask = release ? VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT : 0,
+                              .dstAccessMask = release ? 0 : VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT |
+                                                                 VK_ACCESS_COLOR_ATTACHMENT_READ_BIT,
+                              .oldLayout = release ? app : VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
+                              .newLayout = release ? VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL : app,
+                              .srcQueueFamilyIndex = release ? s->queue_family : VK_QUEUE_FAMILY_EXTERNAL,
+                              .dstQueueFamilyIndex = release ? VK_QUEUE_FAMILY_EXTERNAL : s->queue_family,
+                              .image = sc->images[image],
+                              .subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, VK_REMAINING_MIP_LEVELS, 0,
+                                                   VK_REMAINING_ARRAY_LAYERS}};
+    vkCmdPipelineBarrier(cmd, release ? VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT : VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
+                         release ? VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT : VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT, 0,
+                         0, NULL, 0, NULL, 1, &b);
+}
+
+XrResult xr_vk_submit_shared(xr_session *s, xr_present_slot *sl, const xr_vk_view eyes[2])
+{
+    VkResult r;
+    vkResetCommandBuffer(sl->cmd, 0);
+    VkCommandBufferBeginInfo bi = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO,
+                                   .flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT};
+    if ((r = vkBeginCommandBuffer(sl->cmd, &bi)) != VK_SUCCESS) return vk_fail("vkBeginCommandBuffer", r);
+    for (int e = 0; e < 2; e++) {
+        const xr_swapchain *sc = eyes[e].sc;
+        uint32_t im = eyes[e].image;
+        if (e == 0 || sc != eyes[0].sc || im != eyes[0].image) external_barrier(s, sl->cmd, sc, im, 1);
+        sl->sc_id[e] = sc->handle;
+        sl->image[e] = im;
+        sl->rect[e][0] = (uint32_t)eyes[e].rect.offset.x;
+        sl->rect[e][1] = (uint32_t)eyes[e].rect.offset.y;
+        sl->rect[e][2] = (uint32_t)eyes[e].rect.extent.width;
+        sl->rect[e][3] = (uint32_t)eyes[e].rect.extent.height;
+        sl->imp[e] = (xr_comp_import_info){.fd = sc->fd[im], .size = sc->mem_size[im], .format = sc->format,
+                                           .width = sc->info.width, .height = sc->info.height,
+                                           .mip_levels = sc->info.mipCount, .array_layers = sc->info.arraySize,
+                                           .usage = sc->vk_usage, .flags = sc->vk_flags};
+        sl->format[e] = sc->format;
+    }
+    sl->w = sl->rect[0][2];
+    sl->h = sl->rect[0][3];
+    sl->n_quads = 0;
+    sl->shared = 1;
+    if ((r = vkEndCommandBuffer(sl->cmd)) != VK_SUCCESS) return vk_fail("vkEndCommandBuffer", r);
+    VkSubmitInfo si = {.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO, .commandBufferCount = 1, .pCommandBuffers = &sl->cmd};
+    if ((r = vkQueueSubmit(s->queue, 1, &si, sl->fence)) != VK_SUCCESS)
+        return vk_fail("vkQueueSubmit (to the compositor)", r);
+    sl->submitted = 1;
+    return XR_SUCCESS;
+}
+
+XrResult xr_vk_reacquire(xr_session *s, xr_swapchain *sc, uint32_t image)
+{
+    VkResult r;
+    if (sc->acq_pending[image]) {
+        /* Its previous take-back: long done (a frame per image ago). */
+        vkWaitForFences(s->vk_device, 1, &sc->acq_fence[image], VK_TRUE, UINT64_MAX);
+        vkResetFences(s->vk_device, 1, &sc->acq_fence[image]);
+        sc->acq_pending[image] = 0;
+    }
+    VkCommandBuffer cmd = sc->acq_cmd[image];
+    vkResetCommandBuffer(cmd, 0);
+    VkCommandBufferBeginInfo bi = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO,
+                                   .flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT};
+    if ((r = vkBeginCommandBuffer(cmd, &bi)) != VK_SUCCESS) return vk_fail("vkBeginCommandBuffer", r);
+    external_barrier(s, cmd, sc, image, 0);
+    if ((r = vkEndCommandBuffer(cmd)) != VK_SUCCESS) return vk_fail("vkEndCommandBuffer", r);
+    VkSubmitInfo si = {.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO, .commandBufferCount = 1, .pCommandBuffers = &cmd};
+    if ((r = vkQueueSubmit(s->queue, 1, &si, sc->acq_fence[image])) != VK_SUCCESS)
+        return vk_fail("vkQueueSubmit (from the compositor)", r);
+    sc->acq_pending[image] = 1;
+    return XR_SUCCESS;
+}
+
+/* What the shared path needs enabled, as names (for a create info) and as
+ * the space-separated list the xrGetVulkan*ExtensionsKHR calls return. */
+static const char *const inst_exts[] = {"VK_KHR_external_memory_capabilities",
+                                        "VK_KHR_get_physical_device_properties2"};
+static const char *const dev_exts[] = {"VK_KHR_external_memory", "VK_KHR_external_memory_fd"};
+const char xr_vk_instance_exts[] = "VK_KHR_external_memory_capabilities VK_KHR_get_physical_device_properties2";
+const char xr_vk_device_exts[] = "VK_KHR_external_memory VK_KHR_external_memory_fd";
+
+/* have + the names of add it lacks, in a new array (NULL: out of memory). */
+static const char **with_exts(const char *const *have, uint32_t n, const char *const add[2], uint32_t *out_n)
+{
+    const char **v = calloc(n + 2, sizeof *v);
+    if (!v) return NULL;
+    if (n) memcpy(v, have, n * sizeof *v);
+    for (int k = 0; k < 2; k++) {
+        int dup = 0;
+        for (uint32_t i = 0; i < n; i++) dup |= !strcmp(v[i], add[k]);
+        if (!dup) v[n++] = add[k];
+    }
+    *out_n = n;
+    return v;
+}
+
+VkResult xr_vk_create_instance(PFN_vkGetInstanceProcAddr gipa, const VkInstanceCreateInfo *ci,
+                               const VkAllocationCallbacks *alloc, VkInstance *out)
+{
+    PFN_vkCreateInstance create = (PFN_vkCreateInstance)gipa(VK_NULL_HANDLE, "vkCreateInstance");
+    if (!create) return VK_ERROR_INITIALIZATION_FAILED;
+    uint32_t n;
+    const char **names = with_exts(ci->ppEnabledExtensionNames, ci->enabledExtensionCount, inst_exts, &n);
+    if (names) {
+        VkInstanceCreateInfo c2 = *ci;
+        c2.enabledExtensionCount = n;
+        c2.ppEnabledExtensionNames = names;
+        VkResult r = create(&c2, alloc, out);
+        free(names);
+        if (r == VK_SUCCESS) return r;
+    }
+    return create(ci, alloc, out); /* without them: the read-back path */
+}
+
+VkResult xr_vk_create_device(PFN_vkGetInstanceProcAddr gipa, VkPhysicalDevice phys, const VkDeviceCreateInfo *ci,
+                             const VkAllocationCallbacks *alloc, VkDevice *out, int *shared)
+{
+    *shared = 0;
+    /* vkCreateDevice is resolved on the instance of the physical device; the
+     * loader's trampoline dispatches from the physical device itself. */
+    PFN_vkCreateDevice create = (PFN_vkCreateDevice)gipa(VK_NULL_HANDLE, "vkCreateDevice");
+    if (!create) create = vkCreateDevice;
+    uint32_t ne = 0, have = 0;
+    vkEnumerateDeviceExtensionProperties(phys, NULL, &ne, NULL);
+    VkExtensionProperties *ep = calloc(ne ? ne : 1, sizeof *ep);
+    if (ep && vkEnumerateDeviceExtensionProperties(phys, NULL, &ne, ep) >= 0)
+        for (uint32_t i = 0; i < ne; i++)
+            for (int k = 0; k < 2; k++) have += !strcmp(ep[i].extensionName, dev_exts[k]);
+    free(ep);
+    uint32_t n;
+    const char **names = have == 2 ? with_exts(ci->ppEnabledExtensionNames, ci->enabledExtensionCount, dev_exts, &n)
+                                   : NULL;
+    if (names) {
+        VkDeviceCreateInfo c2 = *ci;
+        c2.enabledExtensionCount = n;
+        c2.ppEnabledExtensionNames = names;
+        VkResult r = create(phys, &c2, alloc, out);
+        free(names);
+        if (r == VK_SUCCESS) {
+            *shared = 1;
+            return r;
+        }
+    }
+    return create(phys, ci, alloc, out);
 }

@@ -939,6 +939,24 @@ static void render_clear(vk_fixture *f, XrSwapchain sc, const VkImage img[3], fl
     vkDestroyCommandPool(f->dev, pool, NULL);
 }
 
+/* xrEndFrame with one projection layer: both eyes the whole size x size
+ * image of sc, looking ahead in view space. */
+static XrResult end_projection(XrSession s, XrSpace view, XrSwapchain sc, int32_t size, XrTime t)
+{
+    XrCompositionLayerProjectionView pv[2];
+    for (int e = 0; e < 2; e++)
+        pv[e] = (XrCompositionLayerProjectionView){.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW,
+                                                   .pose = {{0, 0, 0, 1}, {0, 0, 0}},
+                                                   .fov = {-0.8f, 0.8f, 0.8f, -0.8f},
+                                                   .subImage = {sc, {{0, 0}, {size, size}}, 0}};
+    XrCompositionLayerProjection proj = {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION, .space = view,
+                                         .viewCount = 2, .views = pv};
+    const XrCompositionLayerBaseHeader *layer = (const XrCompositionLayerBaseHeader *)&proj;
+    XrFrameEndInfo ei = {.type = XR_TYPE_FRAME_END_INFO, .displayTime = t,
+                         .environmentBlendMode = XR_ENVIRONMENT_BLEND_MODE_OPAQUE, .layerCount = 1, .layers = &layer};
+    return hxr_EndFrame(s, &ei);
+}
+
 typedef struct pipe_frames {
     vk_fixture *f;
     XrSession s;
@@ -1012,19 +1030,7 @@ static void test_pipelined_frames(void **state)
         assert_int_equal(hxr_BeginFrame(s, NULL), XR_SUCCESS);
         render_clear(f, sc, img, 0.5f, 0.5f, 0.5f);
         if (ended % 4 == 0) usleep(25000); /* now and then a render slower than two vblanks */
-        XrCompositionLayerProjectionView pv[2];
-        for (int e = 0; e < 2; e++)
-            pv[e] = (XrCompositionLayerProjectionView){.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW,
-                                                       .pose = {{0, 0, 0, 1}, {0, 0, 0}},
-                                                       .fov = {-0.8f, 0.8f, 0.8f, -0.8f},
-                                                       .subImage = {sc, {{0, 0}, {64, 64}}, 0}};
-        XrCompositionLayerProjection proj = {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION, .space = view,
-                                             .viewCount = 2, .views = pv};
-        const XrCompositionLayerBaseHeader *layer = (const XrCompositionLayerBaseHeader *)&proj;
-        XrFrameEndInfo ei = {.type = XR_TYPE_FRAME_END_INFO, .displayTime = fs.predictedDisplayTime,
-                             .environmentBlendMode = XR_ENVIRONMENT_BLEND_MODE_OPAQUE, .layerCount = 1,
-                             .layers = &layer};
-        assert_int_equal(hxr_EndFrame(s, &ei), XR_SUCCESS);
+        assert_int_equal(end_projection(s, view, sc, 64, fs.predictedDisplayTime), XR_SUCCESS);
         ended++;
     }
     pthread_join(t, NULL);
@@ -1323,6 +1329,57 @@ static void test_session_validation(void **state)
     assert_int_equal(hxr_DestroySession(s), XR_SUCCESS);
 }
 
+/* The shared path: with the distortion pass, once the compositor is made,
+ * frames are sampled from the app's own images (no copy), the images come
+ * back through xrWaitSwapchainImage, and the panel shows the newest frame. */
+static void test_shared_frames(void **state)
+{
+    vk_fixture *f = *state;
+    setenv("HMD_XR_COMPOSITOR", "per-pixel", 1);
+    XrSpace view;
+    XrSession s = running_session(f, &view);
+    if (!s) {
+        setenv("HMD_XR_COMPOSITOR", "copy", 1);
+        skip();
+    }
+    VkImage img[3];
+    XrSwapchain sc = color_swapchain(s, 200, 200, img);
+    xr_session *xs = xr_session_get(s);
+    const float colour[5][3] = {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}, {0, 1, 0}, {0, 0, 1}};
+    for (int i = 0; i < 5; i++) {
+        XrFrameState fs = {.type = XR_TYPE_FRAME_STATE};
+        assert_int_equal(hxr_WaitFrame(s, NULL, &fs), XR_SUCCESS);
+        assert_int_equal(hxr_BeginFrame(s, NULL), XR_SUCCESS);
+        render_clear(f, sc, img, colour[i][0], colour[i][1], colour[i][2]);
+        assert_int_equal(end_projection(s, view, sc, 200, fs.predictedDisplayTime), XR_SUCCESS);
+        xr_present_flush(xs->present); /* each frame onto the panel before the next */
+    }
+    xr_present_stats ps;
+    xr_present_get_stats(xs->present, &ps);
+    assert_int_equal(ps.submitted, 5);
+    assert_int_equal(ps.composited, 5);
+    /* The first frame made the compositor (copied); the rest were shared. */
+    assert_int_equal(ps.shared, 4);
+    char png[] = "/tmp/libhmd-test-shared-XXXXXX";
+    int fd = mkstemp(png);
+    assert_true(fd >= 0);
+    close(fd);
+    setenv("HMD_XR_DUMP_PNG", png, 1);
+    assert_int_equal(hxr_DestroySession(s), XR_SUCCESS);
+    unsetenv("HMD_XR_DUMP_PNG");
+    setenv("HMD_XR_COMPOSITOR", "copy", 1);
+    uint32_t pw = 0, ph = 0;
+    uint8_t *panel = read_png(png, &pw, &ph);
+    unlink(png);
+    assert_non_null(panel);
+    for (int e = 0; e < 2; e++) {
+        /* The middle of each eye's half, inside the lens: the last frame's blue. */
+        const uint8_t *px = panel + ((size_t)(ph / 2) * pw + (size_t)e * (pw / 2) + pw / 4) * 4;
+        assert_true(px[2] > 200 && px[0] < 30 && px[1] < 30);
+    }
+    free(panel);
+}
+
 int main(void)
 {
     setenv("HMD_XR_QUIET", "1", 1);
@@ -1347,6 +1404,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_session_validation, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_pipelined_frames, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_quad_layer, vk_setup, vk_teardown),
+        cmocka_unit_test_setup_teardown(test_shared_frames, vk_setup, vk_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
