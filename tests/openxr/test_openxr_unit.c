@@ -11,7 +11,10 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <dirent.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmocka.h>
 #include <math.h>
@@ -20,6 +23,7 @@
 #include <unistd.h>
 
 #include "compositor.h"
+#include "xr_device.h"
 #include "xr_entry.h"
 #include "xr_loader.h"
 #include "xr_math.h"
@@ -529,6 +533,24 @@ static void test_binding_paths(void **state)
     assert_true(xr_profile_binding_ok(sp, "/user/hand/left/input/grip_surface/pose", has_all, NULL));
     assert_false(xr_profile_binding_ok(sp, "/user/hand/left/input/grip_surface/pose", xr_instance_has,
                                        xr_instance_get(inst)));
+    assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
+}
+
+/* ---- the system is tracked when xrGetSystem returns ---- */
+
+static void test_system_pose_ready(void **state)
+{
+    (void)state;
+    XrInstance inst;
+    assert_int_equal(make_instance(XR_CURRENT_API_VERSION, NULL, 0, &inst), XR_SUCCESS);
+    XrSystemGetInfo gi = {.type = XR_TYPE_SYSTEM_GET_INFO, .formFactor = XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY};
+    XrSystemId id;
+    assert_int_equal(hxr_GetSystem(inst, &gi, &id), XR_SUCCESS);
+    /* at once, as the CTS's first xrLocateViews does: orientation valid */
+    hmd_pose p;
+    memset(&p, 0, sizeof p);
+    assert_true(hmd_device_locate(xr_instance_get(inst)->hs.dev, xr_now_ns(), &p) >= 0);
+    assert_true(p.flags & HMD_POSE_VALID);
     assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
 }
 
@@ -1222,6 +1244,38 @@ static void test_session_validation(void **state)
     rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_LOCAL;
     assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &local), XR_SUCCESS);
 
+    /* xrLocateSpaces (1.1) as xrLocateSpace, one space at a time */
+    PFN_xrVoidFunction fn = NULL;
+    assert_int_equal(hxr_GetInstanceProcAddr(f->inst, "xrLocateSpaces", &fn), XR_SUCCESS);
+    assert_ptr_equal(fn, (PFN_xrVoidFunction)hxr_LocateSpaces);
+    XrSpace view;
+    rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_VIEW;
+    assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &view), XR_SUCCESS);
+    XrTime now = xr_now_ns();
+    XrSpace both[2] = {view, local};
+    xr_spaces_locate_info sli = {.type = XR_TYPE_SPACES_LOCATE_INFO_1_1, .baseSpace = local, .time = now,
+                                 .spaceCount = 2, .spaces = both};
+    xr_space_location_data ld[2];
+    xr_space_velocity_data vd[2];
+    xr_space_velocities svel = {.type = XR_TYPE_SPACE_VELOCITIES_1_1, .velocityCount = 2, .velocities = vd};
+    xr_space_locations sl = {.type = XR_TYPE_SPACE_LOCATIONS_1_1, .next = &svel, .locationCount = 2, .locations = ld};
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_SUCCESS);
+    XrSpaceLocation one = {.type = XR_TYPE_SPACE_LOCATION};
+    assert_int_equal(hxr_LocateSpace(view, local, now, &one), XR_SUCCESS);
+    assert_int_equal(ld[0].locationFlags, one.locationFlags);
+    assert_true(ld[0].locationFlags & XR_SPACE_LOCATION_ORIENTATION_VALID_BIT);
+    /* same time; the reader thread may fuse a sample between the two calls */
+    assert_float_equal(ld[0].pose.orientation.w, one.pose.orientation.w, 1e-3);
+    assert_float_equal(ld[0].pose.orientation.y, one.pose.orientation.y, 1e-3);
+    assert_true(vd[0].velocityFlags & XR_SPACE_VELOCITY_ANGULAR_VALID_BIT);
+    assert_float_equal(ld[1].pose.orientation.w, 1, 1e-6); /* local in local */
+    sl.locationCount = 1;
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_ERROR_VALIDATION_FAILURE);
+    sl.locationCount = 2;
+    sli.time = 0;
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_ERROR_TIME_INVALID);
+    rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_LOCAL;
+
     /* swapchains: usage the device cannot give a listed format is FEATURE_UNSUPPORTED */
     XrSwapchainCreateInfo cci = {.type = XR_TYPE_SWAPCHAIN_CREATE_INFO,
                                  .usageFlags = XR_SWAPCHAIN_USAGE_COLOR_ATTACHMENT_BIT |
@@ -1380,6 +1434,91 @@ static void test_shared_frames(void **state)
     free(panel);
 }
 
+/* ---- files the runtime writes ---- */
+
+static int dir_entries(const char *path)
+{
+    DIR *d = opendir(path);
+    assert_non_null(d);
+    int n = 0;
+    struct dirent *e;
+    while ((e = readdir(d)))
+        n += strcmp(e->d_name, ".") && strcmp(e->d_name, "..");
+    closedir(d);
+    return n;
+}
+
+/* With no headset and no HMD_CAPTURE, the default capture has no name in
+ * any directory (TMPDIR and XDG_RUNTIME_DIR stay empty while it runs, so a
+ * SIGKILL leaves nothing either) and nothing is written through a path. */
+static void test_default_capture_unnamed(void **state)
+{
+    (void)state;
+    char tmp[] = "/tmp/hmd-xrtmp-XXXXXX", run[] = "/tmp/hmd-xrrun-XXXXXX";
+    assert_non_null(mkdtemp(tmp));
+    assert_non_null(mkdtemp(run));
+    char *old_tmp = getenv("TMPDIR") ? strdup(getenv("TMPDIR")) : NULL;
+    char *old_run = getenv("XDG_RUNTIME_DIR") ? strdup(getenv("XDG_RUNTIME_DIR")) : NULL;
+    setenv("TMPDIR", tmp, 1);
+    setenv("XDG_RUNTIME_DIR", run, 1);
+    unsetenv("HMD_CAPTURE");
+    xr_headset h;
+    char err[512] = "";
+    int rc = xr_headset_open(&h, err, sizeof err);
+    if (rc == 0 && strncmp(h.source, "live", 4) == 0) {
+        xr_headset_close(&h);
+        skip();
+    }
+    if (rc)
+        fail_msg("xr_headset_open: %s", err);
+    assert_int_equal(dir_entries(tmp), 0);
+    assert_int_equal(dir_entries(run), 0);
+    assert_non_null(strstr(h.source, "synthesised default capture (in memory"));
+    assert_true(h.info.refresh_hz > 1);
+    xr_headset_close(&h);
+    assert_int_equal(dir_entries(tmp), 0);
+    assert_int_equal(dir_entries(run), 0);
+    if (old_tmp) setenv("TMPDIR", old_tmp, 1); else unsetenv("TMPDIR");
+    if (old_run) setenv("XDG_RUNTIME_DIR", old_run, 1); else unsetenv("XDG_RUNTIME_DIR");
+    free(old_tmp);
+    free(old_run);
+    rmdir(tmp);
+    rmdir(run);
+}
+
+/* HMD_XR_DUMP_PNG and HMD_XR_STATS (and hmd-composite -o) write through
+ * compositor_create_file: a symlink at the name is refused, its target
+ * untouched. */
+static void test_outputs_not_through_symlinks(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/hmd-xrlink-XXXXXX", victim[64], link[64], ok[64];
+    assert_non_null(mkdtemp(dir));
+    snprintf(victim, sizeof victim, "%s/victim", dir);
+    snprintf(link, sizeof link, "%s/link", dir);
+    snprintf(ok, sizeof ok, "%s/ok.png", dir);
+    FILE *v = fopen(victim, "w");
+    assert_non_null(v);
+    fputs("precious\n", v);
+    fclose(v);
+    assert_int_equal(symlink(victim, link), 0);
+    char err[256] = "";
+    assert_null(compositor_create_file(link, "w", err, sizeof err));
+    assert_non_null(strstr(err, "is a symbolic link (not followed)"));
+    uint8_t rgba[4 * 4 * 4] = {0};
+    assert_int_equal(compositor_write_png(link, rgba, 4, 4, err, sizeof err), -1);
+    struct stat st;
+    assert_int_equal(stat(victim, &st), 0);
+    assert_int_equal(st.st_size, 9);
+    assert_int_equal(compositor_write_png(ok, rgba, 4, 4, err, sizeof err), 0);
+    assert_int_equal(stat(ok, &st), 0);
+    assert_true(st.st_size > 8);
+    unlink(ok);
+    unlink(link);
+    unlink(victim);
+    rmdir(dir);
+}
+
 int main(void)
 {
     setenv("HMD_XR_QUIET", "1", 1);
@@ -1388,6 +1527,8 @@ int main(void)
     unsetenv("HMD_XR_DUMP_PNG");
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_handle_table),
+        cmocka_unit_test(test_default_capture_unnamed),
+        cmocka_unit_test(test_outputs_not_through_symlinks),
         cmocka_unit_test(test_state_machine_lifecycle),
         cmocka_unit_test(test_state_machine_loss),
         cmocka_unit_test(test_state_machine_restart),
@@ -1399,6 +1540,7 @@ int main(void)
         cmocka_unit_test(test_actions),
         cmocka_unit_test(test_action_names),
         cmocka_unit_test(test_binding_paths),
+        cmocka_unit_test(test_system_pose_ready),
         cmocka_unit_test_setup_teardown(test_system, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_frames, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_validation, vk_setup, vk_teardown),

@@ -1,0 +1,108 @@
+/* Tests of driver/lighthouse/lh_tracker on synthetic hits (lh_synth_hits):
+ * the world made from the still start, poses against truth after aligning
+ * the two worlds by the start pose (the tracker's own definition), the cold
+ * start and the switch to OOTX terms without a jump, a hidden station, a
+ * station placed late, and bad hits counted. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "lh_scene_run.h"
+
+/* Scene s of generation gen for `seconds`, the true terms as OOTX at
+ * ootx_s (0: before the first hit), errors from eval_from_s on, station
+ * `hide` (or -1) hidden before hide_until_s. */
+static lhs_run_result run_scene(int gen, lhs_scene s, double seconds, double ootx_s, double eval_from_s, int hide,
+                                double hide_until_s)
+{
+    lhs_run_opts o = {.gen = gen,
+                      .scene = s,
+                      .seed = 9,
+                      .seconds = seconds,
+                      .ootx_s = ootx_s,
+                      .cal_terms = LHS_CAL_ALL,
+                      .eval_from_s = eval_from_s,
+                      .hide = hide,
+                      .hide_until_s = hide_until_s};
+    lhs_run_result r;
+    assert_int_equal(lhs_run(&o, &r), 0);
+    return r;
+}
+
+static void test_still_cold_start_and_switch(void **state)
+{
+    (void)state;
+    for (int gen = LH_GEN1; gen <= LH_GEN2; gen++) {
+        lhs_run_result r = run_scene(gen, LHS_STILL, 6.0, 3.0, 3.1, -1, 0);
+        print_message("gen %d still: first pose +%.3f s, after OOTX %.3f/%.3f mm, switch moved %.3f mm\n", gen,
+                      r.first_pose_s, r.rms_mm, r.p99_mm, r.switch_jump_mm);
+        assert_true(r.first_pose_s >= 0 && r.first_pose_s < 1.0);
+        assert_int_equal(r.stations_placed, 2);
+        assert_true(r.switch_jump_mm < 1.0);
+        assert_true(r.rms_mm < 1.0);
+    }
+}
+
+static void test_motion_within_bounds(void **state)
+{
+    (void)state;
+    lhs_run_result walk = run_scene(LH_GEN1, LHS_SLOW_WALK, 6.0, 0.0, 1.0, -1, 0);
+    lhs_run_result turn = run_scene(LH_GEN1, LHS_FAST_TURN, 6.0, 0.0, 1.0, -1, 0);
+    lhs_run_result refl = run_scene(LH_GEN1, LHS_REFLECTIONS, 6.0, 0.0, 1.0, -1, 0);
+    print_message("slow walk %.3f/%.3f mm %.3f deg; fast turn %.3f/%.3f mm %.3f deg; reflections %.3f/%.3f mm\n",
+                  walk.rms_mm, walk.p99_mm, walk.max_deg, turn.rms_mm, turn.p99_mm, turn.max_deg, refl.rms_mm,
+                  refl.p99_mm);
+    assert_true(walk.rms_mm < 1.0);
+    assert_true(turn.p99_mm < 5.0);
+    assert_true(refl.rms_mm < 1.0);
+}
+
+static void test_one_station_and_late_station(void **state)
+{
+    (void)state;
+    lhs_run_result one = run_scene(LH_GEN1, LHS_ONE_HIDDEN, 4.0, 0.0, 1.0, -1, 0);
+    print_message("one station: %d poses %.3f/%.3f mm\n", one.poses, one.rms_mm, one.p99_mm);
+    assert_true(one.poses > 100);
+    assert_int_equal(one.stations_placed, 1);
+    assert_true(one.rms_mm < 2.0);
+    /* station 1 hidden for the first 3 s of a still scene: placed late */
+    lhs_run_result late = run_scene(LH_GEN1, LHS_STILL, 6.0, 0.0, 5.0, 1, 3.0);
+    print_message("late station: %d placed, after %.3f/%.3f mm\n", late.stations_placed, late.rms_mm, late.p99_mm);
+    assert_int_equal(late.stations_placed, 2);
+    assert_true(late.rms_mm < 1.0);
+}
+
+static void test_bad_hits_counted(void **state)
+{
+    (void)state;
+    lhs_world w;
+    lhs_world_init(&w, LH_GEN1, 2, 0);
+    lh_tracker *t = malloc(sizeof *t);
+    lh_tracker_init(t, NULL, &w.model);
+    lh_hit h[4] = {{.gen = LH_GEN1, .sensor = 40, .angle_rad = 0.1},
+                   {.gen = LH_GEN1, .sensor = 1, .angle_rad = NAN},
+                   {.gen = LH_GEN1, .sensor = 1, .station = 200, .angle_rad = 0.1},
+                   {.gen = LH_GEN1, .sensor = 1, .axis = 3, .angle_rad = 0.1}};
+    lh_tracker_pose p;
+    assert_int_equal(lh_tracker_push(t, h, 4, &p, 1), 0);
+    assert_int_equal(t->stats.hits_bad, 4);
+    assert_int_equal(t->stats.hits_in, 0);
+    free(t);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_still_cold_start_and_switch),
+        cmocka_unit_test(test_motion_within_bounds),
+        cmocka_unit_test(test_one_station_and_late_station),
+        cmocka_unit_test(test_bad_hits_counted),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
