@@ -20,7 +20,7 @@ set y2label "xrEndFrame p99 (ms)"
 set y2tics
 set ytics nomirror
 set xtics rotate by -20
-# columns: 1 mode, 2 render_scale, 3 eye, 8 submitted_per_s, 9 composited_per_s, 11 endframe_p99_ms
-plot csv every ::1 using 8:xtic(sprintf("%s %s", strcol(1), strcol(3))) title "app frames/s", \
-     '' every ::1 using 9 title "composited/s", \
-     '' every ::1 using 0:11 axes x1y2 with linespoints lw 2 pt 7 title "xrEndFrame p99 (ms)"
+# columns: 1 mode, 2 render_scale, 3 eye, 9 submitted_per_s, 10 composited_per_s, 12 endframe_p99_ms
+plot csv every ::1 using 9:xtic(sprintf("%s %s", strcol(1), strcol(3))) title "app frames/s", \
+     '' every ::1 using 10 title "composited/s", \
+     '' every ::1 using 0:12 axes x1y2 with linespoints lw 2 pt 7 title "xrEndFrame p99 (ms)"
