@@ -198,7 +198,9 @@ XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, 
     if (!sc->depth) usage |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT; /* the read-back */
     /* Shared with the compositor when the device can export its memory: it
      * samples the image itself. */
-    int share = s->get_memory_fd && !sc->depth && ci->sampleCount == 1;
+    /* Not a static image: it is never acquired again, so never taken back. */
+    int share = s->get_memory_fd && !sc->depth && ci->sampleCount == 1 &&
+                !(ci->createFlags & XR_SWAPCHAIN_CREATE_STATIC_IMAGE_BIT);
     if (share) usage |= VK_IMAGE_USAGE_SAMPLED_BIT;
     /* The format is one this runtime lists (xrCreateSwapchain checked), so
      * what the device refuses is the usage: FEATURE_UNSUPPORTED, as the spec
