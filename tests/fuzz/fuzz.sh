@@ -3,12 +3,12 @@
 # Usage: tests/fuzz/fuzz.sh run SECONDS FUZZ_DIR SEEDS merge|nomerge NAME...
 #        tests/fuzz/fuzz.sh check RUNS FUZZ_DIR SEEDS NAME...
 # run: each harness for SECONDS from its committed corpus (tests/fuzz/corpus/
-# NAME), the seeds in SEEDS/NAME and its regressions; prints execs, execs/s,
-# coverage (cov: edges, ft: features) and crashes, and with `merge` folds
+# NAME), the seeds in SEEDS/NAME and its regressions; prints execs, execs/s
+# (and per CPU second), coverage (cov: edges, ft: features) and crashes, and with `merge` folds
 # what it found into tests/fuzz/corpus/NAME: the smallest set of committed
 # and new inputs (-set_cover_merge, edges only) that covers what the seeds
 # do not, so the committed corpus holds only what make-corpus.sh cannot
-# rebuild, within FUZZ_CORPUS_KB (128) per harness. Crashing inputs land in
+# rebuild, within FUZZ_CORPUS_KB (96) per harness. Crashing inputs land in
 # FUZZ_DIR/artifacts/NAME.
 # check: each harness over its regressions and its committed corpus (each
 # input once), then RUNS inputs mutated from those and the seeds with a fixed
@@ -24,7 +24,7 @@ merge=nomerge
 export ASAN_OPTIONS="${ASAN_OPTIONS:-quarantine_size_mb=16}"
 opts="-print_final_stats=1 -rss_limit_mb=2048 -timeout=25"
 # What each committed corpus may hold (the repository carries it).
-budget_kb=${FUZZ_CORPUS_KB:-128}
+budget_kb=${FUZZ_CORPUS_KB:-96}
 # Inputs are capped so a harness keeps 2000 execs/s: a capture costs about
 # 25 us per KB under the sanitizers (fuzz_api at 16 KB: 769 execs/s, at 8 KB
 # 1909). 8 KB still holds the synthetic config read (5 KB) and some 80
@@ -36,6 +36,8 @@ max_len() {
     esac
 }
 files_in() { find "$1" -type f ! -name '.*' 2>/dev/null | sort; }
+# shellcheck disable=SC2046
+kb_of() { cat /dev/null $(files_in "$1") | wc -c | awk '{ print int($1 / 1024) }'; }
 fail=0
 for n in "$@"; do
     bin=$dir/$n
@@ -68,10 +70,15 @@ for n in "$@"; do
     log=$dir/$n.log
     rm -rf "$work"; mkdir -p "$work"
     before=$(files_in "$art" | wc -l)
+    # The CPU time too: on a shared machine execs per CPU second is the
+    # figure that compares (wall-clock execs/s drops with the load).
+    timer=
+    [ -x /usr/bin/time ] && timer="/usr/bin/time -f %U+%S -o $dir/$n.time"
     # shellcheck disable=SC2086
-    "$bin" $opts $ml -max_total_time="$amount" -artifact_prefix="$art/" "$work" "$corpus" \
+    $timer "$bin" $opts $ml -max_total_time="$amount" -artifact_prefix="$art/" "$work" "$corpus" \
         "$seeds/$n" "$regs" > "$log" 2>&1
     rc=$?
+    cpu=$( [ -n "$timer" ] && tail -1 "$dir/$n.time" | awk -F+ '{ print $1 + $2 }')
     crashes=$(($(files_in "$art" | wc -l) - before))
     execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
     rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
@@ -99,9 +106,10 @@ for n in "$@"; do
             echo "$n: merge failed (see $dir/$n.merge.log); corpus left as it was"
         fi
     fi
-    printf '%-16s %9s execs %6s execs/s  %-20s crashes %s  corpus %3d files %4d KB\n' "$n" \
-        "${execs:-?}" "${rate:-?}" "${cov:-cov: ? ft: ?}" "$crashes" \
-        "$(files_in "$corpus" | wc -l)" "$(du -sk "$corpus" | cut -f1)" | tee -a "$dir/summary.txt"
+    per_cpu=$(awk -v e="${execs:-0}" -v c="${cpu:-0}" 'BEGIN { if (c > 0) printf "%d", e / c; else print "?" }')
+    printf '%-16s %9s execs %6s execs/s (%6s per CPU s)  %-20s crashes %s  corpus %3d files %4d KB\n' \
+        "$n" "${execs:-?}" "${rate:-?}" "$per_cpu" "${cov:-cov: ? ft: ?}" "$crashes" \
+        "$(files_in "$corpus" | wc -l)" "$(kb_of "$corpus")" | tee -a "$dir/summary.txt"
     if [ "$rc" -ne 0 ]; then
         grep -E '^==[0-9]+==|SUMMARY|^fuzz_|#[0-9]+ .* in ' "$log" | head -20
         echo "$n: crash; input in $art/ (fix it, then keep it in $regs/)"

@@ -6,8 +6,8 @@
  * any eye, scale, kind and capacity; not the warp mesh, whose build measures
  * every panel pixel: 2.7 s per input under the sanitizers even on a fixed
  * grid, so tests/test_optics_warp.c and test_api_optics.c cover it),
- * and the lighthouse decoders (LH1 pulses, LH2 0x28 reports) on the sensor
- * model of the capture's own config.
+ * and the light path (LH1 pulses and LH2 0x28 reports through the device's
+ * decoders, OOTX, tracker and solver, on its config's sensor model).
  *
  * Input: capture bytes, script bytes, u16 LE script length (clamped to what
  * is there). The script sits after the capture, so a mutation of the capture
@@ -26,13 +26,12 @@
 
 #include "fuzz_common.h"
 #include "hmd/hmd.h"
-#include "lighthouse/lh1_decode.h"
-#include "lighthouse/lh2_decode.h"
+#include "api/api_light.h"
 #include "vive/vive_lightcap_lh2.h"
 
 #define FUZZ_ROUNDS 64    /* passes over the script; each pumps the stream */
 #define FUZZ_MESH_MAX 65536
-#define FUZZ_HIDDEN_RT_PX 32
+#define FUZZ_HIDDEN_RT_PX 16
 
 typedef struct script {
     const uint8_t *p;
@@ -247,41 +246,49 @@ static void op_optics(hmd_device *dev, script *s)
     }
 }
 
-/* The lighthouse decoders on the device's own sensor model: LH1 pulses
- * (sensor, length, start step) and LH2 0x28 reports, both from the script. */
-static void op_lighthouse(hmd_device *dev, script *s, lh1_decoder *lh1, lh2_decoder *lh2,
-                          uint64_t *ticks)
+/* The device's light path (api_light.h: decoders, OOTX, tracker, solver)
+ * fed from the script: LH1 pulses (sensor, length, start step) as 0x25
+ * reports hand them over, or one LH2 0x28 report; then what it solved. */
+static void op_lighthouse(hmd_device *dev, script *s, uint64_t *ticks)
 {
-    (void)dev;
+    api_device *ad = api_device_get(dev);
     uint8_t b = s_u8(s);
-    lh_hit hits[LH1_HITS_PER_PUSH];
-    if (b & 1) {
-        for (int i = 0, n = 1 + (b >> 1) % 16; i < n; i++) {
-            uint8_t sensor = s_u8(s);
-            uint16_t len = (uint16_t)s_bytes(s, 2);
-            *ticks += s_bytes(s, 2) * ((b & 2) ? 64 : 1);
-            size_t nh = lh1_decoder_push(lh1, sensor, len, *ticks, hits, LH1_HITS_PER_PUSH);
-            if (nh > LH1_HITS_PER_PUSH)
-                abort();
+    if ((b & 3) == 3) {
+        static lh_tracker_pose poses[64];
+        uint32_t cap = b >> 2 & 63, n = 0;
+        api_light_info li;
+        check(api_light_get_info(dev, &li));
+        if (check(api_light_read_poses(dev, cap, &n, poses)) != HMD_SUCCESS || n > cap)
+            abort();
+        for (uint32_t i = 0; i < n; i++) {
+            const quat *q = &poses[i].world_from_head.q;
+            double qq[4] = {q->w, q->x, q->y, q->z};
+            unit_quat(qq);
         }
         return;
     }
-    uint8_t rep[VIVE_LH2_REPORT_LEN] = {0x28};
-    for (int i = 1; i < VIVE_LH2_REPORT_LEN; i++)
-        rep[i] = s_u8(s);
-    vive_lh2_report out;
-    *ticks += 48000;
-    if (vive_decode_lightcap_lh2(rep, sizeof rep, *ticks, &out) != HMD_SUCCESS)
-        return;
-    if (out.count < 0 || out.count > VIVE_LH2_EVENTS_MAX)
-        abort();
-    for (int i = 0; i < out.count; i++) {
-        lh2_ootx_bits bits;
-        lh_hit hit;
-        lh2_decoder_push(lh2, &out.ev[i], &hit, &bits);
-        if (bits.count < 0 || bits.count > LH2_OOTX_BITS_MAX)
-            abort();
+    pthread_mutex_lock(&ad->lock);
+    if (b & 1) {
+        for (int i = 0, n = 1 + (b >> 2) % 32; i < n; i++) {
+            uint8_t sensor = s_u8(s);
+            uint16_t len = (uint16_t)s_bytes(s, 2);
+            *ticks += s_bytes(s, 2) * ((b & 128) ? 64 : 1);
+            api_light_on_pulse(ad, sensor, len, *ticks);
+        }
+    } else {
+        uint8_t rep[VIVE_LH2_REPORT_LEN] = {0x28};
+        for (int i = 1; i < VIVE_LH2_REPORT_LEN; i++)
+            rep[i] = s_u8(s);
+        vive_lh2_report out;
+        *ticks += 48000;
+        if (vive_decode_lightcap_lh2(rep, sizeof rep, *ticks, &out) == HMD_SUCCESS) {
+            if (out.count < 0 || out.count > VIVE_LH2_EVENTS_MAX)
+                abort();
+            for (int i = 0; i < out.count; i++)
+                api_light_on_lh2(ad, &out.ev[i]);
+        }
     }
+    pthread_mutex_unlock(&ad->lock);
 }
 
 static const uint32_t fuzz_caps[8] = {0, 1, 2, 3, 7, 64, 4096, 5};
@@ -306,19 +313,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     static hmd_imu_sample smp[4096];
     static hmd_vsync_event vs[4096];
-    static lh1_decoder lh1;
-    static lh2_decoder lh2;
-    const api_device *ad = api_device_get(dev);
+    api_device *ad = api_device_get(dev);
     if (!ad)
         abort();
     /* A coarse hidden-area boundary: traced to 1 px of the full render target
      * (the default) it costs 330 ms per input under the sanitizers; on a
-     * FUZZ_HIDDEN_RT_PX square target to 2 px, about 2 ms. The code run is the
+     * FUZZ_HIDDEN_RT_PX square target to 2 px, a few ms. The code run is the
      * same, with fewer march steps and subdivisions. */
-    ((api_device *)ad)->optics_params = (optics_eye_params){
+    ad->optics_params = (optics_eye_params){
         .hidden = {.tol_px = 2, .rt_width_px = FUZZ_HIDDEN_RT_PX, .rt_height_px = FUZZ_HIDDEN_RT_PX}};
-    lh1_decoder_init(&lh1, &ad->desc.lighthouse);
-    lh2_decoder_init(&lh2, &ad->desc.lighthouse);
     uint64_t lh_ticks = 0, delivered = 0;
     int ended = 0;
     for (int round = 0; round < FUZZ_ROUNDS && (!ended || round == 0); round++) {
@@ -357,7 +360,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 op_optics(dev, &sc);
                 break;
             default:
-                op_lighthouse(dev, &sc, &lh1, &lh2, &lh_ticks);
+                op_lighthouse(dev, &sc, &lh_ticks);
                 break;
             }
         } while (sc.off < sc.n);
@@ -367,9 +370,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         delivered += n;
         ended = r != HMD_SUCCESS && r != HMD_TIMEOUT;
     }
-    lh_hit hits[LH1_HITS_PER_PUSH];
-    if (lh1_decoder_finish(&lh1, hits, LH1_HITS_PER_PUSH) > LH1_HITS_PER_PUSH)
-        abort();
     if (hmd_device_close(dev) != HMD_SUCCESS)
         abort();
     /* A closed handle is refused, never used. */

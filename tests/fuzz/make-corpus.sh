@@ -35,10 +35,11 @@ api_seed() {
     printf "\\$(printf %03o $((n % 256)))\\$(printf %03o $((n / 256)))" >> "$1"
 }
 # Every area once: reads, locate near now, set_tracking, vsync and tick
-# predictions, size, visibility mask, warp mesh, LH1 pulses, LH2 report, stats.
+# predictions, size, visibility mask, hidden-area mesh, LH1 pulses, an LH2
+# report, stats, the light path's poses.
 api_all='\050\003\000\001\020\000\004\001\002\003\005\000\001\001\000\005\002\001\005\000'
-api_all="$api_all"'\006\002\000\020\006\003\001\001\006\005\000\007\003\001\000\020\000\001\002\000\010\000\001'
-api_all="$api_all"'\007\000\002\240\000\001\002\003\004\005\006\007\010\002\001'
+api_all="$api_all"'\006\002\000\020\006\003\001\001\006\004\000\002\007\005\001\000\020\000\001\002\000\010\000\001'
+api_all="$api_all"'\007\000\002\240\000\001\002\003\004\005\006\007\010\002\001\007\377'
 api_seed "$out/fuzz_api/noscript-synth1" "$tmp/synth1.pcap" ''
 api_seed "$out/fuzz_api/script-synth2" "$tmp/synth2.pcap" "$api_all"
 api_seed "$out/fuzz_api/script-synth5" "$tmp/synth5.pcap" '\003\015\001\062\006\004\001\002\006\006\000\010'
