@@ -227,16 +227,18 @@ static void test_strays(void **state)
     sink_push(&s, 6, 150, hit_start(ts, 0.2, 150));    /* twice: a reflection */
     sink_push(&s, 6, 150, hit_start(ts, 0.4, 150));
     sink_push(&s, 7, 150, hit_start(ts, -0.2, 150));   /* the one good hit */
-    /* next slot; a short pulse inside its first flash */
+    /* next slot; a short pulse inside its first flash, and a late piece of
+     * the flash after it has closed (a weakly lit sensor) */
     t += LH1_SLOT_TICKS;
     flash(&s, t, 4, 7);
     sink_push(&s, 8, 200, t + 100);
     flash(&s, t + 300, 4, 7);
+    sink_push(&s, 9, 40, t + 5500);
     sink_finish(&s);
     assert_int_equal(s.d.counts.bad_length, 2);
     assert_int_equal(s.d.counts.outside_window, 2);
     assert_int_equal(s.d.counts.multi_hit, 2);
-    assert_int_equal(s.d.counts.in_sync, 1);
+    assert_int_equal(s.d.counts.in_sync, 2);
     assert_int_equal(s.n, 1);
     assert_int_equal(s.hits[0].sensor, 7);
     assert_true(fabs(s.hits[0].angle_rad + 0.2) < 1e-5);

@@ -13,6 +13,7 @@
 #define LH1_SLOT_SLACK_TICKS 20000 /* a station's syncs one slot apart, +- this */
 #define LH1_PHASE_MEMORY_TICKS 48000000ull /* trust a station-0 phase for 1 s */
 #define LH1_FLASH_OFF_RATE (1.0 / 32)      /* running mean of a sensor's flash offset */
+#define LH1_FLASH_SPAN_TICKS 7000          /* a flash and its late pieces: no hit comes this early */
 
 void lh1_decoder_init(lh1_decoder *d, const lh_sensor_model *model)
 {
@@ -128,6 +129,7 @@ static size_t lh1_close_flash(lh1_decoder *d, lh_hit *out, size_t capacity)
     }
     uint64_t t = (uint64_t)lh1_median(starts, n);
     int len = (int)lh1_median(lens, n);
+    d->flash_end = t + LH1_FLASH_SPAN_TICKS;
     if (len < LH1_SYNC_BASE_TICKS ||
         len >= LH1_SYNC_BASE_TICKS + LH1_SYNC_CODES * LH1_SYNC_STEP_TICKS) {
         d->acc_n = 0;
@@ -242,7 +244,10 @@ size_t lh1_decoder_push(lh1_decoder *d, uint8_t sensor_id, uint16_t length_ticks
     }
     if (d->acc_n > 0)
         n = lh1_close_flash(d, out, capacity);
-    lh1_place_hit(d, sensor, length_ticks, start_ticks);
+    if (start_ticks < d->flash_end && start_ticks + LH1_SLOT_TICKS > d->flash_end)
+        d->counts.in_sync++;
+    else
+        lh1_place_hit(d, sensor, length_ticks, start_ticks);
     return n;
 }
 

@@ -48,8 +48,11 @@
  * counted, never emitted: a sensor id the model does not map, a pulse too
  * long for a hit and too short for a sync, a hit outside the sweep window
  * (a field of view of +-65 degrees), a hit in a slot nobody sweeps (both
- * skip, or no sync seen yet), a short pulse inside a sync flash, several
- * hits of one sensor in one sweep, a sync of impossible length.
+ * skip, or no sync seen yet), a short pulse inside a sync flash (a weakly
+ * lit sensor sees a flash late and in pieces: on vive_cal, sensors 19 and
+ * 31, 1-1000 ticks long, up to 6,000 ticks into the flash; no sweep hit
+ * comes within 7,000 ticks of a flash), several hits of one sensor in one
+ * sweep, a sync of impossible length.
  *
  * Sensor ids: id -> model index by model->channel_map (identity on the
  * Vive, the config's channelMap on the Index); an id >= LH_MAX_SENSORS, one
@@ -92,7 +95,7 @@ typedef struct lh1_counts {
     uint64_t bad_length;      /* between a hit and a sync, or zero */
     uint64_t outside_window;  /* hit outside the sweep window */
     uint64_t no_sweep;        /* hit in a slot no station sweeps, or before any sync */
-    uint64_t in_sync;         /* short pulse inside a sync flash */
+    uint64_t in_sync;         /* short pulse inside a sync flash (a piece of it) */
     uint64_t multi_hit;       /* hits dropped: their sensor was hit twice in one sweep */
     uint64_t sync_conflict;   /* both stations claimed one slot's sweep: its hits dropped */
     uint64_t dropped_capacity;/* hits the caller's array had no room for */
@@ -117,6 +120,7 @@ typedef struct lh1_decoder {
     int prev_station;
     int have_sync[2];
     uint64_t last_sync_t[2];
+    uint64_t flash_end;       /* pieces of the last flash start before this */
     /* the sweep being collected */
     int sweeper;              /* -1: none */
     int sweep_axis;
