@@ -271,7 +271,8 @@ static void op_lighthouse(hmd_device *dev, script *s, lh1_decoder *lh1, lh2_deco
         rep[i] = s_u8(s);
     vive_lh2_report out;
     *ticks += 48000;
-    if (vive_decode_lightcap_lh2(rep, sizeof rep, *ticks, &out) != HMD_SUCCESS)
+    vive_tick_unwrap imu = {.started = 1, .last = (uint32_t)*ticks, .value = *ticks};
+    if (vive_decode_lightcap_lh2(rep, sizeof rep, &imu, &out) != HMD_SUCCESS)
         return;
     if (out.count < 0 || out.count > VIVE_LH2_EVENTS_MAX)
         abort();
