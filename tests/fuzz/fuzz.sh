@@ -37,7 +37,7 @@ max_len() {
 }
 files_in() { find "$1" -type f ! -name '.*' 2>/dev/null | sort; }
 # shellcheck disable=SC2046
-kb_of() { cat /dev/null $(files_in "$1") | wc -c | awk '{ print int($1 / 1024) }'; }
+kb_of() { cat /dev/null $(files_in "$1") | wc -c | awk '{ print int(($1 + 1023) / 1024) }'; }
 fail=0
 for n in "$@"; do
     bin=$dir/$n
