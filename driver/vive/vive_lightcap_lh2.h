@@ -10,15 +10,16 @@
  *      0 u8 id 0x28   1 u8 n (bytes used)   2.. n bytes of entries, in order:
  *      - a channel byte, bit 0 set: cccc_0k01 (c: channel of the entries
  *        that follow, k: the receiver saw two stations on one channel).
- *        Bits 1 and 3 set are an entry of unknown meaning: the rest of the
- *        report is skipped, counted.
+ *        With bit 1 or 3 set it is an entry of unknown meaning: the rest of
+ *        the report is skipped, counted. (index_lh2_cal holds 4,918 channel
+ *        bytes, all cccc_0001, and 1,978 syncs, all with xxxx = 0.)
  *      - a 32-bit little-endian word, bit 0 clear:
  *        bit 1 clear, a sync:  xxxx g o t24 00  (t24: 24-bit 48 MHz time,
  *                              o: OOTX data bit, g: the 'gen' bit)
  *        bit 1 set, a sweep:   sssss t24 h 10   (s: report sensor id,
  *                              h: the hit is half a tick later, 96 MHz)
  *    A 24-bit time wraps every 0.35 s: it is unwrapped against the device's
- *    newest IMU ticks (ref_ticks), as the two share one clock.
+ *    newest IMU sample (its tick unwrapper), as the two share one clock.
  * 2. A libsurvive recording's W / B / Y line, as the .rec replay delivers it
  *    (TRANSPORT_REPORT_REC_LIGHT, transport.h): 32-bit times, sensors
  *    already model indices.
@@ -37,6 +38,7 @@
 
 #include "hmd/hmd.h"
 #include "lighthouse/lh2_decode.h"
+#include "vive/vive_reports.h"
 
 #define VIVE_LH2_REPORT_LEN 64
 #define VIVE_LH2_EVENTS_MAX 16 /* 62 bytes hold at most 15 words */
@@ -50,12 +52,14 @@ typedef struct vive_lh2_report {
     const char *why;  /* on HMD_ERROR_BAD_REPORT: what was wrong */
 } vive_lh2_report;
 
-hmd_result vive_decode_lightcap_lh2(const uint8_t *buf, size_t len, uint64_t ref_ticks,
+/* imu: the device's IMU tick unwrapper (its newest sample: raw and
+ * unwrapped ticks); NULL or not started: times are taken as they are. */
+hmd_result vive_decode_lightcap_lh2(const uint8_t *buf, size_t len, const vive_tick_unwrap *imu,
                                     vive_lh2_report *out);
 
 /* One TRANSPORT_REPORT_REC_LIGHT report -> one event (B lines become ANGLE
  * events). HMD_ERROR_BAD_REPORT for a wrong id, length or op. */
-hmd_result vive_decode_rec_light(const uint8_t *buf, size_t len, uint64_t ref_ticks,
+hmd_result vive_decode_rec_light(const uint8_t *buf, size_t len, const vive_tick_unwrap *imu,
                                  lh2_event *out);
 
 #endif

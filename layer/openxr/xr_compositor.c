@@ -1,8 +1,10 @@
 #include "xr_compositor.h"
 
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "compositor.h"
 #include "vive/vive_config.h"
@@ -12,6 +14,7 @@ struct xr_comp {
     compositor *c;          /* NULL: CPU fallback */
     uint32_t eye_w, eye_h, panel_w, panel_h;
     uint8_t *cpu_panel;     /* fallback panel, RGBA */
+    uint32_t *cpu_col;      /* fallback: the eye column of each panel-half column */
     compositor_pipeline pipe;
     int have_frame;
 };
@@ -83,11 +86,15 @@ int xr_comp_create(const xr_comp_info *info, xr_comp **out, char *err, size_t ca
     fprintf(stderr, "libhmd openxr: compositor unavailable (%s); CPU copy into the panel instead\n", e);
     x->c = NULL;
     x->cpu_panel = calloc((size_t)x->panel_w * x->panel_h, 4);
-    if (!x->cpu_panel) {
+    x->cpu_col = calloc(x->panel_w / 2 + 1, sizeof *x->cpu_col);
+    if (!x->cpu_panel || !x->cpu_col) {
+        free(x->cpu_panel);
+        free(x->cpu_col);
         free(x);
         snprintf(err, cap, "out of memory");
         return -1;
     }
+    for (uint32_t px = 0; px < x->panel_w / 2; px++) x->cpu_col[px] = px * x->eye_w / (x->panel_w / 2);
     *out = x;
     return 0;
 }
@@ -97,6 +104,7 @@ uint32_t xr_comp_destroy(xr_comp *x)
     if (!x) return 0;
     uint32_t msgs = x->c ? compositor_destroy(x->c) : 0;
     free(x->cpu_panel);
+    free(x->cpu_col);
     free(x);
     return msgs;
 }
@@ -128,16 +136,22 @@ const char *xr_comp_pipeline(const xr_comp *x)
     return x->c ? compositor_pipeline_name(x->pipe) : "copy";
 }
 
-/* The fallback: nearest-neighbour scale of each eye into its panel half. */
+/* The fallback: nearest-neighbour scale of each eye into its panel half,
+ * whole pixels as 32-bit words through the column table (no division per
+ * pixel). */
 static void cpu_blit(xr_comp *x, const uint8_t *const rgba[2], const size_t stride[2])
 {
     uint32_t half = x->panel_w / 2;
+    const uint32_t *col = x->cpu_col;
     for (int e = 0; e < 2; e++)
         for (uint32_t y = 0; y < x->panel_h; y++) {
             const uint8_t *src = rgba[e] + (size_t)(y * x->eye_h / x->panel_h) * stride[e];
             uint8_t *dst = x->cpu_panel + ((size_t)y * x->panel_w + (size_t)e * half) * 4;
-            for (uint32_t px = 0; px < half; px++)
-                memcpy(dst + px * 4, src + (size_t)(px * x->eye_w / half) * 4, 4);
+            for (uint32_t px = 0; px < half; px++) {
+                uint32_t v;
+                memcpy(&v, src + (size_t)col[px] * 4, 4);
+                memcpy(dst + (size_t)px * 4, &v, 4);
+            }
         }
 }
 
@@ -182,4 +196,55 @@ int xr_comp_dump_png(xr_comp *x, const char *path, double *lit_share, char *err,
     }
     if (x->c) free(buf);
     return rc;
+}
+
+/* ---- the shared path ---- */
+
+int xr_comp_can_import(const xr_comp *x, const VkPhysicalDeviceProperties *app)
+{
+    uint8_t uuid[VK_UUID_SIZE];
+    if (!x->c || compositor_device_uuid(x->c, uuid)) return 0;
+    compositor_vk_handles h;
+    compositor_get_vk_handles(x->c, &h);
+    VkPhysicalDeviceProperties p;
+    vkGetPhysicalDeviceProperties(h.physical_device, &p);
+    return !strcmp(p.deviceName, app->deviceName) && p.vendorID == app->vendorID && p.deviceID == app->deviceID &&
+           p.driverVersion == app->driverVersion;
+}
+
+int xr_comp_import(xr_comp *x, const xr_comp_import_info *in, xr_comp_image **out, char *err, size_t cap)
+{
+    *out = NULL;
+    int fd = dup(in->fd);
+    if (fd < 0) {
+        snprintf(err, cap, "dup of the swapchain image's fd: %s", strerror(errno));
+        return -1;
+    }
+    compositor_import_info ci = {.fd = fd, .size = in->size, .format = in->format, .width = in->width,
+                                 .height = in->height, .mip_levels = in->mip_levels,
+                                 .array_layers = in->array_layers, .usage = in->usage, .flags = in->flags};
+    compositor_image *im;
+    if (compositor_import_image(x->c, &ci, &im)) {
+        snprintf(err, cap, "%s", compositor_last_error(x->c));
+        return -1;
+    }
+    *out = (xr_comp_image *)im;
+    return 0;
+}
+
+void xr_comp_image_free(xr_comp *x, xr_comp_image *im)
+{
+    compositor_image_destroy(x->c, (compositor_image *)im);
+}
+
+int xr_comp_submit_images(xr_comp *x, xr_comp_image *const eye[2], const uint32_t rect[2][4], uint32_t frame_index,
+                          char *err, size_t cap)
+{
+    compositor_image *const ims[2] = {(compositor_image *)eye[0], (compositor_image *)eye[1]};
+    if (compositor_submit_images(x->c, x->pipe, ims, rect, frame_index + 1)) {
+        snprintf(err, cap, "%s", compositor_last_error(x->c));
+        return -1;
+    }
+    x->have_frame = 1;
+    return 0;
 }

@@ -281,7 +281,9 @@ static void op_lighthouse(hmd_device *dev, script *s, uint64_t *ticks)
             rep[i] = s_u8(s);
         vive_lh2_report out;
         *ticks += 48000;
-        if (vive_decode_lightcap_lh2(rep, sizeof rep, *ticks, &out) == HMD_SUCCESS) {
+        /* The decoder unwraps against the IMU's newest sample: here, *ticks. */
+        vive_tick_unwrap imu = {.started = 1, .last = (uint32_t)*ticks, .value = *ticks};
+        if (vive_decode_lightcap_lh2(rep, sizeof rep, &imu, &out) == HMD_SUCCESS) {
             if (out.count < 0 || out.count > VIVE_LH2_EVENTS_MAX)
                 abort();
             for (int i = 0; i < out.count; i++)

@@ -536,6 +536,24 @@ static void test_binding_paths(void **state)
     assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
 }
 
+/* ---- the system is tracked when xrGetSystem returns ---- */
+
+static void test_system_pose_ready(void **state)
+{
+    (void)state;
+    XrInstance inst;
+    assert_int_equal(make_instance(XR_CURRENT_API_VERSION, NULL, 0, &inst), XR_SUCCESS);
+    XrSystemGetInfo gi = {.type = XR_TYPE_SYSTEM_GET_INFO, .formFactor = XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY};
+    XrSystemId id;
+    assert_int_equal(hxr_GetSystem(inst, &gi, &id), XR_SUCCESS);
+    /* at once, as the CTS's first xrLocateViews does: orientation valid */
+    hmd_pose p;
+    memset(&p, 0, sizeof p);
+    assert_true(hmd_device_locate(xr_instance_get(inst)->hs.dev, xr_now_ns(), &p) >= 0);
+    assert_true(p.flags & HMD_POSE_VALID);
+    assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
+}
+
 /* ---- system and session on lavapipe ---- */
 
 typedef struct vk_fixture {
@@ -943,6 +961,24 @@ static void render_clear(vk_fixture *f, XrSwapchain sc, const VkImage img[3], fl
     vkDestroyCommandPool(f->dev, pool, NULL);
 }
 
+/* xrEndFrame with one projection layer: both eyes the whole size x size
+ * image of sc, looking ahead in view space. */
+static XrResult end_projection(XrSession s, XrSpace view, XrSwapchain sc, int32_t size, XrTime t)
+{
+    XrCompositionLayerProjectionView pv[2];
+    for (int e = 0; e < 2; e++)
+        pv[e] = (XrCompositionLayerProjectionView){.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW,
+                                                   .pose = {{0, 0, 0, 1}, {0, 0, 0}},
+                                                   .fov = {-0.8f, 0.8f, 0.8f, -0.8f},
+                                                   .subImage = {sc, {{0, 0}, {size, size}}, 0}};
+    XrCompositionLayerProjection proj = {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION, .space = view,
+                                         .viewCount = 2, .views = pv};
+    const XrCompositionLayerBaseHeader *layer = (const XrCompositionLayerBaseHeader *)&proj;
+    XrFrameEndInfo ei = {.type = XR_TYPE_FRAME_END_INFO, .displayTime = t,
+                         .environmentBlendMode = XR_ENVIRONMENT_BLEND_MODE_OPAQUE, .layerCount = 1, .layers = &layer};
+    return hxr_EndFrame(s, &ei);
+}
+
 typedef struct pipe_frames {
     vk_fixture *f;
     XrSession s;
@@ -1016,19 +1052,7 @@ static void test_pipelined_frames(void **state)
         assert_int_equal(hxr_BeginFrame(s, NULL), XR_SUCCESS);
         render_clear(f, sc, img, 0.5f, 0.5f, 0.5f);
         if (ended % 4 == 0) usleep(25000); /* now and then a render slower than two vblanks */
-        XrCompositionLayerProjectionView pv[2];
-        for (int e = 0; e < 2; e++)
-            pv[e] = (XrCompositionLayerProjectionView){.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION_VIEW,
-                                                       .pose = {{0, 0, 0, 1}, {0, 0, 0}},
-                                                       .fov = {-0.8f, 0.8f, 0.8f, -0.8f},
-                                                       .subImage = {sc, {{0, 0}, {64, 64}}, 0}};
-        XrCompositionLayerProjection proj = {.type = XR_TYPE_COMPOSITION_LAYER_PROJECTION, .space = view,
-                                             .viewCount = 2, .views = pv};
-        const XrCompositionLayerBaseHeader *layer = (const XrCompositionLayerBaseHeader *)&proj;
-        XrFrameEndInfo ei = {.type = XR_TYPE_FRAME_END_INFO, .displayTime = fs.predictedDisplayTime,
-                             .environmentBlendMode = XR_ENVIRONMENT_BLEND_MODE_OPAQUE, .layerCount = 1,
-                             .layers = &layer};
-        assert_int_equal(hxr_EndFrame(s, &ei), XR_SUCCESS);
+        assert_int_equal(end_projection(s, view, sc, 64, fs.predictedDisplayTime), XR_SUCCESS);
         ended++;
     }
     pthread_join(t, NULL);
@@ -1220,6 +1244,38 @@ static void test_session_validation(void **state)
     rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_LOCAL;
     assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &local), XR_SUCCESS);
 
+    /* xrLocateSpaces (1.1) as xrLocateSpace, one space at a time */
+    PFN_xrVoidFunction fn = NULL;
+    assert_int_equal(hxr_GetInstanceProcAddr(f->inst, "xrLocateSpaces", &fn), XR_SUCCESS);
+    assert_ptr_equal(fn, (PFN_xrVoidFunction)hxr_LocateSpaces);
+    XrSpace view;
+    rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_VIEW;
+    assert_int_equal(hxr_CreateReferenceSpace(s, &rci, &view), XR_SUCCESS);
+    XrTime now = xr_now_ns();
+    XrSpace both[2] = {view, local};
+    xr_spaces_locate_info sli = {.type = XR_TYPE_SPACES_LOCATE_INFO_1_1, .baseSpace = local, .time = now,
+                                 .spaceCount = 2, .spaces = both};
+    xr_space_location_data ld[2];
+    xr_space_velocity_data vd[2];
+    xr_space_velocities svel = {.type = XR_TYPE_SPACE_VELOCITIES_1_1, .velocityCount = 2, .velocities = vd};
+    xr_space_locations sl = {.type = XR_TYPE_SPACE_LOCATIONS_1_1, .next = &svel, .locationCount = 2, .locations = ld};
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_SUCCESS);
+    XrSpaceLocation one = {.type = XR_TYPE_SPACE_LOCATION};
+    assert_int_equal(hxr_LocateSpace(view, local, now, &one), XR_SUCCESS);
+    assert_int_equal(ld[0].locationFlags, one.locationFlags);
+    assert_true(ld[0].locationFlags & XR_SPACE_LOCATION_ORIENTATION_VALID_BIT);
+    /* same time; the reader thread may fuse a sample between the two calls */
+    assert_float_equal(ld[0].pose.orientation.w, one.pose.orientation.w, 1e-3);
+    assert_float_equal(ld[0].pose.orientation.y, one.pose.orientation.y, 1e-3);
+    assert_true(vd[0].velocityFlags & XR_SPACE_VELOCITY_ANGULAR_VALID_BIT);
+    assert_float_equal(ld[1].pose.orientation.w, 1, 1e-6); /* local in local */
+    sl.locationCount = 1;
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_ERROR_VALIDATION_FAILURE);
+    sl.locationCount = 2;
+    sli.time = 0;
+    assert_int_equal(hxr_LocateSpaces(s, &sli, &sl), XR_ERROR_TIME_INVALID);
+    rci.referenceSpaceType = XR_REFERENCE_SPACE_TYPE_LOCAL;
+
     /* swapchains: usage the device cannot give a listed format is FEATURE_UNSUPPORTED */
     XrSwapchainCreateInfo cci = {.type = XR_TYPE_SWAPCHAIN_CREATE_INFO,
                                  .usageFlags = XR_SWAPCHAIN_USAGE_COLOR_ATTACHMENT_BIT |
@@ -1327,6 +1383,57 @@ static void test_session_validation(void **state)
     assert_int_equal(hxr_DestroySession(s), XR_SUCCESS);
 }
 
+/* The shared path: with the distortion pass, once the compositor is made,
+ * frames are sampled from the app's own images (no copy), the images come
+ * back through xrWaitSwapchainImage, and the panel shows the newest frame. */
+static void test_shared_frames(void **state)
+{
+    vk_fixture *f = *state;
+    setenv("HMD_XR_COMPOSITOR", "per-pixel", 1);
+    XrSpace view;
+    XrSession s = running_session(f, &view);
+    if (!s) {
+        setenv("HMD_XR_COMPOSITOR", "copy", 1);
+        skip();
+    }
+    VkImage img[3];
+    XrSwapchain sc = color_swapchain(s, 200, 200, img);
+    xr_session *xs = xr_session_get(s);
+    const float colour[5][3] = {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}, {0, 1, 0}, {0, 0, 1}};
+    for (int i = 0; i < 5; i++) {
+        XrFrameState fs = {.type = XR_TYPE_FRAME_STATE};
+        assert_int_equal(hxr_WaitFrame(s, NULL, &fs), XR_SUCCESS);
+        assert_int_equal(hxr_BeginFrame(s, NULL), XR_SUCCESS);
+        render_clear(f, sc, img, colour[i][0], colour[i][1], colour[i][2]);
+        assert_int_equal(end_projection(s, view, sc, 200, fs.predictedDisplayTime), XR_SUCCESS);
+        xr_present_flush(xs->present); /* each frame onto the panel before the next */
+    }
+    xr_present_stats ps;
+    xr_present_get_stats(xs->present, &ps);
+    assert_int_equal(ps.submitted, 5);
+    assert_int_equal(ps.composited, 5);
+    /* The first frame made the compositor (copied); the rest were shared. */
+    assert_int_equal(ps.shared, 4);
+    char png[] = "/tmp/libhmd-test-shared-XXXXXX";
+    int fd = mkstemp(png);
+    assert_true(fd >= 0);
+    close(fd);
+    setenv("HMD_XR_DUMP_PNG", png, 1);
+    assert_int_equal(hxr_DestroySession(s), XR_SUCCESS);
+    unsetenv("HMD_XR_DUMP_PNG");
+    setenv("HMD_XR_COMPOSITOR", "copy", 1);
+    uint32_t pw = 0, ph = 0;
+    uint8_t *panel = read_png(png, &pw, &ph);
+    unlink(png);
+    assert_non_null(panel);
+    for (int e = 0; e < 2; e++) {
+        /* The middle of each eye's half, inside the lens: the last frame's blue. */
+        const uint8_t *px = panel + ((size_t)(ph / 2) * pw + (size_t)e * (pw / 2) + pw / 4) * 4;
+        assert_true(px[2] > 200 && px[0] < 30 && px[1] < 30);
+    }
+    free(panel);
+}
+
 /* ---- files the runtime writes ---- */
 
 static int dir_entries(const char *path)
@@ -1364,9 +1471,9 @@ static void test_default_capture_unnamed(void **state)
     }
     if (rc)
         fail_msg("xr_headset_open: %s", err);
-    assert_non_null(strstr(h.source, "synthesised default capture (in memory"));
     assert_int_equal(dir_entries(tmp), 0);
     assert_int_equal(dir_entries(run), 0);
+    assert_non_null(strstr(h.source, "synthesised default capture (in memory"));
     assert_true(h.info.refresh_hz > 1);
     xr_headset_close(&h);
     assert_int_equal(dir_entries(tmp), 0);
@@ -1433,11 +1540,13 @@ int main(void)
         cmocka_unit_test(test_actions),
         cmocka_unit_test(test_action_names),
         cmocka_unit_test(test_binding_paths),
+        cmocka_unit_test(test_system_pose_ready),
         cmocka_unit_test_setup_teardown(test_system, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_frames, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_validation, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_pipelined_frames, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_quad_layer, vk_setup, vk_teardown),
+        cmocka_unit_test_setup_teardown(test_shared_frames, vk_setup, vk_teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
