@@ -256,15 +256,19 @@ static void test_kalman_from_eskf(void **state)
             predict_update(&pk, &f.st);
             predict_update(&pv, &f.st);
         }
-        double ek = quat_angle_between(predict_orientation(&pk, 0.02), truth[1020]);
-        double ev = quat_angle_between(predict_orientation(&pv, 0.02), truth[1020]);
-        double fe = quat_angle_between(f.st.q, truth[1000]);
+        /* The predicted turn over the horizon against the true one (as
+         * the bench scores synthetic scenes): the fusion's own error at t
+         * (its integration rule's, on these point-sampled rates) is not
+         * the predictor's. */
+        quat tt = quat_mul(quat_conj(truth[1000]), truth[1020]);
+        double ek = quat_angle_between(quat_mul(quat_conj(f.st.q), predict_orientation(&pk, 0.02)), tt);
+        double ev = quat_angle_between(quat_mul(quat_conj(f.st.q), predict_orientation(&pv, 0.02)), tt);
         if (sc == 0) {
             /* CV misses alpha h^2/2 = 0.002 rad; Kalman must recover most. */
             assert_true(ev > 0.0015);
             assert_true(ek < 0.3 * ev);
         } else {
-            assert_true(fabs(ek - ev) < 1e-6 + fe);
+            assert_true(fabs(ek - ev) < 1e-6);
         }
     }
 }

@@ -15,11 +15,11 @@
 #define FUSION_STILL_GYRO_STD 0.01
 #define FUSION_STILL_GYRO_MEAN 0.02
 #define FUSION_STILL_GYRO_MEAN_START 0.05
-#define FUSION_STILL_ACC_STD 0.1
+#define FUSION_STILL_ACC_STD 0.2
 #define FUSION_STILL_ACC_G 0.3
 #define FUSION_BIAS_FAST_S 2.0
 #define FUSION_BIAS_TAU_FAST_S 0.25
-#define FUSION_BIAS_TAU_S 1.0
+#define FUSION_BIAS_TAU_MAX_S 5.0
 #define FUSION_PERSISTENT_FLAGS (FUSION_FLAG_VALID | FUSION_FLAG_TILT | FUSION_FLAG_DEGRADED | \
                                  FUSION_FLAG_STILL)
 
@@ -325,13 +325,14 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
             acc_ok = 0;
         }
     }
-    if (s->flags & (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y |
-                    HMD_SAMPLE_ACC_SATURATED_Z))
-        acc_ok = 0;
+    /* A clipped accelerometer axis still goes into the gravity reference,
+     * at its clip level (fusion_clip.h: leaving it out keeps a biased
+     * subset); it sets no start tilt and is no sign of stillness. */
+    const unsigned acc_clipped = (s->flags / HMD_SAMPLE_ACC_SATURATED_X) & 7u;
     /* The raw sample's weight is needed only to set the start tilt and by
      * the raw-sample mode; otherwise the gravity reference replaces it. */
     double acc_w = 0.0;
-    if (acc_ok && (!f->started || !(f->st.flags & FUSION_FLAG_TILT) ||
+    if (acc_ok && !acc_clipped && (!f->started || !(f->st.flags & FUSION_FLAG_TILT) ||
                    f->cfg.acc_lowpass_tau_s < 0))
         acc_w = fusion_acc_weight(sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), G);
     uint32_t now = bad ? FUSION_FLAG_BAD_INPUT : 0u;
@@ -379,11 +380,15 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
         now |= FUSION_FLAG_GAP;
     }
 
-    fusion_stillness(f, g, a, dt, trusted == 7u && acc_ok);
+    fusion_stillness(f, g, a, dt, trusted == 7u && acc_ok && !acc_clipped);
     int still = f->still_s >= FUSION_STILL_HOLD_S;
     if (still && !f->cfg.no_bias_learning) {
-        double tau = f->still_total_s < FUSION_BIAS_FAST_S ? FUSION_BIAS_TAU_FAST_S
-                                                           : FUSION_BIAS_TAU_S;
+        /* The mean over all the stillness seen, the latest
+         * FUSION_BIAS_TAU_MAX_S of it once there is more (the bias drifts
+         * with temperature); from FUSION_BIAS_TAU_FAST_S at the start. */
+        double tau = f->still_total_s < FUSION_BIAS_TAU_FAST_S ? FUSION_BIAS_TAU_FAST_S
+                     : f->still_total_s > FUSION_BIAS_TAU_MAX_S ? FUSION_BIAS_TAU_MAX_S
+                                                                 : f->still_total_s;
         double k = dt * (1.0 / tau);
         for (int i = 0; i < 3; i++)
             f->bias[i] = fusion_limit(f->bias[i] + k * (f->gyro_mean[i] - f->bias[i]), 0.2);
@@ -393,6 +398,7 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     fusion_step in;
     in.dt_s = dt;
     in.gyro_trusted = trusted;
+    in.acc_clipped = acc_ok ? acc_clipped : 0u;
     in.acc_weight = trusted == 7u ? acc_w : 0.0;
     in.gravity_m_s2 = G;
     in.still = still;

@@ -19,9 +19,13 @@
  *           dt_s > max_dt_s (default 0.05 s, i.e. 50 lost samples): integrate
  *           over max_dt_s only, FLAG_GAP + DEGRADED. Beyond 50 ms, integrating
  *           one stale rate over the whole gap is a guess, not a measurement.
- *   usable: an accelerometer sample is usable unless flagged saturated, or
- *           a component is non-finite or beyond FUSION_MAX_ACC_M_S2 (200 g,
- *           beyond every range; BAD_INPUT, like a non-finite one).
+ *   usable: an accelerometer sample is usable unless a component is
+ *           non-finite or beyond FUSION_MAX_ACC_M_S2 (200 g, beyond every
+ *           range; BAD_INPUT, like a non-finite one). A clipped (saturated)
+ *           axis is usable at its clip level: leaving the sample out keeps
+ *           a biased subset of the motion (fusion_clip.h); the ESKF also
+ *           adds the excess the clip's edges imply. A clipped sample sets
+ *           no start tilt and is no sign of stillness.
  *   start:  the first sample whose accelerometer is usable sets the tilt
  *           (shortest rotation taking it onto world up; yaw 0) and FLAG_TILT.
  *   trust:  a gyro axis flagged HMD_SAMPLE_GYRO_SATURATED_*, non-finite, or
@@ -58,13 +62,21 @@
  *           0.02 rad/s (0.05 until 2 s of stillness have been seen: the seed
  *           may be off; a slower turn than 2.9 deg/s at start is then taken
  *           for bias, the price of learning an uncalibrated gyro), accel std
- *           < 0.1 m/s^2, ||accel mean| - g| < 0.3 m/s^2 (compared squared:
- *           no sqrt), for at least 0.25 s. While still the bias follows the gyro mean
- *           (time constant 0.25 s for the first 2 s of stillness, then 1 s).
+ *           < 0.2 m/s^2 (twice the noise of the noisiest accelerometer
+ *           seen, BROAD's 0.07 m/s^2 per axis: at 0.1 a third of its rest
+ *           went undetected), ||accel mean| - g| < 0.3 m/s^2 (compared
+ *           squared: no sqrt), for at least 0.25 s. While still the bias
+ *           is the mean of the gyro over all the stillness seen (time
+ *           constant its length, from 0.25 s), over the latest
+ *           FUSION_BIAS_TAU_MAX_S (5 s) of it once there is more: the noise
+ *           averages as 1/sqrt(t), the bias drifts with temperature over
+ *           minutes, and one short false rest moves a long mean little.
  *           The seed is config.gyro_bias_seed_rad_s (0 by default: the driver
  *           already subtracts the config's gyro_bias in calibration).
- *   rate:   integration uses the interval mean (trapezoid) of the previous
- *           and current bias-corrected rates, through the exact exponential.
+ *   rate:   the methods other than the ESKF integrate the interval mean
+ *           (trapezoid) of the previous and current bias-corrected rates,
+ *           through the exact exponential; the ESKF takes a reported rate
+ *           as the mean over the interval it ends (fusion_eskf.h).
  *
  * Why a tagged union and not a struct of function pointers: the methods
  * share one front end and differ only in one step function; a union keeps

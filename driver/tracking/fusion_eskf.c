@@ -7,11 +7,17 @@
 
 #define ESKF_Q_OMEGA 1e-2        /* (rad/s)^2 per s: rate model error */
 #define ESKF_Q_BIAS 1e-6 /* (rad/s)^2 per s: lets b track the front end in ~20 ms */
-#define ESKF_R_GYRO (0.005 * 0.005)
 #define ESKF_R_ZARU (0.001 * 0.001)
 #define ESKF_R_BIAS (0.0005 * 0.0005) /* the front end's bias estimate */
-#define ESKF_Q_THETA 1e-6        /* rad^2 per s */
-#define ESKF_SIGMA_ACC 0.5       /* m/s^2 */
+#define ESKF_R_GYRO (0.005 * 0.005)
+#define ESKF_Q_THETA 1e-6 /* rad^2 per s */
+#define ESKF_TILT_TAU_S 1.0 /* s: the tilt correction's steady time constant */
+#define ESKF_GRAVITY_TAU_S 2.5 /* s: the reference's second stage */
+#define ESKF_SQRT2 1.4142135623730951
+#define ESKF_CLIP_EXCESS_RAD_S 2.0 /* std of the unknown rate beyond a clip */
+#define ESKF_TRUST_AGE_S 1.0       /* s: the reference's age at full trust */
+#define ESKF_MOTION_BIAS_TAU_S 100.0 /* s */
+#define ESKF_MEAN_TAU_S 0.2 /* s: the reference's first stage */
 #define ESKF_P0_OMEGA 1.0
 #define ESKF_P0_ALPHA (FUSION_ESKF_ALPHA_STD * FUSION_ESKF_ALPHA_STD)
 #define ESKF_P0_BIAS 1e-4        /* (0.01 rad/s)^2: residual after calibration */
@@ -58,6 +64,13 @@ void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
     m->pq = ESKF_P0_THETA;
     m->started = 0;
     m->acc_lp[0] = m->acc_lp[1] = m->acc_lp[2] = 0.0;
+    m->acc_lv[0] = m->acc_lv[1] = m->acc_lv[2] = 0.0;
+    m->acc_m1[0] = m->acc_m1[1] = m->acc_m1[2] = 0.0;
+    m->ref_age_s = 0.0;
+    m->held_s = 0.0;
+    m->was_still = 0;
+    for (int i = 0; i < 3; i++)
+        fusion_clip_init(&m->acc_clip[i]);
     m->lp_n2 = m->lp_inv_n = 0.0;
     m->dtc[0].dt = m->dtc[1].dt = -1.0; /* no dt is negative: both empty */
     m->dtc_next = 0;
@@ -86,7 +99,46 @@ static const eskf_dt_terms *eskf_dt_terms_fill(fusion_eskf *m, double dt)
     c->qa = ESKF_P0_ALPHA * (1.0 - c->phi2);
     c->qw = ESKF_Q_OMEGA * dt;
     c->qb = ESKF_Q_BIAS * dt;
+    double wn = ESKF_SQRT2 / ESKF_GRAVITY_TAU_S;
+    c->wn2dt = wn * wn * dt;
+    c->dampdt = ESKF_SQRT2 * wn * dt;
+    c->ra = ESKF_Q_THETA * ESKF_TILT_TAU_S * ESKF_TILT_TAU_S / dt;
     return c;
+}
+
+/* The accelerometer's clips (fusion_clip.h): each clipped sample entered
+ * the reference at the clip level, along its axis's direction in this
+ * frame; once a clip is over, the excess its edges imply is added to the
+ * reference's input, as those samples would have added it (through
+ * omega_n^2 dt into its rate; their effect on the reference itself over
+ * the clip's tens of ms is left out). */
+static void eskf_acc_clips(fusion_eskf *m, const fusion_step *in, quat q, double dt, double k)
+{
+    for (int i = 0; i < 3; i++) {
+        fusion_clip *c = &m->acc_clip[i];
+        int clipped = (in->acc_clipped >> i) & 1u;
+        if (!clipped && fusion_clip_idle(c)) {
+            fusion_clip_track(c, in->acc_m_s2[i], dt);
+            continue;
+        }
+        double e[3] = {0.0, 0.0, 0.0}, u[3], out[3];
+        e[i] = 1.0;
+        quat_rotate_unit(q, e, u);
+        if (fusion_clip_step(c, in->acc_m_s2[i], dt, clipped, u, out))
+            for (int j = 0; j < 3; j++)
+                m->acc_m1[j] += k * out[j];
+    }
+}
+
+/* v' = R(c) v for the correction c = (1, h) / |(1, h)|, h = (hx, 0, hz):
+ * v + s (h x v + h x (h x v)), s = 2 / (1 + |h|^2) to |h|^6. */
+static inline void eskf_turn(double v[3], double hx, double hz)
+{
+    double h2 = hx * hx + hz * hz, sc = 2.0 * (1.0 - h2 * (1.0 - h2));
+    double tx = -hz * v[1], ty = hz * v[0] - hx * v[2], tz = hx * v[1];
+    v[0] += sc * (tx - hz * ty);
+    v[1] += sc * (ty + hz * tx - hx * tz);
+    v[2] += sc * (tz + hx * ty);
 }
 
 void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
@@ -94,8 +146,6 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
     double dt = in->dt_s;
     if (!m->started) {
         m->started = 1;
-        double sa = ESKF_SIGMA_ACC / in->gravity_m_s2;
-        m->sa2 = sa * sa; /* R_a at w_a = 1, rad^2 */
         for (int i = 0; i < 3; i++)
             if (in->gyro_trusted & (1u << i))
                 m->om[i] = in->gyro_rad_s[i] - m->b[i];
@@ -179,10 +229,11 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         al += k1[i] * y;
         b += kb * (in->gyro_bias_rad_s[i] - b);
         if (!((trusted >> i) & 1u) && in->gyro_rad_s[i] != 0.0) {
-            /* Clipped: the true rate is at least the reading, same sign. */
-            double lb = in->gyro_rad_s[i] - b;
-            if ((lb > 0.0 && om < lb) || (lb < 0.0 && om > lb))
-                om = lb;
+            /* Clipped: the true rate is at least the reading, by an
+             * unknown amount; the reading, the bound, is what is held
+             * (fusion_eskf.h: extrapolating beyond it lost more against
+             * optical truth than the bound does). */
+            om = in->gyro_rad_s[i] - b;
         }
         /* Branch-free limits; every input is finite (see above). */
         om = eskf_limit(om, ESKF_OMEGA_MAX);
@@ -194,12 +245,33 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         m->om[i] = om;
         m->al[i] = al;
         m->b[i] = b;
-        rv[i] = 0.5 * (om0 + om) * dt;
+        rv[i] = om * dt;
     }
     st->flags |= FUSION_FLAG_ALPHA_FILTERED;
     /* Unit times unit: renormalised once, after the correction. */
     quat q = quat_mul(st->q, quat_exp(rv));
     m->pq += ESKF_Q_THETA * dt;
+    if (trusted != 7u) {
+        /* A clip: the rate beyond the reading is unknown, and so is the
+         * tilt it turns: the variance grows as (sigma_x t)^2 over the
+         * clip's time t. */
+        double t0 = m->held_s, t1 = t0 + dt;
+        m->pq += ESKF_CLIP_EXCESS_RAD_S * ESKF_CLIP_EXCESS_RAD_S * (t1 * t1 - t0 * t0);
+        m->held_s = t1;
+    } else {
+        m->held_s = 0.0;
+    }
+    if (in->still && !m->was_still) {
+        /* Stillness began: the accelerometer now reads gravity alone, so
+         * the reference, whose time constants exist to average out
+         * linear acceleration, starts again young, from what it reads
+         * now. What it held was averaged in a frame that a clip or a
+         * drift may have turned; with the variance a clip left, the tilt
+         * comes back within the stillness hold's time and the
+         * reference's first second. */
+        m->ref_age_s = 0.0;
+    }
+    m->was_still = in->still;
     if (!(m->pq < ESKF_PQ_MAX))
         m->pq = ESKF_PQ_MAX;
     /* The gravity reference (fusion.h `accel`): the specific force averaged
@@ -215,16 +287,20 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
      * what bounds this step's speed (fusion_eskf.h). */
     double *lp = m->acc_lp;
     const double k = in->acc_blend_k;
+    /* Trust grows with the reference's age: one sample taken mid-motion
+     * is not gravity yet (in->acc_trust is 0 while a gyro axis is held). */
+    double trust = m->ref_age_s < ESKF_TRUST_AGE_S ? m->ref_age_s * (1.0 / ESKF_TRUST_AGE_S) : 1.0;
     double w = k > 0.0 && in->acc_trust > 0.0 && m->lp_n2 > 0.0
-                   ? fusion_gravity_weight(m->lp_n2, in->gravity_m_s2) * in->acc_trust
+                   ? fusion_gravity_weight(m->lp_n2, in->gravity_m_s2) * trust
                    : 0.0;
     if (w > 0.0) {
-        /* K = P / (P + R_a), R_a = sa2 / w_a, written without dividing by
-         * w_a: K = P w_a / (P w_a + sa2); P' = (1 - K) P. One division
+        /* K = P / (P + R_a), R_a = ra / w_a, written without dividing by
+         * w_a: K = P w_a / (P w_a + ra); P' = (1 - K) P. One division
          * serves K / |lp| and P'. */
-        double pw = m->pq * w, den = 1.0 / (pw + m->sa2);
+        const int pq_settled = trust == 1.0 && m->pq < 2.0 * ESKF_Q_THETA * ESKF_TILT_TAU_S;
+        double pw = m->pq * w, den = 1.0 / (pw + c->ra);
         double kn = pw * den * m->lp_inv_n; /* K / |lp| */
-        m->pq *= m->sa2 * den;
+        m->pq *= c->ra * den;
         /* r = lp x up = (-lp_z, 0, lp_x) is the horizontal tilt error;
          * q = exp(K r) q with the exponential to first order, (1, K r / 2)
          * = (1, h), and the normalisation below. K r is below 1e-3 rad once
@@ -234,20 +310,64 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         double hx = -0.5 * kn * lp[2], hz = 0.5 * kn * lp[0];
         q = (quat){q.w - hx * q.x - hz * q.z, q.x + hx * q.w - hz * q.y,
                    q.y - hx * q.z + hz * q.x, q.z + hx * q.y + hz * q.w};
-        /* The average turns with the frame: lp' = R(c) lp, c = (1, h) /
-         * |(1, h)|, h = (hx, 0, hz): lp + s (h x lp + h x (h x lp)),
-         * s = 2 / (1 + |h|^2) to |h|^6. */
-        double h2 = hx * hx + hz * hz, sc = 2.0 * (1.0 - h2 * (1.0 - h2));
-        double tx = -hz * lp[1], ty = hz * lp[0] - hx * lp[2], tz = hx * lp[1];
-        lp[0] += sc * (tx - hz * ty);
-        lp[1] += sc * (ty + hz * tx - hx * tz);
-        lp[2] += sc * (tz + hx * ty);
+        /* The reference turns with the frame: v' = R(c) v for each of
+         * its vectors, c = (1, h) / |(1, h)|. */
+        if (pq_settled) {
+            /* Settled, the tilt corrections are, on average, the drift
+             * that the bias error makes: b -= R^T theta_c / tau_b (the
+             * heading part is unobservable and gets nothing). Not while
+             * P is above its steady state (the start, after a clip): the
+             * corrections then remove a tilt error, not a drift. */
+            double th[3] = {2.0 * hx, 0.0, 2.0 * hz}, tb[3];
+            quat_rotate_unit(quat_conj(q), th, tb);
+            for (int i = 0; i < 3; i++)
+                m->b[i] -= tb[i] * (1.0 / ESKF_MOTION_BIAS_TAU_S);
+        }
+        eskf_turn(lp, hx, hz);
+        eskf_turn(m->acc_m1, hx, hz);
+        eskf_turn(m->acc_lv, hx, hz);
     }
     if (k > 0.0) {
-        double u[3];
+        double u[3], *lv = m->acc_lv, *m1 = m->acc_m1;
         quat_rotate_unit(q, in->acc_m_s2, u);
-        for (int i = 0; i < 3; i++)
-            lp[i] += k * (u[i] - lp[i]);
+        m->ref_age_s += dt;
+        if (k >= 1.0) {
+            /* The first sample, or raw samples as chosen. */
+            for (int i = 0; i < 3; i++) {
+                lp[i] = m1[i] = u[i];
+                lv[i] = 0.0;
+            }
+        } else {
+            /* The first stage: a mean weighted by age (weights 1, 2, 3,
+             * ...) until twice its time constant, exponential after
+             * (fusion.h `accel`). */
+            double km = m->ref_age_s < 2.0 * ESKF_MEAN_TAU_S ? 2.0 * dt / (m->ref_age_s + dt)
+                                                            : dt * (1.0 / ESKF_MEAN_TAU_S);
+            for (int i = 0; i < 3; i++)
+                m1[i] += km * (u[i] - m1[i]);
+            eskf_acc_clips(m, in, q, dt, km);
+            if (m->ref_age_s < ESKF_GRAVITY_TAU_S) {
+                /* Young: the reference is the first stage's running mean.
+                 * The second stage starts once the mean is as old as its
+                 * time constant, at rest, from the tilt the filter holds
+                 * then: world up, at the mean's length. (From the mean
+                 * itself it would keep that instant's ripple, 2 deg in a
+                 * 4 Hz shake, for seconds; started earlier, at a shorter
+                 * time constant, its rate state keeps what it took from
+                 * the start.) */
+                double n = sqrt(m1[0] * m1[0] + m1[1] * m1[1] + m1[2] * m1[2]);
+                int handover = m->ref_age_s + dt >= ESKF_GRAVITY_TAU_S;
+                for (int i = 0; i < 3; i++) {
+                    lp[i] = handover ? (i == 1 ? n : 0.0) : m1[i];
+                    lv[i] = 0.0;
+                }
+            } else {
+                for (int i = 0; i < 3; i++) {
+                    lv[i] += c->wn2dt * (m1[i] - lp[i]) - c->dampdt * lv[i];
+                    lp[i] += dt * lv[i];
+                }
+            }
+        }
         /* 1 / |lp| by one Newton step from the previous sample's: relative
          * error 1.5 d^2 for a change d of |lp|, which a 1 s average keeps
          * below ~2e-3 per sample (error < 1e-5 of a gain); a larger change

@@ -19,12 +19,15 @@
  *   omega' = omega + tau (1 - phi) alpha,  alpha' = phi alpha,  b' = b
  *   phi = exp(-dt / tau): alpha is a first-order Gauss-Markov process with
  *   correlation time tau = FUSION_ESKF_ALPHA_TAU_S (0.04 s) and stationary
- *   std FUSION_ESKF_ALPHA_STD (50 rad/s^2, a brisk head turn); it is what
- *   makes alpha decay instead of growing without bound while a saturated axis
- *   has no measurement.
- *   Q_omega = 1e-2 dt (rad/s)^2, Q_alpha = std^2 (1 - phi^2), Q_b = 1e-6 dt
- *   (b then tracks its measurement below within ~20 ms).
- *   q' = q * exp(omega_bar dt),  Pq += Q_theta dt, Q_theta = 1e-6 rad^2/s.
+ *   std FUSION_ESKF_ALPHA_STD (50 rad/s^2, a brisk head turn).
+ *   Q_omega = 1e-2 dt (rad/s)^2, Q_alpha = std^2 (1 - phi^2), Q_b = 1e-6 dt.
+ *   q' = q * exp(omega dt),  Pq += Q_theta dt, Q_theta = 1e-6 rad^2/s.
+ *   A reported rate is the mean over the interval that it ends (what a
+ *   sensor's averaging or decimation filter hands out), so the interval
+ *   is integrated with this sample's rate, not the trapezoid of two: on
+ *   BROAD's tapping trial the trapezoid's half-sample lag between the
+ *   attitude and the accelerometer sample it turns into the world frame
+ *   costs a third of the inclination error (bench: broad.csv).
  * Measurements:
  *   gyro, per trusted axis:  z_i - b_i = omega_i + n, R = (0.005 rad/s)^2 +
  *                            P_bb: b is a consider state (Schmidt) here, so
@@ -35,74 +38,69 @@
  *                            one update with the information-weighted mean
  *                            (R = r1 r2 / (r1 + r2)), the same result as two
  *                            scalar updates for the work of one
- *   bias:                    z = the front end's stillness estimate of b
- *                            (fusion.h: an EMA with 0.25-1 s time constant
- *                            over still periods), H = (0,0,1), R = (5e-4)^2,
- *                            applied while still (only then does it move);
- *                            with no cross-covariance a scalar filter on b.
- *                            Letting ZARU learn b instead learns it in a few
- *                            samples, and a slow hand drift taken for
- *                            stillness becomes a 0.025 rad/s bias (seen on
- *                            index-yank-up-down); the slow average is robust.
- *   gravity, when w_a > 0:   from the gravity reference lp, the specific
- *                            force averaged in this filter's world frame
- *                            (below): r = lp/|lp| x up ~= horizontal part of
- *                            dtheta (H = diag(1,0,1) in world), R_a =
- *                            (sigma_a/g)^2 / w_a, sigma_a = 0.5 m/s^2
- *                            (typical head linear accel); K = Pq / (Pq +
- *                            R_a); q = (1, K r / 2) * q, normalised: exp(K
- *                            r) to first order (exact to 1e-7 relative for
- *                            the < 1e-3 rad steps of a converged filter; a
- *                            start-up step of 0.5 rad comes out 2 % short,
- *                            which the next samples make up). Yaw (world y)
- *                            is unobservable.
- * The gravity reference: the front end's average (fusion.h `accel`: the
- * specific force averaged in the strapdown frame, its age ramp and weight),
- * kept here in the world frame instead of the head frame: each sample
- * enters as u = R(q) a, and each tilt correction turns the average with the
- * frame (lp' = R(c) lp). That is the same vector as R(q) lp_head when the
- * strapdown rate is this filter's omega (the front end's own extrapolation
- * of a held axis decays faster, tau 20 ms; with this filter's 40 ms the
- * inclination on the synthetic scenes past the gyro range is 0.32 / 0.46
- * deg RMS instead of 0.25 / 0.35, fast-turn / wrap-mid-turn; VQF 0.99 /
- * 1.21; every other scene within 0.001 deg, still 0.0067 -> 0.0022). It
- * needs no quaternion exponential and no rotation of the average by the
- * rate. The correction of a sample uses the average, its weight and 1/|lp|
- * as of the previous sample, and the sample is blended in after it: a 1 s
- * average moves by ~1e-3 of itself per sample, and so neither u = R(q) a
- * nor a square root or division lies on the chain from one sample's q to
- * the next's. 1/|lp| is one Newton step from the previous one (relative
- * error 1.5 d^2 for a change d of |lp|, < 1e-5); a change over 1 % (the
- * start) takes the square root.
- * Saturated or non-finite axes get no gyro update: omega follows the process
- * model (extrapolation with a decaying alpha), bounded below by the clipped
- * reading since the true rate is at least that. Against truth on 20
- * synthetic fast turns past the range (550-1000 deg/s, 0.2 and 0.4 s, two
- * seeds) tau = 40 ms is the optimum of this family: body-rotation error at
- * the clip's end 4.6 deg mean, against 6.8 at tau 20 ms, 11.5 at 10 ms and
- * 17.6 when omega is held at the clip level; a peak-and-return model scored
- * 8.9-17. Holding or faster decay scores better on index-yank-up-down's
- * prediction error only because its reference is this same extrapolation.
- * Only the accelerometer's centripetal term (omega^2 r about the neck)
- * beat it (0.2 deg, with the synthetic lever arm known): not done, as the
- * fixed-pivot model it rests on (linear acceleration = alpha x r + omega x
- * (omega x r), r from the pivot to the IMU, linear in r) does not hold on
- * index-yank-up-down. Its linear acceleration (accel minus R^T g, R from
- * this filter; 0.21 m/s^2 RMS per axis while still, so g is removed well)
- * while moving (|omega| > 1 rad/s, nothing clipped, 785 samples) is 15.9
- * m/s^2 RMS per axis; the best single lever arm (least squares, alpha from
- * a 5-sample slope of the gyro: r = (0.035, 0.006, -0.130) m) leaves 14.1,
- * 21 % explained (19-38 % for |omega| over 0.5-4 rad/s; 6-23 % with an
- * 11-51 ms moving average taken off both sides, for a pivot that moves
- * slowly); a free r per 250 ms window explains 7-68 % and swings from
- * -0.45 to 1.17 m. The headset is translated (31-47 m/s^2 at rates under
- * 9 rad/s), not turned about a fixed pivot. The same fit on the synthetic
- * shake finds (0.001, 0.098, -0.085) m against the true (0, 0.10, -0.09),
- * 94 % explained. The signal
- * a clip would be read from, omega^2 |r| ~ 9-22 m/s^2 at 8.5-13 rad/s, is
- * below that residual, and so is the tangential alpha x r (10 m/s^2 of
- * residual is 75 rad/s^2 of alpha at 0.13 m): neither the clipped rate nor
- * an instant alpha can be read from the accelerometer on this recording.
+ *   bias, while still:       z = the front end's stillness estimate of b
+ *                            (fusion.h `still`: the mean over the stillness
+ *                            seen), H = (0,0,1), R = (5e-4)^2; with no
+ *                            cross-covariance a scalar filter on b. Letting
+ *                            ZARU learn b instead learns it in a few samples,
+ *                            and a slow hand drift taken for stillness
+ *                            becomes a bias; the long mean is robust.
+ *   bias, while moving:      once the tilt has settled (Pq below twice its
+ *                            steady state, the reference a second old), the
+ *                            tilt corrections are on average the drift the
+ *                            bias error makes: b -= R^T theta_c / tau_b,
+ *                            tau_b = 100 s (the heading axis gets nothing:
+ *                            unobservable). Not while Pq is high (the start,
+ *                            after a clip): those corrections remove a tilt
+ *                            error, not a drift.
+ *   gravity, when w_a > 0:   from the gravity reference lp (below): r =
+ *                            lp/|lp| x up ~= horizontal part of dtheta
+ *                            (H = diag(1,0,1) in world), R_a = S_a / (dt
+ *                            w_a), S_a = Q_theta tau_c^2: a noise density,
+ *                            so that the steady gain is dt / tau_c at any
+ *                            sample rate (tau_c = 1 s; a per-sample R made
+ *                            the correction 1.6 s at 1 kHz and 3 s at 286
+ *                            Hz); K = Pq / (Pq + R_a); q = (1, K r / 2) * q,
+ *                            normalised: exp(K r) to first order (exact to
+ *                            1e-7 relative for the < 1e-3 rad steps of a
+ *                            converged filter). w_a = the front end's weight
+ *                            of |lp| (fusion.h `accel`) times the
+ *                            reference's trust, its age / 1 s.
+ * The gravity reference: the specific force, u = R(q) a, low-passed in this
+ * filter's world frame; each tilt correction turns its states with the
+ * frame, so it stays the strapdown-frame average (VQF's idea, Laidig & Seel
+ * 2023). Two stages, time constants in seconds:
+ *   1. a mean weighted by age (weights 1, 2, 3, ...) for its first 0.4 s,
+ *      then exponential, 0.2 s: at the start its error from a bounded motion
+ *      falls as swing / t^2 (a plain mean's hard edge costs v(0) / t);
+ *   2. a second-order Butterworth low-pass (omega_n = sqrt 2 / 2.5 s, VQF's
+ *      form), semi-implicit Euler. Against a cascade of two first-order
+ *      stages of the same lag it attenuates linear acceleration (the second
+ *      derivative of a bounded position, so ~omega^2 in spectrum) about 1.5
+ *      times better, and it keeps the gyro's ramp error (bias) as small:
+ *      on BROAD's slow trials it is most of the gain over the 1 s average.
+ *      It starts once the first stage is 2.5 s old, at rest, from world up
+ *      at the mean's length, the tilt the filter holds then; until then the
+ *      reference is stage 1. (Started from the mean itself it keeps that
+ *      instant's ripple for seconds, 2 deg in a 4 Hz shake; started at a
+ *      shorter time constant its rate state keeps what it took from the
+ *      start.)
+ * The reference restarts (young, stage 1 only) when stillness begins: the
+ * accelerometer then reads gravity alone, and what the reference held was
+ * averaged in a frame that a clip may have turned.
+ * Clips. A clipped accelerometer axis enters the reference at its clip
+ * level and, once the clip is over, with the excess its edge slopes imply
+ * (fusion_clip.h): on BROAD's fast trial the tilt error fell from 49 deg
+ * (clipped samples left out) to 6. A clipped gyro axis gets no gyro update
+ * and holds its reading, the bound the true rate is known to exceed; the
+ * tilt variance grows as (sigma_x t)^2 over the clip's time t, sigma_x = 2
+ * rad/s, so the accelerometer takes the tilt back at once when trusted
+ * again. Holding, against extrapolating with the decaying alpha (the
+ * optimum on synthetic turns far past the range): BROAD's fast trial, with
+ * optical truth, 1.0 deg RMS / 6.4 max against 2.1 / 11.8; its clips are
+ * 40-70 ms, 5-10 % past the range, and the extrapolation overshoots them.
+ * On a synthetic 700 deg/s yank the hold loses what the clip hides (19
+ * deg, against 3.7 extrapolated) until the accelerometer brings it back.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude
@@ -115,8 +113,10 @@
  * w_a, k <= 1). From it every state stays finite: omega, alpha and b are
  * limited each step (35 rad/s, 5000 rad/s^2, 0.2 rad/s); P's predict adds
  * Q > 0 and its update multiplies by R / (P + R) in (0, 1), with P_00
- * bounded at 1e6 for an axis that is never trusted; lp is a convex blend of
- * bounded vectors turned by rotations; q ends normalised (quat_normalize
+ * bounded at 1e6 for an axis that is never trusted and Pq at 10; the
+ * reference is a convex blend (stage 1, and a clip's excess bounded by its
+ * level) followed by a damped second-order filter far inside its
+ * stability bound, of bounded vectors turned by rotations; q ends normalised (quat_normalize
  * returns the identity for anything non-finite). So the step has no
  * finiteness test and the front end no last line of defence for it
  * (test_garbage_inputs, test_accel_beyond_range).
@@ -138,30 +138,18 @@
  * 2-vCPU VM's out-of-order window holds a fraction of one update): the
  * changes that took chains apart gained, those that only cut instructions
  * did not (FMA, -O3, loop unrolling: 0 %).
- * Measured with hmd-bench predict's fusion_update_ns and, step by step,
- * the old and new code built into one process and timed alternately (min
- * of 40 passes over index-yank-up-down), on a 2-vCPU AMD EPYC VM at 2.45
- * GHz whose "fast phase" is the one to compare (the same binary runs 1.5x
- * slower for minutes at a time there):
- *   the form before, front end's head-frame average            123 ns
- *   average in this frame, front end's rate work skipped       117
- *   its weight and 1/|lp| from the previous sample             107
- *   no restart test (see Always finite), Newton 1/|lp|          98
- *   dt terms cached for two dt                                  94
- *   shared covariance (a flag, not six compares per sample)     90
- * (1244 -> 992 instructions per update.) The front end's part is now ~21
- * ns of the 90 (the ESKF step replaced by a trivial one). Over the bench's
- * scenes: 87.7-94.9 ns moving, 96.7-97.6 still: on the still Vive
- * recording, switching off this step's still-only work (ZARU, the bias
- * update) saves 3 ns and the front end's bias learning 5; folding ZARU's
- * division into the gain's (one division fewer on the chain) saved
- * nothing, and was not kept. On the first development
- * VM the form before measured 78-88 ns, where every loop ran 1.2-1.6x
- * faster.
+ * The gravity reference's second stage, the clip trackers' history and
+ * the motion bias add ~20 flops, one rotation (R^T of a correction) and no
+ * division to the usual sample. Measured with hmd-bench predict's
+ * fusion_update_ns and, for a change, the old and new code built into one
+ * process and timed alternately (min of 40 passes; the VM has slow and
+ * fast phases, so only such A/B pairs compare): the numbers are in the
+ * commit messages.
  */
 #ifndef HMD_TRACKING_FUSION_ESKF_H
 #define HMD_TRACKING_FUSION_ESKF_H
 
+#include "tracking/fusion_clip.h"
 #include "tracking/fusion_types.h"
 
 #define FUSION_ESKF_ALPHA_TAU_S 0.04
@@ -171,6 +159,8 @@
  * 2 gk, gk^2, phi^2, Q_alpha, Q_omega and Q_b for that dt. */
 typedef struct eskf_dt_terms {
     double dt, phi, gk, gk2, gkk, phi2, qa, qw, qb;
+    double wn2dt, dampdt; /* the gravity reference's omega_n^2 dt and 2 zeta omega_n dt */
+    double ra;            /* R_a at w_a = 1 for this dt: S_a / dt */
 } eskf_dt_terms;
 
 /* Structure of arrays, index = headset axis: one loop runs the three axis
@@ -180,13 +170,18 @@ typedef struct fusion_eskf {
     double p00[3], p01[3], p11[3]; /* covariance of (omega, alpha), per axis */
     double pb;                     /* variance of b, the same on every axis */
     double pq;         /* tilt error variance (world x and z), rad^2; see above */
-    double sa2;        /* (sigma_a / g)^2, set on the first step */
     int started;
     eskf_dt_terms dtc[2]; /* for the last two dt seen, see fusion_eskf.c */
     int dtc_next;
     int cov_shared; /* the axes' (omega, alpha) covariances are equal (fusion_eskf.c) */
-    double acc_lp[3]; /* the gravity reference: specific force averaged in this
+    double acc_lp[3]; /* the gravity reference: specific force low-passed in this
                          filter's world frame, m/s^2 (fusion_eskf.c) */
+    double acc_lv[3]; /* its rate of change, m/s^3 (the filter is second order) */
+    double acc_m1[3]; /* the first stage: the front end's running mean, here */
+    double ref_age_s; /* since the reference (re)started */
+    double held_s;    /* since the current gyro clip began; 0: none */
+    int was_still;    /* the previous sample was still */
+    fusion_clip acc_clip[3]; /* per headset axis: the accelerometer's clips */
     double lp_n2, lp_inv_n; /* |acc_lp|^2 and 1 / |acc_lp| after the last sample */
 } fusion_eskf;
 

@@ -56,7 +56,8 @@ typedef struct fusion_step {
                                    previous and this omega): what to integrate */
     double gyro_rad_s[3];     /* the raw calibrated reading (finite; 0 where not) */
     unsigned gyro_trusted;    /* bit i: axis i measured, not clipped, finite */
-    double acc_m_s2[3];       /* finite (0 where not) */
+    double acc_m_s2[3];       /* finite (0 where not); a clipped axis at its clip level */
+    unsigned acc_clipped;     /* bit i: accelerometer axis i at full scale */
     double acc_weight;        /* 0..1: how far the accelerometer is a gravity
                                  reference now (0 = saturated/non-finite/far
                                  from g) */

@@ -1,0 +1,92 @@
+/* fusion_clip: see fusion_clip.h for the model. */
+#include "tracking/fusion_clip.h"
+
+#include <math.h>
+#include <string.h>
+
+void fusion_clip_init(fusion_clip *c) { memset(c, 0, sizeof *c); }
+
+static void clip_open(fusion_clip *c, double x)
+{
+    c->phase = 1;
+    c->valid = c->seen;
+    c->y0 = c->x1;
+    c->m0 = c->dt1 > 0.0 ? (c->x1 - c->x2) / c->dt1 : 0.0;
+    c->level = x;
+    c->t = 0.0;
+    c->n = c->s1 = c->s2 = c->s3 = 0.0;
+    memset(c->mom, 0, sizeof c->mom);
+}
+
+static void clip_add(fusion_clip *c, double dt, const double u[3])
+{
+    c->t += dt;
+    double t = c->t, t2 = t * t, t3 = t2 * t;
+    c->n += 1.0;
+    c->s1 += t;
+    c->s2 += t2;
+    c->s3 += t3;
+    for (int i = 0; i < 3; i++) {
+        c->mom[0][i] += u[i];
+        c->mom[1][i] += t * u[i];
+        c->mom[2][i] += t2 * u[i];
+        c->mom[3][i] += t3 * u[i];
+    }
+}
+
+/* The Hermite cubic through (0, y0, m0) and (T, y1, m1), minus the level,
+ * summed against the moments. */
+static void clip_close(fusion_clip *c, double m1, double out[3])
+{
+    const double T = c->t_end, y0 = c->y0, y1 = c->y1, m0 = c->m0;
+    const double a0 = y0 - c->level;
+    const double a2 = (3.0 * (y1 - y0) - T * (2.0 * m0 + m1)) / (T * T);
+    const double a3 = (2.0 * (y0 - y1) + T * (m0 + m1)) / (T * T * T);
+    double area = a0 * c->n + m0 * c->s1 + a2 * c->s2 + a3 * c->s3; /* sum of e(t_k) */
+    int ok = c->valid && isfinite(area) && area * c->level > 0.0 &&
+             fabs(area) <= fabs(c->level) * c->n;
+    for (int i = 0; i < 3; i++)
+        out[i] = ok ? a0 * c->mom[0][i] + m0 * c->mom[1][i] + a2 * c->mom[2][i] +
+                          a3 * c->mom[3][i]
+                    : 0.0;
+    c->phase = 0;
+}
+
+int fusion_clip_step(fusion_clip *c, double x, double dt, int clipped, const double u[3],
+                     double out[3])
+{
+    switch (c->phase) {
+    case 0:
+        if (!clipped) {
+            fusion_clip_track(c, x, dt);
+            return 0;
+        }
+        clip_open(c, x);
+        clip_add(c, dt, u);
+        return 0;
+    case 1:
+        if (clipped) {
+            clip_add(c, dt, u);
+            return 0;
+        }
+        c->phase = 2;
+        c->t_end = c->t + dt;
+        c->y1 = x;
+        c->x2 = c->x1 = x;
+        c->dt1 = 0.0;
+        return 0;
+    default:
+        if (clipped) {
+            /* Clipped again after one reading: no exit slope; the curve is
+             * taken symmetric about the clip (m1 = -m0), and a new clip
+             * opens from that reading. */
+            clip_close(c, -c->m0, out);
+            clip_open(c, x);
+            clip_add(c, dt, u);
+            return 1;
+        }
+        clip_close(c, (x - c->y1) / dt, out);
+        fusion_clip_track(c, x, dt);
+        return 1;
+    }
+}
