@@ -123,7 +123,7 @@ check:
 	$(MAKE) --no-print-directory tsan-test BUILD=$(BUILD)/tsan TSAN=1
 
 # The thread rules under ThreadSanitizer: the tests that run threads.
-TSAN_TESTS := $(BUILD)/tests/test_threads
+TSAN_TESTS := $(BUILD)/tests/test_threads $(BUILD)/tests/test_api_handles $(EXTRA_TSAN_TESTS)
 tsan-test: $(TSAN_TESTS)
 	@TSAN_OPTIONS=halt_on_error=1 sh tests/run.sh $(BUILD) $(CAPTURES) $(TSAN_TESTS)
 
@@ -134,7 +134,7 @@ bench: all
 	@python3 -c "import vqf" 2>/dev/null || pip install -q vqf 2>/dev/null || \
 	  echo "make bench: VQF not installable (pip install vqf): its reference column is skipped"
 	$(BUILD)/hmd-bench all --out $(BUILD)/bench --captures $(CAPTURES) --build $(BUILD)
-	for area in predict timing optics compositor; do gnuplot -e "dir='$(BUILD)/bench'" tools/charts/$$area.gp || exit 1; done
+	for area in predict timing optics compositor lighthouse; do gnuplot -e "dir='$(BUILD)/bench'" tools/charts/$$area.gp || exit 1; done
 	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
 
 # valgrind memcheck on hmd-replay over each capture (not in check: slow).

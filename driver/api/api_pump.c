@@ -3,11 +3,13 @@
 #include <string.h>
 
 #include "api_internal.h"
+#include "api_light.h"
+#include "vive/vive_lightcap_lh2.h"
 
 /* Vsync ticks share the IMU's 48 MHz clock, so they are unwrapped against the
  * IMU's 64-bit count (they are never far from the newest IMU sample); a
  * separate unwrapper is only used before the first IMU sample arrives. */
-static uint64_t api_unwrap_vsync(hmd_device *dev, uint32_t ticks)
+static uint64_t api_unwrap_vsync(api_device *dev, uint32_t ticks)
 {
     if (!dev->have_imu_ticks)
         return vive_tick_unwrap_push(&dev->vsync_ticks, ticks);
@@ -26,7 +28,7 @@ static uint64_t api_unwrap_vsync(hmd_device *dev, uint32_t ticks)
  * than a second ahead of the time the host saw pass cannot be real. Then
  * the count is re-based to go on from the host's elapsed time, so ticks keep
  * increasing, the clock map sees no jump, and the reset is counted. */
-static uint64_t api_unwrap_imu(hmd_device *dev, uint32_t raw, int64_t arrival_ns)
+static uint64_t api_unwrap_imu(api_device *dev, uint32_t raw, int64_t arrival_ns)
 {
     vive_tick_unwrap *u = &dev->imu_ticks;
     if (u->started) {
@@ -45,7 +47,7 @@ static uint64_t api_unwrap_imu(hmd_device *dev, uint32_t raw, int64_t arrival_ns
     return vive_tick_unwrap_push(u, raw);
 }
 
-static hmd_result api_note_bad_report(hmd_device *dev, hmd_result r, const uint8_t *buf, size_t len,
+static hmd_result api_note_bad_report(api_device *dev, hmd_result r, const uint8_t *buf, size_t len,
                                       size_t expected)
 {
     dev->stats.bad_reports++;
@@ -59,7 +61,7 @@ static hmd_result api_note_bad_report(hmd_device *dev, hmd_result r, const uint8
     return HMD_SUCCESS; /* counted, the stream goes on */
 }
 
-static hmd_result api_on_imu(hmd_device *dev, const uint8_t *buf, size_t len, int64_t arrival_ns)
+static hmd_result api_on_imu(api_device *dev, const uint8_t *buf, size_t len, int64_t arrival_ns)
 {
     vive_raw_sample raw[3];
     int n = 0;
@@ -81,6 +83,7 @@ static hmd_result api_on_imu(hmd_device *dev, const uint8_t *buf, size_t len, in
             dev->stats.saturated_samples++;
         s.sample_ns = clock_update(&dev->clock, s.ticks, s.host_ns, NULL);
         api_tracking_on_sample(dev, &s);
+        api_light_on_sample(dev, &s);
         if (dev->samples.count >= API_SAMPLES_UNREAD_MAX) {
             /* Nobody reads samples (an app that only locates): keep the
              * newest minute rather than grow without bound. */
@@ -96,7 +99,7 @@ static hmd_result api_on_imu(hmd_device *dev, const uint8_t *buf, size_t len, in
     return HMD_SUCCESS;
 }
 
-static hmd_result api_on_lightcap(hmd_device *dev, const uint8_t *buf, size_t len,
+static hmd_result api_on_lightcap(api_device *dev, const uint8_t *buf, size_t len,
                                   int64_t arrival_ns)
 {
     vive_lightcap_result lc;
@@ -104,6 +107,9 @@ static hmd_result api_on_lightcap(hmd_device *dev, const uint8_t *buf, size_t le
     if (r != HMD_SUCCESS)
         return api_note_bad_report(dev, r, buf, len, VIVE_REPORT_LIGHTCAP_LEN);
     dev->stats.light_pulses += (uint64_t)lc.pulse_count;
+    for (int i = 0; i < lc.pulse_count; i++)
+        api_light_on_pulse(dev, lc.pulses[i].sensor, lc.pulses[i].length_ticks,
+                           api_unwrap_vsync(dev, lc.pulses[i].ticks));
     for (int i = 0; i < lc.vsync_count; i++) {
         hmd_vsync_event ev = {.host_ns = arrival_ns, .ticks = api_unwrap_vsync(dev, lc.vsync_ticks[i])};
         api_timing_on_vsync(dev, ev.ticks, arrival_ns);
@@ -122,7 +128,23 @@ static hmd_result api_on_lightcap(hmd_device *dev, const uint8_t *buf, size_t le
     return HMD_SUCCESS;
 }
 
-hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
+/* Index 0x28: LH2 syncs and sweeps (vive_lightcap_lh2.h). */
+static hmd_result api_on_lightcap_lh2(api_device *dev, const uint8_t *buf, size_t len)
+{
+    vive_lh2_report rep;
+    if (vive_decode_lightcap_lh2(buf, len, &dev->imu_ticks, &rep) != HMD_SUCCESS) {
+        dev->stats.bad_reports++;
+        api_fail(dev->ctx, HMD_ERROR_BAD_REPORT, "%s: record %llu: %s (%zu bytes)",
+                 dev->transport->name, (unsigned long long)dev->transport->record, rep.why, len);
+        return HMD_SUCCESS; /* counted, the stream goes on */
+    }
+    dev->stats.light_pulses += (uint64_t)rep.count;
+    for (int i = 0; i < rep.count; i++)
+        api_light_on_lh2(dev, &rep.ev[i]);
+    return HMD_SUCCESS;
+}
+
+hmd_result api_device_pump_one(api_device *dev, int timeout_ms)
 {
     uint8_t buf[TRANSPORT_REPORT_MAX];
     size_t len = 0;
@@ -131,7 +153,7 @@ hmd_result api_device_pump_one(hmd_device *dev, int timeout_ms)
     return api_device_dispatch(dev, r, buf, len, arrival_ns);
 }
 
-hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf, size_t len,
+hmd_result api_device_dispatch(api_device *dev, hmd_result r, const uint8_t *buf, size_t len,
                                int64_t arrival_ns)
 {
     if (r == HMD_ERROR_BAD_LINE || r == HMD_ERROR_SIZE_INSUFFICIENT) {
@@ -140,6 +162,11 @@ hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf
         dev->stats.bad_reports++;
         api_fail(dev->ctx, r, "%s", dev->transport->error);
         return HMD_SUCCESS;
+    }
+    if (dev->transport->pacing_gaps_skipped != dev->stats.pacing_gaps_skipped) {
+        /* Noted, not failed: the replay goes on after the gap. */
+        dev->stats.pacing_gaps_skipped = dev->transport->pacing_gaps_skipped;
+        api_fail(dev->ctx, HMD_SUCCESS, "%s", dev->transport->error);
     }
     if (r != HMD_SUCCESS) {
         if (r < 0)
@@ -159,10 +186,15 @@ hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf
     case VIVE_REPORT_LIGHTCAP:
         return api_on_lightcap(dev, buf, len, arrival_ns);
     case VIVE_REPORT_LIGHTCAP_INDEX:
-        /* Index light capture: its layout is not in PROTOCOL.md, so it is
-         * counted, not guessed at. */
+        return api_on_lightcap_lh2(dev, buf, len);
+    case TRANSPORT_REPORT_REC_LIGHT: {
+        lh2_event ev;
+        if (vive_decode_rec_light(buf, len, &dev->imu_ticks, &ev) != HMD_SUCCESS)
+            return api_note_bad_report(dev, HMD_ERROR_BAD_REPORT, buf, len, TRANSPORT_REPORT_REC_LIGHT_LEN);
         dev->stats.light_pulses++;
+        api_light_on_lh2(dev, &ev);
         return HMD_SUCCESS;
+    }
     case VIVE_REPORT_STATUS: {
         vive_status st;
         if (vive_decode_status(buf, len, &st) != HMD_SUCCESS)
@@ -178,7 +210,7 @@ hmd_result api_device_dispatch(hmd_device *dev, hmd_result r, const uint8_t *buf
     }
 }
 
-void api_device_pump_pending(hmd_device *dev)
+void api_device_pump_pending(api_device *dev)
 {
     if (!dev->pacing_live || dev->reader_running)
         return; /* a fast replay moves only when samples are read; a reader thread by itself */

@@ -1,10 +1,11 @@
 /*
  * transport_open_replay: pick the backend by content, not by file name, so a
- * renamed or gzip'd capture still opens.
+ * renamed or gzip'd capture still opens (a file's or a buffer's alike).
  */
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <zlib.h>
 
 #include "transport/replay_internal.h"
@@ -43,16 +44,34 @@ hmd_result transport_open_replay(const transport_open_info *info, transport **ou
         return HMD_ERROR_INVALID_ARGUMENT;
     }
     const char *path = info->path;
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path, strerror(errno));
+    char shown[TRANSPORT_PATH_SHOWN + 1];
+    transport_replay_shown_path(path, shown);
+    uint8_t raw[2];
+    size_t nraw = info->data ? (info->size < sizeof raw ? info->size : sizeof raw) : 0;
+    if (info->data)
+        memcpy(raw, info->data, nraw);
+    FILE *f = info->data ? NULL : fopen(path, "rb");
+    if (!info->data && !f) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown, strerror(errno));
         return HMD_ERROR_IO;
     }
-    uint8_t raw[2];
-    size_t nraw = fread(raw, 1, sizeof raw, f);
-    fclose(f);
+    if (f) {
+        struct stat st;
+        if (fstat(fileno(f), &st) == 0 && S_ISDIR(st.st_mode)) {
+            fclose(f);
+            snprintf(err, TRANSPORT_ERROR_MAX, "%s: is a directory, not a capture file", shown);
+            return HMD_ERROR_IO;
+        }
+        nraw = fread(raw, 1, sizeof raw, f);
+        int read_errno = ferror(f) ? errno : 0;
+        fclose(f);
+        if (read_errno) {
+            snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown, strerror(read_errno));
+            return HMD_ERROR_IO;
+        }
+    }
     if (nraw == 0) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: empty file", path);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: empty file", shown);
         return HMD_ERROR_FILE_FORMAT;
     }
     int gzipped = nraw == 2 && raw[0] == 0x1f && raw[1] == 0x8b;
@@ -60,13 +79,13 @@ hmd_result transport_open_replay(const transport_open_info *info, transport **ou
     /* gzread passes plain files through, so one read path peeks at both. */
     uint8_t head[64];
     int n = 0;
-    gzFile gz = gzopen(path, "rb");
-    if (gz) {
-        n = gzread(gz, head, sizeof head);
-        gzclose_r(gz);
+    transport_replay_src *src = transport_replay_src_open(path, info->data, info->size, err);
+    if (src) {
+        n = transport_replay_src_read(src, head, sizeof head);
+        transport_replay_src_close(src);
     }
     if (n <= 0) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", path,
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", shown,
                  gzipped ? "gzip data is empty or corrupt" : "cannot read");
         return gzipped ? HMD_ERROR_FILE_FORMAT : HMD_ERROR_IO;
     }
@@ -77,7 +96,7 @@ hmd_result transport_open_replay(const transport_open_info *info, transport **ou
     snprintf(err, TRANSPORT_ERROR_MAX,
              "%s: not a capture (magic %02x %02x %02x %02x%s is neither pcap, pcapng nor a "
              "libsurvive recording)",
-             path, head[0], n > 1 ? head[1] : 0, n > 2 ? head[2] : 0, n > 3 ? head[3] : 0,
+             shown, head[0], n > 1 ? head[1] : 0, n > 2 ? head[2] : 0, n > 3 ? head[3] : 0,
              gzipped ? " after gunzip" : "");
     return HMD_ERROR_FILE_FORMAT;
 }

@@ -4,7 +4,11 @@
  * turns the headset's lines back into what the device would have sent: `i`
  * samples into 52-byte 0x20 reports (with the ring of the last three
  * samples), and its CONFIG JSON into the 0x10/0x11 feature replies of a
- * config read (the JSON zlib-compressed, in 62-byte chunks).
+ * config read (the JSON zlib-compressed, in 62-byte chunks). Its light lines
+ * (W raw LH2 hit, B libsurvive's angle, Y sync) become one
+ * TRANSPORT_REPORT_REC_LIGHT report each (transport.h); a field that is not
+ * a number, not finite or out of its range skips the line with
+ * HMD_ERROR_BAD_LINE and its line number, like a broken `i` line.
  */
 #include <errno.h>
 #include <json-c/json.h>
@@ -20,6 +24,10 @@
 #define IMU_REPORT_LEN 52
 #define FEATURE_LEN 64
 #define CHUNK_PAYLOAD 62
+/* No real line is longer than a CONFIG line: at most 64 KiB of JSON
+ * (PROTOCOL.md section 3) after its time, device and op. A longer line is
+ * refused before it costs more memory than that. */
+#define REC_LINE_MAX (64 * 1024 + 1024)
 
 typedef struct imu_sample {
     int16_t acc[3], gyro[3];
@@ -31,7 +39,7 @@ typedef struct rec_replay {
     transport base;
     char *path;
     hmd_pacing pacing;
-    gzFile gz;
+    transport_replay_src *src;
     char *line;
     size_t line_cap;
     uint64_t lineno;
@@ -45,21 +53,37 @@ typedef struct rec_replay {
     imu_sample ring[3];         /* newest first */
     int nring;
     int have_report;            /* report waits for its pacing time */
-    uint8_t report[IMU_REPORT_LEN];
+    uint8_t report[IMU_REPORT_LEN]; /* also holds a light report (shorter) */
+    size_t report_len;
     int64_t report_arrival_ns;
     uint64_t report_line;
     uint64_t bad_lines;
+    int line_cut;               /* the line last read ended the file without an end of line */
+    int have_last_i;
+    double last_i_s;            /* time of the headset's newest 'i' line */
+    uint64_t last_i_line;
     hmd_result read_error;      /* why read_line last failed */
-    long long file_size;        /* for progress */
 } rec_replay;
 
-/* One line, any length, without its end of line. 1, 0 at end, -1 on error. */
+/* One line of up to REC_LINE_MAX bytes, without its end of line. 1, 0 at
+ * end, -1 on error. r->line_cut says the file ended inside the line. */
 static int read_line(rec_replay *r, char *err)
 {
     size_t n = 0;
+    r->line_cut = 0;
     for (;;) {
+        if (n >= REC_LINE_MAX) {
+            snprintf(err, TRANSPORT_ERROR_MAX,
+                     "%s: line %llu is longer than %d bytes (no .rec line is: the longest, a "
+                     "CONFIG, holds at most 64 KiB of JSON)",
+                     r->path, (unsigned long long)(r->lineno + 1), REC_LINE_MAX);
+            r->read_error = HMD_ERROR_RECORD_TOO_LONG;
+            return -1;
+        }
         if (r->line_cap - n < 2) {
             size_t cap = r->line_cap ? r->line_cap * 2 : 4096;
+            if (cap > REC_LINE_MAX + 2)
+                cap = REC_LINE_MAX + 2;
             char *p = realloc(r->line, cap);
             if (!p) {
                 snprintf(err, TRANSPORT_ERROR_MAX, "%s: line %llu: out of memory", r->path,
@@ -70,22 +94,23 @@ static int read_line(rec_replay *r, char *err)
             r->line = p;
             r->line_cap = cap;
         }
-        if (!gzgets(r->gz, r->line + n, (int)(r->line_cap - n > INT32_MAX ? INT32_MAX
+        if (!transport_replay_src_gets(r->src, r->line + n, (int)(r->line_cap - n > INT32_MAX ? INT32_MAX
                                                                             : r->line_cap - n))) {
             int zerr = 0;
-            const char *msg = gzerror(r->gz, &zerr);
+            const char *msg = transport_replay_src_error(r->src, &zerr);
             if (zerr != Z_OK && zerr != Z_STREAM_END) {
                 /* Z_BUF_ERROR: the gzip stream was cut short. */
                 snprintf(err, TRANSPORT_ERROR_MAX, "%s: line %llu: %s (%s)", r->path,
                          (unsigned long long)(r->lineno + 1),
                          zerr == Z_BUF_ERROR ? "compressed data ends early" : "read failed",
-                         zerr == Z_ERRNO ? strerror(errno) : transport_replay_gz_reason(msg));
+                         zerr == Z_ERRNO ? strerror(errno) : msg);
                 r->read_error = zerr == Z_BUF_ERROR ? HMD_ERROR_TRUNCATED : HMD_ERROR_IO;
                 return -1;
             }
             if (n == 0)
                 return 0;
-            break; /* last line without a newline */
+            r->line_cut = 1; /* last line without a newline */
+            break;
         }
         n += strlen(r->line + n);
         if (n && r->line[n - 1] == '\n')
@@ -99,18 +124,25 @@ static int read_line(rec_replay *r, char *err)
 
 static const char *ws = " \t\r";
 
-/* Splits `<seconds> <device> <op>` off a line; *rest is what follows. */
-static int split_head(char *line, double *seconds, char **device, char **op, char **rest)
+enum { REC_HEAD_OK = 0, REC_HEAD_BLANK = 1, REC_HEAD_SHORT = 2, REC_HEAD_BAD_TIME = 3 };
+
+/* Splits `<seconds> <device> <op>` off a line; *rest is what follows. The
+ * time token is kept in *time_text for messages. */
+static int split_head(char *line, double *seconds, char **device, char **op, char **rest,
+                      const char **time_text)
 {
     char *save = NULL, *sec = strtok_r(line, ws, &save);
+    if (!sec)
+        return REC_HEAD_BLANK;
+    *time_text = sec;
     *device = strtok_r(NULL, ws, &save);
-    *op = strtok_r(NULL, ws, &save);
-    if (!sec || !*device || !*op)
-        return -1;
+    *op = *device ? strtok_r(NULL, ws, &save) : NULL;
+    if (!*device || !*op)
+        return REC_HEAD_SHORT;
     *rest = save ? save : (char *)"";
     char *end;
     *seconds = strtod(sec, &end);
-    return *end == '\0' && isfinite(*seconds) ? 0 : -1;
+    return *end == '\0' && isfinite(*seconds) ? REC_HEAD_OK : REC_HEAD_BAD_TIME;
 }
 
 static int json_string_is(json_object *o, const char *key, const char *want)
@@ -172,8 +204,9 @@ static hmd_result choose_device(rec_replay *r, char *err)
     while ((rc = read_line(r, err)) > 0) {
         double s;
         char *device, *op, *rest;
-        if (split_head(r->line, &s, &device, &op, &rest))
-            continue;
+        const char *tt;
+        if (split_head(r->line, &s, &device, &op, &rest, &tt) != REC_HEAD_OK)
+            continue; /* counted and located when the samples are read */
         if (!strcmp(op, "i")) {
             int k = 0;
             while (k < nimu && strcmp(imu_dev[k], device))
@@ -249,17 +282,21 @@ static void build_report(rec_replay *r)
     }
 }
 
-/* `i <mask> <ticks> ax ay az gx gy gz mx my mz <seq>`: 12 numbers. */
-static int parse_imu(char *rest, imu_sample *s)
+/* `i <mask> <ticks> ax ay az gx gy gz mx my mz <seq>`: 12 numbers. Returns
+ * how many parsed; *bad is the token that stopped it (NULL: the line ended). */
+static int parse_imu(char *rest, imu_sample *s, const char **bad)
 {
     double v[12];
     int n = 0;
     char *save = NULL;
+    *bad = NULL;
     for (char *tok = strtok_r(rest, ws, &save); tok && n < 12; tok = strtok_r(NULL, ws, &save)) {
         char *end;
         v[n] = strtod(tok, &end);
-        if (*end || !isfinite(v[n]))
+        if (*end || !isfinite(v[n])) {
+            *bad = tok;
             break;
+        }
         n++;
     }
     if (n < 12)
@@ -274,7 +311,65 @@ static int parse_imu(char *rest, imu_sample *s)
     return 12;
 }
 
-/* Reads to the next IMU line of the headset and builds its report. */
+/* The names of a light line's fields, for the messages (W, B, Y). */
+static const char *const light_fields[3][5] = {
+    {"channel", "sensor", "ticks", "flag", NULL},          /* W */
+    {"channel", "sensor", "ticks", "plane", "angle"},      /* B */
+    {"channel", "ticks", "ootx", "gen", NULL},             /* Y */
+};
+
+/* `W ch sensor ticks flag`, `B ch sensor ticks plane angle`,
+ * `Y ch ticks ootx gen`. 0, or -1 with the reason in why. */
+static int parse_light(char op, char *rest, uint8_t *report, char *why, size_t why_len)
+{
+    int kind = op == 'W' ? 0 : op == 'B' ? 1 : 2, want = kind == 1 ? 5 : 4;
+    double v[5];
+    int n = 0;
+    char *save = NULL;
+    for (char *tok = strtok_r(rest, ws, &save); tok && n < want; tok = strtok_r(NULL, ws, &save)) {
+        char *end;
+        v[n] = strtod(tok, &end);
+        const char *name = light_fields[kind][n];
+        int ticks = !strcmp(name, "ticks"), angle = !strcmp(name, "angle");
+        double max = ticks ? 4294967295.0 : 255.0;
+        if (*end || !isfinite(v[n])) {
+            snprintf(why, why_len, "'%c' %s field '%.32s' is not a finite number", op, name, tok);
+            return -1;
+        }
+        if (!angle && (v[n] < 0 || v[n] > max || v[n] != floor(v[n]))) {
+            snprintf(why, why_len, "'%c' %s field %.32s is not an integer in 0..%.0f", op, name,
+                     tok, max);
+            return -1;
+        }
+        n++;
+    }
+    if (n < want) {
+        snprintf(why, why_len, "'%c' has %d of %d fields", op, n, want);
+        return -1;
+    }
+    memset(report, 0, TRANSPORT_REPORT_REC_LIGHT_LEN);
+    report[0] = TRANSPORT_REPORT_REC_LIGHT;
+    report[1] = (uint8_t)op;
+    report[2] = (uint8_t)v[0];
+    if (kind == 2) {
+        put_le(report + 4, (uint32_t)v[1], 4);
+        report[8] = (uint8_t)v[2];
+        report[9] = (uint8_t)v[3];
+    } else {
+        report[3] = (uint8_t)v[1];
+        put_le(report + 4, (uint32_t)v[2], 4);
+        report[8] = (uint8_t)v[3];
+    }
+    if (kind == 1) {
+        uint64_t bits;
+        memcpy(&bits, &v[4], sizeof bits);
+        put_le(report + 12, (uint32_t)bits, 4);
+        put_le(report + 16, (uint32_t)(bits >> 32), 4);
+    }
+    return 0;
+}
+
+/* Reads to the next IMU or light line of the headset and builds its report. */
 static hmd_result next_report(rec_replay *r)
 {
     for (;;) {
@@ -288,33 +383,94 @@ static hmd_result next_report(rec_replay *r)
             return HMD_END_OF_STREAM;
         }
         if ((r->lineno & 1023) == 0)
-            r->base.progress = transport_replay_gz_progress(r->gz, r->file_size);
-        double s;
-        char *device, *op, *rest;
-        if (split_head(r->line, &s, &device, &op, &rest))
+            r->base.progress = transport_replay_src_progress(r->src);
+        if (r->line_cut) {
+            /* As the pcap reader does with a cut record: what came before
+             * is delivered, then the stream ends with the reason. */
+            r->base.record = r->lineno;
+            snprintf(r->base.error, sizeof r->base.error,
+                     "%s: line %llu is truncated: the file ends inside it (no end of line)",
+                     r->path, (unsigned long long)r->lineno);
+            return HMD_ERROR_TRUNCATED;
+        }
+        double s = 0;
+        char *device = NULL, *op = NULL, *rest = NULL;
+        const char *tt = "";
+        int head = split_head(r->line, &s, &device, &op, &rest, &tt);
+        if (head == REC_HEAD_BLANK)
             continue;
+        if (head != REC_HEAD_OK) {
+            /* Skipped, counted, and said with the line: a broken line is
+             * either a corrupt file or a sample lost without a trace. */
+            r->bad_lines++;
+            r->base.record = r->lineno;
+            if (head == REC_HEAD_SHORT)
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu has no <time> <device> <op> head", r->path,
+                         (unsigned long long)r->lineno);
+            else
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu: time '%.40s' is not a finite number of seconds", r->path,
+                         (unsigned long long)r->lineno, tt);
+            return HMD_ERROR_BAD_LINE;
+        }
         if (!r->have_first) {
             r->first_s = s;
             r->have_first = 1;
         }
-        if (strcmp(op, "i") || strcmp(device, r->device))
+        if (strcmp(device, r->device))
             continue;
-        imu_sample smp;
-        int n = parse_imu(rest, &smp);
-        if (n < 12) {
-            /* Skipped, counted, and said once: losing a sample silently would
-             * look like a device gap. */
-            r->bad_lines++;
-            r->base.record = r->lineno;
-            snprintf(r->base.error, sizeof r->base.error, "%s: line %llu: 'i' has %d of 12 fields",
-                     r->path, (unsigned long long)r->lineno, n);
-            return HMD_ERROR_BAD_LINE;
+        int light = !strcmp(op, "W") || !strcmp(op, "B") || !strcmp(op, "Y");
+        if (!light && strcmp(op, "i"))
+            continue;
+        if (light) {
+            char why[128];
+            if (parse_light(op[0], rest, r->report, why, sizeof why)) {
+                r->bad_lines++;
+                r->base.record = r->lineno;
+                snprintf(r->base.error, sizeof r->base.error, "%s: line %llu: %s", r->path,
+                         (unsigned long long)r->lineno, why);
+                return HMD_ERROR_BAD_LINE;
+            }
+            r->report_len = TRANSPORT_REPORT_REC_LIGHT_LEN;
+        } else {
+            if (r->have_last_i && s < r->last_i_s) {
+                r->bad_lines++;
+                r->base.record = r->lineno;
+                snprintf(r->base.error, sizeof r->base.error,
+                         "%s: line %llu: time %.6f s goes back from %.6f s (line %llu): skipped",
+                         r->path, (unsigned long long)r->lineno, s, r->last_i_s,
+                         (unsigned long long)r->last_i_line);
+                return HMD_ERROR_BAD_LINE;
+            }
+            imu_sample smp;
+            const char *bad;
+            int n = parse_imu(rest, &smp, &bad);
+            if (n < 12) {
+                /* Skipped, counted, and said once: losing a sample silently
+                 * would look like a device gap. */
+                r->bad_lines++;
+                r->base.record = r->lineno;
+                if (bad)
+                    snprintf(r->base.error, sizeof r->base.error,
+                             "%s: line %llu: 'i' field %d of 12 ('%.40s') is not a finite number",
+                             r->path, (unsigned long long)r->lineno, n + 1, bad);
+                else
+                    snprintf(r->base.error, sizeof r->base.error,
+                             "%s: line %llu: 'i' has %d of 12 fields", r->path,
+                             (unsigned long long)r->lineno, n);
+                return HMD_ERROR_BAD_LINE;
+            }
+            r->have_last_i = 1;
+            r->last_i_s = s;
+            r->last_i_line = r->lineno;
+            memmove(&r->ring[1], &r->ring[0], 2 * sizeof r->ring[0]);
+            r->ring[0] = smp;
+            if (r->nring < 3)
+                r->nring++;
+            build_report(r);
+            r->report_len = IMU_REPORT_LEN;
         }
-        memmove(&r->ring[1], &r->ring[0], 2 * sizeof r->ring[0]);
-        r->ring[0] = smp;
-        if (r->nring < 3)
-            r->nring++;
-        build_report(r);
         r->report_arrival_ns = transport_replay_arrival_ns(
             r->base_ns, transport_replay_seconds_to_ns(s - r->first_s), 0);
         r->report_line = r->lineno;
@@ -332,11 +488,12 @@ static hmd_result rec_read_input(transport *t, int timeout_ms, uint8_t *buf, siz
         if (res != HMD_SUCCESS)
             return res;
     }
-    hmd_result res = transport_replay_pace(r->pacing, r->report_arrival_ns, timeout_ms);
+    int64_t paced_ns = r->report_arrival_ns;
+    hmd_result res = transport_replay_pace(t, r->pacing, &paced_ns, timeout_ms);
     if (res != HMD_SUCCESS)
         return res;
-    transport_replay_entry e = {.arrival_ns = r->report_arrival_ns, .record = r->report_line,
-                      .len = IMU_REPORT_LEN};
+    transport_replay_entry e = {.arrival_ns = paced_ns, .record = r->report_line,
+                      .len = r->report_len};
     r->have_report = 0;
     return transport_replay_deliver(t, &e, r->report, buf, cap, len_out, arrival_ns);
 }
@@ -386,8 +543,7 @@ static hmd_result rec_send_feature(transport *t, const uint8_t *buf, size_t len)
 
 static void rec_free(rec_replay *r)
 {
-    if (r->gz)
-        gzclose_r(r->gz);
+    transport_replay_src_close(r->src);
     free(r->zconfig);
     free(r->line);
     free(r->path);
@@ -406,27 +562,25 @@ static const transport_ops rec_ops = {
 hmd_result transport_replay_rec_open(const transport_open_info *info, transport **out, char *err)
 {
     rec_replay *r = calloc(1, sizeof *r);
-    if (!r || !(r->path = strdup(info->path))) {
+    /* r->path is the path as messages show it; the file opens by info->path. */
+    char shown[TRANSPORT_PATH_SHOWN + 1];
+    transport_replay_shown_path(info->path, shown);
+    if (!r || !(r->path = strdup(shown))) {
         free(r);
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", info->path);
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: out of memory", shown);
         return HMD_ERROR_OUT_OF_MEMORY;
     }
     r->base.ops = &rec_ops;
-    snprintf(r->base.name, sizeof r->base.name, "%s", info->path);
+    snprintf(r->base.name, sizeof r->base.name, "%s", shown);
     r->pacing = info->pacing;
-    errno = 0;
-    r->gz = gzopen(info->path, "rb");
-    if (!r->gz) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: %s", info->path,
-                 errno ? strerror(errno) : "cannot open");
+    r->src = transport_replay_src_open(info->path, info->data, info->size, err);
+    if (!r->src) {
         rec_free(r);
         return HMD_ERROR_IO;
     }
-    gzbuffer(r->gz, 256 * 1024);
-    r->file_size = transport_replay_file_size(info->path);
     hmd_result res = choose_device(r, err);
-    if (res == HMD_SUCCESS && gzrewind(r->gz) != 0) {
-        snprintf(err, TRANSPORT_ERROR_MAX, "%s: cannot rewind", info->path);
+    if (res == HMD_SUCCESS && transport_replay_src_rewind(r->src) != 0) {
+        snprintf(err, TRANSPORT_ERROR_MAX, "%s: cannot rewind", shown);
         res = HMD_ERROR_IO;
     }
     if (res) {

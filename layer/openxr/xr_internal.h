@@ -20,6 +20,7 @@
 #include "xr_compositor.h"
 #include "xr_device.h"
 #include "xr_handle.h"
+#include "xr_present.h"
 #include "xr_state.h"
 
 #define XR_HMD_SYSTEM_ID ((XrSystemId)1)
@@ -40,6 +41,7 @@ typedef struct xr_instance {
     int headset_open;
     xr_headset hs;
     int graphics_requirements_queried;
+    VkDevice ext_mem_device; /* made by xrCreateVulkanDeviceKHR with VK_KHR_external_memory_fd */
     char **paths;            /* XrPath p is paths[p - 1] */
     uint32_t n_paths, cap_paths;
     xr_session *session;     /* at most one at a time */
@@ -69,16 +71,23 @@ typedef struct xr_swapchain {
     uint32_t next;           /* index the next acquire returns */
     int last_released;       /* -1: none yet */
     uint64_t acquires;
+    /* Which frame slot's copy last read each image, and that write's gen
+     * (0: none): xrWaitSwapchainImage waits for that copy. */
+    int read_slot[XR_SWAPCHAIN_IMAGES];
+    uint64_t read_gen[XR_SWAPCHAIN_IMAGES];
+    /* Shared with the compositor (VK_KHR_external_memory_fd): the memory's
+     * fd (-1: not exportable), and whether the image is with the compositor
+     * (released to VK_QUEUE_FAMILY_EXTERNAL) until xrWaitSwapchainImage. */
+    int fd[XR_SWAPCHAIN_IMAGES];
+    VkDeviceSize mem_size[XR_SWAPCHAIN_IMAGES];
+    VkImageUsageFlags vk_usage;
+    VkImageCreateFlags vk_flags;
+    int shared_out[XR_SWAPCHAIN_IMAGES];
+    VkCommandBuffer acq_cmd[XR_SWAPCHAIN_IMAGES]; /* the acquire back from the compositor */
+    VkFence acq_fence[XR_SWAPCHAIN_IMAGES];
+    int acq_pending[XR_SWAPCHAIN_IMAGES];
     struct xr_swapchain *next_sc;
 } xr_swapchain;
-
-typedef struct xr_readback {
-    VkBuffer buf;
-    VkDeviceMemory mem;
-    VkDeviceSize size;
-    void *map;
-    int coherent;
-} xr_readback;
 
 struct xr_session {
     uint64_t handle;
@@ -95,21 +104,27 @@ struct xr_session {
     VkCommandBuffer cmd;
     VkFence fence;
     VkPhysicalDeviceMemoryProperties mem_props;
-    xr_readback readback[2];
+    PFN_vkGetMemoryFdKHR get_memory_fd; /* NULL: the app's device cannot share (read-back only) */
+    xr_present_slot slots[XR_PRESENT_SLOTS]; /* frames on their way to the compositor thread */
     /* Frame loop. */
     pacer pacer;
     uint32_t frames_waited_unbegun; /* xrWaitFrame calls not yet matched by xrBeginFrame */
     int frame_begun;
     int64_t last_woke_ns, last_display_ns, period_ns;
-    /* Compositor. */
-    xr_comp *comp;
-    int comp_failed;
+    int64_t woke_ns[4];     /* xrWaitFrame returns not yet begun, oldest first (pipelined frames) */
+    int64_t frame_woke_ns;  /* the wake of the frame begun last */
+    int64_t app_reports[4][2]; /* xrEndFrame's (cpu, gpu) for the pacer, until the next xrWaitFrame */
+    uint32_t n_app_reports;
+    /* Compositor thread (xr_present.h), started with the first frame. */
+    xr_present *present;
+    int present_failed;
     int comp_validation;
     uint32_t comp_validation_messages;
+    int32_t *end_us;        /* xrEndFrame call durations, for p50/p99 */
+    uint32_t n_end_us, cap_end_us;
     /* Stats for the exit line and HMD_XR_STATS. */
-    uint64_t frames_waited, frames_begun, frames_ended, frames_discarded, frames_composited,
-        frames_empty;
-    int64_t first_end_ns, last_end_ns, composite_ns_total, copy_ns_total;
+    uint64_t frames_waited, frames_begun, frames_ended, frames_discarded, frames_empty;
+    int64_t first_end_ns, last_end_ns, copy_ns_total; /* copy: xrEndFrame's hand-over to the thread */
     int64_t cpu_ns_total;   /* runtime CPU time inside the frame calls */
     uint64_t pacer_resets, pacer_fallbacks; /* see hxr_WaitFrame */
     int64_t ahead_ns_total; /* predictedDisplayTime - return of xrWaitFrame, summed */
@@ -145,6 +160,9 @@ struct xr_action_set {
 
 /* The lock and the handle table (xr_runtime.c). */
 extern pthread_mutex_t xr_lock;
+/* Signalled (with xr_lock) when a frame is begun or a session stops: a
+ * second xrWaitFrame waits on it for the previous frame's xrBeginFrame. */
+extern pthread_cond_t xr_frame_cv;
 extern xr_handle_table xr_handles;
 static inline void xr_unlock_cleanup(int *locked)
 {
@@ -173,14 +191,35 @@ void xr_vk_session_fini(xr_session *s);
 VkPhysicalDevice xr_vk_choose_physical_device(VkInstance inst, char *name, size_t cap);
 XrResult xr_vk_swapchain_create(xr_session *s, const XrSwapchainCreateInfo *ci, xr_swapchain *sc);
 void xr_vk_swapchain_destroy(xr_session *s, xr_swapchain *sc);
-/* Copies n views (image, rect, layer) into host RGBA8 sRGB rows. */
+/* One sub-image of a layer: which image, array layer and rect. */
 typedef struct xr_vk_view {
     const xr_swapchain *sc;
     uint32_t image, layer;
     XrRect2Di rect;
 } xr_vk_view;
-XrResult xr_vk_read_views(xr_session *s, const xr_vk_view *views, uint32_t n,
-                          const uint8_t *rgba[], size_t stride[]);
+/* Records and submits, on the app's queue, the copy of both eyes (rects of
+ * equal size) and n_quads quad sub-images into the slot's buffers, with the
+ * slot's fence; does not wait. */
+XrResult xr_vk_submit_slot(xr_session *s, xr_present_slot *slot, const xr_vk_view eyes[2],
+                           const xr_vk_view *quads, uint32_t n_quads);
+/* Waits (up to timeout) for the copy that last read image of sc. */
+XrResult xr_vk_wait_image_read(xr_session *s, const xr_swapchain *sc, uint32_t image, XrDuration timeout_ns);
+/* The shared path: releases both eyes' images to VK_QUEUE_FAMILY_EXTERNAL
+ * (in SHADER_READ_ONLY_OPTIMAL) with the slot's fence; the slot names them. */
+XrResult xr_vk_submit_shared(xr_session *s, xr_present_slot *slot, const xr_vk_view eyes[2]);
+/* Takes an image back from the compositor (acquire from EXTERNAL into the
+ * layout the app was handed) on the app's queue; no wait. */
+XrResult xr_vk_reacquire(xr_session *s, xr_swapchain *sc, uint32_t image);
+/* 1 when both views can go to the compositor without a copy. */
+int xr_vk_can_share(const xr_session *s, const xr_vk_view eyes[2]);
+/* The extensions the shared path needs (space-separated, for the
+ * xrGetVulkan*ExtensionsKHR calls), and the same appended to an app's
+ * create info by xrCreateVulkanInstanceKHR / DeviceKHR. */
+extern const char xr_vk_instance_exts[], xr_vk_device_exts[];
+VkResult xr_vk_create_instance(PFN_vkGetInstanceProcAddr gipa, const VkInstanceCreateInfo *ci,
+                               const VkAllocationCallbacks *alloc, VkInstance *out);
+VkResult xr_vk_create_device(PFN_vkGetInstanceProcAddr gipa, VkPhysicalDevice phys, const VkDeviceCreateInfo *ci,
+                             const VkAllocationCallbacks *alloc, VkDevice *out, int *shared);
 extern const int64_t xr_vk_formats[];
 extern const uint32_t xr_vk_format_count;
 

@@ -16,6 +16,7 @@
 #define RUNTIME_VERSION XR_MAKE_VERSION(0, 1, 0)
 
 pthread_mutex_t xr_lock = PTHREAD_MUTEX_INITIALIZER;
+pthread_cond_t xr_frame_cv = PTHREAD_COND_INITIALIZER;
 xr_handle_table xr_handles;
 
 /* ---- extensions and the function table ---- */
@@ -62,6 +63,7 @@ static const struct {
     F(GetActionStatePose, EXT_CORE), F(SyncActions, EXT_CORE),
     F(EnumerateBoundSourcesForAction, EXT_CORE), F(GetInputSourceLocalizedName, EXT_CORE),
     F(ApplyHapticFeedback, EXT_CORE), F(StopHapticFeedback, EXT_CORE),
+    F(LocateSpaces, EXT_CORE), /* 1.1; see xr_entry.h */
     F(GetVulkanInstanceExtensionsKHR, EXT_VULKAN), F(GetVulkanDeviceExtensionsKHR, EXT_VULKAN),
     F(GetVulkanGraphicsDeviceKHR, EXT_VULKAN), F(GetVulkanGraphicsRequirementsKHR, EXT_VULKAN),
     F(CreateVulkanInstanceKHR, EXT_VULKAN2), F(CreateVulkanDeviceKHR, EXT_VULKAN2),
@@ -83,6 +85,15 @@ static int ext_enabled(const xr_instance *inst, int ext)
     case EXT_TIMESPEC: return inst->ext_timespec;
     }
     return 0;
+}
+
+int xr_instance_has(const char *requires, void *ctx)
+{
+    const xr_instance *inst = ctx;
+    if (!strcmp(requires, "XR_VERSION_1_1")) return inst->api_version >= XR_MAKE_VERSION(1, 1, 0);
+    for (size_t i = 0; i < N_EXTENSIONS; i++)
+        if (!strcmp(requires, extensions[i].name)) return ext_enabled(inst, EXT_VULKAN + (int)i);
+    return 0; /* an extension this runtime does not offer */
 }
 
 xr_instance *xr_instance_get(XrInstance h)
@@ -317,6 +328,24 @@ XrResult hxr_StructureTypeToString(XrInstance h, XrStructureType t, char buf[XR_
 
 /* ---- system ---- */
 
+/* Waits, at most FIRST_POSE_WAIT_NS, for the first valid head pose. A headset
+ * or replay just opened has no orientation until its first IMU samples are
+ * fused (a real-time replay takes about 150 ms), and apps locate their views
+ * right after xrCreateSession: the CTS's projection tests require
+ * ORIENTATION_VALID on the first frame. */
+#define FIRST_POSE_WAIT_NS 1000000000LL
+static void wait_first_pose(xr_headset *hs)
+{
+    int64_t t0 = xr_now_ns();
+    for (int64_t now = t0; now - t0 < FIRST_POSE_WAIT_NS; now = xr_now_ns()) {
+        hmd_pose p;
+        memset(&p, 0, sizeof p);
+        if (hmd_device_locate(hs->dev, now, &p) >= 0 && (p.flags & HMD_POSE_VALID)) return;
+        struct timespec ts = {0, 2000000};
+        nanosleep(&ts, NULL);
+    }
+}
+
 xr_headset *xr_instance_headset(xr_instance *inst, XrResult *err)
 {
     if (inst->headset_open) return &inst->hs;
@@ -327,6 +356,7 @@ xr_headset *xr_instance_headset(xr_instance *inst, XrResult *err)
         return NULL;
     }
     inst->headset_open = 1;
+    wait_first_pose(&inst->hs);
     if (!getenv("HMD_XR_QUIET"))
         fprintf(stderr, "libhmd openxr: %s, %s\n", inst->hs.info.model, inst->hs.source);
     return &inst->hs;
@@ -344,10 +374,8 @@ XrResult hxr_GetSystem(XrInstance h, const XrSystemGetInfo *gi, XrSystemId *id)
     xr_instance *inst = xr_instance_get(h);
     if (!inst) return XR_ERROR_HANDLE_INVALID;
     if (!gi || !id || gi->type != XR_TYPE_SYSTEM_GET_INFO) return XR_ERROR_VALIDATION_FAILURE;
-    if (gi->formFactor != XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY) {
-        if (gi->formFactor == XR_FORM_FACTOR_HANDHELD_DISPLAY) return XR_ERROR_FORM_FACTOR_UNSUPPORTED;
-        return XR_ERROR_VALIDATION_FAILURE;
-    }
+    /* Any other value, known or not, is a form factor this runtime lacks. */
+    if (gi->formFactor != XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY) return XR_ERROR_FORM_FACTOR_UNSUPPORTED;
     XrResult err = XR_SUCCESS;
     if (!xr_instance_headset(inst, &err)) return err;
     if (inst->hs.lost) return XR_ERROR_FORM_FACTOR_UNAVAILABLE;
