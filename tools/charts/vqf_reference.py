@@ -23,9 +23,10 @@ hmd's fusion, in bench_predict.c, q^-1 (0,1,0) q). The error is the angle
 between the two unit vectors; RMS and p99 (the sorted value at
 floor(0.99 (n-1)), as predict_eval.c) over the scored samples.
 
-Usage: vqf_reference.py [--out RESULT.csv] SCENE.csv...
+Usage: vqf_reference.py [--full] [--out RESULT.csv] SCENE.csv...
 Writes scene,incl_rms_deg,incl_p99_deg,update_ns (ns per sample of VQF's
-compiled updateBatch) and prints the same table.
+compiled updateBatch), with --full also incl_mean_deg,incl_max_deg (the
+BROAD trials, tools/lib/bench_broad.c), and prints the same table.
 """
 import argparse
 import csv
@@ -73,12 +74,13 @@ def run(path):
     e.sort()
     rms = math.sqrt(float(np.mean(e * e)))
     p99 = float(e[int(0.99 * (len(e) - 1))])
-    return rms, p99, ns
+    return rms, p99, ns, float(np.mean(e)), float(e[-1])
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", help="result CSV")
+    ap.add_argument("--full", action="store_true", help="also the mean and max error")
     ap.add_argument("scenes", nargs="+")
     args = ap.parse_args()
     res = []
@@ -86,15 +88,19 @@ def main():
         name = os.path.basename(p)
         if name.endswith(".csv"):
             name = name[:-4]
-        rms, p99, ns = run(p)
-        res.append((name, rms, p99, ns))
-    lines = ["scene,incl_rms_deg,incl_p99_deg,update_ns"]
-    lines += ["%s,%.6g,%.6g,%.1f" % r for r in res]
+        rms, p99, ns, mean, mx = run(p)
+        res.append((name, rms, p99, ns, mean, mx))
+    if args.full:
+        lines = ["scene,incl_rms_deg,incl_p99_deg,update_ns,incl_mean_deg,incl_max_deg"]
+        lines += ["%s,%.6g,%.6g,%.1f,%.6g,%.6g" % r for r in res]
+    else:
+        lines = ["scene,incl_rms_deg,incl_p99_deg,update_ns"]
+        lines += ["%s,%.6g,%.6g,%.1f" % r[:4] for r in res]
     if args.out:
         with open(args.out, "w") as f:
             f.write("\n".join(lines) + "\n")
     for r in res:
-        print("vqf %-16s inclination %.4f deg RMS, p99 %.4f deg, %.0f ns/sample" % r,
+        print("vqf %-16s inclination %.4f deg RMS, p99 %.4f deg, %.0f ns/sample" % r[:4],
               file=sys.stderr)
     return 0
 

@@ -30,6 +30,8 @@
  *   drop-5           look-around with 5 % of the samples dropped at random
  *   wrap-mid-turn    fast-turn with a seed whose u32 tick wrap falls inside
  *                    a turn (every 10 s capture wraps at 4.5-5.5 s)
+ *   BROAD trials     CAPTURES/broad, with optical truth: inclination and
+ *                    cost only, in broad.csv (bench_broad.c)
  *   Sweeps on look-around (predict_sweep.csv): noise x1, x3, x10 (the
  *   synthesiser's 0.005 rad/s, 0.02 m/s^2 per sample scaled), drop 0, 1, 5,
  *   20 %.
@@ -70,6 +72,8 @@
 #include <unistd.h>
 
 #include "bench.h"
+#include "bench_fusion.h"
+#include "incl_eval.h"
 #include "predict_eval.h"
 #include "synth.h"
 #include "synth_imu.h"
@@ -336,17 +340,6 @@ static int derive(bp_scene *dst, const bp_scene *src, const char *name, double n
 
 /* ---- fusion: inclination --------------------------------------------- */
 
-static double gravity_angle_deg(quat q, quat t)
-{
-    static const double up[3] = {0, 1, 0};
-    double a[3], b[3];
-    quat_rotate_unit(quat_conj(q), up, a);
-    quat_rotate_unit(quat_conj(t), up, b);
-    double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-    double d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    return atan2(sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]), d) * 180.0 / M_PI;
-}
-
 static int cmp_double(const void *x, const void *y)
 {
     double a = *(const double *)x, b = *(const double *)y;
@@ -360,20 +353,17 @@ typedef struct bp_incl {
 
 static volatile double bp_sink;
 
-/* fusion_update alone, ns per sample: the min over `passes` passes (on a
- * shared machine the minimum is the run least disturbed); 0 on an empty
- * scene. */
-static double fusion_update_cost_ns(const bp_scene *sc, fusion_method fm, int passes)
+double bench_fusion_update_ns(const hmd_imu_sample *s, size_t n, fusion_method fm, int passes)
 {
     fusion_config fc = {.method = fm};
     fusion_filter f;
     double best = 0;
-    for (int pass = 0; pass < passes && sc->n; pass++) {
+    for (int pass = 0; pass < passes && n; pass++) {
         fusion_init(&f, &fc);
         int64_t t0 = bench_now_ns();
-        for (size_t k = 0; k < sc->n; k++)
-            fusion_update(&f, &sc->s[k]);
-        double ns = (double)(bench_now_ns() - t0) / (double)sc->n;
+        for (size_t k = 0; k < n; k++)
+            fusion_update(&f, &s[k]);
+        double ns = (double)(bench_now_ns() - t0) / (double)n;
         if (pass == 0 || ns < best)
             best = ns;
         bp_sink = fusion_get_state(&f)->q.w;
@@ -398,7 +388,7 @@ static bp_incl fusion_incl(const bp_scene *sc, fusion_method fm, double warmup_s
         fusion_update(&f, &sc->s[k]);
         if ((double)(sc->s[k].ticks - sc->s[0].ticks) / BP_TICK_HZ < warmup_s)
             continue;
-        double a = gravity_angle_deg(fusion_get_state(&f)->q, sc->truth[k]);
+        double a = incl_angle_deg(fusion_get_state(&f)->q, sc->truth[k]);
         e[m++] = a;
         ss += a * a;
     }
@@ -465,7 +455,7 @@ static void csv_num(FILE *f, double v) { fprintf(f, ",%.6g", v); }
  * per-call clock reads would be most of a predict call), each the min over
  * BP_COST_PASSES passes (on a shared machine the minimum is the run least
  * disturbed): update = fusion + predictor update per sample, run together;
- * fusion = fusion_update alone (fusion_update_cost_ns, once per fusion
+ * fusion = fusion_update alone (bench_fusion_update_ns, once per fusion
  * method and scene, by the caller of run_pairs); predictor = predict_update alone over the
  * fusion states stored beforehand (`states`, also once per fusion method,
  * so that loop holds no fusion work); predict = one predict_orientation
@@ -614,12 +604,12 @@ static int run_pairs(const bp_scene *sc, const fusion_method *fms, const double 
     return 0;
 }
 
-static int python_has_vqf(void)
+int bench_python_has_vqf(void)
 {
     return system("python3 -c 'import vqf' >/dev/null 2>&1") == 0;
 }
 
-static const char *vqf_script(void)
+const char *bench_vqf_script(void)
 {
     const char *e = getenv("HMD_VQF_SCRIPT");
     if (e && *e)
@@ -632,13 +622,13 @@ static const char *vqf_script(void)
 static void run_vqf(const bench_args *a, const char *vdir, const bp_scene *sc, size_t ns,
                     FILE *fcsv)
 {
-    const char *script = vqf_script();
+    const char *script = bench_vqf_script();
     if (!script) {
         fprintf(stderr, "hmd-bench predict: tools/charts/vqf_reference.py not found (run from "
                         "the source tree or set HMD_VQF_SCRIPT): VQF reference skipped\n");
         return;
     }
-    if (!python_has_vqf()) {
+    if (!bench_python_has_vqf()) {
         fprintf(stderr, "hmd-bench predict: python3 cannot import vqf (pip install vqf): VQF "
                         "reference skipped\n");
         return;
@@ -769,7 +759,7 @@ int bench_predict(const bench_args *a)
         int64_t t0 = bench_now_ns();
         double fusion_ns[FUSION_METHOD_COUNT];
         for (size_t j = 0; j < nf; j++)
-            fusion_ns[j] = fusion_update_cost_ns(&sc[i], fms[j], BP_COST_PASSES);
+            fusion_ns[j] = bench_fusion_update_ns(sc[i].s, sc[i].n, fms[j], BP_COST_PASSES);
         if (run_pairs(&sc[i], fms, fusion_ns, nf, pms, np, warmup_s, csv, NULL, NULL, 0) != 0) {
             fprintf(stderr, "hmd-bench predict: out of memory\n");
             rc = 1;
@@ -813,6 +803,8 @@ int bench_predict(const bench_args *a)
 
     if (vqf_ok && ns > first_synth)
         run_vqf(a, vdir, sc, ns, fcsv);
+    if (bench_broad(a) != 0)
+        rc = 1;
 
 done:
     if (csv)

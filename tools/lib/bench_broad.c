@@ -1,0 +1,134 @@
+/*
+ * bench_broad: the BROAD trials of CAPTURES/broad as a scene set of
+ * hmd-bench predict: every fusion method's inclination error against the
+ * optical truth over each trial's moving samples (tools/lib/incl_eval.h,
+ * the computation of ../shared/tools/inclination_score.py) and its cost per
+ * update, with VQF's beside it (6D, PyPI vqf, fed the same clipped signal)
+ * when python3 can import vqf.
+ *
+ * broad.csv: fusion,trial,incl_rms_deg,incl_p99_deg,update_ns,incl_mean_deg,
+ * incl_max_deg (trial: the number the file name starts with; update_ns:
+ * fusion_update alone, min of 10 passes; VQF's is its compiled updateBatch
+ * per sample, seen from python). Drawn by tools/charts/broad.gp.
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "bench_fusion.h"
+#include "incl_eval.h"
+
+#define BB_COST_PASSES 10
+
+/* VQF's input, as tools/charts/vqf_reference.py reads it: t_s, gyro,
+ * accel, the truth (headset -> y-up world) and score = moving. */
+static int write_vqf_input(const incl_trial *t, const char *path)
+{
+    FILE *f = fopen(path, "w");
+    if (!f)
+        return -1;
+    fprintf(f, "t_s,gx,gy,gz,ax,ay,az,qw,qx,qy,qz,score\n");
+    for (size_t k = 0; k < t->n; k++) {
+        const hmd_imu_sample *s = &t->s[k];
+        quat q = t->truth[k];
+        fprintf(f, "%.9f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.12g,%.12g,%.12g,%.12g,%d\n",
+                (double)(s->ticks - t->s[0].ticks) / 48e6, s->gyro_rad_s[0], s->gyro_rad_s[1],
+                s->gyro_rad_s[2], s->acc_m_s2[0], s->acc_m_s2[1], s->acc_m_s2[2], q.w, q.x, q.y,
+                q.z, t->moving[k]);
+    }
+    return fclose(f) == 0 ? 0 : -1;
+}
+
+/* "11_undisturbed_slow_translation_B" -> "11". */
+static void trial_id(const char *name, char *out, size_t cap)
+{
+    size_t i = 0;
+    while (name[i] && name[i] != '_' && i + 1 < cap) {
+        out[i] = name[i];
+        i++;
+    }
+    out[i] = 0;
+}
+
+static void run_vqf(const bench_args *a, const char *vdir, const int *have, FILE *csv)
+{
+    const char *script = bench_vqf_script();
+    if (!script || !bench_python_has_vqf()) {
+        fprintf(stderr, "hmd-bench predict: %s: VQF's BROAD column skipped\n",
+                script ? "python3 cannot import vqf (pip install vqf)" : "vqf_reference.py not found");
+        return;
+    }
+    char out[1200], cmd[8192];
+    snprintf(out, sizeof out, "%s/broad_vqf.csv", a->out_dir);
+    int len = snprintf(cmd, sizeof cmd, "python3 '%s' --full --out '%s'", script, out);
+    for (int i = 0; i < INCL_TRIAL_COUNT; i++)
+        if (have[i])
+            len += snprintf(cmd + len, sizeof cmd - (size_t)len, " '%s/%s.csv'", vdir,
+                            incl_trial_names[i]);
+    if (system(cmd) != 0) {
+        fprintf(stderr, "hmd-bench predict: the VQF reference failed on BROAD\n");
+        return;
+    }
+    FILE *f = fopen(out, "r");
+    char line[512], id[16];
+    while (f && fgets(line, sizeof line, f)) {
+        char *comma = strchr(line, ',');
+        if (!comma || !strncmp(line, "scene,", 6))
+            continue;
+        *comma = 0;
+        trial_id(line, id, sizeof id);
+        fprintf(csv, "vqf,%s,%s", id, comma + 1);
+        if (!strchr(comma + 1, '\n'))
+            fputc('\n', csv);
+    }
+    if (f)
+        fclose(f);
+}
+
+int bench_broad(const bench_args *a)
+{
+    static const fusion_method fms[] = {FUSION_GYRO, FUSION_COMPLEMENTARY, FUSION_MAHONY,
+                                        FUSION_MADGWICK, FUSION_ESKF};
+    char dir[1024], probe[1200];
+    snprintf(dir, sizeof dir, "%s/broad", a->captures_dir ? a->captures_dir : "../shared/captures");
+    snprintf(probe, sizeof probe, "%s/%s.rec.gz", dir, incl_trial_names[0]);
+    if (access(probe, R_OK) != 0) {
+        fprintf(stderr, "hmd-bench predict: %s not found: the BROAD trials are skipped\n", probe);
+        return 0;
+    }
+    FILE *csv = bench_open_csv(a, "broad.csv");
+    if (!csv)
+        return 1;
+    fprintf(csv, "fusion,trial,incl_rms_deg,incl_p99_deg,update_ns,incl_mean_deg,incl_max_deg\n");
+    char vdir[1100];
+    snprintf(vdir, sizeof vdir, "%s/vqf-broad", a->out_dir);
+    int vqf_ok = mkdir(vdir, 0777) == 0 || errno == EEXIST;
+    int have[INCL_TRIAL_COUNT] = {0};
+    for (int i = 0; i < INCL_TRIAL_COUNT; i++) {
+        incl_trial t;
+        char err[1400], id[16], path[1300];
+        if (incl_trial_load(&t, dir, incl_trial_names[i], err, sizeof err) != 0) {
+            fprintf(stderr, "hmd-bench predict: %s: trial skipped\n", err);
+            continue;
+        }
+        trial_id(t.name, id, sizeof id);
+        for (size_t j = 0; j < sizeof fms / sizeof fms[0]; j++) {
+            incl_score sc;
+            if (incl_trial_score(&t, fms[j], &sc) != 0)
+                continue;
+            double ns = bench_fusion_update_ns(t.s, t.n, fms[j], BB_COST_PASSES);
+            fprintf(csv, "%s,%s,%.6g,%.6g,%.1f,%.6g,%.6g\n", fusion_method_name(fms[j]), id,
+                    sc.rms_deg, sc.p99_deg, ns, sc.mean_deg, sc.max_deg);
+            fprintf(stderr, "hmd-bench predict: BROAD %-2s %-13s inclination %.3f deg RMS, max %.2f, %.1f ns/update\n",
+                    id, fusion_method_name(fms[j]), sc.rms_deg, sc.max_deg, ns);
+        }
+        snprintf(path, sizeof path, "%s/%s.csv", vdir, t.name);
+        have[i] = vqf_ok && write_vqf_input(&t, path) == 0;
+        incl_trial_free(&t);
+    }
+    run_vqf(a, vdir, have, csv);
+    return fclose(csv) == 0 ? 0 : 1;
+}
