@@ -498,6 +498,8 @@ typedef struct synth_run {
     char dir[64], path[128], truth[160];
     truth_hit *hits;
     size_t n_hits;
+    truth_hit *refl; /* lone reflections (angle unused) */
+    size_t n_refl;
     uint32_t id[2];
     float cal[2][2][5];
     double st_pos[2][3], st_q[2][4]; /* station -> world */
@@ -553,6 +555,11 @@ static void synth_light_run(synth_run *r, uint64_t seed, synth_profile p, double
             if (r->n_hits == cap)
                 r->hits = realloc(r->hits, (cap *= 2) * sizeof *r->hits);
             r->hits[r->n_hits++] = h;
+        } else if (sscanf(line, "reflection,%d,%d,%d,%llu", &h.station, &h.axis, &h.sensor, &mid) == 4) {
+            h.mid = mid;
+            h.angle = 0;
+            r->refl = realloc(r->refl, (r->n_refl + 1) * sizeof *r->refl);
+            r->refl[r->n_refl++] = h;
         } else if (sscanf(line, "station,%d,%x,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%*d,%f,%f,%f,%f,%f,%f,%f,%f,%f,%f",
                           &st, &id, &pq[0], &pq[1], &pq[2], &pq[3], &pq[4], &pq[5], &pq[6], &c[0],
                           &c[1], &c[2], &c[3], &c[4], &c[5], &c[6], &c[7], &c[8], &c[9]) == 19 &&
@@ -590,6 +597,7 @@ static void synth_run_free(synth_run *r)
     unlink(dev);
     rmdir(r->dir);
     free(r->hits);
+    free(r->refl);
 }
 
 static const truth_hit *truth_find(const synth_run *r, const lh_hit *h)
@@ -599,22 +607,34 @@ static const truth_hit *truth_find(const synth_run *r, const lh_hit *h)
     return t && t->station == h->station && t->axis == h->axis ? t : NULL;
 }
 
+static int is_lone_reflection(const synth_run *r, const lh_hit *h)
+{
+    for (size_t i = 0; i < r->n_refl; i++)
+        if (r->refl[i].sensor == h->sensor && r->refl[i].mid == h->ticks)
+            return 1;
+    return 0;
+}
+
 /* Decodes r's capture. Returns the RMS and max angle error of the decoded
  * hits that are true ones, the fraction of true hits decoded, and how many
- * decoded hits are no true hit (a reflection whose true twin was in a lost
- * report: nothing on the wire tells it apart). */
+ * decoded hits are no true hit: lone reflections (a sensor its sweep did
+ * not light: nothing on the wire tells them apart), and in *bogus the rest
+ * (a second reflection whose true twin was in a lost report). */
 static void synth_check(const synth_run *r, sink *s, double *rms, double *max, double *found,
-                        size_t *bogus)
+                        size_t *bogus, size_t *lone)
 {
     sink_init(s, NULL);
     replay_light(s, r->path);
     double se = 0, mx = 0, bias[2] = {0, 0};
     size_t nb[2] = {0, 0};
-    *bogus = 0;
+    *bogus = *lone = 0;
     for (size_t i = 0; i < s->n; i++) {
         const truth_hit *t = truth_find(r, &s->hits[i]);
         if (!t) {
-            (*bogus)++;
+            if (is_lone_reflection(r, &s->hits[i]))
+                (*lone)++;
+            else
+                (*bogus)++;
             continue;
         }
         double e = fabs(s->hits[i].angle_rad - t->angle);
@@ -623,11 +643,12 @@ static void synth_check(const synth_run *r, sink *s, double *rms, double *max, d
         se += e * e;
         mx = e > mx ? e : mx;
     }
-    *rms = s->n > *bogus ? sqrt(se / (double)(s->n - *bogus)) : 0;
+    size_t good = s->n - *bogus - *lone;
+    *rms = good ? sqrt(se / (double)good) : 0;
     print_message("mean angle error: station 0 %+.3g rad, station 1 %+.3g rad\n",
                   nb[0] ? bias[0] / (double)nb[0] : 0, nb[1] ? bias[1] / (double)nb[1] : 0);
     *max = mx;
-    *found = r->n_hits ? (double)s->n / (double)r->n_hits : 0;
+    *found = r->n_hits ? (double)good / (double)r->n_hits : 0;
     /* OOTX: both stations' info blocks, as the truth states them */
     for (int st = 0; st < 2; st++) {
         assert_true(s->d.ootx[st].counts.frames >= 1);
@@ -649,11 +670,11 @@ static void test_synth_clean(void **state)
     synth_light_run(&r, 5, SYNTH_PROFILE_LOOK_AROUND, 7.0, 1, 0); /* 7 s: two OOTX frames (3 s each) wherever the stream starts */
     sink s;
     double rms, max, found;
-    size_t bogus;
-    synth_check(&r, &s, &rms, &max, &found, &bogus);
+    size_t bogus, lone;
+    synth_check(&r, &s, &rms, &max, &found, &bogus, &lone);
     print_message("clean look-around: %zu true hits, %zu decoded (%.2f %%), angle error RMS %.3g "
                   "max %.3g rad\n", r.n_hits, s.n, 100 * found, rms, max);
-    assert_int_equal(bogus, 0);
+    assert_int_equal(bogus + lone, 0);
     /* exact flash times, no timing noise: only the start's rounding to a
      * tick (half a tick of 400,000 per pi) */
     assert_true(max <= M_PI / 800000.0 + 1e-9);
@@ -671,14 +692,19 @@ static void test_synth_walk_reflections(void **state)
     synth_light_run(&r, 7, SYNTH_PROFILE_WALK, 8.0, 0, 1);
     sink s;
     double rms, max, found;
-    size_t bogus;
-    synth_check(&r, &s, &rms, &max, &found, &bogus);
+    size_t bogus, lone;
+    synth_check(&r, &s, &rms, &max, &found, &bogus, &lone);
     const lh1_counts *c = &s.d.counts;
-    print_message("walk with reflections: %zu true hits, %zu decoded (%.2f %%, %zu no true hit), "
-                  "angle error RMS %.3g max %.3g rad; rejected: multi %llu, window %llu, no "
-                  "sweep %llu\n",
-                  r.n_hits, s.n, 100 * found, bogus, rms, max, (unsigned long long)c->multi_hit,
-                  (unsigned long long)c->outside_window, (unsigned long long)c->no_sweep);
+    print_message("walk with reflections: %zu true hits, %zu decoded (%.2f %% of the true ones; "
+                  "%zu lone reflections of %zu, %zu others with no true hit), angle error RMS "
+                  "%.3g max %.3g rad; rejected: multi %llu, window %llu, no sweep %llu\n",
+                  r.n_hits, s.n, 100 * found, lone, r.n_refl, bogus, rms, max,
+                  (unsigned long long)c->multi_hit, (unsigned long long)c->outside_window,
+                  (unsigned long long)c->no_sweep);
+    /* lone reflections pass the decoder (the solver's to refuse); the
+     * others with no true hit are second reflections whose direct twin was
+     * in a lost report */
+    assert_true(lone > r.n_refl / 2 && lone <= r.n_refl);
     assert_true(bogus * 1000 < s.n);
     /* timing noise (0.6 ticks a hit, 5.4 a whole sweep, as on vive_cal)
      * and the constant bias of the flash offsets' reference (the first

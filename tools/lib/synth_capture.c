@@ -31,6 +31,7 @@ void synth_truth_header(FILE *f)
           "# station,index,id,px,py,pz,qw,qx,qy,qz,cal_applied,phase0,tilt0,curve0,gib_phase0,"
           "gib_mag0,phase1,tilt1,curve1,gib_phase1,gib_mag1\n"
           "# hit,station,axis,sensor,mid_ticks,angle_rad\n"
+          "# reflection,station,axis,sensor,mid_ticks\n"
           "#\n"
           "# Frames: headset x right, y up, z back (OpenXR); world gravity is -y.\n"
           "# ticks_unwrapped: 48 MHz device ticks, unwrapped from the first IMU sample's u32\n"
@@ -56,7 +57,9 @@ void synth_truth_header(FILE *f)
           "#   them; cal_applied 1: the angles follow lh_project with that calibration.\n"
           "# hit: a true sweep hit: mid_ticks = pulse start + length/2 (unwrapped ticks),\n"
           "#   angle_rad the true angle (lh_project's model and signs, calibration applied) of\n"
-          "#   the sensor (index into the config's lighthouse_config) at that time.\n",
+          "#   the sensor (index into the config's lighthouse_config) at that time.\n"
+          "# reflection (with --reflections): a pulse on a sensor its sweep did not light, at\n"
+          "#   an angle near a true hit's: no true angle; a solver has to refuse it.\n",
           f);
 }
 

@@ -18,6 +18,7 @@
 #define FOV_RAD (60.0 * M_PI / 180.0)
 #define P_REFLECTION 0.3       /* per slot, with reflections on */
 #define P_STRAY 0.1
+#define P_LONE 0.1             /* a reflection on a sensor the sweep did not light */
 
 static void norm3(double v[3])
 {
@@ -290,6 +291,7 @@ static void gen_slot(synth_light *l)
     /* the sweep: each sensor the sweeping station sees, at its own time,
      * all of them shifted by the sweep's jitter against its flash */
     int hit_sensor[LH_MAX_SENSORS], nh = 0;
+    double hit_angle[LH_MAX_SENSORS];
     double jitter = l->clean ? 0 : SWEEP_JITTER_TICKS * synth_rng_gauss(&l->rng);
     for (int i = 0; i < l->model.count; i++) {
         double t_hit = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2, ang = 0;
@@ -310,6 +312,7 @@ static void gen_slot(synth_light *l)
         int len = l->clean ? 150 : (int)synth_rng_range(&l->rng, 80, 240);
         double start = t_hit + jitter + noise - len / 2.0;
         push_entry(l, i, len, start);
+        hit_angle[nh] = ang;
         hit_sensor[nh++] = i;
         l->hits++;
         if (l->truth)
@@ -330,6 +333,28 @@ static void gen_slot(synth_light *l)
                    (int)synth_rng_range(&l->rng, 40, 300),
                    t0 + SYNTH_LH_PAIR_TICKS + 8000 + synth_rng_range(&l->rng, 0, 20000));
         l->extra_pulses++;
+    }
+    if (l->reflections && nh > 0 && nh < l->model.count && synth_rng_uniform(&l->rng) < P_LONE) {
+        /* light that reached a sensor the sweep did not light (facing away
+         * or covered) off a surface near the direct path: an angle near a
+         * direct hit's. Nothing in the pulse tells it apart: the solver must */
+        int i = (int)synth_rng_range(&l->rng, 0, l->model.count - 1);
+        for (int tries = 0; tries < l->model.count; tries++, i = (i + 1) % l->model.count) {
+            int lit = 0;
+            for (int h = 0; h < nh; h++)
+                lit |= hit_sensor[h] == i;
+            if (!lit)
+                break;
+        }
+        double a = hit_angle[synth_rng_range(&l->rng, 0, nh - 1)] +
+                   (synth_rng_uniform(&l->rng) - 0.5) * 0.4;
+        int len = (int)synth_rng_range(&l->rng, 60, 200);
+        double start = t_sync[sweeper] + SYNTH_LH_SLOT_TICKS / 2 + a * SYNTH_LH_SLOT_TICKS / M_PI - len / 2.0;
+        push_entry(l, i, len, start);
+        l->extra_pulses++;
+        if (l->truth)
+            fprintf(l->truth, "reflection,%d,%d,%d,%" PRIu64 "\n", sweeper, axis, i,
+                    (uint64_t)llround(start) + (uint64_t)len / 2);
     }
     qsort(l->q, (size_t)l->qn, sizeof l->q[0], entry_end_cmp);
 }

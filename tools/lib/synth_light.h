@@ -22,8 +22,10 @@
  *   flash's median varies by 0.3-2 ticks while the offsets spread over
  *   -10..+170), and lengths +-100 around their nominal values (none of it
  *   when clean);
- * - optional reflections: a second hit on a sensor already hit in a sweep,
- *   and stray short pulses between sweeps.
+ * - optional reflections: a second hit on a sensor already hit in a sweep
+ *   (the decoder drops both), stray short pulses between sweeps (outside
+ *   any sweep window), and a lone reflection on a sensor the sweep did not
+ *   light, at an angle near a direct hit's (only the solver can refuse it).
  * Angles: lh_project's forward model (driver/lighthouse/lh_project.h: its
  * frames and signs) with each station's factory calibration applied, the
  * same terms its OOTX carries (the truth's station rows say cal_applied 1);
@@ -31,7 +33,8 @@
  *
  * Truth (rows in the capture's truth CSV, kinds in synth_truth_header):
  * "station" rows (once, at the start: pose station->world and the info
- * block), "hit" rows (each true sweep hit: its centre ticks and true angle).
+ * block), "hit" rows (each true sweep hit: its centre ticks and true angle),
+ * "reflection" rows (each lone reflection: its centre ticks).
  * Thread rules: one generator per thread. Deterministic for a seed.
  */
 #ifndef HMD_TOOLS_SYNTH_LIGHT_H
