@@ -191,7 +191,7 @@ typedef struct hmd_device_stats {
     uint64_t gaps;             /* places where samples were lost */
     uint64_t saturated_samples;
     uint64_t vsync_events;
-    uint64_t light_pulses;     /* counted and dropped */
+    uint64_t light_pulses;     /* light entries (LH1 pulses, LH2 syncs, hits) decoded */
     uint64_t status_reports;   /* 0x03 mainboard */
     uint64_t bad_reports;      /* wrong length, undecodable, or too long to read */
     uint64_t other_reports;    /* ids libhmd does not use (not errors) */

@@ -138,7 +138,7 @@ void replay_summary_print(FILE *f, const char *path, const hmd_device_info *info
         print_vec(f, mean);
         fprintf(f, " m/s^2, mean |acc| %.4f m/s^2\n", s->acc_norm_sum / (double)s->samples);
     }
-    fprintf(f, "vsync        %llu events, %llu light pulses dropped, %llu status reports\n",
+    fprintf(f, "vsync        %llu events, %llu light entries, %llu status reports\n",
             (unsigned long long)st->vsync_events, (unsigned long long)st->light_pulses,
             (unsigned long long)st->status_reports);
     fprintf(f, "bad reports  %llu\n", (unsigned long long)st->bad_reports);
