@@ -596,6 +596,44 @@ static void test_bad_0x28(void **state)
     assert_int_equal(vive_decode_lightcap_lh2(b, len, NULL, &rep), HMD_ERROR_BAD_REPORT);
 }
 
+/* A transport that records the feature reports sent to it. */
+typedef struct sent_features {
+    transport base;
+    uint8_t sent[4][8];
+    size_t len[4];
+    int n, fail_at;
+} sent_features;
+
+static hmd_result record_feature(transport *t, const uint8_t *buf, size_t len)
+{
+    sent_features *f = (sent_features *)t;
+    if (f->n == f->fail_at)
+        return HMD_ERROR_DEVICE_LOST;
+    assert_true(f->n < 4 && len <= 8);
+    memcpy(f->sent[f->n], buf, len);
+    f->len[f->n++] = len;
+    return HMD_SUCCESS;
+}
+
+/* The raw-mode request: 0x04 {04 01 00 00 00}, then 0x07 {07 03 00 00 00},
+ * as index_lh2_cal's host sent them on the first 0x27; a failure stops it. */
+static void test_raw_mode_request(void **state)
+{
+    (void)state;
+    static const transport_ops ops = {.send_feature = record_feature};
+    sent_features f = {.base.ops = &ops, .fail_at = -1};
+    assert_int_equal(vive_lh2_request_raw_mode(&f.base), HMD_SUCCESS);
+    static const uint8_t mode[5] = {0x04, 0x01, 0, 0, 0}, more[5] = {0x07, 0x03, 0, 0, 0};
+    assert_int_equal(f.n, 2);
+    assert_int_equal(f.len[0], 5);
+    assert_memory_equal(f.sent[0], mode, 5);
+    assert_int_equal(f.len[1], 5);
+    assert_memory_equal(f.sent[1], more, 5);
+    sent_features g = {.base.ops = &ops, .fail_at = 0};
+    assert_int_equal(vive_lh2_request_raw_mode(&g.base), HMD_ERROR_DEVICE_LOST);
+    assert_int_equal(g.n, 0);
+}
+
 /* A .rec's light lines with broken fields: each is skipped with its line
  * number, the good lines around them arrive. */
 static void test_rec_bad_fields(void **state)
@@ -778,6 +816,7 @@ int main(void)
         cmocka_unit_test(test_bad_events),
         cmocka_unit_test(test_bad_0x28),
         cmocka_unit_test(test_rec_bad_fields),
+        cmocka_unit_test(test_raw_mode_request),
         cmocka_unit_test(test_random_reports),
         cmocka_unit_test(test_ootx_payload),
     };

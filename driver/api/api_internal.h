@@ -85,6 +85,7 @@ struct api_device {
     vive_tick_unwrap imu_ticks;
     vive_tick_unwrap vsync_ticks;  /* only until the first IMU sample arrives */
     int have_imu_ticks;
+    int lh2_raw_requested;          /* the 0x28 mode was asked for (vive_lightcap_lh2.h) */
     int64_t last_imu_arrival_ns;   /* of the newest IMU sample: tells a reset from a wrap */
     api_queue samples;             /* hmd_imu_sample */
     api_queue vsyncs;              /* hmd_vsync_event */

@@ -187,6 +187,17 @@ hmd_result api_device_dispatch(api_device *dev, hmd_result r, const uint8_t *buf
         return api_on_lightcap(dev, buf, len, arrival_ns);
     case VIVE_REPORT_LIGHTCAP_INDEX:
         return api_on_lightcap_lh2(dev, buf, len);
+    case VIVE_REPORT_LIGHTCAP_LH2_DEFAULT:
+        /* LH2 light in the default layout: ask once for 0x28 instead. */
+        dev->stats.other_reports++;
+        if (!dev->lh2_raw_requested) {
+            dev->lh2_raw_requested = 1;
+            hmd_result sent = vive_lh2_request_raw_mode(dev->transport);
+            if (sent != HMD_SUCCESS)
+                api_fail(dev->ctx, sent, "%s: asking the headset for its 0x28 light reports failed: %s",
+                         dev->transport->name, dev->transport->error);
+        }
+        return HMD_SUCCESS;
     case TRANSPORT_REPORT_REC_LIGHT: {
         lh2_event ev;
         if (vive_decode_rec_light(buf, len, &dev->imu_ticks, &ev) != HMD_SUCCESS)

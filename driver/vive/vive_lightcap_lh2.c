@@ -115,3 +115,10 @@ hmd_result vive_decode_rec_light(const uint8_t *buf, size_t len, const vive_tick
     *out = e;
     return HMD_SUCCESS;
 }
+
+hmd_result vive_lh2_request_raw_mode(transport *t)
+{
+    static const uint8_t mode[5] = {0x04, 0x01, 0, 0, 0}, more[5] = {0x07, 0x03, 0, 0, 0};
+    hmd_result r = transport_send_feature(t, mode, sizeof mode);
+    return r != HMD_SUCCESS ? r : transport_send_feature(t, more, sizeof more);
+}

@@ -38,9 +38,19 @@
 
 #include "hmd/hmd.h"
 #include "lighthouse/lh2_decode.h"
+#include "transport/transport.h"
 #include "vive/vive_reports.h"
 
 #define VIVE_LH2_REPORT_LEN 64
+
+/* Until the host asks for it, an Index among LH2 stations sends its light as
+ * 0x27 (a layout neither libsurvive nor libhmd decodes), not 0x28. The
+ * request is two feature reports, 0x04 {04 01 00 00 00} (raw mode 1) and
+ * 0x07 {07 03 00 00 00}: what libsurvive sends on the first 0x27, and what
+ * index_lh2_cal's host sent 0.2 s in, after which only 0x28 came. Sent on a
+ * replay they are accepted and dropped. Returns the first failure. */
+#define VIVE_REPORT_LIGHTCAP_LH2_DEFAULT 0x27
+hmd_result vive_lh2_request_raw_mode(transport *t);
 #define VIVE_LH2_EVENTS_MAX 16 /* 62 bytes hold at most 15 words */
 
 typedef struct vive_lh2_report {
