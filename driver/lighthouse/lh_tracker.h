@@ -38,8 +38,10 @@
  * half slot), the hits of the last window_s are solved together, with the
  * motion since each hit taken out by a constant velocity: the last poses'
  * for position, the IMU's rate for rotation when the caller gives it
- * (lh_tracker_set_rate), else the last poses' too. A pose comes out only when the solve is
- * ok (lh_solve.h): enough hits, residual small.
+ * (lh_tracker_set_rate), else the last poses' too. LM starts from the last
+ * pose moved on by that motion, its Huber knee at a few times the last
+ * residual; a pose comes out only when the solve is ok (lh_solve.h): enough
+ * hits, residual small.
  *
  * Units: ticks are unwrapped 48 MHz ticks; metres, radians.
  * Thread rules: one tracker per thread; no shared state, no allocation.

@@ -12,7 +12,8 @@
  * without reflections, replayed through the device; errors against the
  * truth CSV's headset pose after the best rigid alignment of the two worlds
  * (rotation: the mean of truth * pose^-1 over the poses; translation: the
- * mean offset), from 1 s on.
+ * mean offset), from 1 s on. The captures are removed after; their poses
+ * stay (lighthouse_wire_PROFILE[_refl].pcap.poses.csv).
  *
  * Real captures (the three in CAPTURES): each replayed through the device as
  * hmd-replay does; the poses go to lighthouse_poses_NAME.csv and
@@ -293,6 +294,12 @@ static int bench_wire(const bench_args *a)
             double e[6];
             wire_errors(csv, tr, nt, e);
             free(tr);
+            /* the capture and its truth are 8-10 MB a profile: the poses stay */
+            char side[2100];
+            snprintf(side, sizeof side, "%s.usbdevs", pcap);
+            remove(pcap);
+            remove(truth);
+            remove(side);
             const lh_tracker_stats *st = &li.tracker;
             double span = st->have_first_pose ? (double)(st->last_pose_ticks - st->first_pose_ticks) / 48e6 : 0;
             double first = st->have_first_pose && li.first_light_ticks
