@@ -63,6 +63,23 @@ static void test_motion_within_bounds(void **state)
     assert_true(refl.rms_mm < 1.0);
 }
 
+/* The IMU's rate turns each hit to its time: on the fast turn the
+ * orientation error (p99) falls against the rate differenced from poses. */
+static void test_imu_rate_helps_fast_turn(void **state)
+{
+    (void)state;
+    lhs_run_opts o = {.gen = LH_GEN1, .scene = LHS_FAST_TURN, .seed = 9, .seconds = 6.0, .ootx_s = 0.0,
+                      .cal_terms = LHS_CAL_ALL, .eval_from_s = 1.0, .hide = -1};
+    lhs_run_result plain, rate;
+    assert_int_equal(lhs_run(&o, &plain), 0);
+    o.imu_rate = 1;
+    assert_int_equal(lhs_run(&o, &rate), 0);
+    print_message("fast turn p99: from poses %.3f deg %.3f mm, with the IMU's rate %.3f deg %.3f mm\n",
+                  plain.p99_deg, plain.p99_mm, rate.p99_deg, rate.p99_mm);
+    assert_true(rate.p99_deg < plain.p99_deg);
+    assert_true(rate.p99_mm < 5.0);
+}
+
 static void test_one_station_and_late_station(void **state)
 {
     (void)state;
@@ -101,6 +118,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_still_cold_start_and_switch),
         cmocka_unit_test(test_motion_within_bounds),
+        cmocka_unit_test(test_imu_rate_helps_fast_turn),
         cmocka_unit_test(test_one_station_and_late_station),
         cmocka_unit_test(test_bad_hits_counted),
     };

@@ -14,7 +14,7 @@ set grid
 set logscale y
 
 cals = "nominal phase tilt curve all"
-solvers = "lm gn linear"
+solvers = "lm gn linear lm+rate"
 scenes = "still slow-walk fast-turn one-hidden half-occluded reflections"
 
 # rows of generation G, solver S, calibration C, in scene order (column 14 = scene index)
@@ -62,8 +62,12 @@ set yrange [0:*]
 plot wire every ::1 using 5:xtic(stringcolumn(1) . (int(column(2)) ? " +refl" : "")) title "RMS", '' every ::1 using 6 title "p99"
 
 # 4. The real captures: still jitter (pose_jitter.py) and first light to first pose.
-set output dir . "/lighthouse_real.png"
-set title "Real captures: still jitter RMS / p99 (mm, pose_jitter.py; blank where it finds no still window) and first light to first pose (s)"
-set ylabel "mm / s"
-plot real every ::1 using 5:xtic(1) title "jitter RMS mm", '' every ::1 using 6 title "jitter p99 mm", \
-     '' every ::1 using 4 title "first pose s"
+# Drawn only when a capture was there to replay (CAPTURES may be absent).
+nreal = int(system(sprintf("awk -F, 'NR > 1' '%s' | wc -l", real)))
+if (nreal > 0) {
+    set output dir . "/lighthouse_real.png"
+    set title "Real captures: still jitter RMS / p99 (mm, pose_jitter.py; blank where it finds no still window) and first light to first pose (s)"
+    set ylabel "mm / s"
+    plot real every ::1 using 5:xtic(1) title "jitter RMS mm", '' every ::1 using 6 title "jitter p99 mm", \
+         '' every ::1 using 4 title "first pose s"
+}

@@ -5,7 +5,7 @@
  * generation and scene, the LM solver told each level of the calibration
  * (nominal, + phase, + tilt, + curve, all: what each term buys), and at
  * full calibration the Gauss-Newton and linear solvers (what each solver
- * buys). Time per solve is wall time in lh_tracker_push over its solves.
+ * buys), and LM with the IMU's rate handed on ("lm+rate"). Time per solve is wall time in lh_tracker_push over its solves.
  *
  * On the wire (hmd-synth --light: LH1 pulses and OOTX in 0x25 reports,
  * decoded by lh1_decode, with the IMU): per motion profile, with and
@@ -46,7 +46,7 @@ static const char *const solver_names[LH_SOLVER_COUNT] = {"lm", "gn", "linear"};
 static void synth_row(FILE *f, const lhs_run_opts *o, const lhs_run_result *r)
 {
     fprintf(f, "%d,%s,%s,%s,%d,%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.4f\n", o->gen, lhs_scene_name(o->scene),
-            solver_names[o->cfg.solver], lhs_cal_terms_name(o->cal_terms), r->poses, r->first_pose_s, r->rms_mm,
+            o->imu_rate ? "lm+rate" : solver_names[o->cfg.solver], lhs_cal_terms_name(o->cal_terms), r->poses, r->first_pose_s, r->rms_mm,
             r->p99_mm, r->max_mm, r->rms_deg, r->p99_deg, r->ns_per_solve / 1000.0, r->switch_jump_mm);
 }
 
@@ -78,6 +78,12 @@ static int bench_synth(const bench_args *a)
                     goto oom;
                 synth_row(f, &o, &r);
             }
+            /* LM with the IMU's rate turning the hits (lh_tracker_set_rate) */
+            o.cfg.solver = LH_SOLVER_LM;
+            o.imu_rate = 1;
+            if (lhs_run(&o, &r) != 0)
+                goto oom;
+            synth_row(f, &o, &r);
             fprintf(stderr, "hmd-bench lighthouse: LH%d %s done\n", gen, lhs_scene_name(scene));
         }
     fclose(f);

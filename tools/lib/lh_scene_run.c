@@ -97,6 +97,17 @@ int lhs_run(const lhs_run_opts *o, lhs_run_result *res)
                     h[m++] = h[i];
             n = m;
         }
+        if (o->imu_rate) {
+            /* the body rate over 1 ms at the slot's centre, as a gyro reads it */
+            double tc = ((double)k + 0.5) * LHS_SLOT_S, rv[3];
+            lh_pose a, b;
+            lhs_head_pose(o->scene, tc - 0.0005, &a);
+            lhs_head_pose(o->scene, tc + 0.0005, &b);
+            quat_log(quat_mul(quat_conj(a.q), b.q), rv);
+            for (int q = 0; q < 3; q++)
+                rv[q] /= 0.001;
+            lh_tracker_set_rate(t, (uint64_t)(k * LHS_SLOT_TICKS + LHS_SLOT_TICKS / 2), rv);
+        }
         lh_tracker_pose p[2];
         uint64_t solves = t->stats.solves;
         int64_t t0 = now_ns();

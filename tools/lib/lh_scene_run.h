@@ -37,6 +37,7 @@ typedef struct lhs_run_opts {
     double eval_from_s;        /* errors from this time of the scene on */
     int hide;                  /* a station hidden before hide_until_s, or -1 */
     double hide_until_s;
+    int imu_rate;              /* 1: the true body rate handed on every slot (lh_tracker_set_rate) */
     lh_tracker_config cfg;
 } lhs_run_opts;
 
