@@ -504,9 +504,12 @@ static int slot_names(const xr_present_slot *s, uint64_t sc_id, int image)
 }
 
 /* Drops the PENDING slots naming (sc_id, image: -1 any) and waits until no
- * BUSY one does. Under mu. */
-static void release_images(xr_present *p, uint64_t sc_id, int image)
+ * BUSY one does, until deadline_ns (INT64_MAX: no limit). 0, or -1 when the
+ * deadline passed first. Under mu. */
+static int release_images(xr_present *p, uint64_t sc_id, int image, int64_t deadline_ns)
 {
+    struct timespec ts;
+    mono_deadline(&ts, deadline_ns);
     for (;;) {
         int busy = 0;
         for (int i = 0; i < XR_PRESENT_SLOTS; i++) {
@@ -519,8 +522,11 @@ static void release_images(xr_present *p, uint64_t sc_id, int image)
                 busy = 1;
             }
         }
-        if (!busy || !p->running) return;
-        pthread_cond_wait(&p->cv, &p->mu);
+        if (!busy || !p->running) return 0;
+        if (deadline_ns == INT64_MAX)
+            pthread_cond_wait(&p->cv, &p->mu);
+        else if (pthread_cond_timedwait(&p->cv, &p->mu, &ts) == ETIMEDOUT)
+            return -1;
     }
 }
 
@@ -534,17 +540,20 @@ int xr_present_image_busy(xr_present *p, uint64_t sc_id, uint32_t image)
     return busy;
 }
 
-void xr_present_reclaim(xr_present *p, uint64_t sc_id, uint32_t image)
+int xr_present_reclaim(xr_present *p, uint64_t sc_id, uint32_t image, int64_t timeout_ns)
 {
+    int64_t now = xr_now_ns();
+    int64_t deadline = timeout_ns < 0 ? now : timeout_ns >= INT64_MAX - now ? INT64_MAX : now + timeout_ns;
     pthread_mutex_lock(&p->mu);
-    release_images(p, sc_id, (int)image);
+    int rc = release_images(p, sc_id, (int)image, deadline);
     pthread_mutex_unlock(&p->mu);
+    return rc;
 }
 
 void xr_present_forget(xr_present *p, uint64_t sc_id)
 {
     pthread_mutex_lock(&p->mu);
-    release_images(p, sc_id, -1);
+    release_images(p, sc_id, -1, INT64_MAX);
     if (p->n_forget < PRESENT_FORGETS) p->forget[p->n_forget++] = sc_id;
     pthread_mutex_unlock(&p->mu);
 }

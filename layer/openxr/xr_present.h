@@ -160,8 +160,9 @@ int xr_present_share_ok(xr_present *p);
 /* 1 while the compositor samples image `image` of swapchain sc_id. */
 int xr_present_image_busy(xr_present *p, uint64_t sc_id, uint32_t image);
 /* The app wants image `image` of swapchain sc_id back: a PENDING slot
- * naming it is dropped, a BUSY one waited for (xrWaitSwapchainImage). */
-void xr_present_reclaim(xr_present *p, uint64_t sc_id, uint32_t image);
+ * naming it is dropped, a BUSY one waited for, up to timeout_ns
+ * (xrWaitSwapchainImage's; INT64_MAX none). 0, or -1 when it timed out. */
+int xr_present_reclaim(xr_present *p, uint64_t sc_id, uint32_t image, int64_t timeout_ns);
 /* The swapchain is going: slots naming it dropped or waited for, its
  * imports freed by the thread. */
 void xr_present_forget(xr_present *p, uint64_t sc_id);

@@ -814,7 +814,7 @@ XrResult hxr_WaitSwapchainImage(XrSwapchain h, const XrSwapchainImageWaitInfo *w
     if (sc->shared_out[img]) {
         /* With the compositor: a frame not yet shown gives way; one being
          * composited is waited for; then the image comes back. */
-        if (s->present) xr_present_reclaim(s->present, sc->handle, img);
+        if (s->present && xr_present_reclaim(s->present, sc->handle, img, wi->timeout)) return XR_TIMEOUT_EXPIRED;
         if ((r = xr_vk_reacquire(s, sc, img)) == XR_SUCCESS) sc->shared_out[img] = 0;
     }
     if (r == XR_SUCCESS) r = xr_vk_wait_image_read(s, sc, img, wi->timeout);
