@@ -56,17 +56,29 @@ static double s_double(script *s)
     return d;
 }
 
-/* A time or count near `base` (most of the range the API accepts) or,
- * one time in four, any 64-bit value at all. */
+/* The ends of the 64-bit ranges, signed and unsigned (as int64): where the
+ * overflows hide, and a random value almost never lands near one. */
+static const int64_t fuzz_edges[] = {
+    INT64_MIN, INT64_MIN / 2, -(INT64_C(1) << 62), -INT64_C(3600000000000), -1, 0, 1,
+    INT64_C(3600000000000), INT64_C(1) << 52, INT64_C(1) << 62, INT64_MAX / 2, INT64_MAX,
+};
+#define FUZZ_EDGES (sizeof fuzz_edges / sizeof fuzz_edges[0])
+
+/* A time or count: near `base` (most of the range the API accepts), near
+ * one of the edges, or any 64-bit value at all. */
 static int64_t s_near(script *s, int64_t base, int64_t unit)
 {
     uint8_t mode = s_u8(s);
-    if ((mode & 3) == 0)
+    if ((mode & 7) == 0)
         return (int64_t)s_bytes(s, 8);
+    if ((mode & 7) == 1) {
+        uint64_t e = (uint64_t)fuzz_edges[(mode >> 3) % FUZZ_EDGES];
+        return (int64_t)(e + (uint64_t)(int64_t)(int8_t)s_u8(s)); /* wraps, as the API's callers may */
+    }
     int64_t d = (int16_t)s_bytes(s, 2);
     if (base > INT64_MAX / 2 || base < INT64_MIN / 2)
         return base;
-    return base + d * unit * ((mode >> 2) + 1);
+    return base + d * unit * ((mode >> 3) + 1);
 }
 
 static hmd_context *g_ctx;
@@ -148,9 +160,16 @@ static void op_timing(hmd_device *dev, script *s)
         break;
     }
     case 2: {
-        uint64_t t = (uint64_t)s_near(s, 48000000, 480000);
+        /* Near the newest sample's ticks, and ordered as the ticks are
+         * against that sample's own host time. */
+        uint64_t ref = api_device_get(dev)->clock.last_ticks;
+        uint64_t t = (uint64_t)s_near(s, (int64_t)(ref & (UINT64_MAX >> 2)), 480000);
+        int64_t at_ref = 0;
         r1 = check(hmd_device_ticks_to_host(dev, t, &a));
         r2 = check(hmd_device_ticks_to_host(dev, t + 48000, &c));
+        if (r1 >= 0 && check(hmd_device_ticks_to_host(dev, ref, &at_ref)) >= 0 &&
+            (t >= ref ? a < at_ref : a > at_ref))
+            abort();
         break;
     }
     default: {
