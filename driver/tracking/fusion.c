@@ -17,6 +17,11 @@
 #define FUSION_STILL_GYRO_MEAN_START 0.05
 #define FUSION_STILL_ACC_STD 0.2
 #define FUSION_STILL_ACC_G 0.3
+#define FUSION_STILL_VAR_CAP 100.0
+#define FUSION_STILL_ACC_DIR_RAD 0.005 /* 0.3 deg */
+#define FUSION_STILL_TURN_S 2.0
+#define FUSION_STILL_GYRO_MEAN_SURE 0.005
+#define FUSION_BIAS_SURE_S 10.0
 #define FUSION_BIAS_FAST_S 2.0
 #define FUSION_BIAS_TAU_FAST_S 0.25
 #define FUSION_BIAS_TAU_MAX_S 5.0
@@ -96,9 +101,13 @@ static void fusion_stillness(fusion_filter *f, const double g[3], const double a
         k = 1.0;
     double gv = 0.0, av = 0.0, dev = 0.0, an = 0.0;
     /* Until the bias has been learned once, it may be off by more than the
-     * steady-state gate (an uncalibrated gyro): accept a larger mean. */
-    double gate = f->still_total_s < FUSION_BIAS_FAST_S ? FUSION_STILL_GYRO_MEAN_START
-                                                        : FUSION_STILL_GYRO_MEAN;
+     * steady-state gate (an uncalibrated gyro): accept a larger mean; once
+     * it rests on FUSION_BIAS_SURE_S of stillness, a mean further from it
+     * than FUSION_STILL_GYRO_MEAN_SURE is a slow turn, not a bias that
+     * drifts over minutes. */
+    double gate = f->still_total_s < FUSION_BIAS_FAST_S   ? FUSION_STILL_GYRO_MEAN_START
+                  : f->still_total_s < FUSION_BIAS_SURE_S ? FUSION_STILL_GYRO_MEAN
+                                                          : FUSION_STILL_GYRO_MEAN_SURE;
     for (int i = 0; i < 3; i++) {
         double d = g[i] - f->gyro_mean[i];
         f->gyro_mean[i] += k * d;
@@ -110,9 +119,14 @@ static void fusion_stillness(fusion_filter *f, const double g[3], const double a
         dev += m * m;
         an += f->acc_mean[i] * f->acc_mean[i];
     }
-    /* Exponentially weighted variance (West 1979 form). */
-    f->gyro_var = (1.0 - k) * (f->gyro_var + k * gv);
-    f->acc_var = (1.0 - k) * (f->acc_var + k * av);
+    /* Exponentially weighted variance (West 1979 form), each sample's
+     * share capped at FUSION_STILL_VAR_CAP times the threshold: beyond it
+     * a sample says no more than "moving", and uncapped, a 10 rad/s yank
+     * takes ln(1e6) windows (1.4 s) to be forgotten, not ln(100) (0.5 s). */
+    const double gcap = FUSION_STILL_VAR_CAP * FUSION_STILL_GYRO_STD * FUSION_STILL_GYRO_STD;
+    const double acap = FUSION_STILL_VAR_CAP * FUSION_STILL_ACC_STD * FUSION_STILL_ACC_STD;
+    f->gyro_var = (1.0 - k) * (f->gyro_var + k * (gv < gcap ? gv : gcap));
+    f->acc_var = (1.0 - k) * (f->acc_var + k * (av < acap ? av : acap));
     /* ||acc mean| - g| < d without the square root: the norm squared
      * between (g - d)^2 and (g + d)^2. */
     const double G = f->cfg.gravity_m_s2;
@@ -121,6 +135,29 @@ static void fusion_stillness(fusion_filter *f, const double g[3], const double a
                 f->acc_var < FUSION_STILL_ACC_STD * FUSION_STILL_ACC_STD &&
                 an > (G - FUSION_STILL_ACC_G) * (G - FUSION_STILL_ACC_G) &&
                 an < (G + FUSION_STILL_ACC_G) * (G + FUSION_STILL_ACC_G);
+    if (still && f->still_s != 0.0) {
+        /* The gravity direction must hold still too: a slow turn about a
+         * horizontal axis below the gyro gate moves it (0.5 deg/s: past
+         * FUSION_STILL_ACC_DIR_RAD, 0.3 deg, in 0.6 s, where the 0.1 s
+         * mean's noise is ~0.05 deg). The anchor is the mean where the
+         * stillness began. */
+        const double *u = f->acc_mean, *v = f->still_acc_dir;
+        double c0 = u[1] * v[2] - u[2] * v[1], c1 = u[2] * v[0] - u[0] * v[2],
+               c2 = u[0] * v[1] - u[1] * v[0];
+        double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        if (!(c0 * c0 + c1 * c1 + c2 * c2 <
+              FUSION_STILL_ACC_DIR_RAD * FUSION_STILL_ACC_DIR_RAD * an * v2)) {
+            /* Turned: not still for FUSION_STILL_TURN_S at least, from a
+             * new anchor, so that a turn slow enough to pass the hold
+             * before it moves the direction this far is caught at its
+             * next step and never flagged. */
+            memcpy(f->still_acc_dir, f->acc_mean, sizeof f->still_acc_dir);
+            f->still_s = -FUSION_STILL_TURN_S;
+            return;
+        }
+    }
+    if (still && f->still_s == 0.0)
+        memcpy(f->still_acc_dir, f->acc_mean, sizeof f->still_acc_dir);
     f->still_s = still ? f->still_s + dt : 0.0;
 }
 

@@ -58,10 +58,16 @@
  *           when saturated, non-finite, or while a gyro axis is untrusted
  *           (the average goes on through it, in the extrapolated frame).
  *   still:  exponentially weighted (tau 0.1 s) mean and variance of gyro and
- *           accel. Still when gyro std < 0.01 rad/s, |gyro mean - bias| <
- *           0.02 rad/s (0.05 until 2 s of stillness have been seen: the seed
- *           may be off; a slower turn than 2.9 deg/s at start is then taken
- *           for bias, the price of learning an uncalibrated gyro), accel std
+ *           accel (a sample's share of the variance capped at 100 times the
+ *           threshold, so a yank is forgotten in 0.5 s, not 1.4). Still when
+ *           gyro std < 0.01 rad/s, |gyro mean - bias| < 0.02 rad/s (0.05
+ *           until 2 s of stillness have been seen: the seed may be off; a
+ *           slower turn than 2.9 deg/s at start is then taken for bias, the
+ *           price of learning an uncalibrated gyro; 0.005 once 10 s have:
+ *           a bias drifts over minutes, a mean further off is a slow turn),
+ *           the accelerometer mean within 0.3 deg of its direction where the
+ *           stillness began (a slow turn about a horizontal axis moves it;
+ *           once it has, not still for 2 s, from a new anchor), accel std
  *           < 0.2 m/s^2 (twice the noise of the noisiest accelerometer
  *           seen, BROAD's 0.07 m/s^2 per axis: at 0.1 a third of its rest
  *           went undetected), ||accel mean| - g| < 0.3 m/s^2 (compared
@@ -147,6 +153,7 @@ typedef struct fusion_filter {
     double bias[3];
     double gyro_mean[3], acc_mean[3], gyro_var, acc_var;
     double still_s, still_total_s;
+    double still_acc_dir[3]; /* the accelerometer mean where the stillness began */
     double acc_lp[3];        /* low-passed specific force, averaged in the gyro-only
                                 (strapdown) world, seen from the head; m/s^2 */
     int acc_lp_started;

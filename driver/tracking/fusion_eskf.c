@@ -17,6 +17,7 @@
 #define ESKF_CLIP_EXCESS_RAD_S 2.0 /* std of the unknown rate beyond a clip */
 #define ESKF_TRUST_AGE_S 1.0       /* s: the reference's age at full trust */
 #define ESKF_MOTION_BIAS_TAU_S 100.0 /* s */
+#define ESKF_MOTION_BIAS_BATCH 16
 #define ESKF_MEAN_TAU_S 0.2 /* s: the reference's first stage */
 #define ESKF_P0_OMEGA 1.0
 #define ESKF_P0_ALPHA (FUSION_ESKF_ALPHA_STD * FUSION_ESKF_ALPHA_STD)
@@ -66,6 +67,9 @@ void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
     m->acc_lp[0] = m->acc_lp[1] = m->acc_lp[2] = 0.0;
     m->acc_lv[0] = m->acc_lv[1] = m->acc_lv[2] = 0.0;
     m->acc_m1[0] = m->acc_m1[1] = m->acc_m1[2] = 0.0;
+    m->acc_young[0] = m->acc_young[1] = m->acc_young[2] = 0.0;
+    m->mb_sum[0] = m->mb_sum[1] = m->mb_sum[2] = 0.0;
+    m->mb_count = 0;
     m->ref_age_s = 0.0;
     m->held_s = 0.0;
     m->was_still = 0;
@@ -297,6 +301,16 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         /* K = P / (P + R_a), R_a = ra / w_a, written without dividing by
          * w_a: K = P w_a / (P w_a + ra); P' = (1 - K) P. One division
          * serves K / |lp| and P'. */
+        if (in->still) {
+            /* At rest the reference is gravity alone, and its tilt from up,
+             * |r| = |lp x up| / |lp|, is the tilt error itself: a variance
+             * below its square is wrong (a clip's turn beyond its bound, a
+             * start mid-motion), so it is raised to it and the error goes
+             * at the reference's pace, not at the settled gain's. */
+            double r2 = (lp[0] * lp[0] + lp[2] * lp[2]) * m->lp_inv_n * m->lp_inv_n;
+            if (m->pq < r2)
+                m->pq = r2;
+        }
         const int pq_settled = trust == 1.0 && m->pq < 2.0 * ESKF_Q_THETA * ESKF_TILT_TAU_S;
         double pw = m->pq * w, den = 1.0 / (pw + c->ra);
         double kn = pw * den * m->lp_inv_n; /* K / |lp| */
@@ -318,14 +332,27 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
              * heading part is unobservable and gets nothing). Not while
              * P is above its steady state (the start, after a clip): the
              * corrections then remove a tilt error, not a drift. */
-            double th[3] = {2.0 * hx, 0.0, 2.0 * hz}, tb[3];
-            quat_rotate_unit(quat_conj(q), th, tb);
-            for (int i = 0; i < 3; i++)
-                m->b[i] -= tb[i] * (1.0 / ESKF_MOTION_BIAS_TAU_S);
+            /* Summed in the world frame and turned into the headset's
+             * every ESKF_MOTION_BIAS_BATCH corrections: b moves by 1e-5
+             * of its error per sample, so one rotation per batch does
+             * what one per sample would, for a 16th of the work. */
+            m->mb_sum[0] += 2.0 * hx;
+            m->mb_sum[2] += 2.0 * hz;
+            if (++m->mb_count == ESKF_MOTION_BIAS_BATCH) {
+                double tb[3];
+                quat_rotate_unit(quat_conj(q), m->mb_sum, tb);
+                for (int i = 0; i < 3; i++)
+                    m->b[i] = eskf_limit(m->b[i] - tb[i] * (1.0 / ESKF_MOTION_BIAS_TAU_S),
+                                         ESKF_BIAS_MAX);
+                m->mb_sum[0] = m->mb_sum[2] = 0.0;
+                m->mb_count = 0;
+            }
         }
         eskf_turn(lp, hx, hz);
         eskf_turn(m->acc_m1, hx, hz);
         eskf_turn(m->acc_lv, hx, hz);
+        if (m->ref_age_s < ESKF_GRAVITY_TAU_S)
+            eskf_turn(m->acc_young, hx, hz);
     }
     if (k > 0.0) {
         double u[3], *lv = m->acc_lv, *m1 = m->acc_m1;
@@ -334,7 +361,7 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         if (k >= 1.0) {
             /* The first sample, or raw samples as chosen. */
             for (int i = 0; i < 3; i++) {
-                lp[i] = m1[i] = u[i];
+                lp[i] = m1[i] = m->acc_young[i] = u[i];
                 lv[i] = 0.0;
             }
         } else {
@@ -347,18 +374,24 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
                 m1[i] += km * (u[i] - m1[i]);
             eskf_acc_clips(m, in, q, dt, km);
             if (m->ref_age_s < ESKF_GRAVITY_TAU_S) {
-                /* Young: the reference is the first stage's running mean.
-                 * The second stage starts once the mean is as old as its
+                /* Young: the reference is a mean weighted by age over all
+                 * of its life (weights 1, 2, 3, ...), whose error from a
+                 * bounded motion falls as swing / t^2 (stage 1 alone, at
+                 * 0.2 s, would pass a 2 Hz shake's ripple). The second
+                 * stage starts once it is as old as the second stage's
                  * time constant, at rest, from the tilt the filter holds
                  * then: world up, at the mean's length. (From the mean
-                 * itself it would keep that instant's ripple, 2 deg in a
-                 * 4 Hz shake, for seconds; started earlier, at a shorter
-                 * time constant, its rate state keeps what it took from
-                 * the start.) */
-                double n = sqrt(m1[0] * m1[0] + m1[1] * m1[1] + m1[2] * m1[2]);
+                 * itself it would keep that instant's residue for seconds,
+                 * 0.8 deg in a 4 Hz shake on a lever arm; started earlier,
+                 * at a shorter time constant, its rate state keeps what it
+                 * took from the start.) */
+                double ky = 2.0 * dt / (m->ref_age_s + dt), *y = m->acc_young;
+                for (int i = 0; i < 3; i++)
+                    y[i] += ky * (u[i] - y[i]);
                 int handover = m->ref_age_s + dt >= ESKF_GRAVITY_TAU_S;
+                double n = handover ? sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]) : 0.0;
                 for (int i = 0; i < 3; i++) {
-                    lp[i] = handover ? (i == 1 ? n : 0.0) : m1[i];
+                    lp[i] = handover ? (i == 1 ? n : 0.0) : y[i];
                     lv[i] = 0.0;
                 }
             } else {

@@ -79,15 +79,16 @@
  *      derivative of a bounded position, so ~omega^2 in spectrum) about 1.5
  *      times better, and it keeps the gyro's ramp error (bias) as small:
  *      on BROAD's slow trials it is most of the gain over the 1 s average.
- *      It starts once the first stage is 2.5 s old, at rest, from world up
- *      at the mean's length, the tilt the filter holds then; until then the
- *      reference is stage 1. (Started from the mean itself it keeps that
- *      instant's ripple for seconds, 2 deg in a 4 Hz shake; started at a
- *      shorter time constant its rate state keeps what it took from the
- *      start.)
- * The reference restarts (young, stage 1 only) when stillness begins: the
- * accelerometer then reads gravity alone, and what the reference held was
- * averaged in a frame that a clip may have turned.
+ *      Until the reference is 2.5 s old it is a mean weighted by age over
+ *      its whole life (error from a bounded motion ~ swing / t^2); then
+ *      stage 2 starts, at rest, from world up at that mean's length, the
+ *      tilt the filter holds then (from the mean itself it keeps that
+ *      instant's residue for seconds).
+ * The reference restarts (young) when stillness begins: the accelerometer
+ * then reads gravity alone, and what the reference held was averaged in a
+ * frame that a clip may have turned. While still, the reference's tilt
+ * from up is the tilt error itself, and Pq is raised to its square when
+ * below: a clip's turn beyond its bound goes at once (test_tracking_clip).
  * Clips. A clipped accelerometer axis enters the reference at its clip
  * level and, once the clip is over, with the excess its edge slopes imply
  * (fusion_clip.h): on BROAD's fast trial the tilt error fell from 49 deg
@@ -177,7 +178,10 @@ typedef struct fusion_eskf {
     double acc_lp[3]; /* the gravity reference: specific force low-passed in this
                          filter's world frame, m/s^2 (fusion_eskf.c) */
     double acc_lv[3]; /* its rate of change, m/s^3 (the filter is second order) */
-    double acc_m1[3]; /* the first stage: the front end's running mean, here */
+    double acc_m1[3]; /* the first stage: a 0.2 s running mean */
+    double acc_young[3]; /* the reference while young: a mean weighted by age */
+    double mb_sum[3];    /* tilt corrections summed for the motion bias (world) */
+    int mb_count;
     double ref_age_s; /* since the reference (re)started */
     double held_s;    /* since the current gyro clip began; 0: none */
     int was_still;    /* the previous sample was still */

@@ -1,0 +1,300 @@
+/*
+ * Tests of the fusion's clips and rest (driver/tracking/fusion_clip.h,
+ * fusion.h `still`, fusion_eskf.h `Clips`) against synthetic truth: the
+ * clip fill's area, an accelerometer clipping at 4 g, the tilt's return
+ * after a gyro clip, the bias at rest, and slow steady turns that must not
+ * pass for rest. Bounds are derived in the comments; "measured" numbers
+ * are what the code gave when they were set, for scale.
+ *
+ * Noise: gyro 0.002 rad/s and accel 0.02 m/s^2 per sample at 1 kHz, as in
+ * test_tracking_fusion.c.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include "tracking/fusion.h"
+#include "tracking/fusion_clip.h"
+#include "tracking_synth.h"
+
+#define DEG SYNTH_DEG
+#define ACC_RANGE (4.0 * SYNTH_G)
+
+/* ---- fusion_clip ------------------------------------------------------ */
+
+/* A peak x(t) = c + h - s (t - t0)^2 clipped at c, sampled at rate hz: the
+ * area the fill returns (u = dt, so sum e dt) against what the clipped
+ * samples lost, sum (x(t_k) - c) dt. A cubic through the edges with their
+ * one-interval slopes is exact for a parabola up to those slopes' error,
+ * one interval's curvature (s dt), and the edges' position between
+ * samples: 15 % at 286 Hz over a 40 ms clip (11 samples) covers it.
+ * Measured: 0.3 % at 1 kHz, 9.6 % at 286 Hz. */
+static double clip_fill_area(double hz, double h, double sl, double *truth)
+{
+    fusion_clip c;
+    fusion_clip_init(&c);
+    const double lvl = 8.7, dt = 1.0 / hz, t0 = 0.2;
+    double got = 0.0;
+    *truth = 0.0;
+    for (int k = 0; k < (int)(0.4 * hz); k++) {
+        double t = k * dt, x = lvl + h - sl * (t - t0) * (t - t0);
+        int clipped = x >= lvl;
+        if (clipped)
+            *truth += (x - lvl) * dt;
+        double u[3] = {dt, 0.0, 0.0}, out[3];
+        if (fusion_clip_step(&c, clipped ? lvl : x, dt, clipped, u, out))
+            got = out[0];
+    }
+    return got;
+}
+
+static void test_clip_fill_area(void **state)
+{
+    (void)state;
+    const double rates[] = {1000.0, 285.714};
+    for (int i = 0; i < 2; i++) {
+        double truth, got = clip_fill_area(rates[i], 1.0, 2500.0, &truth); /* 40 ms clip */
+        if (!(fabs(got - truth) < 0.15 * truth))
+            fail_msg("%.0f Hz: fill %.6f, true area %.6f", rates[i], got, truth);
+    }
+}
+
+/* What the fill must refuse: a clip with no reading before it, and edges
+ * whose cubic stays below the level (its excess would have the wrong
+ * sign). */
+static void test_clip_fill_rejects(void **state)
+{
+    (void)state;
+    double u[3] = {0.001, 0, 0}, out[3] = {1, 1, 1};
+    fusion_clip c;
+    fusion_clip_init(&c);
+    assert_int_equal(fusion_clip_step(&c, 8.7, 0.001, 1, u, out), 0); /* clipped from the start */
+    assert_int_equal(fusion_clip_step(&c, 8.0, 0.001, 0, u, out), 0);
+    assert_int_equal(fusion_clip_step(&c, 7.0, 0.001, 0, u, out), 1);
+    assert_true(out[0] == 0.0 && out[1] == 0.0 && out[2] == 0.0);
+    /* Entering falling and leaving rising: a dip, not a peak. */
+    fusion_clip_init(&c);
+    const double x[] = {8.0, 7.0, 8.7, 8.7, 7.0, 8.0};
+    int ret = 0;
+    for (int k = 0; k < 6; k++)
+        ret |= fusion_clip_step(&c, x[k], 0.001, k == 2 || k == 3, u, out);
+    assert_int_equal(ret, 1);
+    assert_true(out[0] == 0.0);
+}
+
+/* ---- a headset on a synthetic motion ----------------------------------- */
+
+typedef struct gen {
+    synth_rng rng;
+    quat q;         /* truth */
+    long k;
+    double bias[3]; /* true gyro bias */
+    double acc_range; /* m/s^2 */
+} gen;
+
+/* One 1 kHz sample at body rate w, with linear acceleration lin (headset
+ * frame) added, the accelerometer clipped and flagged at +-4 g; then the
+ * truth advances by w dt. */
+static void gen_next(gen *g, const double w[3], const double lin[3], hmd_imu_sample *out)
+{
+    memset(out, 0, sizeof *out);
+    out->ticks = 1000000 + (uint64_t)g->k * SYNTH_TICKS_PER_SAMPLE;
+    double up[3] = {0.0, SYNTH_G, 0.0}, a[3];
+    quat_rotate(quat_conj(g->q), up, a);
+    for (int i = 0; i < 3; i++) {
+        out->gyro_rad_s[i] = w[i] + g->bias[i] + 0.002 * synth_gauss(&g->rng);
+        double v = a[i] + (lin ? lin[i] : 0.0) + 0.02 * synth_gauss(&g->rng);
+        if (fabs(v) >= g->acc_range) {
+            v = v > 0 ? g->acc_range : -g->acc_range;
+            out->flags |= HMD_SAMPLE_ACC_SATURATED_X << i;
+        }
+        out->acc_m_s2[i] = v;
+    }
+    double rv[3] = {w[0] * SYNTH_DT_S, w[1] * SYNTH_DT_S, w[2] * SYNTH_DT_S};
+    g->q = quat_normalize(quat_mul(g->q, quat_exp(rv)));
+    g->k++;
+}
+
+static void gen_init(gen *g, uint64_t seed, quat q0)
+{
+    memset(g, 0, sizeof *g);
+    g->rng.s = seed * 0x9E3779B97F4A7C15ull + 1;
+    g->q = q0;
+    g->acc_range = ACC_RANGE;
+}
+
+/* A headset rolled 20 deg, still for 2 s, then shaken along its x axis at
+ * 2 Hz with 45 m/s^2 peak: with gravity's 3.4 m/s^2 on x the accelerometer
+ * clips at +4 g on one side (~60 ms a cycle) and not on the other, so the
+ * clipped reading has a mean the motion does not (the shake's own is 0).
+ * Over 4-10 s the default filter's tilt stays within 0.2 deg RMS of what
+ * it is when nothing clips (the shake's onset at 2 s costs that much
+ * already) and under a quarter of what the same readings give with the
+ * clip flags removed (taken at the clip level: the excess lost).
+ * Measured: 0.71 deg with the fill, 0.78 unclipped, 3.95 without. */
+static double shake_clip_tilt(int flags)
+{
+    gen g;
+    gen_init(&g, 5, (quat){cos(10 * DEG), 0, 0, sin(10 * DEG)});
+    if (flags < 0)
+        g.acc_range = 1e9;
+    fusion_filter f;
+    fusion_init(&f, NULL);
+    double ss = 0.0;
+    int n = 0;
+    for (int k = 0; k < 10000; k++) {
+        double t = k * SYNTH_DT_S, w[3] = {0, 0, 0};
+        double lin[3] = {t < 2.0 ? 0.0 : 45.0 * sin(2.0 * M_PI * 2.0 * (t - 2.0)), 0.0, 0.0};
+        hmd_imu_sample s;
+        gen_next(&g, w, lin, &s);
+        quat truth = g.q;
+        if (!flags)
+            s.flags = 0;
+        fusion_update(&f, &s);
+        if (k >= 4000) {
+            double e = synth_tilt_error(truth, f.st.q);
+            ss += e * e;
+            n++;
+        }
+    }
+    return sqrt(ss / n);
+}
+
+static void test_accel_clip_filled(void **state)
+{
+    (void)state;
+    double ours = shake_clip_tilt(1), lost = shake_clip_tilt(0), free = shake_clip_tilt(-1);
+    if (!(ours < free + 0.2 * DEG) || !(ours < 0.25 * lost))
+        fail_msg("tilt %.3f deg RMS with the fill, %.3f deg without, %.3f unclipped", ours / DEG,
+                 lost / DEG, free / DEG);
+}
+
+/* The synthetic 700 deg/s yank read by a 500 deg/s gyro (tracking_synth.h):
+ * the ESKF holds the clipped axis at its reading and loses the turn beyond
+ * it (~19 deg on the way up, mostly given back on the way down). Once the
+ * headset is still, the accelerometer must take the tilt back at once:
+ * 0.25 s after the first STILL flag the tilt is within 0.3 deg, 1 s after
+ * within 0.05 deg (the settled filter's noise: 0.02/9.8 rad per sample
+ * averaged, ~0.01 deg). Measured: 0.97 deg at the flag, 0.05 at +0.25 s,
+ * 0.006 at +1 s. */
+static void test_tilt_back_after_clip(void **state)
+{
+    (void)state;
+    synth s;
+    synth_init(&s, SYNTH_YANK_700, 7, 0.002, 0.02, quat_identity());
+    s.gyro_range_rad_s = 500 * DEG;
+    fusion_filter f;
+    fusion_init(&f, NULL);
+    int clipped = 0;
+    long still_at = -1;
+    double at_quarter = -1, at_second = -1;
+    for (int k = 0; k < 5000; k++) {
+        quat truth = s.q;
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        clipped |= (smp.flags & HMD_SAMPLE_ANY_SATURATED) != 0;
+        fusion_update(&f, &smp);
+        if (clipped && still_at < 0 && (f.st.flags & FUSION_FLAG_STILL))
+            still_at = k;
+        if (still_at >= 0 && k == still_at + 250)
+            at_quarter = synth_tilt_error(truth, f.st.q);
+        if (still_at >= 0 && k == still_at + 1000)
+            at_second = synth_tilt_error(truth, f.st.q);
+    }
+    assert_true(clipped && still_at > 0);
+    /* Stillness comes within 1.5 s of the yank's end at 1.1 s. */
+    assert_true(still_at < 2600);
+    if (!(at_quarter >= 0 && at_quarter < 0.3 * DEG) || !(at_second >= 0 && at_second < 0.05 * DEG))
+        fail_msg("tilt %.3f deg 0.25 s after stillness, %.4f deg 1 s after", at_quarter / DEG,
+                 at_second / DEG);
+}
+
+/* Still for `rest_ms`, then a steady turn at `rate` rad/s about `axis`
+ * (headset frame) for 20 s. Returns the samples flagged STILL during the
+ * turn after its first `grace_ms`, and the bias error at the end. */
+static long slow_turn(long rest_ms, int axis, double rate, long grace_ms, double *bias_err)
+{
+    gen g;
+    gen_init(&g, 9, quat_identity());
+    g.bias[0] = 0.004;
+    g.bias[1] = -0.003;
+    g.bias[2] = 0.002;
+    fusion_filter f;
+    fusion_init(&f, NULL);
+    long flagged = 0;
+    for (long k = 0; k < rest_ms + 20000; k++) {
+        double w[3] = {0, 0, 0};
+        if (k >= rest_ms)
+            w[axis] = rate;
+        hmd_imu_sample s;
+        gen_next(&g, w, NULL, &s);
+        fusion_update(&f, &s);
+        if (k >= rest_ms + grace_ms && (f.st.flags & FUSION_FLAG_STILL))
+            flagged++;
+    }
+    *bias_err = 0.0;
+    for (int i = 0; i < 3; i++) {
+        double e = fabs(f.st.gyro_bias_rad_s[i] - g.bias[i]);
+        *bias_err = e > *bias_err ? e : *bias_err;
+    }
+    return flagged;
+}
+
+/* Slow steady turns are not rest. A 0.5 deg/s yaw, which no accelerometer
+ * sees, after 12 s of rest (the bias then rests on more than
+ * FUSION_BIAS_SURE_S of stillness: a mean 0.0087 rad/s from it is past the
+ * 0.005 gate): never flagged, and the bias stays within 5e-4 rad/s. A 0.5
+ * deg/s pitch after only 3 s of rest (the gate is still 0.02 rad/s): the
+ * gravity direction moves 0.3 deg in 0.6 s, so nothing is flagged after
+ * the first second, and the bias stays within 2e-3 rad/s (the turn's
+ * first 0.6 s, until the direction has moved, in a 3 s mean: 0.6 / 3 x
+ * 0.0087 = 1.7e-3). Measured: 0 and 0 samples flagged, bias error 9e-5
+ * and 1.2e-3 rad/s. */
+static void test_slow_turn_is_not_rest(void **state)
+{
+    (void)state;
+    double be;
+    long n = slow_turn(12000, 1, 0.5 * DEG, 200, &be);
+    if (n != 0 || !(be < 5e-4))
+        fail_msg("slow yaw: %ld samples flagged still, bias error %.2g rad/s", n, be);
+    n = slow_turn(3000, 0, 0.5 * DEG, 1000, &be);
+    if (n != 0 || !(be < 2e-3))
+        fail_msg("slow pitch: %ld samples flagged still, bias error %.2g rad/s", n, be);
+}
+
+/* The bias at rest is the mean over all the stillness seen (the latest
+ * 5 s of it): after 8 s still with a true bias of 0.01 rad/s on each axis,
+ * the estimate is within 2e-4 rad/s of it (the 5 s mean's noise, 0.002 /
+ * sqrt(5000) = 3e-5, is far below; the bound covers the ESKF's consider
+ * state's lag). Measured: 4e-5. */
+static void test_bias_converges(void **state)
+{
+    (void)state;
+    gen g;
+    gen_init(&g, 3, quat_identity());
+    g.bias[0] = g.bias[1] = g.bias[2] = 0.01;
+    fusion_filter f;
+    fusion_init(&f, NULL);
+    for (int k = 0; k < 8000; k++) {
+        double w[3] = {0, 0, 0};
+        hmd_imu_sample s;
+        gen_next(&g, w, NULL, &s);
+        fusion_update(&f, &s);
+    }
+    for (int i = 0; i < 3; i++)
+        if (!(fabs(f.st.gyro_bias_rad_s[i] - 0.01) < 2e-4))
+            fail_msg("axis %d: bias %.6f rad/s, true 0.01", i, f.st.gyro_bias_rad_s[i]);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_clip_fill_area),        cmocka_unit_test(test_clip_fill_rejects),
+        cmocka_unit_test(test_accel_clip_filled),     cmocka_unit_test(test_tilt_back_after_clip),
+        cmocka_unit_test(test_slow_turn_is_not_rest), cmocka_unit_test(test_bias_converges),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
