@@ -17,6 +17,7 @@
 #include "optics_report.h"
 #include "predict_eval.h"
 #include "replay_light.h"
+#include "replay_pose6.h"
 #include "replay_summary.h"
 #include "timing_replay.h"
 
@@ -26,6 +27,7 @@ static void usage(FILE *f)
             "usage: hmd-replay CAPTURE [--device BUS:DEV] [--csv FILE] [--realtime]\n"
             "                  [--optics] [--timing [--truth FILE]]\n"
             "                  [--predict MS [--fusion NAME] [--predictor NAME]] [--poses FILE]\n"
+            "                  [--light-poses FILE]\n"
             "\n"
             "Replays a usbmon capture (pcap/pcapng, .gz ok) or a libsurvive .rec(.gz)\n"
             "through libhmd and prints a summary of the headset and its IMU stream.\n"
@@ -48,7 +50,10 @@ static void usage(FILE *f)
             "  --fusion NAME     gyro, complementary, mahony, madgwick, eskf (default eskf)\n"
             "  --predictor NAME  hold, const-vel, const-acc, speed-scaled, des, kalman,\n"
             "                    adaptive (default adaptive)\n"
-            "  --poses FILE      one row per pose solved from the lighthouses' light:\n"
+            "  --poses FILE      the fused pose (light + IMU) after every IMU sample once\n"
+            "                    the light has made a world: t_ns,ticks,px,py,pz,qw,qx,qy,\n"
+            "                    qz,flags,sigma (metres, headset to world; flags HMD_POSE_*)\n"
+            "  --light-poses FILE one row per pose solved from the lighthouses' light:\n"
             "                    t_ns,ticks,px,py,pz,qw,qx,qy,qz,flags,residual (metres,\n"
             "                    headset to world, origin at the headset's start; rad)\n");
 }
@@ -87,7 +92,7 @@ static void progress_bar(double share)
 
 typedef struct replay_opts {
     hmd_device_open_info open;
-    const char *csv_path, *truth_path, *poses_path;
+    const char *csv_path, *truth_path, *poses_path, *light_poses_path;
     int optics, timing, predict;
     double predict_ms;
     fusion_method fusion;
@@ -116,7 +121,8 @@ static int parse_args(int argc, char **argv, replay_opts *o)
         {"optics", no_argument, NULL, 'o'},       {"timing", no_argument, NULL, 't'},
         {"truth", required_argument, NULL, 'T'},  {"predict", required_argument, NULL, 'p'},
         {"fusion", required_argument, NULL, 'f'}, {"predictor", required_argument, NULL, 'P'},
-        {"poses", required_argument, NULL, 'L'},  {NULL, 0, NULL, 0}};
+        {"poses", required_argument, NULL, 'L'},  {"light-poses", required_argument, NULL, 'G'},
+        {NULL, 0, NULL, 0}};
     int c, m;
     char *end;
     while ((c = getopt_long(argc, argv, "d:c:rh", opts, NULL)) != -1) {
@@ -129,6 +135,7 @@ static int parse_args(int argc, char **argv, replay_opts *o)
             break;
         case 'c': o->csv_path = optarg; break;
         case 'L': o->poses_path = optarg; break;
+        case 'G': o->light_poses_path = optarg; break;
         case 'r': o->open.pacing = HMD_PACING_REALTIME; break;
         case 'o': o->optics = 1; break;
         case 't': o->timing = 1; break;
@@ -269,12 +276,19 @@ int main(int argc, char **argv)
     }
 
     replay_light light;
-    FILE *poses = o.poses_path ? fopen(o.poses_path, "w") : NULL;
-    if (o.poses_path && !poses) {
-        fprintf(stderr, "hmd-replay: %s: %s\n", o.poses_path, strerror(errno));
+    FILE *poses = o.light_poses_path ? fopen(o.light_poses_path, "w") : NULL;
+    if (o.light_poses_path && !poses) {
+        fprintf(stderr, "hmd-replay: %s: %s\n", o.light_poses_path, strerror(errno));
         rc = 1;
     }
     replay_light_init(&light, poses);
+    replay_pose6 pose6;
+    FILE *poses6 = o.poses_path ? fopen(o.poses_path, "w") : NULL;
+    if (o.poses_path && !poses6) {
+        fprintf(stderr, "hmd-replay: %s: %s\n", o.poses_path, strerror(errno));
+        rc = 1;
+    }
+    replay_pose6_init(&pose6, poses6, dev);
     replay_summary sum;
     replay_summary_init(&sum);
     sample_store store = {0};
@@ -294,6 +308,7 @@ int main(int argc, char **argv)
                 timing_replay_imu(&tr, buf[i].ticks, buf[i].host_ns);
         }
         replay_light_drain(&light, dev);
+        replay_pose6_drain(&pose6, dev);
         if (o.predict && store_add(&store, buf, n) != 0) {
             fprintf(stderr, "hmd-replay: out of memory keeping samples for --predict\n");
             rc = 1;
@@ -326,8 +341,14 @@ int main(int argc, char **argv)
     replay_summary_print(stdout, o.open.path, &info, &st, &sum);
     replay_light_drain(&light, dev);
     replay_light_print(stdout, dev);
-    if (poses && fclose(poses) != 0) {
+    replay_pose6_drain(&pose6, dev);
+    replay_pose6_print(stdout, &pose6);
+    if (poses6 && fclose(poses6) != 0) {
         fprintf(stderr, "hmd-replay: %s: %s\n", o.poses_path, strerror(errno));
+        rc = 1;
+    }
+    if (poses && fclose(poses) != 0) {
+        fprintf(stderr, "hmd-replay: %s: %s\n", o.light_poses_path, strerror(errno));
         rc = 1;
     }
     if (st.bad_reports)

@@ -24,6 +24,7 @@
 #include "tracking/fusion.h"
 #include "tracking/neck.h"
 #include "tracking/predict.h"
+#include "tracking/track6.h"
 #include "transport/transport.h"
 #include "vive/vive_config.h"
 #include "vive/vive_reports.h"
@@ -100,10 +101,12 @@ struct api_device {
     fusion_filter fusion;          /* api_tracking.c */
     predictor predict;
     neck_model neck;
+    track6 track6;                 /* position from IMU + light (api_tracking.c) */
     hmd_tracking_config tracking_config;
     int64_t fused_sample_ns;       /* host time of the newest fused sample */
     int optics_warp_built[2];
     struct api_light *light;       /* the light path (api_light.c) */
+    api_queue *poses6;             /* api_pose6, when a tool records them (api_poses6.c) */
     double render_scale;           /* hmd_device_open_info.render_scale, 1 when 0 */
 };
 
@@ -113,6 +116,11 @@ void api_tracking_init(api_device *dev);
 /* The pump's hooks: every new sample, every vsync. */
 void api_timing_on_vsync(api_device *dev, uint64_t ticks, int64_t arrival_ns);
 void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s);
+/* The pose horizon_s after the newest fused sample (a sample was fused);
+ * t6: the 6-DoF filter's part. */
+void api_tracking_pose_at(api_device *dev, double horizon_s, hmd_pose *out, track6_pose *t6);
+/* A pose from light (headset -> light world) into the 6-DoF filter. */
+void api_tracking_on_light(api_device *dev, uint64_t ticks, const double p_m[3], quat q);
 /* Takes in the reports already waiting, without blocking (live, real time). */
 void api_device_pump_pending(api_device *dev);
 /* "Now": the host clock when live or real-time, else the newest arrival. */

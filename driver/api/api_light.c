@@ -126,8 +126,9 @@ static int64_t thread_cpu_ns(void)
     return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
-static void push_hits(struct api_light *l, const lh_hit *hits, int n)
+static void push_hits(api_device *dev, const lh_hit *hits, int n)
 {
+    struct api_light *l = dev->light;
     lh_tracker_pose p[2];
     int64_t t0 = thread_cpu_ns();
     int np = lh_tracker_push(&l->tracker, hits, n, p, 2);
@@ -135,6 +136,7 @@ static void push_hits(struct api_light *l, const lh_hit *hits, int n)
     for (int i = 0; i < np; i++) {
         p[i].world_from_head = to_head_frame(l->model_from_head, &p[i].world_from_head);
         (void)api_queue_push(&l->poses, &p[i]); /* out of memory: the pose is lost, tracking goes on */
+        api_tracking_on_light(dev, p[i].ticks, p[i].world_from_head.p, p[i].world_from_head.q);
     }
 }
 
@@ -154,7 +156,7 @@ void api_light_on_pulse(api_device *dev, uint8_t sensor_id, uint16_t length_tick
         }
     }
     if (n)
-        push_hits(l, hits, (int)n);
+        push_hits(dev, hits, (int)n);
 }
 
 void api_light_on_lh2(api_device *dev, const lh2_event *ev)
@@ -170,7 +172,7 @@ void api_light_on_lh2(api_device *dev, const lh2_event *ev)
             lh_tracker_set_station_info(&l->tracker, c, &l->lh2.station[c]);
     l->lh2.ootx_new = 0;
     if (got == 1)
-        push_hits(l, &hit, 1);
+        push_hits(dev, &hit, 1);
 }
 
 static hmd_result locked_read_poses(api_device *dev, uint32_t cap, uint32_t *count_out, lh_tracker_pose *out)

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "api_internal.h"
+#include "api_poses6.h"
 
 _Static_assert((int)HMD_FUSION_ESKF == (int)FUSION_ESKF && (int)HMD_FUSION_GYRO == (int)FUSION_GYRO &&
                    (int)HMD_FUSION_MADGWICK == (int)FUSION_MADGWICK,
@@ -25,14 +26,70 @@ void api_tracking_init(api_device *dev)
     dev->neck = (neck_model){.disabled = c->neck_model_disabled,
                              .eye_above_pivot_m = c->eye_above_pivot_m,
                              .eye_forward_m = c->eye_forward_m};
+    track6_init(&dev->track6, NULL);
     dev->fused_sample_ns = 0;
 }
 
 void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s)
 {
     fusion_update(&dev->fusion, s);
-    predict_update(&dev->predict, fusion_get_state(&dev->fusion));
+    const fusion_state *st = fusion_get_state(&dev->fusion);
+    predict_update(&dev->predict, st);
+    if ((st->flags & FUSION_FLAG_VALID) && !(st->flags & FUSION_FLAG_SKIPPED))
+        track6_imu(&dev->track6, s->ticks, st->q, s->acc_m_s2);
     dev->fused_sample_ns = s->sample_ns;
+    if (st->flags & FUSION_FLAG_VALID)
+        api_poses6_on_sample(dev, s->ticks, s->sample_ns);
+}
+
+void api_tracking_on_light(api_device *dev, uint64_t ticks, const double p_m[3], quat q)
+{
+    (void)track6_light(&dev->track6, ticks, p_m, q);
+}
+
+void api_tracking_pose_at(api_device *dev, double horizon_s, hmd_pose *out, track6_pose *t6)
+{
+    const fusion_state *st = fusion_get_state(&dev->fusion);
+    out->sample_ns = dev->fused_sample_ns;
+    track6_get(&dev->track6, horizon_s, t6);
+    quat q = quat_mul(t6->off_q, predict_orientation(&dev->predict, horizon_s));
+    out->orientation[0] = q.w;
+    out->orientation[1] = q.x;
+    out->orientation[2] = q.y;
+    out->orientation[3] = q.z;
+    if (t6->have_world)
+        memcpy(out->position_m, t6->position_m, sizeof out->position_m);
+    else
+        neck_position(&dev->neck, q, out->position_m);
+    quat_rotate(q, st->omega_rad_s, out->angular_velocity_rad_s);
+    out->flags = HMD_POSE_VALID | HMD_POSE_POSITION_VALID;
+    if (t6->tracked)
+        out->flags |= HMD_POSE_POSITION_TRACKED;
+    if (st->flags & FUSION_FLAG_TILT)
+        out->flags |= HMD_POSE_TRACKED;
+    if (horizon_s > 0)
+        out->flags |= HMD_POSE_PREDICTED;
+    if (st->flags & FUSION_FLAG_DEGRADED)
+        out->flags |= HMD_POSE_DEGRADED;
+}
+
+/* The standing start's eyes above the floor (hmd_pose_ext.floor_y_m). */
+#define API_NOMINAL_EYE_HEIGHT_M 1.65
+
+/* Fills what fits of ext (its size says how much the caller has). */
+static void locate_ext(hmd_pose_ext *ext, const track6_pose *t6)
+{
+    if (!ext || ext->size < sizeof(uint32_t))
+        return;
+    hmd_pose_ext e = {.size = ext->size, .world_generation = t6->world_gen, .position_sigma_m = NAN,
+                      .floor_y_m = NAN};
+    if (t6->have_world) {
+        e.position_sigma_m = t6->position_sigma_m;
+        memcpy(e.velocity_m_s, t6->velocity_m_s, sizeof e.velocity_m_s);
+        e.floor_y_m = -API_NOMINAL_EYE_HEIGHT_M;
+    }
+    size_t n = ext->size < sizeof e ? ext->size : sizeof e;
+    memcpy(ext, &e, n);
 }
 
 static hmd_result api_locked_device_set_tracking(api_device *dev, const hmd_tracking_config *config)
@@ -59,7 +116,7 @@ hmd_result hmd_device_set_tracking(hmd_device *handle, const hmd_tracking_config
     API_DEVICE_LOCKED(handle, api_locked_device_set_tracking(dev, config));
 }
 
-static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_pose *out)
+static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_pose *out, hmd_pose_ext *ext)
 {
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "locate: NULL output");
@@ -77,32 +134,26 @@ static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_p
                         (long long)(have ? ref + API_TIME_RANGE_NS : INT64_MAX));
     out->time_ns = at_ns;
     out->orientation[0] = 1;
-    if (!have)
+    track6_pose t6 = {0};
+    if (!have) {
+        locate_ext(ext, &t6);
         return HMD_SUCCESS;
-    out->sample_ns = dev->fused_sample_ns;
+    }
     /* The predictor clamps to [0, 1] s: a pose asked for before the newest
      * sample is that sample's (we do not keep history to look back). */
-    double horizon_s = (double)(at_ns - dev->fused_sample_ns) * 1e-9;
-    quat q = predict_orientation(&dev->predict, horizon_s);
-    out->orientation[0] = q.w;
-    out->orientation[1] = q.x;
-    out->orientation[2] = q.y;
-    out->orientation[3] = q.z;
-    neck_position(&dev->neck, q, out->position_m);
-    quat_rotate(q, st->omega_rad_s, out->angular_velocity_rad_s);
-    out->flags = HMD_POSE_VALID;
-    if (st->flags & FUSION_FLAG_TILT)
-        out->flags |= HMD_POSE_TRACKED;
-    if (horizon_s > 0)
-        out->flags |= HMD_POSE_PREDICTED;
-    if (st->flags & FUSION_FLAG_DEGRADED)
-        out->flags |= HMD_POSE_DEGRADED;
+    api_tracking_pose_at(dev, (double)(at_ns - dev->fused_sample_ns) * 1e-9, out, &t6);
+    locate_ext(ext, &t6);
     return HMD_SUCCESS;
 }
 
 hmd_result hmd_device_locate(hmd_device *handle, int64_t at_ns, hmd_pose *out)
 {
-    API_DEVICE_LOCKED(handle, api_locked_device_locate(dev, at_ns, out));
+    API_DEVICE_LOCKED(handle, api_locked_device_locate(dev, at_ns, out, NULL));
+}
+
+hmd_result hmd_device_locate_ext(hmd_device *handle, int64_t at_ns, hmd_pose *out, hmd_pose_ext *ext)
+{
+    API_DEVICE_LOCKED(handle, api_locked_device_locate(dev, at_ns, out, ext));
 }
 
 static hmd_result api_locked_device_locate_from_now(api_device *dev, double seconds, hmd_pose *out)
@@ -111,7 +162,7 @@ static hmd_result api_locked_device_locate_from_now(api_device *dev, double seco
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
                         "locate_from_now: %g s is not within 10 s of now", seconds);
     api_device_pump_pending(dev);
-    return api_locked_device_locate(dev, api_device_now_ns(dev) + (int64_t)llround(seconds * 1e9), out);
+    return api_locked_device_locate(dev, api_device_now_ns(dev) + (int64_t)llround(seconds * 1e9), out, NULL);
 }
 
 hmd_result hmd_device_locate_from_now(hmd_device *handle, double seconds, hmd_pose *out)

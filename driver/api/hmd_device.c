@@ -6,6 +6,7 @@
 
 #include "api_internal.h"
 #include "api_light.h"
+#include "api_poses6.h"
 
 #define API_QUEUE_START 4096
 
@@ -15,6 +16,7 @@ void api_device_free(api_device *dev)
     api_reader_stop(dev);
     api_optics_free(dev);
     api_light_free(dev);
+    api_poses6_free(dev);
     transport_close(dev->transport);
     api_queue_free(&dev->samples);
     api_queue_free(&dev->vsyncs);

@@ -4,9 +4,11 @@
  *
  * Frames: the world is y up (gravity along -y), yaw 0 at the first sample;
  * the headset frame is x right, y up, z back (OpenXR). Orientation is the
- * rotation headset -> world, quaternion w, x, y, z. A 3-DoF headset has no
- * position of its own: position_m comes from the neck model (the eyes swing
- * about a pivot below and behind them), zero in the neutral pose.
+ * rotation headset -> world, quaternion w, x, y, z. Until the lighthouses'
+ * light gives a world (a Vive seen by a base station), position_m comes from
+ * the neck model (the eyes swing about a pivot below and behind them), zero
+ * in the neutral pose; after it, from light and IMU fused (driver/tracking/
+ * track6.h) in the lighthouse world, orientation's yaw following the light.
  *
  * Every sample the device decodes (hmd_device_read_samples, or the calls
  * below) goes through fusion; hmd_device_locate predicts from the newest.
@@ -57,17 +59,44 @@ enum {
     HMD_POSE_VALID = 1u << 0,     /* an orientation exists (a sample was fused) */
     HMD_POSE_TRACKED = 1u << 1,   /* tilt is from gravity (not yet: identity start) */
     HMD_POSE_PREDICTED = 1u << 2, /* at_ns is after the newest sample */
-    HMD_POSE_DEGRADED = 1u << 3   /* saturated gyro, a gap or bad input lately */
+    HMD_POSE_DEGRADED = 1u << 3,  /* saturated gyro, a gap or bad input lately */
+    /* Position (OpenXR's other two flags; VALID and TRACKED above are the
+     * orientation's). Valid once an orientation is: from the neck model
+     * until a base station's light gives a world, from light + IMU after.
+     * Tracked while light poses arrive (within 0.1 s); without light the
+     * IMU carries the position and position_sigma_m says what it is worth. */
+    HMD_POSE_POSITION_VALID = 1u << 4,
+    HMD_POSE_POSITION_TRACKED = 1u << 5
 };
 
 typedef struct hmd_pose {
     int64_t time_ns;                   /* host time the pose is for */
     int64_t sample_ns;                 /* host time of the newest sample used */
     double orientation[4];             /* w, x, y, z; headset -> world */
-    double position_m[3];              /* neck model, world frame */
+    double position_m[3];              /* world frame: light + IMU, else the neck model */
     double angular_velocity_rad_s[3];  /* world frame, as OpenXR */
     uint32_t flags;                    /* HMD_POSE_* */
 } hmd_pose;
+
+/* What hmd_device_locate_ext adds: the pose's error and the world frame.
+ * With light, the world is the lighthouse world: origin at the headset's
+ * start, y up, the start's forward along -z; before it, the orientation's
+ * world (yaw 0 at the first sample) with the neck model's position. */
+typedef struct hmd_pose_ext {
+    uint32_t size;              /* sizeof(hmd_pose_ext): set by the caller */
+    uint32_t world_generation;  /* 0: no light world yet; grows each time the
+                                   world frame is made or re-anchored (OpenXR's
+                                   reference space change) */
+    double position_sigma_m;    /* largest per-axis std of the position at
+                                   time_ns; NAN without a light world */
+    double velocity_m_s[3];     /* world frame; 0 without a light world */
+    double floor_y_m;           /* floor height in the world: the standing start's
+                                   eyes 1.65 m above it (a nominal height: the
+                                   lighthouses do not see the floor); NAN without
+                                   a light world */
+    double covered_min_xz_m[2]; /* the floor area the headset has covered (x, z) */
+    double covered_max_xz_m[2];
+} hmd_pose_ext;
 
 /* Chooses the methods; the filter restarts (it re-converges in well under
  * a second). NULL restores the defaults. */
@@ -77,6 +106,9 @@ HMD_API hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_c
  * Range: at_ns >= 0 and, once a sample was fused, within an hour of it;
  * outside, HMD_ERROR_INVALID_ARGUMENT with the range in the message. */
 HMD_API hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out);
+/* hmd_device_locate plus the error and world frame; ext may be NULL;
+ * ext->size smaller than the struct fills only what fits. */
+HMD_API hmd_result hmd_device_locate_ext(hmd_device *dev, int64_t at_ns, hmd_pose *out, hmd_pose_ext *ext);
 /* OpenVR's habit: the pose `seconds` from now (live: CLOCK_MONOTONIC; a
  * replay: the arrival time of the newest report). */
 HMD_API hmd_result hmd_device_locate_from_now(hmd_device *dev, double seconds, hmd_pose *out);

@@ -1,0 +1,226 @@
+/* track6: IMU + light position filter (contract in track6.h). */
+#include "tracking/track6.h"
+
+#include <math.h>
+#include <string.h>
+
+#define TICKS_PER_S 48e6
+#define MAX_DT_S 0.05
+#define ACC_EMA_TAU_S 0.01
+#define PREDICT_ACC_TAU_S 0.04
+#define HOLD_VEL_TAU_S 1.0
+#define MAX_ACC_M_S2 2000.0
+#define MAX_POS_M 1000.0
+
+static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
+
+static void set_offset(track6 *t, quat off)
+{
+    t->off_q = quat_normalize(off);
+    double up[3] = {0, t->cfg.gravity_m_s2, 0};
+    quat_rotate(t->off_q, up, t->gravity_world);
+}
+
+void track6_init(track6 *t, const track6_config *cfg)
+{
+    memset(t, 0, sizeof *t);
+    track6_config c = cfg ? *cfg : (track6_config){0};
+    c.acc_noise = dflt(c.acc_noise, 0.05);
+    c.bias_walk = dflt(c.bias_walk, 1e-4);
+    c.light_sigma_m = dflt(c.light_sigma_m, 0.001);
+    c.gate_sigma = dflt(c.gate_sigma, 5);
+    c.offset_tau_s = dflt(c.offset_tau_s, 2);
+    c.lost_s = dflt(c.lost_s, 0.1);
+    c.hold_s = dflt(c.hold_s, 5);
+    c.blend_tau_s = dflt(c.blend_tau_s, 0.3);
+    c.gravity_m_s2 = dflt(c.gravity_m_s2, 9.80665);
+    t->cfg = c;
+    set_offset(t, quat_identity());
+}
+
+static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
+
+/* x' = F x + G a, P' = F P F^T + Q for one axis. */
+static void axis_predict(double x[3], double P[3][3], double a, double dt, const track6_config *c)
+{
+    double dt2 = dt * dt, u = a - x[2];
+    x[0] += x[1] * dt + 0.5 * u * dt2;
+    x[1] += u * dt;
+    double F[3][3] = {{1, dt, -0.5 * dt2}, {0, 1, -dt}, {0, 0, 1}}, FP[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            FP[i][j] = F[i][0] * P[0][j] + F[i][1] * P[1][j] + F[i][2] * P[2][j];
+    for (int i = 0; i < 3; i++)
+        for (int j = i; j < 3; j++)
+            P[i][j] = P[j][i] = FP[i][0] * F[j][0] + FP[i][1] * F[j][1] + FP[i][2] * F[j][2];
+    double q = c->acc_noise;
+    P[0][0] += q * dt2 * dt / 3;
+    P[0][1] += q * dt2 / 2;
+    P[1][0] = P[0][1];
+    P[1][1] += q * dt;
+    P[2][2] += c->bias_walk * dt;
+}
+
+void track6_imu(track6 *t, uint64_t ticks, quat q, const double acc_m_s2[3])
+{
+    if (!finite3(acc_m_s2) || !quat_is_finite(q) || (t->have_imu && ticks <= t->ticks)) {
+        t->stats.imu_bad++;
+        return;
+    }
+    t->stats.imu++;
+    t->ring_ticks[t->ring_head % TRACK6_RING] = ticks;
+    t->ring_q[t->ring_head % TRACK6_RING] = q;
+    t->ring_head++;
+    double dt = t->have_imu ? (double)(ticks - t->ticks) / TICKS_PER_S : 0;
+    t->have_imu = 1;
+    t->ticks = ticks;
+    if (!t->have_world)
+        return;
+    if (dt > MAX_DT_S)
+        dt = MAX_DT_S;
+    double f[3], a[3];
+    quat_rotate(quat_mul(t->off_q, q), acc_m_s2, f);
+    for (int k = 0; k < 3; k++) {
+        f[k] -= t->gravity_world[k];
+        a[k] = fabs(f[k]) < MAX_ACC_M_S2 ? f[k] : 0;
+    }
+    double lost = (double)(ticks - t->light_ticks) / TICKS_PER_S;
+    double ema = 1 - exp(-dt / ACC_EMA_TAU_S), decay_v = 1, decay_b = exp(-dt / t->cfg.blend_tau_s);
+    if (lost > t->cfg.hold_s)
+        decay_v = exp(-dt / HOLD_VEL_TAU_S);
+    for (int k = 0; k < 3; k++) {
+        axis_predict(t->x[k], t->P[k], a[k], dt, &t->cfg);
+        t->x[k][1] *= decay_v;
+        t->acc_lin[k] += ema * (a[k] - t->x[k][2] - t->acc_lin[k]);
+        t->blend[k] *= decay_b;
+    }
+}
+
+/* The fused orientation at ticks (the nearest in the ring); 0 if none. */
+static int ring_at(const track6 *t, uint64_t ticks, quat *q)
+{
+    unsigned n = t->ring_head < TRACK6_RING ? t->ring_head : TRACK6_RING;
+    uint64_t best = UINT64_MAX;
+    for (unsigned i = 0; i < n; i++) {
+        unsigned j = (t->ring_head - 1 - i) % TRACK6_RING;
+        uint64_t d = t->ring_ticks[j] > ticks ? t->ring_ticks[j] - ticks : ticks - t->ring_ticks[j];
+        if (d < best) {
+            best = d;
+            *q = t->ring_q[j];
+        }
+        if (t->ring_ticks[j] <= ticks)
+            break;
+    }
+    return best < (uint64_t)(0.02 * TICKS_PER_S);
+}
+
+
+/* Re-anchor on the light: position there, velocity and bias kept, the
+ * covariance reset; the shown position blends from where it was. */
+static void anchor(track6 *t, const double p[3], double lag, int blend)
+{
+    for (int k = 0; k < 3; k++) {
+        double shown = t->x[k][0] + t->blend[k];
+        t->x[k][0] = p[k] + t->x[k][1] * lag;
+        t->blend[k] = blend ? shown - t->x[k][0] : 0;
+        double s2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m;
+        double P[3][3] = {{s2, 0, 0}, {0, blend ? t->P[k][1][1] : 0.25, 0}, {0, 0, blend ? t->P[k][2][2] : 0.01}};
+        memcpy(t->P[k], P, sizeof P);
+    }
+    t->world_gen++;
+    t->rejects_in_row = 0;
+}
+
+int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
+{
+    t->stats.light++;
+    quat qf;
+    if (!finite3(p_m) || !quat_is_finite(q) || fabs(p_m[0]) + fabs(p_m[1]) + fabs(p_m[2]) > MAX_POS_M ||
+        !t->have_imu || ticks > t->ticks + (uint64_t)(0.05 * TICKS_PER_S) || !ring_at(t, ticks, &qf)) {
+        t->stats.light_bad++;
+        return 0;
+    }
+    double lag = ticks < t->ticks ? (double)(t->ticks - ticks) / TICKS_PER_S : 0;
+    quat off_meas = quat_mul(q, quat_conj(qf));
+    if (off_meas.w < 0)
+        off_meas = (quat){-off_meas.w, -off_meas.x, -off_meas.y, -off_meas.z};
+    if (!t->have_world) {
+        t->have_world = 1;
+        set_offset(t, off_meas);
+        anchor(t, p_m, lag, 0);
+        t->light_ticks = ticks;
+        for (int k = 0; k < 2; k++)
+            t->min_xz[k] = t->max_xz[k] = p_m[2 * k];
+        t->stats.light_used++;
+        return 1;
+    }
+    int was_lost = (double)(t->ticks - t->light_ticks) / TICKS_PER_S > t->cfg.lost_s;
+    double r2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m, y[3], S[3], gate = 0;
+    for (int k = 0; k < 3; k++) {
+        const double(*P)[3] = t->P[k];
+        /* H = [1, -lag, 0] */
+        double HP0 = P[0][0] - lag * P[1][0], HP1 = P[0][1] - lag * P[1][1];
+        S[k] = HP0 - lag * HP1 + r2;
+        y[k] = p_m[k] - (t->x[k][0] - lag * t->x[k][1]);
+        gate = fmax(gate, y[k] * y[k] / S[k]);
+    }
+    if (gate > t->cfg.gate_sigma * t->cfg.gate_sigma && !was_lost) {
+        t->stats.light_rejected++;
+        if (++t->rejects_in_row >= 15) {
+            t->stats.resets++;
+            anchor(t, p_m, lag, 1);
+            t->light_ticks = ticks;
+        }
+        return 0;
+    }
+    t->rejects_in_row = 0;
+    for (int k = 0; k < 3; k++) {
+        double(*P)[3] = t->P[k];
+        double PH[3], K[3];
+        for (int i = 0; i < 3; i++)
+            PH[i] = P[i][0] - lag * P[i][1];
+        for (int i = 0; i < 3; i++)
+            K[i] = PH[i] / S[k];
+        double before = t->x[k][0];
+        for (int i = 0; i < 3; i++)
+            t->x[k][i] += K[i] * y[k];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++)
+                P[i][j] -= K[i] * PH[j];
+        if (was_lost)
+            t->blend[k] += before - t->x[k][0];
+    }
+    double k_off = 1 - exp(-(double)(ticks - t->light_ticks) / TICKS_PER_S / t->cfg.offset_tau_s);
+    if (ticks > t->light_ticks)
+        set_offset(t, quat_slerp(t->off_q, off_meas, k_off));
+    if (ticks > t->light_ticks)
+        t->light_ticks = ticks;
+    for (int k = 0; k < 2; k++) {
+        t->min_xz[k] = fmin(t->min_xz[k], p_m[2 * k]);
+        t->max_xz[k] = fmax(t->max_xz[k], p_m[2 * k]);
+    }
+    t->stats.light_used++;
+    return 1;
+}
+
+void track6_get(const track6 *t, double horizon_s, track6_pose *o)
+{
+    memset(o, 0, sizeof *o);
+    o->off_q = t->off_q;
+    o->world_gen = t->world_gen;
+    if (!t->have_world)
+        return;
+    double h = isfinite(horizon_s) ? fmin(fmax(horizon_s, 0), 1) : 0, tau = PREDICT_ACC_TAU_S;
+    double ga = tau * (h - tau * (1 - exp(-h / tau))), s_max = 0;
+    o->have_world = 1;
+    o->tracked = (double)(t->ticks - t->light_ticks) / TICKS_PER_S <= t->cfg.lost_s;
+    for (int k = 0; k < 3; k++) {
+        const double(*P)[3] = t->P[k];
+        double v = t->x[k][1], shrink = v * v / (v * v + P[1][1] + 1e-12);
+        o->position_m[k] = t->x[k][0] + t->blend[k] + shrink * v * h + t->acc_lin[k] * ga;
+        o->velocity_m_s[k] = v;
+        double s2 = P[0][0] + 2 * h * P[0][1] + h * h * P[1][1] + t->cfg.acc_noise * h * h * h / 3;
+        s_max = fmax(s_max, s2);
+    }
+    o->position_sigma_m = sqrt(fmax(s_max, 0));
+}

@@ -1,0 +1,131 @@
+/*
+ * track6: the 6-DoF pose, from the orientation fusion (fusion.h), the IMU's
+ * linear acceleration and the poses solved from the lighthouses' light
+ * (lh_tracker.h).
+ *
+ * Contract
+ *   track6_init(), then track6_imu() after every fusion_update() with the
+ *   fused orientation and the sample's specific force, and track6_light()
+ *   with each pose from light (ticks of its newest hit, headset -> light
+ *   world), in arrival order. track6_get() gives the pose h seconds after
+ *   the newest IMU sample; it changes nothing. Every output is finite; bad
+ *   input (non-finite, ticks going back) is counted and ignored.
+ *
+ * Method (the simplest that could serve):
+ *   - Orientation: the fusion's, turned by an offset rotation that maps
+ *     the fusion's world (yaw 0 at its first sample) onto the light's
+ *     world. Each light pose measures the offset (the light orientation
+ *     against the fusion's at the pose's own ticks, from a short ring of
+ *     past fused orientations); the first sets it, later ones pull it
+ *     (slerp) with a time constant of offset_tau_s (2 s): the gyro's yaw drift
+ *     is degrees per minute, the light's orientation noise a fraction of a
+ *     degree per pose, so a slow pull takes out the one without passing on
+ *     the other. A full rotation, not a yaw only: the light's world is
+ *     levelled once, from the start's mean accelerometer, and a start in
+ *     motion leaves it tilted (8 deg on hmd-synth's walk); gravity is
+ *     removed along that world's own up, R(offset) (0, g, 0).
+ *   - Position: per world axis a Kalman filter on (position, velocity,
+ *     accelerometer bias), driven by the linear acceleration R(q) f - g
+ *     (f the specific force, q the offset-corrected fused orientation); the
+ *     axes are independent because the noise is modelled per world axis
+ *     (one 3x3 covariance each: ~3x cheaper than a 9-state filter, the
+ *     cross terms are what a tilt error couples, and it is held small by
+ *     the fusion). The bias state is in the world frame: it absorbs a
+ *     small tilt error and a scale error on gravity too, which a body-frame
+ *     bias would not. A light pose is a position measurement at its ticks:
+ *     H = [1, -lag, 0], lag the time from it to the newest IMU sample.
+ *     Innovations beyond gate_sigma (5 sigma) are rejected and counted
+ *     (a reflection's or a bad solve's pose); reject_reset (15) in a row
+ *     re-anchor the filter on the light (a station bumped or re-solved).
+ *   - Light lost: no pose for lost_s (0.1 s) clears tracked; the IMU
+ *     carries the position and the covariance grows as the model says
+ *     (position_sigma_m). After hold_s (5 s) lost the velocity decays
+ *     (tau 1 s): beyond that an integrated double integral is no longer a
+ *     position worth a head moving about a room.
+ *   - Light back: the correction the first updates make is not shown at
+ *     once: it goes into an offset that decays with blend_tau_s (0.3 s), so
+ *     the shown position moves smoothly (per 1 ms sample by at most
+ *     offset / 300) instead of jumping by what the error was.
+ *   - Prediction: p + v h + a tau (h - tau (1 - exp(-h/tau))) with the
+ *     last linear acceleration (EMA 10 ms) decaying with tau = 40 ms (as
+ *     the orientation predictor's alpha: head acceleration does not last);
+ *     each velocity component shrunk by v^2 / (v^2 + sigma_v^2), so a
+ *     velocity the filter does not know is not extrapolated.
+ *
+ * Before the first light pose there is no light world: track6_get says so
+ * (have_world 0) and the caller falls back to the neck model. world_gen
+ * counts the world's (re)makes: the first light pose, each re-anchor.
+ *
+ * Units: ticks 48 MHz (the IMU's, unwrapped as lh_tracker's), metres,
+ * seconds, radians; world y up.
+ * Thread rules: a plain value; one thread at a time. No allocation.
+ */
+#ifndef HMD_TRACKING_TRACK6_H
+#define HMD_TRACKING_TRACK6_H
+
+#include <stdint.h>
+
+#include "tracking/quat.h"
+
+#define TRACK6_RING 64
+
+/* Zero is the default for every field. */
+typedef struct track6_config {
+    double acc_noise;    /* white acceleration spectral density, (m/s^2)^2 s; 0: 0.05 */
+    double bias_walk;    /* bias random walk, (m/s^2)^2 / s; 0: 1e-4 */
+    double light_sigma_m;/* a light pose's position noise; 0: 0.001 */
+    double gate_sigma;   /* 0: 5 */
+    double offset_tau_s;    /* the offset's time constant; 0: 2 */
+    double lost_s;       /* 0: 0.1 */
+    double hold_s;       /* 0: 5 */
+    double blend_tau_s;  /* 0: 0.3 */
+    double gravity_m_s2; /* 0: 9.80665 */
+} track6_config;
+
+typedef struct track6_stats {
+    uint64_t imu, imu_bad;
+    uint64_t light, light_used, light_rejected, light_bad, resets;
+} track6_stats;
+
+typedef struct track6 {
+    track6_config cfg; /* resolved */
+    int have_imu, have_world;
+    uint32_t world_gen;
+    uint64_t ticks;          /* newest IMU sample */
+    uint64_t light_ticks;    /* newest accepted light pose */
+    double x[3][3];          /* per world axis: position, velocity, bias */
+    double P[3][3][3];       /* per axis covariance */
+    double acc_lin[3];       /* linear acceleration, bias removed, EMA */
+    double blend[3];         /* shown = state + blend, decaying */
+    quat off_q;              /* light world from fusion world */
+    double gravity_world[3]; /* the specific force of rest in the light world */
+    int rejects_in_row;
+    /* fused orientations of the last TRACK6_RING samples */
+    uint64_t ring_ticks[TRACK6_RING];
+    quat ring_q[TRACK6_RING];
+    unsigned ring_head;
+    double min_xz[2], max_xz[2]; /* the area the headset has covered */
+    track6_stats stats;
+} track6;
+
+typedef struct track6_pose {
+    int have_world;
+    int tracked;             /* a light pose within lost_s */
+    double position_m[3];    /* light world */
+    double velocity_m_s[3];
+    double position_sigma_m; /* largest per-axis std at the horizon */
+    quat off_q;              /* light world from fusion world: multiply the fused
+                                orientation by it (on the left) */
+    uint32_t world_gen;
+} track6_pose;
+
+void track6_init(track6 *t, const track6_config *cfg);
+/* q: the fused orientation (headset -> fusion world) after this sample;
+ * acc: the specific force, headset frame, m/s^2. */
+void track6_imu(track6 *t, uint64_t ticks, quat q, const double acc_m_s2[3]);
+/* A pose from light: headset -> light world. Returns 1 used, 0 rejected
+ * or ignored. */
+int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q);
+void track6_get(const track6 *t, double horizon_s, track6_pose *out);
+
+#endif
