@@ -51,6 +51,8 @@ static const bench_area areas[] = {
     {"optics", bench_optics, "warp error against grid size, inverse map, mesh pictures"},
     {"lighthouse", bench_lighthouse,
      "pose from light: error per solver and calibration term on synthetic scenes, cost per solve; jitter, first pose and CPU on the real captures"},
+    {"tracking6", bench_tracking6,
+     "6-DoF light + IMU: position/orientation error per scene, fusion and predictor at 0/20/50 ms, light loss, cost; fused poses on the real captures"},
     {"compositor", bench_compositor_tool,
      "the distortion pass: ms per frame (GPU, wall, CPU) vs warp error, the blit floor"},
     {"openxr", bench_openxr, "hello_xr on the runtime, copy and distortion pass at two render scales: app and composited frames/s, drops, xrEndFrame p50/p99, app and compositor CPU"},

@@ -36,7 +36,7 @@ void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s)
     const fusion_state *st = fusion_get_state(&dev->fusion);
     predict_update(&dev->predict, st);
     if ((st->flags & FUSION_FLAG_VALID) && !(st->flags & FUSION_FLAG_SKIPPED))
-        track6_imu(&dev->track6, s->ticks, st->q, s->acc_m_s2);
+        track6_imu(&dev->track6, s->ticks, st->q, st->omega_rad_s, s->acc_m_s2);
     dev->fused_sample_ns = s->sample_ns;
     if (st->flags & FUSION_FLAG_VALID)
         api_poses6_on_sample(dev, s->ticks, s->sample_ns);

@@ -11,81 +11,117 @@
 #define HOLD_VEL_TAU_S 1.0
 #define MAX_ACC_M_S2 2000.0
 #define MAX_POS_M 1000.0
+/* The bias's variance at the start, (m/s^2)^2: its std, 0.3 m/s^2, covers the
+ * fusion's tilt error at the first pose (1 deg: 0.17 m/s^2) with room. */
+#define BIAS_VAR0 0.1
+/* A correction larger than this is blended in (blend_tau_s), not shown at once. */
+#define BLEND_MIN_M 0.001
+/* Rejected light poses among the last 32 that re-anchor the filter. */
+#define REJECT_RESET 12
 
 static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
 
+/* The light world's gravity to start from: the fusion's up turned into it. */
 static void set_offset(track6 *t, quat off)
 {
-    t->off_q = quat_normalize(off);
     double up[3] = {0, t->cfg.gravity_m_s2, 0};
-    quat_rotate(t->off_q, up, t->gravity_world);
+    quat_rotate(quat_normalize(off), up, t->gravity_world);
 }
 
 void track6_init(track6 *t, const track6_config *cfg)
 {
     memset(t, 0, sizeof *t);
     track6_config c = cfg ? *cfg : (track6_config){0};
-    c.acc_noise = dflt(c.acc_noise, 0.05);
+    c.acc_noise = dflt(c.acc_noise, 0.0001);
     c.bias_walk = dflt(c.bias_walk, 1e-4);
     c.light_sigma_m = dflt(c.light_sigma_m, 0.001);
     c.gate_sigma = dflt(c.gate_sigma, 5);
-    c.offset_tau_s = dflt(c.offset_tau_s, 2);
+    c.offset_tau_s = dflt(c.offset_tau_s, 0.5);
     c.lost_s = dflt(c.lost_s, 0.1);
     c.hold_s = dflt(c.hold_s, 5);
     c.blend_tau_s = dflt(c.blend_tau_s, 0.3);
     c.gravity_m_s2 = dflt(c.gravity_m_s2, 9.80665);
     t->cfg = c;
+    t->q = t->q_fusion = quat_identity();
     set_offset(t, quat_identity());
 }
 
 static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
-/* x' = F x + G a, P' = F P F^T + Q for one axis. */
+/* x' = F x + G a, P' = F P F^T + Q for one axis; F = [1 dt -h; 0 1 -dt;
+ * 0 0 1], h = dt^2 / 2, written out (F is sparse: a third of the flops of
+ * the two products). */
 static void axis_predict(double x[3], double P[3][3], double a, double dt, const track6_config *c)
 {
-    double dt2 = dt * dt, u = a - x[2];
-    x[0] += x[1] * dt + 0.5 * u * dt2;
+    double h = 0.5 * dt * dt, u = a - x[2];
+    x[0] += x[1] * dt + u * h;
     x[1] += u * dt;
-    double F[3][3] = {{1, dt, -0.5 * dt2}, {0, 1, -dt}, {0, 0, 1}}, FP[3][3];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            FP[i][j] = F[i][0] * P[0][j] + F[i][1] * P[1][j] + F[i][2] * P[2][j];
-    for (int i = 0; i < 3; i++)
-        for (int j = i; j < 3; j++)
-            P[i][j] = P[j][i] = FP[i][0] * F[j][0] + FP[i][1] * F[j][1] + FP[i][2] * F[j][2];
+    double A[3][3];
+    for (int j = 0; j < 3; j++) {
+        A[0][j] = P[0][j] + dt * P[1][j] - h * P[2][j];
+        A[1][j] = P[1][j] - dt * P[2][j];
+        A[2][j] = P[2][j];
+    }
+    for (int i = 0; i < 3; i++) {
+        double r0 = A[i][0] + dt * A[i][1] - h * A[i][2], r1 = A[i][1] - dt * A[i][2];
+        P[i][0] = r0;
+        P[i][1] = r1;
+        P[i][2] = A[i][2];
+    }
     double q = c->acc_noise;
-    P[0][0] += q * dt2 * dt / 3;
-    P[0][1] += q * dt2 / 2;
+    P[0][0] += q * h * dt * (2.0 / 3.0);
+    P[0][1] += q * h;
     P[1][0] = P[0][1];
     P[1][1] += q * dt;
     P[2][2] += c->bias_walk * dt;
 }
 
-void track6_imu(track6 *t, uint64_t ticks, quat q, const double acc_m_s2[3])
+/* exp(-dt / tau) for the filter's two time constants, cached for the last
+ * dt (the IMU's is nearly always the same). */
+static void decays(track6 *t, double dt, double *ema, double *blend)
 {
-    if (!finite3(acc_m_s2) || !quat_is_finite(q) || (t->have_imu && ticks <= t->ticks)) {
+    if (dt != t->decay_dt) {
+        t->decay_dt = dt;
+        t->decay_ema = 1 - exp(-dt / ACC_EMA_TAU_S);
+        t->decay_blend = exp(-dt / t->cfg.blend_tau_s);
+    }
+    *ema = t->decay_ema;
+    *blend = t->decay_blend;
+}
+
+void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3])
+{
+    if (!finite3(acc_m_s2) || !finite3(omega_rad_s) || !quat_is_finite(q) || (t->have_imu && ticks <= t->ticks)) {
         t->stats.imu_bad++;
         return;
     }
     t->stats.imu++;
-    t->ring_ticks[t->ring_head % TRACK6_RING] = ticks;
-    t->ring_q[t->ring_head % TRACK6_RING] = q;
-    t->ring_head++;
     double dt = t->have_imu ? (double)(ticks - t->ticks) / TICKS_PER_S : 0;
-    t->have_imu = 1;
-    t->ticks = ticks;
-    if (!t->have_world)
-        return;
     if (dt > MAX_DT_S)
         dt = MAX_DT_S;
+    t->have_imu = 1;
+    t->ticks = ticks;
+    t->q_fusion = q;
+    if (!t->have_world) {
+        t->q = q; /* the fusion's world until the light makes one */
+    } else {
+        double rv[3] = {omega_rad_s[0] * dt, omega_rad_s[1] * dt, omega_rad_s[2] * dt};
+        t->q = quat_normalize(quat_mul(t->q, quat_exp(rv)));
+    }
+    t->ring_ticks[t->ring_head % TRACK6_RING] = ticks;
+    t->ring_q[t->ring_head % TRACK6_RING] = t->q;
+    t->ring_head++;
+    if (!t->have_world)
+        return;
     double f[3], a[3];
-    quat_rotate(quat_mul(t->off_q, q), acc_m_s2, f);
+    quat_rotate(t->q, acc_m_s2, f);
     for (int k = 0; k < 3; k++) {
         f[k] -= t->gravity_world[k];
         a[k] = fabs(f[k]) < MAX_ACC_M_S2 ? f[k] : 0;
     }
     double lost = (double)(ticks - t->light_ticks) / TICKS_PER_S;
-    double ema = 1 - exp(-dt / ACC_EMA_TAU_S), decay_v = 1, decay_b = exp(-dt / t->cfg.blend_tau_s);
+    double ema, decay_b, decay_v = 1;
+    decays(t, dt, &ema, &decay_b);
     if (lost > t->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);
     for (int k = 0; k < 3; k++) {
@@ -124,11 +160,11 @@ static void anchor(track6 *t, const double p[3], double lag, int blend)
         t->x[k][0] = p[k] + t->x[k][1] * lag;
         t->blend[k] = blend ? shown - t->x[k][0] : 0;
         double s2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m;
-        double P[3][3] = {{s2, 0, 0}, {0, blend ? t->P[k][1][1] : 0.25, 0}, {0, 0, blend ? t->P[k][2][2] : 0.01}};
+        double P[3][3] = {{s2, 0, 0}, {0, blend ? t->P[k][1][1] : 0.25, 0}, {0, 0, blend ? t->P[k][2][2] : BIAS_VAR0}};
         memcpy(t->P[k], P, sizeof P);
     }
     t->world_gen++;
-    t->rejects_in_row = 0;
+    t->reject_bits = 0;
 }
 
 int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
@@ -141,12 +177,15 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
         return 0;
     }
     double lag = ticks < t->ticks ? (double)(t->ticks - ticks) / TICKS_PER_S : 0;
-    quat off_meas = quat_mul(q, quat_conj(qf));
+    quat off_meas = quat_mul(q, quat_conj(qf)); /* before the world: light from fusion world */
     if (off_meas.w < 0)
         off_meas = (quat){-off_meas.w, -off_meas.x, -off_meas.y, -off_meas.z};
     if (!t->have_world) {
         t->have_world = 1;
         set_offset(t, off_meas);
+        t->q = quat_normalize(quat_mul(off_meas, t->q));
+        for (unsigned i = 0; i < TRACK6_RING; i++)
+            t->ring_q[i] = quat_normalize(quat_mul(off_meas, t->ring_q[i]));
         anchor(t, p_m, lag, 0);
         t->light_ticks = ticks;
         for (int k = 0; k < 2; k++)
@@ -166,14 +205,15 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
     }
     if (gate > t->cfg.gate_sigma * t->cfg.gate_sigma && !was_lost) {
         t->stats.light_rejected++;
-        if (++t->rejects_in_row >= 15) {
+        t->reject_bits = t->reject_bits << 1 | 1u;
+        if (__builtin_popcount(t->reject_bits) >= REJECT_RESET) {
             t->stats.resets++;
             anchor(t, p_m, lag, 1);
             t->light_ticks = ticks;
         }
         return 0;
     }
-    t->rejects_in_row = 0;
+    t->reject_bits <<= 1;
     for (int k = 0; k < 3; k++) {
         double(*P)[3] = t->P[k];
         double PH[3], K[3];
@@ -187,12 +227,17 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
         for (int i = 0; i < 3; i++)
             for (int j = 0; j < 3; j++)
                 P[i][j] -= K[i] * PH[j];
-        if (was_lost)
+        if (was_lost || fabs(t->x[k][0] - before) > BLEND_MIN_M)
             t->blend[k] += before - t->x[k][0];
     }
-    double k_off = 1 - exp(-(double)(ticks - t->light_ticks) / TICKS_PER_S / t->cfg.offset_tau_s);
-    if (ticks > t->light_ticks)
-        set_offset(t, quat_slerp(t->off_q, off_meas, k_off));
+    /* the orientation pulled toward the light's, by the error at the pose's ticks */
+    double k_q = 1 - exp(-(double)(ticks - t->light_ticks) / TICKS_PER_S / t->cfg.offset_tau_s), rv[3];
+    if (ticks > t->light_ticks) {
+        quat_log(quat_mul(q, quat_conj(qf)), rv);
+        for (int k = 0; k < 3; k++)
+            rv[k] *= k_q;
+        t->q = quat_normalize(quat_mul(quat_exp(rv), t->q));
+    }
     if (ticks > t->light_ticks)
         t->light_ticks = ticks;
     for (int k = 0; k < 2; k++) {
@@ -206,7 +251,7 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
 void track6_get(const track6 *t, double horizon_s, track6_pose *o)
 {
     memset(o, 0, sizeof *o);
-    o->off_q = t->off_q;
+    o->off_q = t->have_world ? quat_normalize(quat_mul(t->q, quat_conj(t->q_fusion))) : quat_identity();
     o->world_gen = t->world_gen;
     if (!t->have_world)
         return;

@@ -12,18 +12,21 @@
  *   input (non-finite, ticks going back) is counted and ignored.
  *
  * Method (the simplest that could serve):
- *   - Orientation: the fusion's, turned by an offset rotation that maps
- *     the fusion's world (yaw 0 at its first sample) onto the light's
- *     world. Each light pose measures the offset (the light orientation
- *     against the fusion's at the pose's own ticks, from a short ring of
- *     past fused orientations); the first sets it, later ones pull it
- *     (slerp) with a time constant of offset_tau_s (2 s): the gyro's yaw drift
- *     is degrees per minute, the light's orientation noise a fraction of a
- *     degree per pose, so a slow pull takes out the one without passing on
- *     the other. A full rotation, not a yaw only: the light's world is
- *     levelled once, from the start's mean accelerometer, and a start in
- *     motion leaves it tilted (8 deg on hmd-synth's walk); gravity is
- *     removed along that world's own up, R(offset) (0, g, 0).
+ *   - Orientation: its own, in the light's world: the fusion's
+ *     bias-corrected rate integrated, pulled toward each light pose's
+ *     orientation (the error against its own orientation at the pose's
+ *     ticks, from a ring of the last TRACK6_RING samples) with a time constant of
+ *     offset_tau_s. Not the fusion's tilt: that one levels on the
+ *     accelerometer averaged over ~1 s, and a walk's slow acceleration
+ *     (0.3 m/s^2 at 0.1 Hz) tilts it by up to a degree, which as g sin(tilt)
+ *     in the linear acceleration is 0.17 m/s^2: 0.45 m after 3 s without
+ *     light (measured on the scene walk with the fusion's orientation). The
+ *     first light pose sets it (the fusion's turned onto the light world);
+ *     the predictor's rotation goes on top (off_q below).
+ *     Gravity: the light world is levelled once, from the start's mean
+ *     accelerometer, and a start in motion leaves it tilted (8 deg on
+ *     hmd-synth's walk), so its gravity is the mean specific force seen in
+ *     it (EMA, 20 s), started from the fusion's up.
  *   - Position: per world axis a Kalman filter on (position, velocity,
  *     accelerometer bias), driven by the linear acceleration R(q) f - g
  *     (f the specific force, q the offset-corrected fused orientation); the
@@ -35,8 +38,11 @@
  *     bias would not. A light pose is a position measurement at its ticks:
  *     H = [1, -lag, 0], lag the time from it to the newest IMU sample.
  *     Innovations beyond gate_sigma (5 sigma) are rejected and counted
- *     (a reflection's or a bad solve's pose); reject_reset (15) in a row
- *     re-anchor the filter on the light (a station bumped or re-solved).
+ *     (a reflection's or a bad solve's pose); 12 of the last 32 rejected
+ *     re-anchor the filter on the light (a station bumped or re-solved: a
+ *     world that moved; not "in a row": the covariance grows while poses
+ *     are rejected, and lets some through, each a partial step). Every
+ *     correction beyond 1 mm is blended in as below, not shown at once.
  *   - Light lost: no pose for lost_s (0.1 s) clears tracked; the IMU
  *     carries the position and the covariance grows as the model says
  *     (position_sigma_m). After hold_s (5 s) lost the velocity decays
@@ -67,15 +73,17 @@
 
 #include "tracking/quat.h"
 
-#define TRACK6_RING 64
+/* Past orientations kept to meet a light pose at its own ticks: 128 ms (a
+ * capture's first light arrives up to 85 ms behind the IMU). */
+#define TRACK6_RING 128
 
 /* Zero is the default for every field. */
 typedef struct track6_config {
-    double acc_noise;    /* white acceleration spectral density, (m/s^2)^2 s; 0: 0.05 */
+    double acc_noise;    /* white acceleration spectral density, (m/s^2)^2 s; 0: 1e-4 */
     double bias_walk;    /* bias random walk, (m/s^2)^2 / s; 0: 1e-4 */
     double light_sigma_m;/* a light pose's position noise; 0: 0.001 */
     double gate_sigma;   /* 0: 5 */
-    double offset_tau_s;    /* the offset's time constant; 0: 2 */
+    double offset_tau_s; /* orientation pull toward the light; 0: 0.5 */
     double lost_s;       /* 0: 0.1 */
     double hold_s;       /* 0: 5 */
     double blend_tau_s;  /* 0: 0.3 */
@@ -97,9 +105,11 @@ typedef struct track6 {
     double P[3][3][3];       /* per axis covariance */
     double acc_lin[3];       /* linear acceleration, bias removed, EMA */
     double blend[3];         /* shown = state + blend, decaying */
-    quat off_q;              /* light world from fusion world */
+    quat q;                  /* headset -> light world (the fusion's world before) */
+    quat q_fusion;           /* the newest fused orientation */
     double gravity_world[3]; /* the specific force of rest in the light world */
-    int rejects_in_row;
+    uint32_t reject_bits;    /* the last 32 light poses, 1: rejected */
+    double decay_dt, decay_ema, decay_blend;
     /* fused orientations of the last TRACK6_RING samples */
     uint64_t ring_ticks[TRACK6_RING];
     quat ring_q[TRACK6_RING];
@@ -120,9 +130,10 @@ typedef struct track6_pose {
 } track6_pose;
 
 void track6_init(track6 *t, const track6_config *cfg);
-/* q: the fused orientation (headset -> fusion world) after this sample;
- * acc: the specific force, headset frame, m/s^2. */
-void track6_imu(track6 *t, uint64_t ticks, quat q, const double acc_m_s2[3]);
+/* q: the fused orientation (headset -> fusion world) after this sample,
+ * omega its bias-corrected rate (headset frame, rad/s); acc: the specific
+ * force, headset frame, m/s^2. */
+void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3]);
 /* A pose from light: headset -> light world. Returns 1 used, 0 rejected
  * or ignored. */
 int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q);

@@ -33,5 +33,6 @@ int bench_predict(const bench_args *a);
 int bench_timing(const bench_args *a);
 int bench_optics(const bench_args *a);
 int bench_lighthouse(const bench_args *a);
+int bench_tracking6(const bench_args *a);
 
 #endif
