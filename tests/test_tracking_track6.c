@@ -1,0 +1,283 @@
+/*
+ * track6 (driver/tracking/track6.h): the 6-DoF fusion on exact-truth scenes
+ * (tools/lib/track6_scene.h), each light-loss case, bad input, and the
+ * device path: a synthesised walk with light through hmd_device_locate_ext.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "api/api_poses6.h"
+#include "hmd/hmd.h"
+#include "synth.h"
+#include "track6_scene.h"
+#include "tracking/track6.h"
+
+static track6_scene_result run_scene(track6_scene_opts o)
+{
+    track6_scene_result r;
+    assert_int_equal(track6_scene_run(&o, &r), 0);
+    print_message("%s: pos %.3f/%.3f mm at 0 ms, %.3f/%.3f at 20 ms; ori %.4f deg at 20 ms; lost end %.2f mm, "
+                  "sigma %.2f, step %.3f mm\n",
+                  track6_scene_name(o.kind), r.pos_rms_mm[0], r.pos_p99_mm[0], r.pos_rms_mm[1], r.pos_p99_mm[1],
+                  r.ori_rms_deg[1], r.lost_err_end_mm, r.lost_sigma_end_mm, r.return_step_mm);
+    assert_true(r.scored > 1000);
+    return r;
+}
+
+/* The issue's targets at 20 ms: <= 1 mm RMS, <= 4 mm p99; orientation as
+ * the IMU-only default's order (0.1 deg on these scenes). */
+static void test_walk_turns_crouch_20ms(void **state)
+{
+    (void)state;
+    for (int k = TRACK6_SCENE_WALK; k <= TRACK6_SCENE_CROUCH; k++) {
+        track6_scene_result r = run_scene((track6_scene_opts){.kind = (track6_scene_kind)k, .seed = 3});
+        assert_true(r.pos_rms_mm[1] <= 1.0);
+        assert_true(r.pos_p99_mm[1] <= 4.0);
+        assert_true(r.ori_rms_deg[1] <= 0.1);
+        /* fusion beats the light it is given (0.5 mm per axis, 0.87 mm in 3-D) */
+        assert_true(r.pos_rms_mm[0] < 0.6);
+    }
+}
+
+static void test_yank(void **state)
+{
+    (void)state;
+    track6_scene_result r = run_scene((track6_scene_opts){.kind = TRACK6_SCENE_YANK, .seed = 3});
+    assert_true(r.pos_rms_mm[1] <= 1.5);
+    assert_true(r.pos_p99_mm[1] <= 4.0);
+    assert_true(r.ori_rms_deg[1] <= 0.5);
+}
+
+static void test_light_lost(void **state)
+{
+    (void)state;
+    const double lens[2] = {0.5, 3.0}, bound_mm[2] = {10, 50};
+    for (int s = 0; s < 2; s++)
+        for (int i = 0; i < 2; i++) {
+            track6_scene_result r = run_scene((track6_scene_opts){
+                .kind = s ? TRACK6_SCENE_CROUCH : TRACK6_SCENE_WALK, .seed = 4, .lost_at_s = 5, .lost_s = lens[i]});
+            assert_true(r.lost_err_end_mm <= bound_mm[i]);
+            assert_true(r.lost_err_max_mm <= bound_mm[i]);
+            assert_true(r.lost_untracked);
+            /* the covariance does not claim better than the error was */
+            assert_true(r.lost_sigma_end_mm >= r.lost_err_end_mm);
+            assert_true(r.return_step_mm <= 5.0);
+            assert_true(r.err_after_return_mm <= 3.0); /* and it converged back */
+        }
+}
+
+static void test_world_moved_and_reflections(void **state)
+{
+    (void)state;
+    track6_scene_result r = run_scene((track6_scene_opts){.kind = TRACK6_SCENE_WALK, .seed = 5, .jump_at_s = 6,
+                                                          .jump_m = 0.05});
+    assert_true(r.stats.resets >= 1);
+    assert_true(r.return_step_mm <= 5.0);
+    /* a second later it follows the moved light: the truth + 50 mm */
+    assert_true(fabs(r.err_after_return_mm - 50.0) <= 5.0);
+    r = run_scene((track6_scene_opts){.kind = TRACK6_SCENE_WALK, .seed = 5, .reflect_frac = 0.05});
+    assert_true(r.stats.light_rejected > 0);
+    assert_int_equal(r.stats.resets, 0);
+    assert_true(r.pos_rms_mm[1] <= 1.0);
+    assert_true(r.pos_p99_mm[1] <= 4.0);
+}
+
+static void test_one_station(void **state)
+{
+    (void)state;
+    /* one station's light: 3x the noise at half the rate */
+    track6_scene_result r = run_scene((track6_scene_opts){.kind = TRACK6_SCENE_WALK, .seed = 6, .light_hz = 60,
+                                                          .light_sigma_m = 0.0015, .light_sigma_rad = 0.006});
+    assert_true(r.pos_rms_mm[1] <= 2.0);
+    assert_true(r.ori_rms_deg[1] <= 0.2);
+}
+
+static void test_bad_input(void **state)
+{
+    (void)state;
+    track6 t;
+    track6_init(&t, NULL);
+    double p[3] = {0, 1.6, 0}, nanp[3] = {NAN, 0, 0}, acc[3] = {0, 9.80665, 0}, w[3] = {0, 0, 0};
+    quat q = quat_identity();
+    track6_pose o;
+    assert_int_equal(track6_light(&t, 1000, p, q), 0); /* before any IMU sample */
+    track6_get(&t, 0.02, &o);
+    assert_int_equal(o.have_world, 0);
+    for (uint64_t i = 1; i <= 100; i++)
+        track6_imu(&t, i * 48000, q, w, acc);
+    track6_imu(&t, 50 * 48000, q, w, acc); /* backwards */
+    track6_imu(&t, 101 * 48000, q, w, nanp);
+    assert_int_equal(t.stats.imu_bad, 2);
+    assert_int_equal(track6_light(&t, 99 * 48000, nanp, q), 0);
+    assert_int_equal(track6_light(&t, 99 * 48000, p, (quat){NAN, 0, 0, 0}), 0);
+    assert_int_equal(track6_light(&t, 5000 * 48000, p, q), 0); /* far in the future */
+    assert_int_equal(t.stats.light_bad, 4);
+    assert_int_equal(track6_light(&t, 99 * 48000, p, q), 1);
+    track6_get(&t, NAN, &o);
+    assert_int_equal(o.have_world, 1);
+    assert_int_equal(o.world_gen, 1);
+    for (int k = 0; k < 3; k++)
+        assert_true(fabs(o.position_m[k] - p[k]) < 1e-3);
+    track6_get(&t, 1e9, &o); /* clamped to 1 s */
+    assert_true(isfinite(o.position_sigma_m) && o.position_sigma_m > 0);
+}
+
+/* Synthesises a capture into dir and opens it for replay. */
+static void synth_open(synth_options *so, hmd_context **ctx, hmd_device **dev)
+{
+    char err[512] = "";
+    if (synth_write_capture(so, NULL, err, sizeof err))
+        fail_msg("synth: %s", err);
+    assert_int_equal(hmd_context_create(NULL, ctx), HMD_SUCCESS);
+    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = so->out_path};
+    assert_int_equal(hmd_device_open(*ctx, &oi, dev), HMD_SUCCESS);
+}
+
+static void close_and_remove(hmd_context *ctx, hmd_device *dev, const char *dir, const char *path)
+{
+    hmd_device_close(dev);
+    hmd_context_destroy(ctx);
+    char sc[300];
+    unlink(path);
+    snprintf(sc, sizeof sc, "%s.usbdevs", path);
+    unlink(sc);
+    rmdir(dir);
+}
+
+/* The device path: hmd-synth's walk with two stations, replayed. */
+static void test_device_walk(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/test_track6_XXXXXX", path[256], truth[256];
+    assert_non_null(mkdtemp(dir));
+    snprintf(path, sizeof path, "%s/walk.pcap", dir);
+    snprintf(truth, sizeof truth, "%s/walk.csv", dir);
+    synth_options so = {.seed = 3, .profile = SYNTH_PROFILE_WALK, .seconds = 8, .out_path = path,
+                        .truth_path = truth, .light = 1};
+    hmd_context *ctx;
+    hmd_device *dev;
+    synth_open(&so, &ctx, &dev);
+    assert_int_equal(api_poses6_record(dev, 1), HMD_SUCCESS);
+    static hmd_imu_sample buf[4096];
+    static api_pose6 rows[16384];
+    uint32_t n, np, nrows = 0;
+    hmd_result r;
+    do {
+        r = hmd_device_read_samples(dev, -1, 4096, &n, buf);
+        while (api_poses6_read(dev, 4096, &np, rows + nrows) == HMD_SUCCESS && np > 0)
+            nrows += np;
+        assert_true(nrows < 16384 - 4096);
+    } while (r == HMD_SUCCESS);
+    assert_int_equal(r, HMD_END_OF_STREAM);
+    hmd_pose pose;
+    hmd_pose_ext ext = {.size = sizeof ext};
+    assert_int_equal(hmd_device_locate_ext(dev, rows[nrows - 1].sample_ns + 20000000, &pose, &ext), HMD_SUCCESS);
+    assert_true((pose.flags & (HMD_POSE_VALID | HMD_POSE_POSITION_VALID | HMD_POSE_POSITION_TRACKED)) ==
+                (HMD_POSE_VALID | HMD_POSE_POSITION_VALID | HMD_POSE_POSITION_TRACKED));
+    assert_true(ext.world_generation >= 1);
+    assert_true(isfinite(ext.position_sigma_m) && ext.position_sigma_m < 0.01);
+    assert_true(isfinite(ext.floor_y_m));
+    /* the distance walked between 3 s and 7 s, fused against truth (a
+     * distance: the worlds need no alignment) */
+    FILE *f = fopen(truth, "r");
+    assert_non_null(f);
+    char line[2048];
+    double tp[2][3] = {{0}}, fp[2][3] = {{0}};
+    int got[2] = {0, 0};
+    uint64_t t0 = rows[0].ticks;
+    while (fgets(line, sizeof line, f)) {
+        if (strncmp(line, "imu,", 4) != 0)
+            continue;
+        double v[40];
+        int nv = 0;
+        char *s = line + 4, *end;
+        while (nv < 40 && (v[nv] = strtod(s, &end), end != s)) {
+            nv++;
+            s = *end ? end + 1 : end;
+        }
+        uint64_t ticks = (uint64_t)v[1];
+        for (int k = 0; k < 2; k++) {
+            uint64_t want = t0 + (uint64_t)((1 + 4 * k) * 48e6);
+            if (got[k] || ticks < want)
+                continue;
+            for (uint32_t i = 0; i < nrows; i++)
+                if (rows[i].ticks == ticks && isfinite(rows[i].position_sigma_m)) {
+                    memcpy(fp[k], rows[i].position_m, sizeof fp[k]);
+                    memcpy(tp[k], &v[nv - 3], sizeof tp[k]);
+                    got[k] = 1;
+                }
+        }
+    }
+    fclose(f);
+    assert_true(got[0] && got[1]);
+    double dt = 0, df = 0;
+    for (int k = 0; k < 3; k++) {
+        dt += (tp[1][k] - tp[0][k]) * (tp[1][k] - tp[0][k]);
+        df += (fp[1][k] - fp[0][k]) * (fp[1][k] - fp[0][k]);
+    }
+    print_message("walked %.1f mm (truth), %.1f mm (fused), %u rows\n", 1e3 * sqrt(dt), 1e3 * sqrt(df), nrows);
+    assert_true(sqrt(dt) > 0.05);
+    assert_true(fabs(sqrt(dt) - sqrt(df)) < 0.01);
+    unlink(truth);
+    close_and_remove(ctx, dev, dir, path);
+}
+
+/* No light: the neck model's position, valid, not tracked, no world. */
+static void test_device_no_light(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/test_track6_XXXXXX", path[256];
+    assert_non_null(mkdtemp(dir));
+    snprintf(path, sizeof path, "%s/still.pcap", dir);
+    synth_options so = {.seed = 3, .profile = SYNTH_PROFILE_LOOK_AROUND, .seconds = 2, .out_path = path,
+                        .truth_path = ""};
+    hmd_context *ctx;
+    hmd_device *dev;
+    synth_open(&so, &ctx, &dev);
+    static hmd_imu_sample buf[4096];
+    uint32_t n;
+    int64_t last = 0;
+    while (hmd_device_read_samples(dev, -1, 4096, &n, buf) == HMD_SUCCESS)
+        if (n)
+            last = buf[n - 1].sample_ns;
+    hmd_pose pose;
+    hmd_pose_ext ext = {.size = sizeof ext};
+    assert_int_equal(hmd_device_locate_ext(dev, last, &pose, &ext), HMD_SUCCESS);
+    assert_true(pose.flags & HMD_POSE_POSITION_VALID);
+    assert_false(pose.flags & HMD_POSE_POSITION_TRACKED);
+    assert_int_equal(ext.world_generation, 0);
+    assert_true(isnan(ext.position_sigma_m));
+    /* the neck model moves the eyes when the head turns */
+    double len = sqrt(pose.position_m[0] * pose.position_m[0] + pose.position_m[1] * pose.position_m[1] +
+                      pose.position_m[2] * pose.position_m[2]);
+    assert_true(len < 0.2);
+    /* a short ext gets only what fits */
+    hmd_pose_ext small = {.size = offsetof(hmd_pose_ext, position_sigma_m), .position_sigma_m = 7};
+    assert_int_equal(hmd_device_locate_ext(dev, last, &pose, &small), HMD_SUCCESS);
+    assert_true(small.position_sigma_m == 7);
+    close_and_remove(ctx, dev, dir, path);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_walk_turns_crouch_20ms),
+        cmocka_unit_test(test_yank),
+        cmocka_unit_test(test_light_lost),
+        cmocka_unit_test(test_world_moved_and_reflections),
+        cmocka_unit_test(test_one_station),
+        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_device_walk),
+        cmocka_unit_test(test_device_no_light),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
