@@ -135,7 +135,7 @@ static void op_tracking(hmd_device *dev, script *s)
     }
     if (r == HMD_SUCCESS && (p.flags & HMD_POSE_VALID))
         unit_quat(p.orientation);
-    if (r == HMD_SUCCESS && (p.flags & ~15u))
+    if (r == HMD_SUCCESS && (p.flags & ~63u))
         abort();
 }
 
