@@ -1,4 +1,4 @@
-/* replay_light: --poses and the light summary (contract in replay_light.h). */
+/* replay_light: --light-poses and the light summary (contract in replay_light.h). */
 #include "replay_light.h"
 
 #include <math.h>

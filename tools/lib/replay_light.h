@@ -1,5 +1,5 @@
 /*
- * replay_light: hmd-replay's light part: the --poses CSV (one row per pose
+ * replay_light: hmd-replay's light part: the --light-poses CSV (one row per pose
  * the device's lighthouse tracker solved: t_ns,ticks,px,py,pz,qw,qx,qy,qz,
  * flags,residual; metres, headset to world; residual in radians) and the
  * summary lines (the base stations found, hits used and rejected, the pose
@@ -14,7 +14,7 @@
 #include "hmd/hmd.h"
 
 typedef struct replay_light {
-    FILE *csv;        /* NULL: no --poses */
+    FILE *csv;        /* NULL: no --light-poses */
     uint64_t poses;
 } replay_light;
 
