@@ -135,7 +135,10 @@ static void op_tracking(hmd_device *dev, script *s)
     }
     if (r == HMD_SUCCESS && (p.flags & HMD_POSE_VALID))
         unit_quat(p.orientation);
-    if (r == HMD_SUCCESS && (p.flags & ~15u))
+    /* every flag hmd_tracking.h defines, the position ones included */
+    const uint32_t known = HMD_POSE_VALID | HMD_POSE_TRACKED | HMD_POSE_PREDICTED | HMD_POSE_DEGRADED |
+                           HMD_POSE_POSITION_VALID | HMD_POSE_POSITION_TRACKED;
+    if (r == HMD_SUCCESS && (p.flags & ~known))
         abort();
 }
 
