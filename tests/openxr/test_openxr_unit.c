@@ -554,6 +554,35 @@ static void test_system_pose_ready(void **state)
     assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
 }
 
+/* HMD_XR_RENDER_SCALE: the recommended eye size the runtime reports is the
+ * optics' at that scale; a value that is not a number is ignored. */
+static void test_render_scale_env(void **state)
+{
+    (void)state;
+    const char *vals[2] = {"0.5", "half"};
+    const double want[2] = {0.5, 1.0};
+    for (int i = 0; i < 2; i++) {
+        setenv("HMD_XR_RENDER_SCALE", vals[i], 1);
+        XrInstance inst;
+        assert_int_equal(make_instance(XR_CURRENT_API_VERSION, NULL, 0, &inst), XR_SUCCESS);
+        XrSystemGetInfo gi = {.type = XR_TYPE_SYSTEM_GET_INFO, .formFactor = XR_FORM_FACTOR_HEAD_MOUNTED_DISPLAY};
+        XrSystemId id;
+        assert_int_equal(hxr_GetSystem(inst, &gi, &id), XR_SUCCESS);
+        XrViewConfigurationView v[2] = {{.type = XR_TYPE_VIEW_CONFIGURATION_VIEW},
+                                        {.type = XR_TYPE_VIEW_CONFIGURATION_VIEW}};
+        uint32_t n, w, h;
+        assert_int_equal(hxr_EnumerateViewConfigurationViews(inst, id, XR_VIEW_CONFIGURATION_TYPE_PRIMARY_STEREO, 2,
+                                                             &n, v),
+                         XR_SUCCESS);
+        assert_int_equal(hmd_device_get_recommended_size(xr_instance_get(inst)->hs.dev, HMD_EYE_LEFT, want[i], &w, &h),
+                         HMD_SUCCESS);
+        assert_int_equal(v[0].recommendedImageRectWidth, w);
+        assert_int_equal(v[0].recommendedImageRectHeight, h);
+        assert_int_equal(hxr_DestroyInstance(inst), XR_SUCCESS);
+    }
+    unsetenv("HMD_XR_RENDER_SCALE");
+}
+
 /* ---- system and session on lavapipe ---- */
 
 typedef struct vk_fixture {
@@ -1541,6 +1570,7 @@ int main(void)
         cmocka_unit_test(test_action_names),
         cmocka_unit_test(test_binding_paths),
         cmocka_unit_test(test_system_pose_ready),
+        cmocka_unit_test(test_render_scale_env),
         cmocka_unit_test_setup_teardown(test_system, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_frames, vk_setup, vk_teardown),
         cmocka_unit_test_setup_teardown(test_session_validation, vk_setup, vk_teardown),
