@@ -12,11 +12,14 @@
  * Input: capture bytes, script bytes, u16 LE script length (clamped to what
  * is there). The script sits after the capture, so a mutation of the capture
  * leaves the calls as they were. Each op byte picks a call (op % 8) and the
- * bytes after it its arguments (zeros once the script runs out); between ops
- * the stream is pumped, so calls interleave with samples arriving. What each
- * call returns is checked against its contract: a result the header allows,
- * a message on every error, unit quaternions, predictions that go forward
- * with the frame, two-call idioms that agree with themselves.
+ * bytes after it its arguments (zeros once the script runs out): times,
+ * frames and ticks near "now", near the ends of the 64-bit ranges, or any.
+ * The script runs up to FUZZ_ROUNDS times, the stream moving on by one read
+ * between passes, so calls interleave with samples arriving. What each call
+ * returns is checked against its contract: a result the header allows, a
+ * message on every error, unit quaternions, vsync and photon times that go
+ * forward with the frame, host times ordered as the ticks are, sizes that
+ * are not 0, two-call idioms that agree with themselves.
  */
 #include <math.h>
 #include <stdint.h>
