@@ -5,14 +5,15 @@
  * generation and scene, the LM solver told each level of the calibration
  * (nominal, + phase, + tilt, + curve, all: what each term buys), and at
  * full calibration the Gauss-Newton and linear solvers (what each solver
- * buys). Time per solve is wall time in lh_tracker_push over its solves.
+ * buys), and LM with the IMU's rate handed on ("lm+rate"). Time per solve is wall time in lh_tracker_push over its solves.
  *
  * On the wire (hmd-synth --light: LH1 pulses and OOTX in 0x25 reports,
  * decoded by lh1_decode, with the IMU): per motion profile, with and
  * without reflections, replayed through the device; errors against the
  * truth CSV's headset pose after the best rigid alignment of the two worlds
  * (rotation: the mean of truth * pose^-1 over the poses; translation: the
- * mean offset), from 1 s on.
+ * mean offset), from 1 s on. The captures are removed after; their poses
+ * stay (lighthouse_wire_PROFILE[_refl].pcap.poses.csv).
  *
  * Real captures (the three in CAPTURES): each replayed through the device as
  * hmd-replay does; the poses go to lighthouse_poses_NAME.csv and
@@ -45,7 +46,7 @@ static const char *const solver_names[LH_SOLVER_COUNT] = {"lm", "gn", "linear"};
 static void synth_row(FILE *f, const lhs_run_opts *o, const lhs_run_result *r)
 {
     fprintf(f, "%d,%s,%s,%s,%d,%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.4f\n", o->gen, lhs_scene_name(o->scene),
-            solver_names[o->cfg.solver], lhs_cal_terms_name(o->cal_terms), r->poses, r->first_pose_s, r->rms_mm,
+            o->imu_rate ? "lm+rate" : solver_names[o->cfg.solver], lhs_cal_terms_name(o->cal_terms), r->poses, r->first_pose_s, r->rms_mm,
             r->p99_mm, r->max_mm, r->rms_deg, r->p99_deg, r->ns_per_solve / 1000.0, r->switch_jump_mm);
 }
 
@@ -77,6 +78,12 @@ static int bench_synth(const bench_args *a)
                     goto oom;
                 synth_row(f, &o, &r);
             }
+            /* LM with the IMU's rate turning the hits (lh_tracker_set_rate) */
+            o.cfg.solver = LH_SOLVER_LM;
+            o.imu_rate = 1;
+            if (lhs_run(&o, &r) != 0)
+                goto oom;
+            synth_row(f, &o, &r);
             fprintf(stderr, "hmd-bench lighthouse: LH%d %s done\n", gen, lhs_scene_name(scene));
         }
     fclose(f);
@@ -293,6 +300,12 @@ static int bench_wire(const bench_args *a)
             double e[6];
             wire_errors(csv, tr, nt, e);
             free(tr);
+            /* the capture and its truth are 8-10 MB a profile: the poses stay */
+            char side[2100];
+            snprintf(side, sizeof side, "%s.usbdevs", pcap);
+            remove(pcap);
+            remove(truth);
+            remove(side);
             const lh_tracker_stats *st = &li.tracker;
             double span = st->have_first_pose ? (double)(st->last_pose_ticks - st->first_pose_ticks) / 48e6 : 0;
             double first = st->have_first_pose && li.first_light_ticks
