@@ -1,6 +1,7 @@
 /*
  * The whole API driven by a fuzzed capture and a fuzzed call script:
- * the reads, tracking (set_tracking with any method, locate at any time),
+ * the reads, tracking (set_tracking with any method, locate and locate_ext
+ * at any time, with any ext size),
  * timing (vsync and photon prediction, ticks to host at any frame and tick),
  * optics (size, projection, distortion, visibility mask and hidden-area mesh,
  * any eye, scale, kind and capacity; not the warp mesh, whose build measures
@@ -134,11 +135,27 @@ static void op_tracking(hmd_device *dev, script *s)
         hmd_pose now;
         check(hmd_device_locate_from_now(dev, 0.0, &now));
         int64_t at = s_near(s, now.time_ns, 1000000);
-        r = check(hmd_device_locate(dev, at, &p));
+        if (b & 32) {
+            /* Any ext size: a smaller one fills only what fits. */
+            hmd_pose_ext ext;
+            memset(&ext, 0xa5, sizeof ext);
+            ext.size = (uint32_t)(s_u8(s) % (sizeof ext + 8));
+            r = check(hmd_device_locate_ext(dev, at, &p, (b & 64) ? NULL : &ext));
+            if (r == HMD_SUCCESS && !(b & 64) && ext.size >= sizeof ext &&
+                !(isnan(ext.position_sigma_m) || ext.position_sigma_m >= 0))
+                abort();
+        } else {
+            r = check(hmd_device_locate(dev, at, &p));
+        }
     }
+    const uint32_t known = HMD_POSE_VALID | HMD_POSE_TRACKED | HMD_POSE_PREDICTED |
+                           HMD_POSE_DEGRADED | HMD_POSE_POSITION_VALID | HMD_POSE_POSITION_TRACKED;
     if (r == HMD_SUCCESS && (p.flags & HMD_POSE_VALID))
         unit_quat(p.orientation);
-    if (r == HMD_SUCCESS && (p.flags & ~15u))
+    if (r == HMD_SUCCESS && (p.flags & HMD_POSE_POSITION_VALID) &&
+        !(isfinite(p.position_m[0]) && isfinite(p.position_m[1]) && isfinite(p.position_m[2])))
+        abort();
+    if (r == HMD_SUCCESS && (p.flags & ~known))
         abort();
 }
 
