@@ -87,6 +87,8 @@ static void locate_ext(hmd_pose_ext *ext, const track6_pose *t6)
         e.position_sigma_m = t6->position_sigma_m;
         memcpy(e.velocity_m_s, t6->velocity_m_s, sizeof e.velocity_m_s);
         e.floor_y_m = -API_NOMINAL_EYE_HEIGHT_M;
+        memcpy(e.covered_min_xz_m, t6->min_xz, sizeof e.covered_min_xz_m);
+        memcpy(e.covered_max_xz_m, t6->max_xz, sizeof e.covered_max_xz_m);
     }
     size_t n = ext->size < sizeof e ? ext->size : sizeof e;
     memcpy(ext, &e, n);

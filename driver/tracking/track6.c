@@ -258,6 +258,8 @@ void track6_get(const track6 *t, double horizon_s, track6_pose *o)
     double h = isfinite(horizon_s) ? fmin(fmax(horizon_s, 0), 1) : 0, tau = PREDICT_ACC_TAU_S;
     double ga = tau * (h - tau * (1 - exp(-h / tau))), s_max = 0;
     o->have_world = 1;
+    memcpy(o->min_xz, t->min_xz, sizeof o->min_xz);
+    memcpy(o->max_xz, t->max_xz, sizeof o->max_xz);
     o->tracked = (double)(t->ticks - t->light_ticks) / TICKS_PER_S <= t->cfg.lost_s;
     for (int k = 0; k < 3; k++) {
         const double(*P)[3] = t->P[k];

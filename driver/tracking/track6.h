@@ -26,7 +26,11 @@
  *     Gravity: the light world is levelled once, from the start's mean
  *     accelerometer, and a start in motion leaves it tilted (8 deg on
  *     hmd-synth's walk), so its gravity is the mean specific force seen in
- *     it (EMA, 20 s), started from the fusion's up.
+ *     it: the fusion's up turned into it at the first pose; what is left
+ *     (the fusion's tilt error then) goes to the bias state.
+ *     The output stays in the light's world, tilted as it is: levelling it
+ *     from the fusion's up at the first pose put that instant's tilt error
+ *     (~1 deg mid-walk: 27 mm at 1.6 m from the origin) into every pose.
  *   - Position: per world axis a Kalman filter on (position, velocity,
  *     accelerometer bias), driven by the linear acceleration R(q) f - g
  *     (f the specific force, q the offset-corrected fused orientation); the
@@ -127,6 +131,7 @@ typedef struct track6_pose {
     quat off_q;              /* light world from fusion world: multiply the fused
                                 orientation by it (on the left) */
     uint32_t world_gen;
+    double min_xz[2], max_xz[2]; /* the area light poses have covered */
 } track6_pose;
 
 void track6_init(track6 *t, const track6_config *cfg);

@@ -20,6 +20,7 @@
 #include "xr_compositor.h"
 #include "xr_device.h"
 #include "xr_handle.h"
+#include "xr_world.h"
 #include "xr_present.h"
 #include "xr_state.h"
 
@@ -106,6 +107,7 @@ struct xr_session {
     VkPhysicalDeviceMemoryProperties mem_props;
     PFN_vkGetMemoryFdKHR get_memory_fd; /* NULL: the app's device cannot share (read-back only) */
     xr_present_slot slots[XR_PRESENT_SLOTS]; /* frames on their way to the compositor thread */
+    xr_world world;         /* LOCAL and STAGE against the device's world (xr_world.h) */
     /* Frame loop. */
     pacer pacer;
     uint32_t frames_waited_unbegun; /* xrWaitFrame calls not yet matched by xrBeginFrame */

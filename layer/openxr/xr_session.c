@@ -14,7 +14,6 @@
 #include "xr_layers.h"
 #include "xr_math.h"
 
-#define STAGE_EYE_HEIGHT_M 1.6f /* LOCAL's origin above STAGE's floor */
 
 /* ---- Vulkan extension calls (instance level) ---- */
 
@@ -153,6 +152,7 @@ XrResult hxr_CreateSession(XrInstance h, const XrSessionCreateInfo *ci, XrSessio
     xr_session *s = calloc(1, sizeof *s);
     if (!s) return XR_ERROR_OUT_OF_MEMORY;
     s->inst = inst;
+    xr_world_init(&s->world);
     if ((r = xr_vk_session_init(s, b)) != XR_SUCCESS) {
         xr_vk_session_fini(s);
         free(s);
@@ -263,7 +263,8 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
                     "\ndisplay_ahead_ms=%.3f\nframe_p50_ms=%.3f\nframe_p99_ms=%.3f\npacer_resets=%" PRIu64
                     "\npacer_fallbacks=%" PRIu64 "\nruntime_cpu_ms=%.1f\nruntime_cpu_share=%.4f\ncpu_window_s=%.3f\n"
                     "app_cpu_share=%.4f\ncompositor_cpu_share=%.4f\ncompositor_threads=%u\nlit_share=%.4f\n"
-                    "compositor_validation_messages=%u\nreplay_reopens=%" PRIu64 "\n",
+                    "compositor_validation_messages=%u\nreplay_reopens=%" PRIu64 "\n"
+                    "world_generation=%u\nhead_travel_m=%.4f,%.4f,%.4f\n",
                     s->frames_waited, s->frames_ended, cs.composited, cs.dropped, cs.repeats, cs.vblanks_skipped,
                     s->frames_discarded, s->frames_empty, secs, sub, comp, pw, ph, ew, eh, xc ? xr_comp_backend(xc) : "none",
                     xc ? xr_comp_pipeline(xc) : "none",
@@ -276,7 +277,9 @@ static void write_stats(xr_session *s, const xr_present_stats *ps_comp)
                     pct_ms(s->frame_us, s->n_frame_us, 0.5), pct_ms(s->frame_us, s->n_frame_us, 0.99),
                     s->pacer_resets, s->pacer_fallbacks, s->cpu_ns_total / 1e6,
                     secs > 0 ? s->cpu_ns_total / 1e9 / secs : 0, win, app_share, comp_share, cs.comp_threads, lit,
-                    s->comp_validation_messages + cs.validation_messages, s->inst->hs.reopens);
+                    s->comp_validation_messages + cs.validation_messages, s->inst->hs.reopens, s->world.gen,
+                    s->world.head_max[0] - s->world.head_min[0], s->world.head_max[1] - s->world.head_min[1],
+                    s->world.head_max[2] - s->world.head_min[2]);
             fclose(f);
         }
     }
@@ -447,7 +450,8 @@ XrResult hxr_GetReferenceSpaceBoundsRect(XrSession h, XrReferenceSpaceType t, Xr
                    : XR_ERROR_VALIDATION_FAILURE;         /* not a type at all */
     bounds->width = 0;
     bounds->height = 0;
-    return XR_SPACE_BOUNDS_UNAVAILABLE; /* no chaperone in a 3-DoF runtime */
+    if (t != XR_REFERENCE_SPACE_TYPE_STAGE) return XR_SPACE_BOUNDS_UNAVAILABLE;
+    return xr_world_bounds(&xr_session_get(h)->world, bounds);
 }
 
 XrResult xr_action_space_create(xr_session *s, const XrActionSpaceCreateInfo *ci, XrSpace *out);
@@ -477,9 +481,10 @@ static uint32_t head_pose(xr_session *s, XrTime t, XrPosef *out, XrVector3f *ang
 {
     *out = xr_pose_identity();
     hmd_pose p;
+    hmd_pose_ext ext = {.size = sizeof ext};
     memset(&p, 0, sizeof p);
     xr_headset *hs = &s->inst->hs;
-    if (hs->lost || !hs->dev || hmd_device_locate(hs->dev, t, &p) < 0) return 0;
+    if (hs->lost || !hs->dev || hmd_device_locate_ext(hs->dev, t, &p, &ext) < 0) return 0;
     if (!(p.flags & HMD_POSE_VALID)) return 0;
     out->orientation.w = (float)p.orientation[0];
     out->orientation.x = (float)p.orientation[1];
@@ -488,6 +493,7 @@ static uint32_t head_pose(xr_session *s, XrTime t, XrPosef *out, XrVector3f *ang
     out->position.x = (float)p.position_m[0];
     out->position.y = (float)p.position_m[1];
     out->position.z = (float)p.position_m[2];
+    xr_world_update(&s->world, s->inst, (XrSession)(uintptr_t)s->handle, t, &ext, out);
     if (angvel) {
         angvel->x = (float)p.angular_velocity_rad_s[0];
         angvel->y = (float)p.angular_velocity_rad_s[1];
@@ -500,10 +506,10 @@ static uint32_t head_pose(xr_session *s, XrTime t, XrPosef *out, XrVector3f *ang
 static int space_pose(xr_session *s, const xr_space *sp, XrTime t, XrPosef *out, uint32_t *flags)
 {
     XrPosef base = xr_pose_identity();
-    *flags = HMD_POSE_VALID | HMD_POSE_TRACKED;
+    *flags = HMD_POSE_VALID | HMD_POSE_TRACKED | HMD_POSE_POSITION_VALID | HMD_POSE_POSITION_TRACKED;
     switch (sp->kind) {
     case XR_REFERENCE_SPACE_TYPE_LOCAL: break;
-    case XR_REFERENCE_SPACE_TYPE_STAGE: base.position.y = -STAGE_EYE_HEIGHT_M; break;
+    case XR_REFERENCE_SPACE_TYPE_STAGE: base = xr_world_stage_in_local(&s->world); break;
     case XR_REFERENCE_SPACE_TYPE_VIEW: *flags = head_pose(s, t, &base, NULL); break;
     default: return 0;
     }
@@ -528,11 +534,13 @@ static void locate(const xr_space *sp, const xr_space *base, XrTime t, XrSpaceLo
     if (!space_pose(sp->session, sp, t, &a, &fa) || !space_pose(base->session, base, t, &b, &fb)) return;
     if (!(fa & HMD_POSE_VALID) || !(fb & HMD_POSE_VALID)) return;
     *pose = xr_pose_mul(xr_pose_inv(b), a);
-    /* 3-DoF: orientation is tracked; position is valid (neck model), not tracked. */
+    /* Orientation is tracked; position is valid (the neck model), and
+     * tracked while the lighthouses' light reaches the headset. */
     *flags = XR_SPACE_LOCATION_ORIENTATION_VALID_BIT | XR_SPACE_LOCATION_ORIENTATION_TRACKED_BIT |
              XR_SPACE_LOCATION_POSITION_VALID_BIT;
-    if (sp->kind != XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW)
-        *flags |= XR_SPACE_LOCATION_POSITION_TRACKED_BIT; /* fixed relative to each other */
+    if ((sp->kind != XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW) ||
+        ((fa & fb) & HMD_POSE_POSITION_TRACKED))
+        *flags |= XR_SPACE_LOCATION_POSITION_TRACKED_BIT; /* fixed relative to each other, or seen */
     if (vflags && sp->kind == XR_REFERENCE_SPACE_TYPE_VIEW && base->kind != XR_REFERENCE_SPACE_TYPE_VIEW) {
         XrPosef hp;
         XrVector3f w = {0, 0, 0};
@@ -646,7 +654,8 @@ XrResult hxr_LocateViews(XrSession h, const XrViewLocateInfo *li, XrViewState *v
     }
     if ((fh & HMD_POSE_VALID) && have_base && (fb & HMD_POSE_VALID))
         vs->viewStateFlags = XR_VIEW_STATE_ORIENTATION_VALID_BIT | XR_VIEW_STATE_ORIENTATION_TRACKED_BIT |
-                             XR_VIEW_STATE_POSITION_VALID_BIT;
+                             XR_VIEW_STATE_POSITION_VALID_BIT |
+                             ((fh & fb & HMD_POSE_POSITION_TRACKED) ? XR_VIEW_STATE_POSITION_TRACKED_BIT : 0);
     return XR_SUCCESS;
 }
 

@@ -4,7 +4,8 @@
 # Checks: exit 0, no validation messages (OpenXR core validation, and the
 # Vulkan validation layer hello_xr loads on its device), at least MIN_FRAMES
 # frames composited (the runtime's HMD_XR_STATS file), and a last composited
-# frame (HMD_XR_DUMP_PNG) that is not blank. Then openxr_runtime_list.
+# frame (HMD_XR_DUMP_PNG) that is not blank. A synthesised walk with light
+# (HMD_CAPTURE) must show the head moving. Then openxr_runtime_list.
 # Usage: tests/openxr/hello_xr.sh BUILD [SECONDS] [MIN_FRAMES]
 set -u
 build=$1; secs=${2:-${HMD_XR_CHECK_SECONDS:-8}}; min=${3:-${HMD_XR_CHECK_MIN_FRAMES:-8}}
@@ -54,6 +55,24 @@ for g in Vulkan2 Vulkan; do
         echo "  ${summary#libhmd openxr: }"
     fi
 done
+# 6-DoF: a synthesised walk with two base stations (HMD_CAPTURE): the head
+# must move in LOCAL once the light has made a world.
+walk=$out/walk.pcap; stats=$out/stats-walk.txt; log=$out/hello_xr-walk.log
+if "$build/hmd-synth" --seed 2 --profile walk --seconds 30 --light -o "$walk" >/dev/null 2>&1; then
+    rm -f "$stats"
+    (sleep "$secs") | env XR_RUNTIME_JSON="$json" HMD_CAPTURE="$walk" HMD_XR_STATS="$stats" timeout $((secs + 60)) \
+        hello_xr -g Vulkan2 -ff Hmd -vc Stereo >"$log" 2>&1
+    gen=$(sed -n 's/^world_generation=//p' "$stats" 2>/dev/null)
+    travel=$(sed -n 's/^head_travel_m=//p' "$stats" 2>/dev/null)
+    if [ "${gen:-0}" -ge 1 ] && echo "${travel:-0,0,0}" | awk -F, '{ exit !($1 + $3 >= 0.1) }'; then
+        echo "openxr check: hello_xr on a synthesised walk: world generation $gen, head travel (x,y,z) $travel m"
+    else
+        echo "openxr check: hello_xr on a synthesised walk FAILED: world generation ${gen:-none}, head travel ${travel:-none} (log $log)"
+        fail=1
+    fi
+else
+    echo "openxr check: hmd-synth could not write $walk"; fail=1
+fi
 list=$out/runtime_list.txt
 XR_RUNTIME_JSON="$json" timeout 60 openxr_runtime_list >"$list" 2>&1
 if grep -q "libhmd" "$list" && grep -q "XR_KHR_vulkan_enable2" "$list"; then
