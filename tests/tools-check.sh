@@ -24,7 +24,7 @@ head -1 "$tmp/a.csv" | grep -q '^host_ns,ticks,seq,acc_x' && ok || bad "--csv he
 
 "$build/hmd-synth" --seed 5 --profile look-around --seconds 4 -o "$tmp/p.pcap" >/dev/null
 "$build/hmd-replay" --predict 20 --csv "$tmp/p.csv" "$tmp/p.pcap" > "$tmp/out" 2>&1 && ok || bad "--predict ran"
-head -1 "$tmp/p.csv" | grep -q '^t_ns,ticks,qw,qx,qy,qz,pw,px,py,pz,wx,wy,wz,flags$' && ok || bad "--predict --csv header"
+head -1 "$tmp/p.csv" | grep -q '^t_ns,ticks,qw,qx,qy,qz,pw,px,py,pz,wx,wy,wz,flags,ppx,ppy,ppz$' && ok || bad "--predict --csv header"
 n=$(sed -n 's/^samples *\([0-9]*\) unique.*/\1/p' "$tmp/out")
 rows=$(($(wc -l < "$tmp/p.csv") - 1))
 [ "$rows" -eq "$n" ] && ok || bad "--predict --csv has one row per sample ($rows, $n)"

@@ -36,7 +36,9 @@ static void usage(FILE *f)
             "  --csv FILE        one row per sample: host_ns,ticks,seq,acc_x,acc_y,acc_z,\n"
             "                    gyro_x,gyro_y,gyro_z,flags (m/s^2, rad/s, headset frame);\n"
             "                    with --predict: t_ns,ticks,qw,qx,qy,qz,pw,px,py,pz,wx,wy,wz,\n"
-            "                    flags: q fused at t, p predicted for t+MS from data up to t\n"
+            "                    flags,ppx,ppy,ppz: q fused at t, p predicted for t+MS from data\n"
+            "                    up to t; pp the device's position predicted for t+MS (light +\n"
+            "                    IMU, else the neck model; m)\n"
             "  --realtime        pace the replay at the captured rate (default: as fast\n"
             "                    as possible)\n"
             "  --optics          each eye's optics from the headset's config: FOV tangents,\n"
@@ -197,7 +199,7 @@ static int store_add(sample_store *st, const hmd_imu_sample *x, uint32_t n)
     return 0;
 }
 
-static int run_predict(const replay_opts *o, const sample_store *st, FILE *csv)
+static int run_predict(const replay_opts *o, const sample_store *st, FILE *csv, const replay_pose6 *pose6)
 {
     predict_eval_row *rows = csv ? calloc(st->n ? st->n : 1, sizeof *rows) : NULL;
     predict_eval_opts po = {.fusion = o->fusion, .predictor = o->predictor,
@@ -213,12 +215,15 @@ static int run_predict(const replay_opts *o, const sample_store *st, FILE *csv)
            o->predict_ms, fusion_method_name(o->fusion ? o->fusion : FUSION_ESKF),
            predict_method_name(o->predictor ? o->predictor : PREDICT_ADAPTIVE), ps.scored,
            ps.mean_deg, ps.p50_deg, ps.p99_deg, ps.max_deg, ps.rms_deg);
+    size_t cursor = 0;
     for (size_t k = 0; csv && k < st->n; k++) {
         const predict_eval_row *r = &rows[k];
-        fprintf(csv, "%lld,%llu,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.7f,%.7f,%.7f,%u\n",
+        double pp[3] = {NAN, NAN, NAN};
+        replay_pose6_predicted(pose6, &cursor, st->s[k].ticks, pp);
+        fprintf(csv, "%lld,%llu,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.7f,%.7f,%.7f,%u,%.6f,%.6f,%.6f\n",
                 (long long)st->s[k].sample_ns, (unsigned long long)st->s[k].ticks, r->q.w, r->q.x,
                 r->q.y, r->q.z, r->p.w, r->p.x, r->p.y, r->p.z, r->omega_rad_s[0],
-                r->omega_rad_s[1], r->omega_rad_s[2], r->fusion_flags);
+                r->omega_rad_s[1], r->omega_rad_s[2], r->fusion_flags, pp[0], pp[1], pp[2]);
     }
     free(rows);
     return 0;
@@ -255,7 +260,7 @@ int main(int argc, char **argv)
             return 1;
         }
         if (o.predict)
-            fprintf(csv, "t_ns,ticks,qw,qx,qy,qz,pw,px,py,pz,wx,wy,wz,flags\n");
+            fprintf(csv, "t_ns,ticks,qw,qx,qy,qz,pw,px,py,pz,wx,wy,wz,flags,ppx,ppy,ppz\n");
         else
             replay_csv_header(csv);
     }
@@ -289,6 +294,8 @@ int main(int argc, char **argv)
         rc = 1;
     }
     replay_pose6_init(&pose6, poses6, dev);
+    if (o.predict && csv)
+        replay_pose6_keep_predicted(&pose6, dev, o.predict_ms * 1e-3);
     replay_summary sum;
     replay_summary_init(&sum);
     sample_store store = {0};
@@ -378,8 +385,9 @@ int main(int argc, char **argv)
         timing_replay_free(&tr);
     }
     if (o.predict && rc == 0)
-        rc = run_predict(&o, &store, csv);
+        rc = run_predict(&o, &store, csv, &pose6);
     free(store.s);
+    replay_pose6_free(&pose6);
     if (csv && fclose(csv) != 0) {
         fprintf(stderr, "hmd-replay: %s: %s\n", o.csv_path, strerror(errno));
         rc = 1;

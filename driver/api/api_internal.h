@@ -107,6 +107,7 @@ struct api_device {
     int optics_warp_built[2];
     struct api_light *light;       /* the light path (api_light.c) */
     api_queue *poses6;             /* api_pose6, when a tool records them (api_poses6.c) */
+    double poses6_horizon_s;
     double render_scale;           /* hmd_device_open_info.render_scale, 1 when 0 */
 };
 

@@ -27,7 +27,12 @@ void api_poses6_on_sample(api_device *dev, uint64_t ticks, int64_t sample_ns)
                    .orientation = {p.orientation[0], p.orientation[1], p.orientation[2], p.orientation[3]},
                    .position_sigma_m = t6.have_world ? t6.position_sigma_m : NAN};
     for (int k = 0; k < 3; k++)
-        e.position_m[k] = p.position_m[k];
+        e.position_m[k] = e.predicted_position_m[k] = p.position_m[k];
+    if (dev->poses6_horizon_s > 0) {
+        api_tracking_pose_at(dev, dev->poses6_horizon_s, &p, &t6);
+        for (int k = 0; k < 3; k++)
+            e.predicted_position_m[k] = p.position_m[k];
+    }
     (void)api_queue_push(dev->poses6, &e); /* out of memory: the row is lost */
 }
 
@@ -51,6 +56,19 @@ static hmd_result locked_record(api_device *dev, int on)
 hmd_result api_poses6_record(hmd_device *handle, int on)
 {
     API_DEVICE_LOCKED(handle, locked_record(dev, on));
+}
+
+static hmd_result locked_set_horizon(api_device *dev, double h)
+{
+    if (!(h >= 0 && h <= 1))
+        return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "api_poses6_set_horizon: %g s is not within 0..1 s", h);
+    dev->poses6_horizon_s = h;
+    return HMD_SUCCESS;
+}
+
+hmd_result api_poses6_set_horizon(hmd_device *handle, double horizon_s)
+{
+    API_DEVICE_LOCKED(handle, locked_set_horizon(dev, horizon_s));
 }
 
 static hmd_result locked_read(api_device *dev, uint32_t cap, uint32_t *count_out, api_pose6 *out)
