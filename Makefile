@@ -134,7 +134,7 @@ bench: all
 	@python3 -c "import vqf" 2>/dev/null || pip install -q vqf 2>/dev/null || \
 	  echo "make bench: VQF not installable (pip install vqf): its reference column is skipped"
 	$(BUILD)/hmd-bench all --out $(BUILD)/bench --captures $(CAPTURES) --build $(BUILD)
-	for area in predict broad timing optics compositor lighthouse; do gnuplot -e "dir='$(BUILD)/bench'" tools/charts/$$area.gp || exit 1; done
+	for area in predict broad timing optics compositor lighthouse tracking6; do gnuplot -e "dir='$(BUILD)/bench'" tools/charts/$$area.gp || exit 1; done
 	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
 
 # valgrind memcheck on hmd-replay over each capture (not in check: slow).

@@ -30,10 +30,10 @@
 static const fusion_method fusions[] = {FUSION_ESKF, FUSION_MAHONY};
 static const predict_method predictors[] = {PREDICT_ADAPTIVE, PREDICT_CONST_VEL, PREDICT_HOLD};
 
-static void write_row(FILE *f, const char *scene, const char *fusion, const char *pred,
+static void write_row(FILE *f, const char *method, const char *scene, const char *fusion, const char *pred,
                       const track6_scene_result *r)
 {
-    fprintf(f, "%s,%s,%s,%llu", scene, fusion, pred, (unsigned long long)r->scored);
+    fprintf(f, "%s,%s,%s,%s,%llu", method, scene, fusion, pred, (unsigned long long)r->scored);
     for (int h = 0; h < TRACK6_SCENE_HORIZONS; h++)
         fprintf(f, ",%.4f,%.4f,%.4f,%.4f", r->pos_rms_mm[h], r->pos_p99_mm[h], r->ori_rms_deg[h],
                 r->ori_p99_deg[h]);
@@ -45,28 +45,30 @@ static int scenes(const bench_args *a)
     FILE *f = bench_open_csv(a, "tracking6.csv");
     if (!f)
         return 1;
-    fprintf(f, "scene,fusion,predictor,scored");
+    fprintf(f, "method,scene,fusion,predictor,scored");
     for (int h = 0; h < TRACK6_SCENE_HORIZONS; h++) {
         int ms = (int)lround(track6_scene_horizons_s[h] * 1e3);
         fprintf(f, ",pos_rms_mm_%d,pos_p99_mm_%d,ori_rms_deg_%d,ori_p99_deg_%d", ms, ms, ms, ms);
     }
     fprintf(f, "\n");
-    printf("tracking6: scene fusion predictor: position RMS/p99 mm and orientation RMS deg at 0 / 20 / 50 ms\n");
+    printf("tracking6: method scene fusion predictor: position RMS/p99 mm and orientation RMS deg at 0 / 20 / 50 ms\n");
+    for (int hold = 0; hold < 2; hold++)
     for (int s = 0; s < TRACK6_SCENE_COUNT; s++)
-        for (size_t fi = 0; fi < sizeof fusions / sizeof fusions[0]; fi++)
-            for (size_t pi = 0; pi < sizeof predictors / sizeof predictors[0]; pi++) {
+        for (size_t fi = 0; fi < (hold ? 1 : sizeof fusions / sizeof fusions[0]); fi++)
+            for (size_t pi = 0; pi < (hold ? 1 : sizeof predictors / sizeof predictors[0]); pi++) {
                 track6_scene_opts o = {.kind = (track6_scene_kind)s, .seed = 1, .seconds = a->quick ? 6 : 20,
-                                       .fusion = fusions[fi], .predictor = predictors[pi]};
+                                       .fusion = fusions[fi], .predictor = predictors[pi], .light_hold = hold};
+                const char *method = hold ? "light-hold" : "track6";
                 track6_scene_result r;
                 if (track6_scene_run(&o, &r) != 0) {
                     fclose(f);
                     return 1;
                 }
-                write_row(f, track6_scene_name(o.kind), fusion_method_name(o.fusion),
+                write_row(f, method, track6_scene_name(o.kind), fusion_method_name(o.fusion),
                           predict_method_name(o.predictor), &r);
-                printf("  %-6s %-8s %-12s %6.3f/%6.3f %6.3f/%6.3f %6.3f/%6.3f mm  %.3f %.3f %.3f deg\n",
-                       track6_scene_name(o.kind), fusion_method_name(o.fusion), predict_method_name(o.predictor),
-                       r.pos_rms_mm[0], r.pos_p99_mm[0], r.pos_rms_mm[1], r.pos_p99_mm[1], r.pos_rms_mm[2],
+                printf("  %-10s %-6s %-8s %-12s %6.3f/%6.3f %6.3f/%6.3f %6.3f/%6.3f mm  %.3f %.3f %.3f deg\n",
+                       method, track6_scene_name(o.kind), fusion_method_name(o.fusion),
+                       predict_method_name(o.predictor), r.pos_rms_mm[0], r.pos_p99_mm[0], r.pos_rms_mm[1], r.pos_p99_mm[1], r.pos_rms_mm[2],
                        r.pos_p99_mm[2], r.ori_rms_deg[0], r.ori_rms_deg[1], r.ori_rms_deg[2]);
             }
     return fclose(f) != 0;

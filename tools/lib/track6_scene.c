@@ -75,6 +75,15 @@ static void light_pose(const track6_scene_opts *o, const synth_motion *m, double
     *q = quat_normalize(quat_mul(to_quat(tr.q), quat_exp(rv)));
 }
 
+/* The baseline: the newest light position moved on to t by the velocity of
+ * the last two. */
+static void hold_position(double lp[2][3], const double lt[2], int n, double t, double out[3])
+{
+    double dt = lt[1] - lt[0];
+    for (int k = 0; k < 3; k++)
+        out[k] = lp[1][k] + (n >= 2 && dt > 0 ? (lp[1][k] - lp[0][k]) / dt * (t - lt[1]) : 0);
+}
+
 int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
 {
     track6_scene_opts o = *oin;
@@ -108,7 +117,8 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
     track6_init(t6, &o.track);
     double light_dt = 1.0 / o.light_hz, next_light = light_dt, return_at = -1, prev_shown[3] = {0},
            prev_true[3] = {0};
-    int have_prev = 0;
+    int have_prev = 0, n_light = 0;
+    double light_p[2][3] = {{0}}, light_t[2] = {0};
     uint64_t scored[TRACK6_SCENE_HORIZONS] = {0};
     double lost_end = o.lost_at_s + o.lost_s;
     if (o.lost_s > 0)
@@ -140,12 +150,20 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
                 double p[3];
                 quat q;
                 light_pose(&o, &m, next_light, &rng, p, &q);
-                track6_light(t6, (uint64_t)llround(next_light * 48e6), p, q);
+                if (track6_light(t6, (uint64_t)llround(next_light * 48e6), p, q)) {
+                    memcpy(light_p[0], light_p[1], sizeof light_p[0]);
+                    light_t[0] = light_t[1];
+                    memcpy(light_p[1], p, sizeof light_p[1]);
+                    light_t[1] = next_light;
+                    n_light++;
+                }
             }
             next_light += light_dt;
         }
         track6_pose tp;
         track6_get(t6, 0, &tp);
+        if (o.light_hold)
+            hold_position(light_p, light_t, n_light, t, tp.position_m);
         double truth_p[3] = {tr.pos[0], tr.pos[1], tr.pos[2]};
         if (o.lost_s > 0 && t >= o.lost_at_s && t < lost_end) {
             double e = dist_mm(tp.position_m, truth_p);
@@ -176,6 +194,8 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
             synth_truth th;
             synth_motion_eval(&m, t + hs, &th);
             track6_get(t6, hs, &tp);
+            if (o.light_hold)
+                hold_position(light_p, light_t, n_light, t + hs, tp.position_m);
             quat q = quat_mul(tp.off_q, predict_orientation(pr, hs));
             pe[h * n + scored[h]] = dist_mm(tp.position_m, th.pos);
             oe[h * n + scored[h]] = quat_angle_between(q, to_quat(th.q)) * 180 / M_PI;

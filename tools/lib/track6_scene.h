@@ -48,6 +48,9 @@ typedef struct track6_scene_opts {
     fusion_method fusion;
     predict_method predictor;
     track6_config track;
+    int light_hold;          /* 1: the baseline: position = the newest light pose
+                                moved on by the velocity of the last two (no IMU);
+                                orientation still track6's */
 } track6_scene_opts;
 
 typedef struct track6_scene_result {
