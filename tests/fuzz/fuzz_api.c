@@ -135,7 +135,9 @@ static void op_tracking(hmd_device *dev, script *s)
     }
     if (r == HMD_SUCCESS && (p.flags & HMD_POSE_VALID))
         unit_quat(p.orientation);
-    if (r == HMD_SUCCESS && (p.flags & ~15u))
+    if (r == HMD_SUCCESS && (p.flags & ~63u)) /* HMD_POSE_* up to POSITION_TRACKED */
+        abort();
+    if (r == HMD_SUCCESS && (!isfinite(p.position_m[0]) || !isfinite(p.position_m[1]) || !isfinite(p.position_m[2])))
         abort();
 }
 

@@ -14,7 +14,9 @@
  *                       light every 8 samples, min of several passes)
  *   tracking6_real.csv  per real capture: the fused poses' CSV, CPU per
  *                       capture second, the time from first light to the first
- *                       fused pose; pose_jitter.py's line when python3 runs it
+ *                       fused pose; pose_jitter.py's line when python3 runs it;
+ *                       on a .rec, agreement with libsurvive's POSE lines before
+ *                       the yank (tools/pose_agree.py, rigid alignment)
  */
 #include <math.h>
 #include <stdio.h>
@@ -253,6 +255,13 @@ static int real_one(const bench_args *a, FILE *f, const char *name)
              out);
     if (system(cmd) != 0)
         printf("    (pose_jitter.py did not run)\n");
+    if (strstr(name, ".rec")) {
+        /* libsurvive's own POSE lines, before the yank: a cross-check */
+        snprintf(cmd, sizeof cmd, "python3 tools/pose_agree.py '%s' '%s' 2>&1 | sed 's/^/    libsurvive: /'", path,
+                 out);
+        if (system(cmd) != 0)
+            printf("    (pose_agree.py did not run)\n");
+    }
     return 0;
 }
 
