@@ -305,6 +305,19 @@ static void assert_same_samples(const hmd_imu_sample *a, const hmd_imu_sample *b
     }
 }
 
+/* Opens a device on f, reads every sample until the stream ends, takes
+ * the stats and closes it; returns the sample count. */
+static size_t read_to_end(hmd_context *ctx, fault_tp *f, hmd_imu_sample *s, size_t cap,
+                          hmd_device_stats *st)
+{
+    hmd_device *dev = open_on(ctx, f);
+    size_t n = 0;
+    assert_int_equal(read_all(dev, s, cap, &n, 16), HMD_END_OF_STREAM);
+    assert_int_equal(hmd_device_get_stats(dev, st), HMD_SUCCESS);
+    hmd_device_close(dev);
+    return n;
+}
+
 static void assert_ticks_increasing(const hmd_imu_sample *s, size_t n)
 {
     for (size_t i = 1; i < n; i++)
@@ -635,6 +648,150 @@ static void test_reset_seq_restart_behind(void **state)
     check_reset(120, "ticks back, seq restarts 29 behind", 140);
 }
 
+/* A stale first report: one ring left queued from before the stream (ticks
+ * and seq of some earlier moment), then the real stream 1 ms later. It is
+ * dropped and counted, not taken for a device reset: every delivered tick is
+ * the raw tick of its sample, plus 2^32 per wrap, and nothing is re-based. */
+static void check_stale_first(uint32_t stale_ticks, uint8_t stale_seq, uint32_t start_ticks,
+                              uint8_t start_seq, const char *what)
+{
+    hmd_context *ctx = ctx_new();
+    fault_tp *f = ft_new(NULL);
+    imu_gen old = {.at_ticks = stale_ticks - 2 * TICKS_PER_MS, .at_seq = (uint8_t)(stale_seq - 2),
+                   .at_ns = 1000 * MS_NS};
+    imu_run(f, &old, 3); /* one report, newest stale_seq at stale_ticks */
+    imu_gen g = {.at_ticks = start_ticks, .at_seq = start_seq, .at_ns = 1001 * MS_NS};
+    imu_run(f, &g, 100);
+    static hmd_imu_sample s[256];
+    hmd_device_stats st;
+    size_t n = read_to_end(ctx, f, s, 256, &st);
+    print_message("stale first report (%s): %zu of 100 samples, resets %llu, stale first %llu, "
+                  "lost %llu, wraps %llu, first ticks %llu\n",
+                  what, n, (unsigned long long)st.device_resets,
+                  (unsigned long long)st.stale_first_imu_reports,
+                  (unsigned long long)st.lost_samples, (unsigned long long)st.tick_wraps,
+                  n ? (unsigned long long)s[0].ticks : 0ull);
+    assert_int_equal(n, 100);
+    assert_int_equal(st.device_resets, 0);
+    assert_int_equal(st.stale_first_imu_reports, 1);
+    assert_int_equal(st.lost_samples, 0);
+    assert_int_equal(st.stale_samples, 0);
+    uint64_t wraps = 0;
+    for (size_t i = 0; i < n; i++) {
+        uint32_t raw = start_ticks + (uint32_t)i * TICKS_PER_MS; /* what imu_run sent */
+        if (i && raw < start_ticks + (uint32_t)(i - 1) * TICKS_PER_MS)
+            wraps++;
+        assert_int_equal(s[i].seq, (uint8_t)(start_seq + i));
+        assert_int_equal(s[i].ticks, (wraps << 32) + raw);
+    }
+    assert_int_equal(st.tick_wraps, wraps);
+    hmd_context_destroy(ctx);
+}
+
+static void test_stale_first_report(void **state)
+{
+    (void)state;
+    /* index_lh2_cal's first two reports: 19.25 s behind, seq 104 ahead. */
+    check_stale_first(3592692399u, 126, 2668901283u, 230, "index_lh2_cal's numbers");
+    /* seq close by chance: the ticks alone disown it. */
+    check_stale_first(3592692399u, 228, 2668901283u, 230, "seq 2 behind, ticks far");
+    /* seq ahead, where the ring rule would drop the real stream as stale. */
+    check_stale_first(100000000u, 20, 60000000u, 250, "seq 26 ahead");
+    /* The stream wraps 20 ms in: unwrapped = raw + 2^32 after the wrap. */
+    check_stale_first(1000000000u, 7, 0xffffffffu - 20 * TICKS_PER_MS, 90, "stream wraps");
+}
+
+/* A first report that is part of the stream is kept: no sample lost. */
+static void test_first_report_confirmed(void **state)
+{
+    (void)state;
+    hmd_context *ctx = ctx_new();
+    fault_tp *f = ft_new(NULL);
+    imu_gen g = {.at_ticks = 123456789u, .at_seq = 40, .at_ns = 1000 * MS_NS};
+    imu_run(f, &g, 50);
+    static hmd_imu_sample s[128];
+    hmd_device_stats st;
+    size_t n = read_to_end(ctx, f, s, 128, &st);
+    assert_int_equal(n, 50);
+    assert_int_equal(st.stale_first_imu_reports, 0);
+    assert_int_equal(st.device_resets, 0);
+    assert_int_equal(s[0].seq, 40);
+    assert_int_equal(s[0].ticks, 123456789u);
+    assert_int_equal(s[49].ticks, 123456789u + 49 * TICKS_PER_MS);
+    hmd_context_destroy(ctx);
+}
+
+/* The newest raw ticks of the nth (1-based) 0x20 report of a capture. */
+static uint32_t capture_imu_ticks(const char *path, int nth)
+{
+    transport_open_info oi = {.path = path, .pacing = HMD_PACING_FAST};
+    transport *t = NULL;
+    char err[TRANSPORT_ERROR_MAX];
+    assert_int_equal(transport_open_replay(&oi, &t, err), HMD_SUCCESS);
+    uint8_t buf[TRANSPORT_REPORT_MAX];
+    size_t len = 0;
+    int64_t at = 0;
+    uint32_t newest = 0;
+    for (int seen = 0; seen < nth;) {
+        assert_int_equal(transport_read_input(t, 0, buf, sizeof buf, &len, &at), HMD_SUCCESS);
+        if (len != VIVE_REPORT_IMU_LEN || buf[0] != VIVE_REPORT_IMU)
+            continue;
+        seen++;
+        vive_imu_state one = {0};
+        vive_raw_sample out[3];
+        int k = 0;
+        assert_int_equal(vive_decode_imu(&one, buf, len, out, &k), HMD_SUCCESS);
+        newest = out[k - 1].ticks;
+    }
+    transport_close(t);
+    return newest;
+}
+
+/* The real capture whose first IMU report is stale: no reset, and the first
+ * sample's ticks are the raw ticks of the second report's ring. */
+static void test_index_lh2_cal_stale_first(void **state)
+{
+    (void)state;
+    const char *d = getenv("HMD_CAPTURES");
+    char path[1024];
+    snprintf(path, sizeof path, "%s/index_lh2_cal.pcap.gz", d && d[0] ? d : "../shared/captures");
+    if (access(path, R_OK) != 0) {
+        print_message("skipped: %s is absent (set HMD_CAPTURES)\n", path);
+        skip();
+    }
+    uint32_t first = capture_imu_ticks(path, 1), second = capture_imu_ticks(path, 2);
+    hmd_context *ctx = ctx_new();
+    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device *dev = NULL;
+    assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_SUCCESS);
+    static hmd_imu_sample s[64];
+    uint32_t got = 0;
+    assert_int_equal(hmd_device_read_samples(dev, 0, 64, &got, s), HMD_SUCCESS);
+    assert_true(got > 3);
+    hmd_imu_sample head = s[0], last = s[got - 1];
+    while (hmd_device_read_samples(dev, 0, 64, &got, s) == HMD_SUCCESS)
+        if (got)
+            last = s[got - 1];
+    hmd_device_stats st;
+    hmd_device_get_stats(dev, &st);
+    print_message("index_lh2_cal: raw ticks %u then %u; first sample %llu, resets %llu, stale "
+                  "first %llu, last sample %llu\n",
+                  first, second, (unsigned long long)head.ticks,
+                  (unsigned long long)st.device_resets,
+                  (unsigned long long)st.stale_first_imu_reports, (unsigned long long)last.ticks);
+    assert_int_equal(st.device_resets, 0);
+    assert_int_equal(st.stale_first_imu_reports, 1);
+    assert_int_equal(st.tick_wraps, 0);
+    /* The second report's ring: its oldest sample is at most 2 samples
+     * (2 ms of ticks) before its newest. */
+    assert_true(head.ticks <= second && second - head.ticks <= 2 * TICKS_PER_MS + 1000);
+    /* The whole capture lasts about 19.4 s: the last sample is that far on
+     * from the raw clock, not 19.25 s more. */
+    assert_true(last.ticks > second && last.ticks - second < 20ull * 48000000u);
+    hmd_device_close(dev);
+    hmd_context_destroy(ctx);
+}
+
 /* 100 reports with one arrival time (a USB burst): every sample, in order. */
 static void test_burst_of_100(void **state)
 {
@@ -799,6 +956,9 @@ int main(void)
         cmocka_unit_test(test_reset_ticks_back_seq_continues),
         cmocka_unit_test(test_reset_ticks_and_seq_restart),
         cmocka_unit_test(test_reset_seq_restart_behind),
+        cmocka_unit_test(test_stale_first_report),
+        cmocka_unit_test(test_first_report_confirmed),
+        cmocka_unit_test(test_index_lh2_cal_stale_first),
         cmocka_unit_test(test_burst_of_100),
         cmocka_unit_test(test_bad_reports_interleaved),
         cmocka_unit_test(test_rec_out_of_range_numbers),

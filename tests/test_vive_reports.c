@@ -223,14 +223,19 @@ static void test_imu_stale_boundary(void **state)
     vive_imu_state st = {0};
     vive_raw_sample out[3];
     int n = 0;
+    /* A first report and the one that confirms it (their ticks are near;
+     * this file's ticks jump where seq wraps, so 255 cannot confirm 2). */
+    n = decode_slots(&st, 1, 255, 0, out);
     n = decode_slots(&st, 2, 0, 1, out);
+    assert_int_equal(st.confirmed, 1);
+    assert_int_equal(st.duplicates, 2);
     n = decode_slots(&st, 255, 254, 253, out); /* newest 3 behind seq 2, across the wrap */
     assert_int_equal(n, 0);
-    assert_int_equal(st.duplicates, 3);
+    assert_int_equal(st.duplicates, 5);
     assert_int_equal(st.stale, 0);
     n = decode_slots(&st, 254, 253, 252, out); /* 4 behind */
     assert_int_equal(n, 0);
-    assert_int_equal(st.duplicates, 3);
+    assert_int_equal(st.duplicates, 5);
     assert_int_equal(st.stale, 3);
     assert_int_equal(st.last_seq, 2);
     /* About 100 behind: stale (the int8 difference is -98). */
@@ -248,6 +253,7 @@ static void test_imu_reset_resync(void **state)
     vive_raw_sample out[3];
     int n = 0;
     n = decode_slots(&st, 98, 99, 100, out);
+    n = decode_slots(&st, 99, 100, 101, out); /* confirms the first */
     n = decode_slots(&st, 0, 1, 2, out);
     assert_int_equal(n, 0);
     n = decode_slots(&st, 1, 2, 3, out);
@@ -259,9 +265,79 @@ static void test_imu_reset_resync(void **state)
     assert_int_equal(out[2].seq, 4);
     assert_int_equal(st.stale, 6);
     assert_int_equal(st.last_seq, 4);
+    assert_int_equal(st.stale_first, 0); /* a restart mid-stream is not a candidate */
     n = decode_slots(&st, 3, 4, 5, out);
     assert_int_equal(n, 1);
     assert_int_equal(out[0].seq, 5);
+}
+
+/* One report with these slot seqs and ticks (newest in slot 2, each sample
+ * 1 ms = 48000 ticks before the next). */
+static int decode_at(vive_imu_state *st, uint8_t seq, uint32_t ticks, vive_raw_sample out[3])
+{
+    uint8_t b[52];
+    int n = -1;
+    imu_report(b, (uint8_t)(seq - 2), (uint8_t)(seq - 1), seq);
+    for (int i = 0; i < 3; i++)
+        put32(b + 1 + 17 * i + 12, ticks - 48000u * (uint32_t)(2 - i));
+    assert_int_equal(vive_decode_imu(st, b, 52, out, &n), HMD_SUCCESS);
+    return n;
+}
+
+/* A first report far from the next in ticks (index_lh2_cal's first two:
+ * 19.25 s back, seq 104 on) is disowned: counted, and the next is decoded
+ * as the first, whole, with nothing lost; the third confirms it. */
+static void test_imu_stale_first_report(void **state)
+{
+    (void)state;
+    vive_imu_state st = {0};
+    vive_raw_sample out[3];
+    assert_int_equal(decode_at(&st, 126, 3592692399u, out), 3);
+    assert_int_equal(st.confirmed, 0);
+    assert_int_equal(decode_at(&st, 230, 2668901283u, out), 3);
+    assert_int_equal(st.stale_first, 1);
+    assert_int_equal(st.confirmed, 0);
+    assert_int_equal(st.lost, 0);
+    assert_int_equal(st.gaps, 0);
+    assert_int_equal(out[0].seq, 228);
+    assert_int_equal(out[2].ticks, 2668901283u);
+    assert_int_equal(decode_at(&st, 231, 2668901283u + 48000u, out), 1);
+    assert_int_equal(st.confirmed, 1);
+    assert_int_equal(st.stale_first, 1);
+    assert_int_equal(st.lost, 0);
+    /* Far in seq alone (ticks near) disowns too; once confirmed, never again. */
+    vive_imu_state s2 = {0};
+    decode_at(&s2, 10, 1000000u, out);
+    decode_at(&s2, 80, 1048000u, out);
+    assert_int_equal(s2.stale_first, 1);
+    decode_at(&s2, 81, 1096000u, out);
+    assert_int_equal(s2.confirmed, 1);
+    assert_int_equal(decode_at(&s2, 150, 2000000000u, out), 3); /* a gap, not a candidate */
+    assert_int_equal(s2.stale_first, 1);
+    assert_int_equal(s2.lost, 66);
+}
+
+/* The confirm window's edges: 32 seqs and 0.1 s of ticks on. */
+static void test_imu_first_report_window(void **state)
+{
+    (void)state;
+    vive_raw_sample out[3];
+    vive_imu_state a = {0}, b = {0}, c = {0}, d = {0};
+    decode_at(&a, 10, 5000000u, out);
+    assert_int_equal(decode_at(&a, 42, 5000000u + 4800000u, out), 3); /* 32 on, 0.1 s: kept */
+    assert_int_equal(a.confirmed, 1);
+    assert_int_equal(a.stale_first, 0);
+    assert_int_equal(a.lost, 29);
+    decode_at(&b, 10, 5000000u, out);
+    decode_at(&b, 43, 5000000u + 48000u, out); /* 33 on */
+    assert_int_equal(b.stale_first, 1);
+    decode_at(&c, 10, 5000000u, out);
+    decode_at(&c, 11, 5000000u + 4800001u, out); /* 1 tick past 0.1 s */
+    assert_int_equal(c.stale_first, 1);
+    decode_at(&d, 10, 5000000u, out);
+    assert_int_equal(decode_at(&d, 9, 5000000u - 48000u, out), 0); /* a ring repeat trails */
+    assert_int_equal(d.confirmed, 1);
+    assert_int_equal(d.stale_first, 0);
 }
 
 static void test_imu_bad_reports(void **state)
@@ -473,6 +549,8 @@ int main(void)
         cmocka_unit_test(test_imu_seq_backwards),
         cmocka_unit_test(test_imu_stale_boundary),
         cmocka_unit_test(test_imu_reset_resync),
+        cmocka_unit_test(test_imu_stale_first_report),
+        cmocka_unit_test(test_imu_first_report_window),
         cmocka_unit_test(test_imu_bad_reports),
         cmocka_unit_test(test_tick_unwrap),
         cmocka_unit_test(test_tick_unwrap_backwards_is_forward),

@@ -83,6 +83,11 @@ struct api_device {
     transport *transport;
     vive_device_desc desc;
     vive_imu_state imu_state;
+    /* The first IMU report's samples, held until the next report confirms
+     * them (vive_decode_imu): a stale one never reaches the unwrap. */
+    vive_raw_sample imu_held[3];
+    int imu_held_n;
+    int64_t imu_held_arrival_ns;
     vive_tick_unwrap imu_ticks;
     vive_tick_unwrap vsync_ticks;  /* only until the first IMU sample arrives */
     int have_imu_ticks;

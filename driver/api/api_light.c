@@ -58,14 +58,17 @@ struct api_light {
 };
 
 /* The first light entry near the IMU's time (a capture's first report can
- * hold entries from long before it: PROTOCOL.md 5). */
+ * hold entries from long before it: PROTOCOL.md 5). Near: at most 0.1 s
+ * before the newest IMU sample (a light report is never that late; on
+ * index_lh2_cal one entry sits 0.998 s before the first sample) and less
+ * than 1 s after it. */
 static void note_light(api_device *dev, uint64_t ticks)
 {
     struct api_light *l = dev->light;
     if (l->first_light_ticks || !dev->have_imu_ticks)
         return;
-    uint64_t ref = dev->imu_ticks.value, d = ticks > ref ? ticks - ref : ref - ticks;
-    if (d < 48000000u)
+    uint64_t ref = dev->imu_ticks.value;
+    if (ticks + 4800000u >= ref && ticks < ref + 48000000u)
         l->first_light_ticks = ticks;
 }
 

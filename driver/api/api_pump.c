@@ -27,7 +27,8 @@ static uint64_t api_unwrap_vsync(api_device *dev, uint32_t ticks)
  * spurious wrap). The host clock tells the two apart: ticks that run more
  * than a second ahead of the time the host saw pass cannot be real. Then
  * the count is re-based to go on from the host's elapsed time, so ticks keep
- * increasing, the clock map sees no jump, and the reset is counted. */
+ * increasing, the clock map sees no jump, and the reset is counted. A stale
+ * first report, which would look the same, never gets here (api_on_imu). */
 static uint64_t api_unwrap_imu(api_device *dev, uint32_t raw, int64_t arrival_ns)
 {
     vive_tick_unwrap *u = &dev->imu_ticks;
@@ -61,14 +62,9 @@ static hmd_result api_note_bad_report(api_device *dev, hmd_result r, const uint8
     return HMD_SUCCESS; /* counted, the stream goes on */
 }
 
-static hmd_result api_on_imu(api_device *dev, const uint8_t *buf, size_t len, int64_t arrival_ns)
+static hmd_result api_on_imu_samples(api_device *dev, const vive_raw_sample *raw, int n,
+                                     int64_t arrival_ns)
 {
-    vive_raw_sample raw[3];
-    int n = 0;
-    hmd_result r = vive_decode_imu(&dev->imu_state, buf, len, raw, &n);
-    if (r != HMD_SUCCESS)
-        return api_note_bad_report(dev, r, buf, len, VIVE_REPORT_IMU_LEN);
-    dev->stats.imu_reports++;
     for (int i = 0; i < n; i++) {
         hmd_imu_sample s;
         memset(&s, 0, sizeof s);
@@ -97,6 +93,37 @@ static hmd_result api_on_imu(api_device *dev, const uint8_t *buf, size_t len, in
         dev->stats.samples++;
     }
     return HMD_SUCCESS;
+}
+
+/* The decoder judges whether the first report belongs to the stream
+ * (vive_reports.h); until it says so, the first report's samples wait here,
+ * so a stale one is dropped before it can set the tick count, the clock map
+ * or the filter. The cost is one report (about 1 ms) of delay, once; a
+ * stream of a single IMU report delivers nothing. */
+static hmd_result api_on_imu(api_device *dev, const uint8_t *buf, size_t len, int64_t arrival_ns)
+{
+    vive_raw_sample raw[3];
+    int n = 0;
+    hmd_result r = vive_decode_imu(&dev->imu_state, buf, len, raw, &n);
+    if (r != HMD_SUCCESS)
+        return api_note_bad_report(dev, r, buf, len, VIVE_REPORT_IMU_LEN);
+    dev->stats.imu_reports++;
+    if (!dev->imu_state.confirmed) {
+        /* A candidate first report (the one held before it, if any, was
+         * disowned: counted in imu_state.stale_first). */
+        memcpy(dev->imu_held, raw, sizeof raw);
+        dev->imu_held_n = n;
+        dev->imu_held_arrival_ns = arrival_ns;
+        return HMD_SUCCESS;
+    }
+    if (dev->imu_held_n) {
+        int held = dev->imu_held_n;
+        dev->imu_held_n = 0;
+        r = api_on_imu_samples(dev, dev->imu_held, held, dev->imu_held_arrival_ns);
+        if (r != HMD_SUCCESS)
+            return r;
+    }
+    return api_on_imu_samples(dev, raw, n, arrival_ns);
 }
 
 static hmd_result api_on_lightcap(api_device *dev, const uint8_t *buf, size_t len,

@@ -197,6 +197,7 @@ static hmd_result api_locked_device_get_stats(api_device *dev, hmd_device_stats 
     out->stale_samples = dev->imu_state.stale;
     out->lost_samples = dev->imu_state.lost;
     out->gaps = dev->imu_state.gaps;
+    out->stale_first_imu_reports = dev->imu_state.stale_first;
     out->tick_wraps = dev->imu_ticks.wraps;
     out->replay_progress = dev->transport->progress;
     out->pacing_gaps_skipped = dev->transport->pacing_gaps_skipped;

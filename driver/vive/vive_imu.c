@@ -19,6 +19,9 @@
  * reset): the next report is taken as a fresh start instead of dropping data
  * until the counter catches up with the old last_seq (up to 127 ms). */
 #define VIVE_IMU_RESYNC_REPORTS 3
+/* The window in which the next report confirms the first (vive_reports.h). */
+#define VIVE_IMU_CONFIRM_SEQ 32
+#define VIVE_IMU_CONFIRM_TICKS 4800000u /* 0.1 s at 48 MHz */
 
 /*
  * Every step is taken as forward, modulo 2^32: (uint32_t)(ticks - last) is
@@ -61,6 +64,25 @@ static int vive_seq_diff(uint8_t seq, uint8_t ref)
     return (int8_t)(uint8_t)(seq - ref);
 }
 
+/* Sorts the ring oldest first by seq relative to ref, so the order is a total
+ * order on plain ints (a pairwise int8 comparison is not transitive); key[i]
+ * is then slot[i]'s position relative to ref. */
+static void vive_imu_order(vive_raw_sample slot[VIVE_IMU_SLOTS], int key[VIVE_IMU_SLOTS], uint8_t ref)
+{
+    for (int i = 0; i < VIVE_IMU_SLOTS; i++)
+        key[i] = vive_seq_diff(slot[i].seq, ref);
+    for (int i = 1; i < VIVE_IMU_SLOTS; i++) { /* insertion sort */
+        vive_raw_sample s = slot[i];
+        int k = key[i], j = i - 1;
+        for (; j >= 0 && key[j] > k; j--) {
+            slot[j + 1] = slot[j];
+            key[j + 1] = key[j];
+        }
+        slot[j + 1] = s;
+        key[j + 1] = k;
+    }
+}
+
 hmd_result vive_decode_imu(vive_imu_state *st, const uint8_t *buf, size_t len,
                            vive_raw_sample out[3], int *count_out)
 {
@@ -74,35 +96,34 @@ hmd_result vive_decode_imu(vive_imu_state *st, const uint8_t *buf, size_t len,
     for (int i = 0; i < VIVE_IMU_SLOTS; i++)
         vive_imu_read_slot(buf + 1 + VIVE_IMU_SLOT_LEN * i, &slot[i]);
 
-    /* Sort key: seq relative to a fixed reference, so the order is a total
-     * order on plain ints (a pairwise int8 comparison is not transitive).
-     * Before the first report the reference is slot 0. */
-    uint8_t ref = st->started ? st->last_seq : slot[0].seq;
+    /* Before the first report the reference is slot 0. */
     int key[VIVE_IMU_SLOTS];
-    for (int i = 0; i < VIVE_IMU_SLOTS; i++)
-        key[i] = vive_seq_diff(slot[i].seq, ref);
-    for (int i = 1; i < VIVE_IMU_SLOTS; i++) { /* insertion sort, oldest first */
-        vive_raw_sample s = slot[i];
-        int k = key[i], j = i - 1;
-        for (; j >= 0 && key[j] > k; j--) {
-            slot[j + 1] = slot[j];
-            key[j + 1] = key[j];
-        }
-        slot[j + 1] = s;
-        key[j + 1] = k;
-    }
+    vive_imu_order(slot, key, st->started ? st->last_seq : slot[0].seq);
 
+    if (st->started && !st->confirmed) {
+        const vive_raw_sample *newest = &slot[VIVE_IMU_SLOTS - 1];
+        int d = key[VIVE_IMU_SLOTS - 1];
+        int64_t step = (int32_t)(newest->ticks - st->first_ticks);
+        if (d >= -VIVE_IMU_STALE_AFTER && d <= VIVE_IMU_CONFIRM_SEQ &&
+            step >= -(int64_t)VIVE_IMU_CONFIRM_TICKS && step <= VIVE_IMU_CONFIRM_TICKS) {
+            st->confirmed = 1;
+        } else {
+            st->stale_first++; /* disowned: this report is the candidate now */
+            st->started = 0;
+            vive_imu_order(slot, key, slot[0].seq);
+        }
+    }
     if (st->started && key[VIVE_IMU_SLOTS - 1] < -VIVE_IMU_STALE_AFTER) {
         if (++st->stale_run < VIVE_IMU_RESYNC_REPORTS) {
             st->stale += VIVE_IMU_SLOTS;
             return HMD_SUCCESS;
         }
         st->started = 0; /* sequence restarted: take this report as the first */
-        ref = slot[0].seq;
-        for (int i = 0; i < VIVE_IMU_SLOTS; i++)
-            key[i] = vive_seq_diff(slot[i].seq, ref);
+        vive_imu_order(slot, key, slot[0].seq);
     }
     st->stale_run = 0;
+    if (!st->started && !st->confirmed)
+        st->first_ticks = slot[VIVE_IMU_SLOTS - 1].ticks; /* a candidate */
 
     int n = 0;
     int have_cur = st->started;

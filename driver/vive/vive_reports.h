@@ -69,6 +69,11 @@ typedef struct vive_imu_state {
     /* Added: stale reports in a row; the third in a row is taken as a restart
      * of the sequence (device reset) and decoded as a first report. */
     uint32_t stale_run;
+    /* The first report of a stream is a candidate until the next one confirms
+     * it (see vive_decode_imu); stale_first counts the candidates disowned. */
+    int confirmed;
+    uint32_t first_ticks;  /* the candidate's newest ticks */
+    uint64_t stale_first;  /* first reports disowned (left from before the stream) */
 } vive_imu_state;
 
 /* Decodes a 0x20 report into its new samples, oldest first (up to 3).
@@ -79,7 +84,28 @@ typedef struct vive_imu_state {
  * trails last_seq by more than 3 (more than the ring explains): then all three
  * are stale. The third stale report in a row is taken as a restart of the
  * sequence (device reset) and decoded as a first report. The first report
- * delivers all three slots, ordered. */
+ * delivers all three slots, ordered.
+ * The very first report of a stream may be one the device left queued from
+ * before (a stale report: PROTOCOL.md 5 says the same of light), so it is
+ * only a candidate, and confirmed stays 0, until the next report shows it
+ * belongs to the same stream: that report's newest sample is -3..32 seqs
+ * (a ring repeat may trail, as above) and within 0.1 s of ticks of the
+ * candidate's newest. A report that does not
+ * confirm it disowns it instead: stale_first++, and that report is decoded
+ * as a new first report and candidate (nothing counted lost or stale). So a
+ * caller that must not act on a stale report holds the first report's
+ * samples until confirmed is 1 (the api pump does), and drops the held ones
+ * when stale_first grows. A restart after three stale reports mid-stream is
+ * not a candidate again: it is confirmed by the stream it interrupts.
+ * Why here and not in the api's tick unwrap: whether a report belongs to the
+ * stream is a fact about the samples that seq and ticks decide together,
+ * without host time (one HID endpoint delivers reports about 1 ms apart, so
+ * the next report's newest sample is a few seqs and ms on; a stale report can
+ * sit tens of seconds away with any seq). The unwrap sees only ticks and
+ * arrival times, so it reads that step as a device reset and re-bases every
+ * later tick, which is right only mid-stream. The window is wide enough that
+ * queue delay or a few samples lost at the start do not disown a good first
+ * report; a wrong disown would cost one report (3 ms of samples). */
 hmd_result vive_decode_imu(vive_imu_state *st, const uint8_t *buf, size_t len,
                            vive_raw_sample out[3], int *count_out);
 

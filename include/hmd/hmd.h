@@ -201,6 +201,8 @@ typedef struct hmd_device_stats {
     uint64_t vsyncs_unread_dropped; /* the same for vsync events (over 8192) */
     double replay_progress;    /* share of the capture file consumed, 0..1; 0 live */
     uint64_t pacing_gaps_skipped; /* real-time replay: capture gaps over 10 s not slept */
+    uint64_t stale_first_imu_reports; /* a first IMU report the next one disowned (left from
+                                         before the stream): dropped, not a device reset */
 } hmd_device_stats;
 
 HMD_API const char *hmd_result_string(hmd_result result);

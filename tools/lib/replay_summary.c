@@ -130,6 +130,11 @@ void replay_summary_print(FILE *f, const char *path, const hmd_device_info *info
             (unsigned long long)s->time_gaps);
     fprintf(f, "saturated    %llu samples\n", (unsigned long long)st->saturated_samples);
     fprintf(f, "tick wraps   %llu\n", (unsigned long long)st->tick_wraps);
+    if (st->device_resets || st->stale_first_imu_reports)
+        fprintf(f, "resets       %llu device resets (count re-based), %llu stale first IMU report "
+                   "dropped\n",
+                (unsigned long long)st->device_resets,
+                (unsigned long long)st->stale_first_imu_reports);
     if (s->samples) {
         double mean[3];
         for (int i = 0; i < 3; i++)
