@@ -34,11 +34,15 @@ grep -q 'truth: vblank counter exact' "$tmp/out" && ok || bad "--timing checks t
 "$build/hmd-replay" --predict 20 --fusion nonsense "$tmp/p.pcap" >/dev/null 2>&1; [ $? -eq 2 ] && ok || bad "bad --fusion: exit 2"
 
 "$build/hmd-synth" --seed 3 --profile still --seconds 3 --light -o "$tmp/l.pcap" >/dev/null
-"$build/hmd-replay" --poses "$tmp/l.csv" "$tmp/l.pcap" > "$tmp/out" 2>&1 && ok || bad "--poses ran"
-head -1 "$tmp/l.csv" | grep -q '^t_ns,ticks,px,py,pz,qw,qx,qy,qz,flags,residual$' && ok || bad "--poses header"
+"$build/hmd-replay" --light-poses "$tmp/l.csv" --poses "$tmp/f.csv" "$tmp/l.pcap" > "$tmp/out" 2>&1 && ok || bad "--light-poses ran"
+head -1 "$tmp/l.csv" | grep -q '^t_ns,ticks,px,py,pz,qw,qx,qy,qz,flags,residual$' && ok || bad "--light-poses header"
 n=$(sed -n 's/^poses *\([0-9]*\),.*/\1/p' "$tmp/out")
 rows=$(($(wc -l < "$tmp/l.csv") - 1))
-[ -n "$n" ] && [ "$rows" -eq "$n" ] && [ "$rows" -gt 200 ] && ok || bad "--poses has one row per pose ($rows rows, $n poses)"
+[ -n "$n" ] && [ "$rows" -eq "$n" ] && [ "$rows" -gt 200 ] && ok || bad "--light-poses has one row per pose ($rows rows, $n poses)"
+head -1 "$tmp/f.csv" | grep -q '^t_ns,ticks,px,py,pz,qw,qx,qy,qz,flags,sigma$' && ok || bad "--poses (fused) header"
+n=$(sed -n 's/^pose 6-DoF *\([0-9]*\) fused.*/\1/p' "$tmp/out")
+rows=$(($(wc -l < "$tmp/f.csv") - 1))
+[ -n "$n" ] && [ "$rows" -eq "$n" ] && [ "$rows" -gt 1000 ] && ok || bad "--poses has one fused row per sample once tracked ($rows rows, $n in the summary)"
 [ "$(grep -c '^  station  slot [01]: .*, at \[' "$tmp/out")" -eq 2 ] && ok || bad "summary lists both stations placed"
 
 "$build/hmd-synth" --seed 4 --profile still --seconds 1 -o "$tmp/rt.pcap" >/dev/null
