@@ -1,6 +1,7 @@
 /*
  * The whole API driven by a fuzzed capture and a fuzzed call script:
- * the reads, tracking (set_tracking with any method, locate at any time),
+ * the reads, tracking (set_tracking with any method, locate and locate_ext
+ * at any time, with any ext size),
  * timing (vsync and photon prediction, ticks to host at any frame and tick),
  * optics (size, projection, distortion, visibility mask and hidden-area mesh,
  * any eye, scale, kind and capacity; not the warp mesh, whose build measures
@@ -12,11 +13,14 @@
  * Input: capture bytes, script bytes, u16 LE script length (clamped to what
  * is there). The script sits after the capture, so a mutation of the capture
  * leaves the calls as they were. Each op byte picks a call (op % 8) and the
- * bytes after it its arguments (zeros once the script runs out); between ops
- * the stream is pumped, so calls interleave with samples arriving. What each
- * call returns is checked against its contract: a result the header allows,
- * a message on every error, unit quaternions, predictions that go forward
- * with the frame, two-call idioms that agree with themselves.
+ * bytes after it its arguments (zeros once the script runs out): times,
+ * frames and ticks near "now", near the ends of the 64-bit ranges, or any.
+ * The script runs up to FUZZ_ROUNDS times, the stream moving on by one read
+ * between passes, so calls interleave with samples arriving. What each call
+ * returns is checked against its contract: a result the header allows, a
+ * message on every error, unit quaternions, vsync and photon times that go
+ * forward with the frame, host times ordered as the ticks are, sizes that
+ * are not 0, two-call idioms that agree with themselves.
  */
 #include <math.h>
 #include <stdint.h>
@@ -131,13 +135,27 @@ static void op_tracking(hmd_device *dev, script *s)
         hmd_pose now;
         check(hmd_device_locate_from_now(dev, 0.0, &now));
         int64_t at = s_near(s, now.time_ns, 1000000);
-        r = check(hmd_device_locate(dev, at, &p));
+        if (b & 32) {
+            /* Any ext size: a smaller one fills only what fits. */
+            hmd_pose_ext ext;
+            memset(&ext, 0xa5, sizeof ext);
+            ext.size = (uint32_t)(s_u8(s) % (sizeof ext + 8));
+            r = check(hmd_device_locate_ext(dev, at, &p, (b & 64) ? NULL : &ext));
+            if (r == HMD_SUCCESS && !(b & 64) && ext.size >= sizeof ext &&
+                !(isnan(ext.position_sigma_m) || ext.position_sigma_m >= 0))
+                abort();
+        } else {
+            r = check(hmd_device_locate(dev, at, &p));
+        }
     }
+    const uint32_t known = HMD_POSE_VALID | HMD_POSE_TRACKED | HMD_POSE_PREDICTED |
+                           HMD_POSE_DEGRADED | HMD_POSE_POSITION_VALID | HMD_POSE_POSITION_TRACKED;
     if (r == HMD_SUCCESS && (p.flags & HMD_POSE_VALID))
         unit_quat(p.orientation);
-    if (r == HMD_SUCCESS && (p.flags & ~63u)) /* HMD_POSE_* up to POSITION_TRACKED */
+    if (r == HMD_SUCCESS && (p.flags & HMD_POSE_POSITION_VALID) &&
+        !(isfinite(p.position_m[0]) && isfinite(p.position_m[1]) && isfinite(p.position_m[2])))
         abort();
-    if (r == HMD_SUCCESS && (!isfinite(p.position_m[0]) || !isfinite(p.position_m[1]) || !isfinite(p.position_m[2])))
+    if (r == HMD_SUCCESS && (p.flags & ~known))
         abort();
 }
 
