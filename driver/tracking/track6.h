@@ -32,12 +32,15 @@
  *     from the fusion's up at the first pose put that instant's tilt error
  *     (~1 deg mid-walk: 27 mm at 1.6 m from the origin) into every pose.
  *   - Position: per world axis a Kalman filter on (position, velocity,
- *     accelerometer bias), driven by the linear acceleration R(q) f - g
- *     (f the specific force, q the offset-corrected fused orientation); the
- *     axes are independent because the noise is modelled per world axis
- *     (one 3x3 covariance each: ~3x cheaper than a 9-state filter, the
- *     cross terms are what a tilt error couples, and it is held small by
- *     the fusion). The bias state is in the world frame: it absorbs a
+ *     accelerometer bias), driven by the linear acceleration R(q) f - g_w
+ *     (f the specific force, q the orientation above, g_w the gravity
+ *     above); the axes are independent because the noise is modelled per
+ *     world axis (one 3x3 covariance each: ~3x cheaper than a 9-state
+ *     filter; the cross terms are what a tilt error couples, and the light
+ *     holds the tilt). The process noise (acc_noise) is the white
+ *     acceleration the IMU path leaves unexplained: lower smooths the
+ *     light more and lets the IMU carry longer, at the price of trusting
+ *     the orientation's tilt more (hmd-bench tracking6 charts it). The bias state is in the world frame: it absorbs a
  *     small tilt error and a scale error on gravity too, which a body-frame
  *     bias would not. A light pose is a position measurement at its ticks:
  *     H = [1, -lag, 0], lag the time from it to the newest IMU sample.
@@ -67,7 +70,7 @@
  * counts the world's (re)makes: the first light pose, each re-anchor.
  *
  * Units: ticks 48 MHz (the IMU's, unwrapped as lh_tracker's), metres,
- * seconds, radians; world y up.
+ * seconds, radians; the world is the light's (lh_tracker.h: y its up).
  * Thread rules: a plain value; one thread at a time. No allocation.
  */
 #ifndef HMD_TRACKING_TRACK6_H
