@@ -399,7 +399,9 @@ XrResult hxr_GetSystemProperties(XrInstance h, XrSystemId id, XrSystemProperties
     p->graphicsProperties.maxSwapchainImageHeight = 4096;
     p->graphicsProperties.maxLayerCount = XR_MIN_COMPOSITION_LAYERS_SUPPORTED;
     p->trackingProperties.orientationTracking = XR_TRUE;
-    p->trackingProperties.positionTracking = XR_FALSE; /* IMU only; position is the neck model */
+    /* Vive-class headsets are tracked by base stations: position is tracked once
+     * their light makes a world (the neck model before and without it). */
+    p->trackingProperties.positionTracking = XR_TRUE;
     return XR_SUCCESS;
 }
 
