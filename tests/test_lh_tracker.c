@@ -80,6 +80,25 @@ static void test_imu_rate_helps_fast_turn(void **state)
     assert_true(rate.p99_mm < 5.0);
 }
 
+/* A head turns about its neck: the origin runs on a circle at up to 1 m/s
+ * at 600 deg/s. Turning the origin about the pivot learned from the poses
+ * at the IMU's rate now keeps the position RMS under 3 mm, where a
+ * straight-line velocity differenced from the poses lags the turn (about
+ * 6 mm RMS). */
+static void test_neck_turn(void **state)
+{
+    (void)state;
+    lhs_run_opts o = {.gen = LH_GEN1, .scene = LHS_NECK_TURN, .seed = 9, .seconds = 6.0, .ootx_s = 0.0,
+                      .cal_terms = LHS_CAL_ALL, .eval_from_s = 1.0, .hide = -1, .imu_rate = 1};
+    lhs_run_result r;
+    assert_int_equal(lhs_run(&o, &r), 0);
+    print_message("neck turn (600 deg/s): %d poses %.3f/%.3f mm, %.3f deg p99\n", r.poses, r.rms_mm, r.p99_mm,
+                  r.p99_deg);
+    assert_true(r.poses > 500);
+    assert_true(r.rms_mm < 3.0);
+    assert_true(r.p99_mm < 9.0);
+}
+
 static void test_one_station_and_late_station(void **state)
 {
     (void)state;
@@ -119,6 +138,7 @@ int main(void)
         cmocka_unit_test(test_still_cold_start_and_switch),
         cmocka_unit_test(test_motion_within_bounds),
         cmocka_unit_test(test_imu_rate_helps_fast_turn),
+        cmocka_unit_test(test_neck_turn),
         cmocka_unit_test(test_one_station_and_late_station),
         cmocka_unit_test(test_bad_hits_counted),
     };

@@ -63,6 +63,12 @@ typedef struct lh_solve_opts {
      * moved from ref_ticks to its own ticks, and the pose solved is the one
      * at ref_ticks. */
     const double *motion;
+    /* NULL, or with motion: the origin's offset (world, m, at ref_ticks)
+     * from the centre the rotation turns it about; the position then moves
+     * by that turn plus velocity * dt. A head turns about the neck, not
+     * about the model's origin: without the centre the turn's circle is
+     * taken as its tangent. */
+    const double *lever;
     uint64_t ref_ticks;
 } lh_solve_opts;
 

@@ -20,7 +20,7 @@ typedef struct solve_ctx {
     int n;
     uint8_t *state;
     int nominal;
-    const double *motion;
+    const double *motion, *lever;
     uint64_t ref_ticks;
     double *resid;  /* per hit, at the pose iterate() last accepted */
 } solve_ctx;
@@ -34,9 +34,16 @@ static double predict(const solve_ctx *c, const lh_hit *h, const lh_pose *pose, 
     if (c->motion) {
         double dt = (double)(int64_t)(h->ticks - c->ref_ticks) / 48e6;
         double rv[3] = {c->motion[3] * dt, c->motion[4] * dt, c->motion[5] * dt};
+        quat turn = quat_exp(rv);
+        double moved[3] = {0, 0, 0};
+        if (c->lever) {
+            quat_rotate(turn, c->lever, moved);
+            for (int k = 0; k < 3; k++)
+                moved[k] -= c->lever[k];
+        }
         for (int k = 0; k < 3; k++)
-            at.p[k] += c->motion[k] * dt;
-        at.q = quat_mul(quat_exp(rv), pose->q);
+            at.p[k] += c->motion[k] * dt + moved[k];
+        at.q = quat_mul(turn, pose->q);
     }
     return lh_project_sensor(sc->gen, h->axis, c->nominal ? &zero : &sc->st[h->station].cal[h->axis],
                              &sc->st[h->station].world_from_station, &at, sc->model->pos_m[h->sensor], J);
@@ -191,7 +198,7 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
     int max_iter = opts->max_iter > 0 ? opts->max_iter : MAX_ITER_DEFAULT;
     uint8_t state[LH_SOLVE_MAX_HITS];
     double resid[LH_SOLVE_MAX_HITS];
-    solve_ctx c = {sc, hits, n, state, opts->nominal, opts->motion, opts->ref_ticks, resid};
+    solve_ctx c = {sc, hits, n, state, opts->nominal, opts->motion, opts->motion ? opts->lever : NULL, opts->ref_ticks, resid};
     int on = 0;
     for (int i = 0; i < n; i++) {
         const lh_hit *h = &hits[i];

@@ -15,10 +15,25 @@
 #define VEL_BASE_WINDOWS 2
 #define VEL_DEAD_M_S 0.03
 #define VEL_DEAD_RAD_S 0.2
+/* The pivot: learned only from turns faster than PIVOT_MIN (slower, the
+ * differenced velocity is mostly translation and noise), kept when under
+ * PIVOT_MAX from the origin (a neck's lever is about 0.15 m), each new
+ * estimate weighed by PIVOT_GAIN (it sees only the lever across its turn's
+ * axis). */
+#define PIVOT_MIN_RAD_S 1.5
+#define PIVOT_MAX_M 0.5
+#define PIVOT_GAIN 0.1
 /* The IMU's rate: taken when no older than this; its noise and residual
  * bias are far under a differenced pose's, so its dead band is lower. */
 #define RATE_MAX_AGE_TICKS ((uint64_t)(0.05 * LH_TICKS_PER_S))
 #define RATE_DEAD_RAD_S 0.05
+
+static void vec3_cross(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
 
 void lh_tracker_init(lh_tracker *t, const lh_tracker_config *cfg, const lh_sensor_model *model)
 {
@@ -155,6 +170,13 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
     memcpy(motion, t->vel, sizeof motion);
     if (have_guess)
         imu_rate_world(t, &g, motion + 3);
+    double lever[3];
+    int pivot = have_guess && t->have_lever && (motion[0] != 0 || motion[3] != 0 || motion[4] != 0 || motion[5] != 0);
+    if (pivot) {
+        /* the origin turns about the pivot at the IMU's rate now */
+        quat_rotate(g.q, t->lever_body, lever);
+        memcpy(motion, t->vel_trans, 3 * sizeof *motion);
+    }
     int moving = motion[0] != 0 || motion[1] != 0 || motion[2] != 0 || motion[3] != 0 || motion[4] != 0 ||
                  motion[5] != 0;
     /* The Huber knee at a few times the residual the model reaches here
@@ -167,6 +189,7 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
                        .max_iter = have_guess ? 8 : 0, /* from the last pose: a few steps reach the noise */
                        .max_residual_rad = LH_TRACKER_MAX_RESIDUAL_RAD,
                        .motion = have_guess && moving && !t->cfg.no_motion ? motion : NULL,
+                       .lever = pivot ? lever : NULL,
                        .ref_ticks = t->newest_ticks};
     lh_solution sol;
     t->stats.solves++;
@@ -193,28 +216,67 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
     return 0;
 }
 
-static void update_velocity(lh_tracker *t, const lh_tracker_pose *p)
+/* The velocity between two stored poses a baseline apart (from the newest
+ * one at least base older than p); 0 when none is. */
+static int diff_velocity(const lh_tracker *t, const lh_tracker_pose *p, uint64_t base, double v[6],
+                         const lh_tracker_pose **from)
 {
-    /* the newest stored pose at least the baseline older */
     const lh_tracker_pose *old = NULL;
-    uint64_t base = (uint64_t)(VEL_BASE_WINDOWS * t->cfg.window_s * LH_TICKS_PER_S);
     for (int i = t->hist_n - 1; i >= 0; i--)
-        if (p->ticks - t->hist[i].ticks >= base) {
+        if (t->hist[i].ticks < p->ticks && p->ticks - t->hist[i].ticks >= base) {
             old = &t->hist[i];
             break;
         }
-    memset(t->vel, 0, sizeof t->vel);
     if (!old || p->ticks - old->ticks > 2 * base)
-        return;
-    double dt = (double)(p->ticks - old->ticks) / LH_TICKS_PER_S, v[6], rv[3];
+        return 0;
+    double dt = (double)(p->ticks - old->ticks) / LH_TICKS_PER_S, rv[3];
     for (int k = 0; k < 3; k++)
         v[k] = (p->world_from_head.p[k] - old->world_from_head.p[k]) / dt;
     quat_log(quat_mul(p->world_from_head.q, quat_conj(old->world_from_head.q)), rv);
     for (int k = 0; k < 3; k++)
         v[3 + k] = rv[k] / dt;
+    *from = old;
+    return 1;
+}
+
+static void update_velocity(lh_tracker *t, const lh_tracker_pose *p)
+{
+    uint64_t base = (uint64_t)(VEL_BASE_WINDOWS * t->cfg.window_s * LH_TICKS_PER_S);
+    const lh_tracker_pose *old;
+    double v[6];
+    memset(t->vel, 0, sizeof t->vel);
+    memset(t->vel_trans, 0, sizeof t->vel_trans);
+    if (!diff_velocity(t, p, base, v, &old))
+        return;
     double sp = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), sw = sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5]);
-    if (sp > VEL_DEAD_M_S || sw > VEL_DEAD_RAD_S)
-        memcpy(t->vel, v, sizeof v);
+    if (!(sp > VEL_DEAD_M_S || sw > VEL_DEAD_RAD_S))
+        return;
+    memcpy(t->vel, v, sizeof v);
+    /* the orientation half way along the baseline, where v and w are */
+    double half[3];
+    for (int k = 0; k < 3; k++)
+        half[k] = -0.5 * v[3 + k] * (double)(p->ticks - old->ticks) / LH_TICKS_PER_S;
+    quat qm = quat_mul(quat_exp(half), p->world_from_head.q);
+    if (sw > PIVOT_MIN_RAD_S) {
+        /* v = w x r + v_par: r, the origin from the pivot, across w */
+        double r[3], wv[3], rb[3];
+        vec3_cross(v + 3, v, wv);
+        for (int k = 0; k < 3; k++)
+            r[k] = -wv[k] / (sw * sw);
+        quat_rotate(quat_conj(qm), r, rb);
+        if (sqrt(rb[0] * rb[0] + rb[1] * rb[1] + rb[2] * rb[2]) < PIVOT_MAX_M) {
+            for (int k = 0; k < 3; k++)
+                t->lever_body[k] = t->have_lever ? t->lever_body[k] + PIVOT_GAIN * (rb[k] - t->lever_body[k]) : rb[k];
+            t->have_lever = 1;
+        }
+    }
+    if (t->have_lever) {
+        double r[3], wr[3];
+        quat_rotate(qm, t->lever_body, r);
+        vec3_cross(v + 3, r, wr);
+        for (int k = 0; k < 3; k++)
+            t->vel_trans[k] = v[k] - wr[k];
+    }
 }
 
 static void history_add(lh_tracker *t, const lh_tracker_pose *p)

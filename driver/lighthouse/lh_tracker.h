@@ -38,7 +38,13 @@
  * half slot), the hits of the last window_s are solved together, with the
  * motion since each hit taken out by a constant velocity: the last poses'
  * for position, the IMU's rate for rotation when the caller gives it
- * (lh_tracker_set_rate), else the last poses' too. LM starts from the last
+ * (lh_tracker_set_rate), else the last poses' too. A head turns about its
+ * neck, not about the model's origin, so the origin's velocity turns with
+ * the head: from each differenced velocity and rate over a fast turn the
+ * tracker learns the pivot (the lever from it to the origin, head frame,
+ * smoothed), and the velocity is then the differenced one less the turn's
+ * part then, plus the turn's part now at the IMU's rate (lh_solve_opts
+ * lever: each hit is turned about the pivot). LM starts from the last
  * pose moved on by that motion, its Huber knee at a few times the last
  * residual; a pose comes out only when the solve is ok (lh_solve.h): enough
  * hits, residual small.
@@ -130,6 +136,9 @@ typedef struct lh_tracker {
     int hist_n;
     double vel[6];             /* world: m/s, rad/s; zero when still */
     double rate[3];            /* the IMU's, model frame */
+    int have_lever;            /* the pivot is known */
+    double lever_body[3];      /* pivot -> origin, model frame, m */
+    double vel_trans[3];       /* world m/s: the velocity less the turn's part */
     uint64_t rate_ticks;       /* 0: none */
     /* public, read-only */
     lh_tracker_station station[LH_MAX_STATIONS];

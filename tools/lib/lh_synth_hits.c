@@ -7,7 +7,7 @@
 #include <string.h>
 
 static const char *const names[LHS_COUNT] = {"still",         "slow-walk", "fast-turn", "one-hidden",
-                                             "half-occluded", "reflections"};
+                                             "half-occluded", "reflections", "neck-turn"};
 
 const char *lhs_scene_name(lhs_scene s) { return (unsigned)s < LHS_COUNT ? names[s] : "?"; }
 
@@ -105,6 +105,18 @@ void lhs_head_pose(lhs_scene s, double t, lh_pose *out)
         yaw = (60.0 * M_PI / 180.0) * sin(5.0 * t);
         pitch = -0.1;
         break;
+    case LHS_NECK_TURN: {
+        /* as a head turns: about a neck 0.1 m behind and 0.1 m below the
+         * origin, peak rate 600 deg/s (+-60 deg at 10 rad/s), so the
+         * origin runs at up to 1 m/s on a circle */
+        yaw = (60.0 * M_PI / 180.0) * sin(10.0 * t);
+        pitch = -0.1;
+        double arm[3] = {0, 0.1, -0.1}, r[3];
+        quat_rotate(quat_exp((double[3]){0, yaw, 0}), arm, r);
+        for (int k = 0; k < 3; k++)
+            p[k] = r[k] - arm[k];
+        break;
+    }
     default:
         break;
     }

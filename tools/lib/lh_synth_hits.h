@@ -30,6 +30,7 @@ typedef enum lhs_scene {
     LHS_ONE_HIDDEN,    /* still, station 1 never seen */
     LHS_HALF_OCCLUDED, /* slow walk, every odd sensor covered */
     LHS_REFLECTIONS,   /* slow walk, 5 % of hits joined by a reflection */
+    LHS_NECK_TURN,     /* yaw swings peaking at 600 deg/s about a neck behind the origin */
     LHS_COUNT
 } lhs_scene;
 
