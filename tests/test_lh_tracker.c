@@ -81,10 +81,11 @@ static void test_imu_rate_helps_fast_turn(void **state)
 }
 
 /* A head turns about its neck: the origin runs on a circle at up to 1 m/s
- * at 600 deg/s. Turning the origin about the pivot learned from the poses
- * at the IMU's rate now keeps the position RMS under 3 mm, where a
- * straight-line velocity differenced from the poses lags the turn (about
- * 6 mm RMS). */
+ * at 600 deg/s and the rate reverses within 0.3 s. Each hit turned to its
+ * time by the integrated rates, about the pivot learned from the poses,
+ * keeps the position under 2 mm RMS, 5 mm p99; a straight-line velocity
+ * differenced from the poses lags the turn (about 6 / 10 mm) and one rate
+ * for the whole window misses its acceleration (about 2.5 / 8 mm). */
 static void test_neck_turn(void **state)
 {
     (void)state;
@@ -95,8 +96,8 @@ static void test_neck_turn(void **state)
     print_message("neck turn (600 deg/s): %d poses %.3f/%.3f mm, %.3f deg p99\n", r.poses, r.rms_mm, r.p99_mm,
                   r.p99_deg);
     assert_true(r.poses > 500);
-    assert_true(r.rms_mm < 3.0);
-    assert_true(r.p99_mm < 9.0);
+    assert_true(r.rms_mm < 2.0);
+    assert_true(r.p99_mm < 5.0);
 }
 
 static void test_one_station_and_late_station(void **state)

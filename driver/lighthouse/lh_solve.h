@@ -69,6 +69,12 @@ typedef struct lh_solve_opts {
      * about the model's origin: without the centre the turn's circle is
      * taken as its tangent. */
     const double *lever;
+    /* NULL, or with motion: per hit (n entries), the headset's turn from
+     * ref_ticks to the hit's time in its own frame (orientation at the hit
+     * = at ref_ticks * turn_body[i]), in place of the constant angular
+     * velocity: a gyro's integrated rate follows a turn's acceleration
+     * inside the window, which one rate cannot. */
+    const quat *turn_body;
     uint64_t ref_ticks;
 } lh_solve_opts;
 

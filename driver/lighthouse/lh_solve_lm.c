@@ -21,6 +21,7 @@ typedef struct solve_ctx {
     uint8_t *state;
     int nominal;
     const double *motion, *lever;
+    const quat *turn_body;
     uint64_t ref_ticks;
     double *resid;  /* per hit, at the pose iterate() last accepted */
 } solve_ctx;
@@ -35,6 +36,8 @@ static double predict(const solve_ctx *c, const lh_hit *h, const lh_pose *pose, 
         double dt = (double)(int64_t)(h->ticks - c->ref_ticks) / 48e6;
         double rv[3] = {c->motion[3] * dt, c->motion[4] * dt, c->motion[5] * dt};
         quat turn = quat_exp(rv);
+        if (c->turn_body) /* pose.q * turn_body = (pose.q turn_body pose.q*) pose.q */
+            turn = quat_mul(quat_mul(pose->q, c->turn_body[h - c->hits]), quat_conj(pose->q));
         double moved[3] = {0, 0, 0};
         if (c->lever) {
             quat_rotate(turn, c->lever, moved);
@@ -198,7 +201,8 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
     int max_iter = opts->max_iter > 0 ? opts->max_iter : MAX_ITER_DEFAULT;
     uint8_t state[LH_SOLVE_MAX_HITS];
     double resid[LH_SOLVE_MAX_HITS];
-    solve_ctx c = {sc, hits, n, state, opts->nominal, opts->motion, opts->motion ? opts->lever : NULL, opts->ref_ticks, resid};
+    solve_ctx c = {sc, hits, n, state, opts->nominal, opts->motion, opts->motion ? opts->lever : NULL,
+                   opts->motion ? opts->turn_body : NULL, opts->ref_ticks, resid};
     int on = 0;
     for (int i = 0; i < n; i++) {
         const lh_hit *h = &hits[i];

@@ -27,6 +27,7 @@
  * bias are far under a differenced pose's, so its dead band is lower. */
 #define RATE_MAX_AGE_TICKS ((uint64_t)(0.05 * LH_TICKS_PER_S))
 #define RATE_DEAD_RAD_S 0.05
+#define RATE_GAP_TICKS ((uint64_t)(0.01 * LH_TICKS_PER_S))
 
 static void vec3_cross(const double a[3], const double b[3], double out[3])
 {
@@ -73,6 +74,58 @@ void lh_tracker_set_rate(lh_tracker *t, uint64_t ticks, const double rate_model[
         return;
     memcpy(t->rate, rate_model, sizeof t->rate);
     t->rate_ticks = ticks ? ticks : 1;
+    if (t->rates_n && (int64_t)(ticks - t->rates_ticks[(t->rates_head + t->rates_n - 1) % LH_TRACKER_RATES]) <= 0)
+        t->rates_n = 0; /* out of order: start again */
+    int at = (t->rates_head + t->rates_n) % LH_TRACKER_RATES;
+    if (t->rates_n == LH_TRACKER_RATES)
+        t->rates_head = (t->rates_head + 1) % LH_TRACKER_RATES;
+    else
+        t->rates_n++;
+    memcpy(t->rates[at], rate_model, sizeof t->rates[at]);
+    t->rates_ticks[at] = ticks;
+}
+
+/* Each window hit's turn from ref to its time (head frame), from the kept
+ * rates integrated between them; 0 when they do not cover the window (a
+ * rate gap over RATE_GAP_TICKS, or none before the oldest hit). */
+static int window_turns(const lh_tracker *t, uint64_t ref, quat *turn)
+{
+    int n = t->rates_n;
+    if (n < 2 || !t->win_n)
+        return 0;
+#define RATE_AT(i) ((t->rates_head + (i)) % LH_TRACKER_RATES)
+    uint64_t first = t->rates_ticks[RATE_AT(0)], last = t->rates_ticks[RATE_AT(n - 1)];
+    if (first > t->win[0].ticks || (int64_t)(ref - last) > (int64_t)RATE_GAP_TICKS)
+        return 0;
+    /* cum[j]: the turn from sample 0 to sample j (each rate held to the next) */
+    quat cum[LH_TRACKER_RATES];
+    cum[0] = quat_identity();
+    for (int j = 1; j < n; j++) {
+        uint64_t d = t->rates_ticks[RATE_AT(j)] - t->rates_ticks[RATE_AT(j - 1)];
+        if (d > RATE_GAP_TICKS)
+            return 0;
+        const double *w = t->rates[RATE_AT(j - 1)];
+        double dt = (double)d / LH_TICKS_PER_S, rv[3] = {w[0] * dt, w[1] * dt, w[2] * dt};
+        cum[j] = quat_mul(cum[j - 1], quat_exp(rv));
+    }
+    quat at_ref = quat_identity();
+    for (int i = -1, j = 0; i < t->win_n; i++) {
+        uint64_t tk = i < 0 ? ref : t->win[i].ticks;
+        if (i == 0)
+            j = 0;
+        while (j + 1 < n && t->rates_ticks[RATE_AT(j + 1)] <= tk)
+            j++;
+        const double *w = t->rates[RATE_AT(j)];
+        double dt = (double)(int64_t)(tk - t->rates_ticks[RATE_AT(j)]) / LH_TICKS_PER_S;
+        double rv[3] = {w[0] * dt, w[1] * dt, w[2] * dt};
+        quat c = quat_mul(cum[j], quat_exp(rv));
+        if (i < 0)
+            at_ref = quat_conj(c);
+        else
+            turn[i] = quat_normalize(quat_mul(at_ref, c));
+    }
+#undef RATE_AT
+    return 1;
 }
 
 /* The light comes a slot or two after the IMU's samples of its time:
@@ -170,6 +223,8 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
     memcpy(motion, t->vel, sizeof motion);
     if (have_guess)
         imu_rate_world(t, &g, motion + 3);
+    quat turns[LH_TRACKER_WINDOW_HITS];
+    int turns_ok = have_guess && rate_recent(t, t->newest_ticks) && window_turns(t, t->newest_ticks, turns);
     double lever[3];
     int pivot = have_guess && t->have_lever && (motion[0] != 0 || motion[3] != 0 || motion[4] != 0 || motion[5] != 0);
     if (pivot) {
@@ -190,6 +245,7 @@ int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
                        .max_residual_rad = LH_TRACKER_MAX_RESIDUAL_RAD,
                        .motion = have_guess && moving && !t->cfg.no_motion ? motion : NULL,
                        .lever = pivot ? lever : NULL,
+                       .turn_body = turns_ok ? turns : NULL,
                        .ref_ticks = t->newest_ticks};
     lh_solution sol;
     t->stats.solves++;

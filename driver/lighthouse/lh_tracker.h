@@ -36,18 +36,20 @@
  *
  * Poses: after each push that brings a new sweep (at most one solve per
  * half slot), the hits of the last window_s are solved together, with the
- * motion since each hit taken out by a constant velocity: the last poses'
- * for position, the IMU's rate for rotation when the caller gives it
- * (lh_tracker_set_rate), else the last poses' too. A head turns about its
- * neck, not about the model's origin, so the origin's velocity turns with
- * the head: from each differenced velocity and rate over a fast turn the
- * tracker learns the pivot (the lever from it to the origin, head frame,
- * smoothed), and the velocity is then the differenced one less the turn's
- * part then, plus the turn's part now at the IMU's rate (lh_solve_opts
- * lever: each hit is turned about the pivot). LM starts from the last
- * pose moved on by that motion, its Huber knee at a few times the last
- * residual; a pose comes out only when the solve is ok (lh_solve.h): enough
- * hits, residual small.
+ * motion since each hit taken out: rotation from the IMU's rates when the
+ * caller gives them (lh_tracker_set_rate), integrated to each hit's time
+ * (a turn's rate changes inside a window; one rate for the whole window
+ * where the kept rates have a gap), else the rate differenced from the
+ * last poses; position by the velocity differenced from the last poses.
+ * A head turns about its neck, not about the model's origin, so the
+ * origin's velocity turns with the head: from each differenced velocity
+ * and rate over a fast turn the tracker learns the pivot (the lever from
+ * it to the origin, model frame, smoothed); the velocity is then the
+ * differenced one less the turn's part, and each hit is turned about the
+ * pivot (lh_solve_opts lever, turn_body). LM starts from the last pose
+ * moved on by that motion, its Huber knee at a few times the last
+ * residual; a pose comes out only when the solve is ok (lh_solve.h):
+ * enough hits, residual small.
  *
  * Units: ticks are unwrapped 48 MHz ticks; metres, radians.
  * Thread rules: one tracker per thread; no shared state, no allocation.
@@ -60,6 +62,7 @@
 #define LH_TRACKER_WINDOW_HITS 256
 #define LH_TRACKER_LATE_SOLVES 30
 #define LH_TRACKER_HISTORY 32
+#define LH_TRACKER_RATES 128 /* IMU rates kept: 128 ms at 1 kHz */
 
 /* lh_tracker_pose.flags */
 #define LH_POSE_CALIBRATED 0x1 /* every station used had its OOTX terms applied */
@@ -140,6 +143,9 @@ typedef struct lh_tracker {
     double lever_body[3];      /* pivot -> origin, model frame, m */
     double vel_trans[3];       /* world m/s: the velocity less the turn's part */
     uint64_t rate_ticks;       /* 0: none */
+    double rates[LH_TRACKER_RATES][3]; /* the last rates, a ring, oldest at rates_head */
+    uint64_t rates_ticks[LH_TRACKER_RATES];
+    int rates_n, rates_head;
     /* public, read-only */
     lh_tracker_station station[LH_MAX_STATIONS];
     lh_tracker_stats stats;
@@ -153,10 +159,11 @@ void lh_tracker_set_model(lh_tracker *t, const lh_sensor_model *model);
  * up direction at the start. Used when the world is made; later calls are
  * ignored. */
 void lh_tracker_set_gravity(lh_tracker *t, const double acc_head[3]);
-/* The IMU's angular rate (rad/s, the sensor model's frame, body) at ticks.
- * When a recent one is given, it turns each hit of the window to its own
- * time instead of the rate differenced from the last poses (which lags a
- * fast turn by a window). */
+/* The IMU's angular rate (rad/s, the sensor model's frame, body) at ticks,
+ * every sample in time order (the last LH_TRACKER_RATES are kept; one out
+ * of order starts them again). When recent ones are given, they turn each
+ * hit of the window to its own time instead of the rate differenced from
+ * the last poses (which lags a fast turn by a window). */
 void lh_tracker_set_rate(lh_tracker *t, uint64_t ticks, const double rate_model[3]);
 /* A station's OOTX decode (slot as lh_hit.station). */
 void lh_tracker_set_station_info(lh_tracker *t, int station, const lh_station_info *info);
