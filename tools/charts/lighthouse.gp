@@ -15,7 +15,7 @@ set logscale y
 
 cals = "nominal phase tilt curve all"
 solvers = "lm gn linear lm+rate"
-scenes = "still slow-walk fast-turn one-hidden half-occluded reflections"
+scenes = "still slow-walk fast-turn one-hidden half-occluded reflections neck-turn"
 
 # rows of generation G, solver S, calibration C, in scene order (column 14 = scene index)
 sel(g, s, c) = sprintf("< awk -F, 'BEGIN{split(\"%s\", sc, \" \"); for (i in sc) ix[sc[i]] = i - 1} NR > 1 && $1 == %d && $3 == \"%s\" && $4 == \"%s\" && $7 != \"inf\" {print $0 \",\" ix[$2]}' '%s'", scenes, g, s, c, synth)
@@ -25,7 +25,7 @@ set output dir . "/lighthouse_cal.png"
 set multiplot layout 1,2 title "Position error (RMS, mm) per scene and calibration terms told to the solver (LM solver)"
 set xlabel "scene"
 set ylabel "RMS |p - truth| (mm)"
-set xtics ("still" 0, "walk" 1, "turn" 2, "1 station" 3, "half occl." 4, "reflect." 5)
+set xtics ("still" 0, "walk" 1, "turn" 2, "1 station" 3, "half occl." 4, "reflect." 5, "neck" 6)
 set title "Lighthouse 1.0"
 plot for [c in cals] sel(1, "lm", c) using 14:7 with linespoints lw 2 title c
 set title "Lighthouse 2.0"
