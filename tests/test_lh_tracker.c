@@ -80,6 +80,26 @@ static void test_imu_rate_helps_fast_turn(void **state)
     assert_true(rate.p99_mm < 5.0);
 }
 
+/* A head turns about its neck: the origin runs on a circle at up to 1 m/s
+ * at 600 deg/s and the rate reverses within 0.3 s. Each hit turned to its
+ * time by the integrated rates, about the pivot learned from the poses,
+ * keeps the position under 2 mm RMS, 5 mm p99; a straight-line velocity
+ * differenced from the poses lags the turn (about 6 / 10 mm) and one rate
+ * for the whole window misses its acceleration (about 2.5 / 8 mm). */
+static void test_neck_turn(void **state)
+{
+    (void)state;
+    lhs_run_opts o = {.gen = LH_GEN1, .scene = LHS_NECK_TURN, .seed = 9, .seconds = 6.0, .ootx_s = 0.0,
+                      .cal_terms = LHS_CAL_ALL, .eval_from_s = 1.0, .hide = -1, .imu_rate = 1};
+    lhs_run_result r;
+    assert_int_equal(lhs_run(&o, &r), 0);
+    print_message("neck turn (600 deg/s): %d poses %.3f/%.3f mm, %.3f deg p99\n", r.poses, r.rms_mm, r.p99_mm,
+                  r.p99_deg);
+    assert_true(r.poses > 500);
+    assert_true(r.rms_mm < 2.0);
+    assert_true(r.p99_mm < 5.0);
+}
+
 static void test_one_station_and_late_station(void **state)
 {
     (void)state;
@@ -119,6 +139,7 @@ int main(void)
         cmocka_unit_test(test_still_cold_start_and_switch),
         cmocka_unit_test(test_motion_within_bounds),
         cmocka_unit_test(test_imu_rate_helps_fast_turn),
+        cmocka_unit_test(test_neck_turn),
         cmocka_unit_test(test_one_station_and_late_station),
         cmocka_unit_test(test_bad_hits_counted),
     };

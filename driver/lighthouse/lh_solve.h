@@ -63,6 +63,18 @@ typedef struct lh_solve_opts {
      * moved from ref_ticks to its own ticks, and the pose solved is the one
      * at ref_ticks. */
     const double *motion;
+    /* NULL, or with motion: the origin's offset (world, m, at ref_ticks)
+     * from the centre the rotation turns it about; the position then moves
+     * by that turn plus velocity * dt. A head turns about the neck, not
+     * about the model's origin: without the centre the turn's circle is
+     * taken as its tangent. */
+    const double *lever;
+    /* NULL, or with motion: per hit (n entries), the headset's turn from
+     * ref_ticks to the hit's time in its own frame (orientation at the hit
+     * = at ref_ticks * turn_body[i]), in place of the constant angular
+     * velocity: a gyro's integrated rate follows a turn's acceleration
+     * inside the window, which one rate cannot. */
+    const quat *turn_body;
     uint64_t ref_ticks;
 } lh_solve_opts;
 
