@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "lh_synth_hits.h"
 #include "synth_motion.h"
 #include "synth_rng.h"
 
@@ -75,6 +76,33 @@ static void light_pose(const track6_scene_opts *o, const synth_motion *m, double
     *q = quat_normalize(quat_mul(to_quat(tr.q), quat_exp(rv)));
 }
 
+/* The hits of LH1 slot k (station k % 2, axis (k / 2) % 2) at time t, fed
+ * to the EKF as they would arrive (lag later, in one batch). */
+static void slot_hits(const track6_scene_opts *o, const lhs_world *w, const synth_motion *m, int64_t k, double t,
+                      synth_rng *rng, track6_ekf *ek)
+{
+    synth_truth tr;
+    synth_motion_eval(m, t, &tr);
+    lh_pose head = {to_quat(tr.q), {tr.pos[0], tr.pos[1], tr.pos[2]}};
+    if (o->jump_m != 0 && t >= o->jump_at_s)
+        head.p[0] += o->jump_m;
+    int st = (int)(k % 2), ax = (int)((k / 2) % 2);
+    if (o->one_station && st == 1)
+        return;
+    for (int i = 0; i < w->model.count; i++) {
+        if (!lh_visible(&w->world_from_station[st], &head, w->model.pos_m[i], w->model.normal[i], w->min_cos))
+            continue;
+        lh_hit h = {.ticks = (uint64_t)llround(t * 48e6), .gen = LH_GEN1, .station = (uint8_t)st,
+                    .axis = (uint8_t)ax, .sensor = (uint8_t)i};
+        h.angle_rad = lh_project_sensor(LH_GEN1, ax, &w->cal[st][ax], &w->world_from_station[st], &head,
+                                        w->model.pos_m[i], NULL) +
+                      o->hit_sigma_rad * synth_rng_gauss(rng);
+        if (o->reflect_frac > 0 && synth_rng_uniform(rng) < o->reflect_frac)
+            h.angle_rad += (0.01 + 0.09 * synth_rng_uniform(rng)) * (synth_rng_uniform(rng) < 0.5 ? -1 : 1);
+        track6_ekf_hit(ek, &h, &w->cal[st][ax], &w->world_from_station[st], w->model.pos_m[i]);
+    }
+}
+
 /* The baseline: the newest light position moved on to t by the velocity of
  * the last two. */
 static void hold_position(double lp[2][3], const double lt[2], int n, double t, double out[3])
@@ -93,6 +121,7 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
     o.light_sigma_m = dflt(o.light_sigma_m, 0.0005);
     o.light_sigma_rad = dflt(o.light_sigma_rad, 0.002);
     o.light_lag_s = dflt(o.light_lag_s, 0.004);
+    o.hit_sigma_rad = dflt(o.hit_sigma_rad, 1.5e-5);
     memset(r, 0, sizeof *r);
     uint64_t n = (uint64_t)(o.seconds * 1000);
     double *pe = malloc(sizeof(double) * n * TRACK6_SCENE_HORIZONS * 2);
@@ -108,10 +137,19 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
     fusion_filter *f = malloc(sizeof *f);
     predictor *pr = malloc(sizeof *pr);
     track6 *t6 = malloc(sizeof *t6);
-    if (!f || !pr || !t6) {
-        free(pe), free(f), free(pr), free(t6);
+    track6_ekf *ek = o.ekf ? malloc(sizeof *ek) : NULL;
+    lhs_world *lw = o.ekf ? malloc(sizeof *lw) : NULL;
+    if (!f || !pr || !t6 || (o.ekf && (!ek || !lw))) {
+        free(pe), free(f), free(pr), free(t6), free(ek), free(lw);
         return -1;
     }
+    if (o.ekf) {
+        track6_ekf_init(ek, &o.ekf_cfg);
+        lhs_world_init(lw, LH_GEN1, o.seed, 1);
+        for (int k = 0; k < 2; k++)
+            lw->world_from_station[k].p[1] += SYNTH_PIVOT_Y;
+    }
+    int64_t slot = 1;
     fusion_init(f, &fc);
     predict_init(pr, &pc);
     track6_init(t6, &o.track);
@@ -143,6 +181,13 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
         const fusion_state *st = fusion_get_state(f);
         predict_update(pr, st);
         track6_imu(t6, s.ticks, st->q, st->omega_rad_s, s.acc_m_s2);
+        if (ek)
+            track6_ekf_imu(ek, s.ticks, s.gyro_rad_s, s.acc_m_s2);
+        for (; ek && (double)slot * LHS_SLOT_S <= t - o.light_lag_s; slot++) {
+            double ts = (double)slot * LHS_SLOT_S;
+            if (!(o.lost_s > 0 && ts >= o.lost_at_s && ts < lost_end))
+                slot_hits(&o, lw, &m, slot, ts, &rng, ek);
+        }
         /* the light measured at t - lag arrives now */
         while (next_light <= t - o.light_lag_s) {
             int lost = o.lost_s > 0 && next_light >= o.lost_at_s && next_light < lost_end;
@@ -150,7 +195,10 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
                 double p[3];
                 quat q;
                 light_pose(&o, &m, next_light, &rng, p, &q);
-                if (track6_light(t6, (uint64_t)llround(next_light * 48e6), p, q)) {
+                lh_pose lp = {q, {p[0], p[1], p[2]}};
+                if (ek)
+                    track6_ekf_seed(ek, (uint64_t)llround(next_light * 48e6), &lp);
+                else if (track6_light(t6, (uint64_t)llround(next_light * 48e6), p, q)) {
                     memcpy(light_p[0], light_p[1], sizeof light_p[0]);
                     light_t[0] = light_t[1];
                     memcpy(light_p[1], p, sizeof light_p[1]);
@@ -161,7 +209,11 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
             next_light += light_dt;
         }
         track6_pose tp;
-        track6_get(t6, 0, &tp);
+        quat q_ekf;
+        if (ek)
+            track6_ekf_get(ek, 0, &tp, &q_ekf);
+        else
+            track6_get(t6, 0, &tp);
         if (o.light_hold)
             hold_position(light_p, light_t, n_light, t, tp.position_m);
         double truth_p[3] = {tr.pos[0], tr.pos[1], tr.pos[2]};
@@ -193,10 +245,13 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
                 continue;
             synth_truth th;
             synth_motion_eval(&m, t + hs, &th);
-            track6_get(t6, hs, &tp);
+            if (ek)
+                track6_ekf_get(ek, hs, &tp, &q_ekf);
+            else
+                track6_get(t6, hs, &tp);
             if (o.light_hold)
                 hold_position(light_p, light_t, n_light, t + hs, tp.position_m);
-            quat q = quat_mul(tp.off_q, predict_orientation(pr, hs));
+            quat q = ek ? q_ekf : quat_mul(tp.off_q, predict_orientation(pr, hs));
             pe[h * n + scored[h]] = dist_mm(tp.position_m, th.pos);
             oe[h * n + scored[h]] = quat_angle_between(q, to_quat(th.q)) * 180 / M_PI;
             scored[h]++;
@@ -208,6 +263,8 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
     }
     r->scored = scored[0];
     r->stats = t6->stats;
-    free(pe), free(f), free(pr), free(t6);
+    if (ek)
+        r->ekf_stats = ek->stats;
+    free(pe), free(f), free(pr), free(t6), free(ek), free(lw);
     return 0;
 }

@@ -11,6 +11,7 @@
  * Scenes: walk, turns (look-around: the pivot still, the IMU swinging on
  * its lever arm), crouch (the walk with a 0.25 m knee bend at 0.2 Hz),
  * yank (fast-turn: 600 deg/s turns that clip the gyro).
+ * With ekf, the same scenes feed track6_ekf hit by hit (the same IMU).
  */
 #ifndef HMD_TOOLS_TRACK6_SCENE_H
 #define HMD_TOOLS_TRACK6_SCENE_H
@@ -20,6 +21,7 @@
 #include "tracking/fusion.h"
 #include "tracking/predict.h"
 #include "tracking/track6.h"
+#include "tracking/track6_ekf.h"
 
 typedef enum track6_scene_kind {
     TRACK6_SCENE_WALK,
@@ -51,6 +53,14 @@ typedef struct track6_scene_opts {
     int light_hold;          /* 1: the baseline: position = the newest light pose
                                 moved on by the velocity of the last two (no IMU);
                                 orientation still track6's */
+    int ekf;                 /* 1: track6_ekf on the sweep hits instead: two LH1
+                                stations (lh_synth_hits' world, raised to the
+                                head), one axis per 8.33 ms slot, angle noise
+                                hit_sigma_rad, the light poses only to seed it;
+                                reflect_frac of the hits 0.01-0.1 rad off */
+    double hit_sigma_rad;    /* 0: 1.5e-5 */
+    int one_station;         /* with ekf: station 1's hits never arrive */
+    track6_ekf_config ekf_cfg;
 } track6_scene_opts;
 
 typedef struct track6_scene_result {
@@ -67,6 +77,7 @@ typedef struct track6_scene_result {
                                  (or after jump_at_s) */
     double err_after_return_mm; /* error 1 s after the light returned */
     track6_stats stats;
+    track6_ekf_stats ekf_stats; /* with ekf */
 } track6_scene_result;
 
 extern const double track6_scene_horizons_s[TRACK6_SCENE_HORIZONS];

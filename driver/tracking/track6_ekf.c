@@ -1,0 +1,292 @@
+/* track6_ekf: error-state EKF on sweep hits (contract in track6_ekf.h). */
+#include "tracking/track6_ekf.h"
+
+#include <math.h>
+#include <string.h>
+
+#define N TRACK6_EKF_N
+#define IP 0
+#define IV 3
+#define ITH 6
+#define IBG 9
+#define IBA 12
+#define TICKS_PER_S 48e6
+#define MAX_DT_S 0.05
+#define MAX_LAG_S 0.05
+#define ACC_EMA_TAU_S 0.01
+#define PREDICT_ACC_TAU_S 0.04
+#define HOLD_VEL_TAU_S 1.0
+#define MAX_IN 1e4
+#define P_FLOOR 1e-12
+#define REJECT_RESEED 24
+
+static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
+static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
+
+void track6_ekf_init(track6_ekf *e, const track6_ekf_config *cfg)
+{
+    memset(e, 0, sizeof *e);
+    track6_ekf_config c = cfg ? *cfg : (track6_ekf_config){0};
+    c.acc_noise = dflt(c.acc_noise, 1e-5);
+    c.gyro_noise = dflt(c.gyro_noise, 1e-7);
+    c.acc_walk = dflt(c.acc_walk, 1e-5);
+    c.gyro_walk = dflt(c.gyro_walk, 1e-9);
+    c.angle_sigma = dflt(c.angle_sigma, 1e-4);
+    c.gate_sigma = dflt(c.gate_sigma, 4);
+    c.lost_s = dflt(c.lost_s, 0.1);
+    c.hold_s = dflt(c.hold_s, 5);
+    c.blend_tau_s = dflt(c.blend_tau_s, 0.3);
+    c.gravity_m_s2 = dflt(c.gravity_m_s2, 9.80665);
+    e->cfg = c;
+    e->q = quat_identity();
+}
+
+static void rot(quat q, double R[3][3])
+{
+    double w = q.w, x = q.x, y = q.y, z = q.z;
+    R[0][0] = 1 - 2 * (y * y + z * z), R[0][1] = 2 * (x * y - w * z), R[0][2] = 2 * (x * z + w * y);
+    R[1][0] = 2 * (x * y + w * z), R[1][1] = 1 - 2 * (x * x + z * z), R[1][2] = 2 * (y * z - w * x);
+    R[2][0] = 2 * (x * z - w * y), R[2][1] = 2 * (y * z + w * x), R[2][2] = 1 - 2 * (x * x + y * y);
+}
+
+/* dst = A src (rows of 15 columns) for the error state's A: rows p = src
+ * rows v; rows v = -[f]x src rows theta - R src rows b_a; rows theta = -R
+ * src rows b_g; bias rows zero. */
+static void apply_A(const double R[3][3], const double f[3], const double src[N][N], double dst[N][N])
+{
+    for (int j = 0; j < N; j++) {
+        for (int i = 0; i < 3; i++) {
+            dst[IP + i][j] = src[IV + i][j];
+            dst[IBG + i][j] = dst[IBA + i][j] = 0;
+        }
+        const double t0 = src[ITH][j], t1 = src[ITH + 1][j], t2 = src[ITH + 2][j];
+        /* [f]x t = f x t */
+        double fx[3] = {f[1] * t2 - f[2] * t1, f[2] * t0 - f[0] * t2, f[0] * t1 - f[1] * t0};
+        for (int i = 0; i < 3; i++) {
+            dst[IV + i][j] = -fx[i] - (R[i][0] * src[IBA][j] + R[i][1] * src[IBA + 1][j] + R[i][2] * src[IBA + 2][j]);
+            dst[ITH + i][j] = -(R[i][0] * src[IBG][j] + R[i][1] * src[IBG + 1][j] + R[i][2] * src[IBG + 2][j]);
+        }
+    }
+}
+
+static void symmetrise(double P[N][N])
+{
+    for (int i = 0; i < N; i++) {
+        if (!(P[i][i] > P_FLOOR))
+            P[i][i] = P_FLOOR;
+        for (int j = i + 1; j < N; j++)
+            P[i][j] = P[j][i] = 0.5 * (P[i][j] + P[j][i]);
+    }
+}
+
+static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], double dt)
+{
+    double M[N][N], MT[N][N], A2[N][N];
+    apply_A(R, f, (const double(*)[N])e->P, M);
+    for (int i = 0; i < N; i++)
+        for (int j = 0; j < N; j++)
+            MT[i][j] = M[j][i];
+    apply_A(R, f, (const double(*)[N])MT, A2); /* A P A^T */
+    for (int i = 0; i < N; i++)
+        for (int j = 0; j < N; j++)
+            e->P[i][j] += dt * (M[i][j] + M[j][i]) + dt * dt * A2[i][j];
+    const track6_ekf_config *c = &e->cfg;
+    for (int i = 0; i < 3; i++) {
+        e->P[IP + i][IP + i] += c->acc_noise * dt * dt * dt / 3;
+        e->P[IP + i][IV + i] += c->acc_noise * dt * dt / 2;
+        e->P[IV + i][IP + i] += c->acc_noise * dt * dt / 2;
+        e->P[IV + i][IV + i] += c->acc_noise * dt;
+        e->P[ITH + i][ITH + i] += c->gyro_noise * dt;
+        e->P[IBG + i][IBG + i] += c->gyro_walk * dt;
+        e->P[IBA + i][IBA + i] += c->acc_walk * dt;
+    }
+    symmetrise(e->P);
+}
+
+void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3])
+{
+    if (!finite3(gyro_rad_s) || !finite3(acc_m_s2) || fabs(gyro_rad_s[0]) + fabs(gyro_rad_s[1]) +
+        fabs(gyro_rad_s[2]) > MAX_IN || fabs(acc_m_s2[0]) + fabs(acc_m_s2[1]) + fabs(acc_m_s2[2]) > MAX_IN ||
+        (e->have_imu && ticks <= e->ticks)) {
+        e->stats.imu_bad++;
+        return;
+    }
+    e->stats.imu++;
+    double dt = e->have_imu ? (double)(ticks - e->ticks) / TICKS_PER_S : 0;
+    if (dt > MAX_DT_S)
+        dt = MAX_DT_S;
+    e->have_imu = 1;
+    e->ticks = ticks;
+    for (int k = 0; k < 3; k++)
+        e->omega[k] = gyro_rad_s[k] - e->bg[k];
+    if (!e->seeded || dt <= 0)
+        return;
+    double R[3][3], ab[3], f[3], a[3];
+    rot(e->q, R);
+    for (int k = 0; k < 3; k++)
+        ab[k] = acc_m_s2[k] - e->ba[k];
+    for (int k = 0; k < 3; k++)
+        f[k] = R[k][0] * ab[0] + R[k][1] * ab[1] + R[k][2] * ab[2];
+    for (int k = 0; k < 3; k++)
+        a[k] = f[k] - (k == 1 ? e->cfg.gravity_m_s2 : 0);
+    propagate_P(e, R, f, dt);
+    double lost = (double)(ticks - e->hit_ticks) / TICKS_PER_S, decay_v = 1;
+    if (lost > e->cfg.hold_s)
+        decay_v = exp(-dt / HOLD_VEL_TAU_S);
+    double ema = 1 - exp(-dt / ACC_EMA_TAU_S), decay_b = exp(-dt / e->cfg.blend_tau_s);
+    for (int k = 0; k < 3; k++) {
+        e->p[k] += e->v[k] * dt + 0.5 * a[k] * dt * dt;
+        e->v[k] = (e->v[k] + a[k] * dt) * decay_v;
+        e->acc_lin[k] += ema * (a[k] - e->acc_lin[k]);
+        e->blend[k] *= decay_b;
+    }
+    double rv[3] = {e->omega[0] * dt, e->omega[1] * dt, e->omega[2] * dt};
+    e->q = quat_normalize(quat_mul(e->q, quat_exp(rv)));
+}
+
+int track6_ekf_seed(track6_ekf *e, uint64_t ticks, const lh_pose *wh)
+{
+    if (!wh || !finite3(wh->p) || !quat_is_finite(wh->q) || fabs(wh->p[0]) + fabs(wh->p[1]) + fabs(wh->p[2]) > MAX_IN ||
+        !e->have_imu || (e->seeded && !e->want_seed)) {
+        if (!wh || !finite3(wh->p) || !quat_is_finite(wh->q))
+            e->stats.hits_bad++;
+        return 0;
+    }
+    double lag = ticks < e->ticks ? fmin((double)(e->ticks - ticks) / TICKS_PER_S, MAX_LAG_S) : 0;
+    double shown[3];
+    for (int k = 0; k < 3; k++)
+        shown[k] = e->p[k] + e->blend[k];
+    /* the pose's velocity is unknown: held, the state's if re-seeding */
+    for (int k = 0; k < 3; k++)
+        e->p[k] = wh->p[k] + e->v[k] * lag;
+    e->q = quat_normalize(wh->q);
+    memset(e->P, 0, sizeof e->P);
+    for (int i = 0; i < 3; i++) {
+        e->P[IP + i][IP + i] = 1e-4;
+        e->P[IV + i][IV + i] = 0.25;
+        e->P[ITH + i][ITH + i] = 1e-3;
+        e->P[IBG + i][IBG + i] = 1e-4;
+        e->P[IBA + i][IBA + i] = 0.04;
+        e->blend[i] = e->seeded ? shown[i] - e->p[i] : 0;
+    }
+    e->seeded = 1;
+    e->want_seed = 0;
+    e->reject_bits = 0;
+    e->hit_ticks = e->ticks;
+    e->world_gen++;
+    e->stats.seeds++;
+    return 1;
+}
+
+static double wrap(double a)
+{
+    while (a > M_PI)
+        a -= 2 * M_PI;
+    while (a < -M_PI)
+        a += 2 * M_PI;
+    return a;
+}
+
+int track6_ekf_hit(track6_ekf *e, const lh_hit *h, const lh_axis_cal *cal, const lh_pose *ws, const double s_head[3])
+{
+    e->stats.hits++;
+    if (!h || !cal || !ws || !s_head || !isfinite(h->angle_rad) || fabs(h->angle_rad) > 2 * M_PI || h->axis > 1 ||
+        (h->gen != LH_GEN1 && h->gen != LH_GEN2) || !finite3(s_head) || !finite3(ws->p) || !quat_is_finite(ws->q) ||
+        (e->have_imu && h->ticks > e->ticks + (uint64_t)(MAX_LAG_S * TICKS_PER_S))) {
+        e->stats.hits_bad++;
+        return 0;
+    }
+    if (!e->seeded)
+        return 0;
+    double lag = h->ticks < e->ticks ? fmin((double)(e->ticks - h->ticks) / TICKS_PER_S, MAX_LAG_S) : 0;
+    /* the headset's pose at the hit */
+    double R[3][3], wv[3], rv[3];
+    rot(e->q, R);
+    for (int k = 0; k < 3; k++)
+        wv[k] = R[k][0] * e->omega[0] + R[k][1] * e->omega[1] + R[k][2] * e->omega[2];
+    lh_pose at;
+    for (int k = 0; k < 3; k++) {
+        at.p[k] = e->p[k] - e->v[k] * lag;
+        rv[k] = -wv[k] * lag;
+    }
+    at.q = quat_normalize(quat_mul(quat_exp(rv), e->q));
+    double jac[6];
+    double pred = lh_project_sensor(h->gen, h->axis, cal, ws, &at, s_head, jac);
+    if (!isfinite(pred) || !finite3(jac) || !finite3(jac + 3)) {
+        e->stats.hits_bad++;
+        return 0;
+    }
+    double H[N] = {0};
+    for (int k = 0; k < 3; k++) {
+        H[IP + k] = jac[k];
+        H[IV + k] = -lag * jac[k];
+        H[ITH + k] = jac[3 + k];
+    }
+    double PH[N], S = e->cfg.angle_sigma * e->cfg.angle_sigma;
+    for (int i = 0; i < N; i++) {
+        double s = 0;
+        for (int j = 0; j < 9; j++) /* H is zero on the biases */
+            s += e->P[i][j] * H[j];
+        PH[i] = s;
+    }
+    for (int j = 0; j < 9; j++)
+        S += H[j] * PH[j];
+    double y = wrap(h->angle_rad - pred);
+    uint64_t since = e->ticks - (e->hit_ticks < e->ticks ? e->hit_ticks : e->ticks);
+    int was_lost = (double)since / TICKS_PER_S > e->cfg.lost_s;
+    if (!(S > 0) || y * y > e->cfg.gate_sigma * e->cfg.gate_sigma * S) {
+        e->stats.hits_rejected++;
+        e->reject_bits = e->reject_bits << 1 | 1u;
+        if (__builtin_popcount(e->reject_bits) >= REJECT_RESEED)
+            e->want_seed = 1;
+        return 0;
+    }
+    e->reject_bits <<= 1;
+    if (was_lost)
+        e->blend_until = e->ticks + (uint64_t)(e->cfg.blend_tau_s * TICKS_PER_S);
+    double dx[N];
+    for (int i = 0; i < N; i++)
+        dx[i] = PH[i] / S * y;
+    for (int i = 0; i < N; i++)
+        for (int j = 0; j < N; j++)
+            e->P[i][j] -= PH[i] * PH[j] / S;
+    symmetrise(e->P);
+    int blend = e->ticks < e->blend_until;
+    for (int k = 0; k < 3; k++) {
+        e->p[k] += dx[IP + k];
+        if (blend)
+            e->blend[k] -= dx[IP + k];
+        e->v[k] += dx[IV + k];
+        e->bg[k] += dx[IBG + k];
+        e->ba[k] += dx[IBA + k];
+    }
+    e->q = quat_normalize(quat_mul(quat_exp(dx + ITH), e->q));
+    if (h->ticks > e->hit_ticks)
+        e->hit_ticks = h->ticks;
+    e->stats.hits_used++;
+    return 1;
+}
+
+void track6_ekf_get(const track6_ekf *e, double horizon_s, track6_pose *o, quat *orientation)
+{
+    memset(o, 0, sizeof *o);
+    o->off_q = quat_identity();
+    o->world_gen = e->world_gen;
+    double h = isfinite(horizon_s) ? fmin(fmax(horizon_s, 0), 1) : 0, tau = PREDICT_ACC_TAU_S;
+    double rv[3] = {e->omega[0] * h, e->omega[1] * h, e->omega[2] * h};
+    if (orientation)
+        *orientation = quat_normalize(quat_mul(e->q, quat_exp(rv)));
+    if (!e->seeded)
+        return;
+    double ga = tau * (h - tau * (1 - exp(-h / tau))), s_max = 0;
+    o->have_world = 1;
+    o->tracked = e->ticks >= e->hit_ticks && (double)(e->ticks - e->hit_ticks) / TICKS_PER_S <= e->cfg.lost_s;
+    for (int k = 0; k < 3; k++) {
+        o->position_m[k] = e->p[k] + e->blend[k] + e->v[k] * h + e->acc_lin[k] * ga;
+        o->velocity_m_s[k] = e->v[k];
+        double s2 = e->P[IP + k][IP + k] + 2 * h * e->P[IP + k][IV + k] + h * h * e->P[IV + k][IV + k] +
+                    e->cfg.acc_noise * h * h * h / 3;
+        s_max = fmax(s_max, s2);
+    }
+    o->position_sigma_m = sqrt(fmax(s_max, 0));
+}

@@ -1,0 +1,140 @@
+/*
+ * track6_ekf (driver/tracking/track6_ekf.h): the hit-by-hit EKF on the
+ * exact-truth scenes (tools/lib/track6_scene.h with ekf = 1: LH1 hits from
+ * lh_project, the same IMU as track6's), reflections, light loss, bad input.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "track6_scene.h"
+#include "tracking/track6_ekf.h"
+
+static track6_scene_result run_scene(track6_scene_opts o)
+{
+    track6_scene_result r;
+    o.ekf = 1;
+    assert_int_equal(track6_scene_run(&o, &r), 0);
+    print_message("%s: pos %.3f/%.3f mm at 0 ms, %.3f/%.3f at 20 ms; ori %.4f deg at 20 ms; lost end %.2f mm "
+                  "(max %.2f), sigma %.2f, untracked %d, step %.3f mm, after %.2f mm; hits %llu used %llu "
+                  "rejected %llu seeds %llu\n",
+                  track6_scene_name(o.kind), r.pos_rms_mm[0], r.pos_p99_mm[0], r.pos_rms_mm[1], r.pos_p99_mm[1],
+                  r.ori_rms_deg[1], r.lost_err_end_mm, r.lost_err_max_mm, r.lost_sigma_end_mm, r.lost_untracked,
+                  r.return_step_mm, r.err_after_return_mm, (unsigned long long)r.ekf_stats.hits,
+                  (unsigned long long)r.ekf_stats.hits_used, (unsigned long long)r.ekf_stats.hits_rejected,
+                  (unsigned long long)r.ekf_stats.seeds);
+    assert_true(r.scored > 1000);
+    return r;
+}
+
+/* The issue's targets at 20 ms on the walk: <= 1 mm RMS, <= 4 mm p99;
+ * orientation within track6's bound (0.1 deg). */
+static void test_walk_20ms(void **state)
+{
+    (void)state;
+    track6_scene_result r = run_scene((track6_scene_opts){.kind = TRACK6_SCENE_WALK, .seed = 3});
+    assert_true(r.pos_rms_mm[1] <= 1.0);
+    assert_true(r.pos_p99_mm[1] <= 4.0);
+    assert_true(r.ori_rms_deg[1] <= 0.1);
+    assert_int_equal(r.ekf_stats.seeds, 1); /* never lost its way */
+    assert_true(r.ekf_stats.hits_used > 0.95 * (double)r.ekf_stats.hits);
+}
+
+/* 5 % of hits 0.01-0.1 rad off (3-30 cm at the stations' range): gated,
+ * and the accuracy holds. */
+static void test_reflections(void **state)
+{
+    (void)state;
+    track6_scene_result r =
+        run_scene((track6_scene_opts){.kind = TRACK6_SCENE_WALK, .seed = 3, .reflect_frac = 0.05});
+    double frac = (double)r.ekf_stats.hits_rejected / (double)r.ekf_stats.hits;
+    assert_true(frac > 0.03 && frac < 0.08);
+    assert_true(r.pos_rms_mm[1] <= 1.0);
+    assert_true(r.pos_p99_mm[1] <= 4.0);
+    assert_int_equal(r.ekf_stats.seeds, 1);
+}
+
+/* All light lost for 3 s mid-walk: the IMU carries the position, the error
+ * stays within the target (50 mm) and within 3 sigma of what the filter
+ * says, tracked drops, and no jump beyond 5 mm when the light returns. */
+static void test_light_lost_3s(void **state)
+{
+    (void)state;
+    track6_scene_result r =
+        run_scene((track6_scene_opts){.kind = TRACK6_SCENE_WALK, .seed = 3, .lost_at_s = 5, .lost_s = 3});
+    assert_true(r.lost_untracked);
+    assert_true(r.lost_err_end_mm <= 50);
+    assert_true(r.lost_err_end_mm <= 3 * r.lost_sigma_end_mm);
+    assert_true(r.return_step_mm <= 5);
+    assert_true(r.err_after_return_mm <= 5);
+}
+
+static void feed(track6_ekf *e, uint64_t ticks)
+{
+    double g[3] = {0, 0, 0}, a[3] = {0, 9.80665, 0};
+    track6_ekf_imu(e, ticks, g, a);
+}
+
+/* Bad input is counted and ignored, never makes the state non-finite. */
+static void test_bad_input(void **state)
+{
+    (void)state;
+    track6_ekf e;
+    track6_ekf_init(&e, NULL);
+    lh_pose head = {{1, 0, 0, 0}, {0, 1.5, 0}}, st = {{1, 0, 0, 0}, {0, 1.5, 3}};
+    lh_axis_cal cal = {0};
+    double s[3] = {0, 0, -0.05}, nan3[3] = {NAN, 0, 0}, g[3] = {0, 0, 0};
+    lh_hit h = {.ticks = 48000, .gen = LH_GEN1, .axis = 0, .angle_rad = 0};
+    assert_int_equal(track6_ekf_hit(&e, &h, &cal, &st, s), 0); /* not seeded: ignored, not bad */
+    assert_int_equal(e.stats.hits_bad, 0);
+    assert_int_equal(track6_ekf_seed(&e, 0, &head), 0);       /* no IMU yet */
+    feed(&e, 48000);
+    track6_ekf_imu(&e, 48000, g, g);                          /* ticks not moving on */
+    track6_ekf_imu(&e, 96000, nan3, g);
+    track6_ekf_imu(&e, 96000, g, nan3);
+    assert_int_equal(e.stats.imu_bad, 3);
+    assert_int_equal(track6_ekf_seed(&e, 48000, &head), 1);
+    assert_int_equal(track6_ekf_seed(&e, 48000, &head), 0);   /* seeded: ignored */
+    h.angle_rad = lh_project_sensor(LH_GEN1, 0, &cal, &st, &head, s, NULL);
+    feed(&e, 96000);
+    h.ticks = 90000;
+    assert_int_equal(track6_ekf_hit(&e, &h, &cal, &st, s), 1);
+    lh_hit bad = h;
+    bad.angle_rad = NAN;
+    assert_int_equal(track6_ekf_hit(&e, &bad, &cal, &st, s), 0);
+    bad = h, bad.axis = 2;
+    assert_int_equal(track6_ekf_hit(&e, &bad, &cal, &st, s), 0);
+    bad = h, bad.gen = 7;
+    assert_int_equal(track6_ekf_hit(&e, &bad, &cal, &st, s), 0);
+    bad = h, bad.ticks = 96000 + 48000000;                    /* a second in the future */
+    assert_int_equal(track6_ekf_hit(&e, &bad, &cal, &st, s), 0);
+    assert_int_equal(track6_ekf_hit(&e, &h, &cal, &st, nan3), 0);
+    assert_int_equal(track6_ekf_hit(NULL == &e ? NULL : &e, NULL, &cal, &st, s), 0);
+    assert_int_equal(e.stats.hits_bad, 6);
+    track6_pose o;
+    quat q;
+    track6_ekf_get(&e, NAN, &o, &q);
+    assert_true(o.have_world);
+    for (int k = 0; k < 3; k++)
+        assert_true(isfinite(o.position_m[k]) && fabs(o.position_m[k] - head.p[k]) < 0.01);
+    assert_true(isfinite(o.position_sigma_m) && quat_is_finite(q));
+    for (int i = 0; i < TRACK6_EKF_N; i++)
+        assert_true(e.P[i][i] > 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_walk_20ms),
+        cmocka_unit_test(test_reflections),
+        cmocka_unit_test(test_light_lost_3s),
+        cmocka_unit_test(test_bad_input),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
