@@ -27,7 +27,7 @@ static void usage(FILE *f)
             "usage: hmd-replay CAPTURE [--device BUS:DEV] [--csv FILE] [--realtime]\n"
             "                  [--optics] [--timing [--truth FILE]]\n"
             "                  [--predict MS [--fusion NAME] [--predictor NAME]] [--poses FILE]\n"
-            "                  [--light-poses FILE]\n"
+            "                  [--light-poses FILE] [--position poses|hits]\n"
             "\n"
             "Replays a usbmon capture (pcap/pcapng, .gz ok) or a libsurvive .rec(.gz)\n"
             "through libhmd and prints a summary of the headset and its IMU stream.\n"
@@ -57,7 +57,9 @@ static void usage(FILE *f)
             "                    qz,flags,sigma (metres, headset to world; flags HMD_POSE_*)\n"
             "  --light-poses FILE one row per pose solved from the lighthouses' light:\n"
             "                    t_ns,ticks,px,py,pz,qw,qx,qy,qz,flags,residual (metres,\n"
-            "                    headset to world, origin at the headset's start; rad)\n");
+            "                    headset to world, origin at the headset's start; rad)\n"
+            "  --position M      how light makes the position: poses (default: each solved\n"
+            "                    pose, track6) or hits (each sweep hit in an EKF, track6_ekf)\n");
 }
 
 static int parse_device(const char *s, int *bus, int *dev)
@@ -96,6 +98,7 @@ typedef struct replay_opts {
     hmd_device_open_info open;
     const char *csv_path, *truth_path, *poses_path, *light_poses_path;
     int optics, timing, predict;
+    hmd_position_method position;
     double predict_ms;
     fusion_method fusion;
     predict_method predictor;
@@ -124,7 +127,7 @@ static int parse_args(int argc, char **argv, replay_opts *o)
         {"truth", required_argument, NULL, 'T'},  {"predict", required_argument, NULL, 'p'},
         {"fusion", required_argument, NULL, 'f'}, {"predictor", required_argument, NULL, 'P'},
         {"poses", required_argument, NULL, 'L'},  {"light-poses", required_argument, NULL, 'G'},
-        {NULL, 0, NULL, 0}};
+        {"position", required_argument, NULL, 'Q'}, {NULL, 0, NULL, 0}};
     int c, m;
     char *end;
     while ((c = getopt_long(argc, argv, "d:c:rh", opts, NULL)) != -1) {
@@ -163,6 +166,13 @@ static int parse_args(int argc, char **argv, replay_opts *o)
                 return 2;
             }
             o->predictor = (predict_method)m;
+            break;
+        case 'Q':
+            if (strcmp(optarg, "poses") && strcmp(optarg, "hits")) {
+                fprintf(stderr, "hmd-replay: --position wants poses or hits, not '%s'\n", optarg);
+                return 2;
+            }
+            o->position = optarg[0] == 'h' ? HMD_POSITION_HITS : HMD_POSITION_POSES;
             break;
         case 'h': usage(stdout); return -1;
         default: usage(stderr); return 2;
@@ -248,6 +258,9 @@ int main(int argc, char **argv)
         hmd_context_destroy(ctx);
         return 1;
     }
+    hmd_tracking_config tc = {.position = o.position};
+    if (o.position && hmd_device_set_tracking(dev, &tc) != HMD_SUCCESS)
+        fprintf(stderr, "hmd-replay: %s\n", hmd_context_last_error(ctx));
     hmd_device_info info;
     hmd_device_get_info(dev, &info);
     FILE *csv = NULL;

@@ -25,6 +25,7 @@
 #include "tracking/neck.h"
 #include "tracking/predict.h"
 #include "tracking/track6.h"
+#include "tracking/track6_ekf.h"
 #include "transport/transport.h"
 #include "vive/vive_config.h"
 #include "vive/vive_reports.h"
@@ -103,6 +104,7 @@ struct api_device {
     predictor predict;
     neck_model neck;
     track6 track6;                 /* position from IMU + light (api_tracking.c) */
+    track6_ekf track6_ekf;         /* the same from every hit (HMD_POSITION_HITS) */
     hmd_tracking_config tracking_config;
     int64_t fused_sample_ns;       /* host time of the newest fused sample */
     int optics_warp_built[2];
@@ -123,6 +125,10 @@ void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s);
 void api_tracking_pose_at(api_device *dev, double horizon_s, hmd_pose *out, track6_pose *t6);
 /* A pose from light (headset -> light world) into the 6-DoF filter. */
 void api_tracking_on_light(api_device *dev, uint64_t ticks, const double p_m[3], quat q);
+/* One hit for HMD_POSITION_HITS (headset frame and the light world turned
+ * into it, as the poses are); ignored for the other methods. */
+void api_tracking_on_hit(api_device *dev, const lh_hit *hit, const lh_axis_cal *cal,
+                         const lh_pose *world_from_station, const double s_head[3]);
 /* Takes in the reports already waiting, without blocking (live, real time). */
 void api_device_pump_pending(api_device *dev);
 /* "Now": the host clock when live or real-time, else the newest arrival. */

@@ -126,6 +126,26 @@ static int64_t thread_cpu_ns(void)
     return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
+/* Each hit of a placed station to the hit-by-hit filter, in the frames its
+ * poses are given in (the headset's, the world turned by model_from_head). */
+static void hits_to_tracking(api_device *dev, const lh_hit *hits, int n)
+{
+    struct api_light *l = dev->light;
+    static const lh_axis_cal nominal = {0};
+    for (int i = 0; i < n; i++) {
+        const lh_hit *h = &hits[i];
+        if (h->station >= LH_MAX_STATIONS || h->sensor >= l->model.count || h->axis > 1)
+            continue;
+        const lh_tracker_station *st = &l->tracker.station[h->station];
+        if (!st->calibrated)
+            continue;
+        lh_pose ws = station_to_head_world(l->model_from_head, &st->world_from_station);
+        double s_head[3];
+        quat_rotate_unit(quat_conj(l->model_from_head), l->model.pos_m[h->sensor], s_head);
+        api_tracking_on_hit(dev, h, st->cal_in_use ? &st->info.axis[h->axis] : &nominal, &ws, s_head);
+    }
+}
+
 static void push_hits(api_device *dev, const lh_hit *hits, int n)
 {
     struct api_light *l = dev->light;
@@ -138,6 +158,8 @@ static void push_hits(api_device *dev, const lh_hit *hits, int n)
         (void)api_queue_push(&l->poses, &p[i]); /* out of memory: the pose is lost, tracking goes on */
         api_tracking_on_light(dev, p[i].ticks, p[i].world_from_head.p, p[i].world_from_head.q);
     }
+    if (dev->tracking_config.position == HMD_POSITION_HITS)
+        hits_to_tracking(dev, hits, n);
 }
 
 void api_light_on_pulse(api_device *dev, uint8_t sensor_id, uint16_t length_ticks, uint64_t start_ticks)

@@ -27,6 +27,7 @@ void api_tracking_init(api_device *dev)
                              .eye_above_pivot_m = c->eye_above_pivot_m,
                              .eye_forward_m = c->eye_forward_m};
     track6_init(&dev->track6, NULL);
+    track6_ekf_init(&dev->track6_ekf, NULL);
     dev->fused_sample_ns = 0;
 }
 
@@ -37,6 +38,8 @@ void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s)
     predict_update(&dev->predict, st);
     if ((st->flags & FUSION_FLAG_VALID) && !(st->flags & FUSION_FLAG_SKIPPED))
         track6_imu(&dev->track6, s->ticks, st->q, st->omega_rad_s, s->acc_m_s2);
+    if (dev->tracking_config.position == HMD_POSITION_HITS)
+        track6_ekf_imu(&dev->track6_ekf, s->ticks, s->gyro_rad_s, s->acc_m_s2);
     dev->fused_sample_ns = s->sample_ns;
     if (st->flags & FUSION_FLAG_VALID)
         api_poses6_on_sample(dev, s->ticks, s->sample_ns);
@@ -44,15 +47,34 @@ void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s)
 
 void api_tracking_on_light(api_device *dev, uint64_t ticks, const double p_m[3], quat q)
 {
-    (void)track6_light(&dev->track6, ticks, p_m, q);
+    if (dev->tracking_config.position == HMD_POSITION_HITS) {
+        lh_pose wh = {q, {p_m[0], p_m[1], p_m[2]}};
+        (void)track6_ekf_seed(&dev->track6_ekf, ticks, &wh);
+    } else {
+        (void)track6_light(&dev->track6, ticks, p_m, q);
+    }
+}
+
+void api_tracking_on_hit(api_device *dev, const lh_hit *hit, const lh_axis_cal *cal,
+                         const lh_pose *world_from_station, const double s_head[3])
+{
+    if (dev->tracking_config.position == HMD_POSITION_HITS)
+        (void)track6_ekf_hit(&dev->track6_ekf, hit, cal, world_from_station, s_head);
 }
 
 void api_tracking_pose_at(api_device *dev, double horizon_s, hmd_pose *out, track6_pose *t6)
 {
     const fusion_state *st = fusion_get_state(&dev->fusion);
     out->sample_ns = dev->fused_sample_ns;
-    track6_get(&dev->track6, horizon_s, t6);
-    quat q = quat_mul(t6->off_q, predict_orientation(&dev->predict, horizon_s));
+    quat q = predict_orientation(&dev->predict, horizon_s), q_ekf;
+    if (dev->tracking_config.position == HMD_POSITION_HITS) {
+        track6_ekf_get(&dev->track6_ekf, horizon_s, t6, &q_ekf);
+        if (t6->have_world)
+            q = q_ekf; /* its own orientation in the light world */
+    } else {
+        track6_get(&dev->track6, horizon_s, t6);
+        q = quat_mul(t6->off_q, q);
+    }
     out->orientation[0] = q.w;
     out->orientation[1] = q.x;
     out->orientation[2] = q.y;
@@ -100,10 +122,10 @@ static hmd_result api_locked_device_set_tracking(api_device *dev, const hmd_trac
     if (config)
         c = *config;
     if ((unsigned)c.fusion > (unsigned)HMD_FUSION_ESKF ||
-        (unsigned)c.predictor > (unsigned)HMD_PREDICTOR_ADAPTIVE)
+        (unsigned)c.predictor > (unsigned)HMD_PREDICTOR_ADAPTIVE || (unsigned)c.position > (unsigned)HMD_POSITION_HITS)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
-                        "set_tracking: unknown fusion method %d or predictor %d", (int)c.fusion,
-                        (int)c.predictor);
+                        "set_tracking: unknown fusion method %d, predictor %d or position method %d", (int)c.fusion,
+                        (int)c.predictor, (int)c.position);
     if (!isfinite(c.eye_above_pivot_m) || !isfinite(c.eye_forward_m) ||
         fabs(c.eye_above_pivot_m) > 1 || fabs(c.eye_forward_m) > 1)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,

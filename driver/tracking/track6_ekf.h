@@ -69,7 +69,8 @@ typedef struct track6_ekf_config {
     double gyro_noise;   /* gyro white noise, (rad/s)^2 s; 0: 1e-7 */
     double acc_walk;     /* accelerometer bias walk, (m/s^2)^2 / s; 0: 1e-5 */
     double gyro_walk;    /* gyro bias walk, (rad/s)^2 / s; 0: 1e-9 */
-    double angle_sigma;  /* a hit's angle noise, rad; 0: 1e-4 */
+    double angle_sigma;  /* an LH1 hit's angle noise, rad; 0: 1e-4 */
+    double angle_sigma2; /* an LH2 hit's; 0: 1e-3 */
     double gate_sigma;   /* 0: 4 */
     double lost_s;       /* 0: 0.1 */
     double hold_s;       /* 0: 5 */

@@ -46,6 +46,13 @@ typedef enum hmd_predictor {
     HMD_PREDICTOR_ADAPTIVE = 7      /* the lowest order the motion needs */
 } hmd_predictor;
 
+/* How light makes the position (hmd-bench tracking6 compares them). */
+typedef enum hmd_position_method {
+    HMD_POSITION_DEFAULT = 0, /* light poses (track6) */
+    HMD_POSITION_POSES = 1,   /* each pose the light solves, IMU between (track6) */
+    HMD_POSITION_HITS = 2     /* each sweep hit in an EKF with the IMU (track6_ekf) */
+} hmd_position_method;
+
 /* Zero is the default for every field. */
 typedef struct hmd_tracking_config {
     hmd_fusion_method fusion;
@@ -53,6 +60,7 @@ typedef struct hmd_tracking_config {
     int neck_model_disabled;
     double eye_above_pivot_m;  /* 0: 0.075 m */
     double eye_forward_m;      /* 0: 0.0805 m */
+    hmd_position_method position;
 } hmd_tracking_config;
 
 enum {
