@@ -153,10 +153,10 @@ static void close_and_remove(hmd_context *ctx, hmd_device *dev, const char *dir,
     rmdir(dir);
 }
 
-/* The device path: hmd-synth's walk with two stations, replayed. */
-static void test_device_walk(void **state)
+/* The device path: hmd-synth's walk with two stations, replayed, the
+ * position from light poses (track6) or from every hit (track6_ekf). */
+static void device_walk(hmd_position_method method)
 {
-    (void)state;
     char dir[] = "/tmp/test_track6_XXXXXX", path[256], truth[256];
     assert_non_null(mkdtemp(dir));
     snprintf(path, sizeof path, "%s/walk.pcap", dir);
@@ -166,6 +166,8 @@ static void test_device_walk(void **state)
     hmd_context *ctx;
     hmd_device *dev;
     synth_open(&so, &ctx, &dev);
+    hmd_tracking_config tc = {.position = method};
+    assert_int_equal(hmd_device_set_tracking(dev, &tc), HMD_SUCCESS);
     assert_int_equal(api_poses6_record(dev, 1), HMD_SUCCESS);
     static hmd_imu_sample buf[4096];
     static api_pose6 rows[16384];
@@ -183,7 +185,9 @@ static void test_device_walk(void **state)
     assert_int_equal(hmd_device_locate_ext(dev, rows[nrows - 1].sample_ns + 20000000, &pose, &ext), HMD_SUCCESS);
     assert_true((pose.flags & (HMD_POSE_VALID | HMD_POSE_POSITION_VALID | HMD_POSE_POSITION_TRACKED)) ==
                 (HMD_POSE_VALID | HMD_POSE_POSITION_VALID | HMD_POSE_POSITION_TRACKED));
-    assert_true(ext.world_generation >= 1);
+    print_message("position sigma %.2f mm at +20 ms, world generation %u\n", 1e3 * ext.position_sigma_m,
+                  (unsigned)ext.world_generation);
+    assert_true(ext.world_generation >= 1 && ext.world_generation <= 3); /* no re-anchoring on clean light */
     assert_true(isfinite(ext.position_sigma_m) && ext.position_sigma_m < 0.01);
     assert_true(isfinite(ext.floor_y_m));
     /* the distance walked between 3 s and 7 s, fused against truth (a
@@ -229,6 +233,18 @@ static void test_device_walk(void **state)
     assert_true(fabs(sqrt(dt) - sqrt(df)) < 0.01);
     unlink(truth);
     close_and_remove(ctx, dev, dir, path);
+}
+
+static void test_device_walk(void **state)
+{
+    (void)state;
+    device_walk(HMD_POSITION_POSES);
+}
+
+static void test_device_walk_hits(void **state)
+{
+    (void)state;
+    device_walk(HMD_POSITION_HITS);
 }
 
 /* No light: the neck model's position, valid, not tracked, no world. */
@@ -277,6 +293,7 @@ int main(void)
         cmocka_unit_test(test_one_station),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_device_walk),
+        cmocka_unit_test(test_device_walk_hits),
         cmocka_unit_test(test_device_no_light),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

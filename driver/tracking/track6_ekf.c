@@ -31,8 +31,7 @@ void track6_ekf_init(track6_ekf *e, const track6_ekf_config *cfg)
     c.gyro_noise = dflt(c.gyro_noise, 1e-7);
     c.acc_walk = dflt(c.acc_walk, 1e-5);
     c.gyro_walk = dflt(c.gyro_walk, 1e-9);
-    c.angle_sigma = dflt(c.angle_sigma, 1e-4);
-    c.angle_sigma2 = dflt(c.angle_sigma2, 1e-3);
+    c.angle_sigma = dflt(c.angle_sigma, 1e-3);
     c.gate_sigma = dflt(c.gate_sigma, 4);
     c.lost_s = dflt(c.lost_s, 0.1);
     c.hold_s = dflt(c.hold_s, 5);
@@ -223,7 +222,7 @@ int track6_ekf_hit(track6_ekf *e, const lh_hit *h, const lh_axis_cal *cal, const
         H[IV + k] = -lag * jac[k];
         H[ITH + k] = jac[3 + k];
     }
-    double sig = h->gen == LH_GEN2 ? e->cfg.angle_sigma2 : e->cfg.angle_sigma, PH[N], S = sig * sig;
+    double PH[N], S = e->cfg.angle_sigma * e->cfg.angle_sigma;
     for (int i = 0; i < N; i++) {
         double s = 0;
         for (int j = 0; j < 9; j++) /* H is zero on the biases */

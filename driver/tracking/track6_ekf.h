@@ -69,8 +69,10 @@ typedef struct track6_ekf_config {
     double gyro_noise;   /* gyro white noise, (rad/s)^2 s; 0: 1e-7 */
     double acc_walk;     /* accelerometer bias walk, (m/s^2)^2 / s; 0: 1e-5 */
     double gyro_walk;    /* gyro bias walk, (rad/s)^2 / s; 0: 1e-9 */
-    double angle_sigma;  /* an LH1 hit's angle noise, rad; 0: 1e-4 */
-    double angle_sigma2; /* an LH2 hit's; 0: 1e-3 */
+    double angle_sigma;  /* a hit's angle noise, rad; 0: 1e-3 (what the model
+                            leaves unexplained: a sensor's flash offset on
+                            LH1, the residual of LH2 solves; smaller gates
+                            real hits out) */
     double gate_sigma;   /* 0: 4 */
     double lost_s;       /* 0: 0.1 */
     double hold_s;       /* 0: 5 */
