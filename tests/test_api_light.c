@@ -3,7 +3,7 @@
  * as hmd-replay runs it: a cold start on each (no sidecar, no OOTX at the
  * start), the first pose soon after the first light, poses to the end of
  * each recording, no move of the world when the OOTX terms switch in, and
- * vive_cal's still jitter.
+ * the still jitter of the light poses and of the fused 6-DoF pose.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -17,14 +17,18 @@
 #include <string.h>
 
 #include "api/api_light.h"
+#include "api/api_poses6.h"
 #include "hmd/hmd.h"
 
 #define MAX_POSES 20000
+#define MAX_FUSED 32768 /* one a sample: 1 kHz */
 
 typedef struct light_run {
     api_light_info info;
     lh_tracker_pose *poses;
     uint32_t n;
+    api_pose6 *fused; /* the fused 6-DoF pose after every sample */
+    uint32_t n_fused;
     uint64_t last_sample_ticks;
     /* still stretch: from the gyro, as pose_jitter.py judges it */
     uint64_t moving_ticks[4096];
@@ -56,7 +60,10 @@ static int run(const char *name, light_run *r)
         return -1;
     memset(r, 0, sizeof *r);
     r->poses = malloc(MAX_POSES * sizeof *r->poses);
+    r->fused = malloc(MAX_FUSED * sizeof *r->fused);
     assert_non_null(r->poses);
+    assert_non_null(r->fused);
+    assert_int_equal(api_poses6_record(dev, 1), HMD_SUCCESS);
     hmd_imu_sample s[1024];
     uint32_t n;
     hmd_result res;
@@ -72,6 +79,8 @@ static int run(const char *name, light_run *r)
         uint32_t np = 0;
         assert_int_equal(api_light_read_poses(dev, MAX_POSES - r->n, &np, r->poses + r->n), HMD_SUCCESS);
         r->n += np;
+        assert_int_equal(api_poses6_read(dev, MAX_FUSED - r->n_fused, &np, r->fused + r->n_fused), HMD_SUCCESS);
+        r->n_fused += np;
     } while (res == HMD_SUCCESS || res == HMD_TIMEOUT);
     assert_int_equal(api_light_get_info(dev, &r->info), HMD_SUCCESS);
     hmd_device_close(dev);
@@ -95,6 +104,57 @@ static void assert_poses_to_the_end(const light_run *r)
     assert_true(gap < 0.1);
 }
 
+/* Still jitter, 3-D RMS about the mean: from 2 s after the first light
+ * pose, poses more than 0.3 s from any sample turning faster than
+ * 0.08 rad/s (pose_jitter.py's rule). n positions at ticks; *m: how many
+ * were still. */
+static double still_jitter_mm(const light_run *r, uint32_t n, uint64_t (*ticks)(const light_run *, uint32_t),
+                              const double *(*pos)(const light_run *, uint32_t), int *m)
+{
+    double mean[3] = {0, 0, 0}, ss = 0;
+    uint8_t *use = calloc(n ? n : 1, 1);
+    assert_non_null(use);
+    *m = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        uint64_t t = ticks(r, i);
+        use[i] = r->n > 0 && t > r->poses[0].ticks + 2 * 48000000ull;
+        for (int k = 0; use[i] && k < r->moving_n; k++)
+            if (llabs((long long)(t - r->moving_ticks[k])) < 14400000LL)
+                use[i] = 0;
+        for (int k = 0; use[i] && k < 3; k++)
+            mean[k] += pos(r, i)[k];
+        *m += use[i];
+    }
+    for (int k = 0; *m && k < 3; k++)
+        mean[k] /= *m;
+    for (uint32_t i = 0; i < n; i++)
+        for (int k = 0; use[i] && k < 3; k++)
+            ss += pow(pos(r, i)[k] - mean[k], 2);
+    free(use);
+    return *m ? 1000 * sqrt(ss / *m) : NAN;
+}
+
+static uint64_t light_ticks(const light_run *r, uint32_t i) { return r->poses[i].ticks; }
+static const double *light_pos(const light_run *r, uint32_t i) { return r->poses[i].world_from_head.p; }
+static uint64_t fused_ticks(const light_run *r, uint32_t i) { return r->fused[i].ticks; }
+static const double *fused_pos(const light_run *r, uint32_t i) { return r->fused[i].position_m; }
+
+static double light_jitter_mm(const light_run *r, int *m) { return still_jitter_mm(r, r->n, light_ticks, light_pos, m); }
+
+/* The fused pose's: its rows before the first light pose (the neck model's)
+ * are outside the stretch. */
+static double fused_jitter_mm(const light_run *r, int *m)
+{
+    return still_jitter_mm(r, r->n_fused, fused_ticks, fused_pos, m);
+}
+
+static void free_run(light_run *r)
+{
+    free(r->poses);
+    free(r->fused);
+    free(r);
+}
+
 static void test_vive_cal(void **state)
 {
     (void)state;
@@ -109,34 +169,18 @@ static void test_vive_cal(void **state)
     /* both stations decoded their OOTX and the switch moved nothing */
     assert_true(r->info.station[0].cal_in_use && r->info.station[1].cal_in_use);
     assert_true(r->info.tracker.switch_jump_m < 0.001);
-    /* still jitter: from 2 s after the first pose, poses more than 0.3 s
-     * from any sample turning faster than 0.08 rad/s */
-    double mean[3] = {0, 0, 0};
     int m = 0;
-    static uint8_t use[MAX_POSES];
-    for (uint32_t i = 0; i < r->n; i++) {
-        const lh_tracker_pose *p = &r->poses[i];
-        use[i] = p->ticks > r->poses[0].ticks + 2 * 48000000ull;
-        for (int k = 0; use[i] && k < r->moving_n; k++)
-            if (llabs((long long)(p->ticks - r->moving_ticks[k])) < 14400000LL)
-                use[i] = 0;
-        for (int k = 0; use[i] && k < 3; k++)
-            mean[k] += p->world_from_head.p[k];
-        m += use[i];
-    }
+    double rms_mm = light_jitter_mm(r, &m);
     assert_true(m > 1000);
-    double ss = 0;
-    for (int k = 0; k < 3; k++)
-        mean[k] /= m;
-    for (uint32_t i = 0; i < r->n; i++)
-        for (int k = 0; use[i] && k < 3; k++)
-            ss += pow(r->poses[i].world_from_head.p[k] - mean[k], 2);
-    double rms_mm = 1000 * sqrt(ss / m);
-    print_message("vive_cal: first pose +%.3f s, %d still poses, jitter %.3f mm RMS, switch moved %.4f mm\n", first,
-                  m, rms_mm, 1000 * r->info.tracker.switch_jump_m);
+    int mf = 0;
+    double fused_mm = fused_jitter_mm(r, &mf);
+    print_message("vive_cal: first pose +%.3f s, %d still poses, jitter %.3f mm RMS (fused: %d rows, %.3f mm), "
+                  "switch moved %.4f mm\n",
+                  first, m, rms_mm, mf, fused_mm, 1000 * r->info.tracker.switch_jump_m);
     assert_true(rms_mm < 0.41);
-    free(r->poses);
-    free(r);
+    assert_true(mf > 10000);
+    assert_true(fused_mm < rms_mm); /* the IMU smooths the light */
+    free_run(r);
 }
 
 static void test_index_lh2_cal(void **state)
@@ -153,8 +197,16 @@ static void test_index_lh2_cal(void **state)
     assert_true(first < 1.0);
     assert_poses_to_the_end(r);
     assert_true(r->info.tracker.switch_jump_m < 0.001);
-    free(r->poses);
-    free(r);
+    /* the fused pose holds still as the light does (its world turns while
+     * the stations are refined: the filter must turn with it) */
+    int m = 0, mf = 0;
+    double light_mm = light_jitter_mm(r, &m), fused_mm = fused_jitter_mm(r, &mf);
+    print_message("index_lh2_cal: still jitter light %.3f mm RMS (%d poses), fused %.3f mm RMS (%d rows)\n", light_mm, m,
+                  fused_mm, mf);
+    assert_true(mf > 10000);
+    assert_true(fused_mm <= 2.0);
+    assert_true(fused_mm < light_mm);
+    free_run(r);
 }
 
 /* libsurvive gives no pose at all on this one (its OOTX never completes). */
@@ -168,8 +220,7 @@ static void test_index_yank_cold(void **state)
     }
     print_message("index-yank: first pose +%.3f s\n", first_pose_after_light_s(r));
     assert_poses_to_the_end(r);
-    free(r->poses);
-    free(r);
+    free_run(r);
 }
 
 int main(void)

@@ -131,6 +131,37 @@ static void test_bad_input(void **state)
     assert_true(isfinite(o.position_sigma_m) && o.position_sigma_m > 0);
 }
 
+/* A still headset whose light world turns 20 deg about it (a station
+ * re-solved while refining, as on index_lh2_cal: 39 deg there, the position
+ * nearly unmoved): the filter turns its orientation and gravity with the
+ * world, so the position holds instead of integrating g sin(20 deg). */
+static void test_world_turned(void **state)
+{
+    (void)state;
+    track6 t;
+    track6_init(&t, NULL);
+    const double p[3] = {0, 1.6, 0}, acc[3] = {0, 9.80665, 0}, w[3] = {0, 0, 0}, rv[3] = {20 * M_PI / 180, 0, 0};
+    const quat turn = quat_exp(rv);
+    double worst_mm = 0, ori_deg = 0;
+    for (uint64_t i = 1; i <= 5000; i++) {
+        uint64_t ticks = i * 48000;
+        track6_imu(&t, ticks, quat_identity(), w, acc);
+        if (i % 10 == 0)
+            (void)track6_light(&t, ticks - 48000, p, i < 1000 ? quat_identity() : turn);
+        track6_pose o;
+        track6_get(&t, 0, &o);
+        for (int k = 0; i > 100 && k < 3; k++)
+            worst_mm = fmax(worst_mm, 1000 * fabs(o.position_m[k] - p[k]));
+        quat e = quat_mul(o.off_q, quat_conj(i < 1000 ? quat_identity() : turn));
+        ori_deg = 2 * acos(fmin(1.0, fabs(e.w))) * 180 / M_PI;
+    }
+    print_message("world turned 20 deg: %llu resets, worst position error %.2f mm, orientation off %.3f deg at the end\n",
+                  (unsigned long long)t.stats.resets, worst_mm, ori_deg);
+    assert_true(t.stats.resets >= 1);
+    assert_true(worst_mm < 1.0);
+    assert_true(ori_deg < 0.5);
+}
+
 /* Synthesises a capture into dir and opens it for replay. */
 static void synth_open(synth_options *so, hmd_context **ctx, hmd_device **dev)
 {
@@ -291,6 +322,7 @@ int main(void)
         cmocka_unit_test(test_light_lost),
         cmocka_unit_test(test_world_moved_and_reflections),
         cmocka_unit_test(test_one_station),
+        cmocka_unit_test(test_world_turned),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_device_walk),
         cmocka_unit_test(test_device_walk_hits),

@@ -18,6 +18,17 @@
 #define BLEND_MIN_M 0.001
 /* Rejected light poses among the last 32 that re-anchor the filter. */
 #define REJECT_RESET 12
+/* A light pose whose orientation is this far from the filter's at its ticks
+ * is rejected like a position outlier while the headset holds still (a
+ * still LH2 headset's poses stay within 1.8 deg, a Vive's within 0.25 deg;
+ * in a fast yank the light's own orientation is off by 10 deg, and turning
+ * the world by that is what must not happen). Still: no rate above
+ * STILL_RAD_S for STILL_S. */
+#define ORIENT_GATE_RAD (3.0 * M_PI / 180.0)
+#define STILL_RAD_S 0.2
+#define STILL_S 0.2
+/* The specific force's EMA, headset frame, that measures gravity at a turn. */
+#define STILL_ACC_TAU_S 0.05
 
 static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
 
@@ -108,6 +119,13 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
         double rv[3] = {omega_rad_s[0] * dt, omega_rad_s[1] * dt, omega_rad_s[2] * dt};
         t->q = quat_normalize(quat_mul(t->q, quat_exp(rv)));
     }
+    if (omega_rad_s[0] * omega_rad_s[0] + omega_rad_s[1] * omega_rad_s[1] + omega_rad_s[2] * omega_rad_s[2] >
+        STILL_RAD_S * STILL_RAD_S)
+        t->moving_ticks = ticks;
+    double ema_still = 1 - exp(-dt / STILL_ACC_TAU_S);
+    for (int k = 0; k < 3; k++)
+        t->acc_head[k] += (t->have_acc_head ? ema_still : 1) * (acc_m_s2[k] - t->acc_head[k]);
+    t->have_acc_head = 1;
     t->ring_ticks[t->ring_head % TRACK6_RING] = ticks;
     t->ring_q[t->ring_head % TRACK6_RING] = t->q;
     t->ring_head++;
@@ -151,6 +169,25 @@ static int ring_at(const track6 *t, uint64_t ticks, quat *q)
 }
 
 
+/* The light world turned by c (light from the filter's world), or the
+ * filter's orientation drifted (a gyro clipped in a yank): either way the
+ * orientation and its ring turn onto the light's, and gravity is measured
+ * again in it (the specific force of rest, less the bias), which tells the
+ * two apart by itself: a turned world turns it, a drift leaves it. */
+static void turn_world(track6 *t, quat c)
+{
+    t->q = quat_normalize(quat_mul(c, t->q));
+    for (unsigned i = 0; i < TRACK6_RING; i++)
+        t->ring_q[i] = quat_normalize(quat_mul(c, t->ring_q[i]));
+    double g[3], v[3] = {t->x[0][1], t->x[1][1], t->x[2][1]};
+    quat_rotate(t->q, t->acc_head, g);
+    quat_rotate(c, v, v);
+    for (int k = 0; k < 3; k++) {
+        t->gravity_world[k] = g[k] - t->x[k][2];
+        t->x[k][1] = v[k];
+    }
+}
+
 /* Re-anchor on the light: position there, velocity and bias kept, the
  * covariance reset; the shown position blends from where it was. */
 static void anchor(track6 *t, const double p[3], double lag, int blend)
@@ -165,6 +202,18 @@ static void anchor(track6 *t, const double p[3], double lag, int blend)
     }
     t->world_gen++;
     t->reject_bits = 0;
+}
+
+/* The light world moved (err: light from the filter's world): re-anchored
+ * on the pose, and turned with it when still (moving, the light's
+ * orientation error is the motion's). */
+static void remake(track6 *t, quat err, uint64_t ticks, const double p_m[3], double lag, int still)
+{
+    t->stats.resets++;
+    if (still)
+        turn_world(t, err.w < 0 ? (quat){-err.w, -err.x, -err.y, -err.z} : err);
+    anchor(t, p_m, lag, 1);
+    t->light_ticks = ticks;
 }
 
 int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
@@ -203,15 +252,20 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
         y[k] = p_m[k] - (t->x[k][0] - lag * t->x[k][1]);
         gate = fmax(gate, y[k] * y[k] / S[k]);
     }
-    if (gate > t->cfg.gate_sigma * t->cfg.gate_sigma && !was_lost) {
+    quat err = quat_mul(q, quat_conj(qf)); /* light from the filter's world */
+    int still = t->ticks - t->moving_ticks > (uint64_t)(STILL_S * TICKS_PER_S);
+    int turned = still && 2 * acos(fmin(1.0, fabs(err.w))) > ORIENT_GATE_RAD;
+    if ((gate > t->cfg.gate_sigma * t->cfg.gate_sigma || turned) && !was_lost) {
         t->stats.light_rejected++;
         t->reject_bits = t->reject_bits << 1 | 1u;
-        if (__builtin_popcount(t->reject_bits) >= REJECT_RESET) {
-            t->stats.resets++;
-            anchor(t, p_m, lag, 1);
-            t->light_ticks = ticks;
-        }
+        if (__builtin_popcount(t->reject_bits) >= REJECT_RESET)
+            remake(t, err, ticks, p_m, lag, still);
         return 0;
+    }
+    if (turned) { /* light back in a turned world: the IMU has not drifted that far */
+        remake(t, err, ticks, p_m, lag, still);
+        t->stats.light_used++;
+        return 1;
     }
     t->reject_bits <<= 1;
     for (int k = 0; k < 3; k++) {

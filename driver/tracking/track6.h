@@ -50,6 +50,18 @@
  *     world that moved; not "in a row": the covariance grows while poses
  *     are rejected, and lets some through, each a partial step). Every
  *     correction beyond 1 mm is blended in as below, not shown at once.
+ *     While the headset holds still (no rate over 0.2 rad/s for 0.2 s) a
+ *     pose whose orientation is over 3 deg from the filter's is rejected
+ *     the same way: the light world turned about the headset (the
+ *     tracker re-solves its stations while they are refined; on an Index's
+ *     LH2 start that turned it by 38 deg with the position nearly unmoved),
+ *     which the orientation pull alone follows in seconds while gravity
+ *     removed in the old world leaves g sin(angle) to integrate. A re-anchor
+ *     while still, or light back turned by that much, also turns the
+ *     orientation onto the light's and measures gravity again in it (the
+ *     specific force's 50 ms mean, less the bias): right both for a turned
+ *     world and for the filter's own drift. Moving, the light's orientation
+ *     is off by the motion (10 deg in a yank) and is not used so.
  *   - Light lost: no pose for lost_s (0.1 s) clears tracked; the IMU
  *     carries the position and the covariance grows as the model says
  *     (position_sigma_m). After hold_s (5 s) lost the velocity decays
@@ -108,6 +120,7 @@ typedef struct track6 {
     uint32_t world_gen;
     uint64_t ticks;          /* newest IMU sample */
     uint64_t light_ticks;    /* newest accepted light pose */
+    uint64_t moving_ticks;   /* newest IMU sample turning faster than still */
     double x[3][3];          /* per world axis: position, velocity, bias */
     double P[3][3][3];       /* per axis covariance */
     double acc_lin[3];       /* linear acceleration, bias removed, EMA */
@@ -115,6 +128,8 @@ typedef struct track6 {
     quat q;                  /* headset -> light world (the fusion's world before) */
     quat q_fusion;           /* the newest fused orientation */
     double gravity_world[3]; /* the specific force of rest in the light world */
+    double acc_head[3];      /* the specific force, headset frame, EMA */
+    int have_acc_head;
     uint32_t reject_bits;    /* the last 32 light poses, 1: rejected */
     double decay_dt, decay_ema, decay_blend;
     /* fused orientations of the last TRACK6_RING samples */
