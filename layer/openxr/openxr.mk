@@ -39,7 +39,7 @@ $(XR_TEST): $(XR_TEST_OBJ) $(XR_OBJ) $(COMP_LIB) $(TOOLLIB) $(STLIB)
 	$(CC) $(LDFLAGS_ALL) -o $@ $(XR_TEST_OBJ) $(XR_OBJ) $(COMP_LIB) $(TOOLLIB) $(STLIB) $(XR_LIBS) $(LIBS_ALL) -lcmocka
 
 .PHONY: check-openxr install-openxr
-check-openxr: $(XR_SO) $(XR_JSON)
+check-openxr: $(XR_SO) $(XR_JSON) $(BUILD)/hmd-synth
 	$(if $(SAN),@echo "openxr: hello_xr check skipped under SAN=1 (the runtime .so would need libasan preloaded into hello_xr)",@sh tests/openxr/hello_xr.sh $(BUILD))
 
 install-openxr: $(XR_SO)
