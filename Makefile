@@ -108,7 +108,7 @@ export HMD_PC
 
 # The main job: synthesise the default capture, replay it through the stack.
 run: all
-	$(BUILD)/hmd-synth --seed 1 --profile look-around --seconds 10 -o $(BUILD)/default.pcap
+	$(BUILD)/hmd-synth --seed 1 --profile look-around --seconds 10 --light -o $(BUILD)/default.pcap
 	$(BUILD)/hmd-replay $(BUILD)/default.pcap
 	$(BUILD)/hmd-composite $(BUILD)/default.pcap -o $(BUILD)/panel.png
 
