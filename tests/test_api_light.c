@@ -209,6 +209,26 @@ static void test_index_lh2_cal(void **state)
     free_run(r);
 }
 
+/* RMS distance (mm) of the fused pose (the row nearest each light pose's
+ * ticks) from the light's, over the light poses after the first fused row. */
+static double fused_from_light_mm(const light_run *r, int *m)
+{
+    double ss = 0;
+    uint32_t j = 0;
+    *m = 0;
+    for (uint32_t i = 0; i < r->n && r->n_fused > 0; i++) {
+        uint64_t t = r->poses[i].ticks;
+        if (t < r->fused[0].ticks)
+            continue;
+        while (j + 1 < r->n_fused && r->fused[j + 1].ticks <= t)
+            j++;
+        for (int k = 0; k < 3; k++)
+            ss += pow(r->fused[j].position_m[k] - r->poses[i].world_from_head.p[k], 2);
+        (*m)++;
+    }
+    return *m ? 1000 * sqrt(ss / *m) : NAN;
+}
+
 /* libsurvive gives no pose at all on this one (its OOTX never completes). */
 static void test_index_yank_cold(void **state)
 {
@@ -220,6 +240,15 @@ static void test_index_yank_cold(void **state)
     }
     print_message("index-yank: first pose +%.3f s\n", first_pose_after_light_s(r));
     assert_poses_to_the_end(r);
+    /* the 0.6 m up/down yanks clip the accelerometer at 4 g and the gyro at
+     * 500 deg/s: the fused pose must follow the light through them, not
+     * trust the clipped IMU and gate the light away (it lagged by 210 mm
+     * RMS so; the light's own solves scatter by tens of mm at that speed) */
+    int m = 0;
+    double lag_mm = fused_from_light_mm(r, &m);
+    print_message("index-yank: fused from light %.1f mm RMS over %d light poses\n", lag_mm, m);
+    assert_true(m > 700);
+    assert_true(lag_mm <= 50.0);
     free_run(r);
 }
 

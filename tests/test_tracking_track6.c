@@ -113,9 +113,9 @@ static void test_bad_input(void **state)
     track6_get(&t, 0.02, &o);
     assert_int_equal(o.have_world, 0);
     for (uint64_t i = 1; i <= 100; i++)
-        track6_imu(&t, i * 48000, q, w, acc);
-    track6_imu(&t, 50 * 48000, q, w, acc); /* backwards */
-    track6_imu(&t, 101 * 48000, q, w, nanp);
+        track6_imu(&t, i * 48000, q, w, acc, 0);
+    track6_imu(&t, 50 * 48000, q, w, acc, 0); /* backwards */
+    track6_imu(&t, 101 * 48000, q, w, nanp, 0);
     assert_int_equal(t.stats.imu_bad, 2);
     assert_int_equal(track6_light(&t, 99 * 48000, nanp, q), 0);
     assert_int_equal(track6_light(&t, 99 * 48000, p, (quat){NAN, 0, 0, 0}), 0);
@@ -145,7 +145,7 @@ static void test_world_turned(void **state)
     double worst_mm = 0, ori_deg = 0;
     for (uint64_t i = 1; i <= 5000; i++) {
         uint64_t ticks = i * 48000;
-        track6_imu(&t, ticks, quat_identity(), w, acc);
+        track6_imu(&t, ticks, quat_identity(), w, acc, 0);
         if (i % 10 == 0)
             (void)track6_light(&t, ticks - 48000, p, i < 1000 ? quat_identity() : turn);
         track6_pose o;

@@ -4,6 +4,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "hmd/hmd.h"
+
 #define TICKS_PER_S 48e6
 #define MAX_DT_S 0.05
 #define ACC_EMA_TAU_S 0.01
@@ -18,6 +20,10 @@
 #define BLEND_MIN_M 0.001
 /* Rejected light poses among the last 32 that re-anchor the filter. */
 #define REJECT_RESET 12
+/* The velocity variance a re-anchor leaves at least, (m/s)^2: rejected poses
+ * mean the filter was wrong, and its velocity may be what was wrong (a
+ * clipped accelerometer in a yank leaves it metres a second off). */
+#define VEL_VAR_REANCHOR 0.25
 /* A light pose whose orientation is this far from the filter's at its ticks
  * is rejected like a position outlier while the headset holds still (a
  * still LH2 headset's poses stay within 1.8 deg, a Vive's within 0.25 deg;
@@ -29,6 +35,9 @@
 #define STILL_S 0.2
 /* The specific force's EMA, headset frame, that measures gravity at a turn. */
 #define STILL_ACC_TAU_S 0.05
+/* After a clipped sample the IMU path stays suspect this long: the
+ * orientation it left off carries gravity into the linear acceleration. */
+#define CLIP_HOLD_S 0.1
 
 static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
 
@@ -45,6 +54,8 @@ void track6_init(track6 *t, const track6_config *cfg)
     track6_config c = cfg ? *cfg : (track6_config){0};
     c.acc_noise = dflt(c.acc_noise, 0.0001);
     c.bias_walk = dflt(c.bias_walk, 1e-4);
+    c.clip_noise = dflt(c.clip_noise, 300);
+    c.light_smear_s = c.light_smear_s < 0 ? 0 : dflt(c.light_smear_s, 0.004);
     c.light_sigma_m = dflt(c.light_sigma_m, 0.001);
     c.gate_sigma = dflt(c.gate_sigma, 5);
     c.offset_tau_s = dflt(c.offset_tau_s, 0.5);
@@ -57,12 +68,18 @@ void track6_init(track6 *t, const track6_config *cfg)
     set_offset(t, quat_identity());
 }
 
+/* Within CLIP_HOLD_S of the newest clipped sample. */
+static int clip_recent(const track6 *t)
+{
+    return t->clip_ticks && t->ticks - t->clip_ticks < (uint64_t)(CLIP_HOLD_S * TICKS_PER_S);
+}
+
 static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
 /* x' = F x + G a, P' = F P F^T + Q for one axis; F = [1 dt -h; 0 1 -dt;
  * 0 0 1], h = dt^2 / 2, written out (F is sparse: a third of the flops of
  * the two products). */
-static void axis_predict(double x[3], double P[3][3], double a, double dt, const track6_config *c)
+static void axis_predict(double x[3], double P[3][3], double a, double dt, double q, const track6_config *c)
 {
     double h = 0.5 * dt * dt, u = a - x[2];
     x[0] += x[1] * dt + u * h;
@@ -79,7 +96,6 @@ static void axis_predict(double x[3], double P[3][3], double a, double dt, const
         P[i][1] = r1;
         P[i][2] = A[i][2];
     }
-    double q = c->acc_noise;
     P[0][0] += q * h * dt * (2.0 / 3.0);
     P[0][1] += q * h;
     P[1][0] = P[0][1];
@@ -100,7 +116,8 @@ static void decays(track6 *t, double dt, double *ema, double *blend)
     *blend = t->decay_blend;
 }
 
-void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3])
+void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3],
+                uint32_t sample_flags)
 {
     if (!finite3(acc_m_s2) || !finite3(omega_rad_s) || !quat_is_finite(q) || (t->have_imu && ticks <= t->ticks)) {
         t->stats.imu_bad++;
@@ -142,8 +159,11 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
     decays(t, dt, &ema, &decay_b);
     if (lost > t->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);
+    if (sample_flags & HMD_SAMPLE_ANY_SATURATED)
+        t->clip_ticks = ticks;
+    double qn = t->cfg.acc_noise + (clip_recent(t) ? t->cfg.clip_noise : 0);
     for (int k = 0; k < 3; k++) {
-        axis_predict(t->x[k], t->P[k], a[k], dt, &t->cfg);
+        axis_predict(t->x[k], t->P[k], a[k], dt, qn, &t->cfg);
         t->x[k][1] *= decay_v;
         t->acc_lin[k] += ema * (a[k] - t->x[k][2] - t->acc_lin[k]);
         t->blend[k] *= decay_b;
@@ -197,7 +217,9 @@ static void anchor(track6 *t, const double p[3], double lag, int blend)
         t->x[k][0] = p[k] + t->x[k][1] * lag;
         t->blend[k] = blend ? shown - t->x[k][0] : 0;
         double s2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m;
-        double P[3][3] = {{s2, 0, 0}, {0, blend ? t->P[k][1][1] : 0.25, 0}, {0, 0, blend ? t->P[k][2][2] : BIAS_VAR0}};
+        double P[3][3] = {{s2, 0, 0},
+                          {0, blend ? fmax(t->P[k][1][1], VEL_VAR_REANCHOR) : 0.25, 0},
+                          {0, 0, blend ? t->P[k][2][2] : BIAS_VAR0}};
         memcpy(t->P[k], P, sizeof P);
     }
     t->world_gen++;
@@ -243,8 +265,12 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
         return 1;
     }
     int was_lost = (double)(t->ticks - t->light_ticks) / TICKS_PER_S > t->cfg.lost_s;
-    double r2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m, y[3], S[3], gate = 0;
+    /* after a clip the IMU path was wrong, not the light: its corrections shown at once */
+    int clipped = clip_recent(t);
+    double y[3], S[3], gate = 0;
     for (int k = 0; k < 3; k++) {
+        double smear = t->cfg.light_smear_s * t->x[k][1];
+        double r2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m + smear * smear;
         const double(*P)[3] = t->P[k];
         /* H = [1, -lag, 0] */
         double HP0 = P[0][0] - lag * P[1][0], HP1 = P[0][1] - lag * P[1][1];
@@ -281,7 +307,7 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
         for (int i = 0; i < 3; i++)
             for (int j = 0; j < 3; j++)
                 P[i][j] -= K[i] * PH[j];
-        if (was_lost || fabs(t->x[k][0] - before) > BLEND_MIN_M)
+        if (was_lost || (!clipped && fabs(t->x[k][0] - before) > BLEND_MIN_M))
             t->blend[k] += before - t->x[k][0];
     }
     /* the orientation pulled toward the light's, by the error at the pose's ticks */

@@ -44,6 +44,17 @@
  *     small tilt error and a scale error on gravity too, which a body-frame
  *     bias would not. A light pose is a position measurement at its ticks:
  *     H = [1, -lag, 0], lag the time from it to the newest IMU sample.
+ *     Its noise is light_sigma_m plus light_smear_s times the speed, per
+ *     axis: a solve spans a sweep's hits, and at speed the two stations'
+ *     solves disagree by the motion between their sweeps (tens of mm in an
+ *     Index yank); with the still noise alone such poses fail the gate and
+ *     the IMU alone is left to carry the yank.
+ *     A clipped sample (HMD_SAMPLE_*_SATURATED: a yank past 4 g or 500
+ *     deg/s) leaves the IMU path wrong by what was clipped, and the
+ *     orientation it integrated carries gravity into the acceleration
+ *     after it: for 0.1 s after one, clip_noise joins acc_noise (the light
+ *     then leads, with the velocity left free) and corrections are shown
+ *     at once, not blended.
  *     Innovations beyond gate_sigma (5 sigma) are rejected and counted
  *     (a reflection's or a bad solve's pose); 12 of the last 32 rejected
  *     re-anchor the filter on the light (a station bumped or re-solved: a
@@ -100,7 +111,9 @@
 typedef struct track6_config {
     double acc_noise;    /* white acceleration spectral density, (m/s^2)^2 s; 0: 1e-4 */
     double bias_walk;    /* bias random walk, (m/s^2)^2 / s; 0: 1e-4 */
+    double clip_noise;   /* added to acc_noise after a clipped sample; 0: 300 */
     double light_sigma_m;/* a light pose's position noise; 0: 0.001 */
+    double light_smear_s;/* its time uncertainty, times the speed added to it; 0: 0.004, < 0: none */
     double gate_sigma;   /* 0: 5 */
     double offset_tau_s; /* orientation pull toward the light; 0: 0.5 */
     double lost_s;       /* 0: 0.1 */
@@ -121,6 +134,7 @@ typedef struct track6 {
     uint64_t ticks;          /* newest IMU sample */
     uint64_t light_ticks;    /* newest accepted light pose */
     uint64_t moving_ticks;   /* newest IMU sample turning faster than still */
+    uint64_t clip_ticks;     /* newest IMU sample with a clipped axis */
     double x[3][3];          /* per world axis: position, velocity, bias */
     double P[3][3][3];       /* per axis covariance */
     double acc_lin[3];       /* linear acceleration, bias removed, EMA */
@@ -156,7 +170,8 @@ void track6_init(track6 *t, const track6_config *cfg);
 /* q: the fused orientation (headset -> fusion world) after this sample,
  * omega its bias-corrected rate (headset frame, rad/s); acc: the specific
  * force, headset frame, m/s^2. */
-void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3]);
+void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3],
+                uint32_t sample_flags);
 /* A pose from light: headset -> light world. Returns 1 used, 0 rejected
  * or ignored. */
 int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q);

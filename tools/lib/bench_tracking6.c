@@ -145,14 +145,14 @@ static double pass_ns(int light_every, int n, double *predict_ns)
     double p0[3] = {0, 1.6, 0}, acc[3] = {0.01, 9.80665, -0.02}, w[3] = {0.001, -0.002, 0.003};
     quat q = {1, 0, 0, 0};
     track6_light(t, 0, p0, q); /* fails: no IMU yet */
-    track6_imu(t, 48000, q, w, acc);
+    track6_imu(t, 48000, q, w, acc, 0);
     track6_light(t, 48000, p0, q);
     volatile double sink = 0;
     int64_t t0 = bench_now_ns();
     for (int i = 2; i < n; i++) {
         uint64_t ticks = (uint64_t)i * 48000;
         acc[0] = 0.01 * (double)(i & 7);
-        track6_imu(t, ticks, q, w, acc);
+        track6_imu(t, ticks, q, w, acc, 0);
         if (light_every && i % light_every == 0) {
             p0[0] = 1e-6 * (double)(i & 15);
             track6_light(t, ticks - 48000, p0, q);
