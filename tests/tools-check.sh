@@ -44,6 +44,18 @@ n=$(sed -n 's/^pose 6-DoF *\([0-9]*\) fused.*/\1/p' "$tmp/out")
 rows=$(($(wc -l < "$tmp/f.csv") - 1))
 [ -n "$n" ] && [ "$rows" -eq "$n" ] && [ "$rows" -gt 1000 ] && ok || bad "--poses has one fused row per sample once tracked ($rows rows, $n in the summary)"
 [ "$(grep -c '^  station  slot [01]: .*, at \[' "$tmp/out")" -eq 2 ] && ok || bad "summary lists both stations placed"
+# tools/pose_truth.py scores those poses against the synthetic truth (python3 with
+# numpy and scipy; skipped with a note without them).
+if python3 -c 'import numpy, scipy' 2>/dev/null; then
+    pt=$(dirname "$0")/../tools/pose_truth.py
+    out=$(python3 "$pt" "$tmp/l.pcap.truth.csv" "$tmp/f.csv" --skip 1 --tracked-only 2>&1)
+    rms=$(printf '%s' "$out" | sed -n 's/.*position mm RMS \([0-9.]*\) .*/\1/p')
+    [ -n "$rms" ] && awk "BEGIN{exit !($rms < 1.0)}" && ok || bad "pose_truth.py scores the still fused poses under 1 mm RMS ($out)"
+    python3 "$pt" "$tmp/l.pcap.truth.csv" "$tmp/p.csv" >/dev/null 2>&1; [ $? -ne 0 ] && ok ||
+        bad "pose_truth.py refuses a --predict CSV without --horizon-ms"
+else
+    echo "tools-check: pose_truth.py not checked: python3 numpy/scipy missing"
+fi
 
 "$build/hmd-synth" --seed 4 --profile still --seconds 1 -o "$tmp/rt.pcap" >/dev/null
 t0=$(date +%s%N); "$build/hmd-replay" --realtime "$tmp/rt.pcap" >/dev/null; t1=$(date +%s%N)
