@@ -180,6 +180,7 @@ static void test_vive_cal(void **state)
     assert_true(rms_mm < 0.41);
     assert_true(mf > 10000);
     assert_true(fused_mm < rms_mm); /* the IMU smooths the light */
+    assert_true(fused_mm <= 0.15); /* the target: the quiet IMU lets it average the light */
     free_run(r);
 }
 

@@ -18,6 +18,7 @@
 #include "api/api_poses6.h"
 #include "hmd/hmd.h"
 #include "synth.h"
+#include "synth_rng.h"
 #include "track6_scene.h"
 #include "tracking/track6.h"
 
@@ -160,6 +161,60 @@ static void test_world_turned(void **state)
     assert_true(t.stats.resets >= 1);
     assert_true(worst_mm < 1.0);
     assert_true(ori_deg < 0.5);
+}
+
+/* A still headset (IMU quiet) under noisy light, 0.5 mm and 0.11 deg as a
+ * Vive's solves: the orientation pulled toward the light's carries its
+ * tilt noise into gravity, and the position the IMU path makes from that
+ * is what the light had to correct; while quiet the filter drops the IMU's
+ * acceleration and averages the light. Then it glides off along x (0.5 s
+ * at 1 m/s^2, then 0.5 m/s with no rotation or acceleration, quiet again):
+ * the position keeps up (a constant acceleration is not quiet). Jitter:
+ * 3-D RMS about the mean, 1-4 s. */
+static void test_quiet_still_then_glide(void **state)
+{
+    (void)state;
+    track6 *t = malloc(sizeof *t);
+    assert_non_null(t);
+    track6_init(t, NULL);
+    synth_rng rng;
+    synth_rng_seed(&rng, 7, 1);
+    const double w[3] = {0, 0, 0};
+    double sum[3] = {0}, sum2 = 0, glide_worst_mm = 0, x = 0, v = 0;
+    int n = 0;
+    for (uint64_t i = 1; i <= 7000; i++) {
+        double ts = (double)i * 1e-3, a = ts >= 4 && ts < 4.5 ? 1.0 : 0;
+        x += v * 1e-3 + 0.5 * a * 1e-6;
+        v += a * 1e-3;
+        double acc[3] = {a + 0.02 * synth_rng_gauss(&rng), 9.80665 + 0.02 * synth_rng_gauss(&rng),
+                         0.02 * synth_rng_gauss(&rng)};
+        track6_imu(t, i * 48000, quat_identity(), w, acc, 0);
+        if (i % 8 == 0) {
+            double p[3], rv[3];
+            for (int k = 0; k < 3; k++) {
+                p[k] = (k == 0 ? x : k == 1 ? 1.6 : 0) + 0.0005 * synth_rng_gauss(&rng);
+                rv[k] = 0.002 * synth_rng_gauss(&rng);
+            }
+            (void)track6_light(t, i * 48000, p, quat_exp(rv));
+        }
+        track6_pose o;
+        track6_get(t, 0, &o);
+        if (ts >= 1 && ts < 4) {
+            for (int k = 0; k < 3; k++)
+                sum[k] += o.position_m[k];
+            sum2 += o.position_m[0] * o.position_m[0] + o.position_m[1] * o.position_m[1] +
+                    o.position_m[2] * o.position_m[2];
+            n++;
+        }
+        if (ts >= 4)
+            glide_worst_mm = fmax(glide_worst_mm, 1000 * fabs(o.position_m[0] - x));
+    }
+    double var = sum2 / n - (sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / ((double)n * n);
+    double jitter_mm = 1000 * sqrt(fmax(var, 0));
+    print_message("quiet: still jitter %.3f mm RMS (light 0.87), glide worst %.2f mm\n", jitter_mm, glide_worst_mm);
+    assert_true(jitter_mm <= 0.18); /* 0.27 with the IMU path left on */
+    assert_true(glide_worst_mm <= 3.0);
+    free(t);
 }
 
 /* Synthesises a capture into dir and opens it for replay. */
@@ -323,6 +378,7 @@ int main(void)
         cmocka_unit_test(test_world_moved_and_reflections),
         cmocka_unit_test(test_one_station),
         cmocka_unit_test(test_world_turned),
+        cmocka_unit_test(test_quiet_still_then_glide),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_device_walk),
         cmocka_unit_test(test_device_walk_hits),

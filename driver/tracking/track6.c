@@ -38,6 +38,12 @@
 /* After a clipped sample the IMU path stays suspect this long: the
  * orientation it left off carries gravity into the linear acceleration. */
 #define CLIP_HOLD_S 0.1
+/* Quiet: no rate above QUIET_RAD_S, and the specific force within
+ * QUIET_ACC_M_S2 of its 50 ms mean and the linear acceleration below it,
+ * for QUIET_S. */
+#define QUIET_RAD_S 0.03
+#define QUIET_ACC_M_S2 0.15
+#define QUIET_S 0.1
 
 static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
 
@@ -55,6 +61,7 @@ void track6_init(track6 *t, const track6_config *cfg)
     c.acc_noise = dflt(c.acc_noise, 0.0001);
     c.bias_walk = dflt(c.bias_walk, 1e-4);
     c.clip_noise = dflt(c.clip_noise, 300);
+    c.quiet_noise = dflt(c.quiet_noise, 1e-6);
     c.light_smear_s = c.light_smear_s < 0 ? 0 : dflt(c.light_smear_s, 0.004);
     c.light_sigma_m = dflt(c.light_sigma_m, 0.001);
     c.gate_sigma = dflt(c.gate_sigma, 5);
@@ -78,20 +85,22 @@ static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) 
 
 /* x' = F x + G a, P' = F P F^T + Q for one axis; F = [1 dt -h; 0 1 -dt;
  * 0 0 1], h = dt^2 / 2, written out (F is sparse: a third of the flops of
- * the two products). */
-static void axis_predict(double x[3], double P[3][3], double a, double dt, double q, const track6_config *c)
+ * the two products). quiet: no acceleration and the bias left out (F's
+ * bias column zero, no walk): nothing drives or observes it then. */
+static void axis_predict(double x[3], double P[3][3], double a, double dt, double q, int quiet,
+                         const track6_config *c)
 {
-    double h = 0.5 * dt * dt, u = a - x[2];
+    double h = 0.5 * dt * dt, bh = quiet ? 0 : h, bd = quiet ? 0 : dt, u = quiet ? 0 : a - x[2];
     x[0] += x[1] * dt + u * h;
     x[1] += u * dt;
     double A[3][3];
     for (int j = 0; j < 3; j++) {
-        A[0][j] = P[0][j] + dt * P[1][j] - h * P[2][j];
-        A[1][j] = P[1][j] - dt * P[2][j];
+        A[0][j] = P[0][j] + dt * P[1][j] - bh * P[2][j];
+        A[1][j] = P[1][j] - bd * P[2][j];
         A[2][j] = P[2][j];
     }
     for (int i = 0; i < 3; i++) {
-        double r0 = A[i][0] + dt * A[i][1] - h * A[i][2], r1 = A[i][1] - dt * A[i][2];
+        double r0 = A[i][0] + dt * A[i][1] - bh * A[i][2], r1 = A[i][1] - bd * A[i][2];
         P[i][0] = r0;
         P[i][1] = r1;
         P[i][2] = A[i][2];
@@ -100,7 +109,7 @@ static void axis_predict(double x[3], double P[3][3], double a, double dt, doubl
     P[0][1] += q * h;
     P[1][0] = P[0][1];
     P[1][1] += q * dt;
-    P[2][2] += c->bias_walk * dt;
+    P[2][2] += quiet ? 0 : c->bias_walk * dt;
 }
 
 /* exp(-dt / tau) for the filter's two time constants, cached for the last
@@ -139,21 +148,31 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
     if (omega_rad_s[0] * omega_rad_s[0] + omega_rad_s[1] * omega_rad_s[1] + omega_rad_s[2] * omega_rad_s[2] >
         STILL_RAD_S * STILL_RAD_S)
         t->moving_ticks = ticks;
-    double ema_still = 1 - exp(-dt / STILL_ACC_TAU_S);
-    for (int k = 0; k < 3; k++)
-        t->acc_head[k] += (t->have_acc_head ? ema_still : 1) * (acc_m_s2[k] - t->acc_head[k]);
+    double ema_still = 1 - exp(-dt / STILL_ACC_TAU_S), dev2 = 0;
+    for (int k = 0; k < 3; k++) {
+        double d = acc_m_s2[k] - t->acc_head[k];
+        dev2 += d * d;
+        t->acc_head[k] += (t->have_acc_head ? ema_still : 1) * d;
+    }
+    if (omega_rad_s[0] * omega_rad_s[0] + omega_rad_s[1] * omega_rad_s[1] + omega_rad_s[2] * omega_rad_s[2] >
+            QUIET_RAD_S * QUIET_RAD_S ||
+        dev2 > QUIET_ACC_M_S2 * QUIET_ACC_M_S2 || !t->have_acc_head)
+        t->stirred_ticks = ticks;
     t->have_acc_head = 1;
     t->ring_ticks[t->ring_head % TRACK6_RING] = ticks;
     t->ring_q[t->ring_head % TRACK6_RING] = t->q;
     t->ring_head++;
     if (!t->have_world)
         return;
-    double f[3], a[3];
+    double f[3], a[3], lin2 = 0;
     quat_rotate(t->q, acc_m_s2, f);
     for (int k = 0; k < 3; k++) {
         f[k] -= t->gravity_world[k];
         a[k] = fabs(f[k]) < MAX_ACC_M_S2 ? f[k] : 0;
+        lin2 += (a[k] - t->x[k][2]) * (a[k] - t->x[k][2]);
     }
+    if (lin2 > QUIET_ACC_M_S2 * QUIET_ACC_M_S2)
+        t->stirred_ticks = ticks;
     double lost = (double)(ticks - t->light_ticks) / TICKS_PER_S;
     double ema, decay_b, decay_v = 1;
     decays(t, dt, &ema, &decay_b);
@@ -162,10 +181,13 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
     if (sample_flags & HMD_SAMPLE_ANY_SATURATED)
         t->clip_ticks = ticks;
     double qn = t->cfg.acc_noise + (clip_recent(t) ? t->cfg.clip_noise : 0);
+    int quiet = ticks - t->stirred_ticks > (uint64_t)(QUIET_S * TICKS_PER_S);
+    if (quiet)
+        qn = t->cfg.quiet_noise;
     for (int k = 0; k < 3; k++) {
-        axis_predict(t->x[k], t->P[k], a[k], dt, qn, &t->cfg);
+        axis_predict(t->x[k], t->P[k], a[k], dt, qn, quiet, &t->cfg);
         t->x[k][1] *= decay_v;
-        t->acc_lin[k] += ema * (a[k] - t->x[k][2] - t->acc_lin[k]);
+        t->acc_lin[k] += ema * ((quiet ? 0 : a[k] - t->x[k][2]) - t->acc_lin[k]);
         t->blend[k] *= decay_b;
     }
 }

@@ -55,6 +55,16 @@
  *     after it: for 0.1 s after one, clip_noise joins acc_noise (the light
  *     then leads, with the velocity left free) and corrections are shown
  *     at once, not blended.
+ *     Quiet: while the IMU is quiet (no rate over 0.03 rad/s, the specific
+ *     force within 0.15 m/s^2 of its 50 ms mean and the linear
+ *     acceleration below that, for 0.1 s) the IMU's acceleration is not
+ *     integrated and the bias is left out of the model: the axis is
+ *     constant-velocity with quiet_noise, so the position averages the
+ *     light over seconds. Integrated, a still headset's acceleration is
+ *     mostly gravity through the tilt noise the light's orientation pulls
+ *     in (0.1 deg: 0.017 m/s^2), which the light then had to correct at a
+ *     few Hz. A glide at constant velocity stays tracked (constant
+ *     velocity is the model); any rate or acceleration ends quiet at once.
  *     Innovations beyond gate_sigma (5 sigma) are rejected and counted
  *     (a reflection's or a bad solve's pose); 12 of the last 32 rejected
  *     re-anchor the filter on the light (a station bumped or re-solved: a
@@ -111,6 +121,7 @@
 typedef struct track6_config {
     double acc_noise;    /* white acceleration spectral density, (m/s^2)^2 s; 0: 1e-4 */
     double bias_walk;    /* bias random walk, (m/s^2)^2 / s; 0: 1e-4 */
+    double quiet_noise;  /* acc_noise while the IMU is quiet; 0: 1e-6 */
     double clip_noise;   /* added to acc_noise after a clipped sample; 0: 300 */
     double light_sigma_m;/* a light pose's position noise; 0: 0.001 */
     double light_smear_s;/* its time uncertainty, times the speed added to it; 0: 0.004, < 0: none */
@@ -135,6 +146,7 @@ typedef struct track6 {
     uint64_t light_ticks;    /* newest accepted light pose */
     uint64_t moving_ticks;   /* newest IMU sample turning faster than still */
     uint64_t clip_ticks;     /* newest IMU sample with a clipped axis */
+    uint64_t stirred_ticks;  /* newest IMU sample that was not quiet */
     double x[3][3];          /* per world axis: position, velocity, bias */
     double P[3][3][3];       /* per axis covariance */
     double acc_lin[3];       /* linear acceleration, bias removed, EMA */
