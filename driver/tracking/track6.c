@@ -44,6 +44,7 @@
 #define QUIET_RAD_S 0.03
 #define QUIET_ACC_M_S2 0.15
 #define QUIET_S 0.1
+#define TINY 1e-200
 
 static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
 
@@ -110,6 +111,8 @@ static void axis_predict(double x[3], double P[3][3], double a, double dt, doubl
     P[1][0] = P[0][1];
     P[1][1] += q * dt;
     P[2][2] += quiet ? 0 : c->bias_walk * dt;
+    if (quiet) /* the bias out of the model: uncorrelated (left to decay, they end denormal) */
+        P[0][2] = P[2][0] = P[1][2] = P[2][1] = 0;
 }
 
 /* exp(-dt / tau) for the filter's two time constants, cached for the last
@@ -187,7 +190,13 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
     for (int k = 0; k < 3; k++) {
         axis_predict(t->x[k], t->P[k], a[k], dt, qn, quiet, &t->cfg);
         t->x[k][1] *= decay_v;
-        t->acc_lin[k] += ema * ((quiet ? 0 : a[k] - t->x[k][2]) - t->acc_lin[k]);
+        /* quiet: none (already under QUIET_ACC_M_S2) */
+        t->acc_lin[k] = quiet ? 0 : t->acc_lin[k] + ema * (a[k] - t->x[k][2] - t->acc_lin[k]);
+        /* a quiet axis at exactly 0 converges geometrically on it: below
+         * TINY the state ends denormal and every step ~50x slower */
+        for (int i = 0; i < 2; i++)
+            if (fabs(t->x[k][i]) < TINY)
+                t->x[k][i] = 0;
         t->blend[k] *= decay_b;
     }
 }
