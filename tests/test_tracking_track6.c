@@ -58,6 +58,18 @@ static void test_yank(void **state)
     assert_true(r.ori_rms_deg[1] <= 0.5);
 }
 
+/* 0.3 m up-down moves at 2 Hz (4.8 g): the accelerometer clips at 4 g for
+ * ~60 ms each half cycle; the light carries the position through. */
+static void test_updown_clipped(void **state)
+{
+    (void)state;
+    track6_scene_result r = run_scene((track6_scene_opts){.kind = TRACK6_SCENE_UPDOWN, .seed = 3});
+    assert_true(r.pos_rms_mm[0] <= 3.0); /* 409 mm with the clipped IMU trusted */
+    assert_true(r.pos_p99_mm[0] <= 10.0);
+    assert_true(r.pos_rms_mm[1] <= 12.0); /* 20 ms ahead of 4.8 g: a h^2 / 2 is 9 mm */
+    assert_int_equal(r.stats.resets, 0);
+}
+
 static void test_light_lost(void **state)
 {
     (void)state;
@@ -374,6 +386,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_walk_turns_crouch_20ms),
         cmocka_unit_test(test_yank),
+        cmocka_unit_test(test_updown_clipped),
         cmocka_unit_test(test_light_lost),
         cmocka_unit_test(test_world_moved_and_reflections),
         cmocka_unit_test(test_one_station),

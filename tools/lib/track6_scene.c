@@ -13,10 +13,18 @@
 #define GYRO_NOISE_RAD_S 0.002
 #define ACC_NOISE_M_S2 0.02
 #define GYRO_CLIP_RAD_S (2000.0 * M_PI / 180.0)
+/* updown: the accelerometer's +-4 g (a Vive's and an Index's default range) */
+#define ACC_CLIP_M_S2 (4 * SYNTH_GRAVITY)
+/* updown: the walk with UPDOWN_M up and down at UPDOWN_HZ from UPDOWN_AT_S for
+ * UPDOWN_S (the index-yank capture's 0.6 m moves: 4.8 g peak, past the clip) */
+#define UPDOWN_M 0.3
+#define UPDOWN_HZ 2.0
+#define UPDOWN_AT_S 4.0
+#define UPDOWN_S 4.0
 
 const double track6_scene_horizons_s[TRACK6_SCENE_HORIZONS] = {0, 0.020, 0.050};
 
-static const char *const names[TRACK6_SCENE_COUNT] = {"walk", "turns", "crouch", "yank"};
+static const char *const names[TRACK6_SCENE_COUNT] = {"walk", "turns", "crouch", "yank", "updown"};
 
 const char *track6_scene_name(track6_scene_kind k)
 {
@@ -28,10 +36,25 @@ static double dflt(double v, double d) { return v > 0 ? v : d; }
 static void motion_for(track6_scene_kind k, uint64_t seed, synth_motion *m)
 {
     static const synth_profile prof[TRACK6_SCENE_COUNT] = {SYNTH_PROFILE_WALK, SYNTH_PROFILE_LOOK_AROUND,
-                                                         SYNTH_PROFILE_WALK, SYNTH_PROFILE_FAST_TURN};
+                                                         SYNTH_PROFILE_WALK, SYNTH_PROFILE_FAST_TURN,
+                                                         SYNTH_PROFILE_WALK};
     synth_motion_init(m, prof[k], seed);
     if (k == TRACK6_SCENE_CROUCH)
         m->walk[1][1] = (synth_wave){0.25, 0.2, 0.5}; /* metres, read as the walk's */
+}
+
+/* The scene's truth at t: the profile's, with updown's moves on top (their
+ * acceleration in the specific force, turned into the headset frame). */
+static void scene_eval(track6_scene_kind k, const synth_motion *m, double t, synth_truth *tr)
+{
+    synth_motion_eval(m, t, tr);
+    if (k != TRACK6_SCENE_UPDOWN || t < UPDOWN_AT_S || t >= UPDOWN_AT_S + UPDOWN_S)
+        return;
+    double w = 2 * M_PI * UPDOWN_HZ, ph = w * (t - UPDOWN_AT_S), a_world[3] = {0, UPDOWN_M * w * w * cos(ph), 0}, a[3];
+    tr->pos[1] += UPDOWN_M * (1 - cos(ph));
+    quat_rotate(quat_conj((quat){tr->q[0], tr->q[1], tr->q[2], tr->q[3]}), a_world, a);
+    for (int i = 0; i < 3; i++)
+        tr->force[i] += a[i];
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -62,7 +85,7 @@ static void light_pose(const track6_scene_opts *o, const synth_motion *m, double
                        quat *q)
 {
     synth_truth tr;
-    synth_motion_eval(m, t, &tr);
+    scene_eval(o->kind, m, t, &tr);
     double rv[3];
     for (int k = 0; k < 3; k++) {
         p[k] = tr.pos[k] + o->light_sigma_m * synth_rng_gauss(rng);
@@ -82,7 +105,7 @@ static void slot_hits(const track6_scene_opts *o, const lhs_world *w, const synt
                       synth_rng *rng, track6_ekf *ek)
 {
     synth_truth tr;
-    synth_motion_eval(m, t, &tr);
+    scene_eval(o->kind, m, t, &tr);
     lh_pose head = {to_quat(tr.q), {tr.pos[0], tr.pos[1], tr.pos[2]}};
     if (o->jump_m != 0 && t >= o->jump_at_s)
         head.p[0] += o->jump_m;
@@ -166,10 +189,14 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
     for (uint64_t i = 1; i <= n; i++) {
         double t = (double)i * 1e-3;
         synth_truth tr;
-        synth_motion_eval(&m, t, &tr);
+        scene_eval(o.kind, &m, t, &tr);
         hmd_imu_sample s = {.ticks = i * TICKS_PER_MS, .sample_ns = (int64_t)i * 1000000};
         for (int k = 0; k < 3; k++) {
             s.acc_m_s2[k] = tr.force[k] + ACC_NOISE_M_S2 * synth_rng_gauss(&rng);
+            if (fabs(s.acc_m_s2[k]) > ACC_CLIP_M_S2) {
+                s.acc_m_s2[k] = copysign(ACC_CLIP_M_S2, s.acc_m_s2[k]);
+                s.flags |= HMD_SAMPLE_ACC_SATURATED_X << k;
+            }
             double w = tr.omega[k] + GYRO_NOISE_RAD_S * synth_rng_gauss(&rng);
             if (fabs(w) > GYRO_CLIP_RAD_S) {
                 w = copysign(GYRO_CLIP_RAD_S, w);
@@ -244,7 +271,7 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
             if (t + hs > o.seconds)
                 continue;
             synth_truth th;
-            synth_motion_eval(&m, t + hs, &th);
+            scene_eval(o.kind, &m, t + hs, &th);
             if (ek)
                 track6_ekf_get(ek, hs, &tp, &q_ekf);
             else

@@ -10,7 +10,9 @@
  *
  * Scenes: walk, turns (look-around: the pivot still, the IMU swinging on
  * its lever arm), crouch (the walk with a 0.25 m knee bend at 0.2 Hz),
- * yank (fast-turn: 600 deg/s turns that clip the gyro).
+ * yank (fast-turn: 600 deg/s turns that clip the gyro), updown (the walk
+ * with 4 s of 0.3 m up-down moves at 2 Hz, 4.8 g: the accelerometer clips
+ * at 4 g as on the index-yank capture).
  * With ekf, the same scenes feed track6_ekf hit by hit (the same IMU).
  */
 #ifndef HMD_TOOLS_TRACK6_SCENE_H
@@ -28,6 +30,7 @@ typedef enum track6_scene_kind {
     TRACK6_SCENE_TURNS,
     TRACK6_SCENE_CROUCH,
     TRACK6_SCENE_YANK,
+    TRACK6_SCENE_UPDOWN,
     TRACK6_SCENE_COUNT
 } track6_scene_kind;
 
