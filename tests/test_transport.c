@@ -1008,6 +1008,15 @@ static void test_rec(void **state)
     assert_int_equal(t->usb_vid, 0);
     transport_close(t);
 
+    /* A fallback's USB ids come from its CONFIG, read when the line was
+     * first seen (the JSON is parsed once). */
+    static const char ids[] = "0.1 X2 CONFIG {\"device_vid\" : 10462, \"device_pid\" : 8963}\n"
+                              "0.2 X2 i 3 1 2 3 4 5 6 7 8 9 10 11\n";
+    t = open_ok(write_file(state, "ids.rec", ids, sizeof ids - 1), 0, 0);
+    assert_int_equal(t->usb_vid, 0x28de);
+    assert_int_equal(t->usb_pid, 0x2303);
+    transport_close(t);
+
     static const char none[] = "0.1 INFO LOG hello\n0.2 WM0 i 3 1 2 3 4 5 6 7 8 9 10\n";
     char err[TRANSPORT_ERROR_MAX];
     assert_int_equal(open_fails(write_file(state, "none.rec", none, sizeof none - 1), err),

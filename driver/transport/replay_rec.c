@@ -161,9 +161,30 @@ static uint16_t json_u16(json_object *o, const char *key)
     return x >= 0 && x <= 0xffff ? (uint16_t)x : 0;
 }
 
-/* Takes the device's config: compressed as the headset stores it, and its
- * USB ids when the JSON names them. */
-static hmd_result take_config(rec_replay *r, const char *device, const char *json, char *err)
+/* What the transport needs from a CONFIG, read in its one parse: whether it
+ * is the headset's and its USB ids (0 when the JSON does not name them). */
+typedef struct rec_config_info {
+    int hmd;
+    uint16_t vid, pid;
+} rec_config_info;
+
+static rec_config_info rec_config_scan(const char *json)
+{
+    rec_config_info ci = {0};
+    json_object *o = json_tokener_parse(json);
+    if (o) {
+        ci.hmd = json_string_is(o, "device_class", "hmd");
+        ci.vid = json_u16(o, "device_vid");
+        ci.pid = json_u16(o, "device_pid");
+        json_object_put(o);
+    }
+    return ci;
+}
+
+/* Takes the device's config: compressed as the headset stores it, and the
+ * USB ids its scan found. */
+static hmd_result take_config(rec_replay *r, const char *device, const char *json,
+                              rec_config_info ci, char *err)
 {
     size_t jlen = strlen(json);
     uLongf zlen = compressBound(jlen);
@@ -184,12 +205,8 @@ static hmd_result take_config(rec_replay *r, const char *device, const char *jso
     r->zconfig = z;
     r->zconfig_len = zlen;
     snprintf(r->device, sizeof r->device, "%s", device);
-    json_object *o = json_tokener_parse(json);
-    if (o) {
-        r->base.usb_vid = json_u16(o, "device_vid");
-        r->base.usb_pid = json_u16(o, "device_pid");
-        json_object_put(o);
-    }
+    r->base.usb_vid = ci.vid;
+    r->base.usb_pid = ci.pid;
     return HMD_SUCCESS;
 }
 
@@ -197,7 +214,7 @@ static hmd_result take_config(rec_replay *r, const char *device, const char *jso
  * that, the first device with both a CONFIG and IMU lines. */
 static hmd_result choose_device(rec_replay *r, char *err)
 {
-    struct { char device[64]; char *json; } cand[FALLBACK_MAX];
+    struct { char device[64]; char *json; rec_config_info ci; } cand[FALLBACK_MAX];
     char imu_dev[FALLBACK_MAX][64]; /* devices with `i` lines, CONFIG before or after */
     int ncand = 0, nimu = 0, rc;
     hmd_result res = HMD_ERROR_NO_HEADSET;
@@ -220,15 +237,14 @@ static hmd_result choose_device(rec_replay *r, char *err)
         rest += strspn(rest, ws);
         for (size_t k = strlen(rest); k && strchr(ws, rest[k - 1]); k--)
             rest[k - 1] = '\0';
-        json_object *o = json_tokener_parse(rest);
-        int hmd = o && json_string_is(o, "device_class", "hmd");
-        json_object_put(o);
-        if (hmd) {
-            res = take_config(r, device, rest, err);
+        rec_config_info ci = rec_config_scan(rest);
+        if (ci.hmd) {
+            res = take_config(r, device, rest, ci, err);
             break;
         }
         if (ncand < FALLBACK_MAX && (cand[ncand].json = strdup(rest))) {
             snprintf(cand[ncand].device, sizeof cand[ncand].device, "%s", device);
+            cand[ncand].ci = ci;
             ncand++;
         }
     }
@@ -237,7 +253,7 @@ static hmd_result choose_device(rec_replay *r, char *err)
     for (int k = 0; k < ncand && res == HMD_ERROR_NO_HEADSET; k++)
         for (int m = 0; m < nimu && res == HMD_ERROR_NO_HEADSET; m++)
             if (!strcmp(cand[k].device, imu_dev[m]))
-                res = take_config(r, cand[k].device, cand[k].json, err);
+                res = take_config(r, cand[k].device, cand[k].json, cand[k].ci, err);
     for (int k = 0; k < ncand; k++)
         free(cand[k].json);
     if (res == HMD_ERROR_NO_HEADSET)
