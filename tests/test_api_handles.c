@@ -133,6 +133,37 @@ static void test_other_context_untouched(void **state)
     assert_int_equal(hmd_context_destroy(c2), HMD_SUCCESS);
 }
 
+/* Closing a context's newest, oldest and a middle device, with another
+ * context's devices opened in between, leaves the rest for the destroy to
+ * close; the other context's devices stay live. */
+static void test_destroy_after_closes(void **state)
+{
+    fixture *f = *state;
+    hmd_context *c1, *c2;
+    assert_int_equal(hmd_context_create(NULL, &c1), HMD_SUCCESS);
+    assert_int_equal(hmd_context_create(NULL, &c2), HMD_SUCCESS);
+    hmd_device *a[5], *b[5];
+    for (int i = 0; i < 5; i++) {
+        a[i] = open_on(c1, f);
+        b[i] = open_on(c2, f);
+    }
+    assert_int_equal(hmd_device_close(a[4]), HMD_SUCCESS);
+    assert_int_equal(hmd_device_close(a[0]), HMD_SUCCESS);
+    assert_int_equal(hmd_device_close(a[2]), HMD_SUCCESS);
+    assert_int_equal(hmd_device_close(b[1]), HMD_SUCCESS);
+    assert_int_equal(hmd_context_destroy(c1), HMD_SUCCESS);
+    hmd_device_info info;
+    for (int i = 0; i < 5; i++) {
+        assert_device_refused(a[i]);
+        if (i != 1)
+            assert_int_equal(hmd_device_get_info(b[i], &info), HMD_SUCCESS);
+    }
+    assert_int_equal(hmd_device_close(b[3]), HMD_SUCCESS);
+    assert_int_equal(hmd_context_destroy(c2), HMD_SUCCESS);
+    for (int i = 0; i < 5; i++)
+        assert_device_refused(b[i]);
+}
+
 /* A stale handle stays stale when later opens reuse memory and slots. */
 static void test_stale_after_reuse(void **state)
 {
@@ -204,6 +235,49 @@ static void test_concurrent_double_close(void **state)
     assert_int_equal(hmd_context_destroy(ctx), HMD_SUCCESS);
 }
 
+typedef struct closer_pair {
+    hmd_device *dev[2];
+    hmd_result r[2];
+} closer_pair;
+
+static void *close_two(void *arg)
+{
+    closer_pair *c = arg;
+    for (int i = 0; i < 2; i++)
+        c->r[i] = hmd_device_close(c->dev[i]);
+    return NULL;
+}
+
+/* Threads closing different devices of one context at once (each close
+ * takes its device out of the context's list), then the destroy. */
+static void test_concurrent_closes(void **state)
+{
+    fixture *f = *state;
+    hmd_context *ctx;
+    assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
+    closer_pair c[3];
+    hmd_device *kept = open_on(ctx, f);
+    for (int k = 0; k < 3; k++)
+        for (int i = 0; i < 2; i++) {
+            c[k].dev[i] = open_on(ctx, f);
+            c[k].r[i] = HMD_ERROR_INVALID_HANDLE;
+        }
+    pthread_t t[3];
+    for (int k = 0; k < 3; k++)
+        assert_int_equal(pthread_create(&t[k], NULL, close_two, &c[k]), 0);
+    for (int k = 0; k < 3; k++)
+        pthread_join(t[k], NULL);
+    hmd_device_info info;
+    for (int k = 0; k < 3; k++)
+        for (int i = 0; i < 2; i++) {
+            assert_int_equal(c[k].r[i], HMD_SUCCESS);
+            assert_device_refused(c[k].dev[i]);
+        }
+    assert_int_equal(hmd_device_get_info(kept, &info), HMD_SUCCESS);
+    assert_int_equal(hmd_context_destroy(ctx), HMD_SUCCESS);
+    assert_device_refused(kept);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -211,9 +285,11 @@ int main(void)
         cmocka_unit_test(test_destroyed_context),
         cmocka_unit_test(test_device_after_context),
         cmocka_unit_test(test_other_context_untouched),
+        cmocka_unit_test(test_destroy_after_closes),
         cmocka_unit_test(test_stale_after_reuse),
         cmocka_unit_test(test_foreign_handles),
         cmocka_unit_test(test_concurrent_double_close),
+        cmocka_unit_test(test_concurrent_closes),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -7,7 +7,11 @@
  * any process opens. Slots are handed out round-robin, so a freed slot is the
  * last to be reused; its generation moves on at every removal, so even then
  * an old token for it stays stale. One mutex guards the table; it is held
- * only for the lookup, never while a device lock is taken. */
+ * only for the lookup, never while a device lock is taken.
+ *
+ * A device's slot is also a link in its context's list (api_handle_owner,
+ * slot indices, guarded by the same mutex), so destroying a context visits
+ * the devices it has open, not all the slots. */
 #include <pthread.h>
 #include <stdint.h>
 
@@ -18,9 +22,10 @@
 #define API_HANDLE_GEN_MAX (UINTPTR_MAX >> API_HANDLE_INDEX_BITS)
 
 typedef struct api_handle_slot {
-    void *obj;          /* NULL when free */
-    const void *owner;  /* a device's context object */
-    uintptr_t gen;      /* 1..API_HANDLE_GEN_MAX; 0 = never used */
+    void *obj;              /* NULL when free */
+    api_handle_owner *owner; /* a device's context's list; NULL when in none */
+    uint32_t prev, next;    /* neighbours in the owner's list: index + 1, 0 = none */
+    uintptr_t gen;          /* 1..API_HANDLE_GEN_MAX; 0 = never used */
     api_handle_kind kind;
 } api_handle_slot;
 
@@ -28,7 +33,23 @@ static pthread_mutex_t api_handle_lock = PTHREAD_MUTEX_INITIALIZER;
 static api_handle_slot api_handle_slots[API_HANDLE_SLOTS];
 static uint32_t api_handle_next;
 
-uintptr_t api_handle_add(api_handle_kind kind, void *obj, const void *owner)
+/* Takes a slot out of its owner's list; call with the table locked. */
+static void api_handle_unlink(api_handle_slot *s)
+{
+    api_handle_owner *o = s->owner;
+    if (!o)
+        return;
+    if (s->prev)
+        api_handle_slots[s->prev - 1].next = s->next;
+    else
+        o->first = s->next;
+    if (s->next)
+        api_handle_slots[s->next - 1].prev = s->prev;
+    s->owner = NULL;
+    s->prev = s->next = 0;
+}
+
+uintptr_t api_handle_add(api_handle_kind kind, void *obj, api_handle_owner *owner)
 {
     uintptr_t token = 0;
     pthread_mutex_lock(&api_handle_lock);
@@ -39,8 +60,15 @@ uintptr_t api_handle_add(api_handle_kind kind, void *obj, const void *owner)
             continue;
         s->gen = s->gen >= API_HANDLE_GEN_MAX ? 1 : s->gen + 1;
         s->obj = obj;
-        s->owner = owner;
         s->kind = kind;
+        if (owner) {
+            s->owner = owner;
+            s->prev = 0;
+            s->next = owner->first;
+            if (owner->first)
+                api_handle_slots[owner->first - 1].prev = i + 1;
+            owner->first = i + 1;
+        }
         api_handle_next = (i + 1) % API_HANDLE_SLOTS;
         token = (s->gen << API_HANDLE_INDEX_BITS) | i;
         break;
@@ -75,23 +103,21 @@ void *api_handle_remove(uintptr_t token, api_handle_kind kind)
     if (s) {
         obj = s->obj;
         s->obj = NULL;
-        s->owner = NULL;
+        api_handle_unlink(s);
     }
     pthread_mutex_unlock(&api_handle_lock);
     return obj;
 }
 
-size_t api_handle_take_owned(const void *owner, void **out, size_t cap)
+size_t api_handle_take_owned(api_handle_owner *owner, void **out, size_t cap)
 {
     size_t n = 0;
     pthread_mutex_lock(&api_handle_lock);
-    for (uint32_t i = 0; i < API_HANDLE_SLOTS && n < cap; i++) {
-        api_handle_slot *s = &api_handle_slots[i];
-        if (s->obj && s->kind == API_HANDLE_DEVICE && s->owner == owner) {
-            out[n++] = s->obj;
-            s->obj = NULL;
-            s->owner = NULL;
-        }
+    while (n < cap && owner->first) {
+        api_handle_slot *s = &api_handle_slots[owner->first - 1];
+        out[n++] = s->obj;
+        s->obj = NULL;
+        api_handle_unlink(s);
     }
     pthread_mutex_unlock(&api_handle_lock);
     return n;

@@ -47,8 +47,15 @@
 typedef struct api_context api_context;
 typedef struct api_device api_device;
 
+/* A context's open devices, a list through their handle-table slots; only
+ * the table (api_handle.c) reads or writes it, under its lock. Zero: empty. */
+typedef struct api_handle_owner {
+    uint32_t first; /* slot index + 1 of the newest device; 0 = none */
+} api_handle_owner;
+
 struct api_context {
     hmd_context *handle;           /* this context's token in the handle table */
+    api_handle_owner devices;      /* the devices open on it (the table's lock) */
     uint32_t api_version;
     pthread_mutex_t lock;          /* guards last_error: devices on several threads write it */
     char last_error[API_ERROR_MAX];
@@ -158,11 +165,11 @@ hmd_result api_fail(api_context *ctx, hmd_result result, const char *fmt, ...)
 
 /* The handle table (api_handle.c): the library's only global state, one
  * mutex-guarded array of slots, so that validity is a lookup and never a read
- * of the object itself. A device's slot records its context, so destroying
- * the context can close the devices still open on it. */
+ * of the object itself. A device's slot is in its context's list, so
+ * destroying the context closes the devices still open on it. */
 typedef enum api_handle_kind { API_HANDLE_CONTEXT = 1, API_HANDLE_DEVICE = 2 } api_handle_kind;
 /* A new token for obj (0 when the table is full). */
-uintptr_t api_handle_add(api_handle_kind kind, void *obj, const void *owner);
+uintptr_t api_handle_add(api_handle_kind kind, void *obj, api_handle_owner *owner);
 /* The live object behind token, or NULL: stale, foreign, NULL or of another kind. */
 void *api_handle_get(uintptr_t token, api_handle_kind kind);
 /* Removes token from the table and returns its object; only one of several
@@ -170,7 +177,7 @@ void *api_handle_get(uintptr_t token, api_handle_kind kind);
 void *api_handle_remove(uintptr_t token, api_handle_kind kind);
 /* Removes up to cap devices owned by owner, writing their objects to out;
  * returns how many. */
-size_t api_handle_take_owned(const void *owner, void **out, size_t cap);
+size_t api_handle_take_owned(api_handle_owner *owner, void **out, size_t cap);
 
 /* The object behind a public handle, or NULL when the handle is not live. */
 api_context *api_context_get(const hmd_context *handle);

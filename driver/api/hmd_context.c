@@ -1,6 +1,7 @@
-/* Context: the root handle. It holds no device list: the handle table knows
- * each device's context, so destroying a context closes the devices still
- * open on it (their handles then answer HMD_ERROR_INVALID_HANDLE). */
+/* Context: the root handle. Its devices are listed through the handle table
+ * (ctx->devices), so destroying a context closes the devices still open on
+ * it (their handles then answer HMD_ERROR_INVALID_HANDLE) at the cost of
+ * those devices, not of the table. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -54,7 +55,7 @@ hmd_result hmd_context_destroy(hmd_context *handle)
         return HMD_ERROR_INVALID_HANDLE;
     void *devs[64];
     size_t n;
-    while ((n = api_handle_take_owned(ctx, devs, sizeof devs / sizeof devs[0])) > 0)
+    while ((n = api_handle_take_owned(&ctx->devices, devs, sizeof devs / sizeof devs[0])) > 0)
         for (size_t i = 0; i < n; i++)
             api_device_free(devs[i]);
     pthread_mutex_destroy(&ctx->lock);

@@ -42,7 +42,7 @@ static api_device *api_device_alloc(api_context *ctx)
         return NULL;
     }
     dev->ctx = ctx;
-    dev->handle = (hmd_device *)api_handle_add(API_HANDLE_DEVICE, dev, ctx);
+    dev->handle = (hmd_device *)api_handle_add(API_HANDLE_DEVICE, dev, &ctx->devices);
     if (!dev->handle || api_queue_init(&dev->samples, sizeof(hmd_imu_sample), API_QUEUE_START) != 0 ||
         api_queue_init(&dev->vsyncs, sizeof(hmd_vsync_event), 64) != 0) {
         api_device_free(dev);
