@@ -30,7 +30,8 @@
 /* The specific force's EMA, headset frame, that measures gravity at a turn. */
 #define STILL_ACC_TAU_S 0.05
 
-static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
+#include "tracking/config_default.h"
+#define dflt config_default
 
 /* The light world's gravity to start from: the fusion's up turned into it. */
 static void set_offset(track6 *t, quat off)

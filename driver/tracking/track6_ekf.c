@@ -20,7 +20,8 @@
 #define P_FLOOR 1e-12
 #define REJECT_RESEED 24
 
-static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
+#include "tracking/config_default.h"
+#define dflt config_default
 static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
 void track6_ekf_init(track6_ekf *e, const track6_ekf_config *cfg)

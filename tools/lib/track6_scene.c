@@ -23,7 +23,8 @@ const char *track6_scene_name(track6_scene_kind k)
     return (unsigned)k < TRACK6_SCENE_COUNT ? names[k] : "?";
 }
 
-static double dflt(double v, double d) { return v > 0 ? v : d; }
+#include "tracking/config_default.h"
+#define dflt config_default
 
 static void motion_for(track6_scene_kind k, uint64_t seed, synth_motion *m)
 {
