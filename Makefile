@@ -9,7 +9,7 @@ SAN      ?=
 CC       ?= cc
 
 VERSION_MAJOR := 0
-VERSION       := 0.1.0
+VERSION       := 0.2.0
 
 # Debian packages the build needs (tools/deps.sh installs them when root).
 DEBS := gcc make pkg-config zlib1g-dev libpcap-dev libhidapi-dev libusb-1.0-0-dev \

@@ -95,9 +95,9 @@ static void test_pose_before_samples_and_bad_args(void **state)
     assert_int_equal(hmd_device_locate(dev, 0, NULL), HMD_ERROR_INVALID_ARGUMENT);
     assert_int_equal(hmd_device_locate(NULL, 0, &p), HMD_ERROR_INVALID_HANDLE);
     assert_int_equal(hmd_device_locate_from_now(dev, NAN, &p), HMD_ERROR_INVALID_ARGUMENT);
-    hmd_tracking_config bad = {.fusion = (hmd_fusion_method)42};
+    hmd_tracking_config bad = {.size = sizeof bad, .fusion = (hmd_fusion_method)42};
     assert_int_equal(hmd_device_set_tracking(dev, &bad), HMD_ERROR_INVALID_ARGUMENT);
-    hmd_tracking_config neck = {.eye_forward_m = INFINITY};
+    hmd_tracking_config neck = {.size = sizeof neck, .eye_forward_m = INFINITY};
     assert_int_equal(hmd_device_set_tracking(dev, &neck), HMD_ERROR_INVALID_ARGUMENT);
     assert_int_equal(hmd_device_set_tracking(dev, NULL), HMD_SUCCESS);
     /* No vsync seen yet: answers come from the nominal grid, and say so. */
@@ -108,6 +108,90 @@ static void test_pose_before_samples_and_bad_args(void **state)
     assert_int_equal(hmd_device_predict_vsync(dev, 5, &ns), HMD_PHASE_UNKNOWN);
     assert_int_equal(hmd_device_ticks_to_host(dev, 0, &ns), HMD_ERROR_UNSUPPORTED);
     assert_int_equal(hmd_device_time_since_last_vsync(dev, NULL, &frame), HMD_ERROR_INVALID_ARGUMENT);
+    hmd_device_close(dev);
+    hmd_context_destroy(ctx);
+}
+
+/* Reads about n samples and locates at the newest. */
+static hmd_pose read_and_locate(hmd_device *dev, uint32_t n)
+{
+    hmd_imu_sample buf[256];
+    uint32_t got = 0, k = 0;
+    int64_t last_ns = 0;
+    while (got < n && hmd_device_read_samples(dev, -1, 256, &k, buf) == HMD_SUCCESS) {
+        if (k > 0)
+            last_ns = buf[k - 1].sample_ns;
+        got += k;
+    }
+    assert_true(got >= n);
+    hmd_pose p;
+    assert_int_equal(hmd_device_locate(dev, last_ns, &p), HMD_SUCCESS);
+    assert_true(p.flags & HMD_POSE_VALID);
+    return p;
+}
+
+/* A caller's struct of a layout this library does not know, given exactly
+ * as large as it is (the ASan build fails a read past it). */
+static hmd_result set_tracking_bytes(hmd_device *dev, const void *cfg, size_t size)
+{
+    void *p = malloc(size);
+    assert_non_null(p);
+    memcpy(p, cfg, size);
+    hmd_result r = hmd_device_set_tracking(dev, p);
+    free(p);
+    return r;
+}
+
+/* hmd_tracking_config.size: the layouts before libhmd 0.2 (no size: the
+ * fusion method lands in it), a zero size and a newer header's larger size
+ * are refused with a message and change nothing; the right size applies. */
+static void test_tracking_config_size(void **state)
+{
+    fixture *f = *state;
+    hmd_context *ctx;
+    hmd_device *dev = open_dev(&ctx, f->path);
+    hmd_tracking_config no_neck = {.size = sizeof no_neck, .neck_model_disabled = 1};
+    assert_int_equal(hmd_device_set_tracking(dev, &no_neck), HMD_SUCCESS);
+
+    typedef struct config_0_1 {
+        hmd_fusion_method fusion;
+        hmd_predictor predictor;
+        int neck_model_disabled;
+        double eye_above_pivot_m, eye_forward_m;
+    } config_0_1;
+    typedef struct config_0_1_position {
+        config_0_1 base;
+        hmd_position_method position;
+    } config_0_1_position;
+    config_0_1 old = {.fusion = HMD_FUSION_GYRO};
+    assert_int_equal(set_tracking_bytes(dev, &old, sizeof old), HMD_ERROR_INVALID_ARGUMENT);
+    const char *e = hmd_context_last_error(ctx);
+    assert_non_null(strstr(e, "hmd_tracking_config.size is 1;"));
+    assert_non_null(strstr(e, "sizeof(hmd_tracking_config)"));
+    assert_non_null(strstr(e, "rebuilt"));
+    config_0_1_position old_pos = {.position = HMD_POSITION_HITS};
+    assert_int_equal(set_tracking_bytes(dev, &old_pos, sizeof old_pos), HMD_ERROR_INVALID_ARGUMENT);
+    assert_non_null(strstr(hmd_context_last_error(ctx), "size is 0;"));
+    hmd_tracking_config unsized = {.neck_model_disabled = 0};
+    assert_int_equal(hmd_device_set_tracking(dev, &unsized), HMD_ERROR_INVALID_ARGUMENT);
+    unsigned char newer[sizeof(hmd_tracking_config) + 16] = {0};
+    uint32_t big = sizeof newer;
+    memcpy(newer, &big, sizeof big);
+    assert_int_equal(set_tracking_bytes(dev, newer, sizeof newer), HMD_ERROR_INVALID_ARGUMENT);
+    char want[64];
+    snprintf(want, sizeof want, "size is %zu;", sizeof newer);
+    assert_non_null(strstr(hmd_context_last_error(ctx), want));
+
+    /* None of those replaced the neckless config: the position stays 0
+     * while the head turns. */
+    hmd_pose p = read_and_locate(dev, 1500);
+    assert_true(fabs(p.orientation[0]) < 0.9999);
+    for (int k = 0; k < 3; k++)
+        assert_true(p.position_m[k] == 0);
+    /* NULL: the defaults, the neck model moves the eyes again. */
+    assert_int_equal(hmd_device_set_tracking(dev, NULL), HMD_SUCCESS);
+    p = read_and_locate(dev, 1500);
+    assert_true(fabs(p.position_m[0]) + fabs(p.position_m[1]) + fabs(p.position_m[2]) > 1e-4);
     hmd_device_close(dev);
     hmd_context_destroy(ctx);
 }
@@ -189,6 +273,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_pose_before_samples_and_bad_args),
+        cmocka_unit_test(test_tracking_config_size),
         cmocka_unit_test(test_tilt_and_prediction),
     };
     return cmocka_run_group_tests_name("api tracking", tests, setup, teardown);

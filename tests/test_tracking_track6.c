@@ -197,7 +197,7 @@ static void device_walk(hmd_position_method method)
     hmd_context *ctx;
     hmd_device *dev;
     synth_open(&so, &ctx, &dev);
-    hmd_tracking_config tc = {.position = method};
+    hmd_tracking_config tc = {.size = sizeof tc, .position = method};
     assert_int_equal(hmd_device_set_tracking(dev, &tc), HMD_SUCCESS);
     assert_int_equal(api_poses6_record(dev, 1), HMD_SUCCESS);
     static hmd_imu_sample buf[4096];

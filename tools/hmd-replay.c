@@ -258,7 +258,7 @@ int main(int argc, char **argv)
         hmd_context_destroy(ctx);
         return 1;
     }
-    hmd_tracking_config tc = {.position = o.position};
+    hmd_tracking_config tc = {.size = sizeof tc, .position = o.position};
     if (o.position && hmd_device_set_tracking(dev, &tc) != HMD_SUCCESS)
         fprintf(stderr, "hmd-replay: %s\n", hmd_context_last_error(ctx));
     hmd_device_info info;

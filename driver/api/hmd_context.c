@@ -27,7 +27,9 @@ hmd_result hmd_context_create(const hmd_context_create_info *info, hmd_context *
         return HMD_ERROR_INVALID_ARGUMENT;
     *out = NULL;
     uint32_t wanted = info ? info->api_version : 0;
-    /* Same major version only: minor versions only add calls. */
+    /* Same major version only: minor versions add calls, and a struct that
+     * grows carries its size (hmd_tracking_config, hmd_pose_ext), so an
+     * older caller's is refused or read as far as it goes, never past. */
     if (wanted != 0 && (wanted >> 22) != HMD_VERSION_MAJOR)
         return HMD_ERROR_UNSUPPORTED;
     api_context *ctx = calloc(1, sizeof *ctx);

@@ -47,7 +47,7 @@ extern "C" {
 #endif
 
 #define HMD_VERSION_MAJOR 0
-#define HMD_VERSION_MINOR 1
+#define HMD_VERSION_MINOR 2
 #define HMD_VERSION_PATCH 0
 #define HMD_MAKE_VERSION(major, minor, patch) \
     (((uint32_t)(major) << 22) | ((uint32_t)(minor) << 12) | (uint32_t)(patch))

@@ -53,14 +53,20 @@ typedef enum hmd_position_method {
     HMD_POSITION_HITS = 2     /* each sweep hit in an EKF with the IMU (track6_ekf) */
 } hmd_position_method;
 
-/* Zero is the default for every field. */
+/* Zero is the default for every field but size. The struct grows: size
+ * tells the library which fields the caller has (those past it take their
+ * defaults), and a size it does not know is refused with
+ * HMD_ERROR_INVALID_ARGUMENT, never read past. Before libhmd 0.2 the struct
+ * had no size, so a caller built then is refused (its fusion method, 0..5,
+ * lands in size) until rebuilt. New fields go at the end and grow sizeof. */
 typedef struct hmd_tracking_config {
+    uint32_t size;             /* sizeof(hmd_tracking_config): set by the caller */
     hmd_fusion_method fusion;
     hmd_predictor predictor;
+    hmd_position_method position;
     int neck_model_disabled;
     double eye_above_pivot_m;  /* 0: 0.075 m */
     double eye_forward_m;      /* 0: 0.0805 m */
-    hmd_position_method position;
 } hmd_tracking_config;
 
 enum {
@@ -107,7 +113,7 @@ typedef struct hmd_pose_ext {
 } hmd_pose_ext;
 
 /* Chooses the methods; the filter restarts (it re-converges in well under
- * a second). NULL restores the defaults. */
+ * a second). NULL restores the defaults; config->size as above. */
 HMD_API hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_config *config);
 /* The pose at host time at_ns (CLOCK_MONOTONIC), predicted from the newest
  * sample by at most 1 s. Before any sample: HMD_SUCCESS with flags 0.

@@ -1,6 +1,6 @@
 /*
  * The whole API driven by a fuzzed capture and a fuzzed call script:
- * the reads, tracking (set_tracking with any method, locate and locate_ext
+ * the reads, tracking (set_tracking with any method and any size, locate and locate_ext
  * at any time, with any ext size),
  * timing (vsync and photon prediction, ticks to host at any frame and tick),
  * optics (size, projection, distortion, visibility mask and hidden-area mesh,
@@ -111,15 +111,18 @@ static void op_tracking(hmd_device *dev, script *s)
 {
     uint8_t b = s_u8(s);
     if (b & 1) {
-        hmd_tracking_config c = {.fusion = (hmd_fusion_method)(s_u8(s) % 8),
+        hmd_tracking_config c = {.size = sizeof c,
+                                 .fusion = (hmd_fusion_method)(s_u8(s) % 8),
                                  .predictor = (hmd_predictor)(s_u8(s) % 10),
                                  .neck_model_disabled = (b >> 1) & 1};
         if (b & 4)
             c.eye_above_pivot_m = s_double(s);
         if (b & 8)
             c.eye_forward_m = s_double(s);
+        if (b & 32)
+            c.size = s_u8(s); /* a size this library does not know is refused, never read past */
         hmd_result r = check(hmd_device_set_tracking(dev, (b & 16) ? NULL : &c));
-        if (!(b & 16) && (c.fusion > HMD_FUSION_ESKF || c.predictor > HMD_PREDICTOR_ADAPTIVE) &&
+        if (!(b & 16) && (c.fusion > HMD_FUSION_ESKF || c.predictor > HMD_PREDICTOR_ADAPTIVE || c.size != sizeof c) &&
             r != HMD_ERROR_INVALID_ARGUMENT)
             abort();
         return;
