@@ -9,10 +9,9 @@
 #include "api_internal.h"
 #include "lighthouse/lh_ootx.h"
 
-/* The start's up direction: the mean specific force of samples turning
- * slower than this (a headset held still), handed on every few samples
- * until the tracker makes its world. */
-#define STILL_GYRO_RAD_S 0.05
+/* The up direction (lh_tracker_level.h) handed on every few samples: a
+ * rest's mean specific force, else (before the world) the orientation
+ * filter's up. */
 #define GRAVITY_EVERY 50
 
 /* The sensor model's frame against the headset frame: the frame whose
@@ -51,8 +50,11 @@ struct api_light {
     quat model_from_head;
     lh_tracker tracker;
     api_queue poses;            /* lh_tracker_pose */
-    double acc_sum[3];
-    uint32_t acc_n;
+    lh_level_rest rest;
+    uint64_t rest_t0;            /* ticks of the rest's first sample */
+    uint32_t up_every;
+    lh_pose world_change;        /* the last re-level, headset world after from before */
+    uint32_t change_gen_t6, change_gen_ekf; /* the world generations it made (0: none) */
     uint64_t first_light_ticks;  /* 0: none yet */
     int64_t tracker_cpu_ns;      /* CPU time inside lh_tracker_push */
 };
@@ -98,6 +100,41 @@ void api_light_free(api_device *dev)
     dev->light = NULL;
 }
 
+/* A re-level of the tracker's world (lh_tracker_level.h) is a world
+ * change for the filters downstream: they turn with it (the transform in
+ * the headset's world: the model's conjugated by model_from_head), and
+ * their world generation tells the API's users. */
+static void level(api_device *dev)
+{
+    struct api_light *l = dev->light;
+    lh_pose T;
+    if (lh_tracker_level_update(&l->tracker, &T) != 1)
+        return;
+    lh_pose w = {l->model_from_head, {0, 0, 0}}, wi = lh_pose_inverse(&w), a = lh_pose_compose(&w, &T);
+    l->world_change = lh_pose_compose(&a, &wi);
+    l->change_gen_t6 = track6_rebase(&dev->track6, l->world_change.q, l->world_change.p) ? dev->track6.world_gen : 0;
+    l->change_gen_ekf =
+        track6_ekf_rebase(&dev->track6_ekf, l->world_change.q, l->world_change.p) ? dev->track6_ekf.world_gen : 0;
+}
+
+double api_light_start_y(const api_device *dev)
+{
+    return dev->light && dev->light->tracker.world ? dev->light->tracker.world_from_head0.p[1] : 0.0;
+}
+
+void api_light_world_change(const api_device *dev, hmd_pose_ext *e)
+{
+    const struct api_light *l = dev->light;
+    e->world_change_generation = 0;
+    if (!l)
+        return;
+    e->world_change_generation = dev->tracking_config.position == HMD_POSITION_HITS ? l->change_gen_ekf : l->change_gen_t6;
+    const lh_pose *c = &l->world_change;
+    double q[4] = {c->q.w, c->q.x, c->q.y, c->q.z};
+    memcpy(e->world_change_orientation, q, sizeof q);
+    memcpy(e->world_change_position_m, c->p, sizeof c->p);
+}
+
 void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
 {
     struct api_light *l = dev->light;
@@ -106,19 +143,24 @@ void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
     double rate[3];
     quat_rotate_unit(l->model_from_head, s->gyro_rad_s, rate);
     lh_tracker_set_rate(&l->tracker, s->ticks, rate);
-    if (l->tracker.world)
+    double mean[3], up[3];
+    uint32_t rn = lh_level_rest_push(&l->rest, s->gyro_rad_s, s->acc_m_s2, mean);
+    if (rn == 1)
+        l->rest_t0 = s->ticks;
+    if (++l->up_every % GRAVITY_EVERY)
         return;
-    double w2 = 0;
-    for (int k = 0; k < 3; k++)
-        w2 += s->gyro_rad_s[k] * s->gyro_rad_s[k];
-    if (!(w2 < STILL_GYRO_RAD_S * STILL_GYRO_RAD_S))
-        return;
-    for (int k = 0; k < 3; k++)
-        l->acc_sum[k] += s->acc_m_s2[k];
-    if (++l->acc_n % GRAVITY_EVERY == 0) {
-        double m[3] = {l->acc_sum[0] / l->acc_n, l->acc_sum[1] / l->acc_n, l->acc_sum[2] / l->acc_n}, g[3];
-        quat_rotate_unit(l->model_from_head, m, g); /* into the model's frame */
-        lh_tracker_set_gravity(&l->tracker, g);
+    if (rn && (double)(s->ticks - l->rest_t0) / 48e6 >= LH_LEVEL_REST_MIN_S) {
+        quat_rotate_unit(l->model_from_head, mean, up);
+        lh_tracker_level_up(&l->tracker, s->ticks, up, LH_UP_REST);
+        level(dev);
+    } else if (!l->tracker.world) {
+        const fusion_state *st = fusion_get_state(&dev->fusion);
+        if (!(st->flags & FUSION_FLAG_VALID))
+            return;
+        double y[3] = {0, 9.80665, 0}, h[3];
+        quat_rotate_unit(quat_conj(st->q), y, h);
+        quat_rotate_unit(l->model_from_head, h, up);
+        lh_tracker_level_up(&l->tracker, s->ticks, up, LH_UP_TILT);
     }
 }
 
@@ -156,6 +198,8 @@ static void push_hits(api_device *dev, const lh_hit *hits, int n)
     int64_t t0 = thread_cpu_ns();
     int np = lh_tracker_push(&l->tracker, hits, n, p, 2);
     l->tracker_cpu_ns += thread_cpu_ns() - t0;
+    if (l->tracker.world && !l->tracker.level.made)
+        level(dev);
     for (int i = 0; i < np; i++) {
         p[i].world_from_head = to_head_frame(l->model_from_head, &p[i].world_from_head);
         (void)api_queue_push(&l->poses, &p[i]); /* out of memory: the pose is lost, tracking goes on */
@@ -178,6 +222,7 @@ void api_light_on_pulse(api_device *dev, uint8_t sensor_id, uint16_t length_tick
         if (frames != l->lh1_ootx_frames[s] && l->lh1.station[s].have_ootx) {
             l->lh1_ootx_frames[s] = frames;
             lh_tracker_set_station_info(&l->tracker, s, &l->lh1.station[s]);
+            level(dev);
         }
     }
     if (n)
@@ -193,8 +238,10 @@ void api_light_on_lh2(api_device *dev, const lh2_event *ev)
     lh_hit hit;
     int got = lh2_decoder_push(&l->lh2, ev, &hit, NULL);
     for (int c = 0; l->lh2.ootx_new && c < LH2_CHANNELS; c++)
-        if (l->lh2.ootx_new & (1u << c))
+        if (l->lh2.ootx_new & (1u << c)) {
             lh_tracker_set_station_info(&l->tracker, c, &l->lh2.station[c]);
+            level(dev);
+        }
     l->lh2.ootx_new = 0;
     if (got == 1)
         push_hits(dev, &hit, 1);
@@ -215,21 +262,10 @@ hmd_result api_light_read_poses(hmd_device *handle, uint32_t cap, uint32_t *coun
 
 static double up_against_ootx(const lh_tracker *t)
 {
-    /* The first placed station with OOTX: its gravity direction in the world
-     * against the world's -y (the accelerometer reads up; its gravity
-     * vector as decoded points as it reads). */
-    for (int s = 0; s < LH_MAX_STATIONS; s++) {
-        const lh_tracker_station *st = &t->station[s];
-        if (!st->calibrated || !st->info.have_ootx || !t->have_gravity)
-            continue;
-        double g[3] = {st->info.gravity[0], st->info.gravity[1], st->info.gravity[2]}, w[3];
-        quat_rotate(st->world_from_station.q, g, w);
-        double n = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-        if (!(n > 0))
-            continue;
-        return acos(fmin(1.0, fabs(w[1]) / n));
-    }
-    return NAN;
+    double up[3];
+    if (!t->world || !lh_tracker_level_ootx_up(t, up))
+        return NAN;
+    return acos(fmin(1.0, fmax(-1.0, up[1])));
 }
 
 static hmd_result locked_get_info(api_device *dev, api_light_info *out)
@@ -252,6 +288,7 @@ static hmd_result locked_get_info(api_device *dev, api_light_info *out)
     out->first_light_ticks = l->first_light_ticks;
     out->tracker_cpu_s = (double)l->tracker_cpu_ns * 1e-9;
     out->up_ootx_angle_rad = up_against_ootx(&l->tracker);
+    out->level = l->tracker.level;
     return HMD_SUCCESS;
 }
 

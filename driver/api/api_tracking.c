@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "api_internal.h"
+#include "api_light.h"
 #include "api_poses6.h"
 
 _Static_assert((int)HMD_FUSION_ESKF == (int)FUSION_ESKF && (int)HMD_FUSION_GYRO == (int)FUSION_GYRO &&
@@ -99,16 +100,17 @@ void api_tracking_pose_at(api_device *dev, double horizon_s, hmd_pose *out, trac
 #define API_NOMINAL_EYE_HEIGHT_M 1.65
 
 /* Fills what fits of ext (its size says how much the caller has). */
-static void locate_ext(hmd_pose_ext *ext, const track6_pose *t6)
+static void locate_ext(const api_device *dev, hmd_pose_ext *ext, const track6_pose *t6)
 {
     if (!ext || ext->size < sizeof(uint32_t))
         return;
     hmd_pose_ext e = {.size = ext->size, .world_generation = t6->world_gen, .position_sigma_m = NAN,
-                      .floor_y_m = NAN};
+                      .floor_y_m = NAN, .world_change_orientation = {1, 0, 0, 0}};
     if (t6->have_world) {
         e.position_sigma_m = t6->position_sigma_m;
         memcpy(e.velocity_m_s, t6->velocity_m_s, sizeof e.velocity_m_s);
-        e.floor_y_m = -API_NOMINAL_EYE_HEIGHT_M;
+        e.floor_y_m = api_light_start_y(dev) - API_NOMINAL_EYE_HEIGHT_M;
+        api_light_world_change(dev, &e);
         memcpy(e.covered_min_xz_m, t6->min_xz, sizeof e.covered_min_xz_m);
         memcpy(e.covered_max_xz_m, t6->max_xz, sizeof e.covered_max_xz_m);
     }
@@ -160,13 +162,13 @@ static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_p
     out->orientation[0] = 1;
     track6_pose t6 = {0};
     if (!have) {
-        locate_ext(ext, &t6);
+        locate_ext(dev, ext, &t6);
         return HMD_SUCCESS;
     }
     /* The predictor clamps to [0, 1] s: a pose asked for before the newest
      * sample is that sample's (we do not keep history to look back). */
     api_tracking_pose_at(dev, (double)(at_ns - dev->fused_sample_ns) * 1e-9, out, &t6);
-    locate_ext(ext, &t6);
+    locate_ext(dev, ext, &t6);
     return HMD_SUCCESS;
 }
 

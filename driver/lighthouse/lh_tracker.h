@@ -9,10 +9,9 @@
  * stations, and because an error in a station's pose then turns the world
  * about the place where the headset is, so it moves the poses least there.
  * Up is the IMU's gravity at the start when the caller gives it
- * (lh_tracker_set_gravity), else the headset's own start orientation. It is
- * never re-levelled later: turning the world after the first pose is the
- * jump the world frame must not make (the stations' OOTX gravity is kept
- * for comparison: lh_tracker_station.info).
+ * (lh_tracker_set_gravity), else the headset's own start orientation; a
+ * better up later (the stations' OOTX gravity, a rest) re-levels the world
+ * about the headset, announced to the caller (lh_tracker_level.h).
  *
  * Base stations. Boot: from the first hit on, per station, sensor and axis,
  * the mean angle while the headset holds still (a hit more than a gate off
@@ -58,6 +57,7 @@
 #define HMD_LH_TRACKER_H
 
 #include "lighthouse/lh_solve.h"
+#include "lighthouse/lh_tracker_level.h"
 
 #define LH_TRACKER_WINDOW_HITS 256
 #define LH_TRACKER_LATE_SOLVES 30
@@ -146,6 +146,7 @@ typedef struct lh_tracker {
     double rates[LH_TRACKER_RATES][3]; /* the last rates, a ring, oldest at rates_head */
     uint64_t rates_ticks[LH_TRACKER_RATES];
     int rates_n, rates_head;
+    lh_tracker_level level;    /* lh_tracker_level.h */
     /* public, read-only */
     lh_tracker_station station[LH_MAX_STATIONS];
     lh_tracker_stats stats;

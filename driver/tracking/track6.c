@@ -325,3 +325,27 @@ void track6_get(const track6 *t, double horizon_s, track6_pose *o)
     }
     o->position_sigma_m = sqrt(fmax(s_max, 0));
 }
+
+int track6_rebase(track6 *t, quat r, const double tr[3])
+{
+    if (!t->have_world || !quat_is_finite(r) || !finite3(tr))
+        return 0;
+    double p[3] = {t->x[0][0], t->x[1][0], t->x[2][0]}, v[3] = {t->x[0][1], t->x[1][1], t->x[2][1]};
+    double b[3] = {t->x[0][2], t->x[1][2], t->x[2][2]};
+    quat_rotate(r, p, p);
+    quat_rotate(r, v, v);
+    quat_rotate(r, b, b);
+    quat_rotate(r, t->blend, t->blend);
+    quat_rotate(r, t->acc_lin, t->acc_lin);
+    quat_rotate(r, t->gravity_world, t->gravity_world);
+    for (int k = 0; k < 3; k++) {
+        t->x[k][0] = p[k] + tr[k];
+        t->x[k][1] = v[k];
+        t->x[k][2] = b[k];
+    }
+    t->q = quat_normalize(quat_mul(r, t->q));
+    for (unsigned i = 0; i < TRACK6_RING; i++)
+        t->ring_q[i] = quat_normalize(quat_mul(r, t->ring_q[i]));
+    t->world_gen++;
+    return 1;
+}

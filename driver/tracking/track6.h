@@ -161,5 +161,10 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
  * or ignored. */
 int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q);
 void track6_get(const track6 *t, double horizon_s, track6_pose *out);
+/* The light world was turned (a re-level, lh_tracker_level.h): every
+ * world quantity goes through x' = r x + tr (vectors through r), the
+ * covariance is kept (a turn of a few degrees), world_gen grows. 1 when
+ * applied (0: no world yet, or a non-finite transform). */
+int track6_rebase(track6 *t, quat r, const double tr[3]);
 
 #endif

@@ -290,3 +290,18 @@ void track6_ekf_get(const track6_ekf *e, double horizon_s, track6_pose *o, quat 
     }
     o->position_sigma_m = sqrt(fmax(s_max, 0));
 }
+
+int track6_ekf_rebase(track6_ekf *e, quat r, const double tr[3])
+{
+    if (!e->seeded || !quat_is_finite(r) || !finite3(tr))
+        return 0;
+    quat_rotate(r, e->p, e->p);
+    for (int k = 0; k < 3; k++)
+        e->p[k] += tr[k];
+    quat_rotate(r, e->v, e->v);
+    quat_rotate(r, e->blend, e->blend);
+    quat_rotate(r, e->acc_lin, e->acc_lin);
+    e->q = quat_normalize(quat_mul(r, e->q));
+    e->world_gen++;
+    return 1;
+}

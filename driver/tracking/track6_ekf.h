@@ -115,5 +115,9 @@ int track6_ekf_hit(track6_ekf *e, const lh_hit *hit, const lh_axis_cal *cal, con
 /* The pose h seconds ahead; off_q is the identity (this filter's
  * orientation is its own: *orientation, headset -> light world). */
 void track6_ekf_get(const track6_ekf *e, double horizon_s, track6_pose *out, quat *orientation);
+/* The light world was turned (lh_tracker_level.h): p' = r p + tr, the
+ * velocity and orientation through r; the covariance is kept (a turn of a
+ * few degrees); world_gen grows. 1 when applied (0: not seeded). */
+int track6_ekf_rebase(track6_ekf *e, quat r, const double tr[3]);
 
 #endif

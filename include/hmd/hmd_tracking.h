@@ -100,10 +100,18 @@ typedef struct hmd_pose_ext {
     double velocity_m_s[3];     /* world frame; 0 without a light world */
     double floor_y_m;           /* floor height in the world: the standing start's
                                    eyes 1.65 m above it (a nominal height: the
-                                   lighthouses do not see the floor); NAN without
+                                   lighthouses do not see the floor; it follows
+                                   the start through a re-level); NAN without
                                    a light world */
     double covered_min_xz_m[2]; /* the floor area the headset has covered (x, z) */
     double covered_max_xz_m[2];
+    /* The last world change whose transform is known (a re-level: the
+     * world turned level about the headset): world_change_generation is the
+     * world_generation it made; a point's new coordinates are
+     * R(world_change_orientation) p_old + world_change_position_m. 0: none. */
+    uint32_t world_change_generation;
+    double world_change_orientation[4]; /* w, x, y, z */
+    double world_change_position_m[3];
 } hmd_pose_ext;
 
 /* Chooses the methods; the filter restarts (it re-converges in well under

@@ -2,6 +2,7 @@
 #include "xr_world.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "xr_internal.h"
@@ -29,26 +30,52 @@ static void change_pending(xr_instance *inst, XrSession session, XrReferenceSpac
     xr_push_event(inst, &e, sizeof e);
 }
 
+/* pose with its orientation reduced to its yaw (gravity-aligned) */
+static XrPosef yaw_only(XrPosef p)
+{
+    XrQuaternionf q = p.orientation;
+    float yaw = atan2f(2.0f * (q.w * q.y + q.x * q.z), 1.0f - 2.0f * (q.x * q.x + q.y * q.y));
+    p.orientation = (XrQuaternionf){0, sinf(yaw / 2), 0, cosf(yaw / 2)};
+    return p;
+}
+
+/* The transform of the change to ext's generation when the device knows it
+ * (a re-level), new world from old; 0 when it does not. */
+static int known_change(const hmd_pose_ext *ext, XrPosef *T)
+{
+    if (ext->size < offsetof(hmd_pose_ext, world_change_position_m) + sizeof ext->world_change_position_m ||
+        ext->world_change_generation != ext->world_generation)
+        return 0;
+    const double *q = ext->world_change_orientation, *p = ext->world_change_position_m;
+    *T = (XrPosef){{(float)q[1], (float)q[2], (float)q[3], (float)q[0]}, {(float)p[0], (float)p[1], (float)p[2]}};
+    return 1;
+}
+
 void xr_world_update(xr_world *w, xr_instance *inst, XrSession session, XrTime t, const hmd_pose_ext *ext,
                      XrPosef *head)
 {
     if (ext->world_generation != w->gen && ext->world_generation > 0) {
-        XrPosef old_local = w->local_in_world, old_stage = w->stage_in_world;
-        /* LOCAL: the head's position and yaw, gravity-aligned */
-        XrPosef l = xr_pose_identity();
-        l.position = head->position;
-        XrQuaternionf q = head->orientation;
-        float yaw = atan2f(2.0f * (q.w * q.y + q.x * q.z), 1.0f - 2.0f * (q.x * q.x + q.y * q.y));
-        l.orientation = (XrQuaternionf){0, sinf(yaw / 2), 0, cosf(yaw / 2)};
-        w->local_in_world = l;
-        w->stage_in_world = xr_pose_identity();
-        w->stage_in_world.position.y = isfinite(ext->floor_y_m) ? (float)ext->floor_y_m : -XR_WORLD_EYE_HEIGHT_M;
-        /* the new space's origin seen from the old one; the device's world
-         * itself moved, so this is the best the runtime knows */
+        XrPosef old_local = w->local_in_world, old_stage = w->stage_in_world, T, old_from_new = xr_pose_identity();
+        if (w->gen > 0 && known_change(ext, &T)) {
+            old_from_new = xr_pose_inv(T);
+            /* the world turned level about the head: LOCAL and STAGE stay
+             * where they are in the room, gravity-aligned in the new world */
+            w->local_in_world = yaw_only(xr_pose_mul(T, old_local));
+            w->stage_in_world = yaw_only(xr_pose_mul(T, old_stage));
+        } else {
+            /* LOCAL: the head's position and yaw, gravity-aligned */
+            w->local_in_world = yaw_only(*head);
+            w->stage_in_world = xr_pose_identity();
+            w->stage_in_world.position.y =
+                isfinite(ext->floor_y_m) ? (float)ext->floor_y_m : -XR_WORLD_EYE_HEIGHT_M;
+        }
+        /* the new space's origin seen from the old one (through the
+         * change where it is known; else the device's world itself moved,
+         * and this is the best the runtime knows) */
         change_pending(inst, session, XR_REFERENCE_SPACE_TYPE_LOCAL, t,
-                       xr_pose_mul(xr_pose_inv(old_local), w->local_in_world));
+                       xr_pose_mul(xr_pose_inv(old_local), xr_pose_mul(old_from_new, w->local_in_world)));
         change_pending(inst, session, XR_REFERENCE_SPACE_TYPE_STAGE, t,
-                       xr_pose_mul(xr_pose_inv(old_stage), w->stage_in_world));
+                       xr_pose_mul(xr_pose_inv(old_stage), xr_pose_mul(old_from_new, w->stage_in_world)));
         w->gen = ext->world_generation;
         w->have_head = 0;
     }

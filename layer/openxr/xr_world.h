@@ -9,7 +9,10 @@
  * spec asks of LOCAL at a session's start), STAGE is the lighthouse world's
  * floor (origin below the world's origin, the headset's start, at the
  * device's floor height) and a XrEventDataReferenceSpaceChangePending goes
- * out for each. STAGE's bounds are the floor area the headset has covered
+ * out for each. A change whose transform the device gives (a re-level:
+ * hmd_pose_ext.world_change_*) instead carries LOCAL and STAGE through it,
+ * gravity-aligned again: they stay where they were in the room, so the
+ * head does not jump in them (only its tilt, the error removed, changes). STAGE's bounds are the floor area the headset has covered
  * (xrGetReferenceSpaceBoundsRect), unavailable until it spans 0.1 m.
  * Thread rules: the app's calls (under XR_GUARD).
  */

@@ -77,7 +77,15 @@ void replay_light_print(FILE *f, hmd_device *dev)
         fprintf(f, "light CPU    %.4f s per second of light in the tracker; %.1f LM steps, %.0f hits a solve\n",
                 li.tracker_cpu_s / span, s->solves ? (double)s->iterations / (double)s->solves : 0.0,
                 s->solves ? (double)s->hits_solved / (double)s->solves : 0.0);
-    if (isfinite(li.up_ootx_angle_rad))
-        fprintf(f, "world up     from the IMU; %.2f deg from a station's OOTX gravity\n",
-                li.up_ootx_angle_rad * 180 / M_PI);
+    static const char *const src[] = {"the start's orientation", "the orientation filter's tilt",
+                                      "the stations' OOTX gravity", "a rest's mean acceleration"};
+    const lh_tracker_level *lv = &li.level;
+    if (lv->made) {
+        fprintf(f, "world up     from %s; %u re-levels", src[lv->source], (unsigned)lv->changes);
+        if (lv->changes)
+            fprintf(f, " (last %.2f deg)", lv->last_angle_rad * 180 / M_PI);
+        if (isfinite(li.up_ootx_angle_rad))
+            fprintf(f, "; %.2f deg from the stations' OOTX gravity", li.up_ootx_angle_rad * 180 / M_PI);
+        fprintf(f, "\n");
+    }
 }
