@@ -28,6 +28,7 @@
 #include "xr_loader.h"
 #include "xr_math.h"
 #include "xr_profiles.h"
+#include "xr_world.h"
 
 /* ---- handle table ---- */
 
@@ -1548,6 +1549,76 @@ static void test_outputs_not_through_symlinks(void **state)
     rmdir(dir);
 }
 
+/* ---- LOCAL and STAGE across world changes (xr_world) ---- */
+
+static float vlen(XrVector3f v) { return sqrtf(v.x * v.x + v.y * v.y + v.z * v.z); }
+
+static int pending(xr_instance *inst, uint32_t i, XrReferenceSpaceType type,
+                   XrEventDataReferenceSpaceChangePending *out)
+{
+    const XrEventDataReferenceSpaceChangePending *e =
+        (const XrEventDataReferenceSpaceChangePending *)&inst->events[(inst->ev_head + i) % XR_EVENTS_MAX];
+    *out = *e;
+    return e->type == XR_TYPE_EVENT_DATA_REFERENCE_SPACE_CHANGE_PENDING && e->referenceSpaceType == type &&
+           e->poseValid == XR_TRUE;
+}
+
+/* The first light world sets LOCAL at the head; a re-level (a change whose
+ * transform the device gives) carries LOCAL and STAGE through it, so the
+ * head keeps its place in them, and announces both; a change without a
+ * transform sets LOCAL at the head again. */
+static void test_world_relevel(void **state)
+{
+    (void)state;
+    xr_instance *inst = calloc(1, sizeof *inst);
+    assert_non_null(inst);
+    xr_world w;
+    xr_world_init(&w);
+    hmd_pose_ext e = {.size = sizeof e, .world_generation = 1, .floor_y_m = -1.65};
+    XrPosef head = {{0, sinf(0.25f), 0, cosf(0.25f)}, {0.5f, 0.0f, -0.3f}}, h = head;
+    xr_world_update(&w, inst, XR_NULL_HANDLE, 1, &e, &h);
+    assert_int_equal(inst->ev_count, 2);
+    assert_true(vlen(h.position) < 1e-6f);
+    /* the head walks on in world 1 */
+    head.position = (XrVector3f){1.0f, 0.1f, -0.8f};
+    h = head;
+    xr_world_update(&w, inst, XR_NULL_HANDLE, 2, &e, &h);
+    assert_int_equal(inst->ev_count, 2);
+    XrVector3f in_local = h.position;
+    /* re-level: 5 deg about x, about the head (p' = R (p - c) + c) */
+    const double a = 5 * M_PI / 180;
+    XrPosef T = {{(float)sin(a / 2), 0, 0, (float)cos(a / 2)}, {0, 0, 0}};
+    XrVector3f rc = xr_quat_rotate(T.orientation, head.position);
+    T.position = (XrVector3f){head.position.x - rc.x, head.position.y - rc.y, head.position.z - rc.z};
+    e.world_generation = e.world_change_generation = 2;
+    e.world_change_orientation[0] = cos(a / 2);
+    e.world_change_orientation[1] = sin(a / 2);
+    e.world_change_position_m[0] = T.position.x;
+    e.world_change_position_m[1] = T.position.y;
+    e.world_change_position_m[2] = T.position.z;
+    h = xr_pose_mul(T, head);
+    xr_world_update(&w, inst, XR_NULL_HANDLE, 3, &e, &h);
+    assert_int_equal(inst->ev_count, 4);
+    XrEventDataReferenceSpaceChangePending ev;
+    assert_true(pending(inst, 2, XR_REFERENCE_SPACE_TYPE_LOCAL, &ev));
+    assert_true(ev.changeTime == 3);
+    /* LOCAL's new origin is its old one, levelled: the tilt alone */
+    assert_true(vlen(ev.poseInPreviousSpace.position) < 1e-4f);
+    assert_true(fabsf(2 * acosf(fminf(1.0f, fabsf(ev.poseInPreviousSpace.orientation.w))) - (float)a) < 1e-3f);
+    assert_true(pending(inst, 3, XR_REFERENCE_SPACE_TYPE_STAGE, &ev));
+    assert_true(vlen(ev.poseInPreviousSpace.position) < 1e-4f);
+    /* the head has not jumped in LOCAL: its distance from the origin kept */
+    assert_true(fabsf(vlen(h.position) - vlen(in_local)) < 1e-4f);
+    assert_true(vlen(in_local) > 0.5f);
+    /* a change without a transform (a re-anchor): LOCAL at the head again */
+    e.world_generation = 3;
+    h = head;
+    xr_world_update(&w, inst, XR_NULL_HANDLE, 4, &e, &h);
+    assert_int_equal(inst->ev_count, 6);
+    assert_true(vlen(h.position) < 1e-6f);
+    free(inst);
+}
+
 int main(void)
 {
     setenv("HMD_XR_QUIET", "1", 1);
@@ -1566,6 +1637,7 @@ int main(void)
         cmocka_unit_test(test_instance_errors),
         cmocka_unit_test(test_two_call),
         cmocka_unit_test(test_timespec),
+        cmocka_unit_test(test_world_relevel),
         cmocka_unit_test(test_actions),
         cmocka_unit_test(test_action_names),
         cmocka_unit_test(test_binding_paths),

@@ -73,6 +73,7 @@
 
 #include "bench.h"
 #include "bench_fusion.h"
+#include "synth_truth.h"
 #include "incl_eval.h"
 #include "predict_eval.h"
 #include "synth.h"
@@ -105,52 +106,7 @@ static void scene_free(bp_scene *sc)
 
 /* ---- truth ------------------------------------------------------------ */
 
-typedef struct bp_truth_row {
-    uint64_t ticks;
-    quat q;
-} bp_truth_row;
-
-static bp_truth_row *read_truth(const char *path, size_t *n_out)
-{
-    *n_out = 0;
-    FILE *f = fopen(path, "r");
-    if (!f)
-        return NULL;
-    size_t cap = 1 << 14, n = 0;
-    bp_truth_row *t = malloc(cap * sizeof *t);
-    char line[2048];
-    while (t && fgets(line, sizeof line, f)) {
-        if (strncmp(line, "imu,", 4) != 0)
-            continue;
-        unsigned seq;
-        uint64_t ticks;
-        int64_t dev_ns, arrival;
-        double w, x, y, z;
-        if (sscanf(line + 4, "%u,%" SCNu64 ",%" SCNd64 ",%" SCNd64 ",%lf,%lf,%lf,%lf", &seq, &ticks,
-                   &dev_ns, &arrival, &w, &x, &y, &z) != 8)
-            continue;
-        if (n == cap) {
-            bp_truth_row *b = realloc(t, 2 * cap * sizeof *t);
-            if (!b) {
-                free(t);
-                t = NULL;
-                break;
-            }
-            t = b;
-            cap *= 2;
-        }
-        t[n].ticks = ticks;
-        t[n].q = quat_normalize((quat){w, x, y, z});
-        n++;
-    }
-    fclose(f);
-    *n_out = t ? n : 0;
-    return t;
-}
-
-/* Keeps the samples whose ticks have a truth row (rows are in tick order)
- * and fills sc->truth. */
-static int attach_truth(bp_scene *sc, const bp_truth_row *t, size_t nt)
+static int attach_truth(bp_scene *sc, const synth_truth_q *t, size_t nt)
 {
     sc->truth = malloc((sc->n ? sc->n : 1) * sizeof *sc->truth);
     if (!sc->truth)
@@ -241,7 +197,7 @@ static int load_synth(bp_scene *sc, const char *tmpdir, synth_profile prof, uint
     sc->still = still;
     sc->s = predict_eval_load(path, &sc->n, err, sizeof err);
     size_t nt = 0;
-    bp_truth_row *t = read_truth(tpath, &nt);
+    synth_truth_q *t = synth_truth_read_q(tpath, &nt);
     int rc = 0;
     if (!sc->s || !t || attach_truth(sc, t, nt) != 0) {
         fprintf(stderr, "hmd-bench predict: synth %s: %s\n", name, sc->s ? "truth unreadable" : err);

@@ -1,0 +1,281 @@
+/*
+ * lh_tracker_level: rest detection; a world re-levelled from the stations'
+ * OOTX gravity (the up onto y, about the headset, once); a rest's world not
+ * turned by the stations; and through the device on synthesised captures
+ * whose start moves (walk, look-around): the world's tilt against the
+ * truth's, the re-level announced as a new world generation with its
+ * transform, the located position not jumping at it.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api/api_light.h"
+#include "hmd/hmd.h"
+#include "lighthouse/lh_tracker.h"
+#include "synth_capture.h"
+#include "synth_truth.h"
+
+#define DEG (M_PI / 180)
+
+static double angle_to_y(const double v[3])
+{
+    double n = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    return acos(fmin(1.0, v[1] / n));
+}
+
+static void test_rest_detect(void **state)
+{
+    (void)state;
+    lh_level_rest r = {0};
+    double w0[3] = {0.01, -0.01, 0.005}, a0[3] = {0.3, 9.7, -1.0}, mean[3];
+    uint32_t n = 0;
+    for (int i = 0; i < 300; i++) {
+        double a[3] = {a0[0] + 0.02 * ((i % 7) - 3), a0[1], a0[2]};
+        n = lh_level_rest_push(&r, w0, a, mean);
+    }
+    assert_int_equal(n, 300);
+    for (int k = 0; k < 3; k++)
+        assert_true(fabs(mean[k] - a0[k]) < 0.01);
+    /* a turn ends it */
+    double turn[3] = {0, 0.2, 0};
+    assert_int_equal(lh_level_rest_push(&r, turn, a0, mean), 0);
+    assert_int_equal(lh_level_rest_push(&r, w0, a0, mean), 1);
+    /* a jolt without a turn ends it too */
+    for (int i = 0; i < 50; i++)
+        lh_level_rest_push(&r, w0, a0, mean);
+    double jolt[3] = {a0[0] + 2.0, a0[1], a0[2]};
+    assert_int_equal(lh_level_rest_push(&r, w0, jolt, mean), 0);
+    /* a steady push (3 m/s^2 sideways: the mean is not g) is no rest */
+    memset(&r, 0, sizeof r);
+    double push[3] = {3.0, 9.80665, 0};
+    for (int i = 0; i < 100; i++)
+        n = lh_level_rest_push(&r, w0, push, mean);
+    assert_int_equal(n, 0);
+}
+
+/* A tracker whose world exists, tilted by tilt about x against the truth
+ * (up_true: the truth's up in it), the headset at c, two stations whose
+ * OOTX gravity reads up_true (plus err about z on the second). */
+static void tilted_tracker(lh_tracker *t, double tilt, double err, lh_up_source start)
+{
+    lh_tracker_init(t, NULL, NULL);
+    double acc[3] = {0, 9.8, 0};
+    lh_tracker_level_up(t, 0, acc, start);
+    t->world = 1;
+    double up_true[3] = {0, cos(tilt), sin(tilt)};
+    t->hist_n = 1;
+    t->hist[0].ticks = 1000;
+    t->hist[0].world_from_head = (lh_pose){quat_identity(), {0.8, 0.1, -1.2}};
+    const double pos[2][3] = {{-1.6, 2.3, -2.2}, {1.7, 2.2, -2.0}};
+    for (int s = 0; s < 2; s++) {
+        lh_tracker_station *st = &t->station[s];
+        double ax[3] = {0.2, 1.0 - s, 0.3}, rv[3];
+        for (int k = 0; k < 3; k++)
+            rv[k] = 0.7 * ax[k];
+        st->world_from_station = (lh_pose){quat_exp(rv), {pos[s][0], pos[s][1], pos[s][2]}};
+        st->calibrated = 1;
+        st->info.have_ootx = 1;
+        double e[3] = {0, 0, s ? err : 0}, u[3], g[3];
+        quat_rotate(quat_exp(e), up_true, u);
+        quat_rotate(quat_conj(st->world_from_station.q), u, g);
+        for (int k = 0; k < 3; k++)
+            st->info.gravity[k] = (float)g[k];
+    }
+}
+
+static void test_ootx_relevel(void **state)
+{
+    (void)state;
+    lh_tracker *t = calloc(1, sizeof *t);
+    assert_non_null(t);
+    tilted_tracker(t, 5 * DEG, 0, LH_UP_TILT);
+    lh_pose before = t->station[0].world_from_station, T;
+    assert_int_equal(lh_tracker_level_update(t, &T), 1);
+    assert_int_equal(t->level.source, LH_UP_OOTX);
+    assert_int_equal(t->level.changes, 1);
+    assert_true(fabs(t->level.last_angle_rad - 5 * DEG) < 1e-3);
+    /* the truth's up is y now; the headset did not move */
+    double up[3], c[3] = {0.8, 0.1, -1.2}, c2[3];
+    assert_int_equal(lh_tracker_level_ootx_up(t, up), 2);
+    assert_true(angle_to_y(up) < 1e-4);
+    lh_pose_apply(&T, c, c2);
+    for (int k = 0; k < 3; k++) {
+        assert_true(fabs(c2[k] - c[k]) < 1e-9);
+        assert_true(fabs(t->hist[0].world_from_head.p[k] - c[k]) < 1e-9);
+    }
+    /* the stations went through T */
+    lh_pose want = lh_pose_compose(&T, &before);
+    for (int k = 0; k < 3; k++)
+        assert_true(fabs(t->station[0].world_from_station.p[k] - want.p[k]) < 1e-9);
+    /* no heading turn: T's axis is horizontal */
+    assert_true(fabs(T.q.y) < 1e-9);
+    /* once: the same up again is no change */
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    assert_int_equal(t->level.changes, 1);
+    free(t);
+}
+
+static void test_rest_outranks_ootx(void **state)
+{
+    (void)state;
+    lh_tracker *t = calloc(1, sizeof *t);
+    assert_non_null(t);
+    /* levelled from a rest; the stations say 1.5 deg off (2 deg apart) */
+    tilted_tracker(t, 1.5 * DEG, 2 * DEG, LH_UP_REST);
+    lh_pose T;
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    assert_int_equal(t->level.source, LH_UP_REST);
+    assert_int_equal(t->level.changes, 0);
+    /* the same stations turn a world made from the filter's tilt */
+    tilted_tracker(t, 1.5 * DEG, 2 * DEG, LH_UP_TILT);
+    assert_int_equal(lh_tracker_level_update(t, &T), 1);
+    /* a later rest (the headset still, its specific force 0.5 deg off the
+     * world's y through its pose) turns it again: it is better */
+    double acc[3] = {0, 9.8 * cos(0.5 * DEG), 9.8 * sin(0.5 * DEG)}, acc_head[3];
+    quat_rotate(quat_conj(t->hist[0].world_from_head.q), acc, acc_head);
+    t->hist[0].ticks = 2000;
+    lh_tracker_level_up(t, 2000, acc_head, LH_UP_REST);
+    assert_int_equal(lh_tracker_level_update(t, &T), 1);
+    assert_int_equal(t->level.source, LH_UP_REST);
+    assert_true(fabs(t->level.last_angle_rad - 0.5 * DEG) < 1e-6);
+    free(t);
+}
+
+/* ---- through the device, on a synthesised capture ---- */
+
+/* The world's tilt at a light pose: the angle between its up and the
+ * truth's, through the rotation truth_from_world = q_true q_pose^-1. */
+static double pose_tilt(const synth_truth_q *tr, size_t nt, const lh_tracker_pose *p)
+{
+    size_t lo = 0, hi = nt;
+    while (lo + 1 < hi) {
+        size_t mid = (lo + hi) / 2;
+        if (tr[mid].ticks <= p->ticks)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    double y[3] = {0, 1, 0}, u[3];
+    quat_rotate(quat_mul(tr[lo].q, quat_conj(p->world_from_head.q)), y, u);
+    return angle_to_y(u);
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+typedef struct level_run {
+    double tilt_median_deg; /* light poses of the last 2 s */
+    lh_tracker_level level;
+    uint32_t gen_max, relevel_gens;
+    double jump_max_m;      /* located position change across a re-level's generation */
+} level_run;
+
+static void run_scene(synth_profile profile, level_run *out)
+{
+    synth_options o = {.seed = 1, .profile = profile, .light = 1};
+    synth_capture *f = synth_capture_make(&o);
+    assert_non_null(f);
+    size_t nt;
+    synth_truth_q *tr = synth_truth_read_q(f->truth, &nt);
+    hmd_context *ctx;
+    hmd_device *dev;
+    assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
+    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path};
+    assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_SUCCESS);
+    static lh_tracker_pose poses[4096];
+    uint32_t np = 0;
+    hmd_imu_sample s[4];
+    uint32_t n;
+    hmd_result res;
+    memset(out, 0, sizeof *out);
+    double last_p[3] = {0, 0, 0};
+    uint32_t last_gen = 0;
+    do {
+        /* a few samples a read: the head moves under a millimetre between locates */
+        res = hmd_device_read_samples(dev, -1, 2, &n, s);
+        uint32_t got = 0;
+        assert_int_equal(api_light_read_poses(dev, 4096 - np, &got, poses + np), HMD_SUCCESS);
+        np += got;
+        if (!n)
+            continue;
+        hmd_pose p;
+        hmd_pose_ext e = {.size = sizeof e};
+        assert_int_equal(hmd_device_locate_ext(dev, s[n - 1].sample_ns, &p, &e), HMD_SUCCESS);
+        if (e.world_generation != last_gen && last_gen > 0 && e.world_change_generation == e.world_generation) {
+            double d2 = 0;
+            for (int k = 0; k < 3; k++)
+                d2 += pow(p.position_m[k] - last_p[k], 2);
+            out->jump_max_m = fmax(out->jump_max_m, sqrt(d2));
+            out->relevel_gens++;
+        }
+        last_gen = e.world_generation;
+        memcpy(last_p, p.position_m, sizeof last_p);
+    } while (res == HMD_SUCCESS && n > 0);
+    out->gen_max = last_gen;
+    api_light_info li;
+    assert_int_equal(api_light_get_info(dev, &li), HMD_SUCCESS);
+    out->level = li.level;
+    assert_true(np > 100);
+    double *tilt = malloc(np * sizeof *tilt);
+    int m = 0;
+    for (uint32_t i = 0; i < np; i++)
+        if (poses[np - 1].ticks - poses[i].ticks < 2 * 48000000ull)
+            tilt[m++] = pose_tilt(tr, nt, &poses[i]) / DEG;
+    qsort(tilt, (size_t)m, sizeof *tilt, cmp_double);
+    out->tilt_median_deg = tilt[m / 2];
+    free(tilt);
+    free(tr);
+    hmd_device_close(dev);
+    hmd_context_destroy(ctx);
+    synth_capture_free(f);
+}
+
+/* A start that moves: no rest before the world, so the world is levelled
+ * from the orientation filter, then from the stations' OOTX (the synthesised
+ * stations' gravity is exact up to its 8 bits). The light world used to be
+ * levelled from the mean of the slow samples: 7.8 deg (walk) and 2.7 deg
+ * (look-around) off. */
+static void test_moving_start(void **state)
+{
+    (void)state;
+    const synth_profile scenes[] = {SYNTH_PROFILE_WALK, SYNTH_PROFILE_LOOK_AROUND};
+    for (int i = 0; i < 2; i++) {
+        level_run r;
+        run_scene(scenes[i], &r);
+        print_message("%s: tilt %.3f deg, up from source %d, %u re-levels (last %.2f deg), "
+                      "jump at a re-level %.2f mm\n",
+                      synth_profile_name(scenes[i]), r.tilt_median_deg, (int)r.level.source,
+                      (unsigned)r.level.changes, r.level.last_angle_rad / DEG, 1e3 * r.jump_max_m);
+        assert_true(r.tilt_median_deg < 0.6);
+        assert_int_equal(r.level.source, LH_UP_OOTX);
+        assert_true(r.level.changes >= 1);
+        /* each re-level reached the API as a generation with its transform */
+        assert_true(r.relevel_gens >= 1);
+        assert_true(r.gen_max >= 1 + r.relevel_gens);
+        /* turned about the headset: the position moves as the head does
+         * between two locates (under 1 mm), not by tilt x distance */
+        assert_true(r.jump_max_m < 0.003);
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_rest_detect),
+        cmocka_unit_test(test_ootx_relevel),
+        cmocka_unit_test(test_rest_outranks_ootx),
+        cmocka_unit_test(test_moving_start),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
