@@ -96,7 +96,9 @@ void api_tracking_pose_at(api_device *dev, double horizon_s, hmd_pose *out, trac
         out->flags |= HMD_POSE_DEGRADED;
 }
 
-/* The standing start's eyes above the floor (hmd_pose_ext.floor_y_m). */
+/* The standing start's eyes above the floor (hmd_pose_ext.floor_y_m): nominal,
+ * as nothing in the data measures the floor (the stations hang at any
+ * height); a re-level moves the start, and the floor with it. */
 #define API_NOMINAL_EYE_HEIGHT_M 1.65
 
 /* Fills what fits of ext (its size says how much the caller has). */
