@@ -2,10 +2,12 @@
  * filter and predictor (driver/tracking); hmd_device_locate predicts from
  * the newest to the asked time on the host clock (api_timing.c's map). */
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "api_internal.h"
+#include "api_light.h"
 #include "api_poses6.h"
 
 _Static_assert((int)HMD_FUSION_ESKF == (int)FUSION_ESKF && (int)HMD_FUSION_GYRO == (int)FUSION_GYRO &&
@@ -95,20 +97,23 @@ void api_tracking_pose_at(api_device *dev, double horizon_s, hmd_pose *out, trac
         out->flags |= HMD_POSE_DEGRADED;
 }
 
-/* The standing start's eyes above the floor (hmd_pose_ext.floor_y_m). */
+/* The standing start's eyes above the floor (hmd_pose_ext.floor_y_m): nominal,
+ * as nothing in the data measures the floor (the stations hang at any
+ * height); a re-level moves the start, and the floor with it. */
 #define API_NOMINAL_EYE_HEIGHT_M 1.65
 
 /* Fills what fits of ext (its size says how much the caller has). */
-static void locate_ext(hmd_pose_ext *ext, const track6_pose *t6)
+static void locate_ext(const api_device *dev, hmd_pose_ext *ext, const track6_pose *t6)
 {
     if (!ext || ext->size < sizeof(uint32_t))
         return;
     hmd_pose_ext e = {.size = ext->size, .world_generation = t6->world_gen, .position_sigma_m = NAN,
-                      .floor_y_m = NAN};
+                      .floor_y_m = NAN, .world_change_orientation = {1, 0, 0, 0}};
     if (t6->have_world) {
         e.position_sigma_m = t6->position_sigma_m;
         memcpy(e.velocity_m_s, t6->velocity_m_s, sizeof e.velocity_m_s);
-        e.floor_y_m = -API_NOMINAL_EYE_HEIGHT_M;
+        e.floor_y_m = api_light_start_y(dev) - API_NOMINAL_EYE_HEIGHT_M;
+        api_light_world_change(dev, &e);
         memcpy(e.covered_min_xz_m, t6->min_xz, sizeof e.covered_min_xz_m);
         memcpy(e.covered_max_xz_m, t6->max_xz, sizeof e.covered_max_xz_m);
     }
@@ -116,11 +121,25 @@ static void locate_ext(hmd_pose_ext *ext, const track6_pose *t6)
     memcpy(ext, &e, n);
 }
 
+/* The size of hmd_tracking_config when it first carried one (libhmd 0.2):
+ * the smallest a caller may pass. Larger sizes up to this library's
+ * sizeof are older layouts with fewer fields once the struct grows. */
+#define API_TRACKING_CONFIG_SIZE_0_2 (offsetof(hmd_tracking_config, eye_forward_m) + sizeof(double))
+
 static hmd_result api_locked_device_set_tracking(api_device *dev, const hmd_tracking_config *config)
 {
-    hmd_tracking_config c = {0};
-    if (config)
-        c = *config;
+    hmd_tracking_config c = {.size = sizeof c};
+    if (config) {
+        uint32_t size = config->size;
+        if (size < API_TRACKING_CONFIG_SIZE_0_2 || size > sizeof c)
+            return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
+                            "set_tracking: hmd_tracking_config.size is %u; this libhmd takes %zu to %zu "
+                            "(set it to sizeof(hmd_tracking_config); a caller built before libhmd 0.2, "
+                            "whose struct had no size, must be rebuilt)",
+                            size, (size_t)API_TRACKING_CONFIG_SIZE_0_2, sizeof c);
+        memcpy(&c, config, size);
+        c.size = sizeof c;
+    }
     if ((unsigned)c.fusion > (unsigned)HMD_FUSION_ESKF ||
         (unsigned)c.predictor > (unsigned)HMD_PREDICTOR_ADAPTIVE || (unsigned)c.position > (unsigned)HMD_POSITION_HITS)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
@@ -160,13 +179,13 @@ static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_p
     out->orientation[0] = 1;
     track6_pose t6 = {0};
     if (!have) {
-        locate_ext(ext, &t6);
+        locate_ext(dev, ext, &t6);
         return HMD_SUCCESS;
     }
     /* The predictor clamps to [0, 1] s: a pose asked for before the newest
      * sample is that sample's (we do not keep history to look back). */
     api_tracking_pose_at(dev, (double)(at_ns - dev->fused_sample_ns) * 1e-9, out, &t6);
-    locate_ext(ext, &t6);
+    locate_ext(dev, ext, &t6);
     return HMD_SUCCESS;
 }
 

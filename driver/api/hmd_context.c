@@ -1,6 +1,7 @@
-/* Context: the root handle. It holds no device list: the handle table knows
- * each device's context, so destroying a context closes the devices still
- * open on it (their handles then answer HMD_ERROR_INVALID_HANDLE). */
+/* Context: the root handle. Its devices are listed through the handle table
+ * (ctx->devices), so destroying a context closes the devices still open on
+ * it (their handles then answer HMD_ERROR_INVALID_HANDLE) at the cost of
+ * those devices, not of the table. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,7 +27,9 @@ hmd_result hmd_context_create(const hmd_context_create_info *info, hmd_context *
         return HMD_ERROR_INVALID_ARGUMENT;
     *out = NULL;
     uint32_t wanted = info ? info->api_version : 0;
-    /* Same major version only: minor versions only add calls. */
+    /* Same major version only: minor versions add calls, and a struct that
+     * grows carries its size (hmd_tracking_config, hmd_pose_ext), so an
+     * older caller's is refused or read as far as it goes, never past. */
     if (wanted != 0 && (wanted >> 22) != HMD_VERSION_MAJOR)
         return HMD_ERROR_UNSUPPORTED;
     api_context *ctx = calloc(1, sizeof *ctx);
@@ -54,7 +57,7 @@ hmd_result hmd_context_destroy(hmd_context *handle)
         return HMD_ERROR_INVALID_HANDLE;
     void *devs[64];
     size_t n;
-    while ((n = api_handle_take_owned(ctx, devs, sizeof devs / sizeof devs[0])) > 0)
+    while ((n = api_handle_take_owned(&ctx->devices, devs, sizeof devs / sizeof devs[0])) > 0)
         for (size_t i = 0; i < n; i++)
             api_device_free(devs[i]);
     pthread_mutex_destroy(&ctx->lock);

@@ -46,7 +46,8 @@
 #define QUIET_S 0.1
 #define TINY 1e-200
 
-static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
+#include "tracking/config_default.h"
+#define dflt config_default
 
 /* The light world's gravity to start from: the fusion's up turned into it. */
 static void set_offset(track6 *t, quat off)
@@ -381,4 +382,28 @@ void track6_get(const track6 *t, double horizon_s, track6_pose *o)
         s_max = fmax(s_max, s2);
     }
     o->position_sigma_m = sqrt(fmax(s_max, 0));
+}
+
+int track6_rebase(track6 *t, quat r, const double tr[3])
+{
+    if (!t->have_world || !quat_is_finite(r) || !finite3(tr))
+        return 0;
+    double p[3] = {t->x[0][0], t->x[1][0], t->x[2][0]}, v[3] = {t->x[0][1], t->x[1][1], t->x[2][1]};
+    double b[3] = {t->x[0][2], t->x[1][2], t->x[2][2]};
+    quat_rotate(r, p, p);
+    quat_rotate(r, v, v);
+    quat_rotate(r, b, b);
+    quat_rotate(r, t->blend, t->blend);
+    quat_rotate(r, t->acc_lin, t->acc_lin);
+    quat_rotate(r, t->gravity_world, t->gravity_world);
+    for (int k = 0; k < 3; k++) {
+        t->x[k][0] = p[k] + tr[k];
+        t->x[k][1] = v[k];
+        t->x[k][2] = b[k];
+    }
+    t->q = quat_normalize(quat_mul(r, t->q));
+    for (unsigned i = 0; i < TRACK6_RING; i++)
+        t->ring_q[i] = quat_normalize(quat_mul(r, t->ring_q[i]));
+    t->world_gen++;
+    return 1;
 }
