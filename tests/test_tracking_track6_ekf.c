@@ -46,6 +46,16 @@ static void test_walk_20ms(void **state)
     assert_true(r.ekf_stats.hits_used > 0.95 * (double)r.ekf_stats.hits);
 }
 
+/* The accelerometer clipped at 4 g in 0.3 m up-down moves (4.8 g): the
+ * hits carry the position through (18 mm RMS with the clipped IMU trusted). */
+static void test_updown_clipped(void **state)
+{
+    (void)state;
+    track6_scene_result r = run_scene((track6_scene_opts){.kind = TRACK6_SCENE_UPDOWN, .seed = 3});
+    assert_true(r.pos_rms_mm[0] <= 3.0);
+    assert_true(r.pos_p99_mm[0] <= 12.0);
+}
+
 /* 5 % of hits 0.01-0.1 rad off (3-30 cm at the stations' range): gated,
  * and the accuracy holds. */
 static void test_reflections(void **state)
@@ -78,7 +88,7 @@ static void test_light_lost_3s(void **state)
 static void feed(track6_ekf *e, uint64_t ticks)
 {
     double g[3] = {0, 0, 0}, a[3] = {0, 9.80665, 0};
-    track6_ekf_imu(e, ticks, g, a);
+    track6_ekf_imu(e, ticks, g, a, 0);
 }
 
 /* Bad input is counted and ignored, never makes the state non-finite. */
@@ -95,9 +105,9 @@ static void test_bad_input(void **state)
     assert_int_equal(e.stats.hits_bad, 0);
     assert_int_equal(track6_ekf_seed(&e, 0, &head), 0);       /* no IMU yet */
     feed(&e, 48000);
-    track6_ekf_imu(&e, 48000, g, g);                          /* ticks not moving on */
-    track6_ekf_imu(&e, 96000, nan3, g);
-    track6_ekf_imu(&e, 96000, g, nan3);
+    track6_ekf_imu(&e, 48000, g, g, 0);                         /* ticks not moving on */
+    track6_ekf_imu(&e, 96000, nan3, g, 0);
+    track6_ekf_imu(&e, 96000, g, nan3, 0);
     assert_int_equal(e.stats.imu_bad, 3);
     assert_int_equal(track6_ekf_seed(&e, 48000, &head), 1);
     assert_int_equal(track6_ekf_seed(&e, 48000, &head), 0);   /* seeded: ignored */
@@ -132,6 +142,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_walk_20ms),
+        cmocka_unit_test(test_updown_clipped),
         cmocka_unit_test(test_reflections),
         cmocka_unit_test(test_light_lost_3s),
         cmocka_unit_test(test_bad_input),

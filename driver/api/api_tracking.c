@@ -41,7 +41,7 @@ void api_tracking_on_sample(api_device *dev, const hmd_imu_sample *s)
     if ((st->flags & FUSION_FLAG_VALID) && !(st->flags & FUSION_FLAG_SKIPPED))
         track6_imu(&dev->track6, s->ticks, st->q, st->omega_rad_s, s->acc_m_s2, s->flags);
     if (dev->tracking_config.position == HMD_POSITION_HITS)
-        track6_ekf_imu(&dev->track6_ekf, s->ticks, s->gyro_rad_s, s->acc_m_s2);
+        track6_ekf_imu(&dev->track6_ekf, s->ticks, s->gyro_rad_s, s->acc_m_s2, s->flags);
     dev->fused_sample_ns = s->sample_ns;
     if (st->flags & FUSION_FLAG_VALID)
         api_poses6_on_sample(dev, s->ticks, s->sample_ns);

@@ -35,9 +35,6 @@
 #define STILL_S 0.2
 /* The specific force's EMA, headset frame, that measures gravity at a turn. */
 #define STILL_ACC_TAU_S 0.05
-/* After a clipped sample the IMU path stays suspect this long: the
- * orientation it left off carries gravity into the linear acceleration. */
-#define CLIP_HOLD_S 0.1
 /* Quiet: no rate above QUIET_RAD_S, and the specific force within
  * QUIET_ACC_M_S2 of its 50 ms mean and the linear acceleration below it,
  * for QUIET_S. */
@@ -77,10 +74,10 @@ void track6_init(track6 *t, const track6_config *cfg)
     set_offset(t, quat_identity());
 }
 
-/* Within CLIP_HOLD_S of the newest clipped sample. */
+/* Within TRACK6_CLIP_HOLD_S of the newest clipped sample. */
 static int clip_recent(const track6 *t)
 {
-    return t->clip_ticks && t->ticks - t->clip_ticks < (uint64_t)(CLIP_HOLD_S * TICKS_PER_S);
+    return t->clip_ticks && t->ticks - t->clip_ticks < (uint64_t)(TRACK6_CLIP_HOLD_S * TICKS_PER_S);
 }
 
 static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }

@@ -116,6 +116,10 @@
 /* Past orientations kept to meet a light pose at its own ticks: 128 ms (a
  * capture's first light arrives up to 85 ms behind the IMU). */
 #define TRACK6_RING 128
+/* After a clipped sample the IMU path stays suspect this long: the
+ * orientation it left off carries gravity into the linear acceleration
+ * (track6_ekf's too). */
+#define TRACK6_CLIP_HOLD_S 0.1
 
 /* Zero is the default for every field. */
 typedef struct track6_config {

@@ -4,6 +4,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "hmd/hmd.h"
+
 #define N TRACK6_EKF_N
 #define IP 0
 #define IV 3
@@ -29,6 +31,7 @@ void track6_ekf_init(track6_ekf *e, const track6_ekf_config *cfg)
     memset(e, 0, sizeof *e);
     track6_ekf_config c = cfg ? *cfg : (track6_ekf_config){0};
     c.acc_noise = dflt(c.acc_noise, 1e-5);
+    c.clip_noise = dflt(c.clip_noise, 300);
     c.gyro_noise = dflt(c.gyro_noise, 1e-7);
     c.acc_walk = dflt(c.acc_walk, 1e-5);
     c.gyro_walk = dflt(c.gyro_walk, 1e-9);
@@ -80,7 +83,7 @@ static void symmetrise(double P[N][N])
     }
 }
 
-static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], double dt)
+static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], double dt, double acc_noise)
 {
     double M[N][N], MT[N][N], A2[N][N];
     apply_A(R, f, (const double(*)[N])e->P, M);
@@ -93,10 +96,10 @@ static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], 
             e->P[i][j] += dt * (M[i][j] + M[j][i]) + dt * dt * A2[i][j];
     const track6_ekf_config *c = &e->cfg;
     for (int i = 0; i < 3; i++) {
-        e->P[IP + i][IP + i] += c->acc_noise * dt * dt * dt / 3;
-        e->P[IP + i][IV + i] += c->acc_noise * dt * dt / 2;
-        e->P[IV + i][IP + i] += c->acc_noise * dt * dt / 2;
-        e->P[IV + i][IV + i] += c->acc_noise * dt;
+        e->P[IP + i][IP + i] += acc_noise * dt * dt * dt / 3;
+        e->P[IP + i][IV + i] += acc_noise * dt * dt / 2;
+        e->P[IV + i][IP + i] += acc_noise * dt * dt / 2;
+        e->P[IV + i][IV + i] += acc_noise * dt;
         e->P[ITH + i][ITH + i] += c->gyro_noise * dt;
         e->P[IBG + i][IBG + i] += c->gyro_walk * dt;
         e->P[IBA + i][IBA + i] += c->acc_walk * dt;
@@ -104,7 +107,8 @@ static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], 
     symmetrise(e->P);
 }
 
-void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3])
+void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3],
+                    uint32_t sample_flags)
 {
     if (!finite3(gyro_rad_s) || !finite3(acc_m_s2) || fabs(gyro_rad_s[0]) + fabs(gyro_rad_s[1]) +
         fabs(gyro_rad_s[2]) > MAX_IN || fabs(acc_m_s2[0]) + fabs(acc_m_s2[1]) + fabs(acc_m_s2[2]) > MAX_IN ||
@@ -130,7 +134,10 @@ void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], c
         f[k] = R[k][0] * ab[0] + R[k][1] * ab[1] + R[k][2] * ab[2];
     for (int k = 0; k < 3; k++)
         a[k] = f[k] - (k == 1 ? e->cfg.gravity_m_s2 : 0);
-    propagate_P(e, R, f, dt);
+    if (sample_flags & HMD_SAMPLE_ANY_SATURATED)
+        e->clip_ticks = ticks;
+    int clipped = e->clip_ticks && ticks - e->clip_ticks < (uint64_t)(TRACK6_CLIP_HOLD_S * TICKS_PER_S);
+    propagate_P(e, R, f, dt, e->cfg.acc_noise + (clipped ? e->cfg.clip_noise : 0));
     double lost = (double)(ticks - e->hit_ticks) / TICKS_PER_S, decay_v = 1;
     if (lost > e->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);

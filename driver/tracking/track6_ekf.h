@@ -35,6 +35,8 @@
  *     last 32 rejected ask for a re-seed. The update is P - k k^T / S
  *     symmetrised, its diagonal floored: the covariance stays positive
  *     definite with 1 kHz propagation between updates.
+ *   - A clipped sample (past 4 g or 500 deg/s): for 0.1 s after one,
+ *     clip_noise joins acc_noise, as in track6: the hits lead.
  *   - Light lost: no hit accepted for lost_s clears tracked; the IMU
  *     carries the state and P grows as the model says (position_sigma_m).
  *     After hold_s the velocity decays (tau 1 s), as track6's.
@@ -78,6 +80,7 @@ typedef struct track6_ekf_config {
     double hold_s;       /* 0: 5 */
     double blend_tau_s;  /* 0: 0.3 */
     double gravity_m_s2; /* 0: 9.80665 */
+    double clip_noise;   /* added to acc_noise for 0.1 s after a clipped sample, as track6's; 0: 300 */
 } track6_ekf_config;
 
 typedef struct track6_ekf_stats {
@@ -91,6 +94,7 @@ typedef struct track6_ekf {
     uint32_t world_gen;
     uint64_t ticks;       /* newest IMU sample */
     uint64_t hit_ticks;   /* newest accepted hit */
+    uint64_t clip_ticks;  /* newest IMU sample with a clipped axis */
     uint64_t blend_until; /* corrections go into blend before this */
     double p[3], v[3], bg[3], ba[3];
     quat q;
@@ -104,7 +108,9 @@ typedef struct track6_ekf {
 
 void track6_ekf_init(track6_ekf *e, const track6_ekf_config *cfg);
 /* A raw sample: rad/s and m/s^2, headset frame. */
-void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3]);
+/* sample_flags: HMD_SAMPLE_* (a clipped axis). */
+void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3],
+                    uint32_t sample_flags);
 /* A pose from light (headset -> light world at ticks). Returns 1 when it
  * (re)started the filter, 0 when ignored. */
 int track6_ekf_seed(track6_ekf *e, uint64_t ticks, const lh_pose *world_from_head);

@@ -189,14 +189,14 @@ static double ekf_pass_ns(int hits_per_imu, int n, double *predict_ns)
     for (int i = 0; i < 4; i++)
         for (int ax = 0; ax < 2; ax++)
             ang[i][ax] = lh_project_sensor(LH_GEN1, ax, &cal, &st, &head, sensors[i], NULL);
-    track6_ekf_imu(e, 48000, w, acc);
+    track6_ekf_imu(e, 48000, w, acc, 0);
     track6_ekf_seed(e, 48000, &head);
     volatile double sink = 0;
     int64_t t0 = bench_now_ns();
     for (int i = 2; i < n; i++) {
         uint64_t ticks = (uint64_t)i * 48000;
         acc[0] = 0.01 * (double)(i & 7);
-        track6_ekf_imu(e, ticks, w, acc);
+        track6_ekf_imu(e, ticks, w, acc, 0);
         for (int k = 0; k < hits_per_imu; k++) {
             int si = (i + k) & 3, ax = (i >> 2) & 1;
             lh_hit h = {.ticks = ticks - 48000, .gen = LH_GEN1, .axis = (uint8_t)ax,

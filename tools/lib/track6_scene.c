@@ -210,7 +210,7 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
         predict_update(pr, st);
         track6_imu(t6, s.ticks, st->q, st->omega_rad_s, s.acc_m_s2, s.flags);
         if (ek)
-            track6_ekf_imu(ek, s.ticks, s.gyro_rad_s, s.acc_m_s2);
+            track6_ekf_imu(ek, s.ticks, s.gyro_rad_s, s.acc_m_s2, s.flags);
         for (; ek && (double)slot * LHS_SLOT_S <= t - o.light_lag_s; slot++) {
             double ts = (double)slot * LHS_SLOT_S;
             if (!(o.lost_s > 0 && ts >= o.lost_at_s && ts < lost_end))
