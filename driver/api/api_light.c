@@ -20,6 +20,9 @@
  * sensors' normals along +z, the headset's back: it is the headset frame
  * turned half a turn about y; a model whose normals lean to -z is in the
  * headset frame already. */
+#define HMD_SAMPLE_GYRO_SATURATED_MASK \
+    (HMD_SAMPLE_GYRO_SATURATED_X | HMD_SAMPLE_GYRO_SATURATED_Y | HMD_SAMPLE_GYRO_SATURATED_Z)
+
 static quat model_from_head(const lh_sensor_model *m)
 {
     double z = 0;
@@ -103,8 +106,18 @@ void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
     struct api_light *l = dev->light;
     if (!l)
         return;
-    double rate[3];
-    quat_rotate_unit(l->model_from_head, s->gyro_rad_s, rate);
+    double rate[3], head[3], light[3];
+    memcpy(head, s->gyro_rad_s, sizeof head);
+    if ((s->flags & HMD_SAMPLE_GYRO_SATURATED_MASK) && lh_tracker_light_rate(&l->tracker, s->ticks, light)) {
+        /* a clipped axis reads its full scale: past it, the light's rate
+         * (differenced, a window late, but not capped) */
+        quat_rotate_unit(quat_conj(l->model_from_head), light, rate);
+        for (int k = 0; k < 3; k++)
+            if ((s->flags & ((uint32_t)HMD_SAMPLE_GYRO_SATURATED_X << k)) && fabs(rate[k]) > fabs(head[k]) &&
+                rate[k] * head[k] > 0)
+                head[k] = rate[k];
+    }
+    quat_rotate_unit(l->model_from_head, head, rate);
     lh_tracker_set_rate(&l->tracker, s->ticks, rate);
     if (l->tracker.world)
         return;

@@ -50,6 +50,7 @@ void lh_tracker_init(lh_tracker *t, const lh_tracker_config *cfg, const lh_senso
     t->gen = t->cfg.gen;
     t->boot_min_n = LH_TRACKER_BOOT_MIN_N;
     t->world_from_head0 = lh_pose_identity();
+    t->anchor = -1;
     lh_tracker_set_model(t, model);
 }
 
@@ -128,6 +129,25 @@ static int window_turns(const lh_tracker *t, uint64_t ref, quat *turn)
     return 1;
 }
 
+int lh_tracker_light_rate(const lh_tracker *t, uint64_t ticks, double rate_model[3])
+{
+    if (t->hist_n < 2)
+        return 0;
+    const lh_tracker_pose *p = &t->hist[t->hist_n - 1], *old = NULL;
+    uint64_t base = (uint64_t)(t->cfg.window_s * LH_TICKS_PER_S);
+    for (int i = t->hist_n - 2; i >= 0 && !old; i--)
+        if (p->ticks - t->hist[i].ticks >= base)
+            old = &t->hist[i];
+    if (!old || p->ticks - old->ticks > 3 * base || (int64_t)(ticks - p->ticks) > (int64_t)GUESS_MAX_AGE_TICKS)
+        return 0;
+    double dt = (double)(p->ticks - old->ticks) / LH_TICKS_PER_S, rv[3];
+    /* body rate: q_old^-1 q_new over the baseline */
+    quat_log(quat_mul(quat_conj(old->world_from_head.q), p->world_from_head.q), rv);
+    for (int k = 0; k < 3; k++)
+        rate_model[k] = rv[k] / dt;
+    return 1;
+}
+
 /* The light comes a slot or two after the IMU's samples of its time:
  * "recent" either way. */
 static int rate_recent(const lh_tracker *t, uint64_t ticks)
@@ -155,7 +175,7 @@ void lh_tracker_scene(const lh_tracker *t, lh_scene *sc)
     sc->model = &t->model;
     for (int s = 0; s < LH_MAX_STATIONS; s++) {
         const lh_tracker_station *st = &t->station[s];
-        sc->st[s].known = st->calibrated;
+        sc->st[s].known = st->calibrated && !st->probation;
         sc->st[s].world_from_station = st->world_from_station;
         if (st->cal_in_use)
             memcpy(sc->st[s].cal, st->info.axis, sizeof sc->st[s].cal);
@@ -213,10 +233,12 @@ static int guess_at(const lh_tracker *t, uint64_t ticks, lh_pose *g)
     return 1;
 }
 
-int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used)
+int lh_tracker_solve_window(lh_tracker *t, int only, lh_tracker_pose *out, uint8_t *used)
 {
     lh_scene sc;
     lh_tracker_scene(t, &sc);
+    for (int s = 0; only >= 0 && s < LH_MAX_STATIONS; s++)
+        sc.st[s].known = s == only && t->station[s].calibrated;
     lh_pose g;
     int have_guess = guess_at(t, t->newest_ticks, &g);
     double motion[6];
@@ -362,6 +384,12 @@ int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *o
             t->stats.first_hit_ticks = h->ticks;
             t->boot_t0 = h->ticks;
         }
+        if (!t->world && (int64_t)(h->ticks - t->newest_ticks) > (int64_t)(LH_TRACKER_BOOT_GAP_S * LH_TICKS_PER_S)) {
+            /* light long before this hit (a stale report's): the boot starts here */
+            lh_tracker_boot_reset(t);
+            t->boot_t0 = t->stats.first_hit_ticks = h->ticks;
+            t->stats.boot_restarts++;
+        }
         if (h->ticks > t->newest_ticks)
             t->newest_ticks = h->ticks;
         t->station[h->station].hits++;
@@ -416,7 +444,7 @@ int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *o
     t->last_solve_ticks = now;
     lh_tracker_pose p;
     uint8_t used[LH_TRACKER_WINDOW_HITS];
-    int rc = lh_tracker_solve_window(t, &p, used);
+    int rc = lh_tracker_solve_window(t, -1, &p, used);
     for (int i = 0; i < t->win_n; i++) {
         if (t->win_counted[i])
             continue;
@@ -435,8 +463,10 @@ int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *o
     t->stats.last_pose_ticks = p.ticks;
     t->stats.poses++;
     history_add(t, &p);
-    if (!t->refining)
+    if (!t->refining) {
         lh_tracker_place_late(t, &p);
+        lh_tracker_refine(t, &p);
+    }
     if (cap < 1 || !out)
         return 0;
     out[0] = p;

@@ -24,15 +24,34 @@
  * the station poses are re-solved from them (refinement; flag
  * LH_POSE_REFINING). A headset that never holds still for boot_s within
  * its first second of light gets its world from the hits of one window (the
- * pose at that moment is the start). A station first seen later is placed from the headset's
- * tracked poses (the average of LH_TRACKER_LATE_SOLVES single-station
- * solves).
+ * pose at that moment is the start). Light that jumps more than a second
+ * ahead before the world exists restarts the boot (what came before was a
+ * stale report's, and would end the boot at once from a few sweeps).
+ *
+ * After the boot (lh_tracker_refine.c) one station, the anchor (one with
+ * OOTX terms when there is one, else the one seen most), holds the world:
+ * it is never moved again. A station placed from one window or late is
+ * stepped toward where it sees the headset where the anchor does: each
+ * window's target is smoothed, a step is taken only by what exceeds three
+ * standard errors of the smoothed target, and a step moves the headset's
+ * point by at most 0.25 mm after refine_s (5 mm before), so the world is
+ * pulled, never jumped. A station first seen later is placed from one
+ * window's single-station solve and tracked poses, on probation: refined
+ * (jumping to its target) but left out of the poses until
+ * LH_TRACKER_LATE_SOLVES targets are in. Stations placed from a still
+ * boot's means are left where the means put them: they agree at the boot's
+ * place, and one window's single-station solve is noisier than the means
+ * (and biased under nominal LH2 terms).
  *
  * Calibration: nominal (zero) until a station's OOTX arrives
  * (lh_tracker_set_station_info), then its factory terms. A station placed
- * from the boot means is re-solved from the same means with the new terms:
- * the world is still the headset's start, so it does not move; the pose
- * change at the switch is measured and kept (stats.switch_jump_m).
+ * from a still boot's means is re-solved from the same means with the new
+ * terms: the world is still the headset's start, so it does not move. Any
+ * other station keeps its own view of the headset: its pose is moved by
+ * the difference of its single-station solves of one window under the old
+ * and the new terms (the next window with enough of its hits, when the
+ * current one has too few). The pose change at a switch is measured and
+ * kept (stats.switch_jump_m).
  *
  * Poses: after each push that brings a new sweep (at most one solve per
  * half slot), the hits of the last window_s are solved together, with the
@@ -95,10 +114,12 @@ typedef struct lh_tracker_station {
     lh_pose world_from_station;
     lh_station_info info;/* last OOTX (info.have_ootx) */
     int cal_in_use;      /* its OOTX terms are applied */
-    /* private: late placement */
-    int late_n;
-    double late_p[3];
-    quat late_q_sum;
+    /* private: refinement after the boot */
+    int probation;       /* placed late: refined, not in the poses yet */
+    int cal_pending;     /* OOTX terms waiting for a window to switch in */
+    int ref_n;           /* targets seen */
+    lh_pose ref_target;  /* the smoothed pose that agrees with the anchor */
+    double ref_var;      /* the targets' spread at the headset, m^2 */
 } lh_tracker_station;
 
 typedef struct lh_tracker_stats {
@@ -109,6 +130,8 @@ typedef struct lh_tracker_stats {
     uint64_t boot_restarts;   /* the headset moved during the boot */
     uint64_t cal_switches;
     double switch_jump_m;     /* largest pose change at a calibration switch */
+    uint64_t station_steps;   /* refinement steps after the boot */
+    double step_max_m;        /* the largest a step after refine_s moved a pose by */
     int have_first_hit, have_first_pose;
     uint64_t first_hit_ticks, first_pose_ticks, last_pose_ticks;
 } lh_tracker_stats;
@@ -126,6 +149,8 @@ typedef struct lh_tracker {
     int world;                 /* the world frame exists */
     int refining;
     uint64_t boot_t0, last_refine_ticks;
+    int anchor;                /* the station that holds the world after the boot; -1 none yet */
+    uint64_t last_step_ticks;
     int boot_min_n;            /* samples a boot mean needs */
     lh_boot_mean boot[LH_MAX_STATIONS][LH_MAX_SENSORS][2];
     int have_gravity;
@@ -165,6 +190,11 @@ void lh_tracker_set_gravity(lh_tracker *t, const double acc_head[3]);
  * hit of the window to its own time instead of the rate differenced from
  * the last poses (which lags a fast turn by a window). */
 void lh_tracker_set_rate(lh_tracker *t, uint64_t ticks, const double rate_model[3]);
+/* The body rate (rad/s, model frame) differenced from the last light
+ * poses a window or more apart, when they are recent at ticks: 1, else 0.
+ * For a caller whose gyro clipped (a rate over its full scale reads as the
+ * full scale), to fill the clipped axes before lh_tracker_set_rate. */
+int lh_tracker_light_rate(const lh_tracker *t, uint64_t ticks, double rate_model[3]);
 /* A station's OOTX decode (slot as lh_hit.station). */
 void lh_tracker_set_station_info(lh_tracker *t, int station, const lh_station_info *info);
 /* Hits in (in time order, as a decoder emits them); writes the poses this

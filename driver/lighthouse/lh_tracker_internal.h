@@ -15,6 +15,9 @@
 #define LH_TRACKER_BOOT_MIN_N 3
 /* Light this long without a still boot: the world from one window. */
 #define LH_TRACKER_BOOT_FALLBACK_S 1.0
+/* A hit this far after the newest before the world exists: what came
+ * before was stale, the boot starts again. */
+#define LH_TRACKER_BOOT_GAP_S 1.0
 
 /* The scene the tracker's stations make now (model pointing into t). */
 void lh_tracker_scene(const lh_tracker *t, lh_scene *sc);
@@ -27,8 +30,22 @@ void lh_tracker_boot_reset(lh_tracker *t);
 /* One late-placement step for every unplaced station, from the pose just
  * solved. */
 void lh_tracker_place_late(lh_tracker *t, const lh_tracker_pose *pose);
-/* Solves the window as it stands, at its newest hit; 0 and *out when a
- * pose came out. used (win_n entries) may be NULL. */
-int lh_tracker_solve_window(lh_tracker *t, lh_tracker_pose *out, uint8_t *used);
+/* Solves the window as it stands, at its newest hit, from every placed
+ * station (only < 0) or from station only alone; 0 and *out when a pose
+ * came out. used (win_n entries) may be NULL. */
+int lh_tracker_solve_window(lh_tracker *t, int only, lh_tracker_pose *out, uint8_t *used);
+/* Hits of station s in the window. */
+int lh_tracker_window_hits(const lh_tracker *t, int s);
+/* After the boot, from the pose just solved: one bounded step of every
+ * station but the anchor toward agreeing with the anchor, and any pending
+ * switch to OOTX terms (lh_tracker_refine.c). */
+void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose);
+/* Station s's pending OOTX terms switched in, its pose moved so that it
+ * sees the window's headset where it saw it: 0 when done (or nothing
+ * pending), -1 when the window cannot show it yet. */
+int lh_tracker_switch_cal(lh_tracker *t, int s);
+/* The pose the window gives now against before (the same hits before a
+ * calibration switch): the largest change is kept in stats.switch_jump_m. */
+void lh_tracker_note_switch(lh_tracker *t, const lh_tracker_pose *before);
 
 #endif

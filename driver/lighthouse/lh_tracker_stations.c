@@ -6,11 +6,6 @@
 
 #include "lighthouse/lh_tracker_internal.h"
 
-/* Late placement only while the headset is nearly still: the station's
- * single-station solve ignores motion. */
-#define LATE_MAX_M_S 0.05
-#define LATE_MAX_RAD_S 0.1
-
 void lh_tracker_boot_reset(lh_tracker *t) { memset(t->boot, 0, sizeof t->boot); }
 
 int lh_tracker_boot_add(lh_tracker *t, const lh_hit *h)
@@ -74,42 +69,31 @@ int lh_tracker_place_from_boot(lh_tracker *t, int s)
 
 void lh_tracker_place_late(lh_tracker *t, const lh_tracker_pose *pose)
 {
-    double sp = sqrt(t->vel[0] * t->vel[0] + t->vel[1] * t->vel[1] + t->vel[2] * t->vel[2]);
-    double sw = sqrt(t->vel[3] * t->vel[3] + t->vel[4] * t->vel[4] + t->vel[5] * t->vel[5]);
-    if (sp > LATE_MAX_M_S || sw > LATE_MAX_RAD_S)
-        return;
     for (int s = 0; s < LH_MAX_STATIONS; s++) {
         lh_tracker_station *st = &t->station[s];
-        if (st->calibrated || !st->hits)
-            continue;
-        int count = 0;
-        for (int i = 0; i < t->win_n; i++)
-            count += t->win[i].station == s;
         lh_pose sfh;
-        if (count < 11 || solve_in_station(t, s, t->win, t->win_n, &sfh) != 0)
+        if (st->calibrated || !st->hits || lh_tracker_window_hits(t, s) < 11 ||
+            solve_in_station(t, s, t->win, t->win_n, &sfh) != 0)
             continue;
+        /* a first guess (the solve ignores motion): refined against the
+         * anchor before its hits count (lh_tracker_refine) */
         lh_pose hfs = lh_pose_inverse(&sfh);
-        lh_pose est = lh_pose_compose(&pose->world_from_head, &hfs);
-        if (st->late_n == 0) {
-            memset(st->late_p, 0, sizeof st->late_p);
-            st->late_q_sum = (quat){0, 0, 0, 0};
-        }
-        quat q = est.q;
-        quat ref = st->late_n ? st->late_q_sum : q;
-        if (q.w * ref.w + q.x * ref.x + q.y * ref.y + q.z * ref.z < 0)
-            q = (quat){-q.w, -q.x, -q.y, -q.z};
-        st->late_q_sum = (quat){st->late_q_sum.w + q.w, st->late_q_sum.x + q.x, st->late_q_sum.y + q.y,
-                                st->late_q_sum.z + q.z};
-        for (int k = 0; k < 3; k++)
-            st->late_p[k] += est.p[k];
-        if (++st->late_n < LH_TRACKER_LATE_SOLVES)
-            continue;
-        st->world_from_station.q = quat_normalize(st->late_q_sum);
-        for (int k = 0; k < 3; k++)
-            st->world_from_station.p[k] = st->late_p[k] / st->late_n;
-        st->calibrated = 1;
-        st->late_n = 0;
+        st->world_from_station = lh_pose_compose(&pose->world_from_head, &hfs);
+        st->calibrated = st->probation = 1;
+        st->ref_n = 0;
     }
+}
+
+void lh_tracker_note_switch(lh_tracker *t, const lh_tracker_pose *before)
+{
+    lh_tracker_pose after;
+    if (lh_tracker_solve_window(t, -1, &after, NULL) != 0)
+        return;
+    double d2 = 0;
+    for (int k = 0; k < 3; k++)
+        d2 += pow(after.world_from_head.p[k] - before->world_from_head.p[k], 2);
+    if (sqrt(d2) > t->stats.switch_jump_m)
+        t->stats.switch_jump_m = sqrt(d2);
 }
 
 void lh_tracker_set_station_info(lh_tracker *t, int s, const lh_station_info *info)
@@ -119,28 +103,27 @@ void lh_tracker_set_station_info(lh_tracker *t, int s, const lh_station_info *in
     lh_tracker_station *st = &t->station[s];
     int same = st->info.have_ootx && !memcmp(&st->info.axis, &info->axis, sizeof info->axis);
     st->info = *info;
-    if (t->cfg.nominal || !info->have_ootx || (same && st->cal_in_use))
+    if (t->cfg.nominal || !info->have_ootx || (same && (st->cal_in_use || st->cal_pending)))
         return;
-    /* The pose just before and just after the switch, from the same hits:
-     * how far the switch moves the headset in the world. */
-    lh_tracker_pose before, after;
-    int had = t->world && st->calibrated && lh_tracker_solve_window(t, &before, NULL) == 0;
-    st->cal_in_use = 1;
     t->stats.cal_switches++;
-    if (!st->calibrated)
+    if (!(st->calibrated && st->from_boot && t->boot_min_n > 1)) {
+        /* placed from one window or from tracked poses: the station keeps
+         * its view of the headset (lh_tracker_switch_cal, now or with the
+         * next window that can) */
+        st->cal_in_use = 0;
+        st->cal_pending = 1;
+        lh_tracker_switch_cal(t, s);
         return;
-    if (st->from_boot) {
-        if (lh_tracker_place_from_boot(t, s) != 0)
-            st->calibrated = 0; /* placed again from tracked poses */
-    } else {
-        st->calibrated = 0;
-        st->late_n = 0;
     }
-    if (had && lh_tracker_solve_window(t, &after, NULL) == 0) {
-        double d2 = 0;
-        for (int k = 0; k < 3; k++)
-            d2 += pow(after.world_from_head.p[k] - before.world_from_head.p[k], 2);
-        if (sqrt(d2) > t->stats.switch_jump_m)
-            t->stats.switch_jump_m = sqrt(d2);
-    }
+    /* Placed from a still boot's means: re-solved from the same means with
+     * the new terms (the world is the headset there, so it stays); the pose
+     * just before and just after, from the same hits, say how far the
+     * switch moved the headset in the world. */
+    lh_tracker_pose before;
+    int had = t->world && lh_tracker_solve_window(t, -1, &before, NULL) == 0;
+    st->cal_in_use = 1;
+    if (lh_tracker_place_from_boot(t, s) != 0)
+        st->calibrated = 0; /* placed again from tracked poses */
+    if (had)
+        lh_tracker_note_switch(t, &before);
 }
