@@ -23,7 +23,8 @@ const char *track6_scene_name(track6_scene_kind k)
     return (unsigned)k < TRACK6_SCENE_COUNT ? names[k] : "?";
 }
 
-static double dflt(double v, double d) { return v > 0 ? v : d; }
+#include "tracking/config_default.h"
+#define dflt config_default
 
 static void motion_for(track6_scene_kind k, uint64_t seed, synth_motion *m)
 {
@@ -180,7 +181,7 @@ int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
         fusion_update(f, &s);
         const fusion_state *st = fusion_get_state(f);
         predict_update(pr, st);
-        track6_imu(t6, s.ticks, st->q, st->omega_rad_s, s.acc_m_s2);
+        track6_imu(t6, s.ticks, st->q, st->omega_rad_s, s.acc_m_s2, s.flags);
         if (ek)
             track6_ekf_imu(ek, s.ticks, s.gyro_rad_s, s.acc_m_s2);
         for (; ek && (double)slot * LHS_SLOT_S <= t - o.light_lag_s; slot++) {
