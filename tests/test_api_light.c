@@ -19,6 +19,8 @@
 #include "api/api_light.h"
 #include "api/api_poses6.h"
 #include "hmd/hmd.h"
+#include "lh_truth.h"
+#include "synth_capture.h"
 
 #define MAX_POSES 20000
 #define MAX_FUSED 32768 /* one a sample: 1 kHz */
@@ -39,7 +41,10 @@ static int open_capture(const char *name, hmd_context **ctx, hmd_device **dev)
 {
     const char *d = getenv("HMD_CAPTURES");
     char path[4096];
-    snprintf(path, sizeof path, "%s/%s", d && d[0] ? d : "../shared/captures", name);
+    if (name[0] == '/')
+        snprintf(path, sizeof path, "%s", name);
+    else
+        snprintf(path, sizeof path, "%s/%s", d && d[0] ? d : "../shared/captures", name);
     FILE *f = fopen(path, "rb");
     if (!f) {
         print_message("skipped: %s is absent (set HMD_CAPTURES)\n", path);
@@ -230,6 +235,51 @@ static double fused_from_light_mm(const light_run *r, int *m)
     return *m ? 1000 * sqrt(ss / *m) : NAN;
 }
 
+/* hmd-synth's fast turn (600 deg/s peaks, the gyro clipping at 500 deg/s,
+ * one station's OOTX never complete), through the wire. Seeds 1 and 2 never
+ * hold still at the start, so the world comes from one moving window and
+ * station 1 from tracked poses: the stations must be refined after the boot
+ * (7.3 and 550 mm p99 when they were not). Errors against the truth after
+ * the best rigid alignment, from 2 s after the first pose. */
+static void test_fast_turn_wire(void **state)
+{
+    (void)state;
+    for (uint64_t seed = 1; seed <= 2; seed++) {
+        synth_options so = {.seed = seed, .profile = SYNTH_PROFILE_FAST_TURN, .seconds = 10, .light = 1};
+        synth_capture *f = synth_capture_make(&so);
+        assert_non_null(f);
+        light_run *r = malloc(sizeof *r);
+        assert_non_null(r);
+        assert_int_equal(run(f->path, r), 0);
+        lh_truth tr;
+        assert_int_equal(lh_truth_read(f->truth, &tr), 0);
+        lh_pose *p = malloc(r->n * sizeof *p);
+        uint64_t *at = malloc(r->n * sizeof *at);
+        assert_non_null(p);
+        assert_non_null(at);
+        for (uint32_t i = 0; i < r->n; i++) {
+            p[i] = r->poses[i].world_from_head;
+            at[i] = r->poses[i].ticks;
+        }
+        lh_truth_errors e;
+        lh_truth_score(&tr, p, at, r->n, 2.0, &e);
+        print_message("fast turn, seed %llu: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f/%.3f deg; "
+                      "switch moved %.3f mm, largest station step %.3f mm\n",
+                      (unsigned long long)seed, e.n, e.rms_mm, e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg,
+                      1000 * r->info.tracker.switch_jump_m, 1000 * r->info.tracker.step_max_m);
+        assert_true(e.n > 500);
+        assert_true(e.rms_mm < 2.5);
+        assert_true(e.p99_mm <= 5.0);
+        assert_true(r->info.tracker.switch_jump_m < 0.001);
+        assert_true(r->info.tracker.step_max_m < 0.001);
+        free(p);
+        free(at);
+        lh_truth_free(&tr);
+        free_run(r);
+        synth_capture_free(f);
+    }
+}
+
 /* libsurvive gives no pose at all on this one (its OOTX never completes). */
 static void test_index_yank_cold(void **state)
 {
@@ -259,6 +309,7 @@ int main(void)
         cmocka_unit_test(test_vive_cal),
         cmocka_unit_test(test_index_lh2_cal),
         cmocka_unit_test(test_index_yank_cold),
+        cmocka_unit_test(test_fast_turn_wire),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

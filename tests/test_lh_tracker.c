@@ -115,6 +115,32 @@ static void test_one_station_and_late_station(void **state)
     assert_true(late.rms_mm < 1.0);
 }
 
+/* A station placed roughly (moved 20.6 mm, as from one moving window) after
+ * the boot on a still headset: the refinement pulls it back against the
+ * anchor in small steps, so from 0.3 s after the move (the solves settle
+ * on the moved station) the pose error never changes by more than
+ * 1 mm from one pose to the next (a world jump), the anchor does not move,
+ * and the poses end within 1 mm of the truth. Without the refinement the
+ * error stays at several mm. */
+static void test_world_pulled_not_jumped(void **state)
+{
+    (void)state;
+    for (int gen = LH_GEN1; gen <= LH_GEN2; gen++) {
+        lhs_run_opts o = {.gen = gen, .scene = LHS_STILL, .seed = 9, .seconds = 9.0, .ootx_s = 0.0,
+                          .cal_terms = LHS_CAL_ALL, .eval_from_s = 8.0, .hide = -1, .perturb_s = 2.5,
+                          .perturb_station = 1, .perturb_m = {0.015, -0.010, 0.010}, .jump_from_s = 2.8};
+        lhs_run_result r;
+        assert_int_equal(lhs_run(&o, &r), 0);
+        print_message("gen %d, station 1 moved 20.6 mm at 2.5 s: largest pose step after %.3f mm, anchor moved "
+                      "%.4f mm, station 1 %.1f mm; at the end %.3f/%.3f mm\n",
+                      gen, r.max_jump_mm, r.station_moved_mm[0], r.station_moved_mm[1], r.rms_mm, r.p99_mm);
+        assert_true(r.max_jump_mm < 1.0);
+        assert_true(r.station_moved_mm[0] < 1e-6);
+        assert_true(r.station_moved_mm[1] > 5.0);
+        assert_true(r.rms_mm < 1.0);
+    }
+}
+
 static void test_bad_hits_counted(void **state)
 {
     (void)state;
@@ -141,6 +167,7 @@ int main(void)
         cmocka_unit_test(test_imu_rate_helps_fast_turn),
         cmocka_unit_test(test_neck_turn),
         cmocka_unit_test(test_one_station_and_late_station),
+        cmocka_unit_test(test_world_pulled_not_jumped),
         cmocka_unit_test(test_bad_hits_counted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -11,8 +11,7 @@
  * decoded by lh1_decode, with the IMU): per motion profile, with and
  * without reflections, replayed through the device; errors against the
  * truth CSV's headset pose after the best rigid alignment of the two worlds
- * (rotation: the mean of truth * pose^-1 over the poses; translation: the
- * mean offset), from 1 s on. The captures are removed after; their poses
+ * (lh_truth.h), from 1 s on. The captures are removed after; their poses
  * stay (lighthouse_wire_PROFILE[_refl].pcap.poses.csv).
  *
  * Real captures (the three in CAPTURES): each replayed through the device as
@@ -38,6 +37,7 @@
 #include "api/api_light.h"
 #include "bench.h"
 #include "lh_scene_run.h"
+#include "lh_truth.h"
 #include "replay_light.h"
 #include "synth.h"
 
@@ -127,86 +127,9 @@ static int replay_capture(const char *path, const char *csv_path, api_light_info
     return 0;
 }
 
-typedef struct truth_row {
-    uint64_t ticks;
-    quat q;
-    double p[3];
-} truth_row;
-
-/* The truth CSV's imu rows (ticks, q, pos); NULL when unreadable. */
-static truth_row *read_truth(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "r");
-    if (!f)
-        return NULL;
-    size_t cap = 16384;
-    truth_row *t = malloc(cap * sizeof *t);
-    char line[4096];
-    *n = 0;
-    while (t && fgets(line, sizeof line, f)) {
-        if (strncmp(line, "imu,", 4) != 0)
-            continue;
-        double v[40];
-        int k = 0;
-        for (char *tok = strtok(line, ","); tok && k < 40; tok = strtok(NULL, ","))
-            v[k++] = strtod(tok, NULL);
-        if (k < 35) /* 35 fields in all, pos the last three */
-            continue;
-        if (*n == cap) {
-            truth_row *g = realloc(t, 2 * cap * sizeof *t);
-            if (!g)
-                break;
-            t = g;
-            cap *= 2;
-        }
-        /* kind,seq,ticks_unwrapped,device_t_ns,host_arrival_ns,qw,qx,qy,qz, ... ,pos_x,pos_y,pos_z */
-        t[*n] = (truth_row){(uint64_t)v[2], {v[5], v[6], v[7], v[8]}, {v[k - 3], v[k - 2], v[k - 1]}};
-        (*n)++;
-    }
-    fclose(f);
-    return t;
-}
-
-/* The truth at ticks, interpolated between its rows. */
-static int truth_at(const truth_row *t, size_t n, uint64_t ticks, lh_pose *out)
-{
-    if (n < 2 || ticks < t[0].ticks || ticks > t[n - 1].ticks)
-        return -1;
-    size_t lo = 0, hi = n - 1;
-    while (hi - lo > 1) {
-        size_t mid = (lo + hi) / 2;
-        if (t[mid].ticks <= ticks)
-            lo = mid;
-        else
-            hi = mid;
-    }
-    double u = t[hi].ticks > t[lo].ticks ? (double)(ticks - t[lo].ticks) / (double)(t[hi].ticks - t[lo].ticks) : 0;
-    out->q = quat_slerp(t[lo].q, t[hi].q, u);
-    for (int k = 0; k < 3; k++)
-        out->p[k] = t[lo].p[k] + u * (t[hi].p[k] - t[lo].p[k]);
-    return 0;
-}
-
-static int cmp_dbl(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static void rms_p99_max(double *v, size_t n, double *rms, double *p99, double *max)
-{
-    double ss = 0;
-    for (size_t i = 0; i < n; i++)
-        ss += v[i] * v[i];
-    qsort(v, n, sizeof *v, cmp_dbl);
-    *rms = n ? sqrt(ss / (double)n) : NAN;
-    *p99 = n ? v[(size_t)(0.99 * (double)(n - 1))] : NAN;
-    *max = n ? v[n - 1] : NAN;
-}
-
-/* Errors of the poses in csv against the truth rows, after the rigid
- * alignment described at the top. */
-static void wire_errors(const char *csv, const truth_row *t, size_t nt, double out[6])
+/* The poses of a --light-poses CSV against the truth (lh_truth_score, from
+ * 1 s on). */
+static void wire_errors(const char *csv, const lh_truth *t, double out[6])
 {
     for (int k = 0; k < 6; k++)
         out[k] = NAN;
@@ -214,55 +137,29 @@ static void wire_errors(const char *csv, const truth_row *t, size_t nt, double o
     if (!f)
         return;
     size_t cap = 8192, n = 0;
-    lh_pose *mine = malloc(cap * sizeof *mine), *tru = malloc(cap * sizeof *tru);
-    uint64_t first = 0;
+    lh_pose *mine = malloc(cap * sizeof *mine);
+    uint64_t *at = malloc(cap * sizeof *at);
     char line[1024];
-    while (mine && tru && n < cap && fgets(line, sizeof line, f)) {
+    while (mine && at && n < cap && fgets(line, sizeof line, f)) {
         long long t_ns;
         unsigned long long ticks;
         lh_pose p;
         if (sscanf(line, "%lld,%llu,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &t_ns, &ticks, &p.p[0], &p.p[1], &p.p[2], &p.q.w,
                    &p.q.x, &p.q.y, &p.q.z) != 9)
             continue;
-        if (!first)
-            first = ticks;
-        if (ticks < first + 48000000ull || truth_at(t, nt, ticks, &tru[n]) != 0)
-            continue;
+        at[n] = ticks;
         mine[n++] = p;
     }
     fclose(f);
-    if (n > 10) {
-        quat sum = {0, 0, 0, 0}, ref = quat_mul(tru[0].q, quat_conj(mine[0].q));
-        for (size_t i = 0; i < n; i++) {
-            quat d = quat_mul(tru[i].q, quat_conj(mine[i].q));
-            if (d.w * ref.w + d.x * ref.x + d.y * ref.y + d.z * ref.z < 0)
-                d = (quat){-d.w, -d.x, -d.y, -d.z};
-            sum = (quat){sum.w + d.w, sum.x + d.x, sum.y + d.y, sum.z + d.z};
-        }
-        lh_pose W = {quat_normalize(sum), {0, 0, 0}};
-        double off[3] = {0, 0, 0}, r[3];
-        for (size_t i = 0; i < n; i++) {
-            lh_pose_apply(&W, mine[i].p, r);
-            for (int k = 0; k < 3; k++)
-                off[k] += (tru[i].p[k] - r[k]) / (double)n;
-        }
-        memcpy(W.p, off, sizeof off);
-        double *pe = malloc(2 * n * sizeof *pe), *ae = pe ? pe + n : NULL;
-        for (size_t i = 0; pe && i < n; i++) {
-            lh_pose a = lh_pose_compose(&W, &mine[i]);
-            pe[i] = 1000 * sqrt(pow(a.p[0] - tru[i].p[0], 2) + pow(a.p[1] - tru[i].p[1], 2) +
-                                pow(a.p[2] - tru[i].p[2], 2));
-            ae[i] = quat_angle_between(a.q, tru[i].q) * 180 / M_PI;
-        }
-        if (pe) {
-            double dmax;
-            rms_p99_max(pe, n, &out[0], &out[1], &out[2]);
-            rms_p99_max(ae, n, &out[3], &out[4], &dmax);
-            free(pe);
-        }
-    }
+    lh_truth_errors e;
+    lh_truth_score(t, mine, at, mine && at ? n : 0, 1.0, &e);
+    out[0] = e.rms_mm;
+    out[1] = e.p99_mm;
+    out[2] = e.max_mm;
+    out[3] = e.rms_deg;
+    out[4] = e.p99_deg;
     free(mine);
-    free(tru);
+    free(at);
 }
 
 static int bench_wire(const bench_args *a)
@@ -291,15 +188,16 @@ static int bench_wire(const bench_args *a)
             }
             api_light_info li;
             uint64_t poses;
-            size_t nt = 0;
-            truth_row *tr = read_truth(truth, &nt);
-            if (!tr || replay_capture(pcap, csv, &li, &poses) != 0) {
-                free(tr);
+            lh_truth tr;
+            if (lh_truth_read(truth, &tr) != 0)
+                continue;
+            if (replay_capture(pcap, csv, &li, &poses) != 0) {
+                lh_truth_free(&tr);
                 continue;
             }
             double e[6];
-            wire_errors(csv, tr, nt, e);
-            free(tr);
+            wire_errors(csv, &tr, e);
+            lh_truth_free(&tr);
             /* the capture and its truth are 8-10 MB a profile: the poses stay */
             char side[2100];
             snprintf(side, sizeof side, "%s.usbdevs", pcap);

@@ -76,6 +76,11 @@ int lhs_run(const lhs_run_opts *o, lhs_run_result *res)
     res->first_pose_s = -1;
     int ne = 0, sent = o->cal_terms == LHS_CAL_NONE || o->ootx_s < 0;
     int64_t spent = 0;
+    int perturbed = 0, have_prev = 0;
+    double prev_err[3] = {0, 0, 0};
+    double jump_from = o->jump_from_s > 0 ? o->jump_from_s : o->eval_from_s;
+    /* a pose's error is measured from the first pose on; errors from eval_from_s */
+    lh_pose st_then[2];
     int64_t slots = (int64_t)(o->seconds / LHS_SLOT_S);
     for (int64_t k = 0; k < slots; k++) {
         double ts = (double)k * LHS_SLOT_S;
@@ -87,6 +92,15 @@ int lhs_run(const lhs_run_opts *o, lhs_run_result *res)
                 lh_tracker_set_station_info(t, st, &info);
             }
             sent = 1;
+        }
+        if (o->perturb_s > 0 && !perturbed && ts >= o->perturb_s && t->world) {
+            lh_tracker_station *ps = &t->station[o->perturb_station & 1];
+            for (int q = 0; q < 3; q++)
+                ps->world_from_station.p[q] += o->perturb_m[q];
+            ps->from_boot = 0;
+            perturbed = 1;
+            for (int st = 0; st < 2; st++)
+                st_then[st] = t->station[st].world_from_station;
         }
         lh_hit h[CAP];
         int n = lhs_slot_hits(&w, o->scene, &r, k, h, CAP);
@@ -117,16 +131,27 @@ int lhs_run(const lhs_run_opts *o, lhs_run_result *res)
         for (int i = 0; i < np; i++) {
             res->poses++;
             double tp = (double)p[i].ticks / 48e6;
-            if (res->first_pose_s < 0)
+            if (res->first_pose_s < 0) {
                 res->first_pose_s = tp - (double)t->stats.first_hit_ticks / 48e6;
-            if (tp < o->eval_from_s || ne >= MAX_ERR)
-                continue;
+                if (o->perturb_s <= 0)
+                    for (int st = 0; st < 2; st++)
+                        st_then[st] = t->station[st].world_from_station;
+            }
             lh_pose tr, inv0 = lh_pose_inverse(&truth0), head0 = {t->world_from_head0.q, {0, 0, 0}};
             lhs_head_pose(o->scene, tp, &tr);
             lh_pose W = lh_pose_compose(&head0, &inv0), want = lh_pose_compose(&W, &tr);
-            double d2 = 0;
-            for (int q = 0; q < 3; q++)
-                d2 += pow(p[i].world_from_head.p[q] - want.p[q], 2);
+            double d2 = 0, e[3], j2 = 0;
+            for (int q = 0; q < 3; q++) {
+                e[q] = p[i].world_from_head.p[q] - want.p[q];
+                d2 += e[q] * e[q];
+                j2 += pow(e[q] - prev_err[q], 2);
+            }
+            if (have_prev && tp >= jump_from && 1000 * sqrt(j2) > res->max_jump_mm)
+                res->max_jump_mm = 1000 * sqrt(j2);
+            memcpy(prev_err, e, sizeof prev_err);
+            have_prev = 1;
+            if (tp < o->eval_from_s || ne >= MAX_ERR)
+                continue;
             pe[ne] = 1000 * sqrt(d2);
             ae[ne] = quat_angle_between(p[i].world_from_head.q, want.q) * 180 / M_PI;
             ne++;
@@ -139,6 +164,14 @@ int lhs_run(const lhs_run_opts *o, lhs_run_result *res)
     res->ns_per_solve = res->solves ? (double)spent / (double)res->solves : NAN;
     for (int st = 0; st < LH_MAX_STATIONS; st++)
         res->stations_placed += t->station[st].calibrated;
+    for (int st = 0; st < 2 && res->first_pose_s >= 0; st++) {
+        /* the station's move at the headset's start (the world's origin) */
+        lh_pose a = st_then[st], b = t->station[st].world_from_station, ia = lh_pose_inverse(&a);
+        lh_pose d = lh_pose_compose(&b, &ia);
+        double x[3], origin[3] = {0, 0, 0};
+        lh_pose_apply(&d, origin, x);
+        res->station_moved_mm[st] = 1000 * sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+    }
     free(t);
     free(pe);
     return 0;

@@ -38,6 +38,14 @@ typedef struct lhs_run_opts {
     int hide;                  /* a station hidden before hide_until_s, or -1 */
     double hide_until_s;
     int imu_rate;              /* 1: the true body rate handed on every slot (lh_tracker_set_rate) */
+    /* At perturb_s (> 0), station perturb_station's pose in the tracker
+     * is moved by perturb_m (world, m) and marked as placed roughly (not
+     * from the boot means), as a station placed from one moving window
+     * would be: what the refinement after the boot must take out. */
+    double perturb_s;
+    int perturb_station;
+    double perturb_m[3];
+    double jump_from_s;        /* max_jump_mm over poses from this time on (0: eval_from_s) */
     lh_tracker_config cfg;
 } lhs_run_opts;
 
@@ -46,6 +54,12 @@ typedef struct lhs_run_result {
     double first_pose_s;       /* after the first hit; -1 none */
     double rms_mm, p99_mm, max_mm, rms_deg, p99_deg, max_deg;
     double switch_jump_mm;
+    /* the largest change of the pose error between consecutive poses (a
+     * jump of the world; noise on a still headset) */
+    double max_jump_mm;
+    /* how far each station moved in the tracker from perturb_s (or the
+     * first pose) to the end, at the headset's start */
+    double station_moved_mm[2];
     uint64_t solves;
     double ns_per_solve;       /* wall time in lh_tracker_push over its solves */
 } lhs_run_result;
