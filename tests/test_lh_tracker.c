@@ -115,8 +115,8 @@ static void test_one_station_and_late_station(void **state)
     assert_true(late.rms_mm < 1.0);
 }
 
-/* A station placed roughly (moved 20.6 mm, as from one moving window) after
- * the boot on a still headset: the refinement pulls it back against the
+/* A station placed roughly after the boot on a still headset (moved
+ * 20.6 mm and marked as placed from tracked poses, as a late station is): the refinement pulls it back against the
  * anchor in small steps, so from 0.3 s after the move (the solves settle
  * on the moved station) the pose error never changes by more than
  * 1 mm from one pose to the next (a world jump), the anchor does not move,

@@ -29,29 +29,32 @@
  * stale report's, and would end the boot at once from a few sweeps).
  *
  * After the boot (lh_tracker_refine.c) one station, the anchor (one with
- * OOTX terms when there is one, else the one seen most), holds the world:
- * it is never moved again. A station placed from one window or late is
- * stepped toward where it sees the headset where the anchor does: each
- * window's target is smoothed, a step is taken only by what exceeds three
- * standard errors of the smoothed target, and a step moves the headset's
- * point by at most 0.25 mm after refine_s (5 mm before), so the world is
- * pulled, never jumped. A station first seen later is placed from one
- * window's single-station solve and tracked poses, on probation: refined
- * (jumping to its target) but left out of the poses until
- * LH_TRACKER_LATE_SOLVES targets are in. Stations placed from a still
- * boot's means are left where the means put them: they agree at the boot's
- * place, and one window's single-station solve is noisier than the means
- * (and biased under nominal LH2 terms).
+ * OOTX terms when there is one, else the one seen most), holds the world.
+ * A station first seen later is placed from one window's single-station
+ * solve and the tracked pose, on probation: left out of the poses, it is
+ * moved to where it sees the headset where the anchor does (per window,
+ * the anchor's and its own single-station solves; the targets smoothed)
+ * until LH_TRACKER_LATE_SOLVES targets are in. Then it joins the poses and
+ * keeps being pulled toward its target, by what exceeds three standard
+ * errors of the smoothed target and by at most 0.25 mm at the headset a
+ * step after refine_s (5 mm before): the world is pulled, never jumped.
+ * The anchor is never moved. Stations placed from the boot's means (still,
+ * or one moving window) are left where the means put them: they agree at
+ * the boot's place, and one window's single-station solve is noisier than
+ * those means and biased by the motion model and by nominal LH2 terms.
  *
  * Calibration: nominal (zero) until a station's OOTX arrives
  * (lh_tracker_set_station_info), then its factory terms. A station placed
- * from a still boot's means is re-solved from the same means with the new
- * terms: the world is still the headset's start, so it does not move. Any
- * other station keeps its own view of the headset: its pose is moved by
- * the difference of its single-station solves of one window under the old
- * and the new terms (the next window with enough of its hits, when the
- * current one has too few). The pose change at a switch is measured and
- * kept (stats.switch_jump_m).
+ * from the boot's means is re-solved from the same means with the new
+ * terms: the world is still the headset's start, so it does not move (for
+ * a still boot always; for one moving window's means only where that moves
+ * the current pose by at most LH_TRACKER_SWITCH_MAX_M: far from that
+ * window the re-solve can move the world by millimetres). Otherwise the
+ * station keeps its own view of the headset: its pose is moved by the
+ * difference of its single-station solves of one window under the old and
+ * the new terms (the next window with enough of its hits, when the current
+ * one has too few). The pose change at a switch is measured and kept
+ * (stats.switch_jump_m).
  *
  * Poses: after each push that brings a new sweep (at most one solve per
  * half slot), the hits of the last window_s are solved together, with the

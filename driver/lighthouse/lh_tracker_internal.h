@@ -18,6 +18,9 @@
 /* A hit this far after the newest before the world exists: what came
  * before was stale, the boot starts again. */
 #define LH_TRACKER_BOOT_GAP_S 1.0
+/* A switch to OOTX terms may move the pose this much (the world-jump
+ * bound, halved). */
+#define LH_TRACKER_SWITCH_MAX_M 0.5e-3
 
 /* The scene the tracker's stations make now (model pointing into t). */
 void lh_tracker_scene(const lh_tracker *t, lh_scene *sc);
@@ -44,8 +47,9 @@ void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose);
  * sees the window's headset where it saw it: 0 when done (or nothing
  * pending), -1 when the window cannot show it yet. */
 int lh_tracker_switch_cal(lh_tracker *t, int s);
-/* The pose the window gives now against before (the same hits before a
- * calibration switch): the largest change is kept in stats.switch_jump_m. */
-void lh_tracker_note_switch(lh_tracker *t, const lh_tracker_pose *before);
+/* How far the pose the window gives now is from before (the same hits
+ * before a calibration switch), m, -1 when no pose came out; the largest is
+ * kept in stats.switch_jump_m. */
+double lh_tracker_window_moved(lh_tracker *t, const lh_tracker_pose *before);
 
 #endif

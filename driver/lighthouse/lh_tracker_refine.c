@@ -1,14 +1,14 @@
 /* lh_tracker_refine: the stations after the boot (contract in
- * lh_tracker.h): every station but the anchor stepped toward agreeing with
- * the anchor's view of the headset, and OOTX terms switched in without
- * moving the station's own view of it. */
+ * lh_tracker.h): a station placed late stepped toward agreeing with the
+ * anchor's view of the headset, and OOTX terms switched in without moving
+ * a station's own view of it. */
 #include <math.h>
 #include <string.h>
 
 #include "lighthouse/lh_tracker_internal.h"
 
 /* A step every REFINE_GAP (a sweep of each axis and station at least), from
- * windows with REFINE_MIN_HITS of both stations. Each target is a pose
+ * windows with REFINE_MIN_HITS of the anchor and of the station. Each target is a pose
  * from one window of each station alone: millimetres of noise, so it is
  * smoothed (REFINE_GAIN a step, a time constant of about 1 s) and the
  * station moves toward the smoothed target by at most STEP_M at the
@@ -44,7 +44,8 @@ static int pick_anchor(const lh_tracker *t)
             best = s;
     }
     int a = t->anchor;
-    if (a >= 0 && t->station[a].calibrated && !t->station[a].probation && (best < 0 || t->station[a].cal_in_use >= t->station[best].cal_in_use))
+    int keep = a >= 0 && t->station[a].calibrated && !t->station[a].probation;
+    if (keep && (best < 0 || t->station[a].cal_in_use >= t->station[best].cal_in_use))
         return a;
     return best;
 }
@@ -78,7 +79,7 @@ int lh_tracker_switch_cal(lh_tracker *t, int s)
     st->cal_pending = 0;
     st->ref_n = 0;
     if (had)
-        lh_tracker_note_switch(t, &before);
+        lh_tracker_window_moved(t, &before);
     return 0;
 }
 
@@ -138,10 +139,13 @@ void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose)
                   pose->ticks - t->stats.first_pose_ticks >= (uint64_t)(t->cfg.refine_s * LH_TICKS_PER_S);
     for (int s = 0; s < LH_MAX_STATIONS; s++) {
         lh_tracker_station *st = &t->station[s];
-        /* Stations placed from a still boot's means agree where the boot
-         * was; a window's single-station solve is noisier than those means
-         * and, under nominal LH2 terms, biased: they are left alone. */
-        int rough = st->probation || !st->from_boot || t->boot_min_n == 1;
+        /* Only stations placed late, from tracked poses: those placed
+         * from the boot's means (still, or one moving window) agree at the
+         * boot's place, and one window's single-station solve is noisier
+         * than those means and biased by the motion model and by nominal
+         * LH2 terms (refining them moved index_lh2_cal's still pose 12 mm
+         * and doubled hmd-synth look-around's error). */
+        int rough = st->probation || !st->from_boot;
         if (s == a || !rough || !st->calibrated || st->cal_pending || lh_tracker_window_hits(t, s) < REFINE_MIN_HITS)
             continue;
         if (!have_pa && lh_tracker_solve_window(t, a, &pa, NULL) != 0)

@@ -84,16 +84,17 @@ void lh_tracker_place_late(lh_tracker *t, const lh_tracker_pose *pose)
     }
 }
 
-void lh_tracker_note_switch(lh_tracker *t, const lh_tracker_pose *before)
+double lh_tracker_window_moved(lh_tracker *t, const lh_tracker_pose *before)
 {
     lh_tracker_pose after;
     if (lh_tracker_solve_window(t, -1, &after, NULL) != 0)
-        return;
+        return -1.0;
     double d2 = 0;
     for (int k = 0; k < 3; k++)
         d2 += pow(after.world_from_head.p[k] - before->world_from_head.p[k], 2);
     if (sqrt(d2) > t->stats.switch_jump_m)
         t->stats.switch_jump_m = sqrt(d2);
+    return sqrt(d2);
 }
 
 void lh_tracker_set_station_info(lh_tracker *t, int s, const lh_station_info *info)
@@ -106,24 +107,41 @@ void lh_tracker_set_station_info(lh_tracker *t, int s, const lh_station_info *in
     if (t->cfg.nominal || !info->have_ootx || (same && (st->cal_in_use || st->cal_pending)))
         return;
     t->stats.cal_switches++;
-    if (!(st->calibrated && st->from_boot && t->boot_min_n > 1)) {
-        /* placed from one window or from tracked poses: the station keeps
-         * its view of the headset (lh_tracker_switch_cal, now or with the
-         * next window that can) */
-        st->cal_in_use = 0;
-        st->cal_pending = 1;
-        lh_tracker_switch_cal(t, s);
-        return;
+    if (st->calibrated && st->from_boot) {
+        /* Re-solved from the boot means with the new terms: the world is
+         * the headset there, so it stays; the pose just before and just
+         * after, from the same hits, say how far the switch moved the
+         * headset in the world. */
+        lh_pose kept = st->world_from_station;
+        lh_tracker_pose before;
+        int had = t->world && lh_tracker_solve_window(t, -1, &before, NULL) == 0;
+        st->cal_in_use = 1;
+        int placed = lh_tracker_place_from_boot(t, s) == 0;
+        if (t->boot_min_n > 1) {
+            /* a still boot's means */
+            if (!placed)
+                st->calibrated = 0; /* placed again from tracked poses */
+            else if (had)
+                lh_tracker_window_moved(t, &before);
+            return;
+        }
+        /* one moving window's hits: far from there the re-solve can move
+         * the world; then the station keeps its view instead (below) */
+        if (placed && had) {
+            double saved = t->stats.switch_jump_m;
+            t->stats.switch_jump_m = 0;
+            double moved = lh_tracker_window_moved(t, &before);
+            t->stats.switch_jump_m = saved > t->stats.switch_jump_m ? saved : t->stats.switch_jump_m;
+            if (moved >= 0 && moved <= LH_TRACKER_SWITCH_MAX_M)
+                return;
+            t->stats.switch_jump_m = saved;
+        }
+        st->world_from_station = kept;
     }
-    /* Placed from a still boot's means: re-solved from the same means with
-     * the new terms (the world is the headset there, so it stays); the pose
-     * just before and just after, from the same hits, say how far the
-     * switch moved the headset in the world. */
-    lh_tracker_pose before;
-    int had = t->world && lh_tracker_solve_window(t, -1, &before, NULL) == 0;
-    st->cal_in_use = 1;
-    if (lh_tracker_place_from_boot(t, s) != 0)
-        st->calibrated = 0; /* placed again from tracked poses */
-    if (had)
-        lh_tracker_note_switch(t, &before);
+    /* placed from one window or from tracked poses: the station keeps its
+     * view of the headset (lh_tracker_switch_cal, now or with the next
+     * window that can) */
+    st->cal_in_use = 0;
+    st->cal_pending = 1;
+    lh_tracker_switch_cal(t, s);
 }

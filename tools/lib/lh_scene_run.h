@@ -39,9 +39,9 @@ typedef struct lhs_run_opts {
     double hide_until_s;
     int imu_rate;              /* 1: the true body rate handed on every slot (lh_tracker_set_rate) */
     /* At perturb_s (> 0), station perturb_station's pose in the tracker
-     * is moved by perturb_m (world, m) and marked as placed roughly (not
-     * from the boot means), as a station placed from one moving window
-     * would be: what the refinement after the boot must take out. */
+     * is moved by perturb_m (world, m) and marked as placed from tracked
+     * poses (not from the boot means), as a late station is: what the
+     * refinement after the boot must take out. */
     double perturb_s;
     int perturb_station;
     double perturb_m[3];
