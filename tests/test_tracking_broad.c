@@ -5,12 +5,10 @@
  * (tools/lib/incl_eval.h). Skipped, with a message, where the folder is
  * absent.
  *
- * Bounds: VQF's scores (6D, fed the same clipped signal) where the default
- * beats it (trials 11 and 12: 0.420 and 0.254 deg), the issue's 2.0 deg RMS
- * and 10 deg worst sample on the fast trial, whose accelerometer clips at
- * 4 g (VQF 5.91 deg), and on the tapping trial, where the default does not
- * reach VQF's 0.602, a bound that keeps what it has (measured 0.627; it was
- * 0.831). Measured when set: 0.366, 0.218, 0.993 / 6.43 max, 0.627.
+ * Bounds: VQF's scores (6D, fed the same clipped signal) on trials 11, 12
+ * and 24 (0.420, 0.254 and 0.602 deg), and the issue's 2.0 deg RMS and
+ * 10 deg worst sample on the fast trial, whose accelerometer clips at 4 g
+ * (VQF 5.91 deg). The measured values are in the commit messages.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -28,7 +26,7 @@ typedef struct trial_bound {
 } trial_bound;
 
 static const trial_bound bounds[INCL_TRIAL_COUNT] = {
-    {0.420, 3.0}, {0.254, 2.0}, {2.0, 10.0}, {0.66, 4.0}};
+    {0.420, 3.0}, {0.254, 2.0}, {2.0, 10.0}, {0.602, 4.0}};
 
 static void test_broad_trials(void **state)
 {

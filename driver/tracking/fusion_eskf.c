@@ -10,15 +10,16 @@
 #define ESKF_R_ZARU (0.001 * 0.001)
 #define ESKF_R_BIAS (0.0005 * 0.0005) /* the front end's bias estimate */
 #define ESKF_R_GYRO (0.005 * 0.005)
-#define ESKF_Q_THETA 1e-6 /* rad^2 per s */
-#define ESKF_TILT_TAU_S 1.0 /* s: the tilt correction's steady time constant */
+#define ESKF_Q_THETA 1e-6 /* rad^2 per s, at rest */
+#define ESKF_TILT_TAU_S 1.3 /* s: the tilt correction's steady time constant at rest */
+#define ESKF_TILT_RATE_REF_RAD_S 0.4 /* rad/s: the rate at which Q_theta doubles */
 #define ESKF_GRAVITY_TAU_S 2.5 /* s: the reference's second stage */
 #define ESKF_SQRT2 1.4142135623730951
 #define ESKF_CLIP_EXCESS_RAD_S 2.0 /* std of the unknown rate beyond a clip */
 #define ESKF_TRUST_AGE_S 1.0       /* s: the reference's age at full trust */
 #define ESKF_MOTION_BIAS_TAU_S 100.0 /* s */
 #define ESKF_MOTION_BIAS_BATCH 16
-#define ESKF_MEAN_TAU_S 0.2 /* s: the reference's first stage */
+#define ESKF_MEAN_TAU_S 0.1 /* s: the reference's first stage */
 #define ESKF_P0_OMEGA 1.0
 #define ESKF_P0_ALPHA (FUSION_ESKF_ALPHA_STD * FUSION_ESKF_ALPHA_STD)
 #define ESKF_P0_BIAS 1e-4        /* (0.01 rad/s)^2: residual after calibration */
@@ -103,6 +104,7 @@ static const eskf_dt_terms *eskf_dt_terms_fill(fusion_eskf *m, double dt)
     c->qa = ESKF_P0_ALPHA * (1.0 - c->phi2);
     c->qw = ESKF_Q_OMEGA * dt;
     c->qb = ESKF_Q_BIAS * dt;
+    c->qth = ESKF_Q_THETA * dt;
     double wn = ESKF_SQRT2 / ESKF_GRAVITY_TAU_S;
     c->wn2dt = wn * wn * dt;
     c->dampdt = ESKF_SQRT2 * wn * dt;
@@ -224,7 +226,7 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
             m->p01[i] = m->p01[0];
             m->p11[i] = m->p11[0];
         }
-    double rv[3];
+    double rv[3], w2 = 0.0;
     for (int i = 0; i < 3; i++) {
         double om0 = m->om[i];
         double om = om0 + gk * m->al[i], al = m->al[i] * phi, b = m->b[i];
@@ -250,11 +252,14 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         m->al[i] = al;
         m->b[i] = b;
         rv[i] = om * dt;
+        w2 += om * om;
     }
     st->flags |= FUSION_FLAG_ALPHA_FILTERED;
     /* Unit times unit: renormalised once, after the correction. */
     quat q = quat_mul(st->q, quat_exp(rv));
-    m->pq += ESKF_Q_THETA * dt;
+    /* The gyro's scale and axis errors turn the attitude in proportion to
+     * the rate: Q_theta grows with |omega|^2 (fusion_eskf.h). */
+    m->pq += c->qth * (1.0 + w2 * (1.0 / (ESKF_TILT_RATE_REF_RAD_S * ESKF_TILT_RATE_REF_RAD_S)));
     if (trusted != 7u) {
         /* A clip: the rate beyond the reading is unknown, and so is the
          * tilt it turns: the variance grows as (sigma_x t)^2 over the

@@ -21,7 +21,16 @@
  *   correlation time tau = FUSION_ESKF_ALPHA_TAU_S (0.04 s) and stationary
  *   std FUSION_ESKF_ALPHA_STD (50 rad/s^2, a brisk head turn).
  *   Q_omega = 1e-2 dt (rad/s)^2, Q_alpha = std^2 (1 - phi^2), Q_b = 1e-6 dt.
- *   q' = q * exp(omega dt),  Pq += Q_theta dt, Q_theta = 1e-6 rad^2/s.
+ *   q' = q * exp(omega dt),  Pq += Q_theta dt, Q_theta = 1e-6 (1 +
+ *   |omega|^2 / omega_r^2) rad^2/s, omega_r = 0.4 rad/s: a gyro's scale
+ *   and axis-alignment errors turn the attitude in proportion to the rate,
+ *   so the tilt is less certain the faster the head turns, and the
+ *   accelerometer's pull is quicker then (gain ~ sqrt(Q_theta / S_a): its
+ *   time constant 1.3 s at rest, 0.5 s at 1 rad/s, 0.13 s at 4 rad/s). The
+ *   trade-off it resolves is measured on BROAD: a fixed time constant short
+ *   enough for the tapping trial's fast turns (0.1-0.3 s) passes the slow
+ *   trials' translation (their tilt error +20-40 %); one long enough for
+ *   those lets the fast turns' gyro error stand (bench: broad.csv).
  *   A reported rate is the mean over the interval that it ends (what a
  *   sensor's averaging or decimation filter hands out), so the interval
  *   is integrated with this sample's rate, not the trapezoid of two: on
@@ -46,7 +55,9 @@
  *                            and a slow hand drift taken for stillness
  *                            becomes a bias; the long mean is robust.
  *   bias, while moving:      once the tilt has settled (Pq below twice its
- *                            steady state, the reference a second old), the
+ *                            steady state at rest, so only while turning
+ *                            slower than ~omega_r; the reference a second
+ *                            old), the
  *                            tilt corrections are on average the drift the
  *                            bias error makes: b -= R^T theta_c / tau_b,
  *                            tau_b = 100 s (the heading axis gets nothing:
@@ -58,7 +69,8 @@
  *                            (H = diag(1,0,1) in world), R_a = S_a / (dt
  *                            w_a), S_a = Q_theta tau_c^2: a noise density,
  *                            so that the steady gain is dt / tau_c at any
- *                            sample rate (tau_c = 1 s; a per-sample R made
+ *                            sample rate (tau_c = 1.3 s at rest, shorter
+ *                            while turning, see Q_theta; a per-sample R made
  *                            the correction 1.6 s at 1 kHz and 3 s at 286
  *                            Hz); K = Pq / (Pq + R_a); q = (1, K r / 2) * q,
  *                            normalised: exp(K r) to first order (exact to
@@ -70,9 +82,11 @@
  * filter's world frame; each tilt correction turns its states with the
  * frame, so it stays the strapdown-frame average (VQF's idea, Laidig & Seel
  * 2023). Two stages, time constants in seconds:
- *   1. a mean weighted by age (weights 1, 2, 3, ...) for its first 0.4 s,
- *      then exponential, 0.2 s: at the start its error from a bounded motion
- *      falls as swing / t^2 (a plain mean's hard edge costs v(0) / t);
+ *   1. a mean weighted by age (weights 1, 2, 3, ...) for its first 0.2 s,
+ *      then exponential, 0.1 s: at the start its error from a bounded motion
+ *      falls as swing / t^2 (a plain mean's hard edge costs v(0) / t). It
+ *      takes out what is fast (taps, a 2 Hz shake at 4 g) before stage 2;
+ *      its lag adds to the reference's, so it is no longer than that;
  *   2. a second-order Butterworth low-pass (omega_n = sqrt 2 / 2.5 s, VQF's
  *      form), semi-implicit Euler. Against a cascade of two first-order
  *      stages of the same lag it attenuates linear acceleration (the second
@@ -159,7 +173,7 @@
 /* What the step needs of dt alone: phi = exp(-dt / tau), gk = tau (1 - phi),
  * 2 gk, gk^2, phi^2, Q_alpha, Q_omega and Q_b for that dt. */
 typedef struct eskf_dt_terms {
-    double dt, phi, gk, gk2, gkk, phi2, qa, qw, qb;
+    double dt, phi, gk, gk2, gkk, phi2, qa, qw, qb, qth;
     double wn2dt, dampdt; /* the gravity reference's omega_n^2 dt and 2 zeta omega_n dt */
     double ra;            /* R_a at w_a = 1 for this dt: S_a / dt */
 } eskf_dt_terms;
@@ -178,7 +192,7 @@ typedef struct fusion_eskf {
     double acc_lp[3]; /* the gravity reference: specific force low-passed in this
                          filter's world frame, m/s^2 (fusion_eskf.c) */
     double acc_lv[3]; /* its rate of change, m/s^3 (the filter is second order) */
-    double acc_m1[3]; /* the first stage: a 0.2 s running mean */
+    double acc_m1[3]; /* the first stage: a 0.1 s running mean */
     double acc_young[3]; /* the reference while young: a mean weighted by age */
     double mb_sum[3];    /* tilt corrections summed for the motion bias (world) */
     int mb_count;
