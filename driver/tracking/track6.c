@@ -4,6 +4,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "hmd/hmd.h"
+
 #define TICKS_PER_S 48e6
 #define MAX_DT_S 0.05
 #define ACC_EMA_TAU_S 0.01
@@ -18,6 +20,10 @@
 #define BLEND_MIN_M 0.001
 /* Rejected light poses among the last 32 that re-anchor the filter. */
 #define REJECT_RESET 12
+/* The velocity variance a re-anchor leaves at least, (m/s)^2: rejected poses
+ * mean the filter was wrong, and its velocity may be what was wrong (a
+ * clipped accelerometer in a yank leaves it metres a second off). */
+#define VEL_VAR_REANCHOR 0.25
 /* A light pose whose orientation is this far from the filter's at its ticks
  * is rejected like a position outlier while the headset holds still (a
  * still LH2 headset's poses stay within 1.8 deg, a Vive's within 0.25 deg;
@@ -29,8 +35,18 @@
 #define STILL_S 0.2
 /* The specific force's EMA, headset frame, that measures gravity at a turn. */
 #define STILL_ACC_TAU_S 0.05
+/* After a clipped sample the IMU path stays suspect this long: the
+ * orientation it left off carries gravity into the linear acceleration. */
+#define CLIP_HOLD_S 0.1
+/* Quiet: no rate above QUIET_RAD_S, and the specific force within
+ * QUIET_ACC_M_S2 of its 50 ms mean and the linear acceleration below it,
+ * for QUIET_S. */
+#define QUIET_RAD_S 0.03
+#define QUIET_ACC_M_S2 0.15
+#define QUIET_S 0.1
 
-static double dflt(double v, double d) { return v > 0 && isfinite(v) ? v : d; }
+#include "tracking/config_default.h"
+#define dflt config_default
 
 /* The light world's gravity to start from: the fusion's up turned into it. */
 static void set_offset(track6 *t, quat off)
@@ -45,6 +61,9 @@ void track6_init(track6 *t, const track6_config *cfg)
     track6_config c = cfg ? *cfg : (track6_config){0};
     c.acc_noise = dflt(c.acc_noise, 0.0001);
     c.bias_walk = dflt(c.bias_walk, 1e-4);
+    c.clip_noise = dflt(c.clip_noise, 300);
+    c.quiet_noise = dflt(c.quiet_noise, 1e-6);
+    c.light_smear_s = c.light_smear_s < 0 ? 0 : dflt(c.light_smear_s, 0.004);
     c.light_sigma_m = dflt(c.light_sigma_m, 0.001);
     c.gate_sigma = dflt(c.gate_sigma, 5);
     c.offset_tau_s = dflt(c.offset_tau_s, 0.5);
@@ -57,34 +76,41 @@ void track6_init(track6 *t, const track6_config *cfg)
     set_offset(t, quat_identity());
 }
 
+/* Within CLIP_HOLD_S of the newest clipped sample. */
+static int clip_recent(const track6 *t)
+{
+    return t->clip_ticks && t->ticks - t->clip_ticks < (uint64_t)(CLIP_HOLD_S * TICKS_PER_S);
+}
+
 static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
 /* x' = F x + G a, P' = F P F^T + Q for one axis; F = [1 dt -h; 0 1 -dt;
  * 0 0 1], h = dt^2 / 2, written out (F is sparse: a third of the flops of
- * the two products). */
-static void axis_predict(double x[3], double P[3][3], double a, double dt, const track6_config *c)
+ * the two products). quiet: no acceleration and the bias left out (F's
+ * bias column zero, no walk): nothing drives or observes it then. */
+static void axis_predict(double x[3], double P[3][3], double a, double dt, double q, int quiet,
+                         const track6_config *c)
 {
-    double h = 0.5 * dt * dt, u = a - x[2];
+    double h = 0.5 * dt * dt, bh = quiet ? 0 : h, bd = quiet ? 0 : dt, u = quiet ? 0 : a - x[2];
     x[0] += x[1] * dt + u * h;
     x[1] += u * dt;
     double A[3][3];
     for (int j = 0; j < 3; j++) {
-        A[0][j] = P[0][j] + dt * P[1][j] - h * P[2][j];
-        A[1][j] = P[1][j] - dt * P[2][j];
+        A[0][j] = P[0][j] + dt * P[1][j] - bh * P[2][j];
+        A[1][j] = P[1][j] - bd * P[2][j];
         A[2][j] = P[2][j];
     }
     for (int i = 0; i < 3; i++) {
-        double r0 = A[i][0] + dt * A[i][1] - h * A[i][2], r1 = A[i][1] - dt * A[i][2];
+        double r0 = A[i][0] + dt * A[i][1] - bh * A[i][2], r1 = A[i][1] - bd * A[i][2];
         P[i][0] = r0;
         P[i][1] = r1;
         P[i][2] = A[i][2];
     }
-    double q = c->acc_noise;
     P[0][0] += q * h * dt * (2.0 / 3.0);
     P[0][1] += q * h;
     P[1][0] = P[0][1];
     P[1][1] += q * dt;
-    P[2][2] += c->bias_walk * dt;
+    P[2][2] += quiet ? 0 : c->bias_walk * dt;
 }
 
 /* exp(-dt / tau) for the filter's two time constants, cached for the last
@@ -100,7 +126,8 @@ static void decays(track6 *t, double dt, double *ema, double *blend)
     *blend = t->decay_blend;
 }
 
-void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3])
+void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3],
+                uint32_t sample_flags)
 {
     if (!finite3(acc_m_s2) || !finite3(omega_rad_s) || !quat_is_finite(q) || (t->have_imu && ticks <= t->ticks)) {
         t->stats.imu_bad++;
@@ -122,30 +149,46 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
     if (omega_rad_s[0] * omega_rad_s[0] + omega_rad_s[1] * omega_rad_s[1] + omega_rad_s[2] * omega_rad_s[2] >
         STILL_RAD_S * STILL_RAD_S)
         t->moving_ticks = ticks;
-    double ema_still = 1 - exp(-dt / STILL_ACC_TAU_S);
-    for (int k = 0; k < 3; k++)
-        t->acc_head[k] += (t->have_acc_head ? ema_still : 1) * (acc_m_s2[k] - t->acc_head[k]);
+    double ema_still = 1 - exp(-dt / STILL_ACC_TAU_S), dev2 = 0;
+    for (int k = 0; k < 3; k++) {
+        double d = acc_m_s2[k] - t->acc_head[k];
+        dev2 += d * d;
+        t->acc_head[k] += (t->have_acc_head ? ema_still : 1) * d;
+    }
+    if (omega_rad_s[0] * omega_rad_s[0] + omega_rad_s[1] * omega_rad_s[1] + omega_rad_s[2] * omega_rad_s[2] >
+            QUIET_RAD_S * QUIET_RAD_S ||
+        dev2 > QUIET_ACC_M_S2 * QUIET_ACC_M_S2 || !t->have_acc_head)
+        t->stirred_ticks = ticks;
     t->have_acc_head = 1;
     t->ring_ticks[t->ring_head % TRACK6_RING] = ticks;
     t->ring_q[t->ring_head % TRACK6_RING] = t->q;
     t->ring_head++;
     if (!t->have_world)
         return;
-    double f[3], a[3];
+    double f[3], a[3], lin2 = 0;
     quat_rotate(t->q, acc_m_s2, f);
     for (int k = 0; k < 3; k++) {
         f[k] -= t->gravity_world[k];
         a[k] = fabs(f[k]) < MAX_ACC_M_S2 ? f[k] : 0;
+        lin2 += (a[k] - t->x[k][2]) * (a[k] - t->x[k][2]);
     }
+    if (lin2 > QUIET_ACC_M_S2 * QUIET_ACC_M_S2)
+        t->stirred_ticks = ticks;
     double lost = (double)(ticks - t->light_ticks) / TICKS_PER_S;
     double ema, decay_b, decay_v = 1;
     decays(t, dt, &ema, &decay_b);
     if (lost > t->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);
+    if (sample_flags & HMD_SAMPLE_ANY_SATURATED)
+        t->clip_ticks = ticks;
+    double qn = t->cfg.acc_noise + (clip_recent(t) ? t->cfg.clip_noise : 0);
+    int quiet = ticks - t->stirred_ticks > (uint64_t)(QUIET_S * TICKS_PER_S);
+    if (quiet)
+        qn = t->cfg.quiet_noise;
     for (int k = 0; k < 3; k++) {
-        axis_predict(t->x[k], t->P[k], a[k], dt, &t->cfg);
+        axis_predict(t->x[k], t->P[k], a[k], dt, qn, quiet, &t->cfg);
         t->x[k][1] *= decay_v;
-        t->acc_lin[k] += ema * (a[k] - t->x[k][2] - t->acc_lin[k]);
+        t->acc_lin[k] += ema * ((quiet ? 0 : a[k] - t->x[k][2]) - t->acc_lin[k]);
         t->blend[k] *= decay_b;
     }
 }
@@ -197,7 +240,9 @@ static void anchor(track6 *t, const double p[3], double lag, int blend)
         t->x[k][0] = p[k] + t->x[k][1] * lag;
         t->blend[k] = blend ? shown - t->x[k][0] : 0;
         double s2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m;
-        double P[3][3] = {{s2, 0, 0}, {0, blend ? t->P[k][1][1] : 0.25, 0}, {0, 0, blend ? t->P[k][2][2] : BIAS_VAR0}};
+        double P[3][3] = {{s2, 0, 0},
+                          {0, blend ? fmax(t->P[k][1][1], VEL_VAR_REANCHOR) : 0.25, 0},
+                          {0, 0, blend ? t->P[k][2][2] : BIAS_VAR0}};
         memcpy(t->P[k], P, sizeof P);
     }
     t->world_gen++;
@@ -243,8 +288,12 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
         return 1;
     }
     int was_lost = (double)(t->ticks - t->light_ticks) / TICKS_PER_S > t->cfg.lost_s;
-    double r2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m, y[3], S[3], gate = 0;
+    /* after a clip the IMU path was wrong, not the light: its corrections shown at once */
+    int clipped = clip_recent(t);
+    double y[3], S[3], gate = 0;
     for (int k = 0; k < 3; k++) {
+        double smear = t->cfg.light_smear_s * t->x[k][1];
+        double r2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m + smear * smear;
         const double(*P)[3] = t->P[k];
         /* H = [1, -lag, 0] */
         double HP0 = P[0][0] - lag * P[1][0], HP1 = P[0][1] - lag * P[1][1];
@@ -281,7 +330,7 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
         for (int i = 0; i < 3; i++)
             for (int j = 0; j < 3; j++)
                 P[i][j] -= K[i] * PH[j];
-        if (was_lost || fabs(t->x[k][0] - before) > BLEND_MIN_M)
+        if (was_lost || (!clipped && fabs(t->x[k][0] - before) > BLEND_MIN_M))
             t->blend[k] += before - t->x[k][0];
     }
     /* the orientation pulled toward the light's, by the error at the pose's ticks */
@@ -324,4 +373,28 @@ void track6_get(const track6 *t, double horizon_s, track6_pose *o)
         s_max = fmax(s_max, s2);
     }
     o->position_sigma_m = sqrt(fmax(s_max, 0));
+}
+
+int track6_rebase(track6 *t, quat r, const double tr[3])
+{
+    if (!t->have_world || !quat_is_finite(r) || !finite3(tr))
+        return 0;
+    double p[3] = {t->x[0][0], t->x[1][0], t->x[2][0]}, v[3] = {t->x[0][1], t->x[1][1], t->x[2][1]};
+    double b[3] = {t->x[0][2], t->x[1][2], t->x[2][2]};
+    quat_rotate(r, p, p);
+    quat_rotate(r, v, v);
+    quat_rotate(r, b, b);
+    quat_rotate(r, t->blend, t->blend);
+    quat_rotate(r, t->acc_lin, t->acc_lin);
+    quat_rotate(r, t->gravity_world, t->gravity_world);
+    for (int k = 0; k < 3; k++) {
+        t->x[k][0] = p[k] + tr[k];
+        t->x[k][1] = v[k];
+        t->x[k][2] = b[k];
+    }
+    t->q = quat_normalize(quat_mul(r, t->q));
+    for (unsigned i = 0; i < TRACK6_RING; i++)
+        t->ring_q[i] = quat_normalize(quat_mul(r, t->ring_q[i]));
+    t->world_gen++;
+    return 1;
 }
