@@ -1,8 +1,8 @@
 /*
  * Tests of the fusion's clips and rest (driver/tracking/fusion_clip.h,
  * fusion.h `still`, fusion_eskf.h `Clips`) against synthetic truth: the
- * clip fill's area, an accelerometer clipping at 4 g, the tilt's return
- * after a gyro clip, the bias at rest, and slow steady turns that must not
+ * clip fill's area, an accelerometer clipping at 4 g, the gyro's fill and
+ * a yank past the gyro's range, the tilt's return after a gyro clip, the bias at rest, and slow steady turns that must not
  * pass for rest. Bounds are derived in the comments; "measured" numbers
  * are what the code gave when they were set, for scale.
  *
@@ -83,6 +83,91 @@ static void test_clip_fill_rejects(void **state)
         ret |= fusion_clip_step(&c, x[k], 0.001, k == 2 || k == 3, u, out);
     assert_int_equal(ret, 1);
     assert_true(out[0] == 0.0);
+}
+
+/* The gyro's fill (fusion_clip_gyro): a rate peak w(t) = c + h - s (t -
+ * t0)^2 about the headset's y axis, clipped at c, with the headset turned
+ * 90 deg about x (its y axis is world z there). The caller's rate and slope
+ * before the clip are exact here. While clipped, the rate integrated is at
+ * least the level, and above it (the entry slope points outwards); the
+ * corrections summed over the run, plus what the extrapolation put in,
+ * give the rotation the clip hid, sum (w(t_k) - c) dt, along world z. Bound
+ * as for the accelerometer's fill above: 15 % at 286 Hz. Measured: 1.3 % at
+ * 1 kHz, 4.8 % at 286 Hz. */
+static void gyro_fill(double hz, double *got, double *truth, double *off_axis, int *below)
+{
+    fusion_clip_gyro g;
+    fusion_clip_gyro_init(&g);
+    const double lvl = 8.7, h = 1.0, sl = 2500.0, dt = 1.0 / hz, t0 = 0.2, tau = 0.04;
+    const quat q = {cos(M_PI / 4), sin(M_PI / 4), 0.0, 0.0};
+    double put[3] = {0.0, 0.0, 0.0}, sum[3] = {0.0, 0.0, 0.0};
+    *truth = 0.0;
+    *below = 0;
+    for (int k = 1; k < (int)(0.4 * hz); k++) {
+        double t = k * dt, w = lvl + h - sl * (t - t0) * (t - t0);
+        double tp = t - dt, wp = lvl + h - sl * (tp - t0) * (tp - t0);
+        unsigned clipped = w >= lvl ? 2u : 0u;
+        if (clipped)
+            *truth += (w - lvl) * dt;
+        if (!clipped && !g.open)
+            continue;
+        double x[3] = {0.0, clipped ? lvl : w, 0.0}, y0[3] = {0.0, wp, 0.0};
+        double m0[3] = {0.0, -2.0 * sl * (tp - t0), 0.0}, rate[3] = {0.0, 0.0, 0.0}, corr[3];
+        double unsure = 0.0;
+        fusion_clip_gyro_step(&g, x, clipped, q, y0, m0, tau, dt, rate, corr, &unsure);
+        assert_true(unsure == 0.0);
+        if (clipped) {
+            *below |= rate[1] < lvl;
+            put[2] += (rate[1] - lvl) * dt; /* headset y is world z */
+        }
+        for (int j = 0; j < 3; j++)
+            sum[j] += corr[j];
+    }
+    *got = put[2] + sum[2];
+    *off_axis = fabs(sum[0]) + fabs(sum[1]);
+    assert_true(put[2] > 0.0); /* the extrapolation went beyond the level */
+}
+
+static void test_gyro_fill(void **state)
+{
+    (void)state;
+    const double rates[] = {1000.0, 285.714};
+    for (int i = 0; i < 2; i++) {
+        double got, truth, off;
+        int below;
+        gyro_fill(rates[i], &got, &truth, &off, &below);
+        assert_false(below);
+        if (!(fabs(got - truth) < 0.15 * truth) || !(off < 1e-9))
+            fail_msg("%.0f Hz: filled %.6f rad, hidden %.6f rad, %.2g off the axis", rates[i], got,
+                     truth, off);
+    }
+}
+
+/* A fill the curve refuses (entering falling, leaving rising: a dip): the
+ * level is held (no slope outwards, nothing to take back), no correction,
+ * and the clip's duration is reported as unsure. */
+static void test_gyro_fill_rejected(void **state)
+{
+    (void)state;
+    fusion_clip_gyro g;
+    fusion_clip_gyro_init(&g);
+    const double x[] = {8.7, 8.7, 7.0, 8.0}, dt = 0.001;
+    const quat q = quat_identity();
+    double corr_sum = 0.0, unsure = 0.0;
+    unsigned closed = 0;
+    for (int k = 0; k < 4; k++) {
+        double r[3] = {x[k], 0.0, 0.0}, y0[3] = {8.0, 0.0, 0.0}, m0[3] = {-1000.0, 0.0, 0.0};
+        double rate[3] = {0.0, 0.0, 0.0}, corr[3];
+        closed |= fusion_clip_gyro_step(&g, r, k < 2 ? 1u : 0u, q, y0, m0, 0.04, dt, rate, corr,
+                                        &unsure);
+        if (k < 2)
+            assert_true(rate[0] == 8.7);
+        corr_sum += fabs(corr[0]) + fabs(corr[1]) + fabs(corr[2]);
+    }
+    assert_int_equal(closed, 1);
+    assert_int_equal(g.open, 0);
+    assert_true(corr_sum == 0.0);
+    assert_true(fabs(unsure - 0.003) < 1e-12); /* two clipped intervals and the one after */
 }
 
 /* ---- a headset on a synthetic motion ----------------------------------- */
@@ -172,22 +257,67 @@ static void test_accel_clip_filled(void **state)
                  lost / DEG, free / DEG);
 }
 
-/* The synthetic 700 deg/s yank read by a 500 deg/s gyro (tracking_synth.h):
- * the ESKF holds the clipped axis at its reading and loses the turn beyond
- * it (~19 deg on the way up, mostly given back on the way down). Once the
- * headset is still, the accelerometer must take the tilt back at once:
+/* The synthetic 700 deg/s yank read by a 500 deg/s gyro (tracking_synth.h,
+ * pitch up 0.5-0.8 s and down 0.8-1.1 s, each clipped for ~148 ms that
+ * hide 19.5 deg beyond the range). Holding the reading loses all of it
+ * until the accelerometer brings it back (19.3 deg worst, 13.8 deg still
+ * 5-300 ms after a clip). The default filter extrapolates during the clip
+ * and fills it once it is over (fusion_clip.h):
+ *   - worst error over the run under 5 deg: the extrapolation's plateau,
+ *     500 + 5130 deg/s^2 (the slope at entry) x 0.04 s = 705 deg/s, against
+ *     the true rise to 700 and return to 500, overshoots by ~2.8 deg at the
+ *     clip's end, plus the error before the clip;
+ *   - from 5 to 300 ms after each clip's end under 1.5 deg: the cubic
+ *     through the edges with their slopes is a parabola here, peak m0 T / 4
+ *     = 690 deg/s against the sine's 700, area 18.6 of 19.5 deg.
+ * Measured: 3.80 deg worst, 0.92 deg after. */
+static void yank_start(synth *s, fusion_filter *f)
+{
+    synth_init(s, SYNTH_YANK_700, 7, 0.002, 0.02, quat_identity());
+    s->gyro_range_rad_s = 500 * DEG;
+    fusion_init(f, NULL);
+}
+
+static void test_yank_clip_filled(void **state)
+{
+    (void)state;
+    synth s;
+    fusion_filter f;
+    yank_start(&s, &f);
+    double worst = 0.0, after = 0.0;
+    int last_clip = -1, clips = 0;
+    for (int k = 0; k < 2000; k++) {
+        quat truth = s.q;
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        if (smp.flags & HMD_SAMPLE_ANY_SATURATED) {
+            clips += last_clip != k - 1;
+            last_clip = k;
+        }
+        fusion_update(&f, &smp);
+        double e = quat_angle_between(truth, f.st.q);
+        worst = e > worst ? e : worst;
+        if (last_clip >= 0 && k - last_clip >= 5 && k - last_clip <= 300)
+            after = e > after ? e : after;
+    }
+    assert_int_equal(clips, 2);
+    if (!(worst < 5.0 * DEG) || !(after < 1.5 * DEG))
+        fail_msg("worst error %.3f deg, %.3f deg 5-300 ms after a clip", worst / DEG, after / DEG);
+}
+
+/* The same yank: once the headset is still, the accelerometer must take
+ * whatever tilt is left back at once:
  * 0.25 s after the first STILL flag the tilt is within 0.3 deg, 1 s after
  * within 0.05 deg (the settled filter's noise: 0.02/9.8 rad per sample
- * averaged, ~0.01 deg). Measured: 0.97 deg at the flag, 0.05 at +0.25 s,
- * 0.006 at +1 s. */
+ * averaged, ~0.01 deg). Measured: 0.23 deg at the flag, 0.11 at +0.25 s,
+ * 0.012 at +1 s (holding the clipped reading, without the fill: 0.97,
+ * 0.05, 0.006). */
 static void test_tilt_back_after_clip(void **state)
 {
     (void)state;
     synth s;
-    synth_init(&s, SYNTH_YANK_700, 7, 0.002, 0.02, quat_identity());
-    s.gyro_range_rad_s = 500 * DEG;
     fusion_filter f;
-    fusion_init(&f, NULL);
+    yank_start(&s, &f);
     int clipped = 0;
     long still_at = -1;
     double at_quarter = -1, at_second = -1;
@@ -293,6 +423,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_clip_fill_area),        cmocka_unit_test(test_clip_fill_rejects),
+        cmocka_unit_test(test_gyro_fill),             cmocka_unit_test(test_gyro_fill_rejected),
+        cmocka_unit_test(test_yank_clip_filled),
         cmocka_unit_test(test_accel_clip_filled),     cmocka_unit_test(test_tilt_back_after_clip),
         cmocka_unit_test(test_slow_turn_is_not_rest), cmocka_unit_test(test_bias_converges),
     };

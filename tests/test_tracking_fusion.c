@@ -405,10 +405,7 @@ static void test_saturation(void **state)
         double naive = run_yank(all_methods[m], 1, 0, &tilt_naive);
         double ours = run_yank(all_methods[m], 0, 1, &tilt);
         assert_true(naive > 15 * DEG);
-        /* The ESKF holds a clipped axis at its reading (fusion_eskf.h:
-         * against optical truth that lost less than extrapolating): here
-         * that is the naive loss, and it must be no worse. */
-        double bound = all_methods[m] == FUSION_ESKF ? 1.05 * naive : 0.5 * naive;
+        double bound = 0.5 * naive;
         if (!(ours < bound) || (all_methods[m] != FUSION_GYRO && !(tilt < 0.5 * DEG)))
             fail_msg("%s: max error %.3f deg (naive %.3f), final tilt %.3f deg",
                      fusion_method_name(all_methods[m]), ours / DEG, naive / DEG, tilt / DEG);

@@ -350,13 +350,16 @@ static void test_end_to_end_scenes(void **state)
  *   - the rate nobody measured: while clipped, fusion's rate is an
  *     extrapolation (the ESKF peaks at ~770 deg/s against the true 700, and
  *     lags when the truth falls back to 500): up to ~300 deg/s wrong, and
- *     the prediction carries that over h: 6 deg (fusion's own error at t+h
- *     does not, it is partly corrected by then).
- * So 7.5 deg; constant acceleration also fits its slope across the clip's
- * corner, 10 deg; hold misses the motion itself (700 deg/s * 20 ms = 14 deg)
+ *     the prediction carries that over h: 6 deg;
+ *   - fusion's own error at t, which the clip's fill removes once the clip
+ *     is over (fusion_clip.h; up to 4 deg on this yank, test_tracking_clip):
+ *     in a prediction made before the fill, no longer in fusion's error at
+ *     t + h.
+ * So 10 deg; constant acceleration also fits its slope across the clip's
+ * corner, 12 deg; hold misses the motion itself (700 deg/s * 20 ms = 14 deg)
  * and DES's extrapolation factor 2 + h/T = 4 overshoots a yank: 20 deg.
- * Measured: hold 13.9, CV 5.0, CA 8.5, speed-scaled 5.0, DES 5.9, Kalman 5.1,
- * adaptive 5.1 deg.
+ * Measured: hold 13.9, CV 8.2, CA 8.3, speed-scaled 8.2, DES 8.4, Kalman 8.2,
+ * adaptive 8.3 deg (the largest just before the second clip's fill).
  */
 static void test_through_saturation(void **state)
 {
@@ -388,7 +391,7 @@ static void test_through_saturation(void **state)
         }
         double bound = (all_predictors[m] == PREDICT_HOLD || all_predictors[m] == PREDICT_DES)
                            ? 20 * DEG
-                           : (all_predictors[m] == PREDICT_CONST_ACC ? 10 * DEG : 7.5 * DEG);
+                           : (all_predictors[m] == PREDICT_CONST_ACC ? 12 * DEG : 10 * DEG);
         print_message("yank, 20 ms, %-12s %.3f deg beyond fusion's error\n",
                       predict_method_name(all_predictors[m]), worst / DEG);
         if (!(worst < bound))

@@ -33,8 +33,9 @@
  *           trusted rate extrapolated with the last angular acceleration,
  *           decaying (omega0 + alpha0 tau (1 - exp(-t/tau)), tau = 20 ms), and
  *           never below the clipped reading (the true rate is at least the
- *           clip). The ESKF holds a clipped axis at its reading instead
- *           (fusion_eskf.h `Clips`: against optical truth that lost less).
+ *           clip). The ESKF extrapolates with its own rate model and,
+ *           once the clip is over, fills it from its edges (fusion_eskf.h
+ *           `Clips`, fusion_clip.h).
  *           DEGRADED holds until FUSION_RECOVER_SAMPLES clean samples follow.
  *   accel:  the methods get a gravity reference, not the raw sample: the
  *           specific force averaged in the gyro-only (strapdown) frame

@@ -6,16 +6,21 @@
 
 void fusion_clip_init(fusion_clip *c) { memset(c, 0, sizeof *c); }
 
-static void clip_open(fusion_clip *c, double x)
+static void clip_begin(fusion_clip *c, double y0, double m0, double level, int valid)
 {
     c->phase = 1;
-    c->valid = c->seen;
-    c->y0 = c->x1;
-    c->m0 = c->dt1 > 0.0 ? (c->x1 - c->x2) / c->dt1 : 0.0;
-    c->level = x;
+    c->valid = valid;
+    c->y0 = y0;
+    c->m0 = m0;
+    c->level = level;
     c->t = 0.0;
     c->n = c->s1 = c->s2 = c->s3 = 0.0;
     memset(c->mom, 0, sizeof c->mom);
+}
+
+static void clip_open(fusion_clip *c, double x)
+{
+    clip_begin(c, c->x1, c->dt1 > 0.0 ? (c->x1 - c->x2) / c->dt1 : 0.0, x, c->seen);
 }
 
 static void clip_add(fusion_clip *c, double dt, const double u[3])
@@ -35,8 +40,8 @@ static void clip_add(fusion_clip *c, double dt, const double u[3])
 }
 
 /* The Hermite cubic through (0, y0, m0) and (T, y1, m1), minus the level,
- * summed against the moments. */
-static void clip_close(fusion_clip *c, double m1, double out[3])
+ * summed against the moments. Returns whether the curve was accepted. */
+static int clip_close(fusion_clip *c, double m1, double out[3])
 {
     const double T = c->t_end, y0 = c->y0, y1 = c->y1, m0 = c->m0;
     const double a0 = y0 - c->level;
@@ -50,10 +55,12 @@ static void clip_close(fusion_clip *c, double m1, double out[3])
                           a3 * c->mom[3][i]
                     : 0.0;
     c->phase = 0;
+    return ok;
 }
 
-int fusion_clip_step(fusion_clip *c, double x, double dt, int clipped, const double u[3],
-                     double out[3])
+/* fusion_clip_step, also saying whether a closed clip's curve was accepted. */
+static int clip_step(fusion_clip *c, double x, double dt, int clipped, const double u[3],
+                     double out[3], int *ok)
 {
     switch (c->phase) {
     case 0:
@@ -80,13 +87,75 @@ int fusion_clip_step(fusion_clip *c, double x, double dt, int clipped, const dou
             /* Clipped again after one reading: no exit slope; the curve is
              * taken symmetric about the clip (m1 = -m0), and a new clip
              * opens from that reading. */
-            clip_close(c, -c->m0, out);
+            *ok = clip_close(c, -c->m0, out);
             clip_open(c, x);
             clip_add(c, dt, u);
             return 1;
         }
-        clip_close(c, (x - c->y1) / dt, out);
+        *ok = clip_close(c, (x - c->y1) / dt, out);
         fusion_clip_track(c, x, dt);
         return 1;
     }
+}
+
+int fusion_clip_step(fusion_clip *c, double x, double dt, int clipped, const double u[3],
+                     double out[3])
+{
+    int ok;
+    return clip_step(c, x, dt, clipped, u, out, &ok);
+}
+
+void fusion_clip_gyro_init(fusion_clip_gyro *g) { memset(g, 0, sizeof *g); }
+
+unsigned fusion_clip_gyro_step(fusion_clip_gyro *g, const double reading[3], unsigned clipped,
+                               quat q, const double y0[3], const double m0[3], double tau,
+                               double dt, double rate[3], double corr[3], double *unsure_s)
+{
+    unsigned closed = 0;
+    corr[0] = corr[1] = corr[2] = 0.0;
+    for (int i = 0; i < 3; i++) {
+        fusion_clip *c = &g->ax[i];
+        const unsigned bit = 1u << i;
+        const int cl = (clipped & bit) != 0;
+        if (!cl && !(g->open & bit))
+            continue;
+        double e[3] = {0.0, 0.0, 0.0}, u[3], out[3];
+        e[i] = dt;
+        quat_rotate_unit(q, e, u); /* the axis in the world frame, times dt */
+        if (!(g->open & bit)) {
+            /* The rate and slope before the clip are the caller's (filtered:
+             * one interval's difference of readings is noisier). */
+            clip_begin(c, y0[i], m0[i], reading[i], 1);
+            clip_add(c, dt, u);
+            c->seen = 1;
+            g->a0[i] = m0[i] * (reading[i] > 0.0 ? 1.0 : -1.0) > 0.0 ? m0[i] : 0.0;
+            g->tin[i] = 0.0;
+            g->open |= bit;
+        } else {
+            int ok = 1;
+            if (clip_step(c, reading[i], dt, cl, u, out, &ok)) {
+                /* Closed: the fill replaces what the extrapolation put in;
+                 * a rejected fill (out = 0) leaves the level, held. */
+                for (int j = 0; j < 3; j++)
+                    corr[j] += out[j] - g->done[i][j];
+                if (!ok)
+                    *unsure_s += c->t_end;
+                closed |= bit;
+                memset(g->done[i], 0, sizeof g->done[i]);
+                g->tin[i] = 0.0;
+                if (c->phase == 0)
+                    g->open &= ~bit;
+                else
+                    g->a0[i] = 0.0; /* clipped again after one reading: no slope into it */
+            }
+        }
+        if (cl) {
+            g->tin[i] += dt;
+            double ex = g->a0[i] * tau * (1.0 - exp(-g->tin[i] / tau));
+            rate[i] = reading[i] + ex;
+            for (int j = 0; j < 3; j++)
+                g->done[i][j] += ex * u[j];
+        }
+    }
+    return closed;
 }

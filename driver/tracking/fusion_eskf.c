@@ -71,10 +71,10 @@ void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
     m->mb_sum[0] = m->mb_sum[1] = m->mb_sum[2] = 0.0;
     m->mb_count = 0;
     m->ref_age_s = 0.0;
-    m->held_s = 0.0;
     m->was_still = 0;
     for (int i = 0; i < 3; i++)
         fusion_clip_init(&m->acc_clip[i]);
+    fusion_clip_gyro_init(&m->gyro_clip);
     m->lp_n2 = m->lp_inv_n = 0.0;
     m->dtc[0].dt = m->dtc[1].dt = -1.0; /* no dt is negative: both empty */
     m->dtc_next = 0;
@@ -132,6 +132,25 @@ static void eskf_acc_clips(fusion_eskf *m, const fusion_step *in, quat q, double
             for (int j = 0; j < 3; j++)
                 m->acc_m1[j] += k * out[j];
     }
+}
+
+/* The gyro's clips (fusion_clip.h): the rate of each clipped axis (reading
+ * units, into rate), and once a clip is over the world-frame rotation its
+ * fill implies (corr). The rate and slope before a clip are this filter's
+ * own omega + b and alpha, as of the previous sample. */
+static unsigned eskf_gyro_clips(fusion_eskf *m, const fusion_step *in, quat q, double rate[3],
+                                double corr[3], double *unsure_s)
+{
+    double y0[3], m0[3];
+    unsigned clipped = 0;
+    for (int i = 0; i < 3; i++) {
+        y0[i] = m->om[i] + m->b[i];
+        m0[i] = m->al[i];
+        if (!((in->gyro_trusted >> i) & 1u) && in->gyro_rad_s[i] != 0.0)
+            clipped |= 1u << i;
+    }
+    return fusion_clip_gyro_step(&m->gyro_clip, in->gyro_rad_s, clipped, q, y0, m0,
+                                 FUSION_ESKF_ALPHA_TAU_S, in->dt_s, rate, corr, unsure_s);
 }
 
 /* v' = R(c) v for the correction c = (1, h) / |(1, h)|, h = (hx, 0, hz):
@@ -224,7 +243,9 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
             m->p01[i] = m->p01[0];
             m->p11[i] = m->p11[0];
         }
-    double rv[3];
+    double rv[3], grate[3] = {0.0, 0.0, 0.0}, gcorr[3], unsure_s = 0.0;
+    fusion_clip_gyro *gc = &m->gyro_clip;
+    const unsigned gclosed = trusted != 7u || gc->open ? eskf_gyro_clips(m, in, st->q, grate, gcorr, &unsure_s) : 0u;
     for (int i = 0; i < 3; i++) {
         double om0 = m->om[i];
         double om = om0 + gk * m->al[i], al = m->al[i] * phi, b = m->b[i];
@@ -232,13 +253,8 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         om += k0[i] * y;
         al += k1[i] * y;
         b += kb * (in->gyro_bias_rad_s[i] - b);
-        if (!((trusted >> i) & 1u) && in->gyro_rad_s[i] != 0.0) {
-            /* Clipped: the true rate is at least the reading, by an
-             * unknown amount; the reading, the bound, is what is held
-             * (fusion_eskf.h: extrapolating beyond it lost more against
-             * optical truth than the bound does). */
-            om = in->gyro_rad_s[i] - b;
-        }
+        if (!((trusted >> i) & 1u) && in->gyro_rad_s[i] != 0.0)
+            om = grate[i] - b; /* clipped: the bound and the guess beyond it */
         /* Branch-free limits; every input is finite (see above). */
         om = eskf_limit(om, ESKF_OMEGA_MAX);
         al = eskf_limit(al, ESKF_ALPHA_MAX);
@@ -255,15 +271,11 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
     /* Unit times unit: renormalised once, after the correction. */
     quat q = quat_mul(st->q, quat_exp(rv));
     m->pq += ESKF_Q_THETA * dt;
-    if (trusted != 7u) {
-        /* A clip: the rate beyond the reading is unknown, and so is the
-         * tilt it turns: the variance grows as (sigma_x t)^2 over the
-         * clip's time t. */
-        double t0 = m->held_s, t1 = t0 + dt;
-        m->pq += ESKF_CLIP_EXCESS_RAD_S * ESKF_CLIP_EXCESS_RAD_S * (t1 * t1 - t0 * t0);
-        m->held_s = t1;
-    } else {
-        m->held_s = 0.0;
+    if (gclosed) {
+        /* A clip is over: its fill, and for a rejected one (held) the tilt
+         * it may have turned, (sigma_x T)^2. */
+        q = quat_mul(quat_exp(gcorr), q);
+        m->pq += ESKF_CLIP_EXCESS_RAD_S * ESKF_CLIP_EXCESS_RAD_S * unsure_s * unsure_s;
     }
     if (in->still && !m->was_still) {
         /* Stillness began: the accelerometer now reads gravity alone, so
@@ -294,7 +306,7 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
     /* Trust grows with the reference's age: one sample taken mid-motion
      * is not gravity yet (in->acc_trust is 0 while a gyro axis is held). */
     double trust = m->ref_age_s < ESKF_TRUST_AGE_S ? m->ref_age_s * (1.0 / ESKF_TRUST_AGE_S) : 1.0;
-    double w = k > 0.0 && in->acc_trust > 0.0 && m->lp_n2 > 0.0
+    double w = k > 0.0 && in->acc_trust > 0.0 && m->lp_n2 > 0.0 && !gc->open
                    ? fusion_gravity_weight(m->lp_n2, in->gravity_m_s2) * trust
                    : 0.0;
     if (w > 0.0) {

@@ -92,16 +92,26 @@
  * Clips. A clipped accelerometer axis enters the reference at its clip
  * level and, once the clip is over, with the excess its edge slopes imply
  * (fusion_clip.h): on BROAD's fast trial the tilt error fell from 49 deg
- * (clipped samples left out) to 6. A clipped gyro axis gets no gyro update
- * and holds its reading, the bound the true rate is known to exceed; the
- * tilt variance grows as (sigma_x t)^2 over the clip's time t, sigma_x = 2
- * rad/s, so the accelerometer takes the tilt back at once when trusted
- * again. Holding, against extrapolating with the decaying alpha (the
- * optimum on synthetic turns far past the range): BROAD's fast trial, with
- * optical truth, 1.0 deg RMS / 6.4 max against 2.1 / 11.8; its clips are
- * 40-70 ms, 5-10 % past the range, and the extrapolation overshoots them.
- * On a synthetic 700 deg/s yank the hold loses what the clip hides (19
- * deg, against 3.7 extrapolated) until the accelerometer brings it back.
+ * (clipped samples left out) to 6. A clipped gyro axis gets no gyro update;
+ * its rate is the reading, the bound the true rate is known to exceed, plus
+ * this model's own extrapolation of the slope it entered with (alpha,
+ * decaying with tau), and once the clip is over fusion_clip's cubic through
+ * its edges replaces that guess: q turns by the difference, one sample
+ * after the clip's end, and the accelerometer waits for it (no gravity
+ * update on that sample). The tilt variance is left as it was before the
+ * clip: the fill restores what the clip hid to a few percent, and the
+ * gravity reference right after the motion that clipped is less sure than
+ * that (BROAD's fast trial: 1.31 deg RMS with the fill trusted, 1.45 with
+ * 5 % of it as the tilt's std, 1.62 with 25 %). Only a rejected fill
+ * (held) grows the variance, as (sigma_x T)^2 over the clip's duration T,
+ * sigma_x = 2 rad/s, so that the accelerometer takes the tilt back at once.
+ * Holding the reading instead, with the accelerometer snapping the tilt
+ * back at the clip's end, loses what the clip hides until the reference
+ * brings it back (19 deg on a synthetic 700 deg/s yank read by a 500 deg/s
+ * gyro, against 3.8 at worst here), yet scores better on BROAD's fast
+ * trial (0.99 against 1.31 deg RMS, max 6.4 against 6.2) although the
+ * fills match its optical truth's missing rotation: there the snap also
+ * removed the error the fast translation had left before each clip.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude
@@ -183,9 +193,9 @@ typedef struct fusion_eskf {
     double mb_sum[3];    /* tilt corrections summed for the motion bias (world) */
     int mb_count;
     double ref_age_s; /* since the reference (re)started */
-    double held_s;    /* since the current gyro clip began; 0: none */
     int was_still;    /* the previous sample was still */
     fusion_clip acc_clip[3]; /* per headset axis: the accelerometer's clips */
+    fusion_clip_gyro gyro_clip; /* the gyro's clips (fusion_clip.h) */
     double lp_n2, lp_inv_n; /* |acc_lp|^2 and 1 / |acc_lp| after the last sample */
 } fusion_eskf;
 
