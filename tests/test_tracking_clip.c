@@ -143,20 +143,21 @@ static void test_gyro_fill(void **state)
     }
 }
 
-/* A fill the curve refuses (entering falling, leaving rising: a dip): the
- * level is held (no slope outwards, nothing to take back), no correction,
- * and the clip's duration is reported as unsure. */
-static void test_gyro_fill_rejected(void **state)
+/* Fills the curve refuses: edges below the level with slopes away from it
+ * (the cubic through them never reaches the level: its excess has the
+ * wrong sign), and a clip with no rate before it (y0 not finite: the axis
+ * was never measured). The level is held (no slope outwards, nothing to take back),
+ * no correction, and the clip's duration is reported as unsure. */
+static void gyro_rejected(double y0_before, double m0_before)
 {
-    (void)state;
     fusion_clip_gyro g;
     fusion_clip_gyro_init(&g);
-    const double x[] = {8.7, 8.7, 7.0, 8.0}, dt = 0.001;
+    const double x[] = {8.7, 8.7, 7.0, 6.0}, dt = 0.001;
     const quat q = quat_identity();
     double corr_sum = 0.0, unsure = 0.0;
     unsigned closed = 0;
     for (int k = 0; k < 4; k++) {
-        double r[3] = {x[k], 0.0, 0.0}, y0[3] = {8.0, 0.0, 0.0}, m0[3] = {-1000.0, 0.0, 0.0};
+        double r[3] = {x[k], 0.0, 0.0}, y0[3] = {y0_before, 0.0, 0.0}, m0[3] = {m0_before, 0.0, 0.0};
         double rate[3] = {0.0, 0.0, 0.0}, corr[3];
         closed |= fusion_clip_gyro_step(&g, r, k < 2 ? 1u : 0u, q, y0, m0, 0.04, dt, rate, corr,
                                         &unsure);
@@ -168,6 +169,13 @@ static void test_gyro_fill_rejected(void **state)
     assert_int_equal(g.open, 0);
     assert_true(corr_sum == 0.0);
     assert_true(fabs(unsure - 0.003) < 1e-12); /* two clipped intervals and the one after */
+}
+
+static void test_gyro_fill_rejected(void **state)
+{
+    (void)state;
+    gyro_rejected(8.0, -1000.0);
+    gyro_rejected(NAN, NAN);
 }
 
 /* ---- a headset on a synthetic motion ----------------------------------- */

@@ -125,10 +125,11 @@ unsigned fusion_clip_gyro_step(fusion_clip_gyro *g, const double reading[3], uns
         if (!(g->open & bit)) {
             /* The rate and slope before the clip are the caller's (filtered:
              * one interval's difference of readings is noisier). */
-            clip_begin(c, y0[i], m0[i], reading[i], 1);
+            const int known = isfinite(y0[i]) && isfinite(m0[i]);
+            clip_begin(c, known ? y0[i] : reading[i], known ? m0[i] : 0.0, reading[i], known);
             clip_add(c, dt, u);
             c->seen = 1;
-            g->a0[i] = m0[i] * (reading[i] > 0.0 ? 1.0 : -1.0) > 0.0 ? m0[i] : 0.0;
+            g->a0[i] = known && m0[i] * (reading[i] > 0.0 ? 1.0 : -1.0) > 0.0 ? m0[i] : 0.0;
             g->tin[i] = 0.0;
             g->open |= bit;
         } else {

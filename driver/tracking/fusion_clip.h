@@ -107,7 +107,8 @@ void fusion_clip_gyro_init(fusion_clip_gyro *g);
  * `clipped` or g->open is non-zero). reading: the calibrated rates;
  * clipped: the axes at full scale now; q: the orientation before this
  * sample (headset -> world); y0, m0: the rate (reading units) and its slope
- * as of the previous sample, read on an axis whose clip starts now; tau: the
+ * as of the previous sample, read on an axis whose clip starts now (not
+ * finite: unknown, the level is held and the fill rejected); tau: the
  * extrapolation's time constant (s, > 0); dt > 0.
  * Writes rate[i] for each clipped axis (the rate to integrate, reading
  * units; other entries untouched) and corr (the world-frame rotation, rad,

@@ -137,14 +137,17 @@ static void eskf_acc_clips(fusion_eskf *m, const fusion_step *in, quat q, double
 /* The gyro's clips (fusion_clip.h): the rate of each clipped axis (reading
  * units, into rate), and once a clip is over the world-frame rotation its
  * fill implies (corr). The rate and slope before a clip are this filter's
- * own omega + b and alpha, as of the previous sample. */
+ * own omega + b and alpha, as of the previous sample; unknown (NAN: no
+ * fill) while omega's variance is above (0.1 rad/s)^2, i.e. when the axis
+ * has not been measured yet (the start, an axis clipped from its first
+ * sample). */
 static unsigned eskf_gyro_clips(fusion_eskf *m, const fusion_step *in, quat q, double rate[3],
                                 double corr[3], double *unsure_s)
 {
     double y0[3], m0[3];
     unsigned clipped = 0;
     for (int i = 0; i < 3; i++) {
-        y0[i] = m->om[i] + m->b[i];
+        y0[i] = m->p00[i] < 0.01 ? m->om[i] + m->b[i] : NAN;
         m0[i] = m->al[i];
         if (!((in->gyro_trusted >> i) & 1u) && in->gyro_rad_s[i] != 0.0)
             clipped |= 1u << i;
