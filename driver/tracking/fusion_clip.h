@@ -39,8 +39,11 @@
  * two readings). On a 700 deg/s yank read by a 500 deg/s gyro the cubic
  * restores 18.6 of the 19.5 deg the clip hid, and the extrapolation keeps the
  * error during the clip below 4 deg; on BROAD's fast trial the six fills
- * (0.7-3.8 deg) agree with the optical truth's missing rotation to 0.2-0.6
- * deg, where the truth's own noise over such a window is 0.36 deg. A fill
+ * (0.7-3.8 deg) agree with the optical truth's missing rotation to 0.1-0.6
+ * deg (0.46 RMS), where the truth's own noise over such a window is 0.36
+ * deg. The slopes: the filter's alpha before the clip and one interval's
+ * difference after it scored best there (0.46 deg RMS; both one-interval
+ * 0.51; second-order differences 0.61-0.65, noisier). A fill
  * that is rejected (the curve's excess with the wrong sign, or no reading
  * before the clip) falls back to holding the level, and the caller is told
  * the clip's duration so that it can say how unsure the tilt is.

@@ -110,8 +110,13 @@
  * brings it back (19 deg on a synthetic 700 deg/s yank read by a 500 deg/s
  * gyro, against 3.8 at worst here), yet scores better on BROAD's fast
  * trial (0.99 against 1.31 deg RMS, max 6.4 against 6.2) although the
- * fills match its optical truth's missing rotation: there the snap also
- * removed the error the fast translation had left before each clip.
+ * fills match its optical truth's missing rotation: inside the clips the
+ * fill is far better (1.7 against 4.2 deg RMS), but from 0.3 s after them
+ * the estimate follows a gravity reference that the fast translation has
+ * pulled several degrees off (3.8 against 2.0 deg RMS over 0.3-2 s after);
+ * correcting the reference's samples taken during a clip by the fill
+ * changed nothing (1.34), and why the held path's reference stays closer
+ * is not understood.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude
