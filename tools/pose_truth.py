@@ -2,7 +2,7 @@
 """Score libhmd's 6-DoF poses against an hmd-synth ground truth.
 
 pose_truth.py TRUTH.csv POSES.csv [--skip S] [--horizon-ms MS] [--tracked-only]
-                                  [--no-align] [--rows OUT.csv]
+                                  [--align positions|orientations|none] [--rows OUT.csv]
   TRUTH:  hmd-synth's truth CSV (its imu rows: ticks_unwrapped, q, pos_*).
   POSES:  one of hmd-replay's CSVs:
           --poses / --light-poses  t_ns,ticks,px,py,pz,qw,qx,qy,qz,flags,...
@@ -15,7 +15,12 @@ pose_truth.py TRUTH.csv POSES.csv [--skip S] [--horizon-ms MS] [--tracked-only]
                   (--poses CSVs; a --predict CSV's flags are the orientation
                   fusion's, so there --skip must cover the time before the light
                   makes a world, when the position is the neck model's)
-  --no-align      compare in the truth's own frame (no world alignment)
+  --align A       how the two worlds are aligned: positions (default; Kabsch on the
+                  positions, as trajectory error is usually scored), orientations
+                  (the world rotation from the mean rotation between the
+                  orientations, the translation from the positions: steadier when
+                  the head turns more than it moves, as on a fast turn; the line's
+                  spread says how far the positions range), none (the truth's frame)
   --rows OUT      per-row errors: t_s,pos_err_mm,ori_err_deg,flags
 
 The truth's world and libhmd's (origin at the headset's start, y up from gravity)
@@ -113,7 +118,7 @@ def main():
     ap.add_argument('--skip', type=float, default=2.0)
     ap.add_argument('--horizon-ms', type=float, default=None)
     ap.add_argument('--tracked-only', action='store_true')
-    ap.add_argument('--no-align', action='store_true')
+    ap.add_argument('--align', choices=['positions', 'orientations', 'none'], default='positions')
     ap.add_argument('--rows')
     o = ap.parse_args()
 
@@ -135,27 +140,36 @@ def main():
         print('pose_truth: fewer than 3 rows after --skip %.2f s' % o.skip)
         sys.exit(1)
     a, b = p_true[keep], pp[keep]
-    if o.no_align:
+    r_pose = R.from_quat(pq[keep][:, [1, 2, 3, 0]])
+    r_true = R.from_quat(q_true[keep][:, [1, 2, 3, 0]])
+    if o.align == 'none':
         rm, t = np.eye(3), np.zeros(3)
+    elif o.align == 'orientations':
+        if predicted:
+            sys.exit('pose_truth: --align orientations: a --predict CSV\'s orientation is '
+                     'not in the light world')
+        rm = (r_pose * r_true.inv()).mean().as_matrix()
+        t = b.mean(0) - rm @ a.mean(0)
     else:
         rm, t = kabsch(a, b)
     e_mm = np.linalg.norm(b - (a @ rm.T + t), axis=1) * 1e3
-    r_pose = R.from_quat(pq[keep][:, [1, 2, 3, 0]])
-    r_true = R.from_quat(q_true[keep][:, [1, 2, 3, 0]])
     # a --predict CSV's orientation is the orientation fusion's own world (its yaw
     # is the start's): its world rotation is fitted from the orientations themselves
     r_world = R.from_matrix(rm)
-    if predicted and not o.no_align:
+    if predicted and o.align != 'none':
         r_world = (r_pose * r_true.inv()).mean()
     r_true = r_world * r_true
     e_deg = np.degrees((r_true.inv() * r_pose).magnitude())
     up = rm @ np.array([0.0, 1.0, 0.0])
     tilt = np.degrees(np.arccos(np.clip(up[1], -1, 1)))
     what = 'predicted %+g ms' % o.horizon_ms if o.horizon_ms else 'at their time'
+    spread = np.sqrt(np.mean(np.sum((a - a.mean(0)) ** 2, axis=1)))
     print('pose_truth: %d rows (%s), position mm RMS %.3f p99 %.3f max %.3f; '
-          'orientation deg RMS %.4f p99 %.4f; world tilt %.3f deg'
+          'orientation deg RMS %.4f p99 %.4f; world tilt %.3f deg (aligned on %s; '
+          'positions spread %.3f m)'
           % (keep.sum(), what, np.sqrt(np.mean(e_mm ** 2)), np.percentile(e_mm, 99),
-             e_mm.max(), np.sqrt(np.mean(e_deg ** 2)), np.percentile(e_deg, 99), tilt))
+             e_mm.max(), np.sqrt(np.mean(e_deg ** 2)), np.percentile(e_deg, 99), tilt,
+             o.align, spread))
     if o.rows:
         ts = (ticks[keep] - tt[0]) / TICKS_PER_S
         np.savetxt(o.rows, np.column_stack([ts, e_mm, e_deg, flags[keep]]), delimiter=',',
