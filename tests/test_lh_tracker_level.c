@@ -151,9 +151,8 @@ static void test_rest_outranks_ootx(void **state)
 
 /* ---- through the device, on a synthesised capture ---- */
 
-/* The world's tilt at a light pose: the angle between its up and the
- * truth's, through the rotation truth_from_world = q_true q_pose^-1. */
-static double pose_tilt(const synth_truth_q *tr, size_t nt, const lh_tracker_pose *p)
+/* The rotation truth_from_world at a light pose: q_true q_pose^-1. */
+static quat truth_from_world(const synth_truth_q *tr, size_t nt, const lh_tracker_pose *p)
 {
     size_t lo = 0, hi = nt;
     while (lo + 1 < hi) {
@@ -163,19 +162,11 @@ static double pose_tilt(const synth_truth_q *tr, size_t nt, const lh_tracker_pos
         else
             hi = mid;
     }
-    double y[3] = {0, 1, 0}, u[3];
-    quat_rotate(quat_mul(tr[lo].q, quat_conj(p->world_from_head.q)), y, u);
-    return angle_to_y(u);
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+    return quat_mul(tr[lo].q, quat_conj(p->world_from_head.q));
 }
 
 typedef struct level_run {
-    double tilt_median_deg; /* light poses of the last 2 s */
+    double tilt_deg;        /* the world's: truth_from_world averaged over the last 2 s of light poses */
     lh_tracker_level level;
     uint32_t gen_max, relevel_gens;
     double jump_max_m;      /* located position change across a re-level's generation */
@@ -227,14 +218,18 @@ static void run_scene(synth_profile profile, level_run *out)
     assert_int_equal(api_light_get_info(dev, &li), HMD_SUCCESS);
     out->level = li.level;
     assert_true(np > 100);
-    double *tilt = malloc(np * sizeof *tilt);
-    int m = 0;
-    for (uint32_t i = 0; i < np; i++)
-        if (poses[np - 1].ticks - poses[i].ticks < 2 * 48000000ull)
-            tilt[m++] = pose_tilt(tr, nt, &poses[i]) / DEG;
-    qsort(tilt, (size_t)m, sizeof *tilt, cmp_double);
-    out->tilt_median_deg = tilt[m / 2];
-    free(tilt);
+    quat sum = {0, 0, 0, 0};
+    for (uint32_t i = 0; i < np; i++) {
+        if (poses[np - 1].ticks - poses[i].ticks >= 2 * 48000000ull)
+            continue;
+        quat q = truth_from_world(tr, nt, &poses[i]);
+        if (q.w < 0)
+            q = (quat){-q.w, -q.x, -q.y, -q.z};
+        sum = (quat){sum.w + q.w, sum.x + q.x, sum.y + q.y, sum.z + q.z};
+    }
+    double y[3] = {0, 1, 0}, u[3];
+    quat_rotate(quat_normalize(sum), y, u);
+    out->tilt_deg = angle_to_y(u) / DEG;
     free(tr);
     hmd_device_close(dev);
     hmd_context_destroy(ctx);
@@ -255,9 +250,11 @@ static void test_moving_start(void **state)
         run_scene(scenes[i], &r);
         print_message("%s: tilt %.3f deg, up from source %d, %u re-levels (last %.2f deg), "
                       "jump at a re-level %.2f mm\n",
-                      synth_profile_name(scenes[i]), r.tilt_median_deg, (int)r.level.source,
+                      synth_profile_name(scenes[i]), r.tilt_deg, (int)r.level.source,
                       (unsigned)r.level.changes, r.level.last_angle_rad / DEG, 1e3 * r.jump_max_m);
-        assert_true(r.tilt_median_deg < 0.6);
+        /* the stations' 8-bit gravity levels to a few tenths; what station
+         * refinement from tracked poses later turns on a walk adds as much */
+        assert_true(r.tilt_deg < 1.0);
         assert_int_equal(r.level.source, LH_UP_OOTX);
         assert_true(r.level.changes >= 1);
         /* each re-level reached the API as a generation with its transform */
