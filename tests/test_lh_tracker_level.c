@@ -170,6 +170,8 @@ typedef struct level_run {
     lh_tracker_level level;
     uint32_t gen_max, relevel_gens;
     double jump_max_m;      /* located position change across a re-level's generation */
+    double floor_err_m;     /* floor_y_m against the start's height less the nominal 1.65 m */
+    double start_y_m;       /* the start's height at the end */
 } level_run;
 
 static void run_scene(synth_profile profile, level_run *out)
@@ -190,7 +192,7 @@ static void run_scene(synth_profile profile, level_run *out)
     uint32_t n;
     hmd_result res;
     memset(out, 0, sizeof *out);
-    double last_p[3] = {0, 0, 0};
+    double last_p[3] = {0, 0, 0}, start[3] = {0, 0, 0}; /* the headset's start, through each re-level */
     uint32_t last_gen = 0;
     do {
         /* a few samples a read: the head moves under a millimetre between locates */
@@ -209,11 +211,19 @@ static void run_scene(synth_profile profile, level_run *out)
                 d2 += pow(p.position_m[k] - last_p[k], 2);
             out->jump_max_m = fmax(out->jump_max_m, sqrt(d2));
             out->relevel_gens++;
+            const double *cq = e.world_change_orientation;
+            quat_rotate((quat){cq[0], cq[1], cq[2], cq[3]}, start, start);
+            for (int k = 0; k < 3; k++)
+                start[k] += e.world_change_position_m[k];
         }
+        /* the nominal floor stays under the start as the world turns */
+        if (e.world_generation > 0)
+            out->floor_err_m = fmax(out->floor_err_m, fabs(e.floor_y_m - (start[1] - 1.65)));
         last_gen = e.world_generation;
         memcpy(last_p, p.position_m, sizeof last_p);
     } while (res == HMD_SUCCESS && n > 0);
     out->gen_max = last_gen;
+    out->start_y_m = start[1];
     api_light_info li;
     assert_int_equal(api_light_get_info(dev, &li), HMD_SUCCESS);
     out->level = li.level;
@@ -249,9 +259,9 @@ static void test_moving_start(void **state)
         level_run r;
         run_scene(scenes[i], &r);
         print_message("%s: tilt %.3f deg, up from source %d, %u re-levels (last %.2f deg), "
-                      "jump at a re-level %.2f mm\n",
+                      "jump at a re-level %.2f mm, the start (and floor) moved %.2f mm up\n",
                       synth_profile_name(scenes[i]), r.tilt_deg, (int)r.level.source,
-                      (unsigned)r.level.changes, r.level.last_angle_rad / DEG, 1e3 * r.jump_max_m);
+                      (unsigned)r.level.changes, r.level.last_angle_rad / DEG, 1e3 * r.jump_max_m, 1e3 * r.start_y_m);
         /* the stations' 8-bit gravity levels to a few tenths; what station
          * refinement from tracked poses later turns on a walk adds as much */
         assert_true(r.tilt_deg < 1.0);
@@ -263,6 +273,7 @@ static void test_moving_start(void **state)
         /* turned about the headset: the position moves as the head does
          * between two locates (under 1 mm), not by tilt x distance */
         assert_true(r.jump_max_m < 0.003);
+        assert_true(r.floor_err_m < 1e-6);
     }
 }
 
