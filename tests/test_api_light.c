@@ -262,7 +262,7 @@ static void test_fast_turn_wire(void **state)
             at[i] = r->poses[i].ticks;
         }
         lh_truth_errors e;
-        lh_truth_score(&tr, p, at, r->n, 2.0, &e);
+        lh_truth_score(&tr, p, at, r->n, 2.0, 1, &e);
         print_message("fast turn, seed %llu: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f/%.3f deg; "
                       "switch moved %.3f mm, largest station step %.3f mm\n",
                       (unsigned long long)seed, e.n, e.rms_mm, e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg,

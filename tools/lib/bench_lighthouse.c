@@ -11,7 +11,8 @@
  * decoded by lh1_decode, with the IMU): per motion profile, with and
  * without reflections, replayed through the device; errors against the
  * truth CSV's headset pose after the best rigid alignment of the two worlds
- * (lh_truth.h), from 1 s on. The captures are removed after; their poses
+ * (lh_truth.h: by the mean rotation, which still and shake scenes define
+ * and their positions do not), from 1 s on. The captures are removed after; their poses
  * stay (lighthouse_wire_PROFILE[_refl].pcap.poses.csv).
  *
  * Real captures (the three in CAPTURES): each replayed through the device as
@@ -152,7 +153,7 @@ static void wire_errors(const char *csv, const lh_truth *t, double out[6])
     }
     fclose(f);
     lh_truth_errors e;
-    lh_truth_score(t, mine, at, mine && at ? n : 0, 1.0, &e);
+    lh_truth_score(t, mine, at, mine && at ? n : 0, 1.0, 0, &e);
     out[0] = e.rms_mm;
     out[1] = e.p99_mm;
     out[2] = e.max_mm;

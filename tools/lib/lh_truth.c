@@ -93,7 +93,7 @@ static void rms_p99_max(double *v, size_t n, double *rms, double *p99, double *m
 }
 
 void lh_truth_score(const lh_truth *t, const lh_pose *poses, const uint64_t *ticks, size_t n, double skip_s,
-                    lh_truth_errors *out)
+                    int by_positions, lh_truth_errors *out)
 {
     *out = (lh_truth_errors){0, NAN, NAN, NAN, NAN, NAN};
     lh_pose *mine = malloc((n ? n : 1) * sizeof *mine), *tru = malloc((n ? n : 1) * sizeof *tru);
@@ -105,7 +105,8 @@ void lh_truth_score(const lh_truth *t, const lh_pose *poses, const uint64_t *tic
     }
     if (m > 10) {
         /* Kabsch: the rotation nearest to sum (truth - its mean)(pose - its
-         * mean)^T; where the track is too flat for one, the mean rotation */
+         * mean)^T; else, or where the track is too flat for one, the mean
+         * rotation */
         double ct[3] = {0, 0, 0}, cm[3] = {0, 0, 0}, cov[9] = {0};
         for (size_t i = 0; i < m; i++)
             for (int k = 0; k < 3; k++) {
@@ -117,7 +118,7 @@ void lh_truth_score(const lh_truth *t, const lh_pose *poses, const uint64_t *tic
                 for (int b = 0; b < 3; b++)
                     cov[a * 3 + b] += (tru[i].p[a] - ct[a]) * (mine[i].p[b] - cm[b]);
         lh_pose W = {{1, 0, 0, 0}, {0, 0, 0}};
-        if (lh_nearest_rotation(cov, &W.q) != 0) {
+        if (!by_positions || lh_nearest_rotation(cov, &W.q) != 0) {
             quat sum = {0, 0, 0, 0}, ref = quat_mul(tru[0].q, quat_conj(mine[0].q));
             for (size_t i = 0; i < m; i++) {
                 quat d = quat_mul(tru[i].q, quat_conj(mine[i].q));

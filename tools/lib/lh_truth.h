@@ -4,12 +4,14 @@
  * against it, for hmd-bench lighthouse's wire rows and the light tests.
  *
  * Scoring: the poses from skip_s after the first on, each against the truth
- * interpolated at its ticks, after the best rigid alignment of the two
- * worlds' positions (Kabsch: rotation and translation, no scale; as
- * tools/pose_truth.py aligns them; the mean of truth * pose^-1 where the
- * track is too flat for it). The tracker's world is the headset's start,
- * the truth's is the synthesiser's: only their relation is arbitrary, so
- * only it is taken out.
+ * interpolated at its ticks, after a rigid alignment of the two worlds:
+ * by_positions 1, Kabsch on the positions (rotation and translation, no
+ * scale; as tools/pose_truth.py aligns them), else the rotation as the
+ * mean of truth * pose^-1 over the poses (well defined on a track that
+ * hardly moves, where Kabsch's rotation is noise) and the translation as
+ * the mean offset. The tracker's world is the headset's start, the truth's
+ * is the synthesiser's: only their relation is arbitrary, so only it is
+ * taken out.
  *
  * Units: metres and quaternions in; millimetres and degrees out.
  * Thread rules: pure on caller memory (the truth is allocated by read).
@@ -47,6 +49,6 @@ int lh_truth_at(const lh_truth *t, uint64_t ticks, lh_pose *out);
 /* poses[i] at ticks[i] (n of them, in time order); errors NAN when fewer
  * than 10 could be scored. */
 void lh_truth_score(const lh_truth *t, const lh_pose *poses, const uint64_t *ticks, size_t n, double skip_s,
-                    lh_truth_errors *out);
+                    int by_positions, lh_truth_errors *out);
 
 #endif
