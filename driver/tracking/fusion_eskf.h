@@ -21,7 +21,16 @@
  *   correlation time tau = FUSION_ESKF_ALPHA_TAU_S (0.04 s) and stationary
  *   std FUSION_ESKF_ALPHA_STD (50 rad/s^2, a brisk head turn).
  *   Q_omega = 1e-2 dt (rad/s)^2, Q_alpha = std^2 (1 - phi^2), Q_b = 1e-6 dt.
- *   q' = q * exp(omega dt),  Pq += Q_theta dt, Q_theta = 1e-6 rad^2/s.
+ *   q' = q * exp(omega dt),  Pq += Q_theta dt, Q_theta = 1e-6 (1 +
+ *   |omega|^2 / omega_r^2) rad^2/s, omega_r = 0.4 rad/s: a gyro's scale
+ *   and axis-alignment errors turn the attitude in proportion to the rate,
+ *   so the tilt is less certain the faster the head turns, and the
+ *   accelerometer's pull is quicker then (gain ~ sqrt(Q_theta / S_a): its
+ *   time constant 1.3 s at rest, 0.5 s at 1 rad/s, 0.13 s at 4 rad/s). The
+ *   trade-off it resolves is measured on BROAD: a fixed time constant short
+ *   enough for the tapping trial's fast turns (0.1-0.3 s) passes the slow
+ *   trials' translation (their tilt error +20-40 %); one long enough for
+ *   those lets the fast turns' gyro error stand (bench: broad.csv).
  *   A reported rate is the mean over the interval that it ends (what a
  *   sensor's averaging or decimation filter hands out), so the interval
  *   is integrated with this sample's rate, not the trapezoid of two: on
@@ -46,7 +55,9 @@
  *                            and a slow hand drift taken for stillness
  *                            becomes a bias; the long mean is robust.
  *   bias, while moving:      once the tilt has settled (Pq below twice its
- *                            steady state, the reference a second old), the
+ *                            steady state at rest, so only while turning
+ *                            slower than ~omega_r; the reference a second
+ *                            old), the
  *                            tilt corrections are on average the drift the
  *                            bias error makes: b -= R^T theta_c / tau_b,
  *                            tau_b = 100 s (the heading axis gets nothing:
@@ -58,7 +69,8 @@
  *                            (H = diag(1,0,1) in world), R_a = S_a / (dt
  *                            w_a), S_a = Q_theta tau_c^2: a noise density,
  *                            so that the steady gain is dt / tau_c at any
- *                            sample rate (tau_c = 1 s; a per-sample R made
+ *                            sample rate (tau_c = 1.3 s at rest, shorter
+ *                            while turning, see Q_theta; a per-sample R made
  *                            the correction 1.6 s at 1 kHz and 3 s at 286
  *                            Hz); K = Pq / (Pq + R_a); q = (1, K r / 2) * q,
  *                            normalised: exp(K r) to first order (exact to
@@ -70,9 +82,11 @@
  * filter's world frame; each tilt correction turns its states with the
  * frame, so it stays the strapdown-frame average (VQF's idea, Laidig & Seel
  * 2023). Two stages, time constants in seconds:
- *   1. a mean weighted by age (weights 1, 2, 3, ...) for its first 0.4 s,
- *      then exponential, 0.2 s: at the start its error from a bounded motion
- *      falls as swing / t^2 (a plain mean's hard edge costs v(0) / t);
+ *   1. a mean weighted by age (weights 1, 2, 3, ...) for its first 0.2 s,
+ *      then exponential, 0.1 s: at the start its error from a bounded motion
+ *      falls as swing / t^2 (a plain mean's hard edge costs v(0) / t). It
+ *      takes out what is fast (taps, a 2 Hz shake at 4 g) before stage 2;
+ *      its lag adds to the reference's, so it is no longer than that;
  *   2. a second-order Butterworth low-pass (omega_n = sqrt 2 / 2.5 s, VQF's
  *      form), semi-implicit Euler. Against a cascade of two first-order
  *      stages of the same lag it attenuates linear acceleration (the second
@@ -92,16 +106,31 @@
  * Clips. A clipped accelerometer axis enters the reference at its clip
  * level and, once the clip is over, with the excess its edge slopes imply
  * (fusion_clip.h): on BROAD's fast trial the tilt error fell from 49 deg
- * (clipped samples left out) to 6. A clipped gyro axis gets no gyro update
- * and holds its reading, the bound the true rate is known to exceed; the
- * tilt variance grows as (sigma_x t)^2 over the clip's time t, sigma_x = 2
- * rad/s, so the accelerometer takes the tilt back at once when trusted
- * again. Holding, against extrapolating with the decaying alpha (the
- * optimum on synthetic turns far past the range): BROAD's fast trial, with
- * optical truth, 1.0 deg RMS / 6.4 max against 2.1 / 11.8; its clips are
- * 40-70 ms, 5-10 % past the range, and the extrapolation overshoots them.
- * On a synthetic 700 deg/s yank the hold loses what the clip hides (19
- * deg, against 3.7 extrapolated) until the accelerometer brings it back.
+ * (clipped samples left out) to 6. A clipped gyro axis gets no gyro update;
+ * its rate is the reading, the bound the true rate is known to exceed, plus
+ * this model's own extrapolation of the slope it entered with (alpha,
+ * decaying with tau), and once the clip is over fusion_clip's cubic through
+ * its edges replaces that guess: q turns by the difference, one sample
+ * after the clip's end, and the accelerometer waits for it (no gravity
+ * update on that sample). The tilt variance is left as it was before the
+ * clip: the fill restores what the clip hid to a few percent, and the
+ * gravity reference right after the motion that clipped is less sure than
+ * that (BROAD's fast trial: 1.31 deg RMS with the fill trusted, 1.45 with
+ * 5 % of it as the tilt's std, 1.62 with 25 %). Only a rejected fill
+ * (held) grows the variance, as (sigma_x T)^2 over the clip's duration T,
+ * sigma_x = 2 rad/s, so that the accelerometer takes the tilt back at once.
+ * Holding the reading instead, with the accelerometer snapping the tilt
+ * back at the clip's end, loses what the clip hides until the reference
+ * brings it back (19 deg on a synthetic 700 deg/s yank read by a 500 deg/s
+ * gyro, against 3.8 at worst here), yet scores better on BROAD's fast
+ * trial (0.99 against 1.31 deg RMS, max 6.4 against 6.2) although the
+ * fills match its optical truth's missing rotation: inside the clips the
+ * fill is far better (1.7 against 4.2 deg RMS), but from 0.3 s after them
+ * the estimate follows a gravity reference that the fast translation has
+ * pulled several degrees off (3.8 against 2.0 deg RMS over 0.3-2 s after);
+ * correcting the reference's samples taken during a clip by the fill
+ * changed nothing (1.34), and why the held path's reference stays closer
+ * is not understood.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude
@@ -159,7 +188,7 @@
 /* What the step needs of dt alone: phi = exp(-dt / tau), gk = tau (1 - phi),
  * 2 gk, gk^2, phi^2, Q_alpha, Q_omega and Q_b for that dt. */
 typedef struct eskf_dt_terms {
-    double dt, phi, gk, gk2, gkk, phi2, qa, qw, qb;
+    double dt, phi, gk, gk2, gkk, phi2, qa, qw, qb, qth;
     double wn2dt, dampdt; /* the gravity reference's omega_n^2 dt and 2 zeta omega_n dt */
     double ra;            /* R_a at w_a = 1 for this dt: S_a / dt */
 } eskf_dt_terms;
@@ -178,14 +207,14 @@ typedef struct fusion_eskf {
     double acc_lp[3]; /* the gravity reference: specific force low-passed in this
                          filter's world frame, m/s^2 (fusion_eskf.c) */
     double acc_lv[3]; /* its rate of change, m/s^3 (the filter is second order) */
-    double acc_m1[3]; /* the first stage: a 0.2 s running mean */
+    double acc_m1[3]; /* the first stage: a 0.1 s running mean */
     double acc_young[3]; /* the reference while young: a mean weighted by age */
     double mb_sum[3];    /* tilt corrections summed for the motion bias (world) */
     int mb_count;
     double ref_age_s; /* since the reference (re)started */
-    double held_s;    /* since the current gyro clip began; 0: none */
     int was_still;    /* the previous sample was still */
     fusion_clip acc_clip[3]; /* per headset axis: the accelerometer's clips */
+    fusion_clip_gyro gyro_clip; /* the gyro's clips (fusion_clip.h) */
     double lp_n2, lp_inv_n; /* |acc_lp|^2 and 1 / |acc_lp| after the last sample */
 } fusion_eskf;
 

@@ -116,6 +116,10 @@
 /* Past orientations kept to meet a light pose at its own ticks: 128 ms (a
  * capture's first light arrives up to 85 ms behind the IMU). */
 #define TRACK6_RING 128
+/* After a clipped sample the IMU path stays suspect this long: the
+ * orientation it left off carries gravity into the linear acceleration
+ * (track6_ekf's too). */
+#define TRACK6_CLIP_HOLD_S 0.1
 
 /* Zero is the default for every field. */
 typedef struct track6_config {
@@ -188,5 +192,10 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
  * or ignored. */
 int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q);
 void track6_get(const track6 *t, double horizon_s, track6_pose *out);
+/* The light world was turned (a re-level, lh_tracker_level.h): every
+ * world quantity goes through x' = r x + tr (vectors through r), the
+ * covariance is kept (a turn of a few degrees), world_gen grows. 1 when
+ * applied (0: no world yet, or a non-finite transform). */
+int track6_rebase(track6 *t, quat r, const double tr[3]);
 
 #endif
