@@ -384,7 +384,8 @@ int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *o
             t->stats.first_hit_ticks = h->ticks;
             t->boot_t0 = h->ticks;
         }
-        if (!t->world && (int64_t)(h->ticks - t->newest_ticks) > (int64_t)(LH_TRACKER_BOOT_GAP_S * LH_TICKS_PER_S)) {
+        if (!t->world && t->newest_ticks &&
+            (int64_t)(h->ticks - t->newest_ticks) > (int64_t)(LH_TRACKER_BOOT_GAP_S * LH_TICKS_PER_S)) {
             /* light long before this hit (a stale report's): the boot starts here */
             lh_tracker_boot_reset(t);
             t->boot_t0 = t->stats.first_hit_ticks = h->ticks;

@@ -48,8 +48,9 @@ void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose);
  * pending), -1 when the window cannot show it yet. */
 int lh_tracker_switch_cal(lh_tracker *t, int s);
 /* How far the pose the window gives now is from before (the same hits
- * before a calibration switch), m, -1 when no pose came out; the largest is
- * kept in stats.switch_jump_m. */
+ * before a calibration switch), m, -1 when no pose came out. */
 double lh_tracker_window_moved(lh_tracker *t, const lh_tracker_pose *before);
+/* A switch's move of the pose: the largest is kept in stats.switch_jump_m. */
+void lh_tracker_note_switch(lh_tracker *t, double moved_m);
 
 #endif

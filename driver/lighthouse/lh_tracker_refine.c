@@ -79,7 +79,7 @@ int lh_tracker_switch_cal(lh_tracker *t, int s)
     st->cal_pending = 0;
     st->ref_n = 0;
     if (had)
-        lh_tracker_window_moved(t, &before);
+        lh_tracker_note_switch(t, lh_tracker_window_moved(t, &before));
     return 0;
 }
 

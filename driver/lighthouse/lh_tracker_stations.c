@@ -92,9 +92,13 @@ double lh_tracker_window_moved(lh_tracker *t, const lh_tracker_pose *before)
     double d2 = 0;
     for (int k = 0; k < 3; k++)
         d2 += pow(after.world_from_head.p[k] - before->world_from_head.p[k], 2);
-    if (sqrt(d2) > t->stats.switch_jump_m)
-        t->stats.switch_jump_m = sqrt(d2);
     return sqrt(d2);
+}
+
+void lh_tracker_note_switch(lh_tracker *t, double moved_m)
+{
+    if (moved_m > t->stats.switch_jump_m)
+        t->stats.switch_jump_m = moved_m;
 }
 
 void lh_tracker_set_station_info(lh_tracker *t, int s, const lh_station_info *info)
@@ -117,24 +121,15 @@ void lh_tracker_set_station_info(lh_tracker *t, int s, const lh_station_info *in
         int had = t->world && lh_tracker_solve_window(t, -1, &before, NULL) == 0;
         st->cal_in_use = 1;
         int placed = lh_tracker_place_from_boot(t, s) == 0;
-        if (t->boot_min_n > 1) {
-            /* a still boot's means */
-            if (!placed)
-                st->calibrated = 0; /* placed again from tracked poses */
-            else if (had)
-                lh_tracker_window_moved(t, &before);
+        double moved = placed && had ? lh_tracker_window_moved(t, &before) : -1.0;
+        /* A still boot's means, or one moving window's where the re-solve
+         * hardly moves the pose (far from that window it can move the
+         * world by millimetres). Else, or when the means no longer solve
+         * (a reflection in one of them), the station keeps its view
+         * instead (below). */
+        if (placed && (t->boot_min_n > 1 || (moved >= 0 && moved <= LH_TRACKER_SWITCH_MAX_M))) {
+            lh_tracker_note_switch(t, moved);
             return;
-        }
-        /* one moving window's hits: far from there the re-solve can move
-         * the world; then the station keeps its view instead (below) */
-        if (placed && had) {
-            double saved = t->stats.switch_jump_m;
-            t->stats.switch_jump_m = 0;
-            double moved = lh_tracker_window_moved(t, &before);
-            t->stats.switch_jump_m = saved > t->stats.switch_jump_m ? saved : t->stats.switch_jump_m;
-            if (moved >= 0 && moved <= LH_TRACKER_SWITCH_MAX_M)
-                return;
-            t->stats.switch_jump_m = saved;
         }
         st->world_from_station = kept;
     }
