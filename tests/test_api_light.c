@@ -203,6 +203,13 @@ static void test_index_lh2_cal(void **state)
     assert_true(first < 1.0);
     assert_poses_to_the_end(r);
     assert_true(r->info.tracker.switch_jump_m < 0.001);
+    /* The headset rests at both ends: the light world must not turn. Eight
+     * stale hits 56 s before the rest once ended the boot at once, from
+     * three sweeps of one station, and the first re-solve turned the world
+     * 39 deg. */
+    double turned = quat_angle_between(r->poses[0].world_from_head.q, r->poses[r->n - 1].world_from_head.q);
+    print_message("index_lh2_cal: first to last pose turned %.3f deg\n", turned * 180 / M_PI);
+    assert_true(turned < 2.0 * M_PI / 180);
     /* the fused pose holds still as the light does (its world turns while
      * the stations are refined: the filter must turn with it) */
     int m = 0, mf = 0;

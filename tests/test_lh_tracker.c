@@ -141,6 +141,43 @@ static void test_world_pulled_not_jumped(void **state)
     }
 }
 
+/* Hits long before the rest (a stale report's, as index_lh2_cal starts
+ * with) must not count as boot time: the world waits boot_s of the real
+ * light and is made from both stations. (Once it was made from three
+ * sweeps of one station, and the first re-solve turned it 39 deg.) */
+static void test_stale_light_restarts_boot(void **state)
+{
+    (void)state;
+    lhs_world w;
+    lhs_world_init(&w, LH_GEN1, 9, 1);
+    lh_tracker *t = malloc(sizeof *t);
+    assert_non_null(t);
+    lh_tracker_init(t, NULL, &w.model);
+    synth_rng r;
+    synth_rng_seed(&r, 9, 9);
+    lh_hit h[512];
+    int n = lhs_slot_hits(&w, LHS_STILL, &r, 0, h, 512);
+    assert_true(n > 8);
+    lh_tracker_pose p[2];
+    lh_tracker_push(t, h, 8, p, 2); /* the stale ones */
+    const uint64_t later = 56ull * 48000000ull;
+    int stations_at_first = 0;
+    for (int64_t k = 1; k < 200 && !t->stats.have_first_pose; k++) {
+        n = lhs_slot_hits(&w, LHS_STILL, &r, k, h, 512);
+        for (int i = 0; i < n; i++)
+            h[i].ticks += later;
+        if (lh_tracker_push(t, h, n, p, 2) > 0)
+            stations_at_first = p[0].stations;
+    }
+    assert_true(t->stats.have_first_pose);
+    double first_s = (double)(t->stats.first_pose_ticks - later) / 48e6;
+    print_message("stale light: first pose %.3f s into the real light, from %d stations\n", first_s,
+                  stations_at_first);
+    assert_true(first_s >= 0.3);
+    assert_int_equal(stations_at_first, 2);
+    free(t);
+}
+
 static void test_bad_hits_counted(void **state)
 {
     (void)state;
@@ -168,6 +205,7 @@ int main(void)
         cmocka_unit_test(test_neck_turn),
         cmocka_unit_test(test_one_station_and_late_station),
         cmocka_unit_test(test_world_pulled_not_jumped),
+        cmocka_unit_test(test_stale_light_restarts_boot),
         cmocka_unit_test(test_bad_hits_counted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
