@@ -203,6 +203,13 @@ static void test_index_lh2_cal(void **state)
     assert_true(first < 1.0);
     assert_poses_to_the_end(r);
     assert_true(r->info.tracker.switch_jump_m < 0.001);
+    /* The headset rests at both ends: the light world must not turn. Eight
+     * stale hits 56 s before the rest once ended the boot at once, from
+     * three sweeps of one station, and the first re-solve turned the world
+     * 39 deg. */
+    double turned = quat_angle_between(r->poses[0].world_from_head.q, r->poses[r->n - 1].world_from_head.q);
+    print_message("index_lh2_cal: first to last pose turned %.3f deg\n", turned * 180 / M_PI);
+    assert_true(turned < 2.0 * M_PI / 180);
     /* the fused pose holds still as the light does (its world turns while
      * the stations are refined: the filter must turn with it) */
     int m = 0, mf = 0;
@@ -262,7 +269,7 @@ static void test_fast_turn_wire(void **state)
             at[i] = r->poses[i].ticks;
         }
         lh_truth_errors e;
-        lh_truth_score(&tr, p, at, r->n, 2.0, &e);
+        lh_truth_score(&tr, p, at, r->n, 2.0, 1, &e);
         print_message("fast turn, seed %llu: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f/%.3f deg; "
                       "switch moved %.3f mm, largest station step %.3f mm\n",
                       (unsigned long long)seed, e.n, e.rms_mm, e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg,
