@@ -64,6 +64,7 @@ void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
     }
     m->pb = ESKF_P0_BIAS;
     m->pq = ESKF_P0_THETA;
+    m->wh2 = 0.0;
     m->started = 0;
     m->acc_lp[0] = m->acc_lp[1] = m->acc_lp[2] = 0.0;
     m->acc_lv[0] = m->acc_lv[1] = m->acc_lv[2] = 0.0;
@@ -227,6 +228,12 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
             m->p11[i] = m->p11[0];
         }
     double rv[3], w2 = 0.0;
+    /* World up in the headset frame (the second row of R(q)): the rate
+     * about it turns the heading only. */
+    const quat q0 = st->q;
+    const double up[3] = {2.0 * (q0.x * q0.y + q0.w * q0.z), 1.0 - 2.0 * (q0.x * q0.x + q0.z * q0.z),
+                          2.0 * (q0.y * q0.z - q0.w * q0.x)};
+    double wup = 0.0;
     for (int i = 0; i < 3; i++) {
         double om0 = m->om[i];
         double om = om0 + gk * m->al[i], al = m->al[i] * phi, b = m->b[i];
@@ -253,13 +260,17 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         m->b[i] = b;
         rv[i] = om * dt;
         w2 += om * om;
+        wup += om * up[i];
     }
     st->flags |= FUSION_FLAG_ALPHA_FILTERED;
     /* Unit times unit: renormalised once, after the correction. */
     quat q = quat_mul(st->q, quat_exp(rv));
-    /* The gyro's scale and axis errors turn the attitude in proportion to
-     * the rate: Q_theta grows with |omega|^2 (fusion_eskf.h). */
-    m->pq += c->qth * (1.0 + w2 * (1.0 / (ESKF_TILT_RATE_REF_RAD_S * ESKF_TILT_RATE_REF_RAD_S)));
+    /* The gyro's scale and axis errors turn the tilt in proportion to the
+     * rate about the horizontal axes: Q_theta grows with its square
+     * (fusion_eskf.h). The previous sample's rate: one sample late, and
+     * off the chain from this sample's rate to its q. */
+    m->pq += c->qth * (1.0 + m->wh2 * (1.0 / (ESKF_TILT_RATE_REF_RAD_S * ESKF_TILT_RATE_REF_RAD_S)));
+    m->wh2 = w2 - wup * wup;
     if (trusted != 7u) {
         /* A clip: the rate beyond the reading is unknown, and so is the
          * tilt it turns: the variance grows as (sigma_x t)^2 over the

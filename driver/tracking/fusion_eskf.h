@@ -22,13 +22,18 @@
  *   std FUSION_ESKF_ALPHA_STD (50 rad/s^2, a brisk head turn).
  *   Q_omega = 1e-2 dt (rad/s)^2, Q_alpha = std^2 (1 - phi^2), Q_b = 1e-6 dt.
  *   q' = q * exp(omega dt),  Pq += Q_theta dt, Q_theta = 1e-6 (1 +
- *   |omega|^2 / omega_r^2) rad^2/s, omega_r = 0.4 rad/s: a gyro's scale
- *   and axis-alignment errors turn the attitude in proportion to the rate,
- *   so the tilt is less certain the faster the head turns, and the
- *   accelerometer's pull is quicker then (gain ~ sqrt(Q_theta / S_a): its
- *   time constant 1.3 s at rest, 0.5 s at 1 rad/s, 0.13 s at 4 rad/s). The
- *   trade-off it resolves is measured on BROAD: a fixed time constant short
- *   enough for the tapping trial's fast turns (0.1-0.3 s) passes the slow
+ *   |omega_h|^2 / omega_r^2) rad^2/s, omega_r = 0.4 rad/s, omega_h the
+ *   rate about the horizontal axes (omega less its part along world up,
+ *   the second row of R(q)): a gyro's scale and axis-alignment errors
+ *   turn the attitude in proportion to the rate, and what turns about a
+ *   horizontal axis turns the tilt (a turn about the vertical turns the
+ *   heading). So the tilt is less certain the faster the head pitches or
+ *   rolls, and the accelerometer's pull is quicker then (gain ~ sqrt(
+ *   Q_theta / S_a): its time constant 1.3 s at rest, 0.5 s at 1 rad/s,
+ *   0.13 s at 4 rad/s), while a fast yaw, whose lever arm puts centripetal
+ *   acceleration into the reference, keeps the slow gain. The trade-off
+ *   it resolves is measured on BROAD: a fixed time constant short enough
+ *   for the tapping trial's fast turns (0.1-0.3 s) passes the slow
  *   trials' translation (their tilt error +20-40 %); one long enough for
  *   those lets the fast turns' gyro error stand (bench: broad.csv).
  *   A reported rate is the mean over the interval that it ends (what a
@@ -55,8 +60,9 @@
  *                            and a slow hand drift taken for stillness
  *                            becomes a bias; the long mean is robust.
  *   bias, while moving:      once the tilt has settled (Pq below twice its
- *                            steady state at rest, so only while turning
- *                            slower than ~omega_r; the reference a second
+ *                            steady state at rest, so only while pitching
+ *                            and rolling slower than ~omega_r; the
+ *                            reference a second
  *                            old), the
  *                            tilt corrections are on average the drift the
  *                            bias error makes: b -= R^T theta_c / tau_b,
@@ -155,7 +161,8 @@
  * did not (FMA, -O3, loop unrolling: 0 %).
  * The gravity reference's second stage, the clip trackers' history and
  * the motion bias add ~20 flops, one rotation (R^T of a correction) and no
- * division to the usual sample. Measured with hmd-bench predict's
+ * division to the usual sample; the rate-dependent Q_theta ~15 flops,
+ * kept off the chain by taking the previous sample's rate. Measured with hmd-bench predict's
  * fusion_update_ns and, for a change, the old and new code built into one
  * process and timed alternately (min of 40 passes; the VM has slow and
  * fast phases, so only such A/B pairs compare): the numbers are in the
@@ -185,6 +192,7 @@ typedef struct fusion_eskf {
     double p00[3], p01[3], p11[3]; /* covariance of (omega, alpha), per axis */
     double pb;                     /* variance of b, the same on every axis */
     double pq;         /* tilt error variance (world x and z), rad^2; see above */
+    double wh2;        /* the last |omega|^2 about the horizontal axes, (rad/s)^2 */
     int started;
     eskf_dt_terms dtc[2]; /* for the last two dt seen, see fusion_eskf.c */
     int dtc_next;
