@@ -419,6 +419,47 @@ static void test_saturation(void **state)
 }
 
 /*
+ * The ESKF's tilt gain follows the rate about the horizontal axes
+ * (fusion_eskf.h, Q_theta). A head pitching on and on at w = 1 rad/s
+ * read by a gyro 2 % fast drifts the tilt at d = 0.02 rad/s. Against it
+ * stand the reference's lag tau_r (its two stages, 0.1 + 2.5 s) and the
+ * correction's time constant tau_c, and the steady error is d (tau_r +
+ * tau_c) (small angles: e' = d - K rho, rho' = (e - rho) / tau_r - K rho,
+ * K = 1 / tau_c). With tau_c = 1.3 s / sqrt(1 + (w / 0.4 rad/s)^2) = 0.48 s
+ * that is 3.53 deg; a gain that ignored the rate (1.3 s) would leave 4.47
+ * (the fixed 1 s gain and 0.2 s first stage before it: 3.90 measured).
+ * The bound: the model's 3.53 within 5 %.
+ */
+static void test_eskf_tilt_gain_follows_rate(void **state)
+{
+    (void)state;
+    const double w = 1.0, scale = 0.02;
+    fusion_filter f;
+    init_method(&f, FUSION_DEFAULT);
+    quat truth = quat_identity();
+    double sum = 0.0;
+    int n = 0;
+    for (int k = 0; k < 20000; k++) {
+        double rv[3] = {w * SYNTH_DT_S, 0.0, 0.0}, up[3] = {0.0, SYNTH_G, 0.0};
+        truth = quat_normalize(quat_mul(truth, quat_exp(rv)));
+        hmd_imu_sample smp = {.ticks = 1000 + (uint64_t)k * SYNTH_TICKS_PER_SAMPLE};
+        quat_rotate_unit(quat_conj(truth), up, smp.acc_m_s2);
+        smp.gyro_rad_s[0] = w * (1.0 + scale);
+        fusion_update(&f, &smp);
+        check_state(&f.st);
+        if (k >= 10000) {
+            sum += synth_tilt_error(truth, f.st.q);
+            n++;
+        }
+    }
+    double tau_c = 1.3 / sqrt(1.0 + (w / 0.4) * (w / 0.4));
+    double model = w * scale * (2.6 + tau_c), mean = sum / n;
+    if (!(fabs(mean - model) < 0.05 * model))
+        fail_msg("tilt %.3f deg while pitching at %.1f rad/s, model %.3f", mean / DEG, w,
+                 model / DEG);
+}
+
+/*
  * The ESKF computes one covariance for the three axes while they are equal
  * to the bit (fusion_eskf.c). The yank clips the pitch axis: on every
  * clipped sample the axes go separate ways; whenever the shared path is on,
@@ -696,6 +737,7 @@ int main(void)
         cmocka_unit_test(test_shake_start_with_lever_arm),
         cmocka_unit_test(test_gravity_alignment_from_wrong_tilt),
         cmocka_unit_test(test_saturation),
+        cmocka_unit_test(test_eskf_tilt_gain_follows_rate),
         cmocka_unit_test(test_eskf_shared_covariance),
         cmocka_unit_test(test_dropped_samples),
         cmocka_unit_test(test_duplicates_and_backwards),
