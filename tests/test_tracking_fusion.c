@@ -156,6 +156,48 @@ static void test_bias_learned_when_still(void **state)
     }
 }
 
+/* An accelerometer whose reading drifts at rest (settling, temperature:
+ * BROAD's trial 12 moves 0.3 deg in 13 s of rest) is not a slow turn. The
+ * stillness test's gravity direction is compared with an anchor at most
+ * FUSION_STILL_REANCHOR_S (5 s) old, so it asks for 0.3 deg in 5 s, 0.06
+ * deg/s, against which a 0.02 deg/s drift (0.1 deg per anchor) stays
+ * still throughout (with an anchor from where the stillness began it
+ * passed 0.3 deg after 15 s and was not still for 2 s each time: 84.5 %
+ * still over 1-30 s), while a 0.5 deg/s tilt (test_tracking_clip's slow
+ * pitch) and a 0.2 deg/s one, 1 deg per anchor, are turns. Measured:
+ * 100 % still with the drift, 1.6 % at 0.2 deg/s. */
+static double still_share_with_drift(double rate_rad_s)
+{
+    synth s;
+    synth_init(&s, SYNTH_STILL, 21, GYRO_NOISE, ACC_NOISE, quat_identity());
+    fusion_filter f;
+    init_method(&f, FUSION_DEFAULT);
+    int still = 0, n = 0;
+    for (int k = 0; k < 30000; k++) {
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        double th = rate_rad_s * k * SYNTH_DT_S, c = cos(th), sn = sin(th);
+        double ay = smp.acc_m_s2[1], az = smp.acc_m_s2[2];
+        smp.acc_m_s2[1] = ay * c - az * sn;
+        smp.acc_m_s2[2] = ay * sn + az * c;
+        fusion_update(&f, &smp);
+        if (k >= 1000) {
+            still += (f.st.flags & FUSION_FLAG_STILL) != 0;
+            n++;
+        }
+    }
+    return (double)still / n;
+}
+
+static void test_accel_drift_at_rest_is_rest(void **state)
+{
+    (void)state;
+    double slow = still_share_with_drift(0.02 * DEG), turn = still_share_with_drift(0.2 * DEG);
+    if (!(slow > 0.99) || !(turn < 0.5))
+        fail_msg("still %.1f %% of 1-30 s with a 0.02 deg/s drift, %.1f %% with 0.2 deg/s",
+                 100 * slow, 100 * turn);
+}
+
 /* Still headset: the orientation must not wander. From 4 s to 8 s (after the
  * start-up convergence: a start error of <= 0.5 deg decays to e^-4 of it,
  * 0.009 deg, with the 1 s time constants) no method moves more than 0.05 deg
@@ -726,6 +768,7 @@ int main(void)
         cmocka_unit_test(test_gyro_exact_constant_rate),
         cmocka_unit_test(test_gyro_drift_from_known_bias),
         cmocka_unit_test(test_bias_learned_when_still),
+        cmocka_unit_test(test_accel_drift_at_rest_is_rest),
         cmocka_unit_test(test_still_jitter),
         cmocka_unit_test(test_moving_scenes),
         cmocka_unit_test(test_shake_start_with_lever_arm),

@@ -20,6 +20,7 @@
 #define FUSION_STILL_VAR_CAP 100.0
 #define FUSION_STILL_ACC_DIR_RAD 0.005 /* 0.3 deg */
 #define FUSION_STILL_TURN_S 2.0
+#define FUSION_STILL_REANCHOR_S 5.0
 #define FUSION_STILL_GYRO_MEAN_SURE 0.005
 #define FUSION_BIAS_SURE_S 10.0
 #define FUSION_BIAS_FAST_S 2.0
@@ -140,7 +141,10 @@ static void fusion_stillness(fusion_filter *f, const double g[3], const double a
          * horizontal axis below the gyro gate moves it (0.5 deg/s: past
          * FUSION_STILL_ACC_DIR_RAD, 0.3 deg, in 0.6 s, where the 0.1 s
          * mean's noise is ~0.05 deg). The anchor is the mean where the
-         * stillness began. */
+         * stillness began, renewed every FUSION_STILL_REANCHOR_S: what
+         * moves slower than 0.3 deg in that time is the accelerometer's
+         * own drift at rest (fusion.h `still`), and a turn that slow is
+         * below every gyro gate's bias error too. */
         const double *u = f->acc_mean, *v = f->still_acc_dir;
         double c0 = u[1] * v[2] - u[2] * v[1], c1 = u[2] * v[0] - u[0] * v[2],
                c2 = u[0] * v[1] - u[1] * v[0];
@@ -152,12 +156,16 @@ static void fusion_stillness(fusion_filter *f, const double g[3], const double a
              * before it moves the direction this far is caught at its
              * next step and never flagged. */
             memcpy(f->still_acc_dir, f->acc_mean, sizeof f->still_acc_dir);
+            f->still_anchor_s = 0.0;
             f->still_s = -FUSION_STILL_TURN_S;
             return;
         }
+        f->still_anchor_s += dt;
     }
-    if (still && f->still_s == 0.0)
+    if (still && (f->still_s == 0.0 || f->still_anchor_s >= FUSION_STILL_REANCHOR_S)) {
         memcpy(f->still_acc_dir, f->acc_mean, sizeof f->still_acc_dir);
+        f->still_anchor_s = 0.0;
+    }
     f->still_s = still ? f->still_s + dt : 0.0;
 }
 

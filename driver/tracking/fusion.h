@@ -68,8 +68,11 @@
  *           price of learning an uncalibrated gyro; 0.005 once 10 s have:
  *           a bias drifts over minutes, a mean further off is a slow turn),
  *           the accelerometer mean within 0.3 deg of its direction where the
- *           stillness began (a slow turn about a horizontal axis moves it;
- *           once it has, not still for 2 s, from a new anchor), accel std
+ *           stillness began or 5 s ago, whichever is later (a slow turn
+ *           about a horizontal axis moves it; once it has, not still for
+ *           2 s, from a new anchor; so it asks for 0.06 deg/s, and an
+ *           accelerometer that drifts slower at rest, settling or warming,
+ *           is still: BROAD's trial 12 moved 0.3 deg in 13 s), accel std
  *           < 0.2 m/s^2 (twice the noise of the noisiest accelerometer
  *           seen, BROAD's 0.07 m/s^2 per axis: at 0.1 a third of its rest
  *           went undetected), ||accel mean| - g| < 0.3 m/s^2 (compared
@@ -156,6 +159,7 @@ typedef struct fusion_filter {
     double gyro_mean[3], acc_mean[3], gyro_var, acc_var;
     double still_s, still_total_s;
     double still_acc_dir[3]; /* the accelerometer mean where the stillness began */
+    double still_anchor_s;   /* since still_acc_dir was taken */
     double acc_lp[3];        /* low-passed specific force, averaged in the gyro-only
                                 (strapdown) world, seen from the head; m/s^2 */
     int acc_lp_started;
