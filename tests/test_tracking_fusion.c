@@ -156,6 +156,48 @@ static void test_bias_learned_when_still(void **state)
     }
 }
 
+/* An accelerometer whose reading drifts at rest (settling, temperature:
+ * BROAD's trial 12 moves 0.3 deg in 13 s of rest) is not a slow turn. The
+ * stillness test's gravity direction is compared with an anchor at most
+ * FUSION_STILL_REANCHOR_S (5 s) old, so it asks for 0.3 deg in 5 s, 0.06
+ * deg/s, against which a 0.02 deg/s drift (0.1 deg per anchor) stays
+ * still throughout (with an anchor from where the stillness began it
+ * passed 0.3 deg after 15 s and was not still for 2 s each time: 84.5 %
+ * still over 1-30 s), while a 0.5 deg/s tilt (test_tracking_clip's slow
+ * pitch) and a 0.2 deg/s one, 1 deg per anchor, are turns. Measured:
+ * 100 % still with the drift, 1.6 % at 0.2 deg/s. */
+static double still_share_with_drift(double rate_rad_s)
+{
+    synth s;
+    synth_init(&s, SYNTH_STILL, 21, GYRO_NOISE, ACC_NOISE, quat_identity());
+    fusion_filter f;
+    init_method(&f, FUSION_DEFAULT);
+    int still = 0, n = 0;
+    for (int k = 0; k < 30000; k++) {
+        hmd_imu_sample smp;
+        synth_next(&s, &smp);
+        double th = rate_rad_s * k * SYNTH_DT_S, c = cos(th), sn = sin(th);
+        double ay = smp.acc_m_s2[1], az = smp.acc_m_s2[2];
+        smp.acc_m_s2[1] = ay * c - az * sn;
+        smp.acc_m_s2[2] = ay * sn + az * c;
+        fusion_update(&f, &smp);
+        if (k >= 1000) {
+            still += (f.st.flags & FUSION_FLAG_STILL) != 0;
+            n++;
+        }
+    }
+    return (double)still / n;
+}
+
+static void test_accel_drift_at_rest_is_rest(void **state)
+{
+    (void)state;
+    double slow = still_share_with_drift(0.02 * DEG), turn = still_share_with_drift(0.2 * DEG);
+    if (!(slow > 0.99) || !(turn < 0.5))
+        fail_msg("still %.1f %% of 1-30 s with a 0.02 deg/s drift, %.1f %% with 0.2 deg/s",
+                 100 * slow, 100 * turn);
+}
+
 /* Still headset: the orientation must not wander. From 4 s to 8 s (after the
  * start-up convergence: a start error of <= 0.5 deg decays to e^-4 of it,
  * 0.009 deg, with the 1 s time constants) no method moves more than 0.05 deg
@@ -410,6 +452,47 @@ static void test_saturation(void **state)
             fail_msg("%s: max error %.3f deg (naive %.3f), final tilt %.3f deg",
                      fusion_method_name(all_methods[m]), ours / DEG, naive / DEG, tilt / DEG);
     }
+}
+
+/*
+ * The ESKF's tilt gain follows the rate about the horizontal axes
+ * (fusion_eskf.h, Q_theta). A head pitching on and on at w = 1 rad/s
+ * read by a gyro 2 % fast drifts the tilt at d = 0.02 rad/s. Against it
+ * stand the reference's lag tau_r (its two stages, 0.1 + 2.5 s) and the
+ * correction's time constant tau_c, and the steady error is d (tau_r +
+ * tau_c) (small angles: e' = d - K rho, rho' = (e - rho) / tau_r - K rho,
+ * K = 1 / tau_c). With tau_c = 1.3 s / sqrt(1 + (w / 0.4 rad/s)^2) = 0.48 s
+ * that is 3.53 deg; a gain that ignored the rate (1.3 s) would leave 4.47
+ * (the fixed 1 s gain and 0.2 s first stage before it: 3.90 measured).
+ * The bound: the model's 3.53 within 5 %.
+ */
+static void test_eskf_tilt_gain_follows_rate(void **state)
+{
+    (void)state;
+    const double w = 1.0, scale = 0.02;
+    fusion_filter f;
+    init_method(&f, FUSION_DEFAULT);
+    quat truth = quat_identity();
+    double sum = 0.0;
+    int n = 0;
+    for (int k = 0; k < 20000; k++) {
+        double rv[3] = {w * SYNTH_DT_S, 0.0, 0.0}, up[3] = {0.0, SYNTH_G, 0.0};
+        truth = quat_normalize(quat_mul(truth, quat_exp(rv)));
+        hmd_imu_sample smp = {.ticks = 1000 + (uint64_t)k * SYNTH_TICKS_PER_SAMPLE};
+        quat_rotate_unit(quat_conj(truth), up, smp.acc_m_s2);
+        smp.gyro_rad_s[0] = w * (1.0 + scale);
+        fusion_update(&f, &smp);
+        check_state(&f.st);
+        if (k >= 10000) {
+            sum += synth_tilt_error(truth, f.st.q);
+            n++;
+        }
+    }
+    double tau_c = 1.3 / sqrt(1.0 + (w / 0.4) * (w / 0.4));
+    double model = w * scale * (2.6 + tau_c), mean = sum / n;
+    if (!(fabs(mean - model) < 0.05 * model))
+        fail_msg("tilt %.3f deg while pitching at %.1f rad/s, model %.3f", mean / DEG, w,
+                 model / DEG);
 }
 
 /*
@@ -685,11 +768,13 @@ int main(void)
         cmocka_unit_test(test_gyro_exact_constant_rate),
         cmocka_unit_test(test_gyro_drift_from_known_bias),
         cmocka_unit_test(test_bias_learned_when_still),
+        cmocka_unit_test(test_accel_drift_at_rest_is_rest),
         cmocka_unit_test(test_still_jitter),
         cmocka_unit_test(test_moving_scenes),
         cmocka_unit_test(test_shake_start_with_lever_arm),
         cmocka_unit_test(test_gravity_alignment_from_wrong_tilt),
         cmocka_unit_test(test_saturation),
+        cmocka_unit_test(test_eskf_tilt_gain_follows_rate),
         cmocka_unit_test(test_eskf_shared_covariance),
         cmocka_unit_test(test_dropped_samples),
         cmocka_unit_test(test_duplicates_and_backwards),
