@@ -57,7 +57,7 @@ void track6_init(track6 *t, const track6_config *cfg)
 {
     memset(t, 0, sizeof *t);
     track6_config c = cfg ? *cfg : (track6_config){0};
-    c.acc_noise = dflt(c.acc_noise, 0.0001);
+    c.acc_noise = dflt(c.acc_noise, 3e-5);
     c.bias_walk = dflt(c.bias_walk, 1e-4);
     c.clip_noise = dflt(c.clip_noise, 300);
     c.quiet_noise = dflt(c.quiet_noise, 1e-6);
@@ -79,6 +79,9 @@ static int clip_recent(const track6 *t)
 {
     return t->clip_ticks && t->ticks - t->clip_ticks < (uint64_t)(TRACK6_CLIP_HOLD_S * TICKS_PER_S);
 }
+
+/* The IMU quiet for QUIET_S up to the newest sample. */
+static int is_quiet(const track6 *t) { return t->ticks - t->stirred_ticks > (uint64_t)(QUIET_S * TICKS_PER_S); }
 
 static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
@@ -182,7 +185,7 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
     if (sample_flags & HMD_SAMPLE_ANY_SATURATED)
         t->clip_ticks = ticks;
     double qn = t->cfg.acc_noise + (clip_recent(t) ? t->cfg.clip_noise : 0);
-    int quiet = ticks - t->stirred_ticks > (uint64_t)(QUIET_S * TICKS_PER_S);
+    int quiet = is_quiet(t);
     if (quiet)
         qn = t->cfg.quiet_noise;
     for (int k = 0; k < 3; k++) {
@@ -295,10 +298,12 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
     }
     int was_lost = (double)(t->ticks - t->light_ticks) / TICKS_PER_S > t->cfg.lost_s;
     /* after a clip the IMU path was wrong, not the light: its corrections shown at once */
-    int clipped = clip_recent(t);
+    int clipped = clip_recent(t), quiet = is_quiet(t);
     double y[3], S[3], gate = 0;
     for (int k = 0; k < 3; k++) {
-        double smear = t->cfg.light_smear_s * t->x[k][1];
+        /* quiet, the velocity is no motion's (a world turning while refined
+         * moves the light tens of mm and the filter's velocity with it) */
+        double smear = quiet ? 0 : t->cfg.light_smear_s * t->x[k][1];
         double r2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m + smear * smear;
         const double(*P)[3] = t->P[k];
         /* H = [1, -lag, 0] */
