@@ -45,10 +45,10 @@
  *     bias would not. A light pose is a position measurement at its ticks:
  *     H = [1, -lag, 0], lag the time from it to the newest IMU sample.
  *     Its noise is light_sigma_m plus light_smear_s times the speed, per
- *     axis: a solve spans a sweep's hits, and at speed the two stations'
- *     solves disagree by the motion between their sweeps (tens of mm in an
- *     Index yank); with the still noise alone such poses fail the gate and
- *     the IMU alone is left to carry the yank.
+ *     axis (not while quiet, below): a solve spans a sweep's hits, and at
+ *     speed the two stations' solves disagree by the motion between their
+ *     sweeps (tens of mm in an Index yank); with the still noise alone such
+ *     poses fail the gate and the IMU alone is left to carry the yank.
  *     A clipped sample (HMD_SAMPLE_*_SATURATED: a yank past 4 g or 500
  *     deg/s) leaves the IMU path wrong by what was clipped, and the
  *     orientation it integrated carries gravity into the acceleration
