@@ -13,7 +13,7 @@ COMP_SHADER_SRC := $(sort $(wildcard shaders/*.vert shaders/*.frag shaders/*.com
 COMP_SHADER_INC := $(wildcard shaders/*.glsl)
 COMP_SPV    := $(COMP_SHADER_SRC:shaders/%=$(BUILD)/shaders/%.spv)
 COMP_SPV_H  := $(COMP_SHADER_SRC:shaders/%=$(BUILD)/shaders/%.h)
-COMP_GEN    := $(COMP_SPV_H) $(BUILD)/shaders/lsan_supp.inc
+COMP_GEN    := $(COMP_SPV_H) $(BUILD)/shaders/lsan_supp.inc $(BUILD)/shaders/tsan_supp.inc
 COMP_SRC    := $(sort $(filter-out $(COMP_DIR)/hmd-composite.c,$(wildcard $(COMP_DIR)/*.c)))
 COMP_OBJ    := $(COMP_SRC:%.c=$(BUILD)/obj/%.o)
 COMP_TOOL_OBJ := $(BUILD)/obj/$(COMP_DIR)/hmd-composite.o
@@ -35,8 +35,8 @@ $(COMP_SPV_H): $(BUILD)/shaders/%.h: shaders/% $(COMP_SHADER_INC) | $(COMP_STAMP
 	@mkdir -p $(dir $@)
 	glslangValidator -V -Ishaders --vn spv_$(subst .,_,$*) -o $@ $< >/dev/null
 
-# The LSan suppressions as a C string literal (comments and blank lines dropped).
-$(BUILD)/shaders/lsan_supp.inc: tests/compositor/lsan.supp
+# The LSan and TSan suppressions as C string literals (comments and blank lines dropped).
+$(BUILD)/shaders/%_supp.inc: tests/compositor/%.supp
 	@mkdir -p $(dir $@)
 	sed -e '/^#/d' -e '/^[[:space:]]*$$/d' -e 's/\\/\\\\/g' -e 's/"/\\"/g' \
 	    -e 's/^/"/' -e 's/$$/\\n"/' $< > $@.tmp && echo '""' >> $@.tmp && mv $@.tmp $@

@@ -31,8 +31,10 @@ struct compositor_timing;
 int compositor_submit_ref_fetching(struct compositor *c, int channels, uint32_t frame_index,
                                    struct compositor_timing *timing);
 
-/* LeakSanitizer suppressions (tests/compositor/lsan.supp, embedded by the
- * build; compositor_lsan.c exports __lsan_default_suppressions from it). */
+/* LeakSanitizer and ThreadSanitizer suppressions (tests/compositor/lsan.supp,
+ * tsan.supp, embedded by the build; compositor_vk.c hands them to the
+ * sanitizers). */
 extern const char compositor_lsan_supp[];
+extern const char compositor_tsan_supp[];
 
 #endif

@@ -25,7 +25,11 @@ const compositor_spirv compositor_spv_cutoff_fan_vert = SPV(spv_cutoff_fan_vert)
 const compositor_spirv compositor_spv_pattern_frag = SPV(spv_pattern_frag);
 const compositor_spirv compositor_spv_hidden_vert = SPV(spv_hidden_vert);
 
-/* tests/compositor/lsan.supp as a C string (generated: lsan_supp.inc). */
+/* tests/compositor/lsan.supp and tsan.supp as C strings (generated:
+ * lsan_supp.inc, tsan_supp.inc). */
 const char compositor_lsan_supp[] =
 #include "lsan_supp.inc"
+    ;
+const char compositor_tsan_supp[] =
+#include "tsan_supp.inc"
     ;

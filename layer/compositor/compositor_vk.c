@@ -1395,6 +1395,15 @@ __attribute__((visibility("default"))) const char *__lsan_default_suppressions(v
     return compositor_lsan_supp;
 }
 
+/* ThreadSanitizer: lavapipe's threads race among themselves in ways TSan
+ * cannot follow (tests/compositor/tsan.supp has the report); only its own
+ * frames are suppressed. */
+__attribute__((visibility("default"))) const char *__tsan_default_suppressions(void);
+__attribute__((visibility("default"))) const char *__tsan_default_suppressions(void)
+{
+    return compositor_tsan_supp;
+}
+
 /* ---- app-provided eye images ----------------------------------------------- */
 
 int compositor_upload_eye(compositor *c, int eye, const uint8_t *rgba, size_t stride)
