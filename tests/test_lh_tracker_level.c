@@ -1,7 +1,8 @@
 /*
  * lh_tracker_level: rest detection; a world re-levelled from the stations'
  * OOTX gravity (the up onto y, about the headset, once); a rest's world not
- * turned by the stations; and through the device on synthesised captures
+ * turned by the stations; a motion window levelling a world without OOTX;
+ * and through the device on synthesised captures
  * whose start moves (walk, look-around): the world's tilt against the
  * truth's, the re-level announced as a new world generation with its
  * transform, the located position not jumping at it.
@@ -149,6 +150,37 @@ static void test_rest_outranks_ootx(void **state)
     free(t);
 }
 
+/* No OOTX (index-yank's stations never send a whole frame), a start in
+ * motion: a window of tracked motion levels the world; one levelled from a
+ * rest is not turned by it (the same error), and a window is weighed once. */
+static void test_motion_levels(void **state)
+{
+    (void)state;
+    lh_tracker *t = calloc(1, sizeof *t);
+    assert_non_null(t);
+    tilted_tracker(t, 0, 0, LH_UP_TILT);
+    for (int s = 0; s < 2; s++)
+        t->station[s].info.have_ootx = 0;
+    lh_pose T;
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    double up[3] = {sin(2 * DEG), cos(2 * DEG), 0};
+    lh_tracker_level_world_up(t, up);
+    assert_int_equal(lh_tracker_level_update(t, &T), 1);
+    assert_int_equal(t->level.source, LH_UP_MOTION);
+    assert_true(fabs(t->level.last_angle_rad - 2 * DEG) < 1e-6);
+    double v[3];
+    quat_rotate(T.q, up, v);
+    assert_true(angle_to_y(v) < 1e-6);
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    tilted_tracker(t, 0, 0, LH_UP_REST);
+    for (int s = 0; s < 2; s++)
+        t->station[s].info.have_ootx = 0;
+    lh_tracker_level_world_up(t, up);
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    assert_int_equal(t->level.source, LH_UP_REST);
+    free(t);
+}
+
 /* ---- through the device, on a synthesised capture ---- */
 
 /* The rotation truth_from_world at a light pose: q_true q_pose^-1. */
@@ -166,7 +198,7 @@ static quat truth_from_world(const synth_truth_q *tr, size_t nt, const lh_tracke
 }
 
 typedef struct level_run {
-    double tilt_deg;        /* the world's: truth_from_world averaged over the last 2 s of light poses */
+    double tilt_deg;        /* the world's: truth_from_world averaged over the light poses from 2 s on */
     lh_tracker_level level;
     uint32_t gen_max, relevel_gens;
     double jump_max_m;      /* located position change across a re-level's generation */
@@ -230,7 +262,7 @@ static void run_scene(synth_profile profile, level_run *out)
     assert_true(np > 100);
     quat sum = {0, 0, 0, 0};
     for (uint32_t i = 0; i < np; i++) {
-        if (poses[np - 1].ticks - poses[i].ticks >= 2 * 48000000ull)
+        if (poses[i].ticks - poses[0].ticks < 2 * 48000000ull)
             continue;
         quat q = truth_from_world(tr, nt, &poses[i]);
         if (q.w < 0)
@@ -248,7 +280,8 @@ static void run_scene(synth_profile profile, level_run *out)
 
 /* A start that moves: no rest before the world, so the world is levelled
  * from the orientation filter, then from the stations' OOTX (the synthesised
- * stations' gravity is exact up to its 8 bits). The light world used to be
+ * stations' gravity is exact up to its 8 bits) and the first window of
+ * tracked motion. The light world used to be
  * levelled from the mean of the slow samples: 7.8 deg (walk) and 2.7 deg
  * (look-around) off. */
 static void test_moving_start(void **state)
@@ -265,7 +298,7 @@ static void test_moving_start(void **state)
         /* the stations' 8-bit gravity levels to a few tenths; what station
          * refinement from tracked poses later turns on a walk adds as much */
         assert_true(r.tilt_deg < 1.0);
-        assert_int_equal(r.level.source, LH_UP_OOTX);
+        assert_true(r.level.source == LH_UP_OOTX || r.level.source == LH_UP_MOTION);
         assert_true(r.level.changes >= 1);
         /* each re-level reached the API as a generation with its transform */
         assert_true(r.relevel_gens >= 1);
@@ -283,6 +316,7 @@ int main(void)
         cmocka_unit_test(test_rest_detect),
         cmocka_unit_test(test_ootx_relevel),
         cmocka_unit_test(test_rest_outranks_ootx),
+        cmocka_unit_test(test_motion_levels),
         cmocka_unit_test(test_moving_start),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

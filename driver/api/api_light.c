@@ -57,6 +57,10 @@ struct api_light {
     uint64_t rest_t0;            /* ticks of the rest's first sample */
     uint32_t up_every;
     lh_pose world_change;        /* the last re-level, headset world after from before */
+    /* the motion window (LH_UP_MOTION), in the 6-DoF filter's world */
+    double mw_sum[3], mw_s, mw_v0[3];
+    uint64_t mw_ticks, mw_world_ticks; /* its newest sample; the filter's world's first */
+    uint32_t mw_gen;
     uint32_t change_gen_t6, change_gen_ekf; /* the world generations it made (0: none) */
     uint64_t first_light_ticks;  /* 0: none yet */
     int64_t tracker_cpu_ns;      /* CPU time inside lh_tracker_push */
@@ -138,6 +142,61 @@ void api_light_world_change(const api_device *dev, hmd_pose_ext *e)
     memcpy(e->world_change_position_m, c->p, sizeof c->p);
 }
 
+/* The motion window: the specific force turned into the 6-DoF filter's
+ * world (its orientation follows the light's) and integrated while the
+ * light tracks it in one world, unclipped; after LH_LEVEL_MOTION_S its
+ * mean less the velocity's change over the window is the world's up. */
+#define MW_SETTLE_S 1.0 /* the filter's orientation pulled onto the light's */
+#define MW_GAP_S 0.01
+#define HMD_SAMPLE_ACC_SATURATED_MASK \
+    (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y | HMD_SAMPLE_ACC_SATURATED_Z)
+
+static void motion_window(api_device *dev, const hmd_imu_sample *s)
+{
+    struct api_light *l = dev->light;
+    track6_pose p;
+    quat q;
+    if (dev->tracking_config.position == HMD_POSITION_HITS) {
+        track6_ekf_get(&dev->track6_ekf, 0, &p, &q);
+    } else {
+        track6_get(&dev->track6, 0, &p);
+        q = dev->track6.q;
+    }
+    if (!p.have_world) {
+        l->mw_world_ticks = 0;
+        return;
+    }
+    if (!l->mw_world_ticks)
+        l->mw_world_ticks = s->ticks;
+    double dt = (double)(int64_t)(s->ticks - l->mw_ticks) / 48e6;
+    l->mw_ticks = s->ticks;
+    if (!l->tracker.world || !p.tracked || p.world_gen != l->mw_gen || !(dt > 0 && dt < MW_GAP_S) ||
+        (s->flags & HMD_SAMPLE_ACC_SATURATED_MASK) ||
+        (double)(s->ticks - l->mw_world_ticks) / 48e6 < MW_SETTLE_S) {
+        memset(l->mw_sum, 0, sizeof l->mw_sum);
+        l->mw_s = 0;
+        memcpy(l->mw_v0, p.velocity_m_s, sizeof l->mw_v0);
+        l->mw_gen = p.world_gen;
+        return;
+    }
+    double f[3];
+    quat_rotate(q, s->acc_m_s2, f);
+    for (int k = 0; k < 3; k++)
+        l->mw_sum[k] += f[k] * dt;
+    l->mw_s += dt;
+    if (l->mw_s < LH_LEVEL_MOTION_S)
+        return;
+    double up[3], up_model[3];
+    for (int k = 0; k < 3; k++)
+        up[k] = (l->mw_sum[k] - (p.velocity_m_s[k] - l->mw_v0[k])) / l->mw_s;
+    memset(l->mw_sum, 0, sizeof l->mw_sum);
+    l->mw_s = 0;
+    memcpy(l->mw_v0, p.velocity_m_s, sizeof l->mw_v0);
+    quat_rotate_unit(quat_conj(l->model_from_head), up, up_model);
+    lh_tracker_level_world_up(&l->tracker, up_model);
+    level(dev);
+}
+
 void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
 {
     struct api_light *l = dev->light;
@@ -157,6 +216,7 @@ void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
     quat_rotate_unit(l->model_from_head, head, rate);
     lh_tracker_set_rate(&l->tracker, s->ticks, rate);
     double mean[3], up[3];
+    motion_window(dev, s);
     uint32_t rn = lh_level_rest_push(&l->rest, s->gyro_rad_s, s->acc_m_s2, mean);
     if (rn == 1)
         l->rest_t0 = s->ticks;

@@ -21,6 +21,7 @@ static double source_sigma(lh_up_source s, int n)
 {
     switch (s) {
     case LH_UP_REST:
+    case LH_UP_MOTION:
         return 0.3 * DEG;
     case LH_UP_OOTX:
         return 2.0 * DEG / sqrt(n > 0 ? n : 1);
@@ -69,6 +70,16 @@ void lh_tracker_level_up(lh_tracker *t, uint64_t ticks, const double acc[3], lh_
     memcpy(t->level.rest_up_model, acc, sizeof t->level.rest_up_model);
     t->level.rest_ticks = ticks;
     t->level.have_rest = 1;
+}
+
+void lh_tracker_level_world_up(lh_tracker *t, const double up[3])
+{
+    double n = norm3(up);
+    if (!t->world || !(n > 0) || !isfinite(n))
+        return;
+    for (int k = 0; k < 3; k++)
+        t->level.motion_up[k] = up[k] / n;
+    t->level.have_motion = 1;
 }
 
 int lh_tracker_level_ootx_up(const lh_tracker *t, double up[3])
@@ -160,6 +171,12 @@ int lh_tracker_level_update(lh_tracker *t, lh_pose *new_from_old)
         best_sigma = source_sigma(LH_UP_REST, 1);
         memcpy(up, r, sizeof up);
     }
+    if (L->have_motion && source_sigma(LH_UP_MOTION, 1) < best_sigma) {
+        best = LH_UP_MOTION;
+        best_sigma = source_sigma(LH_UP_MOTION, 1);
+        memcpy(up, L->motion_up, sizeof up);
+    }
+    L->have_motion = 0; /* weighed once: the next window brings the next */
     if (best == LH_UP_NONE)
         return 0;
     double angle = acos(fmin(1.0, fmax(-1.0, up[1])));

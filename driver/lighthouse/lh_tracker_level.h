@@ -14,6 +14,12 @@
  *     with equal weights, 2 deg each: on those captures the stations read
  *     0.3 to 3.6 deg from the resting headset's up (their 8-bit components
  *     and mounting), so a rest outranks them.
+ *   - LH_UP_MOTION: the mean specific force over a window of tracked
+ *     motion (LH_LEVEL_MOTION_S), turned into the world by the tracked
+ *     orientation, less the velocity's change over the window divided by
+ *     its length (what the motion's acceleration adds to the mean); what is
+ *     left is gravity, to the accelerometer's bias as at rest: 0.3 deg.
+ *     It levels a world whose start moved and whose stations send no OOTX.
  *   - LH_UP_TILT: the orientation filter's up while the headset moves
  *     (fusion.h's tilt; linear acceleration pulls it), 3 deg.
  *   - LH_UP_NONE: nothing measured: the headset's own start orientation is
@@ -24,7 +30,7 @@
  *
  * Re-level: after the world exists, lh_tracker_level_update weighs the
  * sources it has now (the stations' OOTX, the newest rest turned into the
- * world by the pose at its time); when their error is under
+ * world by the pose at its time, the newest motion window's up); when their error is under
  * LH_LEVEL_BETTER times the world's and their up is more than
  * LH_LEVEL_MIN_RAD from the world's y, the world is turned by the smallest
  * rotation taking that up onto y, about the headset's newest position (so
@@ -46,9 +52,10 @@
 
 #include "lighthouse/lh_project.h"
 
-typedef enum lh_up_source { LH_UP_NONE = 0, LH_UP_TILT, LH_UP_OOTX, LH_UP_REST } lh_up_source;
+typedef enum lh_up_source { LH_UP_NONE = 0, LH_UP_TILT, LH_UP_OOTX, LH_UP_REST, LH_UP_MOTION } lh_up_source;
 
 #define LH_LEVEL_REST_MIN_S 0.25
+#define LH_LEVEL_MOTION_S 3.0
 #define LH_LEVEL_MIN_RAD 1.745e-3 /* 0.1 deg */
 #define LH_LEVEL_BETTER 0.75
 
@@ -60,6 +67,8 @@ typedef struct lh_tracker_level {
     int have_rest;
     uint64_t rest_ticks;
     double rest_up_model[3];   /* the newest rest's mean specific force, model frame */
+    int have_motion;
+    double motion_up[3];       /* the newest motion window's up, world (cleared by a re-level) */
     uint32_t changes;          /* re-levels made */
     lh_pose new_from_old;      /* the last re-level's transform */
     double last_angle_rad;     /* and its angle */
@@ -83,6 +92,8 @@ struct lh_tracker;
  * at ticks: before the world, the start's up; after, a REST one is kept for
  * the next lh_tracker_level_update. */
 void lh_tracker_level_up(struct lh_tracker *t, uint64_t ticks, const double acc_model[3], lh_up_source src);
+/* A motion window's up (LH_UP_MOTION), in the world as it is now. */
+void lh_tracker_level_world_up(struct lh_tracker *t, const double up_world[3]);
 /* Weighs the sources and re-levels the world when a better one disagrees:
  * 1 and *new_from_old (world after from world before) when it turned. */
 int lh_tracker_level_update(struct lh_tracker *t, lh_pose *new_from_old);

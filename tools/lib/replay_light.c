@@ -82,7 +82,8 @@ void replay_light_print(FILE *f, hmd_device *dev)
                 li.tracker_cpu_s / span, s->solves ? (double)s->iterations / (double)s->solves : 0.0,
                 s->solves ? (double)s->hits_solved / (double)s->solves : 0.0);
     static const char *const src[] = {"the start's orientation", "the orientation filter's tilt",
-                                      "the stations' OOTX gravity", "a rest's mean acceleration"};
+                                      "the stations' OOTX gravity", "a rest's mean acceleration",
+                                      "the mean acceleration of tracked motion"};
     const lh_tracker_level *lv = &li.level;
     if (lv->made) {
         fprintf(f, "world up     from %s; %u re-levels", src[lv->source], (unsigned)lv->changes);
