@@ -23,14 +23,17 @@
  *     light (measured on the scene walk with the fusion's orientation). The
  *     first light pose sets it (the fusion's turned onto the light world);
  *     the predictor's rotation goes on top (off_q below).
- *     Gravity: the light world is levelled once, from the start's mean
- *     accelerometer, and a start in motion leaves it tilted (8 deg on
- *     hmd-synth's walk), so its gravity is the mean specific force seen in
- *     it: the fusion's up turned into it at the first pose; what is left
- *     (the fusion's tilt error then) goes to the bias state.
- *     The output stays in the light's world, tilted as it is: levelling it
- *     from the fusion's up at the first pose put that instant's tilt error
- *     (~1 deg mid-walk: 27 mm at 1.6 m from the origin) into every pose.
+ *     Gravity: the light world is levelled by the tracker
+ *     (lh_tracker_level.h), and until a good source re-levels it (the
+ *     stations' OOTX, a rest, tracked motion) it may be tilted by the
+ *     orientation filter's error at the start, so its gravity is the mean
+ *     specific force seen in it: the fusion's up turned into it at the
+ *     first pose; what is left (the fusion's tilt error then) goes to the
+ *     bias state. A re-level turns this filter with the world
+ *     (track6_rebase). The output stays in the light's world, tilted as it
+ *     is: levelling it here from the fusion's up at the first pose put that
+ *     instant's tilt error (~1 deg mid-walk: 27 mm at 1.6 m from the
+ *     origin) into every pose.
  *   - Position: per world axis a Kalman filter on (position, velocity,
  *     accelerometer bias), driven by the linear acceleration R(q) f - g_w
  *     (f the specific force, q the orientation above, g_w the gravity
