@@ -156,6 +156,8 @@ static void motion_window(api_device *dev, const hmd_imu_sample *s)
     struct api_light *l = dev->light;
     track6_pose p;
     quat q;
+    if (!l->tracker.world)
+        return;
     if (dev->tracking_config.position == HMD_POSITION_HITS) {
         track6_ekf_get(&dev->track6_ekf, 0, &p, &q);
     } else {
@@ -170,7 +172,7 @@ static void motion_window(api_device *dev, const hmd_imu_sample *s)
         l->mw_world_ticks = s->ticks;
     double dt = (double)(int64_t)(s->ticks - l->mw_ticks) / 48e6;
     l->mw_ticks = s->ticks;
-    if (!l->tracker.world || !p.tracked || p.world_gen != l->mw_gen || !(dt > 0 && dt < MW_GAP_S) ||
+    if (!p.tracked || p.world_gen != l->mw_gen || !(dt > 0 && dt < MW_GAP_S) ||
         (s->flags & HMD_SAMPLE_ACC_SATURATED_MASK) ||
         (double)(s->ticks - l->mw_world_ticks) / 48e6 < MW_SETTLE_S) {
         memset(l->mw_sum, 0, sizeof l->mw_sum);
