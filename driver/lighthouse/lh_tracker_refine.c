@@ -8,12 +8,12 @@
 #include "lighthouse/lh_tracker_internal.h"
 
 /* A step every REFINE_GAP (a sweep of each axis and station at least), from
- * windows with REFINE_MIN_HITS of the anchor and of the station. Each target is a pose
- * from one window of each station alone: millimetres of noise, so it is
- * smoothed (REFINE_GAIN a step, a time constant of about 1 s) and the
- * station moves toward the smoothed target by at most STEP_M at the
- * headset a step (EARLY_STEP_M until refine_s after the first pose): the
- * world never jumps, it is pulled. */
+ * windows with REFINE_MIN_HITS of the anchor and of the station. Each
+ * target comes from one window's single-station solves: millimetres of
+ * noise, so it is smoothed (REFINE_GAIN a step, a time constant of about
+ * 1 s) and the station moves toward the smoothed target by at most STEP_M
+ * at the headset a step (EARLY_STEP_M until refine_s after the first
+ * pose): the world never jumps, it is pulled. */
 #define REFINE_GAP_TICKS ((uint64_t)(0.033 * LH_TICKS_PER_S))
 #define REFINE_MIN_HITS 24
 #define REFINE_GAIN 0.03
@@ -143,8 +143,7 @@ void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose)
          * from the boot's means (still, or one moving window) agree at the
          * boot's place, and one window's single-station solve is noisier
          * than those means and biased by the motion model and by nominal
-         * LH2 terms (refining them moved index_lh2_cal's still pose 12 mm
-         * and doubled hmd-synth look-around's error). */
+         * LH2 terms: refining them drags a still pose by millimetres. */
         int rough = st->probation || !st->from_boot;
         if (s == a || !rough || !st->calibrated || st->cal_pending || lh_tracker_window_hits(t, s) < REFINE_MIN_HITS)
             continue;
