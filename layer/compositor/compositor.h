@@ -324,6 +324,9 @@ void compositor_panel_size(const compositor *c, uint32_t *w, uint32_t *h);
 /* Test hook: creates one VkSampler and never destroys it, so a test can show
  * that validation's object tracker reports leaks at vkDestroyDevice. */
 int compositor_debug_leak_object(compositor *c);
+/* Test hook: how long each wait for the device may take (default 30 s), so
+ * a test can make a submission outlast it. */
+void compositor_debug_set_fence_timeout(compositor *c, uint64_t ns);
 
 /* A new or truncated file for writing at path, never through a symlink
  * (O_NOFOLLOW); NULL with err. */

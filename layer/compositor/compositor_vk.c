@@ -78,6 +78,8 @@ struct compositor {
     VkCommandPool pool;
     VkCommandBuffer cmd;
     VkFence fence;
+    int cmd_pending;           /* cmd submitted, its fence not yet seen signalled */
+    uint64_t fence_timeout_ns; /* each fence wait; compositor_debug_set_fence_timeout */
     VkQueryPool ts_pool;
     VkQueryPool occ_pool;
 
@@ -311,6 +313,18 @@ static void barrier(VkCommandBuffer cmd, VkImage img, VkImageAspectFlags aspect,
 
 static int cmd_begin(compositor *c)
 {
+    /* A submission whose fence wait timed out may still be running: its
+     * command buffer must not be reset under it (lavapipe frees the commands
+     * its queue thread is executing: memcheck's invalid reads under hello_xr). */
+    if (c->cmd_pending) {
+        VkResult r = vkWaitForFences(c->dev, 1, &c->fence, VK_TRUE, c->fence_timeout_ns);
+        if (r != VK_SUCCESS)
+            return fail(c, COMPOSITOR_ERROR_VULKAN,
+                        "the previous submission is still running on the device (%s after a "
+                        "further %.0f s): its command buffer is left alone, try again later",
+                        vk_result_name(r), (double)c->fence_timeout_ns / 1e9);
+        c->cmd_pending = 0;
+    }
     VKC(vkResetCommandBuffer(c->cmd, 0));
     VkCommandBufferBeginInfo bi = {.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO,
                                    .flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT};
@@ -327,7 +341,9 @@ static int cmd_submit_wait(compositor *c, double *wall_ms)
                        .pCommandBuffers = &c->cmd};
     double t0 = now_ms();
     VKC(vkQueueSubmit(c->queue, 1, &si, c->fence));
-    VKC(vkWaitForFences(c->dev, 1, &c->fence, VK_TRUE, UINT64_C(30000000000)));
+    c->cmd_pending = 1;
+    VKC(vkWaitForFences(c->dev, 1, &c->fence, VK_TRUE, c->fence_timeout_ns));
+    c->cmd_pending = 0;
     if (wall_ms) *wall_ms = now_ms() - t0;
     return 0;
 }
@@ -902,6 +918,7 @@ int compositor_create(const compositor_create_info *info, compositor **out, char
         return COMPOSITOR_ERROR_VULKAN;
     }
     c->info = *info;
+    c->fence_timeout_ns = UINT64_C(30000000000);
     c->n_images = info->layout == COMPOSITOR_EYES_SIDE_BY_SIDE ? 1 : 2;
     c->img_w = info->layout == COMPOSITOR_EYES_SIDE_BY_SIDE ? 2 * info->eye_width : info->eye_width;
     c->img_h = info->eye_height;
@@ -1015,6 +1032,8 @@ void compositor_panel_size(const compositor *c, uint32_t *w, uint32_t *h)
     *w = c->info.panel_width;
     *h = c->info.panel_height;
 }
+
+void compositor_debug_set_fence_timeout(compositor *c, uint64_t ns) { c->fence_timeout_ns = ns; }
 
 int compositor_debug_leak_object(compositor *c)
 {

@@ -477,6 +477,32 @@ static void test_per_pixel_covers_every_disc(void **state)
     assert_int_equal(compositor_destroy(c), 0);
 }
 
+/* A submission that outlasts its fence wait (shortened to 0 for the test:
+ * the full-size reference pass takes tens of ms) is reported, and the next
+ * call waits for it before it reuses the command buffer: validation, which
+ * flags a reset of a pending command buffer or an in-use fence, stays
+ * silent and the upload works. */
+static void test_timed_out_submit_not_reused(void **state)
+{
+    (void)state;
+    SKIP_IF_NO_DEVICE();
+    compositor_create_info ci = fx.ci;
+    compositor *c = NULL;
+    char err[512];
+    assert_int_equal(compositor_create(&ci, &c, err, sizeof err), 0);
+    uint8_t *eye = calloc((size_t)ci.eye_width * ci.eye_height, 4);
+    assert_non_null(eye);
+    assert_int_equal(compositor_upload_eye(c, 0, eye, (size_t)ci.eye_width * 4), 0);
+    compositor_debug_set_fence_timeout(c, 0);
+    assert_int_equal(compositor_submit(c, COMPOSITOR_PIPELINE_REFERENCE, 1, NULL), COMPOSITOR_ERROR_VULKAN);
+    assert_non_null(strstr(compositor_last_error(c), "VK_TIMEOUT"));
+    compositor_debug_set_fence_timeout(c, UINT64_C(30000000000));
+    assert_int_equal(compositor_upload_eye(c, 1, eye, (size_t)ci.eye_width * 4), 0);
+    free(eye);
+    assert_int_equal(compositor_validation_messages(c), 0);
+    assert_int_equal(compositor_destroy(c), 0);
+}
+
 static void test_leak_is_reported(void **state)
 {
     (void)state;
@@ -602,6 +628,7 @@ int main(void)
         cmocka_unit_test(test_side_by_side_sub_rects),
         cmocka_unit_test(test_uploaded_eye_srgb_roundtrip),
         cmocka_unit_test(test_per_pixel_covers_every_disc),
+        cmocka_unit_test(test_timed_out_submit_not_reused),
         cmocka_unit_test(test_leak_is_reported),
         cmocka_unit_test(test_ref_fetching_split),
         cmocka_unit_test(test_default_pipeline_hidden_only),
