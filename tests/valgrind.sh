@@ -13,7 +13,9 @@ command -v valgrind >/dev/null 2>&1 || { echo "valgrind.sh: valgrind is not inst
 out=$build/valgrind
 rm -rf "$out"
 mkdir -p "$out/in"
-"$build/hmd-synth" --seed 3 --profile fast-turn --seconds 6 --no-truth -o "$out/synth.pcap" >/dev/null || exit 1
+# With two Lighthouse 1.0 stations: the light path (decoder, OOTX, tracker,
+# solver, track6) runs under memcheck too, not only the real LH2 capture's.
+"$build/hmd-synth" --seed 3 --profile fast-turn --seconds 6 --no-truth --light -o "$out/synth.pcap" >/dev/null || exit 1
 set -- "$out/synth.pcap"
 if [ -n "$captures" ] && [ -d "$captures" ]; then
     for f in "$captures"/*.pcap "$captures"/*.pcap.gz "$captures"/*.pcapng "$captures"/*.pcapng.gz \
