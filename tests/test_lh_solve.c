@@ -15,18 +15,6 @@
 
 #define CAP 512
 
-static void scene_from_world(const lhs_world *w, lh_scene *sc)
-{
-    memset(sc, 0, sizeof *sc);
-    sc->gen = w->gen;
-    sc->model = &w->model;
-    for (int s = 0; s < 2; s++) {
-        sc->st[s].known = 1;
-        sc->st[s].world_from_station = w->world_from_station[s];
-        memcpy(sc->st[s].cal, w->cal[s], sizeof sc->st[s].cal);
-    }
-}
-
 /* One full cycle of hits (LH1: 4 slots, LH2: 2) starting at slot k0. */
 static int cycle_hits(const lhs_world *w, lhs_scene s, synth_rng *r, int64_t k0, lh_hit *h)
 {
@@ -40,7 +28,7 @@ static int cycle_hits(const lhs_world *w, lhs_scene s, synth_rng *r, int64_t k0,
 static int still_cycle(uint64_t seed, lhs_world *w, lh_scene *sc, lh_hit *h, lh_pose *truth)
 {
     lhs_world_init(w, LH_GEN1, seed, 1);
-    scene_from_world(w, sc);
+    lhs_world_scene(w, sc);
     synth_rng r;
     synth_rng_seed(&r, seed, seed);
     lhs_head_pose(LHS_STILL, 0.0, truth);
@@ -76,7 +64,7 @@ static void test_linear_exact(void **state)
         lhs_world_init(&w, gen, 1, 0);
         w.sigma_rad = 0.0;
         lh_scene sc;
-        scene_from_world(&w, &sc);
+        lhs_world_scene(&w, &sc);
         synth_rng r;
         synth_rng_seed(&r, 1, 1);
         lh_hit h[CAP];
@@ -103,7 +91,7 @@ static void test_lm_calibrated_within_bounds(void **state)
             lhs_world w;
             lhs_world_init(&w, gen, (uint64_t)seed, 1);
             lh_scene sc;
-            scene_from_world(&w, &sc);
+            lhs_world_scene(&w, &sc);
             synth_rng r;
             synth_rng_seed(&r, (uint64_t)seed, 2);
             lh_hit h[CAP];

@@ -302,6 +302,8 @@ static hmd_result locked_get_info(api_device *dev, api_light_info *out)
     out->tracker_cpu_s = (double)l->tracker_cpu_ns * 1e-9;
     out->up_ootx_angle_rad = up_against_ootx(&l->tracker);
     out->level = l->tracker.level;
+    out->bundle = l->tracker.bundle.stats;
+    out->bundle.windows = l->tracker.bundle.ring.n;
     return HMD_SUCCESS;
 }
 

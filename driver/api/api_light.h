@@ -41,6 +41,7 @@ typedef struct api_light_info {
     double tracker_cpu_s;         /* thread CPU time spent in the tracker (not the decoders) */
     double up_ootx_angle_rad;     /* the world's up against the stations' OOTX gravity; NAN unknown */
     lh_tracker_level level;       /* the world's level: source, error, re-levels */
+    lh_bundle_stats bundle;       /* the stations' bundle adjustment */
 } api_light_info;
 
 /* Set up at open, after the config read; 0, or -1 out of memory. */

@@ -58,10 +58,8 @@ double lh_sym_min_eigvec(int n, double *a, double *v_out)
     return a[best * n + best];
 }
 
-int lh_chol_solve(int n, double *a, double *b)
+int lh_chol_factor(int n, double *a)
 {
-    if (n < 1 || n > LH_LINALG_MAX)
-        return -1;
     for (int j = 0; j < n; j++) {
         double d = a[j * n + j];
         for (int k = 0; k < j; k++)
@@ -77,18 +75,30 @@ int lh_chol_solve(int n, double *a, double *b)
             a[i * n + j] = s / d;
         }
     }
+    return 0;
+}
+
+void lh_chol_subst(int n, const double *l, double *b)
+{
     for (int i = 0; i < n; i++) { /* L y = b */
         double s = b[i];
         for (int k = 0; k < i; k++)
-            s -= a[i * n + k] * b[k];
-        b[i] = s / a[i * n + i];
+            s -= l[i * n + k] * b[k];
+        b[i] = s / l[i * n + i];
     }
     for (int i = n - 1; i >= 0; i--) { /* L^T x = y */
         double s = b[i];
         for (int k = i + 1; k < n; k++)
-            s -= a[k * n + i] * b[k];
-        b[i] = s / a[i * n + i];
+            s -= l[k * n + i] * b[k];
+        b[i] = s / l[i * n + i];
     }
+}
+
+int lh_chol_solve(int n, double *a, double *b)
+{
+    if (n < 1 || n > LH_LINALG_MAX || lh_chol_factor(n, a) != 0)
+        return -1;
+    lh_chol_subst(n, a, b);
     return 0;
 }
 

@@ -22,6 +22,12 @@ double lh_sym_min_eigvec(int n, double *a, double *v_out);
  * positive definite to working precision. */
 int lh_chol_solve(int n, double *a, double *b);
 
+/* The same in two parts, for any n >= 1 and many right-hand sides: a's
+ * lower triangle becomes its Cholesky factor L (0, or -1 when not positive
+ * definite), then b becomes (L L^T)^-1 b. */
+int lh_chol_factor(int n, double *a);
+void lh_chol_subst(int n, const double *l, double *b);
+
 /* The rotation nearest (Frobenius) to the 3x3 m, det m > 0 (polar
  * decomposition by Newton's iteration), as a unit quaternion. Returns 0, -1
  * for a singular or non-finite m. */

@@ -466,6 +466,7 @@ int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *o
     if (!t->refining) {
         lh_tracker_place_late(t, &p);
         lh_tracker_refine(t, &p);
+        lh_tracker_bundle(t, &p, used);
     }
     if (cap < 1 || !out)
         return 0;

@@ -37,10 +37,20 @@
  * keeps being pulled toward its target, by what exceeds three standard
  * errors of the smoothed target and by at most 0.25 mm at the headset a
  * step after refine_s (5 mm before): the world is pulled, never jumped.
- * The anchor is never moved. Stations placed from the boot's means (still,
- * or one moving window) are left where the means put them: they agree at
- * the boot's place, and one window's single-station solve is noisier than
- * those means and biased by the motion model and by nominal LH2 terms.
+ * Stations placed from the boot's means (still, or one moving window) are
+ * not moved by single-station solves: they agree at the boot's place, and
+ * one window's single-station solve is noisier than those means and biased
+ * by the motion model and by nominal LH2 terms. Instead, the bundle
+ * adjustment (lh_bundle.h, lh_tracker_bundle.c) keeps slow windows from
+ * places and orientations that differ in a ring in the anchor's frame;
+ * once it has LH_BUNDLE_MIN_WINDOWS, a few warm-started LM steps every
+ * 0.25 s (every second later, and only when the ring or the terms
+ * changed) solve the windows with the stations together. Only the
+ * stations' relative poses are the bundle's: the whole set, the anchor
+ * included, is placed so that the window just solved keeps its pose (the
+ * anchor alone fixed would move the world here by the old stations'
+ * disagreement), and each station is pulled toward that target by the
+ * same bounded steps, in place of the single-station target.
  *
  * Calibration: nominal (zero) until a station's OOTX arrives
  * (lh_tracker_set_station_info), then its factory terms. A station placed
@@ -78,6 +88,7 @@
 #ifndef HMD_LH_TRACKER_H
 #define HMD_LH_TRACKER_H
 
+#include "lighthouse/lh_bundle.h"
 #include "lighthouse/lh_solve.h"
 #include "lighthouse/lh_tracker_level.h"
 
@@ -123,6 +134,7 @@ typedef struct lh_tracker_station {
     int ref_n;           /* targets seen */
     lh_pose ref_target;  /* the smoothed pose that agrees with the anchor */
     double ref_var;      /* the targets' spread at the headset, m^2 */
+    int bundle_target;   /* ref_target is the bundle adjustment's */
 } lh_tracker_station;
 
 typedef struct lh_tracker_stats {
@@ -175,6 +187,7 @@ typedef struct lh_tracker {
     uint64_t rates_ticks[LH_TRACKER_RATES];
     int rates_n, rates_head;
     lh_tracker_level level;    /* lh_tracker_level.h */
+    lh_bundle_state bundle;    /* lh_tracker_bundle.c; read-only outside */
     /* public, read-only */
     lh_tracker_station station[LH_MAX_STATIONS];
     lh_tracker_stats stats;

@@ -43,6 +43,10 @@ int lh_tracker_window_hits(const lh_tracker *t, int s);
  * station but the anchor toward agreeing with the anchor, and any pending
  * switch to OOTX terms (lh_tracker_refine.c). */
 void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose);
+/* After the boot, from the pose just solved (used: its hits'): the window
+ * offered to the bundle's ring, and every second a bundle solve whose
+ * stations become the refinement's targets (lh_tracker_bundle.c). */
+void lh_tracker_bundle(lh_tracker *t, const lh_tracker_pose *pose, const uint8_t *used);
 /* Station s's pending OOTX terms switched in, its pose moved so that it
  * sees the window's headset where it saw it: 0 when done (or nothing
  * pending), -1 when the window cannot show it yet. */

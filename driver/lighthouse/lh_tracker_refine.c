@@ -78,6 +78,7 @@ int lh_tracker_switch_cal(lh_tracker *t, int s)
     st->world_from_station = lh_pose_compose(&d, &st->world_from_station);
     st->cal_pending = 0;
     st->ref_n = 0;
+    st->bundle_target = 0;
     if (had)
         lh_tracker_window_moved(t, &before);
     return 0;
@@ -119,6 +120,15 @@ static double step_toward(lh_tracker_station *st, const double head[3], double s
     return k * m;
 }
 
+/* One bounded step of st toward its target, counted. */
+static void pull(lh_tracker *t, lh_tracker_station *st, const double head[3], double se, int settled)
+{
+    double moved = step_toward(st, head, se, settled ? STEP_M : EARLY_STEP_M);
+    t->stats.station_steps++;
+    if (settled && moved > t->stats.step_max_m)
+        t->stats.step_max_m = moved;
+}
+
 void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose)
 {
     if (!t->world || t->refining)
@@ -145,6 +155,12 @@ void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose)
          * than those means and biased by the motion model and by nominal
          * LH2 terms (refining them moved index_lh2_cal's still pose 12 mm
          * and doubled hmd-synth look-around's error). */
+        if (st->bundle_target && !st->probation && st->calibrated && !st->cal_pending) {
+            /* the bundle adjustment's target (lh_tracker_bundle.c), the
+             * anchor's too: the set moves so as to keep the pose here */
+            pull(t, st, pose->world_from_head.p, 0.0, settled);
+            continue;
+        }
         int rough = st->probation || !st->from_boot;
         if (s == a || !rough || !st->calibrated || st->cal_pending || lh_tracker_window_hits(t, s) < REFINE_MIN_HITS)
             continue;
@@ -182,9 +198,6 @@ void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose)
             st->probation = st->ref_n < LH_TRACKER_LATE_SOLVES;
             continue;
         }
-        double moved = step_toward(st, pa.world_from_head.p, se, settled ? STEP_M : EARLY_STEP_M);
-        t->stats.station_steps++;
-        if (settled && moved > t->stats.step_max_m)
-            t->stats.step_max_m = moved;
+        pull(t, st, pa.world_from_head.p, se, settled);
     }
 }

@@ -182,3 +182,15 @@ int lhs_slot_hits(const lhs_world *w, lhs_scene s, synth_rng *rng, int64_t k, lh
         }
     return n;
 }
+
+void lhs_world_scene(const lhs_world *w, lh_scene *sc)
+{
+    memset(sc, 0, sizeof *sc);
+    sc->gen = w->gen;
+    sc->model = &w->model;
+    for (int s = 0; s < 2; s++) {
+        sc->st[s].known = 1;
+        sc->st[s].world_from_station = w->world_from_station[s];
+        memcpy(sc->st[s].cal, w->cal[s], sizeof sc->st[s].cal);
+    }
+}

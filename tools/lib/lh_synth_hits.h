@@ -20,7 +20,7 @@
 #ifndef HMD_TOOLS_LH_SYNTH_HITS_H
 #define HMD_TOOLS_LH_SYNTH_HITS_H
 
-#include "lighthouse/lh_project.h"
+#include "lighthouse/lh_solve.h"
 #include "synth_rng.h"
 
 typedef enum lhs_scene {
@@ -51,6 +51,9 @@ const char *lhs_scene_name(lhs_scene s);
 /* A Vive-like 32-sensor headset, two stations, a random calibration of
  * realistic size from seed (calibrated = 0: all zero). */
 void lhs_world_init(lhs_world *w, int gen, uint64_t seed, int calibrated);
+/* The scene a solver gets from w: both stations known at their true
+ * poses, with their true calibration. */
+void lhs_world_scene(const lhs_world *w, lh_scene *sc);
 /* The true headset pose of a scene at t seconds. */
 void lhs_head_pose(lhs_scene s, double t, lh_pose *out);
 /* The hits of sweep slot k (at t = k * LHS_SLOT_S) into out (cap entries);

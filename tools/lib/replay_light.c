@@ -77,6 +77,13 @@ void replay_light_print(FILE *f, hmd_device *dev)
         fprintf(f, "light CPU    %.4f s per second of light in the tracker; %.1f LM steps, %.0f hits a solve\n",
                 li.tracker_cpu_s / span, s->solves ? (double)s->iterations / (double)s->solves : 0.0,
                 s->solves ? (double)s->hits_solved / (double)s->solves : 0.0);
+    const lh_bundle_stats *bs = &li.bundle;
+    if (bs->solves)
+        fprintf(f, "bundle       %llu solves (%llu refused), %d windows; last %d LM steps, %d hits, residual %.1e rad; "
+                   "CPU %.2f ms a solve (max %.2f)\n",
+                (unsigned long long)bs->solves, (unsigned long long)bs->solves_failed, bs->windows,
+                bs->last.iterations, bs->last.hits, bs->last.rms_after_rad,
+                1e-6 * (double)bs->cpu_ns_total / (double)bs->solves, 1e-6 * (double)bs->cpu_ns_max);
     static const char *const src[] = {"the start's orientation", "the orientation filter's tilt",
                                       "the stations' OOTX gravity", "a rest's mean acceleration"};
     const lh_tracker_level *lv = &li.level;

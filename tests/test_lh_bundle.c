@@ -1,0 +1,245 @@
+/* Tests of driver/lighthouse/lh_bundle: perturbed stations come back from
+ * windows of synthetic hits (lh_synth_hits, the true calibration), with and
+ * without outliers; too few windows and no free station are refused with a
+ * message; the ring keeps diverse windows and drops near-duplicates. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "lh_synth_hits.h"
+#include "lighthouse/lh_bundle.h"
+
+#define CAP 512
+#define NW 40
+
+/* One window: a cycle of hits from slot k0 on, each sensor taken into the
+ * frame of the headset at the window's last hit (true motion); its start
+ * pose the truth moved by a few millimetres. outlier_p of the hits get a
+ * wrong angle. */
+static void make_window(const lhs_world *w, lhs_scene s, synth_rng *r, int64_t k0, double outlier_p,
+                        lh_bundle_window *out)
+{
+    lh_hit h[CAP];
+    int n = 0;
+    for (int k = 0; k < 4; k++)
+        n += lhs_slot_hits(w, s, r, k0 + k, h + n, CAP - n);
+    memset(out, 0, sizeof *out);
+    out->ticks = h[n - 1].ticks;
+    lh_pose ref;
+    lhs_head_pose(s, (double)out->ticks / 48e6, &ref);
+    lh_pose inv = lh_pose_inverse(&ref);
+    for (int i = 0; i < n && out->n < LH_BUNDLE_HITS; i++) {
+        lh_pose at, rel;
+        lhs_head_pose(s, (double)h[i].ticks / 48e6, &at);
+        rel = lh_pose_compose(&inv, &at);
+        lh_bundle_obs *o = &out->obs[out->n++];
+        lh_pose_apply(&rel, w->model.pos_m[h[i].sensor], o->x_head);
+        o->angle_rad = h[i].angle_rad;
+        if (synth_rng_uniform(r) < outlier_p)
+            o->angle_rad += (synth_rng_uniform(r) < 0.5 ? -1 : 1) * (0.005 + 0.05 * synth_rng_uniform(r));
+        o->station = h[i].station;
+        o->axis = h[i].axis;
+    }
+    out->head = ref;
+    double dp[3] = {0.003 * synth_rng_gauss(r), 0.003 * synth_rng_gauss(r), 0.003 * synth_rng_gauss(r)};
+    double dr[3] = {0.002 * synth_rng_gauss(r), 0.002 * synth_rng_gauss(r), 0.002 * synth_rng_gauss(r)};
+    double d6[6] = {dp[0], dp[1], dp[2], dr[0], dr[1], dr[2]};
+    for (int k = 0; k < 3; k++)
+        out->head.p[k] += d6[k];
+    out->head.q = quat_normalize(quat_mul(quat_exp(d6 + 3), out->head.q));
+}
+
+/* Windows spread over the slow walk (every 0.25 s from its still start). */
+static lh_bundle_window *walk_windows(const lhs_world *w, uint64_t seed, double outlier_p, int nw)
+{
+    lh_bundle_window *win = calloc((size_t)nw, sizeof *win);
+    assert_non_null(win);
+    synth_rng r;
+    synth_rng_seed(&r, seed, 7);
+    for (int i = 0; i < nw; i++) {
+        int64_t k0 = (int64_t)((LHS_STILL_START_S + 0.25 * i) / LHS_SLOT_S) & ~(int64_t)3;
+        make_window(w, LHS_SLOW_WALK, &r, k0, outlier_p, &win[i]);
+    }
+    return win;
+}
+
+/* Station 1 moved by 10 mm and 0.3 deg about a random axis. */
+static lh_pose perturbed(const lh_pose *truth, synth_rng *r)
+{
+    double d[3], a[3], nd = 0, na = 0;
+    for (int k = 0; k < 3; k++) {
+        d[k] = synth_rng_gauss(r);
+        a[k] = synth_rng_gauss(r);
+        nd += d[k] * d[k];
+        na += a[k] * a[k];
+    }
+    lh_pose p = *truth;
+    for (int k = 0; k < 3; k++) {
+        p.p[k] += 0.010 * d[k] / sqrt(nd);
+        a[k] *= 0.3 * M_PI / 180.0 / sqrt(na);
+    }
+    p.q = quat_normalize(quat_mul(quat_exp(a), p.q));
+    return p;
+}
+
+static void pose_err(const lh_pose *a, const lh_pose *b, double *mm, double *deg)
+{
+    double d = 0;
+    for (int k = 0; k < 3; k++)
+        d += (a->p[k] - b->p[k]) * (a->p[k] - b->p[k]);
+    *mm = 1e3 * sqrt(d);
+    *deg = quat_angle_between(a->q, b->q) * 180.0 / M_PI;
+}
+
+static void recover(uint64_t seed, double outlier_p)
+{
+    lhs_world w;
+    lhs_world_init(&w, LH_GEN1, seed, 1);
+    lh_scene sc;
+    lhs_world_scene(&w, &sc);
+    synth_rng r;
+    synth_rng_seed(&r, seed, 3);
+    sc.st[1].world_from_station = perturbed(&w.world_from_station[1], &r);
+    double mm0, deg0;
+    pose_err(&sc.st[1].world_from_station, &w.world_from_station[1], &mm0, &deg0);
+    lh_bundle_window *win = walk_windows(&w, seed, outlier_p, NW);
+    lh_pose out[LH_MAX_STATIONS];
+    lh_bundle_result res;
+    assert_int_equal(lh_bundle_solve(&sc, 0, win, NW, NULL, out, &res), 0);
+    assert_true(res.ok);
+    assert_int_equal(res.free_n, 1);
+    assert_int_equal(res.free_station[0], 1);
+    double mm, deg;
+    pose_err(&out[1], &w.world_from_station[1], &mm, &deg);
+    print_message("seed %llu outliers %.0f %%: station 1 %.2f mm %.3f deg -> %.3f mm %.4f deg (se %.3f mm), "
+                  "%d iterations, rms %.2e -> %.2e rad, %d gated\n",
+                  (unsigned long long)seed, 100 * outlier_p, mm0, deg0, mm, deg, 1e3 * res.se_m[0], res.iterations,
+                  res.rms_before_rad, res.rms_after_rad, res.gated);
+    assert_true(mm < 1.0);
+    assert_true(deg < 0.02);
+    /* the anchor is held */
+    pose_err(&out[0], &w.world_from_station[0], &mm, &deg);
+    assert_true(mm == 0.0 && deg < 1e-6);
+    /* the windows' poses come to the truth too */
+    for (int i = 0; i < NW; i++) {
+        lh_pose t;
+        lhs_head_pose(LHS_SLOW_WALK, (double)win[i].ticks / 48e6, &t);
+        pose_err(&win[i].head, &t, &mm, &deg);
+        assert_true(mm < 1.0);
+    }
+    if (outlier_p > 0)
+        assert_true(res.gated > 0);
+    /* the residual comes down to about the noise */
+    assert_true(res.rms_after_rad < 2.0 * w.sigma_rad);
+    free(win);
+}
+
+static void test_perturbed_stations_return(void **state)
+{
+    (void)state;
+    for (uint64_t seed = 1; seed <= 3; seed++)
+        recover(seed, 0.0);
+}
+
+static void test_outlier_hits(void **state)
+{
+    (void)state;
+    recover(4, 0.05);
+}
+
+static void test_too_few_windows_refused(void **state)
+{
+    (void)state;
+    lhs_world w;
+    lhs_world_init(&w, LH_GEN1, 5, 1);
+    lh_scene sc;
+    lhs_world_scene(&w, &sc);
+    lh_bundle_window *win = walk_windows(&w, 5, 0.0, LH_BUNDLE_MIN_WINDOWS);
+    lh_pose out[LH_MAX_STATIONS];
+    lh_bundle_result res;
+    assert_int_equal(lh_bundle_solve(&sc, 0, win, LH_BUNDLE_MIN_WINDOWS - 1, NULL, out, &res), -1);
+    assert_false(res.ok);
+    assert_non_null(strstr(res.err, "windows"));
+    print_message("refused: %s\n", res.err);
+    /* the stations come back unchanged */
+    assert_memory_equal(&out[1], &sc.st[1].world_from_station, sizeof out[1]);
+    /* nothing to solve: station 1 unknown */
+    sc.st[1].known = 0;
+    assert_int_equal(lh_bundle_solve(&sc, 0, win, LH_BUNDLE_MIN_WINDOWS, NULL, out, &res), -1);
+    assert_non_null(strstr(res.err, "no station"));
+    /* no anchor */
+    assert_int_equal(lh_bundle_solve(&sc, 1, win, LH_BUNDLE_MIN_WINDOWS, NULL, out, &res), -1);
+    assert_non_null(strstr(res.err, "anchor"));
+    free(win);
+}
+
+static void test_ring_keeps_diverse_windows(void **state)
+{
+    (void)state;
+    lh_bundle_ring *ring = calloc(1, sizeof *ring);
+    lh_bundle_window *c = calloc(1, sizeof *c);
+    assert_non_null(ring);
+    assert_non_null(c);
+    c->n = LH_SOLVE_MIN_HITS;
+    c->head = lh_pose_identity();
+    c->ticks = 1;
+    assert_int_equal(lh_bundle_ring_offer(ring, c), 1);
+    /* the same place again, or barely moved: not kept */
+    c->ticks = 2;
+    assert_int_equal(lh_bundle_ring_offer(ring, c), 0);
+    c->head.p[0] = 0.2 * LH_BUNDLE_DIV_M;
+    assert_int_equal(lh_bundle_ring_offer(ring, c), 0);
+    /* too few hits: not kept */
+    c->head.p[0] = 10 * LH_BUNDLE_DIV_M;
+    c->n = LH_SOLVE_MIN_HITS - 1;
+    assert_int_equal(lh_bundle_ring_offer(ring, c), 0);
+    c->n = LH_SOLVE_MIN_HITS;
+    /* fill it along a line, 1.5 units apart */
+    for (int i = 1; i < LH_BUNDLE_WINDOWS; i++) {
+        c->head.p[0] = 1.5 * i * LH_BUNDLE_DIV_M;
+        c->ticks = (uint64_t)(10 + i);
+        assert_int_equal(lh_bundle_ring_offer(ring, c), 1);
+    }
+    assert_int_equal(ring->n, LH_BUNDLE_WINDOWS);
+    /* full: a window as crowded as the kept ones is not taken, a far one is
+     * (in place of a most crowded one) */
+    c->head.p[0] = -1.2 * LH_BUNDLE_DIV_M;
+    assert_int_equal(lh_bundle_ring_offer(ring, c), 0);
+    c->head.p[0] = 0;
+    c->head.p[1] = 5 * LH_BUNDLE_DIV_M;
+    assert_int_equal(lh_bundle_ring_offer(ring, c), 1);
+    assert_int_equal(ring->n, LH_BUNDLE_WINDOWS);
+    int found = 0;
+    for (int i = 0; i < ring->n; i++)
+        found += ring->w[i].head.p[1] != 0;
+    assert_int_equal(found, 1);
+    /* a turn counts as well as a move */
+    c->head.p[1] = 0;
+    c->head.p[0] = 0;
+    c->head.q = quat_exp((double[3]){0, 3 * LH_BUNDLE_DIV_RAD, 0});
+    assert_int_equal(lh_bundle_ring_offer(ring, c), 1);
+    /* the oldest ages out even into a crowded place */
+    c->head = ring->w[5].head;
+    c->head.p[2] = 1.2 * LH_BUNDLE_DIV_M;
+    c->ticks = (uint64_t)((LH_BUNDLE_MAX_AGE_S + 1) * 48e6);
+    assert_int_equal(lh_bundle_ring_offer(ring, c), 1);
+    free(c);
+    free(ring);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_perturbed_stations_return),
+        cmocka_unit_test(test_outlier_hits),
+        cmocka_unit_test(test_too_few_windows_refused),
+        cmocka_unit_test(test_ring_keeps_diverse_windows),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
