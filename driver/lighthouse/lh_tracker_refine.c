@@ -80,7 +80,7 @@ int lh_tracker_switch_cal(lh_tracker *t, int s)
     st->ref_n = 0;
     st->bundle_target = 0;
     if (had)
-        lh_tracker_window_moved(t, &before);
+        lh_tracker_note_switch(t, lh_tracker_window_moved(t, &before));
     return 0;
 }
 
