@@ -1,7 +1,10 @@
 /* Tests of driver/lighthouse/lh_bundle: perturbed stations come back from
  * windows of synthetic hits (lh_synth_hits, the true calibration), with and
  * without outliers; too few windows and no free station are refused with a
- * message; the ring keeps diverse windows and drops near-duplicates. */
+ * message; the ring keeps diverse windows and drops near-duplicates; and end
+ * to end, hmd-synth's walk through the device: the light poses' error and
+ * the stations' relative pose against the truth, the world pulled, never
+ * jumped. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -12,8 +15,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <stdio.h>
+
+#include "api/api_light.h"
+#include "hmd/hmd.h"
 #include "lh_synth_hits.h"
+#include "lh_truth.h"
 #include "lighthouse/lh_bundle.h"
+#include "synth_capture.h"
 
 #define CAP 512
 #define NW 40
@@ -233,6 +242,111 @@ static void test_ring_keeps_diverse_windows(void **state)
     free(ring);
 }
 
+#define WALK_POSES 8192
+
+/* The truth CSV's station rows: station,index,id,px,py,pz,qw,qx,qy,qz,... */
+static int truth_stations(const char *path, lh_pose st[2])
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return -1;
+    char line[512];
+    int got = 0;
+    while (fgets(line, sizeof line, f)) {
+        int i;
+        unsigned id;
+        lh_pose p;
+        if (sscanf(line, "station,%d,%x,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &i, &id, &p.p[0], &p.p[1], &p.p[2], &p.q.w,
+                   &p.q.x, &p.q.y, &p.q.z) == 9 &&
+            i >= 0 && i < 2) {
+            st[i] = p;
+            got |= 1 << i;
+        }
+    }
+    fclose(f);
+    return got == 3 ? 0 : -1;
+}
+
+/* hmd-synth --light --profile walk, 12 s, through the device as hmd-replay
+ * runs it. Errors against the truth after the best rigid alignment (as
+ * tools/pose_truth.py), from 2 s after the first pose. Without the bundle
+ * (6e31458) seeds 1-2 gave 1.73 and 1.41 mm RMS, station 1 off the anchor
+ * by millimetres and a few tenths of a degree: a field the alignment cannot
+ * take out. */
+static void test_walk_end_to_end(void **state)
+{
+    (void)state;
+    for (uint64_t seed = 1; seed <= 2; seed++) {
+        synth_options so = {.seed = seed, .profile = SYNTH_PROFILE_WALK, .seconds = 12, .light = 1};
+        synth_capture *f = synth_capture_make(&so);
+        assert_non_null(f);
+        hmd_context *ctx;
+        hmd_device *dev;
+        assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
+        hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path};
+        assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_SUCCESS);
+        lh_tracker_pose *poses = malloc(WALK_POSES * sizeof *poses);
+        assert_non_null(poses);
+        uint32_t n = 0, got;
+        hmd_imu_sample smp[1024];
+        hmd_result res;
+        do {
+            res = hmd_device_read_samples(dev, -1, 1024, &got, smp);
+            assert_int_equal(api_light_read_poses(dev, WALK_POSES - n, &got, poses + n), HMD_SUCCESS);
+            n += got;
+        } while (res == HMD_SUCCESS || res == HMD_TIMEOUT);
+        api_light_info *info = malloc(sizeof *info);
+        assert_non_null(info);
+        assert_int_equal(api_light_get_info(dev, info), HMD_SUCCESS);
+        hmd_device_close(dev);
+        hmd_context_destroy(ctx);
+
+        lh_truth tr;
+        assert_int_equal(lh_truth_read(f->truth, &tr), 0);
+        lh_pose *p = malloc(n * sizeof *p);
+        uint64_t *at = malloc(n * sizeof *at);
+        assert_non_null(p);
+        assert_non_null(at);
+        for (uint32_t i = 0; i < n; i++) {
+            p[i] = poses[i].world_from_head;
+            at[i] = poses[i].ticks;
+        }
+        lh_truth_errors e;
+        lh_truth_score(&tr, p, at, n, 2.0, 1, &e);
+        /* station 1 in station 0's frame, ours against the truth's */
+        lh_pose ts[2];
+        assert_int_equal(truth_stations(f->truth, ts), 0);
+        lh_pose ti = lh_pose_inverse(&ts[0]), oi0 = lh_pose_inverse(&info->station[0].world_from_station);
+        lh_pose rel_t = lh_pose_compose(&ti, &ts[1]);
+        lh_pose rel_o = lh_pose_compose(&oi0, &info->station[1].world_from_station);
+        double mm, deg;
+        pose_err(&rel_o, &rel_t, &mm, &deg);
+        const lh_bundle_stats *bs = &info->bundle;
+        print_message("walk seed %llu: %zu poses, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f deg RMS; station 1 off "
+                      "the anchor by %.2f mm %.3f deg; bundle %llu solves, %d windows, %.2f ms a solve; "
+                      "largest station step %.3f mm\n",
+                      (unsigned long long)seed, e.n, e.rms_mm, e.p99_mm, e.max_mm, e.rms_deg, mm, deg,
+                      (unsigned long long)bs->solves, bs->windows,
+                      bs->solves ? 1e-6 * (double)bs->cpu_ns_total / (double)bs->solves : 0.0,
+                      1000 * info->tracker.step_max_m);
+        assert_true(e.n > 900);
+        assert_true(e.rms_mm < 1.25);
+        assert_true(e.p99_mm < 2.5);
+        assert_true(mm < 4.0);
+        assert_true(deg < 0.08);
+        assert_true(bs->solves > 5);
+        assert_true(bs->windows >= LH_BUNDLE_MIN_WINDOWS);
+        /* pulled, never jumped: at most a step's bound at the headset */
+        assert_true(info->tracker.step_max_m <= 0.25e-3 + 1e-9);
+        free(p);
+        free(at);
+        free(info);
+        free(poses);
+        lh_truth_free(&tr);
+        synth_capture_free(f);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -240,6 +354,7 @@ int main(void)
         cmocka_unit_test(test_outlier_hits),
         cmocka_unit_test(test_too_few_windows_refused),
         cmocka_unit_test(test_ring_keeps_diverse_windows),
+        cmocka_unit_test(test_walk_end_to_end),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -69,8 +69,8 @@ void replay_light_print(FILE *f, hmd_device *dev)
             li.first_light_ticks ? ((double)s->first_pose_ticks - (double)li.first_light_ticks) / 48e6 : NAN, (unsigned long long)s->cal_switches,
             1000 * s->switch_jump_m);
     if (s->station_steps)
-        fprintf(f, "refined      %llu steps of late stations toward the anchor's view (largest from 2 s after the "
-                   "first pose on: %.3f mm at the headset)\n",
+        fprintf(f, "refined      %llu steps of stations toward their targets (a late one's: the anchor's view; "
+                   "the bundle's) (largest from 2 s after the first pose on: %.3f mm at the headset)\n",
                 (unsigned long long)s->station_steps, 1000 * s->step_max_m);
     if (li.lh2.angles_compared)
         fprintf(f, "recorded     %llu LH2 angles (B lines) against ours from their raw hits: "
