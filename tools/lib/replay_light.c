@@ -69,8 +69,8 @@ void replay_light_print(FILE *f, hmd_device *dev)
             li.first_light_ticks ? ((double)s->first_pose_ticks - (double)li.first_light_ticks) / 48e6 : NAN, (unsigned long long)s->cal_switches,
             1000 * s->switch_jump_m);
     if (s->station_steps)
-        fprintf(f, "refined      %llu steps of late stations toward the anchor's view (largest from 2 s after the "
-                   "first pose on: %.3f mm at the headset)\n",
+        fprintf(f, "refined      %llu steps of stations toward their targets (a late one's: the anchor's view; "
+                   "the bundle's) (largest from 2 s after the first pose on: %.3f mm at the headset)\n",
                 (unsigned long long)s->station_steps, 1000 * s->step_max_m);
     if (li.lh2.angles_compared)
         fprintf(f, "recorded     %llu LH2 angles (B lines) against ours from their raw hits: "
@@ -81,6 +81,13 @@ void replay_light_print(FILE *f, hmd_device *dev)
         fprintf(f, "light CPU    %.4f s per second of light in the tracker; %.1f LM steps, %.0f hits a solve\n",
                 li.tracker_cpu_s / span, s->solves ? (double)s->iterations / (double)s->solves : 0.0,
                 s->solves ? (double)s->hits_solved / (double)s->solves : 0.0);
+    const lh_bundle_stats *bs = &li.bundle;
+    if (bs->solves)
+        fprintf(f, "bundle       %llu solves (%llu refused), %d windows; last %d LM steps, %d hits, residual %.1e rad; "
+                   "CPU %.2f ms a solve (max %.2f)\n",
+                (unsigned long long)bs->solves, (unsigned long long)bs->solves_failed, bs->windows,
+                bs->last.iterations, bs->last.hits, bs->last.rms_after_rad,
+                1e-6 * (double)bs->cpu_ns_total / (double)bs->solves, 1e-6 * (double)bs->cpu_ns_max);
     static const char *const src[] = {"the start's orientation", "the orientation filter's tilt",
                                       "the stations' OOTX gravity", "a rest's mean acceleration",
                                       "the mean acceleration of tracked motion"};
