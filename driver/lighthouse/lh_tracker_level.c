@@ -131,7 +131,7 @@ static void rebase(lh_tracker *t, const lh_pose *T)
         lh_tracker_station *st = &t->station[s];
         if (st->calibrated)
             turn_pose(T, &st->world_from_station);
-        if (st->ref_n > 0)
+        if (st->ref_n > 0 || st->bundle_target)
             turn_pose(T, &st->ref_target); /* the refinement's smoothed target */
     }
     turn_pose(T, &t->world_from_head0);
