@@ -56,7 +56,8 @@ void xr_world_update(xr_world *w, xr_instance *inst, XrSession session, XrTime t
 {
     if (ext->world_generation != w->gen && ext->world_generation > 0) {
         XrPosef old_local = w->local_in_world, old_stage = w->stage_in_world, T, old_from_new = xr_pose_identity();
-        if (w->gen > 0 && known_change(ext, &T)) {
+        int carried = w->gen > 0 && known_change(ext, &T);
+        if (carried) {
             old_from_new = xr_pose_inv(T);
             /* the world turned level about the head: LOCAL and STAGE stay
              * where they are in the room, gravity-aligned in the new world */
@@ -77,7 +78,7 @@ void xr_world_update(xr_world *w, xr_instance *inst, XrSession session, XrTime t
         change_pending(inst, session, XR_REFERENCE_SPACE_TYPE_STAGE, t,
                        xr_pose_mul(xr_pose_inv(old_stage), xr_pose_mul(old_from_new, w->stage_in_world)));
         w->gen = ext->world_generation;
-        w->have_head = 0;
+        w->have_head = w->have_head && carried; /* the head's range in LOCAL holds where LOCAL stayed */
     }
     if (ext->world_generation > 0) {
         w->bounds_x = (float)(ext->covered_max_xz_m[0] - ext->covered_min_xz_m[0]);

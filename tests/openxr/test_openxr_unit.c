@@ -1610,12 +1610,18 @@ static void test_world_relevel(void **state)
     /* the head has not jumped in LOCAL: its distance from the origin kept */
     assert_true(fabsf(vlen(h.position) - vlen(in_local)) < 1e-4f);
     assert_true(vlen(in_local) > 0.5f);
+    /* and the head's range in LOCAL kept the walk before it */
+    const float was[3] = {in_local.x, in_local.y, in_local.z};
+    for (int k = 0; k < 3; k++)
+        assert_true(w.head_min[k] <= was[k] + 1e-5f && w.head_max[k] >= was[k] - 1e-5f);
     /* a change without a transform (a re-anchor): LOCAL at the head again */
     e.world_generation = 3;
     h = head;
     xr_world_update(&w, inst, XR_NULL_HANDLE, 4, &e, &h);
     assert_int_equal(inst->ev_count, 6);
     assert_true(vlen(h.position) < 1e-6f);
+    for (int k = 0; k < 3; k++)
+        assert_true(fabs(w.head_max[k] - w.head_min[k]) < 1e-6);
     free(inst);
 }
 
