@@ -92,8 +92,10 @@ static void test_clip_fill_rejects(void **state)
  * least the level, and above it (the entry slope points outwards); the
  * corrections summed over the run, plus what the extrapolation put in,
  * give the rotation the clip hid, sum (w(t_k) - c) dt, along world z. Bound
- * as for the accelerometer's fill above: 15 % at 286 Hz. Measured: 1.3 % at
- * 1 kHz, 4.8 % at 286 Hz. */
+ * as for the accelerometer's fill above: 15 % at 286 Hz (the exit slope is
+ * taken at its interval's middle, exact for a parabola, so what is left is
+ * the edges' position between samples). Measured: 0.05 % at 1 kHz, 0.5 %
+ * at 286 Hz. */
 static void gyro_fill(double hz, double *got, double *truth, double *off_axis, int *below)
 {
     fusion_clip_gyro g;
@@ -276,9 +278,9 @@ static void test_accel_clip_filled(void **state)
  *     the true rise to 700 and return to 500, overshoots by ~2.8 deg at the
  *     clip's end, plus the error before the clip;
  *   - from 5 to 300 ms after each clip's end under 1.5 deg: the cubic
- *     through the edges with their slopes is a parabola here, peak m0 T / 4
- *     = 690 deg/s against the sine's 700, area 18.6 of 19.5 deg.
- * Measured: 3.80 deg worst, 0.92 deg after. */
+ *     through the edges with their slopes is nearly a parabola here (peak
+ *     ~m0 T / 4 = 690 deg/s against the sine's 700), area 18.5 of 19.5 deg.
+ * Measured: 3.66 deg worst, 0.78 deg after. */
 static void yank_start(synth *s, fusion_filter *f)
 {
     synth_init(s, SYNTH_YANK_700, 7, 0.002, 0.02, quat_identity());

@@ -41,9 +41,9 @@ static void clip_add(fusion_clip *c, double dt, const double u[3])
 
 /* The Hermite cubic through (0, y0, m0) and (T, y1, m1), minus the level,
  * summed against the moments. Returns whether the curve was accepted. */
-static int clip_close(fusion_clip *c, double m1, double out[3])
+static int clip_close(fusion_clip *c, double T, double y1, double m1, double out[3])
 {
-    const double T = c->t_end, y0 = c->y0, y1 = c->y1, m0 = c->m0;
+    const double y0 = c->y0, m0 = c->m0;
     const double a0 = y0 - c->level;
     const double a2 = (3.0 * (y1 - y0) - T * (2.0 * m0 + m1)) / (T * T);
     const double a3 = (2.0 * (y0 - y1) + T * (m0 + m1)) / (T * T * T);
@@ -87,12 +87,15 @@ static int clip_step(fusion_clip *c, double x, double dt, int clipped, const dou
             /* Clipped again after one reading: no exit slope; the curve is
              * taken symmetric about the clip (m1 = -m0), and a new clip
              * opens from that reading. */
-            *ok = clip_close(c, -c->m0, out);
+            *ok = clip_close(c, c->t_end, c->y1, -c->m0, out);
             clip_open(c, x);
             clip_add(c, dt, u);
             return 1;
         }
-        *ok = clip_close(c, (x - c->y1) / dt, out);
+        if (c->mid_exit) /* the difference's own point: the interval's middle */
+            *ok = clip_close(c, c->t_end + 0.5 * dt, 0.5 * (c->y1 + x), (x - c->y1) / dt, out);
+        else
+            *ok = clip_close(c, c->t_end, c->y1, (x - c->y1) / dt, out);
         fusion_clip_track(c, x, dt);
         return 1;
     }
@@ -129,6 +132,7 @@ unsigned fusion_clip_gyro_step(fusion_clip_gyro *g, const double reading[3], uns
             clip_begin(c, known ? y0[i] : reading[i], known ? m0[i] : 0.0, reading[i], known);
             clip_add(c, dt, u);
             c->seen = 1;
+            c->mid_exit = 1;
             g->a0[i] = known && m0[i] * (reading[i] > 0.0 ? 1.0 : -1.0) > 0.0 ? m0[i] : 0.0;
             g->tin[i] = 0.0;
             g->open |= bit;

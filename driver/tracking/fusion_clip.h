@@ -37,13 +37,19 @@
  * difference is a world-frame rotation the caller applies on the left,
  * q = exp(c) q, once, one sample after the clip's end (the exit slope needs
  * two readings). On a 700 deg/s yank read by a 500 deg/s gyro the cubic
- * restores 18.6 of the 19.5 deg the clip hid, and the extrapolation keeps the
+ * restores 18.5 of the 19.5 deg the clip hid, and the extrapolation keeps the
  * error during the clip below 4 deg; on BROAD's fast trial the six fills
- * (0.7-3.8 deg) agree with the optical truth's missing rotation to 0.1-0.6
- * deg (0.46 RMS), where the truth's own noise over such a window is 0.36
- * deg. The slopes: the filter's alpha before the clip and one interval's
- * difference after it scored best there (0.46 deg RMS; both one-interval
- * 0.51; second-order differences 0.61-0.65, noisier). A fill
+ * (0.6-3.7 deg) agree with the optical truth's missing rotation to 0.0-0.5
+ * deg (0.36 RMS), where the truth's own noise over such a window is 0.36
+ * deg. The slopes: the filter's alpha before the clip, and after it one
+ * interval's difference taken where it holds, at the interval's middle
+ * with the mean of its two readings (the cubic then ends half an interval
+ * after the first reading): 0.36 deg RMS against BROAD's truth, at its
+ * noise floor; ending at the first reading with that slope (steeper than
+ * there, past a peak) overfilled every clip, 0.46; one-interval slopes on
+ * both sides 0.51, second-order differences 0.61-0.65 (noisier). The
+ * accelerometer keeps its exit at the first reading: the middle gave a
+ * larger tilt error on BROAD's fast trial. A fill
  * that is rejected (the curve's excess with the wrong sign, or no reading
  * before the clip) falls back to holding the level, and the caller is told
  * the clip's duration so that it can say how unsure the tilt is.
@@ -73,6 +79,7 @@ typedef struct fusion_clip {
     double y1, t_end;  /* the first reading after the clip and its time */
     double n, s1, s2, s3; /* sum_k t_k^j, j = 0..3 */
     double mom[4][3];  /* sum_k t_k^j u_k */
+    int mid_exit;      /* the exit slope at its interval's middle (fusion_clip.c) */
 } fusion_clip;
 
 void fusion_clip_init(fusion_clip *c);

@@ -112,25 +112,25 @@
  * decaying with tau), and once the clip is over fusion_clip's cubic through
  * its edges replaces that guess: q turns by the difference, one sample
  * after the clip's end, and the accelerometer waits for it (no gravity
- * update on that sample). The tilt variance is left as it was before the
- * clip: the fill restores what the clip hid to a few percent, and the
- * gravity reference right after the motion that clipped is less sure than
- * that (BROAD's fast trial: 1.31 deg RMS with the fill trusted, 1.45 with
- * 5 % of it as the tilt's std, 1.62 with 25 %). Only a rejected fill
- * (held) grows the variance, as (sigma_x T)^2 over the clip's duration T,
+ * update on that sample). The clip itself adds nothing to the tilt
+ * variance: the fill restores what the clip hid to a few percent, and the
+ * rate-grown Q_theta above already makes the tilt uncertain in the fast
+ * motion that clips (on BROAD's fast trial a variance of 0-50 % of the
+ * correction changed its score by 0.001 deg). Only a rejected fill (held)
+ * grows the variance, as (sigma_x T)^2 over the clip's duration T,
  * sigma_x = 2 rad/s, so that the accelerometer takes the tilt back at once.
  * Holding the reading instead, with the accelerometer snapping the tilt
  * back at the clip's end, loses what the clip hides until the reference
  * brings it back (19 deg on a synthetic 700 deg/s yank read by a 500 deg/s
- * gyro, against 3.8 at worst here), yet scores better on BROAD's fast
- * trial (0.99 against 1.31 deg RMS, max 6.4 against 6.2) although the
- * fills match its optical truth's missing rotation: inside the clips the
- * fill is far better (1.7 against 4.2 deg RMS), but from 0.3 s after them
- * the estimate follows a gravity reference that the fast translation has
- * pulled several degrees off (3.8 against 2.0 deg RMS over 0.3-2 s after);
- * correcting the reference's samples taken during a clip by the fill
- * changed nothing (1.34), and why the held path's reference stays closer
- * is not understood.
+ * gyro, against 3.7 at worst here), yet scores better on BROAD's fast
+ * trial (1.00 against 1.38 deg RMS, max 5.0 against 6.7) although the
+ * fills match its optical truth's missing rotation (fusion_clip.h): inside
+ * the clips the fill is better (2.8 against 3.4 deg RMS), but from the
+ * clip's end on the estimate follows a gravity reference that the fast
+ * translation has pulled several degrees off (4.8 against 2.0 deg RMS over
+ * 0.3-2 s after); correcting the reference's samples taken during a clip
+ * by the fill changed nothing, and why the held path's reference stays
+ * closer is not understood.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude
