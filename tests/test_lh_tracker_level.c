@@ -1,7 +1,8 @@
 /*
  * lh_tracker_level: rest detection; a world re-levelled from the stations'
  * OOTX gravity (the up onto y, about the headset, once); a rest's world not
- * turned by the stations; and through the device on synthesised captures
+ * turned by the stations; a motion window levelling a world without OOTX;
+ * and through the device on synthesised captures
  * whose start moves (walk, look-around): the world's tilt against the
  * truth's, the re-level announced as a new world generation with its
  * transform, the located position not jumping at it.
@@ -149,11 +150,41 @@ static void test_rest_outranks_ootx(void **state)
     free(t);
 }
 
+/* No OOTX (index-yank's stations never send a whole frame), a start in
+ * motion: a window of tracked motion levels the world; one levelled from a
+ * rest is not turned by it (the same error), and a window is weighed once. */
+static void test_motion_levels(void **state)
+{
+    (void)state;
+    lh_tracker *t = calloc(1, sizeof *t);
+    assert_non_null(t);
+    tilted_tracker(t, 0, 0, LH_UP_TILT);
+    for (int s = 0; s < 2; s++)
+        t->station[s].info.have_ootx = 0;
+    lh_pose T;
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    double up[3] = {sin(2 * DEG), cos(2 * DEG), 0};
+    lh_tracker_level_world_up(t, up);
+    assert_int_equal(lh_tracker_level_update(t, &T), 1);
+    assert_int_equal(t->level.source, LH_UP_MOTION);
+    assert_true(fabs(t->level.last_angle_rad - 2 * DEG) < 1e-6);
+    double v[3];
+    quat_rotate(T.q, up, v);
+    assert_true(angle_to_y(v) < 1e-6);
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    tilted_tracker(t, 0, 0, LH_UP_REST);
+    for (int s = 0; s < 2; s++)
+        t->station[s].info.have_ootx = 0;
+    lh_tracker_level_world_up(t, up);
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    assert_int_equal(t->level.source, LH_UP_REST);
+    free(t);
+}
+
 /* ---- through the device, on a synthesised capture ---- */
 
-/* The world's tilt at a light pose: the angle between its up and the
- * truth's, through the rotation truth_from_world = q_true q_pose^-1. */
-static double pose_tilt(const synth_truth_q *tr, size_t nt, const lh_tracker_pose *p)
+/* The rotation truth_from_world at a light pose: q_true q_pose^-1. */
+static quat truth_from_world(const synth_truth_q *tr, size_t nt, const lh_tracker_pose *p)
 {
     size_t lo = 0, hi = nt;
     while (lo + 1 < hi) {
@@ -163,22 +194,16 @@ static double pose_tilt(const synth_truth_q *tr, size_t nt, const lh_tracker_pos
         else
             hi = mid;
     }
-    double y[3] = {0, 1, 0}, u[3];
-    quat_rotate(quat_mul(tr[lo].q, quat_conj(p->world_from_head.q)), y, u);
-    return angle_to_y(u);
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+    return quat_mul(tr[lo].q, quat_conj(p->world_from_head.q));
 }
 
 typedef struct level_run {
-    double tilt_median_deg; /* light poses of the last 2 s */
+    double tilt_deg;        /* the world's: truth_from_world averaged over the light poses from 2 s on */
     lh_tracker_level level;
     uint32_t gen_max, relevel_gens;
     double jump_max_m;      /* located position change across a re-level's generation */
+    double floor_err_m;     /* floor_y_m against the start's height less the nominal 1.65 m */
+    double start_y_m;       /* the start's height at the end */
 } level_run;
 
 static void run_scene(synth_profile profile, level_run *out)
@@ -199,7 +224,7 @@ static void run_scene(synth_profile profile, level_run *out)
     uint32_t n;
     hmd_result res;
     memset(out, 0, sizeof *out);
-    double last_p[3] = {0, 0, 0};
+    double last_p[3] = {0, 0, 0}, start[3] = {0, 0, 0}; /* the headset's start, through each re-level */
     uint32_t last_gen = 0;
     do {
         /* a few samples a read: the head moves under a millimetre between locates */
@@ -218,23 +243,35 @@ static void run_scene(synth_profile profile, level_run *out)
                 d2 += pow(p.position_m[k] - last_p[k], 2);
             out->jump_max_m = fmax(out->jump_max_m, sqrt(d2));
             out->relevel_gens++;
+            const double *cq = e.world_change_orientation;
+            quat_rotate((quat){cq[0], cq[1], cq[2], cq[3]}, start, start);
+            for (int k = 0; k < 3; k++)
+                start[k] += e.world_change_position_m[k];
         }
+        /* the nominal floor stays under the start as the world turns */
+        if (e.world_generation > 0)
+            out->floor_err_m = fmax(out->floor_err_m, fabs(e.floor_y_m - (start[1] - 1.65)));
         last_gen = e.world_generation;
         memcpy(last_p, p.position_m, sizeof last_p);
     } while (res == HMD_SUCCESS && n > 0);
     out->gen_max = last_gen;
+    out->start_y_m = start[1];
     api_light_info li;
     assert_int_equal(api_light_get_info(dev, &li), HMD_SUCCESS);
     out->level = li.level;
     assert_true(np > 100);
-    double *tilt = malloc(np * sizeof *tilt);
-    int m = 0;
-    for (uint32_t i = 0; i < np; i++)
-        if (poses[np - 1].ticks - poses[i].ticks < 2 * 48000000ull)
-            tilt[m++] = pose_tilt(tr, nt, &poses[i]) / DEG;
-    qsort(tilt, (size_t)m, sizeof *tilt, cmp_double);
-    out->tilt_median_deg = tilt[m / 2];
-    free(tilt);
+    quat sum = {0, 0, 0, 0};
+    for (uint32_t i = 0; i < np; i++) {
+        if (poses[i].ticks - poses[0].ticks < 2 * 48000000ull)
+            continue;
+        quat q = truth_from_world(tr, nt, &poses[i]);
+        if (q.w < 0)
+            q = (quat){-q.w, -q.x, -q.y, -q.z};
+        sum = (quat){sum.w + q.w, sum.x + q.x, sum.y + q.y, sum.z + q.z};
+    }
+    double y[3] = {0, 1, 0}, u[3];
+    quat_rotate(quat_normalize(sum), y, u);
+    out->tilt_deg = angle_to_y(u) / DEG;
     free(tr);
     hmd_device_close(dev);
     hmd_context_destroy(ctx);
@@ -243,7 +280,8 @@ static void run_scene(synth_profile profile, level_run *out)
 
 /* A start that moves: no rest before the world, so the world is levelled
  * from the orientation filter, then from the stations' OOTX (the synthesised
- * stations' gravity is exact up to its 8 bits). The light world used to be
+ * stations' gravity is exact up to its 8 bits) and the first window of
+ * tracked motion. The light world used to be
  * levelled from the mean of the slow samples: 7.8 deg (walk) and 2.7 deg
  * (look-around) off. */
 static void test_moving_start(void **state)
@@ -254,11 +292,13 @@ static void test_moving_start(void **state)
         level_run r;
         run_scene(scenes[i], &r);
         print_message("%s: tilt %.3f deg, up from source %d, %u re-levels (last %.2f deg), "
-                      "jump at a re-level %.2f mm\n",
-                      synth_profile_name(scenes[i]), r.tilt_median_deg, (int)r.level.source,
-                      (unsigned)r.level.changes, r.level.last_angle_rad / DEG, 1e3 * r.jump_max_m);
-        assert_true(r.tilt_median_deg < 0.6);
-        assert_int_equal(r.level.source, LH_UP_OOTX);
+                      "jump at a re-level %.2f mm, the start (and floor) moved %.2f mm up\n",
+                      synth_profile_name(scenes[i]), r.tilt_deg, (int)r.level.source,
+                      (unsigned)r.level.changes, r.level.last_angle_rad / DEG, 1e3 * r.jump_max_m, 1e3 * r.start_y_m);
+        /* the stations' 8-bit gravity levels to a few tenths; what station
+         * refinement from tracked poses later turns on a walk adds as much */
+        assert_true(r.tilt_deg < 1.0);
+        assert_true(r.level.source == LH_UP_OOTX || r.level.source == LH_UP_MOTION);
         assert_true(r.level.changes >= 1);
         /* each re-level reached the API as a generation with its transform */
         assert_true(r.relevel_gens >= 1);
@@ -266,6 +306,7 @@ static void test_moving_start(void **state)
         /* turned about the headset: the position moves as the head does
          * between two locates (under 1 mm), not by tilt x distance */
         assert_true(r.jump_max_m < 0.003);
+        assert_true(r.floor_err_m < 1e-6);
     }
 }
 
@@ -275,6 +316,7 @@ int main(void)
         cmocka_unit_test(test_rest_detect),
         cmocka_unit_test(test_ootx_relevel),
         cmocka_unit_test(test_rest_outranks_ootx),
+        cmocka_unit_test(test_motion_levels),
         cmocka_unit_test(test_moving_start),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -43,13 +43,18 @@ int lh_tracker_window_hits(const lh_tracker *t, int s);
  * station but the anchor toward agreeing with the anchor, and any pending
  * switch to OOTX terms (lh_tracker_refine.c). */
 void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose);
+/* After the boot, from the pose just solved (used: its hits'): the window
+ * offered to the bundle's ring, and every second a bundle solve whose
+ * stations become the refinement's targets (lh_tracker_bundle.c). */
+void lh_tracker_bundle(lh_tracker *t, const lh_tracker_pose *pose, const uint8_t *used);
 /* Station s's pending OOTX terms switched in, its pose moved so that it
  * sees the window's headset where it saw it: 0 when done (or nothing
  * pending), -1 when the window cannot show it yet. */
 int lh_tracker_switch_cal(lh_tracker *t, int s);
 /* How far the pose the window gives now is from before (the same hits
- * before a calibration switch), m, -1 when no pose came out; the largest is
- * kept in stats.switch_jump_m. */
+ * before a calibration switch), m, -1 when no pose came out. */
 double lh_tracker_window_moved(lh_tracker *t, const lh_tracker_pose *before);
+/* A switch's move of the pose: the largest is kept in stats.switch_jump_m. */
+void lh_tracker_note_switch(lh_tracker *t, double moved_m);
 
 #endif

@@ -68,6 +68,10 @@ void replay_light_print(FILE *f, hmd_device *dev)
             (unsigned long long)s->poses, span > 0 ? (double)(s->poses - 1) / span : 0.0,
             li.first_light_ticks ? ((double)s->first_pose_ticks - (double)li.first_light_ticks) / 48e6 : NAN, (unsigned long long)s->cal_switches,
             1000 * s->switch_jump_m);
+    if (s->station_steps)
+        fprintf(f, "refined      %llu steps of stations toward their targets (a late one's: the anchor's view; "
+                   "the bundle's) (largest from 2 s after the first pose on: %.3f mm at the headset)\n",
+                (unsigned long long)s->station_steps, 1000 * s->step_max_m);
     if (li.lh2.angles_compared)
         fprintf(f, "recorded     %llu LH2 angles (B lines) against ours from their raw hits: "
                    "%llu planes differ, largest difference %.1e rad\n",
@@ -77,8 +81,16 @@ void replay_light_print(FILE *f, hmd_device *dev)
         fprintf(f, "light CPU    %.4f s per second of light in the tracker; %.1f LM steps, %.0f hits a solve\n",
                 li.tracker_cpu_s / span, s->solves ? (double)s->iterations / (double)s->solves : 0.0,
                 s->solves ? (double)s->hits_solved / (double)s->solves : 0.0);
+    const lh_bundle_stats *bs = &li.bundle;
+    if (bs->solves)
+        fprintf(f, "bundle       %llu solves (%llu refused), %d windows; last %d LM steps, %d hits, residual %.1e rad; "
+                   "CPU %.2f ms a solve (max %.2f)\n",
+                (unsigned long long)bs->solves, (unsigned long long)bs->solves_failed, bs->windows,
+                bs->last.iterations, bs->last.hits, bs->last.rms_after_rad,
+                1e-6 * (double)bs->cpu_ns_total / (double)bs->solves, 1e-6 * (double)bs->cpu_ns_max);
     static const char *const src[] = {"the start's orientation", "the orientation filter's tilt",
-                                      "the stations' OOTX gravity", "a rest's mean acceleration"};
+                                      "the stations' OOTX gravity", "a rest's mean acceleration",
+                                      "the mean acceleration of tracked motion"};
     const lh_tracker_level *lv = &li.level;
     if (lv->made) {
         fprintf(f, "world up     from %s; %u re-levels", src[lv->source], (unsigned)lv->changes);
