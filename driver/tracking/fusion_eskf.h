@@ -127,14 +127,14 @@
  * back at the clip's end, loses what the clip hides until the reference
  * brings it back (19 deg on a synthetic 700 deg/s yank read by a 500 deg/s
  * gyro, against 3.7 at worst here), yet scores better on BROAD's fast
- * trial (1.00 against 1.38 deg RMS, max 5.0 against 6.7) although the
+ * trial (about 1.0 against 1.4 deg RMS, max 5 against 7) although the
  * fills match its optical truth's missing rotation (fusion_clip.h): inside
- * the clips the fill is better (2.8 against 3.4 deg RMS), but from the
- * clip's end on the estimate follows a gravity reference that the fast
- * translation has pulled several degrees off (4.8 against 2.0 deg RMS over
- * 0.3-2 s after); correcting the reference's samples taken during a clip
- * by the fill changed nothing, and why the held path's reference stays
- * closer is not understood.
+ * the clips the fill is better, but from the clip's end on the estimate
+ * follows a gravity reference that the fast translation has pulled several
+ * degrees off (over 0.3-2 s after the clips about 5 against 2 deg RMS);
+ * correcting the reference's samples taken during a clip by the fill
+ * changed nothing, and why the held path's reference stays closer is not
+ * understood.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude
