@@ -128,13 +128,14 @@
  * brings it back (19 deg on a synthetic 700 deg/s yank read by a 500 deg/s
  * gyro, against 3.7 at worst here), yet scores better on BROAD's fast
  * trial (about 1.0 against 1.4 deg RMS, max 5 against 7) although the
- * fills match its optical truth's missing rotation (fusion_clip.h): inside
- * the clips the fill is better, but from the clip's end on the estimate
- * follows a gravity reference that the fast translation has pulled several
- * degrees off (over 0.3-2 s after the clips about 5 against 2 deg RMS);
- * correcting the reference's samples taken during a clip by the fill
- * changed nothing, and why the held path's reference stays closer is not
- * understood.
+ * fills match its optical truth's missing rotation (fusion_clip.h). The
+ * reason is a cancellation: against the truth (taken 0.75 samples earlier,
+ * where it agrees with the gyro outside the clips to 0.2 deg per 100 ms),
+ * the tilt error changes across each clip by the fill's residual, -0.2 to
+ * +0.4 deg, held by the hidden rotation, -0.1 to -2.6 deg; between the
+ * clips both drift the other way, +0.3 to +2.6 deg per interval (the gyro
+ * in that second of fast motion, not the clips), and the held losses
+ * happen to cancel that drift.
  *
  * Approximation, on purpose: the cross-covariances between dtheta and the
  * rate states are dropped (a cascade: the rate filters feed the attitude
