@@ -31,16 +31,11 @@ static const trial_bound bounds[INCL_TRIAL_COUNT] = {
 static void test_broad_trials(void **state)
 {
     (void)state;
-    const char *cap = getenv("HMD_CAPTURES");
-    char dir[1024], probe[1200];
-    snprintf(dir, sizeof dir, "%s/broad", cap && *cap ? cap : "../shared/captures");
-    snprintf(probe, sizeof probe, "%s/%s.rec.gz", dir, incl_trial_names[0]);
-    FILE *f = fopen(probe, "rb");
-    if (!f) {
-        print_message("%s: not found, the BROAD trials are skipped\n", probe);
+    char dir[1024];
+    if (!incl_trials_dir(dir, sizeof dir)) {
+        print_message("%s: no BROAD trials there, skipped\n", dir);
         skip();
     }
-    fclose(f);
     for (int i = 0; i < INCL_TRIAL_COUNT; i++) {
         incl_trial t;
         char err[1400];

@@ -13,9 +13,11 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdlib.h>
 
 #include <cmocka.h>
 
+#include "incl_eval.h"
 #include "tracking/fusion.h"
 #include "tracking/fusion_clip.h"
 #include "tracking_synth.h"
@@ -352,6 +354,70 @@ static void test_tilt_back_after_clip(void **state)
                  at_second / DEG);
 }
 
+/* Against optical truth: BROAD's fast trial (captures/broad, skipped with
+ * a message when absent), whose gyro clips 6 times for 42-70 ms at
+ * 500 deg/s, hiding 0.3-3.3 deg each. The rotation the default filter
+ * makes across each clip (from the sample before it to the one after its
+ * fill) against the truth's over the same span, with the truth taken 0.75
+ * samples earlier (where it agrees with the gyro outside the clips: 0.19
+ * deg RMS over 100 ms windows, against 0.53 unshifted): each within 1 deg
+ * (the fill's residual, up to 0.4 deg, plus the other axes' 0.3 deg of
+ * gyro-to-truth mismatch over such a span); holding the readings misses
+ * by the hidden rotation less what the accelerometer takes back at the
+ * clip's end (0.3-2.6 deg, so this fails with it). Measured: 0.29-0.53
+ * deg. */
+static quat truth_at(const incl_trial *t, double k)
+{
+    size_t i = (size_t)floor(k);
+    return quat_slerp(t->truth[i], t->truth[i + 1], k - (double)i);
+}
+
+static void test_broad_clips_against_truth(void **state)
+{
+    (void)state;
+    char dir[1024], err[1400];
+    if (!incl_trials_dir(dir, sizeof dir)) {
+        print_message("%s: no BROAD trials there, the clip check is skipped\n", dir);
+        skip();
+    }
+    incl_trial t;
+    if (incl_trial_load(&t, dir, incl_trial_names[2], err, sizeof err) != 0)
+        fail_msg("%s", err);
+    quat *q = malloc(t.n * sizeof *q);
+    assert_non_null(q);
+    fusion_filter f;
+    fusion_init(&f, NULL);
+    for (size_t k = 0; k < t.n; k++) {
+        fusion_update(&f, &t.s[k]);
+        q[k] = f.st.q;
+    }
+    const uint32_t gyro_clip = HMD_SAMPLE_GYRO_SATURATED_X | HMD_SAMPLE_GYRO_SATURATED_Y |
+                               HMD_SAMPLE_GYRO_SATURATED_Z;
+    int clips = 0;
+    double worst = 0.0;
+    for (size_t k = 2; k + 3 < t.n; k++) {
+        if (!(t.s[k].flags & gyro_clip) || (t.s[k - 1].flags & gyro_clip))
+            continue;
+        size_t k0 = k - 1, k1 = k;
+        while (k1 + 3 < t.n && (t.s[k1].flags & gyro_clip))
+            k1++;
+        size_t k2 = k1 + 1; /* the fill is in */
+        quat est = quat_mul(quat_conj(q[k0]), q[k2]);
+        quat tru = quat_mul(quat_conj(truth_at(&t, (double)k0 - 0.75)), truth_at(&t, (double)k2 - 0.75));
+        double e = quat_angle_between(est, tru) / DEG;
+        print_message("BROAD 16 clip at sample %zu (%zu samples): %.3f deg off the truth\n", k,
+                      k1 - k, e);
+        worst = e > worst ? e : worst;
+        clips++;
+        k = k1;
+    }
+    free(q);
+    incl_trial_free(&t);
+    assert_int_equal(clips, 6);
+    if (!(worst < 1.0))
+        fail_msg("a clip's rotation %.3f deg off the optical truth", worst);
+}
+
 /* Still for `rest_ms`, then a steady turn at `rate` rad/s about `axis`
  * (headset frame) for 20 s. Returns the samples flagged STILL during the
  * turn after its first `grace_ms`, and the bias error at the end. */
@@ -434,7 +500,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_clip_fill_area),        cmocka_unit_test(test_clip_fill_rejects),
         cmocka_unit_test(test_gyro_fill),             cmocka_unit_test(test_gyro_fill_rejected),
-        cmocka_unit_test(test_yank_clip_filled),
+        cmocka_unit_test(test_yank_clip_filled),      cmocka_unit_test(test_broad_clips_against_truth),
         cmocka_unit_test(test_accel_clip_filled),     cmocka_unit_test(test_tilt_back_after_clip),
         cmocka_unit_test(test_slow_turn_is_not_rest), cmocka_unit_test(test_bias_converges),
     };

@@ -75,6 +75,18 @@ static int read_truth(incl_trial *t, const char *path, char *err, size_t errcap)
     return rc;
 }
 
+int incl_trials_dir(char *dir, size_t cap)
+{
+    const char *c = getenv("HMD_CAPTURES");
+    char probe[1200];
+    snprintf(dir, cap, "%s/broad", c && *c ? c : "../shared/captures");
+    snprintf(probe, sizeof probe, "%s/%s.rec.gz", dir, incl_trial_names[0]);
+    FILE *f = fopen(probe, "rb");
+    if (f)
+        fclose(f);
+    return f != NULL;
+}
+
 int incl_trial_load(incl_trial *t, const char *dir, const char *name, char *err, size_t errcap)
 {
     char path[1024];

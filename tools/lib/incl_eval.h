@@ -53,6 +53,11 @@ double incl_angle_deg(quat est, quat truth);
 int incl_trial_load(incl_trial *t, const char *dir, const char *name, char *err, size_t errcap);
 void incl_trial_free(incl_trial *t);
 
+/* The trials' folder, HMD_CAPTURES/broad (../shared/captures/broad when
+ * unset), into dir. 1 when its first trial's recording can be opened, 0
+ * otherwise (callers skip, naming dir). */
+int incl_trials_dir(char *dir, size_t cap);
+
 /* Runs method m (default config) over every sample and scores the moving
  * ones. 0, or -1 when out of memory or nothing is scored. */
 int incl_trial_score(const incl_trial *t, fusion_method m, incl_score *out);
