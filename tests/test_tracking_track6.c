@@ -17,6 +17,7 @@
 
 #include "api/api_poses6.h"
 #include "hmd/hmd.h"
+#include "lh_truth.h"
 #include "synth.h"
 #include "synth_rng.h"
 #include "track6_scene.h"
@@ -333,6 +334,68 @@ static void device_walk(hmd_position_method method)
     close_and_remove(ctx, dev, dir, path);
 }
 
+/* The issue's walk target through the whole device (hmd-synth --light
+ * --profile walk --seconds 20, seed 1: the stations solved from the data):
+ * the fused position and the one predicted 20 ms ahead against the truth
+ * after a rigid alignment (lh_truth_score, as tools/pose_truth.py), <= 1 mm
+ * RMS, <= 4 mm p99. It measures the light path too: the light-only poses
+ * are ~1 mm here, so the fusion must not add to them. */
+static void test_device_walk_20ms(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/test_track6_XXXXXX", path[256], truth[256];
+    assert_non_null(mkdtemp(dir));
+    snprintf(path, sizeof path, "%s/walk.pcap", dir);
+    snprintf(truth, sizeof truth, "%s/walk.csv", dir);
+    synth_options so = {.seed = 1, .profile = SYNTH_PROFILE_WALK, .seconds = 20, .out_path = path,
+                        .truth_path = truth, .light = 1};
+    hmd_context *ctx;
+    hmd_device *dev;
+    synth_open(&so, &ctx, &dev);
+    assert_int_equal(api_poses6_record(dev, 1), HMD_SUCCESS);
+    assert_int_equal(api_poses6_set_horizon(dev, 0.020), HMD_SUCCESS);
+    enum { CAP = 24000 };
+    api_pose6 *rows = malloc(CAP * sizeof *rows);
+    lh_pose *now = malloc(CAP * sizeof *now), *ahead = malloc(CAP * sizeof *ahead);
+    uint64_t *t_now = malloc(CAP * sizeof *t_now), *t_ahead = malloc(CAP * sizeof *t_ahead);
+    assert_true(rows && now && ahead && t_now && t_ahead);
+    static hmd_imu_sample buf[4096];
+    uint32_t n, np, nrows = 0;
+    hmd_result r;
+    do {
+        r = hmd_device_read_samples(dev, -1, 4096, &n, buf);
+        while (nrows < CAP && api_poses6_read(dev, CAP - nrows, &np, rows + nrows) == HMD_SUCCESS && np > 0)
+            nrows += np;
+    } while (r == HMD_SUCCESS);
+    assert_int_equal(r, HMD_END_OF_STREAM);
+    size_t m = 0;
+    for (uint32_t i = 0; i < nrows; i++) {
+        if (!isfinite(rows[i].position_sigma_m)) /* before the light's world: the neck model */
+            continue;
+        now[m].q = ahead[m].q = rows[i].orientation;
+        memcpy(now[m].p, rows[i].position_m, sizeof now[m].p);
+        memcpy(ahead[m].p, rows[i].predicted_position_m, sizeof ahead[m].p);
+        t_now[m] = rows[i].ticks;
+        t_ahead[m] = rows[i].ticks + 20 * 48000;
+        m++;
+    }
+    lh_truth tr;
+    assert_int_equal(lh_truth_read(truth, &tr), 0);
+    lh_truth_errors e0, e20;
+    lh_truth_score(&tr, now, t_now, m, 2.0, 1, &e0);
+    lh_truth_score(&tr, ahead, t_ahead, m - 20, 2.0, 1, &e20); /* the last 20 ms have no truth ahead */
+    lh_truth_free(&tr);
+    print_message("device walk 20 s: fused %.3f/%.3f mm RMS/p99 (%zu rows), predicted 20 ms %.3f/%.3f mm\n",
+                  e0.rms_mm, e0.p99_mm, e0.n, e20.rms_mm, e20.p99_mm);
+    assert_true(e0.n > 15000 && e20.n > 15000);
+    assert_true(e0.rms_mm <= 1.0);
+    assert_true(e20.rms_mm <= 1.0);
+    assert_true(e20.p99_mm <= 4.0);
+    free(rows), free(now), free(ahead), free(t_now), free(t_ahead);
+    unlink(truth);
+    close_and_remove(ctx, dev, dir, path);
+}
+
 static void test_device_walk(void **state)
 {
     (void)state;
@@ -394,6 +457,7 @@ int main(void)
         cmocka_unit_test(test_quiet_still_then_glide),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_device_walk),
+        cmocka_unit_test(test_device_walk_20ms),
         cmocka_unit_test(test_device_walk_hits),
         cmocka_unit_test(test_device_no_light),
     };

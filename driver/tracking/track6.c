@@ -57,7 +57,7 @@ void track6_init(track6 *t, const track6_config *cfg)
 {
     memset(t, 0, sizeof *t);
     track6_config c = cfg ? *cfg : (track6_config){0};
-    c.acc_noise = dflt(c.acc_noise, 3e-5);
+    c.acc_noise = dflt(c.acc_noise, 1e-5);
     c.bias_walk = dflt(c.bias_walk, 1e-4);
     c.clip_noise = dflt(c.clip_noise, 300);
     c.quiet_noise = dflt(c.quiet_noise, 1e-6);

@@ -126,7 +126,7 @@
 
 /* Zero is the default for every field. */
 typedef struct track6_config {
-    double acc_noise;    /* white acceleration spectral density, (m/s^2)^2 s; 0: 3e-5 */
+    double acc_noise;    /* white acceleration spectral density, (m/s^2)^2 s; 0: 1e-5 */
     double bias_walk;    /* bias random walk, (m/s^2)^2 / s; 0: 1e-4 */
     double quiet_noise;  /* acc_noise while the IMU is quiet; 0: 1e-6 */
     double clip_noise;   /* added to acc_noise after a clipped sample; 0: 300 */
