@@ -252,33 +252,59 @@ static void close_and_remove(hmd_context *ctx, hmd_device *dev, const char *dir,
     rmdir(dir);
 }
 
+/* hmd-synth's walk with two stations in a scratch folder, open for
+ * replay, its fused poses recorded. */
+typedef struct walk_run {
+    char dir[32], path[256], truth[256];
+    hmd_context *ctx;
+    hmd_device *dev;
+} walk_run;
+
+static void walk_open(walk_run *w, uint64_t seed, double seconds)
+{
+    snprintf(w->dir, sizeof w->dir, "/tmp/test_track6_XXXXXX");
+    assert_non_null(mkdtemp(w->dir));
+    snprintf(w->path, sizeof w->path, "%s/walk.pcap", w->dir);
+    snprintf(w->truth, sizeof w->truth, "%s/walk.csv", w->dir);
+    synth_options so = {.seed = seed, .profile = SYNTH_PROFILE_WALK, .seconds = seconds, .out_path = w->path,
+                        .truth_path = w->truth, .light = 1};
+    synth_open(&so, &w->ctx, &w->dev);
+    assert_int_equal(api_poses6_record(w->dev, 1), HMD_SUCCESS);
+}
+
+/* Replays to the end; the fused rows, at most cap. */
+static uint32_t walk_read(walk_run *w, api_pose6 *rows, uint32_t cap)
+{
+    static hmd_imu_sample buf[4096];
+    uint32_t n, np, nrows = 0;
+    hmd_result r;
+    do {
+        r = hmd_device_read_samples(w->dev, -1, 4096, &n, buf);
+        while (nrows < cap && api_poses6_read(w->dev, cap - nrows, &np, rows + nrows) == HMD_SUCCESS && np > 0)
+            nrows += np;
+        assert_true(nrows < cap);
+    } while (r == HMD_SUCCESS);
+    assert_int_equal(r, HMD_END_OF_STREAM);
+    return nrows;
+}
+
+static void walk_close(walk_run *w)
+{
+    unlink(w->truth);
+    close_and_remove(w->ctx, w->dev, w->dir, w->path);
+}
+
 /* The device path: hmd-synth's walk with two stations, replayed, the
  * position from light poses (track6) or from every hit (track6_ekf). */
 static void device_walk(hmd_position_method method)
 {
-    char dir[] = "/tmp/test_track6_XXXXXX", path[256], truth[256];
-    assert_non_null(mkdtemp(dir));
-    snprintf(path, sizeof path, "%s/walk.pcap", dir);
-    snprintf(truth, sizeof truth, "%s/walk.csv", dir);
-    synth_options so = {.seed = 3, .profile = SYNTH_PROFILE_WALK, .seconds = 8, .out_path = path,
-                        .truth_path = truth, .light = 1};
-    hmd_context *ctx;
-    hmd_device *dev;
-    synth_open(&so, &ctx, &dev);
+    walk_run w;
+    walk_open(&w, 3, 8);
+    hmd_device *dev = w.dev;
     hmd_tracking_config tc = {.size = sizeof tc, .position = method};
     assert_int_equal(hmd_device_set_tracking(dev, &tc), HMD_SUCCESS);
-    assert_int_equal(api_poses6_record(dev, 1), HMD_SUCCESS);
-    static hmd_imu_sample buf[4096];
     static api_pose6 rows[16384];
-    uint32_t n, np, nrows = 0;
-    hmd_result r;
-    do {
-        r = hmd_device_read_samples(dev, -1, 4096, &n, buf);
-        while (api_poses6_read(dev, 4096, &np, rows + nrows) == HMD_SUCCESS && np > 0)
-            nrows += np;
-        assert_true(nrows < 16384 - 4096);
-    } while (r == HMD_SUCCESS);
-    assert_int_equal(r, HMD_END_OF_STREAM);
+    uint32_t nrows = walk_read(&w, rows, 16384);
     hmd_pose pose;
     hmd_pose_ext ext = {.size = sizeof ext};
     assert_int_equal(hmd_device_locate_ext(dev, rows[nrows - 1].sample_ns + 20000000, &pose, &ext), HMD_SUCCESS);
@@ -291,7 +317,7 @@ static void device_walk(hmd_position_method method)
     assert_true(isfinite(ext.floor_y_m));
     /* the distance walked between 3 s and 7 s, fused against truth (a
      * distance: the worlds need no alignment) */
-    FILE *f = fopen(truth, "r");
+    FILE *f = fopen(w.truth, "r");
     assert_non_null(f);
     char line[2048];
     double tp[2][3] = {{0}}, fp[2][3] = {{0}};
@@ -330,8 +356,7 @@ static void device_walk(hmd_position_method method)
     print_message("walked %.1f mm (truth), %.1f mm (fused), %u rows\n", 1e3 * sqrt(dt), 1e3 * sqrt(df), nrows);
     assert_true(sqrt(dt) > 0.05);
     assert_true(fabs(sqrt(dt) - sqrt(df)) < 0.01);
-    unlink(truth);
-    close_and_remove(ctx, dev, dir, path);
+    walk_close(&w);
 }
 
 /* The issue's walk target through the whole device (hmd-synth --light
@@ -343,31 +368,15 @@ static void device_walk(hmd_position_method method)
 static void test_device_walk_20ms(void **state)
 {
     (void)state;
-    char dir[] = "/tmp/test_track6_XXXXXX", path[256], truth[256];
-    assert_non_null(mkdtemp(dir));
-    snprintf(path, sizeof path, "%s/walk.pcap", dir);
-    snprintf(truth, sizeof truth, "%s/walk.csv", dir);
-    synth_options so = {.seed = 1, .profile = SYNTH_PROFILE_WALK, .seconds = 20, .out_path = path,
-                        .truth_path = truth, .light = 1};
-    hmd_context *ctx;
-    hmd_device *dev;
-    synth_open(&so, &ctx, &dev);
-    assert_int_equal(api_poses6_record(dev, 1), HMD_SUCCESS);
-    assert_int_equal(api_poses6_set_horizon(dev, 0.020), HMD_SUCCESS);
+    walk_run w;
+    walk_open(&w, 1, 20);
+    assert_int_equal(api_poses6_set_horizon(w.dev, 0.020), HMD_SUCCESS);
     enum { CAP = 24000 };
     api_pose6 *rows = malloc(CAP * sizeof *rows);
     lh_pose *now = malloc(CAP * sizeof *now), *ahead = malloc(CAP * sizeof *ahead);
     uint64_t *t_now = malloc(CAP * sizeof *t_now), *t_ahead = malloc(CAP * sizeof *t_ahead);
     assert_true(rows && now && ahead && t_now && t_ahead);
-    static hmd_imu_sample buf[4096];
-    uint32_t n, np, nrows = 0;
-    hmd_result r;
-    do {
-        r = hmd_device_read_samples(dev, -1, 4096, &n, buf);
-        while (nrows < CAP && api_poses6_read(dev, CAP - nrows, &np, rows + nrows) == HMD_SUCCESS && np > 0)
-            nrows += np;
-    } while (r == HMD_SUCCESS);
-    assert_int_equal(r, HMD_END_OF_STREAM);
+    uint32_t nrows = walk_read(&w, rows, CAP);
     size_t m = 0;
     for (uint32_t i = 0; i < nrows; i++) {
         if (!isfinite(rows[i].position_sigma_m)) /* before the light's world: the neck model */
@@ -380,7 +389,7 @@ static void test_device_walk_20ms(void **state)
         m++;
     }
     lh_truth tr;
-    assert_int_equal(lh_truth_read(truth, &tr), 0);
+    assert_int_equal(lh_truth_read(w.truth, &tr), 0);
     lh_truth_errors e0, e20;
     lh_truth_score(&tr, now, t_now, m, 2.0, 1, &e0);
     lh_truth_score(&tr, ahead, t_ahead, m - 20, 2.0, 1, &e20); /* the last 20 ms have no truth ahead */
@@ -392,8 +401,7 @@ static void test_device_walk_20ms(void **state)
     assert_true(e20.rms_mm <= 1.0);
     assert_true(e20.p99_mm <= 4.0);
     free(rows), free(now), free(ahead), free(t_now), free(t_ahead);
-    unlink(truth);
-    close_and_remove(ctx, dev, dir, path);
+    walk_close(&w);
 }
 
 static void test_device_walk(void **state)
