@@ -162,9 +162,12 @@ void lh_tracker_bundle(lh_tracker *t, const lh_tracker_pose *pose, const uint8_t
     uint32_t cal = 0;
     for (int s = 0; s < LH_MAX_STATIONS; s++)
         cal |= (uint32_t)(t->station[s].cal_in_use != 0) << s;
+    if (cal != b->cal_in_use)
+        for (int s = 0; s < LH_MAX_STATIONS; s++)
+            t->station[s].bundle_target = 0; /* solved under the old terms */
     /* a converged solve of the same windows and terms would say the same */
     int stale = b->changed || cal != b->cal_in_use || !b->stats.last.converged;
-    if (stale && b->ring.n >= LH_BUNDLE_MIN_WINDOWS && 
+    if (stale && b->ring.n >= LH_BUNDLE_MIN_WINDOWS &&
         pose->ticks - b->last_solve_ticks >= (b->stats.solves < EARLY_SOLVES ? EARLY_GAP_TICKS : SOLVE_GAP_TICKS)) {
         b->last_solve_ticks = pose->ticks;
         solve(t, cal);

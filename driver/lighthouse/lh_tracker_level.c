@@ -120,8 +120,8 @@ static void rebase(lh_tracker *t, const lh_pose *T)
         lh_tracker_station *st = &t->station[s];
         if (st->calibrated)
             turn_pose(T, &st->world_from_station);
-        if (st->ref_n > 0)
-            turn_pose(T, &st->ref_target); /* the refinement's smoothed target */
+        if (st->ref_n > 0 || st->bundle_target)
+            turn_pose(T, &st->ref_target); /* the refinement's smoothed target, or the bundle's */
     }
     turn_pose(T, &t->world_from_head0);
     for (int i = 0; i < t->hist_n; i++)
