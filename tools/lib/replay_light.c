@@ -89,7 +89,8 @@ void replay_light_print(FILE *f, hmd_device *dev)
                 bs->last.iterations, bs->last.hits, bs->last.rms_after_rad,
                 1e-6 * (double)bs->cpu_ns_total / (double)bs->solves, 1e-6 * (double)bs->cpu_ns_max);
     static const char *const src[] = {"the start's orientation", "the orientation filter's tilt",
-                                      "the stations' OOTX gravity", "a rest's mean acceleration"};
+                                      "the stations' OOTX gravity", "a rest's mean acceleration",
+                                      "the mean acceleration of tracked motion"};
     const lh_tracker_level *lv = &li.level;
     if (lv->made) {
         fprintf(f, "world up     from %s; %u re-levels", src[lv->source], (unsigned)lv->changes);
