@@ -127,13 +127,15 @@ TSAN_TESTS := $(BUILD)/tests/test_threads $(BUILD)/tests/test_api_handles $(EXTR
 tsan-test: $(TSAN_TESTS)
 	@TSAN_OPTIONS=halt_on_error=1 sh tests/run.sh $(BUILD) $(CAPTURES) $(TSAN_TESTS)
 
+# BROAD trials for the bench (tools/broad_to_rec.py converts more of them).
+BROAD_DIR ?= $(CAPTURES)/broad
 # Measurements, CSV and charts in $(BUILD)/bench (not in check). gnuplot
 # draws the charts; VQF (PyPI, bench only) is the orientation reference.
 bench: all
 	@sh tools/deps.sh build/.deps-bench-ok gnuplot-nox
 	@python3 -c "import vqf" 2>/dev/null || pip install -q vqf 2>/dev/null || \
 	  echo "make bench: VQF not installable (pip install vqf): its reference column is skipped"
-	$(BUILD)/hmd-bench all --out $(BUILD)/bench --captures $(CAPTURES) --build $(BUILD)
+	$(BUILD)/hmd-bench all --out $(BUILD)/bench --captures $(CAPTURES) --broad $(BROAD_DIR) --build $(BUILD)
 	for area in predict broad timing optics compositor lighthouse tracking6; do gnuplot -e "dir='$(BUILD)/bench'" tools/charts/$$area.gp || exit 1; done
 	sh tools/bench-replay.sh $(BUILD) $(CAPTURES)
 

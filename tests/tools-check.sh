@@ -104,5 +104,62 @@ if [ -x "$build/hmd-composite" ]; then
         bad "hmd-composite refuses a 1e-308 focal length ($rc: $(head -2 "$tmp/err"))"
 fi
 
+# tools/broad_to_rec.py (BROAD trial -> Index recording): bad input is refused
+# with exit 2 naming the file and the fault, nothing written; a small synthetic
+# trial converts and replays. Skipped without python3 numpy + scipy.
+b2r=$(dirname "$0")/../tools/broad_to_rec.py
+if python3 -c 'import numpy, scipy.io' 2>/dev/null; then
+    mkdir "$tmp/b2r"
+    printf 'not hdf5\n' > "$tmp/junk.hdf5"
+    python3 "$b2r" --out "$tmp/b2r" "$tmp/junk.hdf5" > "$tmp/out" 2> "$tmp/err"; rc=$?
+    [ $rc -eq 2 ] && grep -q "junk.hdf5: \(not a readable HDF5 file\|reading .hdf5 needs h5py\)" "$tmp/err" &&
+        [ -z "$(ls "$tmp/b2r")" ] && ok || bad "broad_to_rec refuses a non-HDF5 file ($rc: $(cat "$tmp/err"))"
+    python3 "$b2r" --out "$tmp/b2r" "$tmp/a.csv" > "$tmp/out" 2> "$tmp/err"; rc=$?
+    [ $rc -eq 2 ] && grep -q "a.csv: expected BROAD's .hdf5 or .mat" "$tmp/err" && ok ||
+        bad "broad_to_rec refuses a .csv ($rc: $(cat "$tmp/err"))"
+    # A trial of 100 samples at rest, tilted (acc of 1000, -2000, 8000 counts at
+    # +-4 g); sample 50 spins about z past 500 deg/s.
+    mk_trial() { python3 - "$@" <<'PY'
+import sys, numpy as np, scipy.io
+n = 100
+acc = np.tile([1000.0, -2000.0, 8000.0], (n, 1)) * (4 * 9.80665 / 32768); gyr = np.zeros((n, 3)); gyr[50, 2] = 10.0
+q = np.tile([1.0, 0, 0, 0], (n, 1)); q[:5] = np.nan
+d = dict(imu_acc=acc, imu_gyr=gyr, opt_quat=q, movement=np.ones(n, np.uint8),
+         sampling_rate=float(sys.argv[2]))
+for k in sys.argv[3:]:
+    del d[k]
+scipy.io.savemat(sys.argv[1], d)
+PY
+    }
+    mk_trial "$tmp/nomove.mat" 285.7142857142857 movement
+    python3 "$b2r" --out "$tmp/b2r" "$tmp/nomove.mat" > "$tmp/out" 2> "$tmp/err"; rc=$?
+    [ $rc -eq 2 ] && grep -q "nomove.mat: not a BROAD trial: no variable movement" "$tmp/err" &&
+        [ -z "$(ls "$tmp/b2r")" ] && ok || bad "broad_to_rec refuses a trial without movement ($rc: $(cat "$tmp/err"))"
+    mk_trial "$tmp/rate.mat" 290
+    python3 "$b2r" --out "$tmp/b2r" "$tmp/rate.mat" > "$tmp/out" 2> "$tmp/err"; rc=$?
+    [ $rc -eq 2 ] && grep -q "rate.mat: sampling_rate 290.0 Hz is not 48 MHz / an integer" "$tmp/err" && ok ||
+        bad "broad_to_rec refuses a rate off the 48 MHz clock ($rc: $(cat "$tmp/err"))"
+    cfg=${CAPTURES:-$(dirname "$0")/../../shared/captures}/index-yank-up-down.rec.gz
+    if [ -r "$cfg" ]; then
+        mk_trial "$tmp/t.mat" 285.7142857142857
+        python3 "$b2r" --config "$cfg" --out "$tmp/b2r" "$tmp/t.mat" > "$tmp/out" 2> "$tmp/err" && ok ||
+            bad "broad_to_rec converts a synthetic trial ($(cat "$tmp/err"))"
+        [ "$(zcat "$tmp/b2r/t.truth.csv.gz" | wc -l)" -eq 96 ] && ok || bad "truth: a header and the 95 samples with optical truth"
+        zcat "$tmp/b2r/t.rec.gz" | awk '$3 == "i" && $NF == 50 { exit !($11 == -32768) }' && ok ||
+            bad "the spin past 500 deg/s is clipped to -32768 raw counts"
+        "$build/hmd-replay" "$tmp/b2r/t.rec.gz" > "$tmp/out" 2>&1
+        grep -q '^samples *100 unique' "$tmp/out" && grep -q '^saturated *1 samples' "$tmp/out" &&
+            grep -q '^gravity *mean acc \[1.19710, -2.39420, 9.57681\]' "$tmp/out" && ok ||
+            bad "the converted trial replays: 100 samples, 1 clipped, the headset frame is BROAD's ($(grep -E '^(samples|saturated|gravity)' "$tmp/out"))"
+        "$build/hmd-bench" predict --quick --broad "$tmp/b2r" --out "$tmp/bb" > "$tmp/out" 2>&1
+        [ "$(grep -c '^eskf,t,' "$tmp/bb/broad.csv")" -eq 1 ] && ok ||
+            bad "hmd-bench --broad DIR scores a folder of converted trials ($(grep BROAD "$tmp/out" | head -2))"
+    else
+        echo "tools-check: broad_to_rec's conversion not checked: $cfg absent"
+    fi
+else
+    echo "tools-check: broad_to_rec.py not checked: python3 numpy/scipy missing"
+fi
+
 echo "tools-check: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

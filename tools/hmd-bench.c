@@ -82,7 +82,9 @@ static int make_dirs(const char *path)
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: hmd-bench AREA|all [--out DIR] [--captures DIR] [--build DIR] [--quick]\n"
+    fprintf(f, "usage: hmd-bench AREA|all [--out DIR] [--captures DIR] [--broad DIR] [--build DIR]\n"
+               "       [--quick]\n"
+               "(--broad: a folder of BROAD trials, default CAPTURES/broad)\n"
                "(run from the source tree: openxr runs layer/openxr/bench_openxr.sh on\n"
                "--build's runtime, default build)\n\nareas:\n");
     for (size_t i = 0; i < sizeof areas / sizeof areas[0]; i++)
@@ -95,6 +97,7 @@ int main(int argc, char **argv)
     bench_args a = {.out_dir = "build/bench", .captures_dir = "../shared/captures", .build_dir = "build"};
     static const struct option opts[] = {{"out", required_argument, NULL, 'o'},
                                          {"captures", required_argument, NULL, 'c'},
+                                         {"broad", required_argument, NULL, 'B'},
                                          {"quick", no_argument, NULL, 'q'},
                                          {"build", required_argument, NULL, 'b'},
                                          {"help", no_argument, NULL, 'h'},
@@ -104,6 +107,7 @@ int main(int argc, char **argv)
         switch (c) {
         case 'o': a.out_dir = optarg; break;
         case 'c': a.captures_dir = optarg; break;
+        case 'B': a.broad_dir = optarg; break;
         case 'q': a.quick = 1; break;
         case 'b': a.build_dir = optarg; break;
         case 'h': usage(stdout); return 0;

@@ -14,6 +14,7 @@
 typedef struct bench_args {
     const char *out_dir;      /* where CSVs go; exists */
     const char *captures_dir; /* real captures, may be missing */
+    const char *broad_dir;    /* BROAD trials (NAME.rec.gz + NAME.truth.csv.gz); NULL: captures_dir/broad */
     const char *build_dir;    /* the build whose runtime/tools to run (openxr) */
     int quick;                /* 1: fewer/shorter runs (smoke test) */
 } bench_args;

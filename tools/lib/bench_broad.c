@@ -1,5 +1,7 @@
 /*
- * bench_broad: the BROAD trials of CAPTURES/broad as a scene set of
+ * bench_broad: the BROAD trials of a folder (--broad DIR, default
+ * CAPTURES/broad: every NAME.rec.gz beside a NAME.truth.csv.gz, in name
+ * order; tools/broad_to_rec.py converts the rest of BROAD) as a scene set of
  * hmd-bench predict: every fusion method's inclination error against the
  * optical truth over each trial's moving samples (tools/lib/incl_eval.h,
  * the computation of ../shared/tools/inclination_score.py) and its cost per
@@ -11,6 +13,7 @@
  * fusion_update alone, min of 10 passes; VQF's is its compiled updateBatch
  * per sample, seen from python). Drawn by tools/charts/broad.gp.
  */
+#include <dirent.h>
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -22,6 +25,48 @@
 #include "incl_eval.h"
 
 #define BB_COST_PASSES 10
+#define BB_TRIALS_MAX 64
+#define BB_NAME_MAX 64
+
+typedef struct bb_trials {
+    char name[BB_TRIALS_MAX][BB_NAME_MAX];
+    int n;
+} bb_trials;
+
+static int bb_name_cmp(const void *a, const void *b)
+{
+    return strcmp(a, b);
+}
+
+/* The trials in dir: NAME.truth.csv.gz with a readable NAME.rec.gz, sorted;
+ * past BB_TRIALS_MAX (or a name too long) the rest are named and skipped. */
+static void list_trials(const char *dir, bb_trials *out)
+{
+    static const char suffix[] = ".truth.csv.gz";
+    const size_t ls = sizeof suffix - 1;
+    out->n = 0;
+    DIR *d = opendir(dir);
+    if (!d)
+        return;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        size_t len = strlen(e->d_name);
+        if (len <= ls || strcmp(e->d_name + len - ls, suffix))
+            continue;
+        char rec[1400];
+        snprintf(rec, sizeof rec, "%s/%.*s.rec.gz", dir, (int)(len - ls), e->d_name);
+        if (access(rec, R_OK) != 0)
+            continue;
+        if (out->n == BB_TRIALS_MAX || len - ls >= BB_NAME_MAX) {
+            fprintf(stderr, "hmd-bench predict: %s: skipped (at most %d trials of names under %d characters)\n",
+                    rec, BB_TRIALS_MAX, BB_NAME_MAX);
+            continue;
+        }
+        snprintf(out->name[out->n++], BB_NAME_MAX, "%.*s", (int)(len - ls), e->d_name);
+    }
+    closedir(d);
+    qsort(out->name, (size_t)out->n, BB_NAME_MAX, bb_name_cmp);
+}
 
 /* VQF's input, as tools/charts/vqf_reference.py reads it: t_s, gyro,
  * accel, the truth (headset -> y-up world) and score = moving. */
@@ -53,7 +98,8 @@ static void trial_id(const char *name, char *out, size_t cap)
     out[i] = 0;
 }
 
-static void run_vqf(const bench_args *a, const char *vdir, const int *have, FILE *csv)
+static void run_vqf(const bench_args *a, const char *vdir, const bb_trials *tr, const int *have,
+                    FILE *csv)
 {
     const char *script = bench_vqf_script();
     if (!script || !bench_python_has_vqf()) {
@@ -61,13 +107,13 @@ static void run_vqf(const bench_args *a, const char *vdir, const int *have, FILE
                 script ? "python3 cannot import vqf (pip install vqf)" : "vqf_reference.py not found");
         return;
     }
-    char out[1200], cmd[8192];
+    char out[1200];
+    static char cmd[BB_TRIALS_MAX * (1100 + BB_NAME_MAX + 8) + 4096];
     snprintf(out, sizeof out, "%s/broad_vqf.csv", a->out_dir);
     int len = snprintf(cmd, sizeof cmd, "python3 '%s' --full --out '%s'", script, out);
-    for (int i = 0; i < INCL_TRIAL_COUNT; i++)
+    for (int i = 0; i < tr->n; i++)
         if (have[i])
-            len += snprintf(cmd + len, sizeof cmd - (size_t)len, " '%s/%s.csv'", vdir,
-                            incl_trial_names[i]);
+            len += snprintf(cmd + len, sizeof cmd - (size_t)len, " '%s/%s.csv'", vdir, tr->name[i]);
     if (system(cmd) != 0) {
         fprintf(stderr, "hmd-bench predict: the VQF reference failed on BROAD\n");
         return;
@@ -92,11 +138,16 @@ int bench_broad(const bench_args *a)
 {
     static const fusion_method fms[] = {FUSION_GYRO, FUSION_COMPLEMENTARY, FUSION_MAHONY,
                                         FUSION_MADGWICK, FUSION_ESKF};
-    char dir[1024], probe[1200];
-    snprintf(dir, sizeof dir, "%s/broad", a->captures_dir ? a->captures_dir : "../shared/captures");
-    snprintf(probe, sizeof probe, "%s/%s.rec.gz", dir, incl_trial_names[0]);
-    if (access(probe, R_OK) != 0) {
-        fprintf(stderr, "hmd-bench predict: %s not found: the BROAD trials are skipped\n", probe);
+    char dir[1024];
+    if (a->broad_dir)
+        snprintf(dir, sizeof dir, "%s", a->broad_dir);
+    else
+        snprintf(dir, sizeof dir, "%s/broad", a->captures_dir ? a->captures_dir : "../shared/captures");
+    static bb_trials tr;
+    list_trials(dir, &tr);
+    if (tr.n == 0) {
+        fprintf(stderr, "hmd-bench predict: %s: no BROAD trial (NAME.rec.gz + NAME.truth.csv.gz): "
+                        "the BROAD trials are skipped\n", dir);
         return 0;
     }
     FILE *csv = bench_open_csv(a, "broad.csv");
@@ -106,11 +157,11 @@ int bench_broad(const bench_args *a)
     char vdir[1100];
     snprintf(vdir, sizeof vdir, "%s/vqf-broad", a->out_dir);
     int vqf_ok = mkdir(vdir, 0777) == 0 || errno == EEXIST;
-    int have[INCL_TRIAL_COUNT] = {0};
-    for (int i = 0; i < INCL_TRIAL_COUNT; i++) {
+    int have[BB_TRIALS_MAX] = {0};
+    for (int i = 0; i < tr.n; i++) {
         incl_trial t;
         char err[1400], id[16], path[1300];
-        if (incl_trial_load(&t, dir, incl_trial_names[i], err, sizeof err) != 0) {
+        if (incl_trial_load(&t, dir, tr.name[i], err, sizeof err) != 0) {
             fprintf(stderr, "hmd-bench predict: %s: trial skipped\n", err);
             continue;
         }
@@ -129,6 +180,6 @@ int bench_broad(const bench_args *a)
         have[i] = vqf_ok && write_vqf_input(&t, path) == 0;
         incl_trial_free(&t);
     }
-    run_vqf(a, vdir, have, csv);
+    run_vqf(a, vdir, &tr, have, csv);
     return fclose(csv) == 0 ? 0 : 1;
 }

@@ -22,8 +22,8 @@ const char *bench_vqf_script(void);
 /* python3 can import vqf (and so numpy). */
 int bench_python_has_vqf(void);
 
-/* The BROAD trials (bench_broad.c): broad.csv in the output folder;
- * skipped with a message without CAPTURES/broad. Returns 0, or 1 when a
+/* The BROAD trials (bench_broad.c) of a->broad_dir, else CAPTURES/broad:
+ * broad.csv in the output folder; skipped with a message without any. Returns 0, or 1 when a
  * file cannot be written. */
 int bench_broad(const bench_args *a);
 
