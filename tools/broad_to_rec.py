@@ -147,7 +147,9 @@ def convert(path, out_dir, config, np):
     k = np.arange(n, dtype=np.int64)
     ticks = (FIRST_TICKS + k * d["step"]) % (1 << 32)
     dt = d["step"] / TICK_HZ
-    sat = int(np.count_nonzero(np.any((np.abs(acc) >= 32767) | (np.abs(gyro) >= 32767), axis=1)))
+    # Saturated as the driver flags it (vive_calibrate.c): a count at an int16 end.
+    ends = lambda c: (c == 32767) | (c == -32768)
+    sat = int(np.count_nonzero(np.any(ends(acc) | ends(gyro), axis=1)))
     rec = os.path.join(out_dir, name + ".rec.gz")
     truth = os.path.join(out_dir, name + ".truth.csv.gz")
     with gzip.open(rec, "wt") as f:

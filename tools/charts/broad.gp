@@ -23,7 +23,7 @@ set style data histograms
 set style histogram clustered gap 1
 set style fill solid 0.8 border -1
 set boxwidth 0.9
-set xlabel "BROAD trial (CAPTURES/broad: 11, 12 slow translation; 16 fast translation, gyro past 500 deg/s; 24 tapping)"
+set xlabel "BROAD trial (CAPTURES/broad: 11, 12 slow translation; 16 fast translation, accelerometer past 4 g; 24 tapping)"
 set key outside right top
 methods = "gyro complementary mahony madgwick eskf vqf"
 # One table row per trial, one column per method, from column `c`.
