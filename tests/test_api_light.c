@@ -242,6 +242,33 @@ static double fused_from_light_mm(const light_run *r, int *m)
     return *m ? 1000 * sqrt(ss / *m) : NAN;
 }
 
+/* A synthesised capture through the device; its light poses against its
+ * truth after the best rigid alignment, from 2 s after the first pose. */
+static light_run *synth_light_run(const synth_options *so, lh_truth_errors *e)
+{
+    synth_capture *f = synth_capture_make(so);
+    assert_non_null(f);
+    light_run *r = malloc(sizeof *r);
+    assert_non_null(r);
+    assert_int_equal(run(f->path, r), 0);
+    lh_truth tr;
+    assert_int_equal(lh_truth_read(f->truth, &tr), 0);
+    lh_pose *p = malloc(r->n * sizeof *p);
+    uint64_t *at = malloc(r->n * sizeof *at);
+    assert_non_null(p);
+    assert_non_null(at);
+    for (uint32_t i = 0; i < r->n; i++) {
+        p[i] = r->poses[i].world_from_head;
+        at[i] = r->poses[i].ticks;
+    }
+    lh_truth_score(&tr, p, at, r->n, 2.0, 1, e);
+    free(p);
+    free(at);
+    lh_truth_free(&tr);
+    synth_capture_free(f);
+    return r;
+}
+
 /* hmd-synth's fast turn (600 deg/s peaks, the gyro clipping at 500 deg/s,
  * one station's OOTX never complete), through the wire. Seeds 1 and 2 never
  * hold still at the start, so the world comes from one moving window and
@@ -253,23 +280,8 @@ static void test_fast_turn_wire(void **state)
     (void)state;
     for (uint64_t seed = 1; seed <= 2; seed++) {
         synth_options so = {.seed = seed, .profile = SYNTH_PROFILE_FAST_TURN, .seconds = 10, .light = 1};
-        synth_capture *f = synth_capture_make(&so);
-        assert_non_null(f);
-        light_run *r = malloc(sizeof *r);
-        assert_non_null(r);
-        assert_int_equal(run(f->path, r), 0);
-        lh_truth tr;
-        assert_int_equal(lh_truth_read(f->truth, &tr), 0);
-        lh_pose *p = malloc(r->n * sizeof *p);
-        uint64_t *at = malloc(r->n * sizeof *at);
-        assert_non_null(p);
-        assert_non_null(at);
-        for (uint32_t i = 0; i < r->n; i++) {
-            p[i] = r->poses[i].world_from_head;
-            at[i] = r->poses[i].ticks;
-        }
         lh_truth_errors e;
-        lh_truth_score(&tr, p, at, r->n, 2.0, 1, &e);
+        light_run *r = synth_light_run(&so, &e);
         print_message("fast turn, seed %llu: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f/%.3f deg; "
                       "switch moved %.3f mm, largest station step %.3f mm\n",
                       (unsigned long long)seed, e.n, e.rms_mm, e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg,
@@ -279,12 +291,27 @@ static void test_fast_turn_wire(void **state)
         assert_true(e.p99_mm <= 5.0);
         assert_true(r->info.tracker.switch_jump_m < 0.001);
         assert_true(r->info.tracker.step_max_m < 0.001);
-        free(p);
-        free(at);
-        lh_truth_free(&tr);
         free_run(r);
-        synth_capture_free(f);
     }
+}
+
+/* hmd-synth's walk, seed 3 (its 2 Hz vertical bob accelerates the head
+ * inside every window): each window's translation must be taken out with
+ * the fused filter's velocity, not one differenced from earlier light
+ * poses, which lags and makes the bob come out too large (1.35 mm RMS
+ * so, against about 1.0 with the filter's). */
+static void test_walk_wire(void **state)
+{
+    (void)state;
+    synth_options so = {.seed = 3, .profile = SYNTH_PROFILE_WALK, .seconds = 12, .light = 1};
+    lh_truth_errors e;
+    light_run *r = synth_light_run(&so, &e);
+    print_message("walk, seed 3: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f/%.3f deg\n", e.n, e.rms_mm,
+                  e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg);
+    assert_true(e.n > 900);
+    assert_true(e.rms_mm <= 1.2);
+    assert_true(e.p99_mm <= 3.5);
+    free_run(r);
 }
 
 /* libsurvive gives no pose at all on this one (its OOTX never completes). */
@@ -317,6 +344,7 @@ int main(void)
         cmocka_unit_test(test_index_lh2_cal),
         cmocka_unit_test(test_index_yank_cold),
         cmocka_unit_test(test_fast_turn_wire),
+        cmocka_unit_test(test_walk_wire),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

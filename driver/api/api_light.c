@@ -63,6 +63,7 @@ struct api_light {
     uint32_t mw_gen;
     uint32_t change_gen_t6, change_gen_ekf; /* the world generations it made (0: none) */
     uint64_t first_light_ticks;  /* 0: none yet */
+    uint64_t clip_ticks;         /* the newest sample with a clipped axis; 0: none */
     int64_t tracker_cpu_ns;      /* CPU time inside lh_tracker_push */
 };
 
@@ -151,19 +152,42 @@ void api_light_world_change(const api_device *dev, hmd_pose_ext *e)
 #define HMD_SAMPLE_ACC_SATURATED_MASK \
     (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y | HMD_SAMPLE_ACC_SATURATED_Z)
 
-static void motion_window(api_device *dev, const hmd_imu_sample *s)
+/* The 6-DoF filter's pose now (the one the position mode runs), in the
+ * headset's world. */
+static void filter_pose(const api_device *dev, track6_pose *p, quat *q)
+{
+    if (dev->tracking_config.position == HMD_POSITION_HITS) {
+        track6_ekf_get(&dev->track6_ekf, 0, p, q);
+    } else {
+        track6_get(&dev->track6, 0, p);
+        *q = dev->track6.q;
+    }
+}
+
+/* The filter's velocity to the tracker (lh_tracker_set_velocity), turned
+ * into its model-frame world, while the filter tracks the light: given
+ * here, at the IMU sample, it is the filter's before the next light pose
+ * corrects it. Not for TRACK6_CLIP_HOLD_S after a clipped sample: the
+ * filter's IMU path is then wrong and its velocity follows the light's
+ * poses, which it would move in turn (a loop that ran away on a fast turn
+ * past the gyro's range). */
+static void velocity_to_tracker(api_device *dev, const hmd_imu_sample *s, const track6_pose *p)
 {
     struct api_light *l = dev->light;
-    track6_pose p;
-    quat q;
-    if (!l->tracker.world)
+    if (s->flags & (HMD_SAMPLE_GYRO_SATURATED_MASK | HMD_SAMPLE_ACC_SATURATED_MASK))
+        l->clip_ticks = s->ticks;
+    if (!p->have_world || !p->tracked || (double)(s->ticks - l->mw_world_ticks) / 48e6 < MW_SETTLE_S ||
+        (l->clip_ticks && s->ticks - l->clip_ticks < (uint64_t)(TRACK6_CLIP_HOLD_S * 48e6)))
         return;
-    if (dev->tracking_config.position == HMD_POSITION_HITS) {
-        track6_ekf_get(&dev->track6_ekf, 0, &p, &q);
-    } else {
-        track6_get(&dev->track6, 0, &p);
-        q = dev->track6.q;
-    }
+    double v[3];
+    quat_rotate(quat_conj(l->model_from_head), p->velocity_m_s, v);
+    lh_tracker_set_velocity(&l->tracker, s->ticks, v);
+}
+
+static void motion_window(api_device *dev, const hmd_imu_sample *s, const track6_pose *pp, quat q)
+{
+    struct api_light *l = dev->light;
+    track6_pose p = *pp;
     if (!p.have_world) {
         l->mw_world_ticks = 0;
         return;
@@ -218,7 +242,13 @@ void api_light_on_sample(api_device *dev, const hmd_imu_sample *s)
     quat_rotate_unit(l->model_from_head, head, rate);
     lh_tracker_set_rate(&l->tracker, s->ticks, rate);
     double mean[3], up[3];
-    motion_window(dev, s);
+    if (l->tracker.world) {
+        track6_pose p;
+        quat q;
+        filter_pose(dev, &p, &q);
+        motion_window(dev, s, &p, q);
+        velocity_to_tracker(dev, s, &p);
+    }
     uint32_t rn = lh_level_rest_push(&l->rest, s->gyro_rad_s, s->acc_m_s2, mean);
     if (rn == 1)
         l->rest_t0 = s->ticks;

@@ -29,6 +29,16 @@
 #define RATE_DEAD_RAD_S 0.05
 #define RATE_GAP_TICKS ((uint64_t)(0.01 * LH_TICKS_PER_S))
 
+/* The given velocity (lh_tracker_set_velocity) is taken only below this
+ * rate: in a fast turn the filter's velocity is off by the turn (its
+ * accelerometer sits off the origin, and past the gyro's range the IMU
+ * path is wrong), and the differenced velocity with the pivot's turn
+ * (above) serves better there. */
+#define GIVEN_MAX_RAD_S PIVOT_MIN_RAD_S
+/* and not until this long after such a turn: the filter's velocity takes
+ * the light's corrections that long to settle. */
+#define GIVEN_HOLD_TICKS ((uint64_t)(0.2 * LH_TICKS_PER_S))
+
 static void vec3_cross(const double a[3], const double b[3], double out[3])
 {
     out[0] = a[1] * b[2] - a[2] * b[1];
@@ -75,6 +85,9 @@ void lh_tracker_set_rate(lh_tracker *t, uint64_t ticks, const double rate_model[
         return;
     memcpy(t->rate, rate_model, sizeof t->rate);
     t->rate_ticks = ticks ? ticks : 1;
+    const double *w = rate_model;
+    if (w[0] * w[0] + w[1] * w[1] + w[2] * w[2] > GIVEN_MAX_RAD_S * GIVEN_MAX_RAD_S)
+        t->fast_ticks = t->rate_ticks;
     if (t->rates_n && (int64_t)(ticks - t->rates_ticks[(t->rates_head + t->rates_n - 1) % LH_TRACKER_RATES]) <= 0)
         t->rates_n = 0; /* out of order: start again */
     int at = (t->rates_head + t->rates_n) % LH_TRACKER_RATES;
@@ -84,6 +97,27 @@ void lh_tracker_set_rate(lh_tracker *t, uint64_t ticks, const double rate_model[
         t->rates_n++;
     memcpy(t->rates[at], rate_model, sizeof t->rates[at]);
     t->rates_ticks[at] = ticks;
+}
+
+void lh_tracker_set_velocity(lh_tracker *t, uint64_t ticks, const double v_world[3])
+{
+    if (!isfinite(v_world[0]) || !isfinite(v_world[1]) || !isfinite(v_world[2]))
+        return;
+    memcpy(t->vel_given, v_world, sizeof t->vel_given);
+    t->vel_given_ticks = ticks ? ticks : 1;
+}
+
+/* The given velocity when recent at ticks (as the rate: the light comes a
+ * slot or two after the IMU's samples) and no rate over GIVEN_MAX_RAD_S
+ * came within GIVEN_HOLD before; NULL: use the differenced one. */
+static const double *velocity_at(const lh_tracker *t, uint64_t ticks)
+{
+    int64_t d = (int64_t)(ticks - t->vel_given_ticks);
+    if (!t->vel_given_ticks || d >= (int64_t)RATE_MAX_AGE_TICKS || d <= -(int64_t)RATE_MAX_AGE_TICKS)
+        return NULL;
+    if (t->fast_ticks && (int64_t)(ticks - t->fast_ticks) < (int64_t)GIVEN_HOLD_TICKS)
+        return NULL;
+    return t->vel_given;
 }
 
 /* Each window hit's turn from ref to its time (head frame), from the kept
@@ -226,9 +260,10 @@ static int guess_at(const lh_tracker *t, uint64_t ticks, lh_pose *g)
     if (rate_recent(t, ticks))
         quat_rotate(last->world_from_head.q, t->rate, w);
     double rv[3] = {w[0] * dt, w[1] * dt, w[2] * dt};
+    const double *v = velocity_at(t, ticks);
     *g = last->world_from_head;
     for (int k = 0; k < 3; k++)
-        g->p[k] += t->vel[k] * dt;
+        g->p[k] += (v ? v[k] : t->vel[k]) * dt;
     g->q = quat_normalize(quat_mul(quat_exp(rv), g->q));
     return 1;
 }
@@ -247,12 +282,23 @@ int lh_tracker_solve_window(lh_tracker *t, int only, lh_tracker_pose *out, uint8
         imu_rate_world(t, &g, motion + 3);
     quat turns[LH_TRACKER_WINDOW_HITS];
     int turns_ok = have_guess && rate_recent(t, t->newest_ticks) && window_turns(t, t->newest_ticks, turns);
+    const double *given = velocity_at(t, t->newest_ticks);
+    if (given)
+        memcpy(motion, given, 3 * sizeof *motion);
     double lever[3];
     int pivot = have_guess && t->have_lever && (motion[0] != 0 || motion[3] != 0 || motion[4] != 0 || motion[5] != 0);
     if (pivot) {
-        /* the origin turns about the pivot at the IMU's rate now */
+        /* the origin turns about the pivot at the IMU's rate now: the
+         * translation is the origin's velocity less the turn's part */
         quat_rotate(g.q, t->lever_body, lever);
-        memcpy(motion, t->vel_trans, 3 * sizeof *motion);
+        if (given) {
+            double wr[3];
+            vec3_cross(motion + 3, lever, wr);
+            for (int k = 0; k < 3; k++)
+                motion[k] = given[k] - wr[k];
+        } else {
+            memcpy(motion, t->vel_trans, 3 * sizeof *motion);
+        }
     }
     int moving = motion[0] != 0 || motion[1] != 0 || motion[2] != 0 || motion[3] != 0 || motion[4] != 0 ||
                  motion[5] != 0;

@@ -71,7 +71,9 @@
  * caller gives them (lh_tracker_set_rate), integrated to each hit's time
  * (a turn's rate changes inside a window; one rate for the whole window
  * where the kept rates have a gap), else the rate differenced from the
- * last poses; position by the velocity differenced from the last poses.
+ * last poses; position by the IMU filter's velocity when the caller gives
+ * it (lh_tracker_set_velocity; not within a fast turn or just after one,
+ * below), else by the velocity differenced from the last poses.
  * A head turns about its neck, not about the model's origin, so the
  * origin's velocity turns with the head: from each differenced velocity
  * and rate over a fast turn the tracker learns the pivot (the lever from
@@ -183,6 +185,9 @@ typedef struct lh_tracker {
     double lever_body[3];      /* pivot -> origin, model frame, m */
     double vel_trans[3];       /* world m/s: the velocity less the turn's part */
     uint64_t rate_ticks;       /* 0: none */
+    double vel_given[3];       /* lh_tracker_set_velocity's, world m/s */
+    uint64_t vel_given_ticks;  /* 0: none */
+    uint64_t fast_ticks;       /* the newest rate of a fast turn; 0: none */
     double rates[LH_TRACKER_RATES][3]; /* the last rates, a ring, oldest at rates_head */
     uint64_t rates_ticks[LH_TRACKER_RATES];
     int rates_n, rates_head;
@@ -207,6 +212,15 @@ void lh_tracker_set_gravity(lh_tracker *t, const double acc_head[3]);
  * hit of the window to its own time instead of the rate differenced from
  * the last poses (which lags a fast turn by a window). */
 void lh_tracker_set_rate(lh_tracker *t, uint64_t ticks, const double rate_model[3]);
+/* The origin's velocity (m/s, the tracker's world) at ticks from a filter
+ * that integrates the IMU (track6): when a recent one is given it takes
+ * out the window's translation in place of the velocity differenced from
+ * the last poses, which lags an accelerating head by about a window (a
+ * walk's bob came out too large, in phase). The caller gives the filter's
+ * velocity as of before the pose it will correct (this push's), so a
+ * pose's error reaches the next window's motion only through the filter's
+ * gain, not one to one. */
+void lh_tracker_set_velocity(lh_tracker *t, uint64_t ticks, const double v_world[3]);
 /* The body rate (rad/s, model frame) differenced from the last light
  * poses a window or more apart, when they are recent at ticks: 1, else 0.
  * For a caller whose gyro clipped (a rate over its full scale reads as the
