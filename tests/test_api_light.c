@@ -242,9 +242,10 @@ static double fused_from_light_mm(const light_run *r, int *m)
     return *m ? 1000 * sqrt(ss / *m) : NAN;
 }
 
-/* A synthesised capture through the device; its light poses against its
- * truth after the best rigid alignment, from 2 s after the first pose. */
-static light_run *synth_light_run(const synth_options *so, lh_truth_errors *e)
+/* A synthesised capture through the device; its light poses (and, with
+ * fused, the fused poses) against its truth after the best rigid
+ * alignment, from 2 s after the first pose. */
+static light_run *synth_light_run(const synth_options *so, lh_truth_errors *e, lh_truth_errors *fused)
 {
     synth_capture *f = synth_capture_make(so);
     assert_non_null(f);
@@ -264,6 +265,20 @@ static light_run *synth_light_run(const synth_options *so, lh_truth_errors *e)
     lh_truth_score(&tr, p, at, r->n, 2.0, 1, e);
     free(p);
     free(at);
+    if (fused) {
+        p = malloc(r->n_fused * sizeof *p);
+        at = malloc(r->n_fused * sizeof *at);
+        assert_non_null(p);
+        assert_non_null(at);
+        for (uint32_t i = 0; i < r->n_fused; i++) {
+            memcpy(p[i].p, r->fused[i].position_m, sizeof p[i].p);
+            p[i].q = r->fused[i].orientation;
+            at[i] = r->fused[i].ticks;
+        }
+        lh_truth_score(&tr, p, at, r->n_fused, 2.0, 1, fused);
+        free(p);
+        free(at);
+    }
     lh_truth_free(&tr);
     synth_capture_free(f);
     return r;
@@ -280,8 +295,8 @@ static void test_fast_turn_wire(void **state)
     (void)state;
     for (uint64_t seed = 1; seed <= 2; seed++) {
         synth_options so = {.seed = seed, .profile = SYNTH_PROFILE_FAST_TURN, .seconds = 10, .light = 1};
-        lh_truth_errors e;
-        light_run *r = synth_light_run(&so, &e);
+        lh_truth_errors e, ef;
+        light_run *r = synth_light_run(&so, &e, &ef);
         print_message("fast turn, seed %llu: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f/%.3f deg; "
                       "switch moved %.3f mm, largest station step %.3f mm\n",
                       (unsigned long long)seed, e.n, e.rms_mm, e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg,
@@ -291,6 +306,14 @@ static void test_fast_turn_wire(void **state)
         assert_true(e.p99_mm <= 5.0);
         assert_true(r->info.tracker.switch_jump_m < 0.001);
         assert_true(r->info.tracker.step_max_m < 0.001);
+        /* fused: a gyro clip alone leaves the IMU's acceleration good (the
+         * clip fill keeps the orientation), so the filter keeps trusting it;
+         * with a clip treated as an accelerometer's the fused pose went
+         * 9 mm p99 on seed 1, worse than the light's own */
+        print_message("fast turn, seed %llu: fused %zu rows, %.3f/%.3f mm RMS/p99 (max %.3f)\n",
+                      (unsigned long long)seed, ef.n, ef.rms_mm, ef.p99_mm, ef.max_mm);
+        assert_true(ef.n > 5000);
+        assert_true(ef.p99_mm <= 6.0);
         free_run(r);
     }
 }
@@ -305,7 +328,7 @@ static void test_walk_wire(void **state)
     (void)state;
     synth_options so = {.seed = 3, .profile = SYNTH_PROFILE_WALK, .seconds = 12, .light = 1};
     lh_truth_errors e;
-    light_run *r = synth_light_run(&so, &e);
+    light_run *r = synth_light_run(&so, &e, NULL);
     print_message("walk, seed 3: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f/%.3f deg\n", e.n, e.rms_mm,
                   e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg);
     assert_true(e.n > 900);

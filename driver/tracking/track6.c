@@ -182,7 +182,7 @@ void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], 
     decays(t, dt, &ema, &decay_b);
     if (lost > t->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);
-    if (sample_flags & HMD_SAMPLE_ANY_SATURATED)
+    if (sample_flags & (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y | HMD_SAMPLE_ACC_SATURATED_Z))
         t->clip_ticks = ticks;
     double qn = t->cfg.acc_noise + (clip_recent(t) ? t->cfg.clip_noise : 0);
     int quiet = is_quiet(t);

@@ -52,12 +52,14 @@
  *     speed the two stations' solves disagree by the motion between their
  *     sweeps (tens of mm in an Index yank); with the still noise alone such
  *     poses fail the gate and the IMU alone is left to carry the yank.
- *     A clipped sample (HMD_SAMPLE_*_SATURATED: a yank past 4 g or 500
- *     deg/s) leaves the IMU path wrong by what was clipped, and the
- *     orientation it integrated carries gravity into the acceleration
- *     after it: for 0.1 s after one, clip_noise joins acc_noise (the light
- *     then leads, with the velocity left free) and corrections are shown
- *     at once, not blended.
+ *     A clipped accelerometer (HMD_SAMPLE_ACC_SATURATED_*: a yank past
+ *     4 g) leaves the IMU path wrong by what was clipped: for 0.1 s after
+ *     one, clip_noise joins acc_noise (the light then leads, with the
+ *     velocity left free) and corrections are shown at once, not blended.
+ *     A clipped gyro alone does not: the orientation filter fills its
+ *     clips (fusion_clip.h), so the acceleration stays good, and the
+ *     freed velocity would only stop the prediction in a fast turn (the
+ *     shrink below), where the head moves fastest.
  *     Quiet: while the IMU is quiet (no rate over 0.03 rad/s, the specific
  *     force within 0.15 m/s^2 of its 50 ms mean and the linear
  *     acceleration below that, for 0.1 s) the IMU's acceleration is not
@@ -129,7 +131,7 @@ typedef struct track6_config {
     double acc_noise;    /* white acceleration spectral density, (m/s^2)^2 s; 0: 1e-5 */
     double bias_walk;    /* bias random walk, (m/s^2)^2 / s; 0: 1e-4 */
     double quiet_noise;  /* acc_noise while the IMU is quiet; 0: 1e-6 */
-    double clip_noise;   /* added to acc_noise after a clipped sample; 0: 300 */
+    double clip_noise;   /* added to acc_noise after a clipped accelerometer sample; 0: 300 */
     double light_sigma_m;/* a light pose's position noise; 0: 0.001 */
     double light_smear_s;/* its time uncertainty, times the speed added to it; 0: 0.004, < 0: none */
     double gate_sigma;   /* 0: 5 */
