@@ -32,7 +32,7 @@ static inline quat quat_identity(void) { return (quat){1.0, 0.0, 0.0, 0.0}; }
 /* Defined inline at the end (they run several times per sample in every
  * filter; a call returning a 32-byte struct through memory costs more than
  * their arithmetic):
- *   quat_mul(a, b), quat_conj(q), quat_is_finite(q);
+ *   quat_mul(a, b), quat_conj(q), quat_is_finite(q), quat_vec3_is_finite(v);
  *   quat_normalize(q): unit length with w >= 0 (the same rotation; keeps
  *     log/angle on the short way round); zero, NaN or inf gives the identity;
  *   quat_rotate(q, v, out): out = q v q*, q need not be unit, out may alias v;
@@ -69,6 +69,9 @@ static inline int quat_is_finite(quat q)
 {
     return isfinite(q.w) && isfinite(q.x) && isfinite(q.y) && isfinite(q.z);
 }
+
+/* The same test for a 3-vector (a rate, a specific force, a position). */
+static inline int quat_vec3_is_finite(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
 static inline quat quat_normalize(quat q)
 {

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "hmd/hmd.h"
+#include "tracking/config_default.h"
 
 #define TICKS_PER_S 48e6
 #define MAX_DT_S 0.05
@@ -43,8 +44,6 @@
 #define QUIET_S 0.1
 #define TINY 1e-200
 
-#include "tracking/config_default.h"
-#define dflt config_default
 
 /* The light world's gravity to start from: the fusion's up turned into it. */
 static void set_offset(track6 *t, quat off)
@@ -57,18 +56,18 @@ void track6_init(track6 *t, const track6_config *cfg)
 {
     memset(t, 0, sizeof *t);
     track6_config c = cfg ? *cfg : (track6_config){0};
-    c.acc_noise = dflt(c.acc_noise, 1e-5);
-    c.bias_walk = dflt(c.bias_walk, 1e-4);
-    c.clip_noise = dflt(c.clip_noise, 300);
-    c.quiet_noise = dflt(c.quiet_noise, 1e-6);
-    c.light_smear_s = c.light_smear_s < 0 ? 0 : dflt(c.light_smear_s, 0.004);
-    c.light_sigma_m = dflt(c.light_sigma_m, 0.001);
-    c.gate_sigma = dflt(c.gate_sigma, 5);
-    c.offset_tau_s = dflt(c.offset_tau_s, 0.5);
-    c.lost_s = dflt(c.lost_s, 0.1);
-    c.hold_s = dflt(c.hold_s, 5);
-    c.blend_tau_s = dflt(c.blend_tau_s, 0.3);
-    c.gravity_m_s2 = dflt(c.gravity_m_s2, 9.80665);
+    c.acc_noise = config_default(c.acc_noise, 1e-5);
+    c.bias_walk = config_default(c.bias_walk, 1e-4);
+    c.clip_noise = config_default(c.clip_noise, 300);
+    c.quiet_noise = config_default(c.quiet_noise, 1e-6);
+    c.light_smear_s = c.light_smear_s < 0 ? 0 : config_default(c.light_smear_s, 0.004);
+    c.light_sigma_m = config_default(c.light_sigma_m, 0.001);
+    c.gate_sigma = config_default(c.gate_sigma, 5);
+    c.offset_tau_s = config_default(c.offset_tau_s, 0.5);
+    c.lost_s = config_default(c.lost_s, 0.1);
+    c.hold_s = config_default(c.hold_s, 5);
+    c.blend_tau_s = config_default(c.blend_tau_s, 0.3);
+    c.gravity_m_s2 = config_default(c.gravity_m_s2, 9.80665);
     t->cfg = c;
     t->q = t->q_fusion = quat_identity();
     set_offset(t, quat_identity());
@@ -83,7 +82,6 @@ static int clip_recent(const track6 *t)
 /* The IMU quiet for QUIET_S up to the newest sample. */
 static int is_quiet(const track6 *t) { return t->ticks - t->stirred_ticks > (uint64_t)(QUIET_S * TICKS_PER_S); }
 
-static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
 /* x' = F x + G a, P' = F P F^T + Q for one axis; F = [1 dt -h; 0 1 -dt;
  * 0 0 1], h = dt^2 / 2, written out (F is sparse: a third of the flops of
@@ -132,7 +130,8 @@ static void decays(track6 *t, double dt, double *ema, double *blend)
 void track6_imu(track6 *t, uint64_t ticks, quat q, const double omega_rad_s[3], const double acc_m_s2[3],
                 uint32_t sample_flags)
 {
-    if (!finite3(acc_m_s2) || !finite3(omega_rad_s) || !quat_is_finite(q) || (t->have_imu && ticks <= t->ticks)) {
+    if (!quat_vec3_is_finite(acc_m_s2) || !quat_vec3_is_finite(omega_rad_s) || !quat_is_finite(q) ||
+        (t->have_imu && ticks <= t->ticks)) {
         t->stats.imu_bad++;
         return;
     }
@@ -274,7 +273,7 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
 {
     t->stats.light++;
     quat qf;
-    if (!finite3(p_m) || !quat_is_finite(q) || fabs(p_m[0]) + fabs(p_m[1]) + fabs(p_m[2]) > MAX_POS_M ||
+    if (!quat_vec3_is_finite(p_m) || !quat_is_finite(q) || fabs(p_m[0]) + fabs(p_m[1]) + fabs(p_m[2]) > MAX_POS_M ||
         !t->have_imu || ticks > t->ticks + (uint64_t)(0.05 * TICKS_PER_S) || !ring_at(t, ticks, &qf)) {
         t->stats.light_bad++;
         return 0;
@@ -388,7 +387,7 @@ void track6_get(const track6 *t, double horizon_s, track6_pose *o)
 
 int track6_rebase(track6 *t, quat r, const double tr[3])
 {
-    if (!t->have_world || !quat_is_finite(r) || !finite3(tr))
+    if (!t->have_world || !quat_is_finite(r) || !quat_vec3_is_finite(tr))
         return 0;
     double p[3] = {t->x[0][0], t->x[1][0], t->x[2][0]}, v[3] = {t->x[0][1], t->x[1][1], t->x[2][1]};
     double b[3] = {t->x[0][2], t->x[1][2], t->x[2][2]};

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "hmd/hmd.h"
+#include "tracking/config_default.h"
 
 #define N TRACK6_EKF_N
 #define IP 0
@@ -22,25 +23,22 @@
 #define P_FLOOR 1e-12
 #define REJECT_RESEED 24
 
-#include "tracking/config_default.h"
-#define dflt config_default
-static int finite3(const double v[3]) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
 void track6_ekf_init(track6_ekf *e, const track6_ekf_config *cfg)
 {
     memset(e, 0, sizeof *e);
     track6_ekf_config c = cfg ? *cfg : (track6_ekf_config){0};
-    c.acc_noise = dflt(c.acc_noise, 1e-5);
-    c.clip_noise = dflt(c.clip_noise, 300);
-    c.gyro_noise = dflt(c.gyro_noise, 1e-7);
-    c.acc_walk = dflt(c.acc_walk, 1e-5);
-    c.gyro_walk = dflt(c.gyro_walk, 1e-9);
-    c.angle_sigma = dflt(c.angle_sigma, 1e-3);
-    c.gate_sigma = dflt(c.gate_sigma, 4);
-    c.lost_s = dflt(c.lost_s, 0.1);
-    c.hold_s = dflt(c.hold_s, 5);
-    c.blend_tau_s = dflt(c.blend_tau_s, 0.3);
-    c.gravity_m_s2 = dflt(c.gravity_m_s2, 9.80665);
+    c.acc_noise = config_default(c.acc_noise, 1e-5);
+    c.clip_noise = config_default(c.clip_noise, 300);
+    c.gyro_noise = config_default(c.gyro_noise, 1e-7);
+    c.acc_walk = config_default(c.acc_walk, 1e-5);
+    c.gyro_walk = config_default(c.gyro_walk, 1e-9);
+    c.angle_sigma = config_default(c.angle_sigma, 1e-3);
+    c.gate_sigma = config_default(c.gate_sigma, 4);
+    c.lost_s = config_default(c.lost_s, 0.1);
+    c.hold_s = config_default(c.hold_s, 5);
+    c.blend_tau_s = config_default(c.blend_tau_s, 0.3);
+    c.gravity_m_s2 = config_default(c.gravity_m_s2, 9.80665);
     e->cfg = c;
     e->q = quat_identity();
 }
@@ -110,8 +108,9 @@ static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], 
 void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3],
                     uint32_t sample_flags)
 {
-    if (!finite3(gyro_rad_s) || !finite3(acc_m_s2) || fabs(gyro_rad_s[0]) + fabs(gyro_rad_s[1]) +
-        fabs(gyro_rad_s[2]) > MAX_IN || fabs(acc_m_s2[0]) + fabs(acc_m_s2[1]) + fabs(acc_m_s2[2]) > MAX_IN ||
+    if (!quat_vec3_is_finite(gyro_rad_s) || !quat_vec3_is_finite(acc_m_s2) ||
+        fabs(gyro_rad_s[0]) + fabs(gyro_rad_s[1]) + fabs(gyro_rad_s[2]) > MAX_IN ||
+        fabs(acc_m_s2[0]) + fabs(acc_m_s2[1]) + fabs(acc_m_s2[2]) > MAX_IN ||
         (e->have_imu && ticks <= e->ticks)) {
         e->stats.imu_bad++;
         return;
@@ -154,9 +153,10 @@ void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], c
 
 int track6_ekf_seed(track6_ekf *e, uint64_t ticks, const lh_pose *wh)
 {
-    if (!wh || !finite3(wh->p) || !quat_is_finite(wh->q) || fabs(wh->p[0]) + fabs(wh->p[1]) + fabs(wh->p[2]) > MAX_IN ||
+    if (!wh || !quat_vec3_is_finite(wh->p) || !quat_is_finite(wh->q) ||
+        fabs(wh->p[0]) + fabs(wh->p[1]) + fabs(wh->p[2]) > MAX_IN ||
         !e->have_imu || (e->seeded && !e->want_seed)) {
-        if (!wh || !finite3(wh->p) || !quat_is_finite(wh->q))
+        if (!wh || !quat_vec3_is_finite(wh->p) || !quat_is_finite(wh->q))
             e->stats.hits_bad++;
         return 0;
     }
@@ -199,8 +199,8 @@ int track6_ekf_hit(track6_ekf *e, const lh_hit *h, const lh_axis_cal *cal, const
 {
     e->stats.hits++;
     if (!h || !cal || !ws || !s_head || !isfinite(h->angle_rad) || fabs(h->angle_rad) > 2 * M_PI || h->axis > 1 ||
-        (h->gen != LH_GEN1 && h->gen != LH_GEN2) || !finite3(s_head) || !finite3(ws->p) || !quat_is_finite(ws->q) ||
-        (e->have_imu && h->ticks > e->ticks + (uint64_t)(MAX_LAG_S * TICKS_PER_S))) {
+        (h->gen != LH_GEN1 && h->gen != LH_GEN2) || !quat_vec3_is_finite(s_head) || !quat_vec3_is_finite(ws->p) ||
+        !quat_is_finite(ws->q) || (e->have_imu && h->ticks > e->ticks + (uint64_t)(MAX_LAG_S * TICKS_PER_S))) {
         e->stats.hits_bad++;
         return 0;
     }
@@ -220,7 +220,7 @@ int track6_ekf_hit(track6_ekf *e, const lh_hit *h, const lh_axis_cal *cal, const
     at.q = quat_normalize(quat_mul(quat_exp(rv), e->q));
     double jac[6];
     double pred = lh_project_sensor(h->gen, h->axis, cal, ws, &at, s_head, jac);
-    if (!isfinite(pred) || !finite3(jac) || !finite3(jac + 3)) {
+    if (!isfinite(pred) || !quat_vec3_is_finite(jac) || !quat_vec3_is_finite(jac + 3)) {
         e->stats.hits_bad++;
         return 0;
     }
@@ -301,7 +301,7 @@ void track6_ekf_get(const track6_ekf *e, double horizon_s, track6_pose *o, quat 
 
 int track6_ekf_rebase(track6_ekf *e, quat r, const double tr[3])
 {
-    if (!e->seeded || !quat_is_finite(r) || !finite3(tr))
+    if (!e->seeded || !quat_is_finite(r) || !quat_vec3_is_finite(tr))
         return 0;
     quat_rotate(r, e->p, e->p);
     for (int k = 0; k < 3; k++)

@@ -8,6 +8,7 @@
 #include "lh_synth_hits.h"
 #include "synth_motion.h"
 #include "synth_rng.h"
+#include "tracking/config_default.h"
 
 #define TICKS_PER_MS 48000u
 #define GYRO_NOISE_RAD_S 0.002
@@ -31,8 +32,6 @@ const char *track6_scene_name(track6_scene_kind k)
     return (unsigned)k < TRACK6_SCENE_COUNT ? names[k] : "?";
 }
 
-#include "tracking/config_default.h"
-#define dflt config_default
 
 static void motion_for(track6_scene_kind k, uint64_t seed, synth_motion *m)
 {
@@ -139,13 +138,13 @@ static void hold_position(double lp[2][3], const double lt[2], int n, double t, 
 int track6_scene_run(const track6_scene_opts *oin, track6_scene_result *r)
 {
     track6_scene_opts o = *oin;
-    o.seconds = dflt(o.seconds, 12);
-    o.skip_s = dflt(o.skip_s, 2);
-    o.light_hz = dflt(o.light_hz, 120);
-    o.light_sigma_m = dflt(o.light_sigma_m, 0.0005);
-    o.light_sigma_rad = dflt(o.light_sigma_rad, 0.002);
-    o.light_lag_s = dflt(o.light_lag_s, 0.004);
-    o.hit_sigma_rad = dflt(o.hit_sigma_rad, 1.5e-5);
+    o.seconds = config_default(o.seconds, 12);
+    o.skip_s = config_default(o.skip_s, 2);
+    o.light_hz = config_default(o.light_hz, 120);
+    o.light_sigma_m = config_default(o.light_sigma_m, 0.0005);
+    o.light_sigma_rad = config_default(o.light_sigma_rad, 0.002);
+    o.light_lag_s = config_default(o.light_lag_s, 0.004);
+    o.hit_sigma_rad = config_default(o.hit_sigma_rad, 1.5e-5);
     memset(r, 0, sizeof *r);
     uint64_t n = (uint64_t)(o.seconds * 1000);
     double *pe = malloc(sizeof(double) * n * TRACK6_SCENE_HORIZONS * 2);
