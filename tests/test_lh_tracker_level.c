@@ -150,12 +150,10 @@ static void test_rest_outranks_ootx(void **state)
     free(t);
 }
 
-/* No OOTX (index-yank's stations never send a whole frame), a start in
- * motion: a window of tracked motion levels the world; one levelled from a
- * rest is not turned by it (the same error), and a window is weighed once. */
-static void test_motion_levels(void **state)
+/* A world levelled from the orientation filter's tilt, no OOTX gravity:
+ * only a motion window can level it. */
+static lh_tracker *tilt_levelled_tracker(void)
 {
-    (void)state;
     lh_tracker *t = calloc(1, sizeof *t);
     assert_non_null(t);
     tilted_tracker(t, 0, 0, LH_UP_TILT);
@@ -163,8 +161,19 @@ static void test_motion_levels(void **state)
         t->station[s].info.have_ootx = 0;
     lh_pose T;
     assert_int_equal(lh_tracker_level_update(t, &T), 0);
+    return t;
+}
+
+/* No OOTX (index-yank's stations never send a whole frame), a start in
+ * motion: a window of tracked motion levels the world; one levelled from a
+ * rest is not turned by it (the same error), and a window is weighed once. */
+static void test_motion_levels(void **state)
+{
+    (void)state;
+    lh_tracker *t = tilt_levelled_tracker();
+    lh_pose T;
     double up[3] = {sin(2 * DEG), cos(2 * DEG), 0};
-    lh_tracker_level_world_up(t, up);
+    lh_tracker_level_world_up(t, up, LH_LEVEL_MOTION_S);
     assert_int_equal(lh_tracker_level_update(t, &T), 1);
     assert_int_equal(t->level.source, LH_UP_MOTION);
     assert_true(fabs(t->level.last_angle_rad - 2 * DEG) < 1e-6);
@@ -175,9 +184,87 @@ static void test_motion_levels(void **state)
     tilted_tracker(t, 0, 0, LH_UP_REST);
     for (int s = 0; s < 2; s++)
         t->station[s].info.have_ootx = 0;
-    lh_tracker_level_world_up(t, up);
+    lh_tracker_level_world_up(t, up, LH_LEVEL_MOTION_S);
     assert_int_equal(lh_tracker_level_update(t, &T), 0);
     assert_int_equal(t->level.source, LH_UP_REST);
+    free(t);
+}
+
+/* The motion window's fit on a known path: a walk's 2 Hz bob and sway,
+ * speeding up from 0.1 to 0.4 m/s, gravity 1.5 deg off the world's y, the light's positions 0.5 mm
+ * noisy and 10 ms late, one a slot. The mean specific force alone is off by
+ * the motion; the fit is not. */
+static void test_motion_fit(void **state)
+{
+    (void)state;
+    const double tilt = 1.5 * DEG, g = 9.80665, up[3] = {sin(tilt), cos(tilt), 0};
+    lh_level_fit f;
+    memset(&f, 0, sizeof f);
+    double mean[3] = {0, 0, 0};
+    uint32_t rng = 12345;
+    int light_n = 0, n = 0;
+    for (int i = 0; i <= 1000; i++) {
+        double t = i * 1e-3, w = 2 * M_PI * 2.0;
+        /* position: 0.1 m/s + 0.3 m/s^2 along x, 3 cm bob (y), 2 cm sway (z) */
+        double a[3] = {0.3, -0.03 * w * w * sin(w * t), -0.02 * (w / 2) * (w / 2) * sin(w / 2 * t)};
+        double fw[3];
+        for (int k = 0; k < 3; k++) {
+            fw[k] = a[k] + g * up[k];
+            mean[k] += fw[k];
+        }
+        n++;
+        uint64_t ticks = 1000000 + (uint64_t)i * 48000;
+        lh_level_fit_imu(&f, ticks, fw);
+        if (i % 8 == 0 && i >= 10) { /* the light of 10 ms ago */
+            double tl = t - 0.010, p[3] = {0.1 * tl + 0.15 * tl * tl, 0.03 * sin(w * tl), 0.02 * sin(w / 2 * tl)};
+            for (int k = 0; k < 3; k++) {
+                rng = rng * 1103515245u + 12345u;
+                p[k] += 0.5e-3 * (((rng >> 8) & 0xffff) / 32768.0 - 1.0);
+            }
+            light_n += lh_level_fit_light(&f, ticks - 480000, p);
+        }
+    }
+    assert_int_equal(lh_level_fit_light(&f, 1000000, (double[3]){0, 0, 0}), 0); /* older than the kept samples */
+    assert_true(fabs(lh_level_fit_seconds(&f) - 1.0) < 1e-9);
+    double u[3];
+    assert_int_equal(lh_level_fit_up(&f, u), 1);
+    double err = acos(fmin(1.0, u[0] * up[0] + u[1] * up[1] + u[2] * up[2])) / DEG;
+    double mn = sqrt(mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]);
+    double err_mean = acos(fmin(1.0, (mean[0] * up[0] + mean[1] * up[1] + mean[2] * up[2]) / mn)) / DEG;
+    print_message("motion fit: %d light positions, up %.4f deg off (the mean specific force's: %.3f deg)\n", light_n,
+                  err, err_mean);
+    assert_true(light_n > 100);
+    assert_true(err < 0.02);
+    assert_true(err_mean > 0.3);
+    /* a window whose gravity is not g (a bad window) gives no up */
+    lh_level_fit bad = f;
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++)
+            bad.rhs[k][r] *= 2.0;
+    assert_int_equal(lh_level_fit_up(&bad, u), 0);
+    lh_level_fit empty;
+    memset(&empty, 0, sizeof empty);
+    assert_int_equal(lh_level_fit_up(&empty, u), 0);
+}
+
+/* A short window's up counts for less: a world levelled from one is
+ * levelled again by a full window that disagrees. */
+static void test_short_window_weighs_less(void **state)
+{
+    (void)state;
+    lh_tracker *t = tilt_levelled_tracker();
+    lh_pose T;
+    double up[3] = {sin(1 * DEG), cos(1 * DEG), 0};
+    lh_tracker_level_world_up(t, up, LH_LEVEL_FIRST_MOTION_S);
+    assert_int_equal(lh_tracker_level_update(t, &T), 1);
+    assert_true(t->level.sigma_rad > 0.3 * DEG);
+    double up2[3] = {0, cos(0.3 * DEG), sin(0.3 * DEG)};
+    lh_tracker_level_world_up(t, up2, LH_LEVEL_MOTION_S);
+    assert_int_equal(lh_tracker_level_update(t, &T), 1);
+    assert_true(fabs(t->level.sigma_rad - 0.3 * DEG) < 1e-9);
+    /* a full window's world is not turned by a short window */
+    lh_tracker_level_world_up(t, up, LH_LEVEL_FIRST_MOTION_S);
+    assert_int_equal(lh_tracker_level_update(t, &T), 0);
     free(t);
 }
 
@@ -202,6 +289,7 @@ typedef struct level_run {
     lh_tracker_level level;
     uint32_t gen_max, relevel_gens;
     double jump_max_m;      /* located position change across a re-level's generation */
+    double first_relevel_s; /* after the first light pose; -1: none */
     double floor_err_m;     /* floor_y_m against the start's height less the nominal 1.65 m */
     double start_y_m;       /* the start's height at the end */
 } level_run;
@@ -224,6 +312,7 @@ static void run_scene(synth_profile profile, level_run *out)
     uint32_t n;
     hmd_result res;
     memset(out, 0, sizeof *out);
+    out->first_relevel_s = -1;
     double last_p[3] = {0, 0, 0}, start[3] = {0, 0, 0}; /* the headset's start, through each re-level */
     uint32_t last_gen = 0;
     do {
@@ -242,7 +331,8 @@ static void run_scene(synth_profile profile, level_run *out)
             for (int k = 0; k < 3; k++)
                 d2 += pow(p.position_m[k] - last_p[k], 2);
             out->jump_max_m = fmax(out->jump_max_m, sqrt(d2));
-            out->relevel_gens++;
+            if (!out->relevel_gens++ && np)
+                out->first_relevel_s = (double)(int64_t)(s[n - 1].ticks - poses[0].ticks) / 48e6;
             const double *cq = e.world_change_orientation;
             quat_rotate((quat){cq[0], cq[1], cq[2], cq[3]}, start, start);
             for (int k = 0; k < 3; k++)
@@ -291,10 +381,14 @@ static void test_moving_start(void **state)
     for (int i = 0; i < 2; i++) {
         level_run r;
         run_scene(scenes[i], &r);
-        print_message("%s: tilt %.3f deg, up from source %d, %u re-levels (last %.2f deg), "
-                      "jump at a re-level %.2f mm, the start (and floor) moved %.2f mm up\n",
-                      synth_profile_name(scenes[i]), r.tilt_deg, (int)r.level.source,
-                      (unsigned)r.level.changes, r.level.last_angle_rad / DEG, 1e3 * r.jump_max_m, 1e3 * r.start_y_m);
+        print_message("%s: tilt %.3f deg, up from source %d, %u re-levels (the first %.2f s after the first pose, "
+                      "last %.2f deg), jump at a re-level %.2f mm, the start (and floor) moved %.2f mm up\n",
+                      synth_profile_name(scenes[i]), r.tilt_deg, (int)r.level.source, (unsigned)r.level.changes,
+                      r.first_relevel_s, r.level.last_angle_rad / DEG, 1e3 * r.jump_max_m, 1e3 * r.start_y_m);
+        /* levelled while the world is young, before the 2 s in which its
+         * stations may still move in large steps are over (the OOTX, 3.5 s
+         * in, and a 3 s motion window came after that: 2.55 s on the walk) */
+        assert_true(r.first_relevel_s > 0 && r.first_relevel_s < 2.0);
         /* the stations' 8-bit gravity levels to a few tenths; what station
          * refinement from tracked poses later turns on a walk adds as much */
         assert_true(r.tilt_deg < 1.0);
@@ -317,6 +411,8 @@ int main(void)
         cmocka_unit_test(test_ootx_relevel),
         cmocka_unit_test(test_rest_outranks_ootx),
         cmocka_unit_test(test_motion_levels),
+        cmocka_unit_test(test_motion_fit),
+        cmocka_unit_test(test_short_window_weighs_less),
         cmocka_unit_test(test_moving_start),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -365,11 +365,10 @@ static void device_walk(hmd_position_method method)
  * after a rigid alignment (lh_truth_score, as tools/pose_truth.py), <= 1 mm
  * RMS, <= 4 mm p99. It measures the light path too: the light-only poses
  * are ~1 mm here, so the fusion must not add to them. */
-static void test_device_walk_20ms(void **state)
+static void device_walk_20ms(uint64_t seed, double seconds)
 {
-    (void)state;
     walk_run w;
-    walk_open(&w, 1, 20);
+    walk_open(&w, seed, seconds);
     assert_int_equal(api_poses6_set_horizon(w.dev, 0.020), HMD_SUCCESS);
     enum { CAP = 24000 };
     api_pose6 *rows = malloc(CAP * sizeof *rows);
@@ -394,14 +393,29 @@ static void test_device_walk_20ms(void **state)
     lh_truth_score(&tr, now, t_now, m, 2.0, 1, &e0);
     lh_truth_score(&tr, ahead, t_ahead, m - 20, 2.0, 1, &e20); /* the last 20 ms have no truth ahead */
     lh_truth_free(&tr);
-    print_message("device walk 20 s: fused %.3f/%.3f mm RMS/p99 (%zu rows), predicted 20 ms %.3f/%.3f mm\n",
-                  e0.rms_mm, e0.p99_mm, e0.n, e20.rms_mm, e20.p99_mm);
-    assert_true(e0.n > 15000 && e20.n > 15000);
+    print_message("device walk seed %llu, %.0f s: fused %.3f/%.3f mm RMS/p99 (%zu rows), predicted 20 ms %.3f/%.3f mm\n",
+                  (unsigned long long)seed, seconds, e0.rms_mm, e0.p99_mm, e0.n, e20.rms_mm, e20.p99_mm);
+    assert_true(e0.n > (seconds - 5) * 1000 && e20.n > (seconds - 5) * 1000);
     assert_true(e0.rms_mm <= 1.0);
     assert_true(e20.rms_mm <= 1.0);
     assert_true(e20.p99_mm <= 4.0);
     free(rows), free(now), free(ahead), free(t_now), free(t_ahead);
     walk_close(&w);
+}
+
+static void test_device_walk_20ms(void **state)
+{
+    (void)state;
+    device_walk_20ms(1, 20);
+}
+
+/* Seed 3's world is made mid-step and levelled by the motion while young
+ * (it missed, 1.12/3.21 mm predicted, while its first re-level, 1 deg
+ * about the headset, came 3.4 s after the world was made). */
+static void test_device_walk_20ms_seed3(void **state)
+{
+    (void)state;
+    device_walk_20ms(3, 12);
 }
 
 static void test_device_walk(void **state)
@@ -466,6 +480,7 @@ int main(void)
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_device_walk),
         cmocka_unit_test(test_device_walk_20ms),
+        cmocka_unit_test(test_device_walk_20ms_seed3),
         cmocka_unit_test(test_device_walk_hits),
         cmocka_unit_test(test_device_no_light),
     };

@@ -58,7 +58,7 @@ struct api_light {
     uint32_t up_every;
     lh_pose world_change;        /* the last re-level, headset world after from before */
     /* the motion window (LH_UP_MOTION), in the 6-DoF filter's world */
-    double mw_sum[3], mw_s, mw_v0[3];
+    lh_level_fit mw_fit;
     uint64_t mw_ticks, mw_world_ticks; /* its newest sample; the filter's world's first */
     uint32_t mw_gen;
     uint32_t change_gen_t6, change_gen_ekf; /* the world generations it made (0: none) */
@@ -120,6 +120,7 @@ static void level(api_device *dev)
         return;
     lh_pose w = {l->model_from_head, {0, 0, 0}}, wi = lh_pose_inverse(&w), a = lh_pose_compose(&w, &T);
     l->world_change = lh_pose_compose(&a, &wi);
+    l->mw_fit.n = 0; /* its poses were in the world before */
     l->change_gen_t6 = track6_rebase(&dev->track6, l->world_change.q, l->world_change.p) ? dev->track6.world_gen : 0;
     l->change_gen_ekf =
         track6_ekf_rebase(&dev->track6_ekf, l->world_change.q, l->world_change.p) ? dev->track6_ekf.world_gen : 0;
@@ -143,11 +144,13 @@ void api_light_world_change(const api_device *dev, hmd_pose_ext *e)
     memcpy(e->world_change_position_m, c->p, sizeof c->p);
 }
 
-/* The motion window: the specific force turned into the 6-DoF filter's
- * world (its orientation follows the light's) and integrated while the
- * light tracks it in one world, unclipped; after LH_LEVEL_MOTION_S its
- * mean less the velocity's change over the window is the world's up. */
-#define MW_SETTLE_S 1.0 /* the filter's orientation pulled onto the light's */
+/* The motion window (lh_level_fit): the specific force turned into the
+ * 6-DoF filter's world (its orientation follows the light's) and the light's
+ * positions, while the light tracks it in one world, unclipped, from
+ * LH_LEVEL_MOTION_SETTLE_S after the world; after LH_LEVEL_MOTION_S (the
+ * first, until a window has levelled the world: LH_LEVEL_FIRST_MOTION_S)
+ * the fit's gravity is the world's up. */
+#define MW_SETTLE_S 1.0 /* before the filter's velocity goes to the tracker */
 #define MW_GAP_S 0.01
 #define HMD_SAMPLE_ACC_SATURATED_MASK \
     (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y | HMD_SAMPLE_ACC_SATURATED_Z)
@@ -198,28 +201,24 @@ static void motion_window(api_device *dev, const hmd_imu_sample *s, const track6
     l->mw_ticks = s->ticks;
     if (!p.tracked || p.world_gen != l->mw_gen || !(dt > 0 && dt < MW_GAP_S) ||
         (s->flags & HMD_SAMPLE_ACC_SATURATED_MASK) ||
-        (double)(s->ticks - l->mw_world_ticks) / 48e6 < MW_SETTLE_S) {
-        memset(l->mw_sum, 0, sizeof l->mw_sum);
-        l->mw_s = 0;
-        memcpy(l->mw_v0, p.velocity_m_s, sizeof l->mw_v0);
+        (double)(s->ticks - l->mw_world_ticks) / 48e6 < LH_LEVEL_MOTION_SETTLE_S) {
+        l->mw_fit.n = 0;
         l->mw_gen = p.world_gen;
         return;
     }
     double f[3];
     quat_rotate(q, s->acc_m_s2, f);
-    for (int k = 0; k < 3; k++)
-        l->mw_sum[k] += f[k] * dt;
-    l->mw_s += dt;
-    if (l->mw_s < LH_LEVEL_MOTION_S)
+    lh_level_fit_imu(&l->mw_fit, s->ticks, f);
+    double len = l->tracker.level.source == LH_UP_MOTION ? LH_LEVEL_MOTION_S : LH_LEVEL_FIRST_MOTION_S;
+    if (lh_level_fit_seconds(&l->mw_fit) < len)
         return;
-    double up[3], up_model[3];
-    for (int k = 0; k < 3; k++)
-        up[k] = (l->mw_sum[k] - (p.velocity_m_s[k] - l->mw_v0[k])) / l->mw_s;
-    memset(l->mw_sum, 0, sizeof l->mw_sum);
-    l->mw_s = 0;
-    memcpy(l->mw_v0, p.velocity_m_s, sizeof l->mw_v0);
+    double up[3], up_model[3], window_s = lh_level_fit_seconds(&l->mw_fit);
+    int ok = lh_level_fit_up(&l->mw_fit, up);
+    l->mw_fit.n = 0; /* the next window starts with the next sample */
+    if (!ok)
+        return;
     quat_rotate_unit(quat_conj(l->model_from_head), up, up_model);
-    lh_tracker_level_world_up(&l->tracker, up_model);
+    lh_tracker_level_world_up(&l->tracker, up_model, window_s);
     level(dev);
 }
 
@@ -309,6 +308,8 @@ static void push_hits(api_device *dev, const lh_hit *hits, int n)
         p[i].world_from_head = to_head_frame(l->model_from_head, &p[i].world_from_head);
         (void)api_queue_push(&l->poses, &p[i]); /* out of memory: the pose is lost, tracking goes on */
         api_tracking_on_light(dev, p[i].ticks, p[i].world_from_head.p, p[i].world_from_head.q);
+        if (l->mw_fit.n)
+            lh_level_fit_light(&l->mw_fit, p[i].ticks, p[i].world_from_head.p);
     }
     if (dev->tracking_config.position == HMD_POSITION_HITS)
         hits_to_tracking(dev, hits, n);

@@ -56,6 +56,81 @@ uint32_t lh_level_rest_push(lh_level_rest *r, const double w[3], const double a[
     return fabs(norm3(mean) - REST_G_M_S2) < REST_G_DEV_M_S2 ? r->n : 0;
 }
 
+void lh_level_fit_imu(lh_level_fit *f, uint64_t ticks, const double fw[3])
+{
+    if (!f->n) {
+        memset(f, 0, sizeof *f);
+        f->t0_ticks = ticks;
+    } else {
+        double dt = (double)(int64_t)(ticks - f->ticks) / LH_TICKS_PER_S;
+        for (int k = 0; k < 3; k++) { /* exact for a force constant over dt */
+            f->s[k] += f->v[k] * dt + 0.5 * fw[k] * dt * dt;
+            f->v[k] += fw[k] * dt;
+        }
+    }
+    f->n++;
+    f->ticks = ticks;
+    int at = (f->ring_head + f->ring_n) % LH_LEVEL_FIT_RING;
+    if (f->ring_n == LH_LEVEL_FIT_RING)
+        f->ring_head = (f->ring_head + 1) % LH_LEVEL_FIT_RING;
+    else
+        f->ring_n++;
+    f->ring_ticks[at] = ticks;
+    memcpy(f->ring_v[at], f->v, sizeof f->v);
+    memcpy(f->ring_s[at], f->s, sizeof f->s);
+}
+
+int lh_level_fit_light(lh_level_fit *f, uint64_t ticks, const double p[3])
+{
+    if (!f->ring_n || ticks < f->ring_ticks[f->ring_head] || !isfinite(p[0] + p[1] + p[2]))
+        return 0;
+    int j = f->ring_n - 1; /* the newest sample at or before ticks */
+    while (j > 0 && f->ring_ticks[(f->ring_head + j) % LH_LEVEL_FIT_RING] > ticks)
+        j--;
+    int at = (f->ring_head + j) % LH_LEVEL_FIT_RING;
+    double dt = (double)(int64_t)(ticks - f->ring_ticks[at]) / LH_TICKS_PER_S;
+    double tau = (double)(int64_t)(ticks - f->t0_ticks) / LH_TICKS_PER_S;
+    double b[3] = {1.0, tau, -0.5 * tau * tau};
+    for (int r = 0; r < 3; r++) {
+        for (int c = 0; c < 3; c++)
+            f->nn[r][c] += b[r] * b[c];
+        for (int k = 0; k < 3; k++)
+            f->rhs[k][r] += b[r] * (p[k] - (f->ring_s[at][k] + f->ring_v[at][k] * dt));
+    }
+    f->poses++;
+    return 1;
+}
+
+double lh_level_fit_seconds(const lh_level_fit *f)
+{
+    return f->n ? (double)(f->ticks - f->t0_ticks) / LH_TICKS_PER_S : 0.0;
+}
+
+int lh_level_fit_up(const lh_level_fit *f, double up[3])
+{
+    if (f->poses < 20)
+        return 0;
+    /* the third coefficient, g up, by Cramer's rule on the shared matrix */
+    const double(*a)[3] = f->nn;
+    double det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                 a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    if (!(fabs(det) > 0))
+        return 0;
+    double g[3];
+    for (int k = 0; k < 3; k++) {
+        const double *y = f->rhs[k];
+        g[k] = (a[0][0] * (a[1][1] * y[2] - y[1] * a[2][1]) - a[0][1] * (a[1][0] * y[2] - y[1] * a[2][0]) +
+                y[0] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])) /
+               det;
+    }
+    double n = norm3(g);
+    if (!(fabs(n - REST_G_M_S2) < 1.0))
+        return 0;
+    for (int k = 0; k < 3; k++)
+        up[k] = g[k] / n;
+    return 1;
+}
+
 void lh_tracker_level_up(lh_tracker *t, uint64_t ticks, const double acc[3], lh_up_source src)
 {
     if (!isfinite(acc[0] + acc[1] + acc[2]) || !(norm3(acc) > 1.0))
@@ -72,13 +147,14 @@ void lh_tracker_level_up(lh_tracker *t, uint64_t ticks, const double acc[3], lh_
     t->level.have_rest = 1;
 }
 
-void lh_tracker_level_world_up(lh_tracker *t, const double up[3])
+void lh_tracker_level_world_up(lh_tracker *t, const double up[3], double window_s)
 {
     double n = norm3(up);
-    if (!t->world || !(n > 0) || !isfinite(n))
+    if (!t->world || !(n > 0) || !isfinite(n) || !(window_s > 0))
         return;
     for (int k = 0; k < 3; k++)
         t->level.motion_up[k] = up[k] / n;
+    t->level.motion_sigma_rad = source_sigma(LH_UP_MOTION, 1) * fmax(1.0, LH_LEVEL_MOTION_S / window_s);
     t->level.have_motion = 1;
 }
 
@@ -171,9 +247,9 @@ int lh_tracker_level_update(lh_tracker *t, lh_pose *new_from_old)
         best_sigma = source_sigma(LH_UP_REST, 1);
         memcpy(up, r, sizeof up);
     }
-    if (L->have_motion && source_sigma(LH_UP_MOTION, 1) < best_sigma) {
+    if (L->have_motion && L->motion_sigma_rad < best_sigma) {
         best = LH_UP_MOTION;
-        best_sigma = source_sigma(LH_UP_MOTION, 1);
+        best_sigma = L->motion_sigma_rad;
         memcpy(up, L->motion_up, sizeof up);
     }
     L->have_motion = 0; /* weighed once: the next window brings the next */

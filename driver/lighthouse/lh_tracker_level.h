@@ -14,12 +14,19 @@
  *     with equal weights, 2 deg each: on those captures the stations read
  *     0.3 to 3.6 deg from the resting headset's up (their 8-bit components
  *     and mounting), so a rest outranks them.
- *   - LH_UP_MOTION: the mean specific force over a window of tracked
- *     motion (LH_LEVEL_MOTION_S), turned into the world by the tracked
- *     orientation, less the velocity's change over the window divided by
- *     its length (what the motion's acceleration adds to the mean); what is
- *     left is gravity, to the accelerometer's bias as at rest: 0.3 deg.
- *     It levels a world whose start moved and whose stations send no OOTX.
+ *   - LH_UP_MOTION: a window of tracked motion (lh_level_fit below): the
+ *     specific force turned into the world by the tracked orientation and
+ *     integrated twice, against the light's positions over the window; what
+ *     the light's path does not explain is gravity, to the accelerometer's
+ *     bias as at rest: 0.3 deg. It levels a world whose start moved and
+ *     whose stations send no OOTX. The first window is short
+ *     (LH_LEVEL_FIRST_MOTION_S) and starts LH_LEVEL_MOTION_SETTLE_S after
+ *     the world: a re-level turns the world about the headset, which moves
+ *     every pose away from it, so it is worth most while the world is
+ *     young. A window shorter than LH_LEVEL_MOTION_S is taken as that many
+ *     times worse (the first one's up was 0.2-0.5 deg off on hmd-synth's
+ *     walks, mostly the stations' nominal terms bending the young world),
+ *     so the first full window re-levels again where it disagrees.
  *   - LH_UP_TILT: the orientation filter's up while the headset moves
  *     (fusion.h's tilt; linear acceleration pulls it), 3 deg.
  *   - LH_UP_NONE: nothing measured: the headset's own start orientation is
@@ -56,6 +63,8 @@ typedef enum lh_up_source { LH_UP_NONE = 0, LH_UP_TILT, LH_UP_OOTX, LH_UP_REST, 
 
 #define LH_LEVEL_REST_MIN_S 0.25
 #define LH_LEVEL_MOTION_S 3.0
+#define LH_LEVEL_FIRST_MOTION_S 1.0
+#define LH_LEVEL_MOTION_SETTLE_S 0.5 /* the filter's orientation pulled onto the light's */
 #define LH_LEVEL_MIN_RAD 1.745e-3 /* 0.1 deg */
 #define LH_LEVEL_BETTER 0.75
 
@@ -69,6 +78,7 @@ typedef struct lh_tracker_level {
     double rest_up_model[3];   /* the newest rest's mean specific force, model frame */
     int have_motion;
     double motion_up[3];       /* the newest motion window's up, world (cleared by a re-level) */
+    double motion_sigma_rad;   /* and its error */
     uint32_t changes;          /* re-levels made */
     lh_pose new_from_old;      /* the last re-level's transform */
     double last_angle_rad;     /* and its angle */
@@ -87,13 +97,48 @@ typedef struct lh_level_rest {
 uint32_t lh_level_rest_push(lh_level_rest *r, const double gyro_rad_s[3], const double acc_m_s2[3],
                             double mean[3]);
 
+/* The motion window's fit. Per world axis, the light's position p(tau) at
+ * tau seconds into the window is p0 + v0 tau + S(tau) - g up tau^2 / 2,
+ * with S the specific force (world) integrated twice from the window's
+ * start: linear least squares in (p0, v0, g up), one 3x3 system shared by
+ * the axes. Chosen over the mean specific force less the velocity's change
+ * over the window (the filter's velocity at its two ends): that needs the
+ * filter's velocity right at both ends, and a young filter's is off by
+ * centimetres a second while its bias state converges (0.5 deg of up over a
+ * 1 s window); the light's positions are millimetres off, and the fit uses
+ * every one of them. Zero is the empty window. */
+#define LH_LEVEL_FIT_RING 64 /* samples kept to put a late light pose on S */
+typedef struct lh_level_fit {
+    int n;                   /* samples integrated */
+    uint64_t t0_ticks, ticks;/* the window's start, its newest sample */
+    double v[3], s[3];       /* the specific force integrated once and twice */
+    uint64_t ring_ticks[LH_LEVEL_FIT_RING];
+    double ring_v[LH_LEVEL_FIT_RING][3], ring_s[LH_LEVEL_FIT_RING][3];
+    int ring_n, ring_head;
+    double nn[3][3], rhs[3][3]; /* normal equations: basis (1, tau, -tau^2/2); rhs per axis */
+    int poses;
+} lh_level_fit;
+
+/* One IMU sample's specific force in the world (m/s^2) at ticks, after the
+ * previous one (the first starts the window). */
+void lh_level_fit_imu(lh_level_fit *f, uint64_t ticks, const double f_world[3]);
+/* A light position (world, m) at ticks: 1 when taken (within the kept
+ * samples' span). */
+int lh_level_fit_light(lh_level_fit *f, uint64_t ticks, const double p_world[3]);
+/* The window's length in seconds. */
+double lh_level_fit_seconds(const lh_level_fit *f);
+/* The up the window gives (unit, world): 1, else 0 (too few poses, or a
+ * gravity far from g: not a window to trust). */
+int lh_level_fit_up(const lh_level_fit *f, double up[3]);
+
 struct lh_tracker;
 /* An up measurement (a specific force, m/s^2, the sensor model's frame)
  * at ticks: before the world, the start's up; after, a REST one is kept for
  * the next lh_tracker_level_update. */
 void lh_tracker_level_up(struct lh_tracker *t, uint64_t ticks, const double acc_model[3], lh_up_source src);
-/* A motion window's up (LH_UP_MOTION), in the world as it is now. */
-void lh_tracker_level_world_up(struct lh_tracker *t, const double up_world[3]);
+/* A motion window's up (LH_UP_MOTION), in the world as it is now, from a
+ * window window_s long. */
+void lh_tracker_level_world_up(struct lh_tracker *t, const double up_world[3], double window_s);
 /* Weighs the sources and re-levels the world when a better one disagrees:
  * 1 and *new_from_old (world after from world before) when it turned. */
 int lh_tracker_level_update(struct lh_tracker *t, lh_pose *new_from_old);
