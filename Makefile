@@ -8,8 +8,13 @@ DESTDIR  ?=
 SAN      ?=
 CC       ?= cc
 
-VERSION_MAJOR := 0
-VERSION       := 0.2.0
+# The version is written once, in include/hmd/hmd.h; the SONAME and the .pc follow it.
+hmd_version_part = $(shell sed -n 's/^\#define HMD_VERSION_$(1) \([0-9][0-9]*\)$$/\1/p' include/hmd/hmd.h)
+VERSION_MAJOR := $(call hmd_version_part,MAJOR)
+VERSION       := $(VERSION_MAJOR).$(call hmd_version_part,MINOR).$(call hmd_version_part,PATCH)
+ifneq ($(words $(subst ., ,$(VERSION))),3)
+$(error include/hmd/hmd.h: cannot read HMD_VERSION_MAJOR/MINOR/PATCH (got '$(VERSION)'))
+endif
 
 # Debian packages the build needs (tools/deps.sh installs them when root).
 DEBS := gcc make pkg-config zlib1g-dev libpcap-dev libhidapi-dev libusb-1.0-0-dev \
