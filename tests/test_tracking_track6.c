@@ -418,6 +418,15 @@ static void test_device_walk_20ms_seed3(void **state)
     device_walk_20ms(3, 12);
 }
 
+/* Seed 5's boot places one station (the other's cold linear solve comes
+ * out behind it): the other is placed late, on probation, and joins 1 s
+ * after the first pose. */
+static void test_device_walk_20ms_seed5(void **state)
+{
+    (void)state;
+    device_walk_20ms(5, 12);
+}
+
 static void test_device_walk(void **state)
 {
     (void)state;
@@ -481,6 +490,7 @@ int main(void)
         cmocka_unit_test(test_device_walk),
         cmocka_unit_test(test_device_walk_20ms),
         cmocka_unit_test(test_device_walk_20ms_seed3),
+        cmocka_unit_test(test_device_walk_20ms_seed5),
         cmocka_unit_test(test_device_walk_hits),
         cmocka_unit_test(test_device_no_light),
     };
