@@ -318,6 +318,65 @@ static void test_fast_turn_wire(void **state)
     }
 }
 
+/* The phases hmd-synth gave station s (its truth CSV's station row:
+ * ...,cal_applied,phase0,tilt0,curve0,gib_phase0,gib_mag0,phase1,...). */
+static void truth_phase(const char *truth, int s, double phase[2])
+{
+    FILE *f = fopen(truth, "r");
+    assert_non_null(f);
+    char line[1024];
+    int found = 0;
+    while (!found && fgets(line, sizeof line, f)) {
+        int idx;
+        if (sscanf(line, "station,%d,", &idx) != 1 || idx != s)
+            continue;
+        const char *c = line;
+        for (int k = 0; k < 11 && c; k++)
+            c = strchr(c + 1, ',');
+        double v[6];
+        assert_non_null(c);
+        assert_int_equal(sscanf(c, ",%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5]), 6);
+        phase[0] = v[0];
+        phase[1] = v[5];
+        found = 1;
+    }
+    fclose(f);
+    assert_true(found);
+}
+
+/* hmd-synth's fast turn, seed 7: the headset holds still at the start
+ * (the world from the boot's means), and then only the station without
+ * OOTX yet (its phase nominal: 0.06 rad off) sees the turned headset, 7.4
+ * mm p99 off (pose_truth.py, 12 s) before its phase was fitted. The fitted
+ * phase comes to within 10 mrad of hmd-synth's on both axes, the light's
+ * p99 is within 5 mm, and the switch to the OOTX terms later (a fitted
+ * station keeps its view) moves nothing. */
+static void test_fast_turn_cal_fit(void **state)
+{
+    (void)state;
+    synth_options so = {.seed = 7, .profile = SYNTH_PROFILE_FAST_TURN, .seconds = 12, .light = 1};
+    synth_capture *f = synth_capture_make(&so);
+    assert_non_null(f);
+    double phase[2] = {0, 0};
+    truth_phase(f->truth, 0, phase);
+    synth_capture_free(f);
+    lh_truth_errors e;
+    light_run *r = synth_light_run(&so, &e, NULL);
+    const lh_tracker_station *st = &r->info.station[0];
+    print_message("fast turn, seed 7: station 0 phase fitted %d: %.4f/%.4f rad (hmd-synth's %.4f/%.4f); light "
+                  "%.3f/%.3f mm RMS/p99; switch moved %.3f mm\n",
+                  st->fitted, st->fit[0].phase, st->fit[1].phase, phase[0], phase[1], e.rms_mm, e.p99_mm,
+                  1000 * r->info.tracker.switch_jump_m);
+    assert_true(st->fitted);
+    for (int k = 0; k < 2; k++) {
+        assert_true(fabs(phase[k]) > 0.05); /* what a nominal station misses */
+        assert_true(fabs(st->fit[k].phase - phase[k]) < 0.01);
+    }
+    assert_true(e.p99_mm <= 5.0);
+    assert_true(r->info.tracker.switch_jump_m < 0.001);
+    free_run(r);
+}
+
 /* hmd-synth's walk, seed 3 (its 2 Hz vertical bob accelerates the head
  * inside every window): each window's translation must be taken out with
  * the fused filter's velocity, not one differenced from earlier light
@@ -367,6 +426,7 @@ int main(void)
         cmocka_unit_test(test_index_lh2_cal),
         cmocka_unit_test(test_index_yank_cold),
         cmocka_unit_test(test_fast_turn_wire),
+        cmocka_unit_test(test_fast_turn_cal_fit),
         cmocka_unit_test(test_walk_wire),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,7 +1,9 @@
 /* Tests of driver/lighthouse/lh_bundle: perturbed stations come back from
  * windows of synthetic hits (lh_synth_hits, the true calibration), with and
  * without outliers; too few windows and no free station are refused with a
- * message; the ring keeps diverse windows and drops near-duplicates; and end
+ * message; the ring keeps diverse windows and drops near-duplicates; a
+ * nominal station's phase and tilt fitted from windows come to the true
+ * ones (refused for LH2, too few windows, no term); and end
  * to end, hmd-synth's walk through the device: the light poses' error and
  * the stations' relative pose against the truth, the world pulled, never
  * jumped. */
@@ -34,28 +36,10 @@
 static void make_window(const lhs_world *w, lhs_scene s, synth_rng *r, int64_t k0, double outlier_p,
                         lh_bundle_window *out)
 {
-    lh_hit h[CAP];
-    int n = 0;
-    for (int k = 0; k < 4; k++)
-        n += lhs_slot_hits(w, s, r, k0 + k, h + n, CAP - n);
-    memset(out, 0, sizeof *out);
-    out->ticks = h[n - 1].ticks;
-    lh_pose ref;
-    lhs_head_pose(s, (double)out->ticks / 48e6, &ref);
-    lh_pose inv = lh_pose_inverse(&ref);
-    for (int i = 0; i < n && out->n < LH_BUNDLE_HITS; i++) {
-        lh_pose at, rel;
-        lhs_head_pose(s, (double)h[i].ticks / 48e6, &at);
-        rel = lh_pose_compose(&inv, &at);
-        lh_bundle_obs *o = &out->obs[out->n++];
-        lh_pose_apply(&rel, w->model.pos_m[h[i].sensor], o->x_head);
-        o->angle_rad = h[i].angle_rad;
+    lhs_window(w, s, r, k0, out);
+    for (int i = 0; i < out->n; i++)
         if (synth_rng_uniform(r) < outlier_p)
-            o->angle_rad += (synth_rng_uniform(r) < 0.5 ? -1 : 1) * (0.005 + 0.05 * synth_rng_uniform(r));
-        o->station = h[i].station;
-        o->axis = h[i].axis;
-    }
-    out->head = ref;
+            out->obs[i].angle_rad += (synth_rng_uniform(r) < 0.5 ? -1 : 1) * (0.005 + 0.05 * synth_rng_uniform(r));
     double dp[3] = {0.003 * synth_rng_gauss(r), 0.003 * synth_rng_gauss(r), 0.003 * synth_rng_gauss(r)};
     double dr[3] = {0.002 * synth_rng_gauss(r), 0.002 * synth_rng_gauss(r), 0.002 * synth_rng_gauss(r)};
     double d6[6] = {dp[0], dp[1], dp[2], dr[0], dr[1], dr[2]};
@@ -185,6 +169,92 @@ static void test_too_few_windows_refused(void **state)
     /* no anchor */
     assert_int_equal(lh_bundle_solve(&sc, 1, win, LH_BUNDLE_MIN_WINDOWS, NULL, out, &res), -1);
     assert_non_null(strstr(res.err, "anchor"));
+    free(win);
+}
+
+/* Windows of the fast turn (yaw +-60 deg) in station s's own frame, for
+ * the terms' fit: station s carries hmd-synth's station 0 terms (phase
+ * 0.06 rad: what a nominal station misses). */
+static lh_bundle_window *fit_windows(lhs_world *w, int s, int nw)
+{
+    lh_bundle_window *win = calloc((size_t)nw, sizeof *win);
+    assert_non_null(win);
+    lhs_fit_windows(w, LHS_FAST_TURN, s, 11, 0.083, win, nw);
+    return win;
+}
+
+/* Windows fitted with terms (LH_BUNDLE_FIT_*; 0: the poses alone, nominal
+ * terms) from copies of win: the path error (mm), the fit's terms in cal. */
+static double fit_path_mm(int s, const lh_bundle_window *win, int nw, int terms, lh_axis_cal cal[2],
+                          lh_bundle_cal_fit *res)
+{
+    lh_bundle_window *c = malloc((size_t)nw * sizeof *c);
+    assert_non_null(c);
+    memcpy(c, win, (size_t)nw * sizeof *c);
+    memset(cal, 0, 2 * sizeof *cal);
+    assert_int_equal(lh_bundle_fit_cal(LH_GEN1, s, terms, c, nw, cal, res), 0);
+    double mm = lhs_path_error_mm(LHS_FAST_TURN, c, nw);
+    free(c);
+    return mm;
+}
+
+/* A nominal station's phase and tilt fitted from windows of a turning
+ * headset: the phase comes to within 10 mrad of the true one (60 mrad off
+ * at the start; about 2 standard errors), the tilt within 5, the residual
+ * to the hits' noise (nominal: 5 times it), and the headset's path seen
+ * by the station to within a millimetre of the truth (nominal: 1.5 mm; the
+ * tilt fitted alone, the phase held nominal, 3 mm). */
+static void test_cal_fit_converges(void **state)
+{
+    (void)state;
+    const int nw = 12, s = 0;
+    lhs_world w;
+    lh_bundle_window *win = fit_windows(&w, s, nw);
+    lh_axis_cal cal[2], tilt_only[2], nominal[2];
+    lh_bundle_cal_fit res, res_t, res_n;
+    double path = fit_path_mm(s, win, nw, LH_BUNDLE_FIT_PHASE | LH_BUNDLE_FIT_TILT, cal, &res);
+    double path_t = fit_path_mm(s, win, nw, LH_BUNDLE_FIT_TILT, tilt_only, &res_t);
+    double path_n = fit_path_mm(s, win, nw, 0, nominal, &res_n);
+    print_message("fit: phase %.4f/%.4f (true %.4f/%.4f, se %.4f/%.4f) tilt %.4f/%.4f (true %.4f/%.4f); "
+                  "residual %.2g -> %.2g rad (noise %.2g); path off by %.3f mm (tilt alone %.3f, nominal %.3f; "
+                  "residual %.2g, %.2g rad)\n",
+                  cal[0].phase, cal[1].phase, w.cal[s][0].phase, w.cal[s][1].phase, res.se_rad[0], res.se_rad[1],
+                  cal[0].tilt, cal[1].tilt, w.cal[s][0].tilt, w.cal[s][1].tilt, res.rms_before_rad,
+                  res.rms_after_rad, w.sigma_rad, path, path_t, path_n, res_t.rms_after_rad, res_n.rms_after_rad);
+    assert_true(res.ok && res.windows == nw);
+    for (int k = 0; k < 2; k++) {
+        assert_true(fabs(cal[k].phase - w.cal[s][k].phase) < 0.01);
+        assert_true(fabs(cal[k].tilt - w.cal[s][k].tilt) < 0.005);
+        assert_true(cal[k].curve == 0 && cal[k].gib_mag == 0); /* not fitted */
+        assert_true(tilt_only[k].phase == 0 && nominal[k].phase == 0 && nominal[k].tilt == 0);
+    }
+    assert_true(res.rms_before_rad > 5 * w.sigma_rad);
+    assert_true(res.rms_after_rad < 2 * w.sigma_rad);
+    assert_true(res_n.rms_after_rad > 1.5 * w.sigma_rad);
+    assert_true(path < 1.2 && path < 0.75 * path_n);
+    assert_true(path_t > 2.5);
+    free(win);
+}
+
+/* LH2 (nothing to fit from a common phase), too few windows, a station
+ * not in them: a refusal with a message, the terms as they came. */
+static void test_cal_fit_refused(void **state)
+{
+    (void)state;
+    lhs_world w;
+    lh_bundle_window *win = fit_windows(&w, 0, LH_BUNDLE_PHASE_WINDOWS);
+    lh_axis_cal cal[2] = {{0.01f, 0, 0, 0, 0, 0, 0}, {0}}, keep[2];
+    memcpy(keep, cal, sizeof keep);
+    lh_bundle_cal_fit res;
+    int all = LH_BUNDLE_FIT_PHASE | LH_BUNDLE_FIT_TILT;
+    assert_int_equal(lh_bundle_fit_cal(LH_GEN2, 0, all, win, LH_BUNDLE_PHASE_WINDOWS, cal, &res), -1);
+    assert_non_null(strstr(res.err, "LH2"));
+    assert_int_equal(lh_bundle_fit_cal(LH_GEN1, 0, all, win, LH_BUNDLE_PHASE_WINDOWS - 1, cal, &res), -1);
+    assert_non_null(strstr(res.err, "needs"));
+    print_message("refused: %s\n", res.err);
+    /* a station with no hits in the windows */
+    assert_int_equal(lh_bundle_fit_cal(LH_GEN1, 5, all, win, LH_BUNDLE_PHASE_WINDOWS, cal, &res), -1);
+    assert_memory_equal(cal, keep, sizeof keep);
     free(win);
 }
 
@@ -354,6 +424,8 @@ int main(void)
         cmocka_unit_test(test_outlier_hits),
         cmocka_unit_test(test_too_few_windows_refused),
         cmocka_unit_test(test_ring_keeps_diverse_windows),
+        cmocka_unit_test(test_cal_fit_converges),
+        cmocka_unit_test(test_cal_fit_refused),
         cmocka_unit_test(test_walk_end_to_end),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

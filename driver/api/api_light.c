@@ -281,7 +281,6 @@ static int64_t thread_cpu_ns(void)
 static void hits_to_tracking(api_device *dev, const lh_hit *hits, int n)
 {
     struct api_light *l = dev->light;
-    static const lh_axis_cal nominal = {0};
     for (int i = 0; i < n; i++) {
         const lh_hit *h = &hits[i];
         if (h->station >= LH_MAX_STATIONS || h->sensor >= l->model.count || h->axis > 1)
@@ -292,7 +291,7 @@ static void hits_to_tracking(api_device *dev, const lh_hit *hits, int n)
         lh_pose ws = station_to_head_world(l->model_from_head, &st->world_from_station);
         double s_head[3];
         quat_rotate_unit(quat_conj(l->model_from_head), l->model.pos_m[h->sensor], s_head);
-        api_tracking_on_hit(dev, h, st->cal_in_use ? &st->info.axis[h->axis] : &nominal, &ws, s_head);
+        api_tracking_on_hit(dev, h, &lh_tracker_station_cal(st)[h->axis], &ws, s_head);
     }
 }
 

@@ -124,4 +124,65 @@ int lh_bundle_solve(const lh_scene *sc, int anchor, lh_bundle_window *w, int nw,
 /* Offers window c to the ring (rules above); 1 when it was kept. */
 int lh_bundle_ring_offer(lh_bundle_ring *r, const lh_bundle_window *c);
 
+/*
+ * The phase and tilt of a station without OOTX, fitted with the headset's
+ * poses from a few windows of its hits (lh_bundle_cal.c). LH1 only.
+ *
+ * Why: a station's phase (tens of milliradians on real stations) is mostly
+ * a turn of the station, which its pose takes up: an LH1 rotor's angle is
+ * the turn about its own axis, so phase k is that turn exactly for axis k.
+ * But the turn also moves the other axis's angles, and that part the pose
+ * cannot take up: a nominal station sees the headset stretched along one
+ * axis. Tilt (milliradians) shears the sweep plane: the angle moves with
+ * the other axis's. Placed from one view, a nominal station agrees with
+ * that view; from a turned headset (other sensors, other shape) or another
+ * place its pose is millimetres off. The stretch and the shear are what
+ * the fit sees, tens of times over the hits' noise in each window. From
+ * one place, only a mix of each pair shows (the two tilts' difference is a
+ * roll of the headset, the phases' split a stretch either way): the priors
+ * at zero hold the rest, which at that place does not matter, and windows
+ * from other places add it. Windows, not the boot's means: a "still" head
+ * turns by a few degrees during the boot, which the means smear into
+ * errors the size of the stretch; a window's hits are turned to its time
+ * by the IMU (lh_bundle_window.x_head). Gibbous and curve are left at
+ * zero: a scale and a bend that the pose's distance takes up (the bench's
+ * fit rows chart what phase and tilt buy). On LH2 the two planes' common
+ * phase is exactly a turn about the rotor: nothing to fit.
+ *
+ * Unknowns: each window's station_from_head (6) and the terms asked for
+ * (LH_BUNDLE_FIT_*: each axis's phase, each axis's tilt); Gauss-Newton
+ * with the windows eliminated onto the terms (Schur), priors at zero and
+ * step halving. The result is taken when the fit converged, lowered the
+ * residual, each phase's standard error is under LH_BUNDLE_PHASE_MAX_SE_RAD
+ * and its size under LH_BUNDLE_PHASE_MAX_RAD (past it, something else than
+ * a phase); else ok is 0.
+ */
+#define LH_BUNDLE_FIT_PHASE 0x1
+#define LH_BUNDLE_FIT_TILT 0x2
+#define LH_BUNDLE_PHASE_WINDOWS 4     /* fewer (with enough hits): refused */
+#define LH_BUNDLE_PHASE_HITS 16       /* the station's hits for a window to count */
+#define LH_BUNDLE_PHASE_PRIOR_RAD 0.1
+#define LH_BUNDLE_TILT_PRIOR_RAD 0.01
+#define LH_BUNDLE_PHASE_MAX_SE_RAD 5e-3
+#define LH_BUNDLE_PHASE_MAX_RAD 0.2
+
+typedef struct lh_bundle_cal_fit {
+    int ok;
+    int iterations, windows, hits;
+    double phase_rad[2], tilt_rad[2]; /* fitted (what cal holds when ok) */
+    double se_rad[2];             /* the phases' standard errors */
+    double rms_before_rad, rms_after_rad;
+    char err[128];                /* why not, when ok is 0 */
+} lh_bundle_cal_fit;
+
+/* Windows w[0..nw) (nw <= LH_BUNDLE_WINDOWS), each head station_from_head
+ * at its time (the start); only obs of `station` count. terms: which to
+ * fit (LH_BUNDLE_FIT_*; 0: none, the windows' poses alone, what cal as it
+ * stands gives); the others stay as cal has them. cal[2]: every
+ * term's start. When res->ok, cal's fitted terms and the windows' heads
+ * are the fit's; else cal is left as it came. Returns 0 when res->ok, -1
+ * otherwise. */
+int lh_bundle_fit_cal(int gen, int station, int terms, lh_bundle_window *w, int nw, lh_axis_cal cal[2],
+                      lh_bundle_cal_fit *res);
+
 #endif

@@ -211,8 +211,7 @@ void lh_tracker_scene(const lh_tracker *t, lh_scene *sc)
         const lh_tracker_station *st = &t->station[s];
         sc->st[s].known = st->calibrated && !st->probation;
         sc->st[s].world_from_station = st->world_from_station;
-        if (st->cal_in_use)
-            memcpy(sc->st[s].cal, st->info.axis, sizeof sc->st[s].cal);
+        memcpy(sc->st[s].cal, lh_tracker_station_cal(st), sizeof sc->st[s].cal);
     }
 }
 
@@ -510,6 +509,7 @@ int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *o
     t->stats.last_pose_ticks = p.ticks;
     t->stats.poses++;
     history_add(t, &p);
+    lh_tracker_fit_cal(t, &p, used);
     if (!t->refining) {
         lh_tracker_place_late(t, &p);
         lh_tracker_refine(t, &p);

@@ -53,7 +53,17 @@
  * same bounded steps, in place of the single-station target.
  *
  * Calibration: nominal (zero) until a station's OOTX arrives
- * (lh_tracker_set_station_info), then its factory terms. A station placed
+ * (lh_tracker_set_station_info), then its factory terms. Until then, an
+ * LH1 station's phase and tilt are fitted from slow windows of its hits
+ * (lh_bundle_fit_cal: a nominal station sees the headset stretched and
+ * sheared, so placed from one view it is millimetres off from another),
+ * until refine_s after the first pose (a fit moves the poses by what it
+ * corrects: no later than the world may still move). A station placed
+ * from a still boot's means is placed again from them with the fitted
+ * terms; any other keeps its view of the headset (as at an OOTX switch,
+ * below). A fitted station switches to its OOTX terms keeping its view
+ * too: re-placed from the boot's means, it would undo the fit's correction
+ * of the headset's view there. A station placed
  * from the boot's means is re-solved from the same means with the new
  * terms: the world is still the headset's start, so it does not move (for
  * a still boot always; for one moving window's means only where that moves
@@ -99,6 +109,8 @@
 #define LH_TRACKER_HISTORY 32
 #define LH_TRACKER_RATES 128 /* IMU rates kept: 128 ms at 1 kHz */
 
+#define LH_TRACKER_FIT_NONE 0x100
+
 /* lh_tracker_pose.flags */
 #define LH_POSE_CALIBRATED 0x1 /* every station used had its OOTX terms applied */
 #define LH_POSE_REFINING 0x2   /* station poses still being refined */
@@ -108,7 +120,9 @@
 typedef struct lh_tracker_config {
     int gen;           /* lh_gen; 0: the first hit's */
     lh_solver solver;  /* per-pose solver; 0: LM */
-    int nominal;       /* 1: never apply OOTX calibration */
+    int nominal;       /* 1: never apply OOTX calibration (nor fit terms) */
+    int fit_terms;     /* fitted while a station has no OOTX (LH_BUNDLE_FIT_*); 0: phase and
+                        * tilt; LH_TRACKER_FIT_NONE: none */
     int no_motion;     /* 1: no motion compensation */
     double boot_s;     /* 0: 0.3 */
     double refine_s;   /* 0: 2.0 */
@@ -130,6 +144,8 @@ typedef struct lh_tracker_station {
     lh_pose world_from_station;
     lh_station_info info;/* last OOTX (info.have_ootx) */
     int cal_in_use;      /* its OOTX terms are applied */
+    int fitted;          /* fit holds terms fitted from the data (lh_bundle_fit_cal) */
+    lh_axis_cal fit[2];  /* the terms used while cal_in_use is 0 (zero: nominal) */
     /* private: refinement after the boot */
     int probation;       /* placed late: refined, not in the poses yet */
     int cal_pending;     /* OOTX terms waiting for a window to switch in */
@@ -152,6 +168,17 @@ typedef struct lh_tracker_stats {
     int have_first_hit, have_first_pose;
     uint64_t first_hit_ticks, first_pose_ticks, last_pose_ticks;
 } lh_tracker_stats;
+
+/* A station's terms fit while it has no OOTX (lh_tracker_stations.c):
+ * its windows, in its own frame, and the last fit. LH1's two slots. */
+#define LH_TRACKER_FIT_STATIONS 2
+#define LH_TRACKER_FIT_WINDOWS 12
+typedef struct lh_tracker_phase {
+    int n;
+    uint64_t last_ticks;
+    lh_bundle_window w[LH_TRACKER_FIT_WINDOWS];
+    lh_bundle_cal_fit last;
+} lh_tracker_phase;
 
 typedef struct lh_boot_mean {
     uint32_t n;
@@ -193,6 +220,7 @@ typedef struct lh_tracker {
     int rates_n, rates_head;
     lh_tracker_level level;    /* lh_tracker_level.h */
     lh_bundle_state bundle;    /* lh_tracker_bundle.c; read-only outside */
+    lh_tracker_phase phase[LH_TRACKER_FIT_STATIONS]; /* lh_tracker_stations.c; read-only outside */
     /* public, read-only */
     lh_tracker_station station[LH_MAX_STATIONS];
     lh_tracker_stats stats;
@@ -226,6 +254,9 @@ void lh_tracker_set_velocity(lh_tracker *t, uint64_t ticks, const double v_world
  * For a caller whose gyro clipped (a rate over its full scale reads as the
  * full scale), to fill the clipped axes before lh_tracker_set_rate. */
 int lh_tracker_light_rate(const lh_tracker *t, uint64_t ticks, double rate_model[3]);
+/* The terms a station's hits are seen with now: its OOTX terms when
+ * applied, else the fitted ones (zero when none). */
+const lh_axis_cal *lh_tracker_station_cal(const lh_tracker_station *st);
 /* A station's OOTX decode (slot as lh_hit.station). */
 void lh_tracker_set_station_info(lh_tracker *t, int station, const lh_station_info *info);
 /* Hits in (in time order, as a decoder emits them); writes the poses this

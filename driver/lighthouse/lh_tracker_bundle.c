@@ -36,11 +36,8 @@ static int station_in(const lh_tracker *t, int s)
     return st->calibrated && !st->probation;
 }
 
-/* The window just solved, in the anchor's frame, each hit's sensor taken
- * to the pose's time by the tracker's motion (the IMU's rate when recent,
- * else the differenced one; the differenced velocity). 0 when not worth
- * offering. */
-static int make_window(const lh_tracker *t, const lh_tracker_pose *pose, const uint8_t *used, lh_bundle_window *w)
+int lh_tracker_window_turned(const lh_tracker *t, const lh_tracker_pose *pose, const uint8_t *used, int only,
+                             lh_bundle_window *w, int cnt[LH_MAX_STATIONS])
 {
     const lh_pose *head = &pose->world_from_head;
     double wb[3], v[3] = {t->vel[0], t->vel[1], t->vel[2]};
@@ -54,11 +51,19 @@ static int make_window(const lh_tracker *t, const lh_tracker_pose *pose, const u
         return 0;
     double vb[3];
     quat_rotate(quat_conj(head->q), v, vb);
-    int cnt[LH_MAX_STATIONS] = {0};
+    /* one station's: its newest sweep of each axis only (a sweep's timing
+     * jitter is one offset of all its hits, which the pose takes up) */
+    uint64_t newest[2] = {0, 0};
+    for (int i = 0; only >= 0 && i < t->win_n; i++)
+        if (used[i] && t->win[i].station == only && t->win[i].ticks > newest[t->win[i].axis])
+            newest[t->win[i].axis] = t->win[i].ticks;
+    memset(cnt, 0, sizeof(int) * LH_MAX_STATIONS);
     w->n = 0;
     for (int i = 0; i < t->win_n && w->n < LH_BUNDLE_HITS; i++) {
         const lh_hit *h = &t->win[i];
-        if (!used[i] || !station_in(t, h->station))
+        if (!used[i] || !station_in(t, h->station) || (only >= 0 && h->station != only))
+            continue;
+        if (only >= 0 && h->ticks + 2 * LH_TRACKER_SLOT_TICKS <= newest[h->axis])
             continue;
         /* at the hit: exp(wb dt) from the pose's frame, moved by vb dt */
         double dt = (double)(int64_t)(h->ticks - pose->ticks) / LH_TICKS_PER_S;
@@ -72,14 +77,25 @@ static int make_window(const lh_tracker *t, const lh_tracker_pose *pose, const u
         o->axis = h->axis;
         cnt[h->station]++;
     }
+    w->head = *head;
+    w->ticks = pose->ticks;
+    return 1;
+}
+
+/* The window just solved, in the anchor's frame (lh_tracker_window_turned);
+ * 0 when not worth offering. */
+static int make_window(const lh_tracker *t, const lh_tracker_pose *pose, const uint8_t *used, lh_bundle_window *w)
+{
+    int cnt[LH_MAX_STATIONS];
+    if (!lh_tracker_window_turned(t, pose, used, -1, w, cnt))
+        return 0;
     int a = t->anchor, others = 0;
     for (int s = 0; s < LH_MAX_STATIONS; s++)
         others += s != a && cnt[s] >= LH_BUNDLE_MIN_HITS;
     if (cnt[a] < LH_BUNDLE_MIN_HITS || !others)
         return 0;
     lh_pose anchor_from_world = lh_pose_inverse(&t->station[a].world_from_station);
-    w->head = lh_pose_compose(&anchor_from_world, head);
-    w->ticks = pose->ticks;
+    w->head = lh_pose_compose(&anchor_from_world, &pose->world_from_head);
     return 1;
 }
 

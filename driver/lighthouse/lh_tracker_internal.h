@@ -47,6 +47,20 @@ void lh_tracker_refine(lh_tracker *t, const lh_tracker_pose *pose);
  * offered to the bundle's ring, and every second a bundle solve whose
  * stations become the refinement's targets (lh_tracker_bundle.c). */
 void lh_tracker_bundle(lh_tracker *t, const lh_tracker_pose *pose, const uint8_t *used);
+/* The window just solved (used: its hits') as a bundle window: each hit
+ * of a station in the poses (of `only` alone when >= 0) turned to the
+ * pose's time by the tracker's motion (the IMU's rate when recent, else the
+ * differenced one; the differenced velocity), head the pose (world), cnt
+ * the hits per station. 0 when the headset moves too fast for that. */
+int lh_tracker_window_turned(const lh_tracker *t, const lh_tracker_pose *pose, const uint8_t *used, int only,
+                             lh_bundle_window *w, int cnt[LH_MAX_STATIONS]);
+/* From the pose just solved (used: its hits'), boot included: a window
+ * for each LH1 station's terms fit, and the fit (lh_tracker_stations.c). */
+void lh_tracker_fit_cal(lh_tracker *t, const lh_tracker_pose *pose, const uint8_t *used);
+/* Station st moved so that it sees the headset where it saw it: by the
+ * difference of its own solves of one window under its old terms
+ * (old_own) and its new ones (new_own); its refinement targets dropped. */
+void lh_tracker_keep_view(lh_tracker_station *st, const lh_tracker_pose *old_own, const lh_tracker_pose *new_own);
 /* Station s's pending OOTX terms switched in, its pose moved so that it
  * sees the window's headset where it saw it: 0 when done (or nothing
  * pending), -1 when the window cannot show it yet. */

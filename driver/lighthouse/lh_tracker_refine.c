@@ -71,14 +71,8 @@ int lh_tracker_switch_cal(lh_tracker *t, int s)
         st->cal_in_use = 0;
         return -1;
     }
-    /* world_from_station so that the station sees the headset where it saw
-     * it before: old_own * new_own^-1 * world_from_station */
-    lh_pose inv = lh_pose_inverse(&new_own.world_from_head);
-    lh_pose d = lh_pose_compose(&old_own.world_from_head, &inv);
-    st->world_from_station = lh_pose_compose(&d, &st->world_from_station);
+    lh_tracker_keep_view(st, &old_own, &new_own);
     st->cal_pending = 0;
-    st->ref_n = 0;
-    st->bundle_target = 0;
     if (had)
         lh_tracker_note_switch(t, lh_tracker_window_moved(t, &before));
     return 0;

@@ -32,6 +32,32 @@ set title "Lighthouse 2.0"
 plot for [c in cals] sel(2, "lm", c) using 14:7 with linespoints lw 2 title c
 unset multiplot
 
+# 1b. What fitting a station's terms buys when no OOTX comes (LH1,
+# lh_bundle_fit_cal on windows): the headset's path error and one fit's time.
+fit = dir . "/lighthouse_fit.csv"
+fsel(t) = sprintf("< awk -F, 'NR > 1 && $2 == \"%s\"' '%s'", t, fit)
+set output dir . "/lighthouse_fit.png"
+set multiplot layout 1,2 title "A station without OOTX, its terms fitted from 12 windows (hmd-synth's station 0 terms)"
+unset logscale y
+set style data histograms
+set style histogram clustered gap 1
+set style fill solid 0.8 border -1
+set boxwidth 0.9
+set xtics auto
+set xlabel ""
+set yrange [0:*]
+set title "path error against the truth (mm)"
+set ylabel "mm"
+plot for [t in "nominal phase tilt phase+tilt"] fsel(t) using 5:xtic(1) title t
+set title "one fit (us)"
+set ylabel "us"
+plot for [t in "nominal phase tilt phase+tilt"] fsel(t) using 9:xtic(1) title t
+unset multiplot
+unset style data
+set style data points
+set autoscale y
+set logscale y
+
 # 2. What each solver buys: error against time per solve, full calibration.
 set output dir . "/lighthouse_solvers.png"
 set multiplot layout 1,2 title "p99 position error against wall time per solve, every scene (full calibration; LH1 left, LH2 right)"

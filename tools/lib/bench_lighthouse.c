@@ -3,7 +3,8 @@
  * Synthetic (lh_scene_run: hits from lh_project with a true factory
  * calibration, 1 s still then the scene's motion, errors from 1 s on): per
  * generation and scene, the LM solver told each level of the calibration
- * (nominal, + phase, + tilt, + curve, all: what each term buys), and at
+ * (nominal, + phase, + tilt, + curve, all: what each term buys; nominal
+ * fits nothing), and at
  * full calibration the Gauss-Newton and linear solvers (what each solver
  * buys), and LM with the IMU's rate handed on ("lm+rate"). Time per solve is wall time in lh_tracker_push over its solves.
  *
@@ -15,6 +16,13 @@
  * and their positions do not), from 1 s on. The captures are removed after; their poses
  * stay (lighthouse_wire_PROFILE[_refl].pcap.poses.csv).
  *
+ * The terms' fit (lh_bundle_fit_cal) on windows of three scenes, a
+ * station with hmd-synth's terms and no OOTX: per set of terms fitted, the
+ * headset's path seen by the station against the truth, the phase's
+ * error and the time of one fit. (The scenes above hold still for their
+ * first second, and the tracker fits only from views that differ, until
+ * refine_s: they show no fit.)
+ *
  * Real captures (the three in CAPTURES): each replayed through the device as
  * hmd-replay does; the poses go to lighthouse_poses_NAME.csv and
  * CAPTURES/../tools/pose_jitter.py judges them (still jitter, first light
@@ -23,6 +31,7 @@
  * CSV (in a->out_dir):
  *   lighthouse_synth.csv  gen,scene,solver,cal,poses,first_pose_s,rms_mm,p99_mm,max_mm,
  *                         rms_deg,p99_deg,us_per_solve,switch_mm
+ *   lighthouse_fit.csv    scene,terms,windows,ok,path_mm,phase_err_mrad,tilt_err_mrad,rms_rad,us_per_fit
  *   lighthouse_wire.csv   profile,reflections,poses,first_pose_s,rms_mm,p99_mm,max_mm,rms_deg,
  *                         p99_deg,tracker_cpu_s_per_s
  *   lighthouse_real.csv   capture,poses,rate_hz,first_pose_s,jitter_rms_mm,jitter_p99_mm,
@@ -34,6 +43,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "api/api_light.h"
 #include "bench.h"
@@ -47,7 +57,8 @@ static const char *const solver_names[LH_SOLVER_COUNT] = {"lm", "gn", "linear"};
 static void synth_row(FILE *f, const lhs_run_opts *o, const lhs_run_result *r)
 {
     fprintf(f, "%d,%s,%s,%s,%d,%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%.4f\n", o->gen, lhs_scene_name(o->scene),
-            o->imu_rate ? "lm+rate" : solver_names[o->cfg.solver], lhs_cal_terms_name(o->cal_terms), r->poses, r->first_pose_s, r->rms_mm,
+            o->imu_rate ? "lm+rate" : solver_names[o->cfg.solver], lhs_cal_terms_name(o->cal_terms), r->poses,
+            r->first_pose_s, r->rms_mm,
             r->p99_mm, r->max_mm, r->rms_deg, r->p99_deg, r->ns_per_solve / 1000.0, r->switch_jump_mm);
 }
 
@@ -68,10 +79,13 @@ static int bench_synth(const bench_args *a)
             lhs_run_result r;
             for (int c = 0; c < LHS_CAL_COUNT; c++) {
                 o.cal_terms = (lhs_cal_terms)c;
+                /* nominal: the model as it is, nothing fitted */
+                o.cfg.fit_terms = c == LHS_CAL_NONE ? LH_TRACKER_FIT_NONE : 0;
                 if (lhs_run(&o, &r) != 0)
                     goto oom;
                 synth_row(f, &o, &r);
             }
+            o.cfg.fit_terms = 0;
             o.cal_terms = LHS_CAL_ALL;
             for (int sv = LH_SOLVER_GN; sv < LH_SOLVER_COUNT; sv++) {
                 o.cfg.solver = (lh_solver)sv;
@@ -93,6 +107,60 @@ oom:
     fclose(f);
     fprintf(stderr, "hmd-bench lighthouse: out of memory\n");
     return 1;
+}
+
+/* A station's terms fitted from windows (lh_bundle_fit_cal), no OOTX:
+ * per scene and terms, how far the headset's path seen by the station is
+ * from the truth (the windows' positions relative to the first's: what
+ * the terms do to a path; nominal = the windows' poses alone), the phase's
+ * error and the wall time of one fit (the same call repeated, A/B in this
+ * process). */
+static int bench_fit(const bench_args *a)
+{
+    FILE *f = bench_open_csv(a, "lighthouse_fit.csv");
+    if (!f)
+        return 1;
+    fprintf(f, "scene,terms,windows,ok,path_mm,phase_err_mrad,tilt_err_mrad,rms_rad,us_per_fit\n");
+    static const lhs_scene scenes[] = {LHS_FAST_TURN, LHS_SLOW_WALK, LHS_NECK_TURN};
+    static const int terms[] = {0, LH_BUNDLE_FIT_PHASE, LH_BUNDLE_FIT_TILT, LH_BUNDLE_FIT_PHASE | LH_BUNDLE_FIT_TILT};
+    static const char *const names[] = {"nominal", "phase", "tilt", "phase+tilt"};
+    enum { NW = 12, REPEAT = 5 };
+    lh_bundle_window *win = malloc(2 * NW * sizeof *win);
+    if (!win) {
+        fclose(f);
+        return 1;
+    }
+    for (size_t k = 0; k < sizeof scenes / sizeof scenes[0]; k++) {
+        lhs_world w;
+        lhs_fit_windows(&w, scenes[k], 0, 11, 0.083, win, NW);
+        for (size_t t = 0; t < sizeof terms / sizeof terms[0]; t++) {
+            lh_axis_cal cal[2];
+            lh_bundle_cal_fit res;
+            int64_t spent = 0;
+            for (int r = 0; r < REPEAT; r++) {
+                memcpy(win + NW, win, NW * sizeof *win);
+                memset(cal, 0, sizeof cal);
+                struct timespec t0, t1;
+                clock_gettime(CLOCK_MONOTONIC, &t0);
+                lh_bundle_fit_cal(LH_GEN1, 0, terms[t], win + NW, NW, cal, &res);
+                clock_gettime(CLOCK_MONOTONIC, &t1);
+                spent += (int64_t)(t1.tv_sec - t0.tv_sec) * 1000000000 + (t1.tv_nsec - t0.tv_nsec);
+            }
+            double pe = 0, te = 0;
+            for (int ax = 0; ax < 2; ax++) {
+                pe = fmax(pe, fabs(cal[ax].phase - w.cal[0][ax].phase));
+                te = fmax(te, fabs(cal[ax].tilt - w.cal[0][ax].tilt));
+            }
+            double path = lhs_path_error_mm(scenes[k], win + NW, NW);
+            fprintf(f, "%s,%s,%d,%d,%.4f,%.3f,%.3f,%.3g,%.1f\n", lhs_scene_name(scenes[k]), names[t], res.windows,
+                    res.ok, path, 1000 * pe, 1000 * te, res.rms_after_rad, spent / 1000.0 / REPEAT);
+            fprintf(stderr, "hmd-bench lighthouse: fit %s %s: path %.3f mm, phase off %.1f mrad, %.0f us\n",
+                    lhs_scene_name(scenes[k]), names[t], path, 1000 * pe, spent / 1000.0 / REPEAT);
+        }
+    }
+    free(win);
+    fclose(f);
+    return 0;
 }
 
 /* Replays one capture; the poses to csv_path. Returns 0, 1 when it cannot
@@ -274,6 +342,7 @@ static int bench_real(const bench_args *a)
 int bench_lighthouse(const bench_args *a)
 {
     int rc = bench_synth(a);
+    rc = bench_fit(a) || rc;
     rc = bench_wire(a) || rc;
     return bench_real(a) || rc;
 }

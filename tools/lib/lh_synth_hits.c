@@ -2,6 +2,7 @@
 #include "lh_synth_hits.h"
 
 #include "lighthouse/lh_linalg.h"
+#include "synth_light.h"
 
 #include <math.h>
 #include <string.h>
@@ -193,4 +194,64 @@ void lhs_world_scene(const lhs_world *w, lh_scene *sc)
         sc->st[s].world_from_station = w->world_from_station[s];
         memcpy(sc->st[s].cal, w->cal[s], sizeof sc->st[s].cal);
     }
+}
+
+int lhs_window(const lhs_world *w, lhs_scene s, synth_rng *rng, int64_t k0, lh_bundle_window *out)
+{
+    lh_hit h[4 * 2 * LH_MAX_SENSORS];
+    int n = 0;
+    for (int k = 0; k < 4; k++)
+        n += lhs_slot_hits(w, s, rng, k0 + k, h + n, (int)(sizeof h / sizeof h[0]) - n);
+    memset(out, 0, sizeof *out);
+    if (!n)
+        return 0;
+    out->ticks = h[n - 1].ticks;
+    lh_pose ref;
+    lhs_head_pose(s, (double)out->ticks / 48e6, &ref);
+    lh_pose inv = lh_pose_inverse(&ref);
+    for (int i = 0; i < n && out->n < LH_BUNDLE_HITS; i++) {
+        lh_pose at, rel;
+        lhs_head_pose(s, (double)h[i].ticks / 48e6, &at);
+        rel = lh_pose_compose(&inv, &at);
+        lh_bundle_obs *o = &out->obs[out->n++];
+        lh_pose_apply(&rel, w->model.pos_m[h[i].sensor], o->x_head);
+        o->angle_rad = h[i].angle_rad;
+        o->station = h[i].station;
+        o->axis = h[i].axis;
+    }
+    out->head = ref;
+    return out->n;
+}
+
+void lhs_fit_windows(lhs_world *w, lhs_scene s, int station, uint64_t seed, double dt_s, lh_bundle_window *out,
+                     int nw)
+{
+    lhs_world_init(w, LH_GEN1, seed, 1);
+    memcpy(w->cal[station], synth_light_station_cal(0), sizeof w->cal[station]);
+    w->sigma_rad = 5e-6; /* hmd-synth's hit noise (0.6 ticks) */
+    synth_rng r;
+    synth_rng_seed(&r, seed, 3);
+    lh_pose station_from_world = lh_pose_inverse(&w->world_from_station[station]);
+    for (int i = 0; i < nw; i++) {
+        int64_t k0 = (int64_t)((LHS_STILL_START_S + dt_s * i) / LHS_SLOT_S) & ~(int64_t)3;
+        lhs_window(w, s, &r, k0, &out[i]);
+        out[i].head = lh_pose_compose(&station_from_world, &out[i].head);
+    }
+}
+
+double lhs_path_error_mm(lhs_scene s, const lh_bundle_window *win, int nw)
+{
+    lh_pose a0, ai;
+    lhs_head_pose(s, (double)win[0].ticks / 48e6, &a0);
+    lh_pose a0inv = lh_pose_inverse(&a0), f0inv = lh_pose_inverse(&win[0].head);
+    double worst = 0;
+    for (int i = 1; i < nw; i++) {
+        lhs_head_pose(s, (double)win[i].ticks / 48e6, &ai);
+        lh_pose rt = lh_pose_compose(&a0inv, &ai), rf = lh_pose_compose(&f0inv, &win[i].head);
+        double d = 0;
+        for (int k = 0; k < 3; k++)
+            d += (rt.p[k] - rf.p[k]) * (rt.p[k] - rf.p[k]);
+        worst = fmax(worst, 1000 * sqrt(d));
+    }
+    return worst;
 }

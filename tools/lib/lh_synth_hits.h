@@ -20,6 +20,7 @@
 #ifndef HMD_TOOLS_LH_SYNTH_HITS_H
 #define HMD_TOOLS_LH_SYNTH_HITS_H
 
+#include "lighthouse/lh_bundle.h"
 #include "lighthouse/lh_solve.h"
 #include "synth_rng.h"
 
@@ -59,5 +60,20 @@ void lhs_head_pose(lhs_scene s, double t, lh_pose *out);
 /* The hits of sweep slot k (at t = k * LHS_SLOT_S) into out (cap entries);
  * returns how many. */
 int lhs_slot_hits(const lhs_world *w, lhs_scene s, synth_rng *rng, int64_t k, lh_hit *out, int cap);
+
+/* One bundle window: a cycle of hits (4 slots) from slot k0 on, each
+ * sensor taken into the frame of the headset at the window's last hit (the
+ * true motion), head the true pose then (world). Returns its hits. */
+int lhs_window(const lhs_world *w, lhs_scene s, synth_rng *rng, int64_t k0, lh_bundle_window *out);
+/* For a station's terms fit (lh_bundle_fit_cal): w with hmd-synth's
+ * station 0 terms on station `station` and hmd-synth's hit noise, and nw
+ * windows of scene s every dt_s from its still start, heads in that
+ * station's frame (the truth). */
+void lhs_fit_windows(lhs_world *w, lhs_scene s, int station, uint64_t seed, double dt_s, lh_bundle_window *out,
+                     int nw);
+/* The largest error (mm) of windows' positions relative to the first's
+ * (their heads in any one frame, as a fit leaves them) against scene s's
+ * truth: what a station's terms do to the headset's path. */
+double lhs_path_error_mm(lhs_scene s, const lh_bundle_window *win, int nw);
 
 #endif

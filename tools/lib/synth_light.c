@@ -157,6 +157,15 @@ static void rot_to_quat(const double r[3][3], double q[4])
     }
 }
 
+const lh_axis_cal *synth_light_station_cal(int s)
+{
+    /* Factory terms of the size the real stations carry. */
+    static const lh_axis_cal cal[SYNTH_LH_STATIONS][2] = {
+        {{0.0586f, 0.0013f, 0.0021f, 1.12f, 0.0042f, 0, 0}, {0.0622f, 0.0001f, -0.0013f, 2.31f, -0.0031f, 0, 0}},
+        {{0.0228f, -0.0095f, 0.0008f, -0.52f, 0.0051f, 0, 0}, {0.0291f, -0.0079f, 0.0017f, 1.71f, 0.0022f, 0, 0}}};
+    return cal[s & 1];
+}
+
 void synth_light_init(synth_light *l, uint64_t seed, synth_profile profile, uint64_t tick0,
                       uint64_t first_ticks, uint64_t end_ticks, int clean, int reflections,
                       FILE *truth)
@@ -174,11 +183,8 @@ void synth_light_init(synth_light *l, uint64_t seed, synth_profile profile, uint
     /* Two stations high in the front corners, both aimed at the head. */
     static const double pos[2][3] = {{-1.6, 2.3, -2.2}, {1.7, 2.2, -2.0}};
     static const double target[3] = {0, SYNTH_PIVOT_Y, 0};
-    /* Factory terms of the size the real stations carry. */
-    static const lh_axis_cal cal[2][2] = {
-        {{0.0586f, 0.0013f, 0.0021f, 1.12f, 0.0042f, 0, 0}, {0.0622f, 0.0001f, -0.0013f, 2.31f, -0.0031f, 0, 0}},
-        {{0.0228f, -0.0095f, 0.0008f, -0.52f, 0.0051f, 0, 0}, {0.0291f, -0.0079f, 0.0017f, 1.71f, 0.0022f, 0, 0}}};
     for (int s = 0; s < SYNTH_LH_STATIONS; s++) {
+        const lh_axis_cal *cal = synth_light_station_cal(s);
         synth_lh_station *st = &l->st[s];
         look_at(st, pos[s], target);
         lh_station_info *in = &st->info;
@@ -186,8 +192,8 @@ void synth_light_init(synth_light *l, uint64_t seed, synth_profile profile, uint
         in->id = 0x5e7e0000u + (uint32_t)(seed & 0xfff) * 2 + (uint32_t)s;
         in->fw_version = 0x6d06;
         in->mode = (uint8_t)(s + 1);
-        in->axis[0] = cal[s][0];
-        in->axis[1] = cal[s][1];
+        in->axis[0] = cal[0];
+        in->axis[1] = cal[1];
         /* what its accelerometer reads: world up in the station's frame */
         for (int i = 0; i < 3; i++)
             in->gravity[i] = (float)st->rot[1][i];

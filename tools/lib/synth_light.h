@@ -88,6 +88,8 @@ typedef struct synth_light {
  * bottom of a 18 x 10 x 14 cm box around the IMU, normals outward (headset
  * frame, front is -z), identity channel map. */
 void synth_light_model(lh_sensor_model *m);
+/* Station s's factory terms (s = 0, 1), what its OOTX carries: two axes. */
+const lh_axis_cal *synth_light_station_cal(int s);
 
 /* Sets up the stations (fixed poses in front of the headset, factory
  * calibration, OOTX bits), writes the station truth rows. Light runs from
