@@ -1,6 +1,7 @@
 /* Tests of driver/lighthouse/lh_project: the angle conventions of the header
  * at known points, what each calibration term does, the rotor symmetry, and
- * both Jacobians against central differences. */
+ * both Jacobians and the phase and tilt derivatives against central
+ * differences. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -128,6 +129,36 @@ static void test_gradient_numeric(void **state)
     print_message("worst gradient error %.3g rad/m\n", worst);
 }
 
+/* The closed-form derivatives in phase and tilt (lh_project_axis_dterms,
+ * what the terms' fit uses) against central differences of the model
+ * itself, LH1 with random terms; LH2 refused. */
+static void test_dterms_numeric(void **state)
+{
+    (void)state;
+    unsigned s = 11;
+    double worst = 0.0;
+    for (int n = 0; n < 400; n++) {
+        int ax = n % 2;
+        lh_axis_cal c = n < 4 ? (lh_axis_cal){0} : random_cal(&s, LH_GEN1);
+        double p[3] = {urand(&s, -1.5, 1.5), urand(&s, -1.2, 1.2), urand(&s, -4.0, -1.0)}, d[2];
+        assert_int_equal(lh_project_axis_dterms(LH_GEN1, ax, &c, p, &d[0], &d[1]), 0);
+        for (int k = 0; k < 2; k++) {
+            lh_axis_cal up = c, down = c;
+            float *pu = k ? &up.tilt : &up.phase, *pd = k ? &down.tilt : &down.phase;
+            *pu += 1e-4f;
+            *pd -= 1e-4f;
+            double num = (lh_project_axis(LH_GEN1, ax, &up, p, NULL) - lh_project_axis(LH_GEN1, ax, &down, p, NULL)) /
+                         ((double)*pu - (double)*pd);
+            worst = fmax(worst, fabs(num - d[k]));
+            assert_close(d[k], num, 1e-6);
+        }
+    }
+    print_message("worst phase/tilt derivative error %.3g\n", worst);
+    double d0, d1, p[3] = {0.1, 0.2, -3.0};
+    assert_int_equal(lh_project_axis_dterms(LH_GEN2, 0, &(lh_axis_cal){0}, p, &d0, &d1), -1);
+    assert_true(d0 == 0 && d1 == 0);
+}
+
 static void test_sensor_jacobian_numeric(void **state)
 {
     (void)state;
@@ -193,6 +224,7 @@ int main(void)
         cmocka_unit_test(test_lh1_terms),
         cmocka_unit_test(test_rotor_symmetry),
         cmocka_unit_test(test_gradient_numeric),
+        cmocka_unit_test(test_dterms_numeric),
         cmocka_unit_test(test_sensor_jacobian_numeric),
         cmocka_unit_test(test_pose_algebra_and_visibility),
     };

@@ -10,8 +10,7 @@
 #define NC 4                 /* phase of axis 0, 1; tilt of axis 0, 1 */
 #define MAX_ITER 20
 #define HALVINGS 8
-#define TERM_STEP_RAD 1e-6   /* central difference of an angle in a term */
-#define CONVERGED_REL 1e-9
+#define CONVERGED_REL 1e-6
 /* the prior's weight: a hit's noise over the prior's width, squared, per
  * phase (a hit is good to a few microradians) */
 #define HIT_SIGMA_RAD 5e-6
@@ -56,25 +55,20 @@ static int fitted(const fit_state *f, int k) { return f->terms & (k < 2 ? LH_BUN
 static void add_hit(const fit_state *f, const lh_bundle_obs *o, const lh_axis_cal cal[2], const lh_pose *head,
                     double r, const double jh[6], win_eq *e, double *c, double *gc)
 {
-    double jc[NC] = {0};
-    /* the axis's own terms: phase o->axis, tilt 2 + o->axis */
-    for (int k = o->axis; k < NC; k += 2) {
+    /* the axis's own terms: phase o->axis, tilt 2 + o->axis (a held one's
+     * column zero, its row the identity: evaluate) */
+    double jc[NC] = {0}, p[3];
+    lh_pose_apply(head, o->x_head, p);
+    lh_project_axis_dterms(f->gen, o->axis, &cal[o->axis], p, &jc[o->axis], &jc[2 + o->axis]);
+    for (int k = 0; k < NC; k++)
         if (!fitted(f, k))
-            continue; /* held: its column zero, its row the identity (below) */
-        lh_axis_cal c2[2];
-        memcpy(c2, cal, sizeof c2);
-        float up = (float)(term_v(cal, k) + TERM_STEP_RAD), down = (float)(term_v(cal, k) - TERM_STEP_RAD);
-        *term(c2, k) = up;
-        double a_up = project(f, o, c2, head, NULL);
-        *term(c2, k) = down;
-        jc[k] = (a_up - project(f, o, c2, head, NULL)) / ((double)up - (double)down);
-    }
-    for (int p = 0; p < 6; p++) {
-        e->g[p] += jh[p] * r;
+            jc[k] = 0.0;
+    for (int i = 0; i < 6; i++) {
+        e->g[i] += jh[i] * r;
         for (int k = 0; k < NC; k++)
-            e->b[p * NC + k] += jh[p] * jc[k];
+            e->b[i * NC + k] += jh[i] * jc[k];
         for (int q = 0; q < 6; q++)
-            e->a[p * 6 + q] += jh[p] * jh[q];
+            e->a[i * 6 + q] += jh[i] * jh[q];
     }
     for (int k = 0; k < NC; k++) {
         gc[k] += jc[k] * r;

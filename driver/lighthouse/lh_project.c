@@ -167,6 +167,25 @@ double lh_project_axis(int gen, int axis, const lh_axis_cal *cal, const double p
     return a.v;
 }
 
+int lh_project_axis_dterms(int gen, int axis, const lh_axis_cal *cal, const double p_station[3], double *d_phase,
+                           double *d_tilt)
+{
+    *d_phase = *d_tilt = 0.0;
+    if (gen != LH_GEN1 || (axis != 0 && axis != 1) || !cal)
+        return -1;
+    /* lh1_axis: b = atan2(u, Z) - phase - asin(tilt v / |u, Z|), a = b + gib_mag sin(b + gib_phase) + ... */
+    double X = p_station[0], Y = p_station[1], Z = -p_station[2];
+    double u = axis == 0 ? -X : Y, v = axis == 0 ? Y : X;
+    double mag = sqrt(u * u + Z * Z);
+    double arg = mag > 0 ? cal->tilt * v / mag : 0.0;
+    double b = atan2(u, Z) - cal->phase - (arg > -1.0 && arg < 1.0 ? asin(arg) : (arg > 0 ? M_PI_2 : -M_PI_2));
+    double da_db = 1.0 + cal->gib_mag * cos(b + cal->gib_phase);
+    *d_phase = -da_db;
+    if (mag > 0 && arg > -1.0 && arg < 1.0)
+        *d_tilt = -da_db * (v / mag) / sqrt(1.0 - arg * arg);
+    return 0;
+}
+
 double lh_project_sensor(int gen, int axis, const lh_axis_cal *cal,
                          const lh_pose *world_from_station, const lh_pose *world_from_head,
                          const double s_head[3], double jac[6])

@@ -67,6 +67,13 @@ lh_pose lh_pose_compose(const lh_pose *a_from_b, const lh_pose *b_from_c);
 double lh_project_axis(int gen, int axis, const lh_axis_cal *cal, const double p_station[3],
                        double grad[3]);
 
+/* For LH1: d angle / d phase and d angle / d tilt of one axis (cal, a point
+ * in the station's frame, as lh_project_axis), in closed form: what a fit
+ * of those terms needs (lh_bundle_fit_cal). Returns 0, -1 for LH2 or a bad
+ * axis (both then 0). */
+int lh_project_axis_dterms(int gen, int axis, const lh_axis_cal *cal, const double p_station[3], double *d_phase,
+                           double *d_tilt);
+
 /* Angle of one axis for a sensor at s_head (headset frame) on a headset at
  * world_from_head seen by a station at world_from_station. With jac not
  * NULL, jac[6] = d angle / d (dp, dtheta) of the headset pose perturbed as

@@ -31,7 +31,8 @@
  * CSV (in a->out_dir):
  *   lighthouse_synth.csv  gen,scene,solver,cal,poses,first_pose_s,rms_mm,p99_mm,max_mm,
  *                         rms_deg,p99_deg,us_per_solve,switch_mm
- *   lighthouse_fit.csv    scene,terms,windows,ok,path_mm,phase_err_mrad,tilt_err_mrad,rms_rad,us_per_fit
+ *   lighthouse_fit.csv    scene,terms,windows,ok,path_mm,phase_err_mrad,tilt_err_mrad,rms_rad,us_per_fit,
+ *                         iterations
  *   lighthouse_wire.csv   profile,reflections,poses,first_pose_s,rms_mm,p99_mm,max_mm,rms_deg,
  *                         p99_deg,tracker_cpu_s_per_s
  *   lighthouse_real.csv   capture,poses,rate_hz,first_pose_s,jitter_rms_mm,jitter_p99_mm,
@@ -120,7 +121,7 @@ static int bench_fit(const bench_args *a)
     FILE *f = bench_open_csv(a, "lighthouse_fit.csv");
     if (!f)
         return 1;
-    fprintf(f, "scene,terms,windows,ok,path_mm,phase_err_mrad,tilt_err_mrad,rms_rad,us_per_fit\n");
+    fprintf(f, "scene,terms,windows,ok,path_mm,phase_err_mrad,tilt_err_mrad,rms_rad,us_per_fit,iterations\n");
     static const lhs_scene scenes[] = {LHS_FAST_TURN, LHS_SLOW_WALK, LHS_NECK_TURN};
     static const int terms[] = {0, LH_BUNDLE_FIT_PHASE, LH_BUNDLE_FIT_TILT, LH_BUNDLE_FIT_PHASE | LH_BUNDLE_FIT_TILT};
     static const char *const names[] = {"nominal", "phase", "tilt", "phase+tilt"};
@@ -152,8 +153,8 @@ static int bench_fit(const bench_args *a)
                 te = fmax(te, fabs(cal[ax].tilt - w.cal[0][ax].tilt));
             }
             double path = lhs_path_error_mm(scenes[k], win + NW, NW);
-            fprintf(f, "%s,%s,%d,%d,%.4f,%.3f,%.3f,%.3g,%.1f\n", lhs_scene_name(scenes[k]), names[t], res.windows,
-                    res.ok, path, 1000 * pe, 1000 * te, res.rms_after_rad, spent / 1000.0 / REPEAT);
+            fprintf(f, "%s,%s,%d,%d,%.4f,%.3f,%.3f,%.3g,%.1f,%d\n", lhs_scene_name(scenes[k]), names[t], res.windows,
+                    res.ok, path, 1000 * pe, 1000 * te, res.rms_after_rad, spent / 1000.0 / REPEAT, res.iterations);
             fprintf(stderr, "hmd-bench lighthouse: fit %s %s: path %.3f mm, phase off %.1f mrad, %.0f us\n",
                     lhs_scene_name(scenes[k]), names[t], path, 1000 * pe, spent / 1000.0 / REPEAT);
         }
