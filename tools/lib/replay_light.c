@@ -48,12 +48,16 @@ void replay_light_print(FILE *f, hmd_device *dev)
             snprintf(ootx, sizeof ootx, "OOTX id %08x%s", (unsigned)st->info.id, st->cal_in_use ? ", applied" : "");
         else
             snprintf(ootx, sizeof ootx, "no OOTX");
+        char fit[96] = "";
+        if (st->fitted)
+            snprintf(fit, sizeof fit, "; fitted before OOTX: phase %.4f/%.4f, tilt %.4f/%.4f rad", st->fit[0].phase,
+                     st->fit[1].phase, st->fit[0].tilt, st->fit[1].tilt);
         if (st->calibrated)
-            fprintf(f, "  station  %s %d: %s, %llu hits, at [%.3f, %.3f, %.3f] m, q [%.4f, %.4f, %.4f, %.4f]\n",
+            fprintf(f, "  station  %s %d: %s, %llu hits, at [%.3f, %.3f, %.3f] m, q [%.4f, %.4f, %.4f, %.4f]%s\n",
                     li.gen == 2 ? "channel" : "slot", k, ootx, (unsigned long long)st->hits,
                     st->world_from_station.p[0], st->world_from_station.p[1], st->world_from_station.p[2],
                     st->world_from_station.q.w, st->world_from_station.q.x, st->world_from_station.q.y,
-                    st->world_from_station.q.z);
+                    st->world_from_station.q.z, fit);
         else
             fprintf(f, "  station  %s %d: %s, %llu hits, not placed\n", li.gen == 2 ? "channel" : "slot",
                     k, ootx, (unsigned long long)st->hits);
