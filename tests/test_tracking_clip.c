@@ -190,6 +190,7 @@ typedef struct gen {
     long k;
     double bias[3]; /* true gyro bias */
     double acc_range; /* m/s^2 */
+    double gyro_range; /* rad/s; 0: none */
 } gen;
 
 /* One 1 kHz sample at body rate w, with linear acceleration lin (headset
@@ -203,6 +204,10 @@ static void gen_next(gen *g, const double w[3], const double lin[3], hmd_imu_sam
     quat_rotate(quat_conj(g->q), up, a);
     for (int i = 0; i < 3; i++) {
         out->gyro_rad_s[i] = w[i] + g->bias[i] + 0.002 * synth_gauss(&g->rng);
+        if (g->gyro_range > 0.0 && fabs(out->gyro_rad_s[i]) >= g->gyro_range) {
+            out->gyro_rad_s[i] = out->gyro_rad_s[i] > 0 ? g->gyro_range : -g->gyro_range;
+            out->flags |= HMD_SAMPLE_GYRO_SATURATED_X << i;
+        }
         double v = a[i] + (lin ? lin[i] : 0.0) + 0.02 * synth_gauss(&g->rng);
         if (fabs(v) >= g->acc_range) {
             v = v > 0 ? g->acc_range : -g->acc_range;
@@ -418,6 +423,59 @@ static void test_broad_clips_against_truth(void **state)
         fail_msg("a clip's rotation %.3f deg off the optical truth", worst);
 }
 
+/* Long gyro clips in a fast rotation, far beyond the range: a roll about a
+ * horizontal axis (headset x, level at the start) of 1300 deg/s peak at
+ * 1 Hz for 4 s, read by a 500 deg/s gyro, so each half-cycle clips for
+ * 0.37 s with a peak 2.6 times the range and hides ~60 deg (BROAD's fast
+ * rotation trials: clips of 0.15-0.3 s at 2-2.7 times). The cubic through
+ * the edges fills each to ~10 % (it is flatter than the sine's peak), so
+ * a few degrees of tilt are left after each fill; the gravity reference,
+ * averaged in the frame before the fill, agrees with that frame and would
+ * hold the error (measured before the cut, 6de6f2e: 13.7 deg RMS and 21.9
+ * worst between the clips, 20.0 deg within 0.5 s after the motion). With the
+ * fill's uncertainty in the tilt variance and the reference's age cut
+ * (fusion_eskf.h `Clips`), the samples after each fill, gravity alone in
+ * this synthetic, take the tilt back: between the clips (20 ms and more
+ * after one) under 8 deg RMS and 15 worst, and within 0.5 s after the
+ * motion under 8 deg. Measured: 4.7 RMS, 12.6 worst, 4.0 after. */
+static void test_long_gyro_clips_tilt_back(void **state)
+{
+    (void)state;
+    gen g;
+    gen_init(&g, 21, quat_identity());
+    g.gyro_range = 500 * DEG;
+    fusion_filter f;
+    fusion_init(&f, NULL);
+    double ss = 0.0, worst = 0.0, after = 0.0;
+    long n = 0, last_clip = -1000, clipped = 0;
+    for (long k = 0; k < 7000; k++) {
+        double t = k * SYNTH_DT_S, w[3] = {0, 0, 0};
+        if (t >= 1.0 && t < 5.0)
+            w[0] = 1300 * DEG * sin(2 * M_PI * (t - 1.0));
+        hmd_imu_sample s;
+        gen_next(&g, w, NULL, &s);
+        if (s.flags & HMD_SAMPLE_ANY_SATURATED) {
+            last_clip = k;
+            clipped++;
+        }
+        fusion_update(&f, &s);
+        double e = synth_tilt_error(g.q, f.st.q) / DEG;
+        if (t >= 1.0 && t < 5.0 && k - last_clip > 20) {
+            ss += e * e;
+            n++;
+            worst = e > worst ? e : worst;
+        }
+        if (t >= 5.0 && t < 5.5)
+            after = e > after ? e : after;
+    }
+    assert_true(clipped > 2500 && n > 500);
+    print_message("long clips: tilt between them %.2f deg RMS, %.2f worst; %.2f within 0.5 s after\n",
+                  sqrt(ss / n), worst, after);
+    if (!(sqrt(ss / n) < 8.0) || !(worst < 15.0) || !(after < 8.0))
+        fail_msg("tilt between the clips %.2f deg RMS, %.2f worst; %.2f within 0.5 s after",
+                 sqrt(ss / n), worst, after);
+}
+
 /* Still for `rest_ms`, then a steady turn at `rate` rad/s about `axis`
  * (headset frame) for 20 s. Returns the samples flagged STILL during the
  * turn after its first `grace_ms`, and the bias error at the end. */
@@ -503,6 +561,7 @@ int main(void)
         cmocka_unit_test(test_yank_clip_filled),      cmocka_unit_test(test_broad_clips_against_truth),
         cmocka_unit_test(test_accel_clip_filled),     cmocka_unit_test(test_tilt_back_after_clip),
         cmocka_unit_test(test_slow_turn_is_not_rest), cmocka_unit_test(test_bias_converges),
+        cmocka_unit_test(test_long_gyro_clips_tilt_back),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

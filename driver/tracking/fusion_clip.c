@@ -49,7 +49,7 @@ static int clip_close(fusion_clip *c, double T, double y1, double m1, double out
     const double a3 = (2.0 * (y0 - y1) + T * (m0 + m1)) / (T * T * T);
     double area = a0 * c->n + m0 * c->s1 + a2 * c->s2 + a3 * c->s3; /* sum of e(t_k) */
     int ok = c->valid && isfinite(area) && area * c->level > 0.0 &&
-             fabs(area) <= fabs(c->level) * c->n;
+             fabs(area) <= (c->excess_max > 0.0 ? c->excess_max : 1.0) * fabs(c->level) * c->n;
     for (int i = 0; i < 3; i++)
         out[i] = ok ? a0 * c->mom[0][i] + m0 * c->mom[1][i] + a2 * c->mom[2][i] +
                           a3 * c->mom[3][i]
@@ -116,6 +116,7 @@ unsigned fusion_clip_gyro_step(fusion_clip_gyro *g, const double reading[3], uns
 {
     unsigned closed = 0;
     corr[0] = corr[1] = corr[2] = 0.0;
+    g->fill2_rad2 = 0.0;
     for (int i = 0; i < 3; i++) {
         fusion_clip *c = &g->ax[i];
         const unsigned bit = 1u << i;
@@ -133,6 +134,7 @@ unsigned fusion_clip_gyro_step(fusion_clip_gyro *g, const double reading[3], uns
             clip_add(c, dt, u);
             c->seen = 1;
             c->mid_exit = 1;
+            c->excess_max = FUSION_CLIP_GYRO_EXCESS_MAX;
             g->a0[i] = known && m0[i] * (reading[i] > 0.0 ? 1.0 : -1.0) > 0.0 ? m0[i] : 0.0;
             g->tin[i] = 0.0;
             g->open |= bit;
@@ -145,6 +147,8 @@ unsigned fusion_clip_gyro_step(fusion_clip_gyro *g, const double reading[3], uns
                     corr[j] += out[j] - g->done[i][j];
                 if (!ok)
                     *unsure_s += c->t_end;
+                else
+                    g->fill2_rad2 += out[0] * out[0] + out[2] * out[2];
                 closed |= bit;
                 memset(g->done[i], 0, sizeof g->done[i]);
                 g->tin[i] = 0.0;

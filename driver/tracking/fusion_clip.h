@@ -21,8 +21,11 @@
  * averages in), M_j = sum_k t_k^j u_k, j = 0..3. h is a cubic in t, so sum_k
  * e(t_k) u_k = sum_j c_j M_j: exact, O(1) memory, nothing stored per sample.
  * The sum is dropped when the curve's excess has the wrong sign (it would
- * take the reading below the clip) and its mean is bounded by the clip
- * level (a reading beyond twice the range is no curve through these edges).
+ * take the reading below the clip) and its mean is bounded: by the clip
+ * level for the accelerometer (a reading beyond twice the range is no
+ * curve through these edges), by twice the level for the gyro (BROAD's
+ * fast rotation trials turn at up to 2.7 times the gyro's range, 1350
+ * deg/s against 500, and their clips' mean excess reaches the level).
  *
  * The gyro (fusion_clip_gyro, for the ESKF): a clipped rate is at least
  * the full scale, by an amount no sensor measured. While the clip lasts, the
@@ -80,6 +83,7 @@ typedef struct fusion_clip {
     double n, s1, s2, s3; /* sum_k t_k^j, j = 0..3 */
     double mom[4][3];  /* sum_k t_k^j u_k */
     int mid_exit;      /* the exit slope at its interval's middle (fusion_clip.c) */
+    double excess_max; /* the largest mean excess accepted, in levels; 0: 1 */
 } fusion_clip;
 
 void fusion_clip_init(fusion_clip *c);
@@ -102,6 +106,10 @@ static inline void fusion_clip_track(fusion_clip *c, double x, double dt)
     c->seen = 1;
 }
 
+/* The gyro's fills accept a mean excess up to twice the level (a peak of
+ * about three to four times the range); the accelerometer's, the level. */
+#define FUSION_CLIP_GYRO_EXCESS_MAX 2.0
+
 /* The three gyro axes' clips. */
 typedef struct fusion_clip_gyro {
     fusion_clip ax[3];
@@ -109,6 +117,8 @@ typedef struct fusion_clip_gyro {
     double a0[3];      /* per axis: the slope the clip entered with, rad/s^2; 0: held */
     double tin[3];     /* per axis: time into its clip, s */
     unsigned open;     /* axes whose clip is open or waits for its exit slope */
+    double fill2_rad2; /* the last step's accepted fills: sum of the squares of their
+                          parts about the horizontal axes (world x, z: the tilt), rad^2 */
 } fusion_clip_gyro;
 
 void fusion_clip_gyro_init(fusion_clip_gyro *g);

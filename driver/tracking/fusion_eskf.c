@@ -16,6 +16,8 @@
 #define ESKF_GRAVITY_TAU_S 2.5 /* s: the reference's second stage */
 #define ESKF_SQRT2 1.4142135623730951
 #define ESKF_CLIP_EXCESS_RAD_S 2.0 /* std of the unknown rate beyond a clip */
+#define ESKF_FILL_REL 0.2 /* std of a gyro fill, relative to its size */
+#define ESKF_FILL_REF_RAD (3.0 * 0.017453292519943295) /* the reference's own error in fast motion */
 #define ESKF_TRUST_AGE_S 1.0       /* s: the reference's age at full trust */
 #define ESKF_MOTION_BIAS_TAU_S 100.0 /* s */
 #define ESKF_MOTION_BIAS_BATCH 16
@@ -170,6 +172,26 @@ static inline void eskf_turn(double v[3], double hx, double hz)
     v[2] += sc * (tz + hx * ty);
 }
 
+/* A gyro fill's own uncertainty fv (rad^2): the tilt's variance grows by
+ * it, and where it is above the reference's own error in fast motion, the
+ * reference's content (averaged in the frame before the fill) is worth
+ * less: its age is cut to GRAVITY_TAU (R / sigma)^2, so that the samples
+ * after the fill, in the frame it made, outweigh it (fusion_eskf.h). */
+static void eskf_fill_unsure(fusion_eskf *m, double fv)
+{
+    const double r2 = ESKF_FILL_REF_RAD * ESKF_FILL_REF_RAD;
+    m->pq += fv;
+    if (!(fv > r2))
+        return;
+    double age = ESKF_GRAVITY_TAU_S * r2 / fv;
+    if (m->ref_age_s <= age)
+        return;
+    if (m->ref_age_s >= ESKF_GRAVITY_TAU_S) /* the second stage: its value seeds the mean */
+        for (int i = 0; i < 3; i++)
+            m->acc_young[i] = m->acc_lp[i];
+    m->ref_age_s = age;
+}
+
 void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
 {
     double dt = in->dt_s;
@@ -295,6 +317,7 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
          * it may have turned, (sigma_x T)^2. */
         q = quat_mul(quat_exp(gcorr), q);
         m->pq += ESKF_CLIP_EXCESS_RAD_S * ESKF_CLIP_EXCESS_RAD_S * unsure_s * unsure_s;
+        eskf_fill_unsure(m, ESKF_FILL_REL * ESKF_FILL_REL * gc->fill2_rad2);
     }
     if (in->still && !m->was_still) {
         /* Stillness began: the accelerometer now reads gravity alone, so

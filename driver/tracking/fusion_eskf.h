@@ -116,13 +116,22 @@
  * decaying with tau), and once the clip is over fusion_clip's cubic through
  * its edges replaces that guess: q turns by the difference, one sample
  * after the clip's end, and the accelerometer waits for it (no gravity
- * update on that sample). The clip itself adds nothing to the tilt
- * variance: the fill restores what the clip hid to a few percent, and the
- * rate-grown Q_theta above already makes the tilt uncertain in the fast
- * motion that clips (on BROAD's fast trial a variance of 0-50 % of the
- * correction changed its score by 0.001 deg). Only a rejected fill (held)
- * grows the variance, as (sigma_x T)^2 over the clip's duration T,
- * sigma_x = 2 rad/s, so that the accelerometer takes the tilt back at once.
+ * update on that sample). A fill is a guess with an error of its own,
+ * sigma_f = 20 % of its part about the horizontal axes (the tilt; what
+ * turns about the vertical turns the heading only): the cubic is flatter
+ * than a peak that reaches 2-3 times the range, as BROAD's fast rotation
+ * trials do (0.15-0.3 s clips hiding 60-80 deg each). The tilt variance
+ * grows by sigma_f^2. That alone does not bring the tilt back: the
+ * reference was averaged in the frame before the fill and agrees with it.
+ * So where sigma_f is above the reference's own error in fast motion (3
+ * deg), the reference's content is worth less, and its age is cut to
+ * 2.5 s (3 deg / sigma_f)^2: it becomes a mean weighted by age again,
+ * seeded with what it held, and the samples after the fill outweigh it
+ * within a fraction of a second (at 60 deg, sigma_f 12 deg: 0.16 s). A
+ * small fill (BROAD's fast translation: 0.6-3.7 deg) changes nothing. A
+ * rejected fill (held) grows the variance as (sigma_x T)^2 over the
+ * clip's duration T, sigma_x = 2 rad/s, so that the accelerometer takes
+ * the tilt back at once.
  * Holding the reading instead, with the accelerometer snapping the tilt
  * back at the clip's end, loses what the clip hides until the reference
  * brings it back (19 deg on a synthetic 700 deg/s yank read by a 500 deg/s
