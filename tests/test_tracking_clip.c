@@ -476,6 +476,47 @@ static void test_long_gyro_clips_tilt_back(void **state)
                  sqrt(ss / n), worst, after);
 }
 
+/* A short rest between motions keeps the reference it found: still for 3 s
+ * (the reference is then past its young phase), a 1 s yaw at 0.5 rad/s (not
+ * still; no tilt), 1.2 s still (flagged after the detector's 0.7 s), then a
+ * 2 Hz shake along headset x growing over 1 s to 20 m/s^2 (2 g). Restarted
+ * at that rest, the reference is a mean weighted towards the newest
+ * sample when the shake begins and takes the shake for gravity (BROAD 32:
+ * 5 deg within 2 s of such a rest's end); the reference kept from before
+ * the rest, which agrees with it, averages the shake out. Over the 2.5 s
+ * after the rest the tilt stays under 0.25 deg RMS: the 0.1 s mean passes
+ * 0.62 and the 2.5 s second-order low-pass (0.57 / 12.6)^2 of the 2 Hz
+ * shake, 0.025 m/s^2 or 0.15 deg in the reference, before the tilt
+ * filter's own averaging. Measured: 0.015 deg; 6de6f2e: 0.91. */
+static void test_short_rest_keeps_reference(void **state)
+{
+    (void)state;
+    gen g;
+    gen_init(&g, 17, quat_identity());
+    fusion_filter f;
+    fusion_init(&f, NULL);
+    double ss = 0.0;
+    int n = 0, flagged = 0;
+    for (int k = 0; k < 7700; k++) {
+        double t = k * SYNTH_DT_S, w[3] = {0, t >= 3.0 && t < 4.0 ? 0.5 : 0.0, 0};
+        double ramp = t < 5.2 ? 0.0 : (t < 6.2 ? t - 5.2 : 1.0);
+        double lin[3] = {20.0 * ramp * sin(2 * M_PI * 2.0 * (t - 5.2)), 0, 0};
+        hmd_imu_sample s;
+        gen_next(&g, w, lin, &s);
+        fusion_update(&f, &s);
+        flagged |= t >= 4.0 && t < 5.2 && (f.st.flags & FUSION_FLAG_STILL);
+        if (t >= 5.2) {
+            double e = synth_tilt_error(g.q, f.st.q) / DEG;
+            ss += e * e;
+            n++;
+        }
+    }
+    assert_true(flagged);
+    print_message("short rest: tilt %.3f deg RMS over the shake after it\n", sqrt(ss / n));
+    if (!(sqrt(ss / n) < 0.25))
+        fail_msg("tilt %.3f deg RMS over the shake after a short rest", sqrt(ss / n));
+}
+
 /* Still for `rest_ms`, then a steady turn at `rate` rad/s about `axis`
  * (headset frame) for 20 s. Returns the samples flagged STILL during the
  * turn after its first `grace_ms`, and the bias error at the end. */
@@ -561,7 +602,7 @@ int main(void)
         cmocka_unit_test(test_yank_clip_filled),      cmocka_unit_test(test_broad_clips_against_truth),
         cmocka_unit_test(test_accel_clip_filled),     cmocka_unit_test(test_tilt_back_after_clip),
         cmocka_unit_test(test_slow_turn_is_not_rest), cmocka_unit_test(test_bias_converges),
-        cmocka_unit_test(test_long_gyro_clips_tilt_back),
+        cmocka_unit_test(test_long_gyro_clips_tilt_back), cmocka_unit_test(test_short_rest_keeps_reference),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -22,6 +22,7 @@
 #define ESKF_MOTION_BIAS_TAU_S 100.0 /* s */
 #define ESKF_MOTION_BIAS_BATCH 16
 #define ESKF_MEAN_TAU_S 0.1 /* s: the reference's first stage */
+#define ESKF_REST_REF_RAD 0.005 /* 0.3 deg: the rest detector's own direction gate */
 #define ESKF_P0_OMEGA 1.0
 #define ESKF_P0_ALPHA (FUSION_ESKF_ALPHA_STD * FUSION_ESKF_ALPHA_STD)
 #define ESKF_P0_BIAS 1e-4        /* (0.01 rad/s)^2: residual after calibration */
@@ -192,6 +193,39 @@ static void eskf_fill_unsure(fusion_eskf *m, double fv)
     m->ref_age_s = age;
 }
 
+/* The reference as a rest began (restarted then, below), kept for the
+ * rest's end: a rest too short to age the new one beyond the old (a few
+ * tenths of a second before motion) would hand the motion after it to a
+ * mean weighted towards the newest sample, which takes it for gravity
+ * (BROAD 32: 5 deg within 2 s of such a rest's end). Where the old one
+ * is older and points within ESKF_REST_REF_RAD of the new one (the rest
+ * found no turned frame), it is taken back. */
+static void eskf_ref_keep(fusion_eskf *m)
+{
+    for (int i = 0; i < 3; i++) {
+        m->kept_lp[i] = m->acc_lp[i];
+        m->kept_lv[i] = m->acc_lv[i];
+        m->kept_young[i] = m->acc_young[i];
+    }
+    m->kept_age_s = m->ref_age_s;
+}
+
+static void eskf_ref_back(fusion_eskf *m)
+{
+    const double *a = m->kept_lp, *b = m->acc_lp;
+    double c0 = a[1] * b[2] - a[2] * b[1], c1 = a[2] * b[0] - a[0] * b[2], c2 = a[0] * b[1] - a[1] * b[0];
+    double na = a[0] * a[0] + a[1] * a[1] + a[2] * a[2], nb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
+    if (!(m->kept_age_s > m->ref_age_s) || !(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] > 0.0) ||
+        !(c0 * c0 + c1 * c1 + c2 * c2 < ESKF_REST_REF_RAD * ESKF_REST_REF_RAD * na * nb))
+        return;
+    for (int i = 0; i < 3; i++) {
+        m->acc_lp[i] = m->kept_lp[i];
+        m->acc_lv[i] = m->kept_lv[i];
+        m->acc_young[i] = m->kept_young[i];
+    }
+    m->ref_age_s = m->kept_age_s;
+}
+
 void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
 {
     double dt = in->dt_s;
@@ -327,7 +361,10 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
          * drift may have turned; with the variance a clip left, the tilt
          * comes back within the stillness hold's time and the
          * reference's first second. */
+        eskf_ref_keep(m);
         m->ref_age_s = 0.0;
+    } else if (!in->still && m->was_still) {
+        eskf_ref_back(m);
     }
     m->was_still = in->still;
     if (!(m->pq < ESKF_PQ_MAX))

@@ -104,7 +104,11 @@
  *      instant's residue for seconds).
  * The reference restarts (young) when stillness begins: the accelerometer
  * then reads gravity alone, and what the reference held was averaged in a
- * frame that a clip may have turned. While still, the reference's tilt
+ * frame that a clip may have turned. The old reference is kept: when the
+ * rest ends before the new one is as old, and the two agree within 0.3
+ * deg (no turned frame found), the old one is taken back, since a young
+ * mean weighted towards the newest sample takes the motion after a short
+ * rest for gravity (BROAD 32: 5 deg within 2 s). While still, the reference's tilt
  * from up is the tilt error itself, and Pq is raised to its square when
  * below: a clip's turn beyond its bound goes at once (test_tracking_clip).
  * Clips. A clipped accelerometer axis enters the reference at its clip
@@ -228,6 +232,8 @@ typedef struct fusion_eskf {
     double mb_sum[3];    /* tilt corrections summed for the motion bias (world) */
     int mb_count;
     double ref_age_s; /* since the reference (re)started */
+    double kept_lp[3], kept_lv[3], kept_young[3], kept_age_s; /* the reference as the
+                         last rest began (fusion_eskf.c) */
     int was_still;    /* the previous sample was still */
     fusion_clip acc_clip[3]; /* per headset axis: the accelerometer's clips */
     fusion_clip_gyro gyro_clip; /* the gyro's clips (fusion_clip.h) */
