@@ -383,7 +383,9 @@ static void test_fast_turn_cal_fit(void **state)
  * poses, which lags and makes the bob come out too large (1.35 mm RMS
  * so, against about 1.0 with the filter's); and its world, made mid-step,
  * must be levelled from the motion while young (turned 1 deg about the
- * headset at 4.4 s instead, it scored 1.0 mm RMS, 3.0 p99). */
+ * headset at 4.4 s instead, it scored 1.0 mm RMS, 3.0 p99; 0.63/1.39
+ * with the early level alone, 0.48/1.01 with the stations' phase and tilt
+ * fitted before their OOTX too). */
 static void test_walk_wire(void **state)
 {
     (void)state;
@@ -393,8 +395,8 @@ static void test_walk_wire(void **state)
     print_message("walk, seed 3: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f), %.3f/%.3f deg\n", e.n, e.rms_mm,
                   e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg);
     assert_true(e.n > 900);
-    assert_true(e.rms_mm <= 0.75);
-    assert_true(e.p99_mm <= 1.8);
+    assert_true(e.rms_mm <= 0.65);
+    assert_true(e.p99_mm <= 1.5);
     free_run(r);
 }
 

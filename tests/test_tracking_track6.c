@@ -362,10 +362,10 @@ static void device_walk(hmd_position_method method)
 /* The issue's walk target through the whole device (hmd-synth --light
  * --profile walk --seconds 20, seed 1: the stations solved from the data):
  * the fused position and the one predicted 20 ms ahead against the truth
- * after a rigid alignment (lh_truth_score, as tools/pose_truth.py), <= 1 mm
- * RMS, <= 4 mm p99. It measures the light path too: the light-only poses
+ * after a rigid alignment (lh_truth_score, as tools/pose_truth.py), within
+ * the bounds given (the issue's: <= 1 mm RMS, <= 4 mm p99). It measures the light path too: the light-only poses
  * are ~1 mm here, so the fusion must not add to them. */
-static void device_walk_20ms(uint64_t seed, double seconds)
+static void device_walk_20ms(uint64_t seed, double seconds, double rms_max_mm, double p99_max_mm)
 {
     walk_run w;
     walk_open(&w, seed, seconds);
@@ -397,8 +397,8 @@ static void device_walk_20ms(uint64_t seed, double seconds)
                   (unsigned long long)seed, seconds, e0.rms_mm, e0.p99_mm, e0.n, e20.rms_mm, e20.p99_mm);
     assert_true(e0.n > (seconds - 5) * 1000 && e20.n > (seconds - 5) * 1000);
     assert_true(e0.rms_mm <= 1.0);
-    assert_true(e20.rms_mm <= 1.0);
-    assert_true(e20.p99_mm <= 4.0);
+    assert_true(e20.rms_mm <= rms_max_mm);
+    assert_true(e20.p99_mm <= p99_max_mm);
     free(rows), free(now), free(ahead), free(t_now), free(t_ahead);
     walk_close(&w);
 }
@@ -406,16 +406,17 @@ static void device_walk_20ms(uint64_t seed, double seconds)
 static void test_device_walk_20ms(void **state)
 {
     (void)state;
-    device_walk_20ms(1, 20);
+    device_walk_20ms(1, 20, 1.0, 4.0); /* the bounds */
 }
 
 /* Seed 3's world is made mid-step and levelled by the motion while young
  * (it missed, 1.12/3.21 mm predicted, while its first re-level, 1 deg
- * about the headset, came 3.4 s after the world was made). */
+ * about the headset, came 3.4 s after the world was made; 0.60/1.05 with
+ * that and the stations' phase and tilt fitted before their OOTX). */
 static void test_device_walk_20ms_seed3(void **state)
 {
     (void)state;
-    device_walk_20ms(3, 12);
+    device_walk_20ms(3, 12, 0.8, 2.0);
 }
 
 /* Seed 5's boot places one station (the other's cold linear solve comes
@@ -424,7 +425,7 @@ static void test_device_walk_20ms_seed3(void **state)
 static void test_device_walk_20ms_seed5(void **state)
 {
     (void)state;
-    device_walk_20ms(5, 12);
+    device_walk_20ms(5, 12, 0.8, 2.0);
 }
 
 static void test_device_walk(void **state)
