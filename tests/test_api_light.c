@@ -35,6 +35,7 @@ typedef struct light_run {
     /* still stretch: from the gyro, as pose_jitter.py judges it */
     uint64_t moving_ticks[4096];
     int moving_n;
+    int truth_reflections; /* a synthesised capture's lone reflections */
 } light_run;
 
 static int open_capture(const char *name, hmd_context **ctx, hmd_device **dev)
@@ -254,6 +255,12 @@ static light_run *synth_light_run(const synth_options *so, lh_truth_errors *e, l
     assert_int_equal(run(f->path, r), 0);
     lh_truth tr;
     assert_int_equal(lh_truth_read(f->truth, &tr), 0);
+    FILE *tf = fopen(f->truth, "r");
+    assert_non_null(tf);
+    char line[512];
+    while (fgets(line, sizeof line, tf))
+        r->truth_reflections += !strncmp(line, "reflection,", 11);
+    fclose(tf);
     lh_pose *p = malloc(r->n * sizeof *p);
     uint64_t *at = malloc(r->n * sizeof *at);
     assert_non_null(p);
@@ -377,6 +384,34 @@ static void test_fast_turn_cal_fit(void **state)
     free_run(r);
 }
 
+/* hmd-synth's fast turn with reflections, seed 9: its boot never holds
+ * still, so a station is placed from one moving window, whose hits
+ * include a lone reflection (sensor 20 of station 0, 0.13 rad, on a sensor
+ * facing away): the cold linear solve put station 0 behind itself and
+ * station 1 10 cm off, and the world from them scored 235 mm p99. A cold
+ * solve leaves such a hit out; the facing test, at each hit's own time,
+ * rejects the lone reflections after the boot and counts them (hmd-synth
+ * writes one a ten slots; without reflections the seed's facing count is
+ * 7). */
+static void test_fast_turn_reflections(void **state)
+{
+    (void)state;
+    synth_options so = {.seed = 9, .profile = SYNTH_PROFILE_FAST_TURN, .seconds = 12, .light = 1, .reflections = 1};
+    lh_truth_errors e;
+    light_run *r = synth_light_run(&so, &e, NULL);
+    const lh_tracker_stats *st = &r->info.tracker;
+    print_message("fast turn + reflections, seed 9: %zu poses scored, %.3f/%.3f mm RMS/p99 (max %.3f); %d lone "
+                  "reflections, %llu hits rejected: %llu facing away, %llu off the fit\n",
+                  e.n, e.rms_mm, e.p99_mm, e.max_mm, r->truth_reflections, (unsigned long long)st->hits_rejected,
+                  (unsigned long long)st->hits_facing, (unsigned long long)st->hits_gated);
+    assert_true(e.n > 700);
+    assert_true(e.p99_mm <= 5.0);
+    assert_true(r->truth_reflections > 50);
+    assert_true(st->hits_facing + st->hits_gated >= (uint64_t)(0.7 * r->truth_reflections));
+    assert_true(st->hits_facing + st->hits_gated <= st->hits_rejected);
+    free_run(r);
+}
+
 /* hmd-synth's walk, seed 3 (its 2 Hz vertical bob accelerates the head
  * inside every window): each window's translation must be taken out with
  * the fused filter's velocity, not one differenced from earlier light
@@ -431,6 +466,7 @@ int main(void)
         cmocka_unit_test(test_index_yank_cold),
         cmocka_unit_test(test_fast_turn_wire),
         cmocka_unit_test(test_fast_turn_cal_fit),
+        cmocka_unit_test(test_fast_turn_reflections),
         cmocka_unit_test(test_walk_wire),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -174,6 +174,57 @@ static void test_facing_away_rejected(void **state)
     assert_int_equal(sol.facing_away, 1);
 }
 
+/* A cold start from few hits of one station (a boot from one moving
+ * window) with one lone reflection among them: light on a sensor facing
+ * away, at an angle near another sensor's. The linear solve has nothing to
+ * judge it by; the hit must be left out (gated), never become the pose. */
+static void test_cold_start_reflection(void **state)
+{
+    (void)state;
+    lhs_world w;
+    lh_scene sc;
+    lh_hit all[CAP], h[CAP];
+    lh_pose truth;
+    int na = still_cycle(9, &w, &sc, all, &truth), n = 0, per_axis[2] = {0, 0};
+    sc.st[1].known = 0;
+    for (int i = 0; i < na; i++)
+        if (all[i].station == 0 && per_axis[all[i].axis] < 8)
+            h[n++] = all[i], per_axis[all[i].axis]++;
+    assert_int_equal(n, 16);
+    int away = -1;
+    for (int i = 0; i < w.model.count && away < 0; i++)
+        if (!lh_visible(&w.world_from_station[0], &truth, w.model.pos_m[i], w.model.normal[i], 0.0))
+            away = i;
+    assert_true(away >= 0);
+    lh_solution clean;
+    assert_int_equal(lh_solve(&sc, h, n, NULL, NULL, &clean, NULL), 0);
+    assert_true(clean.ok);
+    int worst = 0;
+    double worst_mm = 0;
+    for (int k = 0; k < n; k++) {
+        lh_hit t[CAP];
+        memcpy(t, h, (size_t)n * sizeof *t);
+        t[n] = h[k];
+        t[n].sensor = (uint8_t)away;
+        t[n].angle_rad = h[k].angle_rad - 0.03;
+        uint8_t verdict[CAP];
+        memset(verdict, LH_HIT_USED, sizeof verdict);
+        lh_solve_opts o = {.verdict = verdict};
+        lh_solution sol;
+        assert_int_equal(lh_solve(&sc, t, n + 1, NULL, &o, &sol, NULL), 0);
+        assert_true(sol.ok);
+        assert_int_not_equal(verdict[n], LH_HIT_USED);
+        assert_true(sol.rejected >= 1);
+        double e = pos_err_mm(&sol.world_from_head, &clean.world_from_head);
+        if (e > worst_mm)
+            worst_mm = e, worst = k;
+    }
+    print_message("%d hits (%.3f mm from the truth) + a reflection beside each in turn: at most %.4f mm from the "
+                  "pose without it (beside hit %d)\n",
+                  n, pos_err_mm(&clean.world_from_head, &truth), worst_mm, worst);
+    assert_true(worst_mm < 0.01);
+}
+
 static void test_bad_input(void **state)
 {
     (void)state;
@@ -207,6 +258,7 @@ int main(void)
         cmocka_unit_test(test_lm_calibrated_within_bounds),
         cmocka_unit_test(test_outliers_rejected),
         cmocka_unit_test(test_facing_away_rejected),
+        cmocka_unit_test(test_cold_start_reflection),
         cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

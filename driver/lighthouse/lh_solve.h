@@ -18,6 +18,12 @@
  *                     (a hit on a sensor whose normal faces away from its
  *                     station cannot be light from that station: dropped).
  * GN and LM start from the guess when given, else from the linear solve.
+ * LM without a guess has nothing to judge a hit by before the linear solve,
+ * which a single reflection bends (or puts behind the station): where that
+ * solve fails (or is not ok), each hit is left out in turn, and of the
+ * solves whose pose puts the hit left out far past the gate (5 gates), the
+ * one with the least residual is kept; that hit counts as gated. Up to n
+ * more solves, on a failed cold start only.
  *
  * Quality: residual_rad is the RMS of the used hits' residuals; ok says the
  * solve converged with enough hits (>= LH_SOLVE_MIN_HITS used) and a residual
@@ -34,6 +40,9 @@
 
 #define LH_SOLVE_MIN_HITS 8
 #define LH_SOLVE_MAX_HITS 512
+
+/* What a solve made of each hit (lh_solve_opts.verdict). */
+enum { LH_HIT_OFF = 0, LH_HIT_USED = 1, LH_HIT_GATED = 2, LH_HIT_FACING = 3 };
 
 typedef enum lh_solver { LH_SOLVER_LM = 0, LH_SOLVER_GN, LH_SOLVER_LINEAR, LH_SOLVER_COUNT } lh_solver;
 
@@ -76,6 +85,9 @@ typedef struct lh_solve_opts {
      * inside the window, which one rate cannot. */
     const quat *turn_body;
     uint64_t ref_ticks;
+    /* NULL, or an output of n entries: each hit's LH_HIT_* (OFF: an
+     * unknown station or a bad id, or no pose came out) */
+    uint8_t *verdict;
 } lh_solve_opts;
 
 typedef struct lh_solution {

@@ -11,7 +11,7 @@
 #define MAX_RESIDUAL_DEFAULT 1e-3
 #define MAX_ITER_DEFAULT 20
 
-enum { HIT_OFF = 0, HIT_ON = 1, HIT_GATED = 2, HIT_FACING = 3 };
+enum { HIT_OFF = LH_HIT_OFF, HIT_ON = LH_HIT_USED, HIT_GATED = LH_HIT_GATED, HIT_FACING = LH_HIT_FACING };
 
 /* One solve's inputs, as the helpers below share them. */
 typedef struct solve_ctx {
@@ -151,8 +151,14 @@ static int cold_start(const solve_ctx *c, lh_pose *out)
             return -1;
         lh_pose sfh;
         static const lh_axis_cal zero[2];
-        if (lh_solve_linear_station(sc->model, sc->gen, c->hits, c->n, best, c->nominal ? zero : sc->st[best].cal,
-                                    &sfh) == 0) {
+        /* the hits on alone: one left out (cold_leave_one_out) stays out */
+        lh_hit on[LH_SOLVE_MAX_HITS];
+        int m = 0;
+        for (int i = 0; i < c->n; i++)
+            if (c->state[i] == HIT_ON && c->hits[i].station == best)
+                on[m++] = c->hits[i];
+        if (lh_solve_linear_station(sc->model, sc->gen, on, m, best, c->nominal ? zero : sc->st[best].cal, &sfh) ==
+            0) {
             *out = lh_pose_compose(&sc->st[best].world_from_station, &sfh);
             return 0;
         }
@@ -182,6 +188,107 @@ static void summarise(const solve_ctx *c, lh_solution *out)
     out->residual_rad = out->used ? sqrt(ss / out->used) : INFINITY;
 }
 
+/* The loss and its limits, as lh_solve_opts gives them (defaults filled). */
+typedef struct tuning {
+    lh_solver solver;
+    double huber, gate, max_res;
+    int max_iter;
+} tuning;
+
+/* One solve of the hits on (state HIT_ON) from guess, else from the linear
+ * cold start; LM: then the gate and the facing test, and one more solve on
+ * what is left. 0 and *pose (*iters: LM steps), or -1. */
+static int solve_once(const solve_ctx *c, const lh_pose *guess, const tuning *tu, lh_pose *pose, int *iters)
+{
+    const lh_scene *sc = c->sc;
+    *iters = 0;
+    if (guess && tu->solver != LH_SOLVER_LINEAR)
+        *pose = *guess;
+    else if (cold_start(c, pose) != 0)
+        return -1;
+    if (tu->solver == LH_SOLVER_LINEAR)
+        return 0;
+    int lm = tu->solver == LH_SOLVER_LM;
+    int it = iterate(c, pose, lm ? tu->huber : 0.0, lm, tu->max_iter);
+    if (it < 0)
+        return -1;
+    *iters = it;
+    int dropped = 0;
+    for (int i = 0; lm && i < c->n; i++) {
+        if (c->state[i] != HIT_ON)
+            continue;
+        const lh_hit *h = &c->hits[i];
+        if (!lh_visible(&sc->st[h->station].world_from_station, pose, sc->model->pos_m[h->sensor],
+                        sc->model->normal[h->sensor], 0.0))
+            c->state[i] = HIT_FACING;
+        else if (fabs(c->resid[i]) > tu->gate)
+            c->state[i] = HIT_GATED;
+        dropped += c->state[i] != HIT_ON;
+    }
+    if (!dropped)
+        return 0;
+    int left = 0;
+    for (int i = 0; i < c->n; i++)
+        left += c->state[i] == HIT_ON;
+    it = left >= LH_SOLVE_MIN_HITS ? iterate(c, pose, tu->huber, 1, tu->max_iter) : -1;
+    if (it < 0)
+        return -1;
+    *iters += it;
+    return 0;
+}
+
+/* The cold start's leave-one-out (lh_solve.h): rc is the full solve's,
+ * whose state, resid and *pose are kept unless it failed (or would not be
+ * ok) and a solve without one hit comes out with that hit more than
+ * LOO_OUTLIER_GATES gates off; of those, the one with the least residual.
+ * Returns the kept one's rc. The bar is far past the gate: a reflection is
+ * off by centiradians, while an LH2 hit near grazing is off by a few
+ * milliradians and is no reason to boot from the others alone. */
+#define LOO_OUTLIER_GATES 5.0
+static int cold_leave_one_out(const solve_ctx *c, const tuning *tu, int rc, lh_pose *pose, int *iters)
+{
+    lh_solution s;
+    if (rc == 0) {
+        summarise(c, &s);
+        if (s.used >= LH_SOLVE_MIN_HITS && s.residual_rad <= tu->max_res)
+            return 0;
+    }
+    uint8_t start[LH_SOLVE_MAX_HITS], best_state[LH_SOLVE_MAX_HITS];
+    double best_resid[LH_SOLVE_MAX_HITS];
+    /* the hits as they came in: what the full solve dropped is on again */
+    for (int i = 0; i < c->n; i++)
+        start[i] = c->state[i] == HIT_OFF ? HIT_OFF : HIT_ON;
+    memcpy(best_state, c->state, (size_t)c->n);
+    memcpy(best_resid, c->resid, (size_t)c->n * sizeof *best_resid);
+    double best = INFINITY;
+    int found = 0, best_it = 0;
+    for (int k = 0; k < c->n; k++) {
+        if (start[k] != HIT_ON)
+            continue;
+        memcpy(c->state, start, (size_t)c->n);
+        c->state[k] = HIT_GATED;
+        lh_pose p;
+        int it;
+        const lh_hit *h = &c->hits[k];
+        if (solve_once(c, NULL, tu, &p, &it) != 0 ||
+            fabs(h->angle_rad - predict(c, h, &p, NULL)) <= LOO_OUTLIER_GATES * tu->gate)
+            continue;
+        summarise(c, &s);
+        if (s.used < LH_SOLVE_MIN_HITS || !(s.residual_rad < best))
+            continue;
+        best = s.residual_rad;
+        *pose = p;
+        best_it = it;
+        found = 1;
+        memcpy(best_state, c->state, (size_t)c->n);
+        memcpy(best_resid, c->resid, (size_t)c->n * sizeof *best_resid);
+    }
+    memcpy(c->state, best_state, (size_t)c->n);
+    memcpy(c->resid, best_resid, (size_t)c->n * sizeof *best_resid);
+    *iters += best_it;
+    return found || rc == 0 ? 0 : -1;
+}
+
 int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess,
              const lh_solve_opts *opts, lh_solution *out, uint8_t *used_out)
 {
@@ -195,10 +302,10 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
         n = LH_SOLVE_MAX_HITS;
     if (n < 0)
         n = 0;
-    double huber = opts->huber_rad > 0 ? opts->huber_rad : HUBER_DEFAULT;
-    double gate = opts->gate_rad > 0 ? opts->gate_rad : GATE_DEFAULT;
-    double max_res = opts->max_residual_rad > 0 ? opts->max_residual_rad : MAX_RESIDUAL_DEFAULT;
-    int max_iter = opts->max_iter > 0 ? opts->max_iter : MAX_ITER_DEFAULT;
+    tuning tun = {opts->solver, opts->huber_rad > 0 ? opts->huber_rad : HUBER_DEFAULT,
+                  opts->gate_rad > 0 ? opts->gate_rad : GATE_DEFAULT,
+                  opts->max_residual_rad > 0 ? opts->max_residual_rad : MAX_RESIDUAL_DEFAULT,
+                  opts->max_iter > 0 ? opts->max_iter : MAX_ITER_DEFAULT};
     uint8_t state[LH_SOLVE_MAX_HITS];
     double resid[LH_SOLVE_MAX_HITS];
     solve_ctx c = {sc, hits, n, state, opts->nominal, opts->motion, opts->motion ? opts->lever : NULL,
@@ -211,59 +318,18 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
         state[i] = good ? HIT_ON : HIT_OFF;
         on += good;
     }
-    int rc = -1;
-    lh_pose pose;
-    if (on >= LH_SOLVE_MIN_HITS) {
-        if (guess && opts->solver != LH_SOLVER_LINEAR) {
-            pose = *guess;
-            rc = 0;
-        } else {
-            rc = cold_start(&c, &pose);
-        }
-    }
-    if (rc == 0 && opts->solver != LH_SOLVER_LINEAR) {
-        int lm = opts->solver == LH_SOLVER_LM;
-        int it = iterate(&c, &pose, lm ? huber : 0.0, lm, max_iter);
-        if (it < 0) {
-            rc = -1;
-        } else {
-            out->iterations = it;
-            /* LM: gate and facing test, then one more solve on what is left. */
-            int dropped = 0;
-            for (int i = 0; lm && i < n; i++) {
-                if (state[i] != HIT_ON)
-                    continue;
-                const lh_hit *h = &hits[i];
-                const lh_scene_station *st = &sc->st[h->station];
-                if (!lh_visible(&st->world_from_station, &pose, sc->model->pos_m[h->sensor],
-                                sc->model->normal[h->sensor], 0.0)) {
-                    state[i] = HIT_FACING;
-                    dropped++;
-                    continue;
-                }
-                if (fabs(resid[i]) > gate) {
-                    state[i] = HIT_GATED;
-                    dropped++;
-                }
-            }
-            if (dropped) {
-                int left = 0;
-                for (int i = 0; i < n; i++)
-                    left += state[i] == HIT_ON;
-                it = left >= LH_SOLVE_MIN_HITS ? iterate(&c, &pose, huber, 1, max_iter) : -1;
-                if (it < 0)
-                    rc = -1;
-                else
-                    out->iterations += it;
-            }
-        }
-    }
+    lh_pose pose = lh_pose_identity();
+    int rc = on < LH_SOLVE_MIN_HITS ? -1 : solve_once(&c, guess, &tun, &pose, &out->iterations);
+    if (on >= LH_SOLVE_MIN_HITS && !guess && opts->solver == LH_SOLVER_LM)
+        rc = cold_leave_one_out(&c, &tun, rc, &pose, &out->iterations);
     if (rc != 0) {
         out->used = 0;
         out->rejected = n;
         out->residual_rad = INFINITY;
         if (used_out)
             memset(used_out, 0, (size_t)n);
+        if (opts->verdict)
+            memset(opts->verdict, LH_HIT_OFF, (size_t)n);
         return -1;
     }
     out->world_from_head = pose;
@@ -272,10 +338,12 @@ int lh_solve(const lh_scene *sc, const lh_hit *hits, int n, const lh_pose *guess
             if (state[i] == HIT_ON)
                 resid[i] = hits[i].angle_rad - predict(&c, &hits[i], &pose, NULL);
     summarise(&c, out);
-    out->ok = out->used >= LH_SOLVE_MIN_HITS && out->residual_rad <= max_res && quat_is_finite(pose.q) &&
+    out->ok = out->used >= LH_SOLVE_MIN_HITS && out->residual_rad <= tun.max_res && quat_is_finite(pose.q) &&
               isfinite(pose.p[0]) && isfinite(pose.p[1]) && isfinite(pose.p[2]);
     if (used_out)
         for (int i = 0; i < n; i++)
             used_out[i] = state[i] == HIT_ON;
+    if (opts->verdict)
+        memcpy(opts->verdict, state, (size_t)n);
     return 0;
 }

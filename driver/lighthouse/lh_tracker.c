@@ -269,6 +269,11 @@ static int guess_at(const lh_tracker *t, uint64_t ticks, lh_pose *g)
 
 int lh_tracker_solve_window(lh_tracker *t, int only, lh_tracker_pose *out, uint8_t *used)
 {
+    return lh_tracker_solve_window_why(t, only, out, used, NULL);
+}
+
+int lh_tracker_solve_window_why(lh_tracker *t, int only, lh_tracker_pose *out, uint8_t *used, uint8_t *verdict)
+{
     lh_scene sc;
     lh_tracker_scene(t, &sc);
     for (int s = 0; only >= 0 && s < LH_MAX_STATIONS; s++)
@@ -313,7 +318,8 @@ int lh_tracker_solve_window(lh_tracker *t, int only, lh_tracker_pose *out, uint8
                        .motion = have_guess && moving && !t->cfg.no_motion ? motion : NULL,
                        .lever = pivot ? lever : NULL,
                        .turn_body = turns_ok ? turns : NULL,
-                       .ref_ticks = t->newest_ticks};
+                       .ref_ticks = t->newest_ticks,
+                       .verdict = verdict};
     lh_solution sol;
     t->stats.solves++;
     int rc = lh_solve(&sc, t->win, t->win_n, have_guess ? &g : NULL, &o, &sol, used);
@@ -489,16 +495,19 @@ int lh_tracker_push(lh_tracker *t, const lh_hit *hits, int n, lh_tracker_pose *o
         return 0;
     t->last_solve_ticks = now;
     lh_tracker_pose p;
-    uint8_t used[LH_TRACKER_WINDOW_HITS];
-    int rc = lh_tracker_solve_window(t, -1, &p, used);
+    uint8_t used[LH_TRACKER_WINDOW_HITS], why[LH_TRACKER_WINDOW_HITS];
+    int rc = lh_tracker_solve_window_why(t, -1, &p, used, why);
     for (int i = 0; i < t->win_n; i++) {
         if (t->win_counted[i])
             continue;
         t->win_counted[i] = 1;
-        if (rc == 0 && used[i])
+        if (rc == 0 && used[i]) {
             t->stats.hits_used++;
-        else
-            t->stats.hits_rejected++;
+            continue;
+        }
+        t->stats.hits_rejected++;
+        t->stats.hits_facing += why[i] == LH_HIT_FACING;
+        t->stats.hits_gated += why[i] == LH_HIT_GATED;
     }
     if (rc != 0)
         return 0;

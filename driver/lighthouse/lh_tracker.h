@@ -157,6 +157,7 @@ typedef struct lh_tracker_station {
 
 typedef struct lh_tracker_stats {
     uint64_t hits_in, hits_used, hits_rejected;
+    uint64_t hits_facing, hits_gated; /* of rejected: by the facing test, by the gate */
     uint64_t hits_bad;        /* bad station, sensor, axis or angle */
     uint64_t solves, solves_failed, poses;
     uint64_t iterations, hits_solved; /* LM steps and hits over all solves */

@@ -37,6 +37,8 @@ void lh_tracker_place_late(lh_tracker *t, const lh_tracker_pose *pose);
  * station (only < 0) or from station only alone; 0 and *out when a pose
  * came out. used (win_n entries) may be NULL. */
 int lh_tracker_solve_window(lh_tracker *t, int only, lh_tracker_pose *out, uint8_t *used);
+/* The same, and (verdict not NULL, win_n entries) each hit's LH_HIT_*. */
+int lh_tracker_solve_window_why(lh_tracker *t, int only, lh_tracker_pose *out, uint8_t *used, uint8_t *verdict);
 /* Hits of station s in the window. */
 int lh_tracker_window_hits(const lh_tracker *t, int s);
 /* After the boot, from the pose just solved: one bounded step of every

@@ -36,9 +36,12 @@ void replay_light_print(FILE *f, hmd_device *dev)
     if (api_light_get_info(dev, &li) != HMD_SUCCESS || !li.tracker.have_first_hit)
         return;
     const lh_tracker_stats *s = &li.tracker;
-    fprintf(f, "lighthouse   LH%d, %llu hits used, %llu rejected, %llu bad; %llu solves (%llu failed)\n", li.gen,
-            (unsigned long long)s->hits_used, (unsigned long long)s->hits_rejected,
-            (unsigned long long)s->hits_bad, (unsigned long long)s->solves, (unsigned long long)s->solves_failed);
+    fprintf(f,
+            "lighthouse   LH%d, %llu hits used, %llu rejected (%llu facing away, %llu off the fit), %llu bad; "
+            "%llu solves (%llu failed)\n",
+            li.gen, (unsigned long long)s->hits_used, (unsigned long long)s->hits_rejected,
+            (unsigned long long)s->hits_facing, (unsigned long long)s->hits_gated, (unsigned long long)s->hits_bad,
+            (unsigned long long)s->solves, (unsigned long long)s->solves_failed);
     for (int k = 0; k < LH_MAX_STATIONS; k++) {
         const lh_tracker_station *st = &li.station[k];
         if (!st->hits)
