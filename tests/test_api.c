@@ -34,10 +34,13 @@ static void test_context_lifecycle(void **state)
     (void)state;
     hmd_context *ctx = NULL;
     assert_int_equal(hmd_context_create(NULL, NULL), HMD_ERROR_INVALID_ARGUMENT);
-    hmd_context_create_info wrong = {.api_version = HMD_MAKE_VERSION(7, 0, 0)};
+    /* A refused info still gives a context, which holds the reason. */
+    hmd_context_create_info wrong = {.size = sizeof wrong, .api_version = HMD_MAKE_VERSION(7, 0, 0)};
     assert_int_equal(hmd_context_create(&wrong, &ctx), HMD_ERROR_UNSUPPORTED);
-    assert_null(ctx);
-    hmd_context_create_info ok = {.api_version = HMD_VERSION};
+    assert_non_null(strstr(hmd_context_last_error(ctx), "api_version 7.0.0;"));
+    assert_int_equal(hmd_context_destroy(ctx), HMD_SUCCESS);
+    ctx = NULL;
+    hmd_context_create_info ok = {.size = sizeof ok, .api_version = HMD_VERSION};
     assert_int_equal(hmd_context_create(&ok, &ctx), HMD_SUCCESS);
     assert_string_equal(hmd_context_last_error(ctx), "");
     assert_int_equal(hmd_context_destroy(ctx), HMD_SUCCESS);
@@ -51,8 +54,8 @@ static void test_bad_handles(void **state)
     /* A handle of the wrong kind, or garbage: refused, not dereferenced blindly. */
     uint32_t garbage[64] = {0};
     hmd_device *fake = (hmd_device *)garbage;
-    hmd_device_info info;
-    hmd_device_stats st;
+    hmd_device_info info = {.size = sizeof info};
+    hmd_device_stats st = {.size = sizeof st};
     uint32_t n = 7;
     hmd_imu_sample s;
     hmd_vsync_event v;
@@ -68,11 +71,11 @@ static void test_bad_handles(void **state)
     assert_int_equal(hmd_device_open(NULL, NULL, &dev), HMD_ERROR_INVALID_HANDLE);
     assert_int_equal(hmd_device_open((hmd_context *)garbage, NULL, &dev), HMD_ERROR_INVALID_HANDLE);
     assert_int_equal(hmd_device_open(ctx, NULL, NULL), HMD_ERROR_INVALID_ARGUMENT);
-    hmd_device_open_info no_path = {.source = HMD_SOURCE_REPLAY};
+    hmd_device_open_info no_path = {.size = sizeof no_path, .source = HMD_SOURCE_REPLAY};
     assert_int_equal(hmd_device_open(ctx, &no_path, &dev), HMD_ERROR_INVALID_ARGUMENT);
     assert_null(dev);
     assert_non_null(strstr(hmd_context_last_error(ctx), "path"));
-    hmd_device_open_info bad_source = {.source = (hmd_source)9, .path = "x"};
+    hmd_device_open_info bad_source = {.size = sizeof bad_source, .source = (hmd_source)9, .path = "x"};
     assert_int_equal(hmd_device_open(ctx, &bad_source, &dev), HMD_ERROR_INVALID_ARGUMENT);
     assert_int_equal(hmd_context_destroy(ctx), HMD_SUCCESS);
 }
@@ -82,7 +85,7 @@ static void test_missing_file(void **state)
     (void)state;
     hmd_context *ctx;
     assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = "/nonexistent/capture.pcap"};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = "/nonexistent/capture.pcap"};
     hmd_device *dev = NULL;
     assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_ERROR_IO);
     assert_null(dev);
@@ -96,7 +99,7 @@ static void test_live_without_headset(void **state)
     /* No headset is plugged into a test machine: a clean NO_HEADSET. */
     hmd_context *ctx;
     assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {0};
+    hmd_device_open_info oi = {.size = sizeof oi};
     hmd_device *dev = NULL;
     hmd_result r = hmd_device_open(ctx, &oi, &dev);
     if (r == HMD_SUCCESS) {

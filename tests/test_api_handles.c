@@ -36,7 +36,7 @@ static int teardown(void **state)
 
 static hmd_device *open_on(hmd_context *ctx, const fixture *f)
 {
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = f->path};
     hmd_device *dev = NULL;
     assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_SUCCESS);
     assert_non_null(dev);
@@ -46,12 +46,12 @@ static hmd_device *open_on(hmd_context *ctx, const fixture *f)
 /* Every kind of device call on a handle that is not live. */
 static void assert_device_refused(hmd_device *dev)
 {
-    hmd_device_info info;
-    hmd_device_stats st;
+    hmd_device_info info = {.size = sizeof info};
+    hmd_device_stats st = {.size = sizeof st};
     hmd_imu_sample s;
     hmd_vsync_event v;
     hmd_pose p;
-    hmd_timing_info ti;
+    hmd_timing_info ti = {.size = sizeof ti};
     hmd_fov_tan fov;
     uint32_t n, w, h;
     int64_t ns;
@@ -93,7 +93,7 @@ static void test_destroyed_context(void **state)
     assert_string_equal(hmd_context_last_error(ctx), "invalid context handle");
     assert_int_equal(hmd_context_copy_last_error(ctx, buf, sizeof buf), HMD_ERROR_INVALID_HANDLE);
     hmd_device *dev = NULL;
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = "/nonexistent"};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = "/nonexistent"};
     assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_ERROR_INVALID_HANDLE);
     assert_null(dev);
 }
@@ -126,7 +126,7 @@ static void test_other_context_untouched(void **state)
     hmd_device *d2 = open_on(c2, f);
     assert_int_equal(hmd_context_destroy(c1), HMD_SUCCESS);
     assert_device_refused(d1);
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     assert_int_equal(hmd_device_get_info(d2, &info), HMD_SUCCESS);
     assert_int_equal(strncmp(info.serial, "LHR-SYNTH", 9), 0);
     assert_int_equal(hmd_device_close(d2), HMD_SUCCESS);
@@ -152,7 +152,7 @@ static void test_destroy_after_closes(void **state)
     assert_int_equal(hmd_device_close(a[2]), HMD_SUCCESS);
     assert_int_equal(hmd_device_close(b[1]), HMD_SUCCESS);
     assert_int_equal(hmd_context_destroy(c1), HMD_SUCCESS);
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     for (int i = 0; i < 5; i++) {
         assert_device_refused(a[i]);
         if (i != 1)
@@ -176,7 +176,7 @@ static void test_stale_after_reuse(void **state)
         hmd_device *dev = open_on(ctx, f);
         assert_ptr_not_equal(dev, old);
         assert_int_equal(hmd_device_close(old), HMD_ERROR_INVALID_HANDLE);
-        hmd_device_info info;
+        hmd_device_info info = {.size = sizeof info};
         assert_int_equal(hmd_device_get_info(dev, &info), HMD_SUCCESS);
         assert_int_equal(hmd_device_close(dev), HMD_SUCCESS);
     }
@@ -198,7 +198,7 @@ static void test_foreign_handles(void **state)
     assert_device_refused((hmd_device *)(uintptr_t)((uintptr_t)dev + 1));
     assert_int_equal(hmd_context_destroy((hmd_context *)dev), HMD_ERROR_INVALID_HANDLE);
     assert_int_equal(hmd_context_destroy((hmd_context *)garbage), HMD_ERROR_INVALID_HANDLE);
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     assert_int_equal(hmd_device_get_info(dev, &info), HMD_SUCCESS);
     assert_int_equal(hmd_context_destroy(ctx), HMD_SUCCESS);
 }
@@ -267,7 +267,7 @@ static void test_concurrent_closes(void **state)
         assert_int_equal(pthread_create(&t[k], NULL, close_two, &c[k]), 0);
     for (int k = 0; k < 3; k++)
         pthread_join(t[k], NULL);
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     for (int k = 0; k < 3; k++)
         for (int i = 0; i < 2; i++) {
             assert_int_equal(c[k].r[i], HMD_SUCCESS);

@@ -52,7 +52,7 @@ static int open_capture(const char *name, hmd_context **ctx, hmd_device **dev)
     }
     fclose(f);
     assert_int_equal(hmd_context_create(NULL, ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     assert_int_equal(hmd_device_open(*ctx, &oi, dev), HMD_SUCCESS);
     return 0;
 }

@@ -39,7 +39,7 @@ static int setup(void **state)
         return -1;
     if (hmd_context_create(NULL, &f->ctx) != HMD_SUCCESS)
         return -1;
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = f->path};
     if (hmd_device_open(f->ctx, &oi, &f->dev) != HMD_SUCCESS)
         return -1;
     *state = f;
@@ -175,7 +175,7 @@ static void test_render_scale(void **state)
     uint32_t w1, h1, wh, hh, w0, h0;
     assert_int_equal(hmd_device_get_recommended_size(f->dev, HMD_EYE_LEFT, 0, &w1, &h1), HMD_SUCCESS);
     assert_int_equal(hmd_device_get_recommended_size(f->dev, HMD_EYE_LEFT, 0.5, &wh, &hh), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path, .render_scale = 0.5};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = f->path, .render_scale = 0.5};
     hmd_device *d;
     assert_int_equal(hmd_device_open(f->ctx, &oi, &d), HMD_SUCCESS);
     assert_int_equal(hmd_device_get_recommended_size(d, HMD_EYE_LEFT, 0, &w0, &h0), HMD_SUCCESS);

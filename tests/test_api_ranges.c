@@ -33,7 +33,7 @@ static int teardown(void **state)
 static hmd_device *open_read(const synth_capture *f, hmd_context **ctx, hmd_imu_sample *last)
 {
     assert_int_equal(hmd_context_create(NULL, ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = f->path};
     hmd_device *dev = NULL;
     assert_int_equal(hmd_device_open(*ctx, &oi, &dev), HMD_SUCCESS);
     hmd_imu_sample s[512];
@@ -144,7 +144,7 @@ static void test_open_and_read_arguments(void **state)
     hmd_context *ctx;
     assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
     hmd_device *dev = NULL;
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path, .pacing = (hmd_pacing)42};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = f->path, .pacing = (hmd_pacing)42};
     assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_ERROR_INVALID_ARGUMENT);
     assert_non_null(strstr(hmd_context_last_error(ctx), "pacing 42"));
     assert_null(dev);

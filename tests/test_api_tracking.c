@@ -36,7 +36,7 @@ static int teardown(void **state)
 static hmd_device *open_dev(hmd_context **ctx, const char *path)
 {
     assert_int_equal(hmd_context_create(NULL, ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     hmd_device *dev = NULL;
     assert_int_equal(hmd_device_open(*ctx, &oi, &dev), HMD_SUCCESS);
     return dev;
@@ -143,8 +143,9 @@ static hmd_result set_tracking_bytes(hmd_device *dev, const void *cfg, size_t si
 }
 
 /* hmd_tracking_config.size: the layouts before libhmd 0.2 (no size: the
- * fusion method lands in it), a zero size and a newer header's larger size
- * are refused with a message and change nothing; the right size applies. */
+ * fusion method lands in it), a zero size and a newer header's larger struct
+ * asking for a field this library lacks are refused with a message and
+ * change nothing; the right size, or a larger one with a zero tail, applies. */
 static void test_tracking_config_size(void **state)
 {
     fixture *f = *state;
@@ -174,12 +175,17 @@ static void test_tracking_config_size(void **state)
     assert_non_null(strstr(hmd_context_last_error(ctx), "size is 0;"));
     hmd_tracking_config unsized = {.neck_model_disabled = 0};
     assert_int_equal(hmd_device_set_tracking(dev, &unsized), HMD_ERROR_INVALID_ARGUMENT);
+    /* A newer header's larger struct: its unknown bytes zero, it is taken
+     * (here the same neckless config); one of them set, it is refused. */
     unsigned char newer[sizeof(hmd_tracking_config) + 16] = {0};
+    memcpy(newer, &no_neck, sizeof no_neck);
     uint32_t big = sizeof newer;
     memcpy(newer, &big, sizeof big);
+    assert_int_equal(set_tracking_bytes(dev, newer, sizeof newer), HMD_SUCCESS);
+    newer[sizeof(hmd_tracking_config) + 5] = 1;
     assert_int_equal(set_tracking_bytes(dev, newer, sizeof newer), HMD_ERROR_INVALID_ARGUMENT);
     char want[64];
-    snprintf(want, sizeof want, "size is %zu;", sizeof newer);
+    snprintf(want, sizeof want, "size is %zu, and its byte %zu,", sizeof newer, sizeof(hmd_tracking_config) + 5);
     assert_non_null(strstr(hmd_context_last_error(ctx), want));
 
     /* None of those replaced the neckless config: the position stays 0
@@ -252,7 +258,7 @@ static void test_tilt_and_prediction(void **state)
     uint64_t frame;
     assert_int_equal(hmd_device_time_since_last_vsync(dev, &since, &frame), HMD_SUCCESS);
     assert_true(since >= 0 && since < 1.0 / 89.0);
-    hmd_timing_info ti_info;
+    hmd_timing_info ti_info = {.size = sizeof ti_info};
     assert_int_equal(hmd_device_get_timing(dev, &ti_info), HMD_SUCCESS);
     assert_true(ti_info.phase_known);
     assert_float_equal(ti_info.refresh_hz, 89.527, 0.01);

@@ -147,7 +147,7 @@ static void replay_all(const char *path, replay_totals *t)
     memset(t, 0, sizeof *t);
     hmd_context *ctx;
     assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     hmd_device *dev = NULL;
     hmd_result r = hmd_device_open(ctx, &oi, &dev);
     if (r != HMD_SUCCESS)
@@ -186,6 +186,8 @@ static void replay_all(const char *path, replay_totals *t)
             break;
     }
     t->end = r;
+    t->info.size = sizeof t->info;
+    t->stats.size = sizeof t->stats;
     assert_int_equal(hmd_device_get_info(dev, &t->info), HMD_SUCCESS);
     assert_int_equal(hmd_device_get_stats(dev, &t->stats), HMD_SUCCESS);
     assert_int_equal(hmd_device_close(dev), HMD_SUCCESS);

@@ -360,10 +360,10 @@ static void check_unplug(uint32_t chunk)
     assert_int_equal(f->reads_after_lost, reads);
     assert_int_equal(reads, 1);
     /* What still works on a lost device: info, stats, vsyncs, close. */
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     assert_int_equal(hmd_device_get_info(dev, &info), HMD_SUCCESS);
     assert_string_equal(info.model, "Vive MV");
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(dev, &st), HMD_SUCCESS);
     assert_int_equal(st.samples, 62);
     assert_int_equal(st.imu_reports, 60);
@@ -454,7 +454,7 @@ static void test_unplug_under_replay(void **state)
     f->end_after = 500;
     hmd_device *dev = open_on(ctx, f);
     assert_int_equal(read_all(dev, a, 4096, &na, 64), HMD_END_OF_STREAM);
-    hmd_device_stats sa;
+    hmd_device_stats sa = {.size = sizeof sa};
     hmd_device_get_stats(dev, &sa);
     hmd_device_close(dev);
 
@@ -462,7 +462,7 @@ static void test_unplug_under_replay(void **state)
     f->lose_after = 500;
     dev = open_on(ctx, f);
     assert_int_equal(read_all(dev, b, 4096, &nb, 64), HMD_ERROR_DEVICE_LOST);
-    hmd_device_stats sb;
+    hmd_device_stats sb = {.size = sizeof sb};
     hmd_device_get_stats(dev, &sb);
     assert_true(na > 300);
     assert_int_equal(nb, na);
@@ -547,7 +547,7 @@ static void test_stall_arrival_jump(void **state)
     assert_int_equal(n, 100);
     assert_ticks_increasing(s, n);
     assert_true(s[50].host_ns - s[49].host_ns >= 3000 * MS_NS);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     hmd_device_get_stats(dev, &st);
     assert_int_equal(st.lost_samples, 0);
     assert_int_equal(st.bad_reports, 0);
@@ -577,7 +577,7 @@ static void test_stall_device_quiet(void **state)
     size_t n = 0;
     assert_int_equal(read_all(dev, s, 256, &n, 16), HMD_END_OF_STREAM);
     assert_ticks_increasing(s, n);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     hmd_device_get_stats(dev, &st);
     print_message("stall 3 s (device quiet): %zu of 100 samples, stale %llu, lost %llu, gaps %llu\n",
                   n, (unsigned long long)st.stale_samples, (unsigned long long)st.lost_samples,
@@ -607,7 +607,7 @@ static void check_reset(uint8_t seq_after, const char *what, size_t want_min)
     size_t n = 0;
     assert_int_equal(read_all(dev, s, 512, &n, 32), HMD_END_OF_STREAM);
     assert_ticks_increasing(s, n);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     hmd_device_get_stats(dev, &st);
     uint64_t jump = n > 50 ? s[50].ticks - s[49].ticks : 0;
     print_message("reset (%s): %zu of 150 samples, stale %llu, lost %llu, gaps %llu, "
@@ -663,7 +663,7 @@ static void check_stale_first(uint32_t stale_ticks, uint8_t stale_seq, uint32_t 
     imu_gen g = {.at_ticks = start_ticks, .at_seq = start_seq, .at_ns = 1001 * MS_NS};
     imu_run(f, &g, 100);
     static hmd_imu_sample s[256];
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     size_t n = read_to_end(ctx, f, s, 256, &st);
     print_message("stale first report (%s): %zu of 100 samples, resets %llu, stale first %llu, "
                   "lost %llu, wraps %llu, first ticks %llu\n",
@@ -710,7 +710,7 @@ static void test_first_report_confirmed(void **state)
     imu_gen g = {.at_ticks = 123456789u, .at_seq = 40, .at_ns = 1000 * MS_NS};
     imu_run(f, &g, 50);
     static hmd_imu_sample s[128];
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     size_t n = read_to_end(ctx, f, s, 128, &st);
     assert_int_equal(n, 50);
     assert_int_equal(st.stale_first_imu_reports, 0);
@@ -761,7 +761,7 @@ static void test_index_lh2_cal_stale_first(void **state)
     }
     uint32_t first = capture_imu_ticks(path, 1), second = capture_imu_ticks(path, 2);
     hmd_context *ctx = ctx_new();
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     hmd_device *dev = NULL;
     assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_SUCCESS);
     static hmd_imu_sample s[64];
@@ -772,7 +772,7 @@ static void test_index_lh2_cal_stale_first(void **state)
     while (hmd_device_read_samples(dev, 0, 64, &got, s) == HMD_SUCCESS)
         if (got)
             last = s[got - 1];
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     hmd_device_get_stats(dev, &st);
     print_message("index_lh2_cal: raw ticks %u then %u; first sample %llu, resets %llu, stale "
                   "first %llu, last sample %llu\n",
@@ -819,7 +819,7 @@ static void test_burst_of_100(void **state)
         assert_int_equal(s[i].ticks - s[i - 1].ticks, TICKS_PER_MS);
     for (size_t i = 20; i < 120; i++)
         assert_int_equal(s[i].host_ns, burst_t);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     hmd_device_get_stats(dev, &st);
     assert_int_equal(st.lost_samples, 0);
     assert_int_equal(st.stale_samples, 0);
@@ -879,7 +879,7 @@ static void test_bad_reports_interleaved(void **state)
     assert_int_equal(read_all(dev, s, 256, &n, 8), HMD_END_OF_STREAM);
     assert_int_equal(n, 60);
     assert_ticks_increasing(s, n);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     hmd_device_get_stats(dev, &st);
     assert_int_equal(st.lost_samples, 0);
     print_message("interleaved: bad_reports %llu (wrong length %d, unknown id %d)\n",
@@ -917,7 +917,7 @@ static void test_rec_out_of_range_numbers(void **state)
     fprintf(f, "-1e300 T20 i 3 337000 1 2 3 4 5 6 0 0 0 8\n");
     fclose(f);
     hmd_context *ctx = ctx_new();
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     hmd_device *dev = NULL;
     if (hmd_device_open(ctx, &oi, &dev) != HMD_SUCCESS)
         fail_msg("open: %s", hmd_context_last_error(ctx));
@@ -930,7 +930,7 @@ static void test_rec_out_of_range_numbers(void **state)
     assert_int_equal(n, 6);
     assert_int_equal(s[5].seq, 7);
     assert_int_equal(s[5].host_ns, TRANSPORT_REPLAY_NS_MAX);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(dev, &st), HMD_SUCCESS);
     assert_int_equal(st.bad_reports, 1);
     assert_non_null(strstr(hmd_context_last_error(ctx), "line 9: time"));

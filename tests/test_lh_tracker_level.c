@@ -304,7 +304,7 @@ static void run_scene(synth_profile profile, level_run *out)
     hmd_context *ctx;
     hmd_device *dev;
     assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = f->path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = f->path};
     assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_SUCCESS);
     static lh_tracker_pose poses[4096];
     uint32_t np = 0;

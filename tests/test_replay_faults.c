@@ -157,7 +157,7 @@ static opened open_path(const char *path)
 {
     opened o = {0};
     assert_int_equal(hmd_context_create(NULL, &o.ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     o.open_result = hmd_device_open(o.ctx, &oi, &o.dev);
     return o;
 }
@@ -413,7 +413,7 @@ static void test_short_imu_report(void **state)
     assert_int_equal(o.open_result, HMD_SUCCESS);
     uint64_t n = 0, last = 0;
     assert_int_equal(drain(o.dev, &n, &last), HMD_END_OF_STREAM);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(o.dev, &st), HMD_SUCCESS);
     assert_int_equal(st.bad_reports, 1);
     /* Nothing lost: the ring's next report carries the short one's sample. */
@@ -450,7 +450,7 @@ static void test_oversized_report_skipped(void **state)
     /* Longer than any HID report we read: skipped and counted, the stream goes on. */
     assert_int_equal(drain(o.dev, &n, &last), HMD_END_OF_STREAM);
     assert_int_equal(n, 2 + 20);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(o.dev, &st), HMD_SUCCESS);
     assert_int_equal(st.bad_reports, 1);
     close_opened(&o);
@@ -479,7 +479,7 @@ static void test_seq_backwards_and_wrap(void **state)
     assert_int_equal(o.open_result, HMD_SUCCESS);
     uint64_t n = 0, last = 0;
     assert_int_equal(drain(o.dev, &n, &last), HMD_END_OF_STREAM); /* ticks strictly increase */
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(o.dev, &st), HMD_SUCCESS);
     assert_int_equal(n, 2 + 30 + 10);
     assert_int_equal(st.stale_samples, 3);
@@ -515,7 +515,7 @@ static void test_rec_missing_fields(void **state)
     uint64_t n = 0, last = 0;
     assert_int_equal(drain(o.dev, &n, &last), HMD_END_OF_STREAM);
     assert_int_equal(n, 9);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(o.dev, &st), HMD_SUCCESS);
     assert_int_equal(st.bad_reports, 1);
     const char *msg = hmd_context_last_error(o.ctx);
@@ -554,7 +554,7 @@ static void test_data_len_lie_counted(void **state)
     uint64_t n = 0, last = 0;
     assert_int_equal(drain(o.dev, &n, &last), HMD_END_OF_STREAM);
     assert_int_equal(n, 22); /* 20 reports, the first one's two older slots */
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(o.dev, &st), HMD_SUCCESS);
     assert_int_equal(st.bad_reports, 1);
     char want[64];

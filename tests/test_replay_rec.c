@@ -83,7 +83,7 @@ static hmd_result replay_open(replay *p, const char *path, hmd_pacing pacing)
 {
     memset(p, 0, sizeof *p);
     assert_int_equal(hmd_context_create(NULL, &p->ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path, .pacing = pacing};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path, .pacing = pacing};
     return hmd_device_open(p->ctx, &oi, &p->dev);
 }
 
@@ -98,6 +98,7 @@ static void replay_drain(replay *p, int timeout_ms)
         if (p->end != HMD_SUCCESS)
             break;
     }
+    p->st.size = sizeof p->st;
     assert_int_equal(hmd_device_get_stats(p->dev, &p->st), HMD_SUCCESS);
 }
 

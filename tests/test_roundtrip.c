@@ -90,13 +90,13 @@ static void roundtrip(synth_profile profile, int clean)
 
     hmd_context *ctx;
     assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = cap_path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = cap_path};
     hmd_device *dev;
     hmd_result r = hmd_device_open(ctx, &oi, &dev);
     if (r != HMD_SUCCESS)
         print_error("%s\n", hmd_context_last_error(ctx));
     assert_int_equal(r, HMD_SUCCESS);
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     assert_int_equal(hmd_device_get_info(dev, &info), HMD_SUCCESS);
     assert_string_equal(info.model, "Vive MV");
     assert_int_equal(info.imu.ranges_from_device, 1);
@@ -137,7 +137,7 @@ static void roundtrip(synth_profile profile, int clean)
             break;
     }
     assert_int_equal(r, HMD_END_OF_STREAM);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(dev, &st), HMD_SUCCESS);
     print_message("%s%s: %zu of %zu samples back, %zu saturated, %llu wraps, %llu vsyncs\n",
                   synth_profile_name(profile), clean ? " (clean)" : "", matched, n_truth, saturated,

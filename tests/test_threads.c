@@ -62,9 +62,9 @@ static void test_reader_thread_and_two_callers(void **state)
 
     shared sh = {0};
     assert_int_equal(hmd_context_create(NULL, &sh.ctx), HMD_SUCCESS);
-    hmd_device_open_info fast = {.source = HMD_SOURCE_REPLAY, .path = path, .reader_thread = 1};
+    hmd_device_open_info fast = {.size = sizeof fast, .source = HMD_SOURCE_REPLAY, .path = path, .reader_thread = 1};
     assert_int_equal(hmd_device_open(sh.ctx, &fast, &sh.dev), HMD_ERROR_INVALID_ARGUMENT);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path,
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path,
                                .pacing = HMD_PACING_REALTIME, .reader_thread = 1};
     assert_int_equal(hmd_device_open(sh.ctx, &oi, &sh.dev), HMD_SUCCESS);
     pthread_t t;
@@ -89,7 +89,7 @@ static void test_reader_thread_and_two_callers(void **state)
                   (unsigned long long)sh.samples, (unsigned long long)sh.locates,
                   (unsigned long long)sh.valid_poses);
     assert_int_equal(r, HMD_END_OF_STREAM);
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     assert_int_equal(hmd_device_get_stats(sh.dev, &st), HMD_SUCCESS);
     assert_int_equal(sh.samples, st.samples);
     assert_true(sh.samples + 50 > sum.imu_samples);

@@ -47,10 +47,10 @@ static void test_replay_against_truth(void **state)
 
     hmd_context *ctx;
     assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = out};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = out};
     hmd_device *dev;
     assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_SUCCESS);
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     assert_int_equal(hmd_device_get_info(dev, &info), HMD_SUCCESS);
     timing_replay r;
     timing_replay_init(&r, info.refresh_hz, info.persistence_s, truth, err, sizeof err);

@@ -237,7 +237,7 @@ static void synth_open(synth_options *so, hmd_context **ctx, hmd_device **dev)
     if (synth_write_capture(so, NULL, err, sizeof err))
         fail_msg("synth: %s", err);
     assert_int_equal(hmd_context_create(NULL, ctx), HMD_SUCCESS);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = so->out_path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = so->out_path};
     assert_int_equal(hmd_device_open(*ctx, &oi, dev), HMD_SUCCESS);
 }
 

@@ -241,7 +241,7 @@ static int run_predict(const replay_opts *o, const sample_store *st, FILE *csv, 
 
 int main(int argc, char **argv)
 {
-    replay_opts o = {.open = {.source = HMD_SOURCE_REPLAY, .pacing = HMD_PACING_FAST}};
+    replay_opts o = {.open = {.size = sizeof(hmd_device_open_info), .source = HMD_SOURCE_REPLAY, .pacing = HMD_PACING_FAST}};
     int rc = parse_args(argc, argv, &o);
     if (rc)
         return rc < 0 ? 0 : rc;
@@ -261,7 +261,7 @@ int main(int argc, char **argv)
     hmd_tracking_config tc = {.size = sizeof tc, .position = o.position};
     if (o.position && hmd_device_set_tracking(dev, &tc) != HMD_SUCCESS)
         fprintf(stderr, "hmd-replay: %s\n", hmd_context_last_error(ctx));
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     hmd_device_get_info(dev, &info);
     FILE *csv = NULL;
     if (o.csv_path) {
@@ -338,7 +338,7 @@ int main(int argc, char **argv)
             for (uint32_t i = 0; i < nv; i++)
                 timing_replay_vsync(&tr, vs[i].ticks, vs[i].host_ns);
         if (show_progress && wall_s() >= next_draw) {
-            hmd_device_stats st;
+            hmd_device_stats st = {.size = sizeof st};
             hmd_device_get_stats(dev, &st);
             progress_bar(st.replay_progress);
             next_draw = wall_s() + 0.1;
@@ -356,7 +356,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "\r%*s\r", 48, "");
     free(buf);
 
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     hmd_device_get_stats(dev, &st);
     replay_summary_print(stdout, o.open.path, &info, &st, &sum);
     replay_light_drain(&light, dev);

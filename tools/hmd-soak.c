@@ -69,7 +69,7 @@ int main(int argc, char **argv)
     hmd_context *ctx;
     hmd_device *dev;
     hmd_context_create(NULL, &ctx);
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     if (hmd_device_open(ctx, &oi, &dev) != HMD_SUCCESS) {
         fprintf(stderr, "hmd-soak: %s\n", hmd_context_last_error(ctx));
         return 1;
@@ -126,8 +126,8 @@ int main(int argc, char **argv)
         if (r != HMD_SUCCESS)
             break;
     }
-    hmd_timing_info ti;
-    hmd_device_stats st;
+    hmd_timing_info ti = {.size = sizeof ti};
+    hmd_device_stats st = {.size = sizeof st};
     hmd_device_get_timing(dev, &ti);
     hmd_device_get_stats(dev, &st);
     uint64_t want_frame = sum.vsync_last_delivered - sum.vsync_first_delivered;

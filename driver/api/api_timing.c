@@ -3,6 +3,7 @@
 #include <time.h>
 
 #include "api_internal.h"
+#include "api_struct.h"
 
 void api_timing_init(api_device *dev)
 {
@@ -137,7 +138,7 @@ static hmd_result api_locked_device_get_timing(api_device *dev, hmd_timing_info 
     vsync_status vs;
     clock_get_status(&dev->clock, &cs);
     vsync_get_status(&dev->vsync, &dev->clock, api_device_now_ns(dev), &vs);
-    *out = (hmd_timing_info){
+    hmd_timing_info ti = {
         .refresh_hz = vs.refresh_hz,
         .nominal_refresh_hz = dev->desc.info.refresh_hz,
         .phase_known = vs.phase_known,
@@ -153,8 +154,9 @@ static hmd_result api_locked_device_get_timing(api_device *dev, hmd_timing_info 
     int64_t v0 = 0, p0 = 0;
     if (vsync_predict_host_ns(&dev->vsync, &dev->clock, vs.frame_id, &v0) >= 0 &&
         vsync_photon_host_ns(&dev->vsync, &dev->clock, vs.frame_id, &p0) >= 0)
-        out->photon_offset_ns = p0 - v0;
-    return HMD_SUCCESS;
+        ti.photon_offset_ns = p0 - v0;
+    static const api_struct_layout layout = API_STRUCT_LAYOUT(hmd_timing_info, photon_offset_ns, "0.3");
+    return api_struct_out(dev->ctx, "hmd_device_get_timing", &layout, out, &ti);
 }
 
 hmd_result hmd_device_get_timing(hmd_device *handle, hmd_timing_info *out)

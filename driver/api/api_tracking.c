@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "api_internal.h"
+#include "api_struct.h"
 #include "api_light.h"
 #include "api_poses6.h"
 
@@ -121,24 +122,15 @@ static void locate_ext(const api_device *dev, hmd_pose_ext *ext, const track6_po
     memcpy(ext, &e, n);
 }
 
-/* The size of hmd_tracking_config when it first carried one (libhmd 0.2):
- * the smallest a caller may pass. Larger sizes up to this library's
- * sizeof are older layouts with fewer fields once the struct grows. */
-#define API_TRACKING_CONFIG_SIZE_0_2 (offsetof(hmd_tracking_config, eye_forward_m) + sizeof(double))
+static const api_struct_layout api_tracking_config_layout = API_STRUCT_LAYOUT(hmd_tracking_config, eye_forward_m, "0.2");
 
 static hmd_result api_locked_device_set_tracking(api_device *dev, const hmd_tracking_config *config)
 {
     hmd_tracking_config c = {.size = sizeof c};
     if (config) {
-        uint32_t size = config->size;
-        if (size < API_TRACKING_CONFIG_SIZE_0_2 || size > sizeof c)
-            return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT,
-                            "set_tracking: hmd_tracking_config.size is %u; this libhmd takes %zu to %zu "
-                            "(set it to sizeof(hmd_tracking_config); a caller built before libhmd 0.2, "
-                            "whose struct had no size, must be rebuilt)",
-                            size, (size_t)API_TRACKING_CONFIG_SIZE_0_2, sizeof c);
-        memcpy(&c, config, size);
-        c.size = sizeof c;
+        hmd_result r = api_struct_in(dev->ctx, "set_tracking", &api_tracking_config_layout, config, &c);
+        if (r != HMD_SUCCESS)
+            return r;
     }
     if ((unsigned)c.fusion > (unsigned)HMD_FUSION_ESKF ||
         (unsigned)c.predictor > (unsigned)HMD_PREDICTOR_ADAPTIVE || (unsigned)c.position > (unsigned)HMD_POSITION_HITS)

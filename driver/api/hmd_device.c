@@ -5,6 +5,7 @@
 #include <time.h>
 
 #include "api_internal.h"
+#include "api_struct.h"
 #include "api_light.h"
 #include "api_poses6.h"
 
@@ -72,6 +73,8 @@ hmd_result api_device_open_on(hmd_context *ctx_handle, transport *t, hmd_device 
     return api_device_open_transport(ctx, dev, out);
 }
 
+static const api_struct_layout api_open_info_layout = API_STRUCT_LAYOUT(hmd_device_open_info, render_scale, "0.3");
+
 hmd_result hmd_device_open(hmd_context *ctx_handle, const hmd_device_open_info *info, hmd_device **out)
 {
     api_context *ctx = api_context_get(ctx_handle);
@@ -80,9 +83,13 @@ hmd_result hmd_device_open(hmd_context *ctx_handle, const hmd_device_open_info *
     if (!out)
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: out is NULL");
     *out = NULL;
-    hmd_device_open_info zero = {0};
-    if (!info)
-        info = &zero;
+    hmd_device_open_info taken = {.size = sizeof taken};
+    if (info) {
+        hmd_result r = api_struct_in(ctx, "hmd_device_open", &api_open_info_layout, info, &taken);
+        if (r != HMD_SUCCESS)
+            return r;
+    }
+    info = &taken;
     if (info->source == HMD_SOURCE_REPLAY && (!info->path || !info->path[0]))
         return api_fail(ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_open: replay needs a path");
     if (info->source != HMD_SOURCE_LIVE && info->source != HMD_SOURCE_REPLAY)
@@ -179,8 +186,8 @@ static hmd_result api_locked_device_get_info(api_device *dev, hmd_device_info *o
 {
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_get_info: out is NULL");
-    *out = dev->desc.info;
-    return HMD_SUCCESS;
+    static const api_struct_layout layout = API_STRUCT_LAYOUT(hmd_device_info, imu, "0.3");
+    return api_struct_out(dev->ctx, "hmd_device_get_info", &layout, out, &dev->desc.info);
 }
 
 hmd_result hmd_device_get_info(hmd_device *handle, hmd_device_info *out)
@@ -192,16 +199,17 @@ static hmd_result api_locked_device_get_stats(api_device *dev, hmd_device_stats 
 {
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "hmd_device_get_stats: out is NULL");
-    *out = dev->stats;
-    out->duplicate_samples = dev->imu_state.duplicates;
-    out->stale_samples = dev->imu_state.stale;
-    out->lost_samples = dev->imu_state.lost;
-    out->gaps = dev->imu_state.gaps;
-    out->stale_first_imu_reports = dev->imu_state.stale_first;
-    out->tick_wraps = dev->imu_ticks.wraps;
-    out->replay_progress = dev->transport->progress;
-    out->pacing_gaps_skipped = dev->transport->pacing_gaps_skipped;
-    return HMD_SUCCESS;
+    static const api_struct_layout layout = API_STRUCT_LAYOUT(hmd_device_stats, stale_first_imu_reports, "0.3");
+    hmd_device_stats st = dev->stats;
+    st.duplicate_samples = dev->imu_state.duplicates;
+    st.stale_samples = dev->imu_state.stale;
+    st.lost_samples = dev->imu_state.lost;
+    st.gaps = dev->imu_state.gaps;
+    st.stale_first_imu_reports = dev->imu_state.stale_first;
+    st.tick_wraps = dev->imu_ticks.wraps;
+    st.replay_progress = dev->transport->progress;
+    st.pacing_gaps_skipped = dev->transport->pacing_gaps_skipped;
+    return api_struct_out(dev->ctx, "hmd_device_get_stats", &layout, out, &st);
 }
 
 hmd_result hmd_device_get_stats(hmd_device *handle, hmd_device_stats *out)

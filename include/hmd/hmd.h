@@ -8,7 +8,8 @@
  *   ("capture.pcap: record 1021 is truncated (12 of 64 bytes)").
  *   Arrays use OpenXR's two-call idiom: pass capacity 0 to learn the count,
  *   then a buffer of at least that many elements. Structs are caller-allocated;
- *   a zeroed open-info struct is a sensible default (first live headset).
+ *   an open-info struct zero but for its size is a sensible default (first
+ *   live headset).
  *
  * Units
  *   Host time is int64_t nanoseconds of CLOCK_MONOTONIC ("_ns").
@@ -33,8 +34,24 @@
  *   stale one is refused safely); hidapi's own init aside.
  *
  * Growth
- *   Later versions add calls (prediction, timing, optics); existing structs
- *   only grow at their end, guarded by the `size` fields where present.
+ *   Later versions add calls; a struct only grows at its end. Every struct
+ *   passed by pointer to be read or filled (not the arrays of samples,
+ *   events and poses) begins with `uint32_t size`, which the caller sets to
+ *   sizeof the struct it was built with:
+ *   - one the caller fills (create/open info, tracking config): a size
+ *     below the struct's first sized layout, zero included, is refused with
+ *     HMD_ERROR_INVALID_ARGUMENT and a message naming the sizeof to set;
+ *     fields past a smaller known size take their defaults; a larger size
+ *     (a newer header) is accepted when the bytes this library does not
+ *     know are zero, refused otherwise;
+ *   - one the library fills (device info, stats, timing): a size below the
+ *     first sized layout is refused with nothing written; otherwise
+ *     min(size, sizeof here) bytes are written and `size` is set to that
+ *     count, never a byte past the caller's struct.
+ *   Before 0.3 the create/open info, device info, stats and timing had no
+ *   size: a caller built then is refused at create or open with a message
+ *   (its first field lands in size), not misread. Sizes of 4096 or more are
+ *   refused unread.
  */
 #ifndef HMD_HMD_H
 #define HMD_HMD_H
@@ -47,7 +64,7 @@ extern "C" {
 #endif
 
 #define HMD_VERSION_MAJOR 0
-#define HMD_VERSION_MINOR 2
+#define HMD_VERSION_MINOR 3
 #define HMD_VERSION_PATCH 0
 #define HMD_MAKE_VERSION(major, minor, patch) \
     (((uint32_t)(major) << 22) | ((uint32_t)(minor) << 12) | (uint32_t)(patch))
@@ -107,10 +124,12 @@ typedef enum hmd_variant {
 } hmd_variant;
 
 typedef struct hmd_context_create_info {
+    uint32_t size;        /* sizeof(hmd_context_create_info): set by the caller */
     uint32_t api_version; /* HMD_VERSION the caller was built with; 0 = current */
 } hmd_context_create_info;
 
 typedef struct hmd_device_open_info {
+    uint32_t size;            /* sizeof(hmd_device_open_info): set by the caller */
     hmd_source source;
     const char *serial;       /* live: open this serial; NULL = first headset */
     const char *path;         /* replay: capture file */
@@ -137,6 +156,7 @@ typedef struct hmd_imu_calibration {
 } hmd_imu_calibration;
 
 typedef struct hmd_device_info {
+    uint32_t size;            /* in: sizeof(hmd_device_info); out: the bytes written */
     char model[64];           /* config model_number, e.g. "Vive MV" */
     char serial[64];          /* device_serial_number */
     char mainboard_serial[64];/* mb_serial_number, "" when absent */
@@ -182,6 +202,7 @@ typedef struct hmd_vsync_event {
 
 /* Counters since open; they explain what the stream did. */
 typedef struct hmd_device_stats {
+    uint32_t size;             /* in: sizeof(hmd_device_stats); out: the bytes written */
     uint64_t reports;          /* input reports read */
     uint64_t imu_reports;
     uint64_t samples;          /* unique IMU samples delivered */
@@ -208,6 +229,9 @@ typedef struct hmd_device_stats {
 HMD_API const char *hmd_result_string(hmd_result result);
 HMD_API uint32_t hmd_version(void);
 
+/* info NULL: the defaults. A refused info (its size, or another major
+ * version) still hands out a context in *out, as SQLite's open does, whose
+ * last error says why: destroy it. *out is NULL only when out of memory. */
 HMD_API hmd_result hmd_context_create(const hmd_context_create_info *info, hmd_context **out);
 HMD_API hmd_result hmd_context_destroy(hmd_context *ctx);
 /* The message of the last error on this context (or on any of its devices). */
@@ -215,6 +239,7 @@ HMD_API const char *hmd_context_last_error(const hmd_context *ctx);
 /* The same, copied under the context's lock (for multi-threaded callers). */
 HMD_API hmd_result hmd_context_copy_last_error(hmd_context *ctx, char *buf, size_t cap);
 
+/* info NULL: the defaults (the first live headset). */
 HMD_API hmd_result hmd_device_open(hmd_context *ctx, const hmd_device_open_info *info,
                                    hmd_device **out);
 HMD_API hmd_result hmd_device_close(hmd_device *dev);

@@ -30,6 +30,7 @@ extern "C" {
 #endif
 
 typedef struct hmd_timing_info {
+    uint32_t size;              /* in: sizeof(hmd_timing_info); out: the bytes written */
     double refresh_hz;          /* measured from vsyncs, else nominal */
     double nominal_refresh_hz;  /* EDID or model default */
     int phase_known;            /* 0: no (recent) vsync reports */

@@ -54,9 +54,10 @@ typedef enum hmd_position_method {
 } hmd_position_method;
 
 /* Zero is the default for every field but size. The struct grows: size
- * tells the library which fields the caller has (those past it take their
- * defaults), and a size it does not know is refused with
- * HMD_ERROR_INVALID_ARGUMENT, never read past. Before libhmd 0.2 the struct
+ * tells the library which fields the caller has (hmd.h's Growth rule: a
+ * size below 0.2's is refused with HMD_ERROR_INVALID_ARGUMENT, a newer
+ * header's larger one taken when its unknown bytes are zero, nothing read
+ * past the caller's struct). Before libhmd 0.2 the struct
  * had no size, so a caller built then is refused (its fusion method, 0..5,
  * lands in size) until rebuilt. New fields go at the end and grow sizeof. */
 typedef struct hmd_tracking_config {

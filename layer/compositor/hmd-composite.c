@@ -71,7 +71,7 @@ static int load_desc(const char *capture, vive_device_desc *desc)
         fprintf(stderr, "hmd-composite: cannot create a libhmd context\n");
         return -1;
     }
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = capture,
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = capture,
                                .pacing = HMD_PACING_FAST};
     hmd_result r = hmd_device_open(ctx, &oi, &dev);
     if (r != HMD_SUCCESS) {

@@ -45,7 +45,7 @@ static double render_scale_from_env(void)
 
 static int open_replay(xr_headset *h, const char *path, char *err, size_t cap)
 {
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path, .pacing = HMD_PACING_REALTIME,
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path, .pacing = HMD_PACING_REALTIME,
                                .reader_thread = 1, .render_scale = render_scale_from_env()};
     hmd_result r = hmd_device_open(h->ctx, &oi, &h->dev);
     if (r != HMD_SUCCESS) {
@@ -108,7 +108,7 @@ int xr_headset_open(xr_headset *h, char *err, size_t cap)
         snprintf(h->source, sizeof h->source, "replay of %s (HMD_CAPTURE)", capture);
         if (open_replay(h, capture, err, cap)) goto fail;
     } else {
-        hmd_device_open_info oi = {.source = HMD_SOURCE_LIVE, .reader_thread = 1,
+        hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_LIVE, .reader_thread = 1,
                                    .render_scale = render_scale_from_env()};
         if (hmd_device_open(h->ctx, &oi, &h->dev) == HMD_SUCCESS) {
             snprintf(h->source, sizeof h->source, "live headset");
@@ -123,6 +123,7 @@ int xr_headset_open(xr_headset *h, char *err, size_t cap)
             if (open_replay(h, h->synth_path, err, cap)) goto fail;
         }
     }
+    h->info.size = sizeof h->info;
     if (hmd_device_get_info(h->dev, &h->info) != HMD_SUCCESS) {
         snprintf(err, cap, "%s", hmd_context_last_error(h->ctx));
         goto fail;
@@ -187,7 +188,7 @@ void xr_headset_timing(xr_headset *h, vsync_est *v, clock_est *c)
 
 double xr_headset_refresh_hz(xr_headset *h)
 {
-    hmd_timing_info ti;
+    hmd_timing_info ti = {.size = sizeof ti};
     if (h->dev && hmd_device_get_timing(h->dev, &ti) >= 0 && ti.refresh_hz > 1) return ti.refresh_hz;
     return h->info.refresh_hz > 1 ? h->info.refresh_hz : 90.0;
 }

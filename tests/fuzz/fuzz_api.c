@@ -128,7 +128,7 @@ static void op_tracking(hmd_device *dev, script *s)
         return;
     }
     hmd_pose p;
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     check(hmd_device_get_info(dev, &info));
     hmd_result r;
     if (b & 2) {
@@ -164,7 +164,7 @@ static void op_tracking(hmd_device *dev, script *s)
 
 static void op_timing(hmd_device *dev, script *s)
 {
-    hmd_timing_info ti;
+    hmd_timing_info ti = {.size = sizeof ti};
     check(hmd_device_get_timing(dev, &ti));
     uint8_t b = s_u8(s);
     int64_t a = 0, c = 0;
@@ -387,7 +387,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     abort();
                 break;
             case 2: {
-                hmd_device_stats st;
+                hmd_device_stats st = {.size = sizeof st};
                 check(hmd_device_get_stats(dev, &st));
                 if (st.samples < delivered || !(st.replay_progress >= 0 && st.replay_progress <= 1))
                     abort();
@@ -417,7 +417,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (hmd_device_close(dev) != HMD_SUCCESS)
         abort();
     /* A closed handle is refused, never used. */
-    if (hmd_device_get_stats(dev, &(hmd_device_stats){0}) != HMD_ERROR_INVALID_HANDLE)
+    if (hmd_device_get_stats(dev, &(hmd_device_stats){.size = sizeof(hmd_device_stats)}) != HMD_ERROR_INVALID_HANDLE)
         abort();
     hmd_context_destroy(g_ctx);
     return 0;

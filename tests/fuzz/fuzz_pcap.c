@@ -26,7 +26,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     hmd_device *dev = NULL;
     hmd_result r = fuzz_open_buffer(ctx, data, size, FUZZ_CAPTURE_NAME, &dev);
     if (r == HMD_SUCCESS) {
-        hmd_device_info info;
+        hmd_device_info info = {.size = sizeof info};
         if (hmd_device_get_info(dev, &info) != HMD_SUCCESS)
             abort();
         static hmd_imu_sample s[256];
@@ -55,7 +55,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         if (r >= 0 && r != HMD_END_OF_STREAM && r != HMD_TIMEOUT)
             abort();
-        hmd_device_stats st;
+        hmd_device_stats st = {.size = sizeof st};
         if (hmd_device_get_stats(dev, &st) != HMD_SUCCESS)
             abort();
         if (!(st.replay_progress >= 0.0 && st.replay_progress <= 1.0))

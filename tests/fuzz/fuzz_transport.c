@@ -204,7 +204,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 abort();
         }
         if (pick & 8) {
-            hmd_device_stats st;
+            hmd_device_stats st = {.size = sizeof st};
             if (hmd_device_get_stats(dev, &st) != HMD_SUCCESS || st.samples < delivered)
                 abort();
         }
@@ -216,7 +216,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             last = r;
         }
     }
-    hmd_device_stats st;
+    hmd_device_stats st = {.size = sizeof st};
     if (hmd_device_get_stats(dev, &st) != HMD_SUCCESS || st.samples < delivered)
         abort();
     if (hmd_device_close(dev) != HMD_SUCCESS)

@@ -172,7 +172,7 @@ static int replay_capture(const char *path, const char *csv_path, api_light_info
     hmd_device *dev = NULL;
     if (hmd_context_create(NULL, &ctx) != HMD_SUCCESS)
         return 1;
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     if (hmd_device_open(ctx, &oi, &dev) != HMD_SUCCESS) {
         fprintf(stderr, "hmd-bench lighthouse: %s\n", hmd_context_last_error(ctx));
         hmd_context_destroy(ctx);

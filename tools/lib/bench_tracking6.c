@@ -300,7 +300,7 @@ static int real_one(const bench_args *a, FILE *f, const char *name)
     FILE *pc = fopen(out, "w");
     hmd_context *ctx = NULL;
     hmd_device *dev = NULL;
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path, .pacing = HMD_PACING_FAST};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path, .pacing = HMD_PACING_FAST};
     if (!pc || hmd_context_create(NULL, &ctx) != HMD_SUCCESS || hmd_device_open(ctx, &oi, &dev) != HMD_SUCCESS) {
         printf("  %s: cannot open (%s)\n", name, ctx ? hmd_context_last_error(ctx) : "no context");
         if (pc)

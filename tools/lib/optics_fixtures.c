@@ -79,7 +79,7 @@ hmd_result optics_fixture_from_capture(const char *path, vive_device_desc *out, 
     hmd_result r = hmd_context_create(NULL, &ctx);
     if (r != HMD_SUCCESS)
         return vive_fail(r, err, err_cap, "hmd_context_create: %s", hmd_result_string(r));
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     hmd_device *dev = NULL;
     r = hmd_device_open(ctx, &oi, &dev);
     if (r != HMD_SUCCESS) {

@@ -118,7 +118,7 @@ hmd_imu_sample *predict_eval_load(const char *path, size_t *n_out, char *err, si
         snprintf(err, errcap, "cannot create a context");
         return NULL;
     }
-    hmd_device_open_info oi = {.source = HMD_SOURCE_REPLAY, .path = path};
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = path};
     hmd_device *dev;
     hmd_result r = hmd_device_open(ctx, &oi, &dev);
     if (r != HMD_SUCCESS) {
