@@ -1,6 +1,6 @@
 /*
  * The whole API driven by a fuzzed capture and a fuzzed call script:
- * the reads, tracking (set_tracking with any method and any size, locate and locate_ext
+ * the reads, tracking (set_tracking with any method, any size and tail, locate and locate_ext
  * at any time, with any ext size),
  * timing (vsync and photon prediction, ticks to host at any frame and tick),
  * optics (size, projection, distortion, visibility mask and hidden-area mesh,
@@ -119,10 +119,25 @@ static void op_tracking(hmd_device *dev, script *s)
             c.eye_above_pivot_m = s_double(s);
         if (b & 8)
             c.eye_forward_m = s_double(s);
+        /* The caller's struct is as large as any size it claims (a u8):
+         * the tail past ours is zero unless the script sets a byte of it. */
+        union {
+            hmd_tracking_config c;
+            unsigned char b[256];
+        } u = {.b = {0}};
         if (b & 32)
-            c.size = s_u8(s); /* a size this library does not know is refused, never read past */
-        hmd_result r = check(hmd_device_set_tracking(dev, (b & 16) ? NULL : &c));
-        if (!(b & 16) && (c.fusion > HMD_FUSION_ESKF || c.predictor > HMD_PREDICTOR_ADAPTIVE || c.size != sizeof c) &&
+            c.size = s_u8(s);
+        if (b & 64)
+            u.b[sizeof c + s_u8(s) % (sizeof u.b - sizeof c)] = s_u8(s);
+        memcpy(u.b, &c, sizeof c);
+        int tail_set = 0;
+        for (size_t i = sizeof c; i < c.size; i++)
+            tail_set |= u.b[i] != 0;
+        /* A size below ours is refused; a larger one is read up to what it
+         * says and refused when a byte this library does not know is set. */
+        hmd_result r = check(hmd_device_set_tracking(dev, (b & 16) ? NULL : &u.c));
+        if (!(b & 16) &&
+            (c.fusion > HMD_FUSION_ESKF || c.predictor > HMD_PREDICTOR_ADAPTIVE || c.size < sizeof c || tail_set) &&
             r != HMD_ERROR_INVALID_ARGUMENT)
             abort();
         return;
