@@ -1,7 +1,7 @@
 /*
  * The whole API driven by a fuzzed capture and a fuzzed call script:
  * the reads, tracking (set_tracking with any method, any size and tail, locate and locate_ext
- * at any time, with any ext size),
+ * at any time, with any ext size), info, stats and timing at any struct size,
  * timing (vsync and photon prediction, ticks to host at any frame and tick),
  * optics (size, projection, distortion, visibility mask and hidden-area mesh,
  * any eye, scale, kind and capacity; not the warp mesh, whose build measures
@@ -175,6 +175,42 @@ static void op_tracking(hmd_device *dev, script *s)
         abort();
     if (r == HMD_SUCCESS && (p.flags & ~known))
         abort();
+}
+
+/* A library-filled struct (info, stats, timing) of any size below 1024 the
+ * script claims, in a buffer as large: below ours it is refused with
+ * nothing written; else ours is written, size says so, and not a byte
+ * after it changes. */
+static void op_out_size(hmd_device *dev, script *s)
+{
+    static union {
+        hmd_device_info info;
+        hmd_device_stats st;
+        hmd_timing_info ti;
+        unsigned char b[1024 + 64];
+    } u;
+    uint8_t b = s_u8(s);
+    uint32_t size = (uint32_t)(s_bytes(s, 2) % 1024);
+    const size_t ours[3] = {sizeof u.info, sizeof u.st, sizeof u.ti};
+    memset(u.b, 0xa5, sizeof u.b);
+    memcpy(u.b, &size, sizeof size);
+    hmd_result r = check(b % 3 == 0   ? hmd_device_get_info(dev, &u.info)
+                         : b % 3 == 1 ? hmd_device_get_stats(dev, &u.st)
+                                      : hmd_device_get_timing(dev, &u.ti));
+    size_t untouched = ours[b % 3];
+    if (size < ours[b % 3]) {
+        if (r != HMD_ERROR_INVALID_ARGUMENT)
+            abort();
+        untouched = sizeof size;
+    } else {
+        uint32_t written;
+        memcpy(&written, u.b, sizeof written);
+        if (r != HMD_SUCCESS || written != ours[b % 3])
+            abort();
+    }
+    for (size_t i = untouched; i < sizeof u.b; i++)
+        if (u.b[i] != 0xa5)
+            abort();
 }
 
 static void op_timing(hmd_device *dev, script *s)
@@ -402,6 +438,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     abort();
                 break;
             case 2: {
+                if (op & 0x80) {
+                    op_out_size(dev, &sc);
+                    break;
+                }
                 hmd_device_stats st = {.size = sizeof st};
                 check(hmd_device_get_stats(dev, &st));
                 if (st.samples < delivered || !(st.replay_progress >= 0 && st.replay_progress <= 1))
