@@ -155,13 +155,13 @@ static void test_warp_mesh(void **state)
         assert_true(idx[i] < vc);
     free(v);
     free(idx);
-    hmd_eye_optics eo;
+    hmd_eye_optics eo = {.size = sizeof eo};
     assert_int_equal(hmd_device_get_eye_optics(f->dev, HMD_EYE_RIGHT, 1, &eo), HMD_SUCCESS);
     assert_true(eo.warp_grid >= 8);
     assert_true(eo.warp_error_max_px <= 0.5);
     assert_true(eo.fill_saved > 0.05 && eo.fill_saved < 0.5);
     assert_true(eo.culled_share > 0 && eo.culled_share < 0.5);
-    hmd_eye_optics lo;
+    hmd_eye_optics lo = {.size = sizeof lo};
     assert_int_equal(hmd_device_get_eye_optics(f->dev, HMD_EYE_LEFT, 0, &lo), HMD_SUCCESS);
     assert_int_equal(lo.warp_grid, 0); /* not asked for: not built */
 }

@@ -3,7 +3,7 @@
  * struct the caller fills, a zero or too small size is refused with a
  * message naming the sizeof to set, a newer header's larger struct is taken
  * when its unknown bytes are zero and refused when one is set; for each one
- * the library fills, a too small size is refused with nothing written, and
+ * the library fills (info, stats, timing, eye optics), a too small size is refused with nothing written, and
  * no size makes it write past the caller's struct (a canary after it; the
  * ASan build of make check also fails any such write, as every struct here
  * is its own exact heap block).
@@ -162,6 +162,10 @@ typedef hmd_result (*get_fn)(hmd_device *dev, void *out);
 static hmd_result get_info(hmd_device *dev, void *out) { return hmd_device_get_info(dev, out); }
 static hmd_result get_stats(hmd_device *dev, void *out) { return hmd_device_get_stats(dev, out); }
 static hmd_result get_timing(hmd_device *dev, void *out) { return hmd_device_get_timing(dev, out); }
+static hmd_result get_optics(hmd_device *dev, void *out)
+{
+    return hmd_device_get_eye_optics(dev, HMD_EYE_LEFT, 0, out);
+}
 
 static int all_bytes(const unsigned char *b, size_t from, size_t to, unsigned char v)
 {
@@ -229,6 +233,7 @@ static void test_output_sizes(void **state)
     check_out(ctx, dev, get_info, sizeof(hmd_device_info), "hmd_device_info");
     check_out(ctx, dev, get_stats, sizeof(hmd_device_stats), "hmd_device_stats");
     check_out(ctx, dev, get_timing, sizeof(hmd_timing_info), "hmd_timing_info");
+    check_out(ctx, dev, get_optics, sizeof(hmd_eye_optics), "hmd_eye_optics");
 
     /* What a right-sized call returns is the device's. */
     hmd_device_info info = {.size = sizeof info};

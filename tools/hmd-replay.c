@@ -384,7 +384,7 @@ int main(int argc, char **argv)
         rc = 1;
     }
     for (int eye = 0; o.optics && eye < 2; eye++) {
-        hmd_eye_optics eo;
+        hmd_eye_optics eo = {.size = sizeof eo};
         r = hmd_device_get_eye_optics(dev, (hmd_eye)eye, 1, &eo);
         if (r != HMD_SUCCESS) {
             fprintf(stderr, "hmd-replay: %s (%s)\n", hmd_context_last_error(ctx), hmd_result_string(r));

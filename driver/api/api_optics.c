@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "api_internal.h"
+#include "api_struct.h"
 
 _Static_assert(sizeof(hmd_warp_vertex) == sizeof(warp_vertex), "warp vertex layouts differ");
 _Static_assert(sizeof(hmd_vec2f) == sizeof(float[2]), "hmd_vec2f is two floats");
@@ -16,6 +17,7 @@ _Static_assert((int)HMD_VISIBILITY_MASK_HIDDEN_TRIANGLES - 1 == (int)HIDDEN_AREA
 void api_optics_export(const optics_eye_summary *s, int with_warp, hmd_eye_optics *out)
 {
     memset(out, 0, sizeof *out);
+    out->size = sizeof *out;
     out->fov = (hmd_fov_tan){s->fov.left, s->fov.right, s->fov.top, s->fov.bottom};
     out->recommended_width_px = s->recommended_width_px;
     out->recommended_height_px = s->recommended_height_px;
@@ -239,8 +241,10 @@ static hmd_result api_locked_device_get_eye_optics(api_device *dev, hmd_eye eye,
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "get_eye_optics: out is NULL");
     optics_eye_summary s;
     optics_eye_summarize(oe, &s);
-    api_optics_export(&s, dev->optics_warp_built[eye], out);
-    return HMD_SUCCESS;
+    hmd_eye_optics eo;
+    api_optics_export(&s, dev->optics_warp_built[eye], &eo);
+    static const api_struct_layout layout = API_STRUCT_LAYOUT(hmd_eye_optics, culled_wrap, "0.3");
+    return api_struct_out(dev->ctx, "hmd_device_get_eye_optics", &layout, out, &eo);
 }
 
 hmd_result hmd_device_get_eye_optics(hmd_device *handle, hmd_eye eye, int with_warp, hmd_eye_optics *out)

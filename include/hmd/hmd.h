@@ -34,24 +34,29 @@
  *   stale one is refused safely); hidapi's own init aside.
  *
  * Growth
- *   Later versions add calls; a struct only grows at its end. Every struct
- *   passed by pointer to be read or filled (not the arrays of samples,
- *   events and poses) begins with `uint32_t size`, which the caller sets to
- *   sizeof the struct it was built with:
+ *   Later versions add calls; a struct only grows at its end. The structs
+ *   that may grow begin with `uint32_t size`, which the caller sets to
+ *   sizeof the struct it was built with (hmd_context_create_info,
+ *   hmd_device_open_info, hmd_device_info, hmd_device_stats,
+ *   hmd_timing_info, hmd_tracking_config, hmd_pose_ext, hmd_eye_optics);
+ *   the array elements (samples, vsync events, vertices) and the small
+ *   fixed values (hmd_pose, hmd_fov_tan, hmd_distortion_uv) do not grow:
+ *   more comes as a new call or struct, as hmd_pose_ext beside hmd_pose.
  *   - one the caller fills (create/open info, tracking config): a size
  *     below the struct's first sized layout, zero included, is refused with
  *     HMD_ERROR_INVALID_ARGUMENT and a message naming the sizeof to set;
  *     fields past a smaller known size take their defaults; a larger size
  *     (a newer header) is accepted when the bytes this library does not
  *     know are zero, refused otherwise;
- *   - one the library fills (device info, stats, timing): a size below the
- *     first sized layout is refused with nothing written; otherwise
- *     min(size, sizeof here) bytes are written and `size` is set to that
- *     count, never a byte past the caller's struct.
- *   Before 0.3 the create/open info, device info, stats and timing had no
- *   size: a caller built then is refused at create or open with a message
- *   (its first field lands in size), not misread. Sizes of 4096 or more are
- *   refused unread.
+ *   - one the library fills (device info, stats, timing, eye optics; for
+ *     hmd_pose_ext see hmd_tracking.h): a size below the first sized
+ *     layout is refused with nothing written; otherwise min(size, sizeof
+ *     here) bytes are written and `size` is set to that count, never a byte
+ *     past the caller's struct.
+ *   Before 0.3 the create/open info, device info, stats, timing and eye
+ *   optics had no size: a caller built then is refused at create or open
+ *   with a message (its first field lands in size), not misread. Sizes of
+ *   4096 or more are refused unread.
  */
 #ifndef HMD_HMD_H
 #define HMD_HMD_H

@@ -61,6 +61,7 @@ typedef struct hmd_warp_vertex {
 
 /* What one eye's optics came to, for tools and logs. */
 typedef struct hmd_eye_optics {
+    uint32_t size;                      /* in: sizeof(hmd_eye_optics); out: the bytes written */
     hmd_fov_tan fov;
     uint32_t recommended_width_px, recommended_height_px;
     double recommended_scalar;          /* render size / panel size at scale 1 */

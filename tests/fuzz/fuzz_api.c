@@ -1,7 +1,7 @@
 /*
  * The whole API driven by a fuzzed capture and a fuzzed call script:
  * the reads, tracking (set_tracking with any method, any size and tail, locate and locate_ext
- * at any time, with any ext size), info, stats and timing at any struct size,
+ * at any time, with any ext size), info, stats, timing and eye optics at any struct size,
  * timing (vsync and photon prediction, ticks to host at any frame and tick),
  * optics (size, projection, distortion, visibility mask and hidden-area mesh,
  * any eye, scale, kind and capacity; not the warp mesh, whose build measures
@@ -177,7 +177,7 @@ static void op_tracking(hmd_device *dev, script *s)
         abort();
 }
 
-/* A library-filled struct (info, stats, timing) of any size below 1024 the
+/* A library-filled struct (info, stats, timing, eye optics) of any size below 1024 the
  * script claims, in a buffer as large: below ours it is refused with
  * nothing written; else ours is written, size says so, and not a byte
  * after it changes. */
@@ -187,25 +187,28 @@ static void op_out_size(hmd_device *dev, script *s)
         hmd_device_info info;
         hmd_device_stats st;
         hmd_timing_info ti;
+        hmd_eye_optics eo;
         unsigned char b[1024 + 64];
     } u;
     uint8_t b = s_u8(s);
     uint32_t size = (uint32_t)(s_bytes(s, 2) % 1024);
-    const size_t ours[3] = {sizeof u.info, sizeof u.st, sizeof u.ti};
+    const size_t ours[4] = {sizeof u.info, sizeof u.st, sizeof u.ti, sizeof u.eo};
     memset(u.b, 0xa5, sizeof u.b);
     memcpy(u.b, &size, sizeof size);
-    hmd_result r = check(b % 3 == 0   ? hmd_device_get_info(dev, &u.info)
-                         : b % 3 == 1 ? hmd_device_get_stats(dev, &u.st)
-                                      : hmd_device_get_timing(dev, &u.ti));
-    size_t untouched = ours[b % 3];
-    if (size < ours[b % 3]) {
-        if (r != HMD_ERROR_INVALID_ARGUMENT)
+    hmd_result r = check(b % 4 == 0   ? hmd_device_get_info(dev, &u.info)
+                         : b % 4 == 1 ? hmd_device_get_stats(dev, &u.st)
+                         : b % 4 == 2 ? hmd_device_get_timing(dev, &u.ti)
+                                      : hmd_device_get_eye_optics(dev, (hmd_eye)((b >> 2) & 1), 0, &u.eo));
+    size_t untouched = ours[b % 4];
+    int may_fail = b % 4 == 3; /* the optics build can fail on a fuzzed config */
+    if (r != HMD_SUCCESS) {
+        if (r > 0 || (!may_fail && (r != HMD_ERROR_INVALID_ARGUMENT || size >= ours[b % 4])))
             abort();
         untouched = sizeof size;
     } else {
         uint32_t written;
         memcpy(&written, u.b, sizeof written);
-        if (r != HMD_SUCCESS || written != ours[b % 3])
+        if (size < ours[b % 4] || written != ours[b % 4])
             abort();
     }
     for (size_t i = untouched; i < sizeof u.b; i++)
@@ -332,7 +335,7 @@ static void op_optics(hmd_device *dev, script *s)
         return;
     }
     default: {
-        hmd_eye_optics o;
+        hmd_eye_optics o = {.size = sizeof o};
         check(hmd_device_get_eye_optics(dev, eye, 0, &o)); /* no warp mesh: see the top */
         return;
     }
