@@ -12,6 +12,12 @@
  * incl_max_deg (trial: the number the file name starts with; update_ns:
  * fusion_update alone, min of 10 passes; VQF's is its compiled updateBatch
  * per sample, seen from python). Drawn by tools/charts/broad.gp.
+ *
+ * broad_vs_vqf.csv: fusion,trials,wins,mean_ratio,worst_ratio,worst_trial:
+ * per method, over the trials VQF scored, how many it scores at or below
+ * VQF's RMS, the mean of its RMS / VQF's and the worst such ratio (what a
+ * change to a filter is judged by on trials it was not tuned on; also
+ * printed).
  */
 #include <dirent.h>
 #include <errno.h>
@@ -27,6 +33,7 @@
 #define BB_COST_PASSES 10
 #define BB_TRIALS_MAX 64
 #define BB_NAME_MAX 64
+#define BB_METHODS 5
 
 typedef struct bb_trials {
     char name[BB_TRIALS_MAX][BB_NAME_MAX];
@@ -98,8 +105,15 @@ static void trial_id(const char *name, char *out, size_t cap)
     out[i] = 0;
 }
 
+/* Each trial's inclination RMS per method (index into fms) and VQF's; < 0:
+ * not scored. */
+typedef struct bb_scores {
+    double rms[BB_TRIALS_MAX][BB_METHODS], vqf[BB_TRIALS_MAX];
+    char id[BB_TRIALS_MAX][16];
+} bb_scores;
+
 static void run_vqf(const bench_args *a, const char *vdir, const bb_trials *tr, const int *have,
-                    FILE *csv)
+                    FILE *csv, bb_scores *sc)
 {
     const char *script = bench_vqf_script();
     if (!script || !bench_python_has_vqf()) {
@@ -127,6 +141,9 @@ static void run_vqf(const bench_args *a, const char *vdir, const bb_trials *tr, 
         *comma = 0;
         trial_id(line, id, sizeof id);
         fprintf(csv, "vqf,%s,%s", id, comma + 1);
+        for (int i = 0; i < tr->n; i++)
+            if (!strcmp(sc->id[i], id))
+                sc->vqf[i] = atof(comma + 1);
         if (!strchr(comma + 1, '\n'))
             fputc('\n', csv);
     }
@@ -134,10 +151,44 @@ static void run_vqf(const bench_args *a, const char *vdir, const bb_trials *tr, 
         fclose(f);
 }
 
+/* broad_vs_vqf.csv (see the top). */
+static int write_vs_vqf(const bench_args *a, const bb_trials *tr, const bb_scores *sc,
+                        const fusion_method *fms, size_t nf)
+{
+    FILE *f = bench_open_csv(a, "broad_vs_vqf.csv");
+    if (!f)
+        return 1;
+    fprintf(f, "fusion,trials,wins,mean_ratio,worst_ratio,worst_trial\n");
+    for (size_t j = 0; j < nf; j++) {
+        int n = 0, wins = 0, worst = -1;
+        double sum = 0.0, wr = 0.0;
+        for (int i = 0; i < tr->n; i++) {
+            if (!(sc->vqf[i] > 0.0) || !(sc->rms[i][j] >= 0.0))
+                continue;
+            double r = sc->rms[i][j] / sc->vqf[i];
+            n++;
+            wins += sc->rms[i][j] <= sc->vqf[i];
+            sum += r;
+            if (r > wr) {
+                wr = r;
+                worst = i;
+            }
+        }
+        if (n == 0)
+            continue;
+        fprintf(f, "%s,%d,%d,%.4f,%.4f,%s\n", fusion_method_name(fms[j]), n, wins, sum / n, wr,
+                sc->id[worst]);
+        fprintf(stderr, "hmd-bench predict: BROAD %-13s against VQF on %d trials: %d wins, mean ratio %.3f, worst %.3f (trial %s)\n",
+                fusion_method_name(fms[j]), n, wins, sum / n, wr, sc->id[worst]);
+    }
+    return fclose(f) == 0 ? 0 : 1;
+}
+
 int bench_broad(const bench_args *a)
 {
-    static const fusion_method fms[] = {FUSION_GYRO, FUSION_COMPLEMENTARY, FUSION_MAHONY,
-                                        FUSION_MADGWICK, FUSION_ESKF};
+    static const fusion_method fms[BB_METHODS] = {FUSION_GYRO, FUSION_COMPLEMENTARY, FUSION_MAHONY,
+                                                  FUSION_MADGWICK, FUSION_ESKF};
+    static bb_scores sc;
     char dir[1024];
     if (a->broad_dir)
         snprintf(dir, sizeof dir, "%s", a->broad_dir);
@@ -159,6 +210,12 @@ int bench_broad(const bench_args *a)
     int vqf_ok = mkdir(vdir, 0777) == 0 || errno == EEXIST;
     int have[BB_TRIALS_MAX] = {0};
     for (int i = 0; i < tr.n; i++) {
+        sc.vqf[i] = -1.0;
+        for (int j = 0; j < BB_METHODS; j++)
+            sc.rms[i][j] = -1.0;
+        trial_id(tr.name[i], sc.id[i], sizeof sc.id[i]);
+    }
+    for (int i = 0; i < tr.n; i++) {
         incl_trial t;
         char err[1400], id[16], path[1300];
         if (incl_trial_load(&t, dir, tr.name[i], err, sizeof err) != 0) {
@@ -166,20 +223,22 @@ int bench_broad(const bench_args *a)
             continue;
         }
         trial_id(t.name, id, sizeof id);
-        for (size_t j = 0; j < sizeof fms / sizeof fms[0]; j++) {
-            incl_score sc;
-            if (incl_trial_score(&t, fms[j], &sc) != 0)
+        for (size_t j = 0; j < BB_METHODS; j++) {
+            incl_score s1;
+            if (incl_trial_score(&t, fms[j], &s1) != 0)
                 continue;
+            sc.rms[i][j] = s1.rms_deg;
             double ns = bench_fusion_update_ns(t.s, t.n, fms[j], BB_COST_PASSES);
             fprintf(csv, "%s,%s,%.6g,%.6g,%.1f,%.6g,%.6g\n", fusion_method_name(fms[j]), id,
-                    sc.rms_deg, sc.p99_deg, ns, sc.mean_deg, sc.max_deg);
+                    s1.rms_deg, s1.p99_deg, ns, s1.mean_deg, s1.max_deg);
             fprintf(stderr, "hmd-bench predict: BROAD %-2s %-13s inclination %.3f deg RMS, max %.2f, %.1f ns/update\n",
-                    id, fusion_method_name(fms[j]), sc.rms_deg, sc.max_deg, ns);
+                    id, fusion_method_name(fms[j]), s1.rms_deg, s1.max_deg, ns);
         }
         snprintf(path, sizeof path, "%s/%s.csv", vdir, t.name);
         have[i] = vqf_ok && write_vqf_input(&t, path) == 0;
         incl_trial_free(&t);
     }
-    run_vqf(a, vdir, &tr, have, csv);
-    return fclose(csv) == 0 ? 0 : 1;
+    run_vqf(a, vdir, &tr, have, csv, &sc);
+    int rc = fclose(csv) == 0 ? 0 : 1;
+    return write_vs_vqf(a, &tr, &sc, fms, BB_METHODS) | rc;
 }
