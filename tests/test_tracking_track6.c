@@ -469,10 +469,28 @@ static void test_device_no_light(void **state)
     double len = sqrt(pose.position_m[0] * pose.position_m[0] + pose.position_m[1] * pose.position_m[1] +
                       pose.position_m[2] * pose.position_m[2]);
     assert_true(len < 0.2);
-    /* a short ext gets only what fits */
+    /* ext follows the library-filled rule: a size below 0.1's layout is
+     * refused with nothing written, and says so */
     hmd_pose_ext small = {.size = offsetof(hmd_pose_ext, position_sigma_m), .position_sigma_m = 7};
-    assert_int_equal(hmd_device_locate_ext(dev, last, &pose, &small), HMD_SUCCESS);
-    assert_true(small.position_sigma_m == 7);
+    hmd_pose untouched = {.time_ns = 42};
+    assert_int_equal(hmd_device_locate_ext(dev, last, &untouched, &small), HMD_ERROR_INVALID_ARGUMENT);
+    assert_true(small.size == offsetof(hmd_pose_ext, position_sigma_m) && small.world_generation == 0 &&
+                small.position_sigma_m == 7 && untouched.time_ns == 42);
+    assert_non_null(strstr(hmd_context_last_error(ctx), "hmd_pose_ext"));
+    hmd_pose_ext zero = {0};
+    assert_int_equal(hmd_device_locate_ext(dev, last, &pose, &zero), HMD_ERROR_INVALID_ARGUMENT);
+    /* 0.1's layout (no world_change_*) gets only what it has */
+    size_t v01 = offsetof(hmd_pose_ext, covered_max_xz_m) + sizeof ext.covered_max_xz_m;
+    hmd_pose_ext old = {.size = (uint32_t)v01, .world_change_generation = 77};
+    assert_int_equal(hmd_device_locate_ext(dev, last, &pose, &old), HMD_SUCCESS);
+    assert_true(old.size == v01 && old.world_change_generation == 77 && isnan(old.position_sigma_m));
+    /* a newer caller's larger struct: ours written, size says where they stop */
+    struct {
+        hmd_pose_ext e;
+        unsigned char tail[16];
+    } newer = {.e = {.size = sizeof newer}, .tail = {0xAB}};
+    assert_int_equal(hmd_device_locate_ext(dev, last, &pose, &newer.e), HMD_SUCCESS);
+    assert_true(newer.e.size == sizeof(hmd_pose_ext) && newer.tail[0] == 0xAB);
     close_and_remove(ctx, dev, dir, path);
 }
 

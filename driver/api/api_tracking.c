@@ -103,12 +103,16 @@ void api_tracking_pose_at(api_device *dev, double horizon_s, hmd_pose *out, trac
  * height); a re-level moves the start, and the floor with it. */
 #define API_NOMINAL_EYE_HEIGHT_M 1.65
 
-/* Fills what fits of ext (its size says how much the caller has). */
-static void locate_ext(const api_device *dev, hmd_pose_ext *ext, const track6_pose *t6)
+/* hmd_pose_ext got its size in 0.1, ending at covered_max_xz_m. */
+static const api_struct_layout api_pose_ext_layout = API_STRUCT_LAYOUT(hmd_pose_ext, covered_max_xz_m, "0.1");
+
+/* Writes ext by the library-filled rule (api_struct.h); its size was
+ * checked before the pose was computed, so this cannot refuse. */
+static hmd_result locate_ext(api_device *dev, hmd_pose_ext *ext, const track6_pose *t6)
 {
-    if (!ext || ext->size < sizeof(uint32_t))
-        return;
-    hmd_pose_ext e = {.size = ext->size, .world_generation = t6->world_gen, .position_sigma_m = NAN,
+    if (!ext)
+        return HMD_SUCCESS;
+    hmd_pose_ext e = {.size = sizeof e, .world_generation = t6->world_gen, .position_sigma_m = NAN,
                       .floor_y_m = NAN, .world_change_orientation = {1, 0, 0, 0}};
     if (t6->have_world) {
         e.position_sigma_m = t6->position_sigma_m;
@@ -118,8 +122,7 @@ static void locate_ext(const api_device *dev, hmd_pose_ext *ext, const track6_po
         memcpy(e.covered_min_xz_m, t6->min_xz, sizeof e.covered_min_xz_m);
         memcpy(e.covered_max_xz_m, t6->max_xz, sizeof e.covered_max_xz_m);
     }
-    size_t n = ext->size < sizeof e ? ext->size : sizeof e;
-    memcpy(ext, &e, n);
+    return api_struct_out(dev->ctx, "hmd_device_locate_ext", &api_pose_ext_layout, ext, &e);
 }
 
 static const api_struct_layout api_tracking_config_layout = API_STRUCT_LAYOUT(hmd_tracking_config, eye_forward_m, "0.2");
@@ -155,6 +158,12 @@ static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_p
 {
     if (!out)
         return api_fail(dev->ctx, HMD_ERROR_INVALID_ARGUMENT, "locate: NULL output");
+    if (ext) { /* a refused size is refused before anything is written */
+        hmd_pose_ext blank = {.size = sizeof blank};
+        hmd_result r = api_struct_out(dev->ctx, "hmd_device_locate_ext", &api_pose_ext_layout, ext, &blank);
+        if (r != HMD_SUCCESS)
+            return r;
+    }
     api_device_pump_pending(dev);
     memset(out, 0, sizeof *out);
     const fusion_state *st = fusion_get_state(&dev->fusion);
@@ -170,15 +179,12 @@ static hmd_result api_locked_device_locate(api_device *dev, int64_t at_ns, hmd_p
     out->time_ns = at_ns;
     out->orientation[0] = 1;
     track6_pose t6 = {0};
-    if (!have) {
-        locate_ext(dev, ext, &t6);
-        return HMD_SUCCESS;
-    }
+    if (!have)
+        return locate_ext(dev, ext, &t6);
     /* The predictor clamps to [0, 1] s: a pose asked for before the newest
      * sample is that sample's (we do not keep history to look back). */
     api_tracking_pose_at(dev, (double)(at_ns - dev->fused_sample_ns) * 1e-9, out, &t6);
-    locate_ext(dev, ext, &t6);
-    return HMD_SUCCESS;
+    return locate_ext(dev, ext, &t6);
 }
 
 hmd_result hmd_device_locate(hmd_device *handle, int64_t at_ns, hmd_pose *out)

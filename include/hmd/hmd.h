@@ -48,8 +48,8 @@
  *     fields past a smaller known size take their defaults; a larger size
  *     (a newer header) is accepted when the bytes this library does not
  *     know are zero, refused otherwise;
- *   - one the library fills (device info, stats, timing, eye optics; for
- *     hmd_pose_ext see hmd_tracking.h): a size below the first sized
+ *   - one the library fills (device info, stats, timing, eye optics,
+ *     hmd_pose_ext): a size below the first sized
  *     layout is refused with nothing written; otherwise min(size, sizeof
  *     here) bytes are written and `size` is set to that count, never a byte
  *     past the caller's struct.

@@ -129,8 +129,10 @@ HMD_API hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_c
  * Range: at_ns >= 0 and, once a sample was fused, within an hour of it;
  * outside, HMD_ERROR_INVALID_ARGUMENT with the range in the message. */
 HMD_API hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out);
-/* hmd_device_locate plus the error and world frame; ext may be NULL;
- * ext->size smaller than the struct fills only what fits. */
+/* hmd_device_locate plus the error and world frame; ext may be NULL.
+ * ext is library-filled (hmd.h's Growth rule): a size below 0.1's layout
+ * (up to covered_max_xz_m) is refused before anything is written; else
+ * min(size, sizeof) bytes are written and ext->size is set to that. */
 HMD_API hmd_result hmd_device_locate_ext(hmd_device *dev, int64_t at_ns, hmd_pose *out, hmd_pose_ext *ext);
 /* OpenVR's habit: the pose `seconds` from now (live: CLOCK_MONOTONIC; a
  * replay: the arrival time of the newest report). */

@@ -23,6 +23,7 @@
  * are not 0, two-call idioms that agree with themselves.
  */
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -154,11 +155,17 @@ static void op_tracking(hmd_device *dev, script *s)
         check(hmd_device_locate_from_now(dev, 0.0, &now));
         int64_t at = s_near(s, now.time_ns, 1000000);
         if (b & 32) {
-            /* Any ext size: a smaller one fills only what fits. */
+            /* Any ext size: below 0.1's layout refused, else what fits
+             * written and size set to it (never past sizeof). */
             hmd_pose_ext ext;
             memset(&ext, 0xa5, sizeof ext);
-            ext.size = (uint32_t)(s_u8(s) % (sizeof ext + 8));
+            uint32_t asked = (uint32_t)(s_u8(s) % (sizeof ext + 8));
+            ext.size = asked;
             r = check(hmd_device_locate_ext(dev, at, &p, (b & 64) ? NULL : &ext));
+            const size_t v01 = offsetof(hmd_pose_ext, covered_max_xz_m) + sizeof ext.covered_max_xz_m;
+            if (r == HMD_SUCCESS && !(b & 64) &&
+                (asked < v01 || ext.size != (asked < sizeof ext ? asked : sizeof ext)))
+                abort();
             if (r == HMD_SUCCESS && !(b & 64) && ext.size >= sizeof ext &&
                 !(isnan(ext.position_sigma_m) || ext.position_sigma_m >= 0))
                 abort();
