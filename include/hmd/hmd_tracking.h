@@ -54,9 +54,10 @@ typedef enum hmd_position_method {
 } hmd_position_method;
 
 /* Zero is the default for every field but size. The struct grows: size
- * tells the library which fields the caller has (those past it take their
- * defaults), and a size it does not know is refused with
- * HMD_ERROR_INVALID_ARGUMENT, never read past. Before libhmd 0.2 the struct
+ * tells the library which fields the caller has (hmd.h's Growth rule: a
+ * size below 0.2's is refused with HMD_ERROR_INVALID_ARGUMENT, a newer
+ * header's larger one taken when its unknown bytes are zero, nothing read
+ * past the caller's struct). Before libhmd 0.2 the struct
  * had no size, so a caller built then is refused (its fusion method, 0..5,
  * lands in size) until rebuilt. New fields go at the end and grow sizeof. */
 typedef struct hmd_tracking_config {
@@ -128,8 +129,10 @@ HMD_API hmd_result hmd_device_set_tracking(hmd_device *dev, const hmd_tracking_c
  * Range: at_ns >= 0 and, once a sample was fused, within an hour of it;
  * outside, HMD_ERROR_INVALID_ARGUMENT with the range in the message. */
 HMD_API hmd_result hmd_device_locate(hmd_device *dev, int64_t at_ns, hmd_pose *out);
-/* hmd_device_locate plus the error and world frame; ext may be NULL;
- * ext->size smaller than the struct fills only what fits. */
+/* hmd_device_locate plus the error and world frame; ext may be NULL.
+ * ext is library-filled (hmd.h's Growth rule): a size below 0.1's layout
+ * (up to covered_max_xz_m) is refused before anything is written; else
+ * min(size, sizeof) bytes are written and ext->size is set to that. */
 HMD_API hmd_result hmd_device_locate_ext(hmd_device *dev, int64_t at_ns, hmd_pose *out, hmd_pose_ext *ext);
 /* OpenVR's habit: the pose `seconds` from now (live: CLOCK_MONOTONIC; a
  * replay: the arrival time of the newest report). */
