@@ -464,7 +464,9 @@ static void test_saturation(void **state)
  * K = 1 / tau_c). With tau_c = 1.3 s / sqrt(1 + (w / 0.4 rad/s)^2) = 0.48 s
  * that is 3.53 deg; a gain that ignored the rate (1.3 s) would leave 4.47
  * (the fixed 1 s gain and 0.2 s first stage before it: 3.90 measured).
- * The bound: the model's 3.53 within 5 %.
+ * The motion bias takes part of that drift as bias (a constant pitch's
+ * scale error is one), so the model uses the drift left, d - b (3.14 deg
+ * over this window; 3.20 measured). The bound: the model within 5 %.
  */
 static void test_eskf_tilt_gain_follows_rate(void **state)
 {
@@ -473,7 +475,7 @@ static void test_eskf_tilt_gain_follows_rate(void **state)
     fusion_filter f;
     init_method(&f, FUSION_DEFAULT);
     quat truth = quat_identity();
-    double sum = 0.0;
+    double sum = 0.0, sum_d = 0.0;
     int n = 0;
     for (int k = 0; k < 20000; k++) {
         double rv[3] = {w * SYNTH_DT_S, 0.0, 0.0}, up[3] = {0.0, SYNTH_G, 0.0};
@@ -485,14 +487,64 @@ static void test_eskf_tilt_gain_follows_rate(void **state)
         check_state(&f.st);
         if (k >= 10000) {
             sum += synth_tilt_error(truth, f.st.q);
+            sum_d += w * scale - f.st.gyro_bias_rad_s[0];
             n++;
         }
     }
     double tau_c = 1.3 / sqrt(1.0 + (w / 0.4) * (w / 0.4));
-    double model = w * scale * (2.6 + tau_c), mean = sum / n;
+    double model = sum_d / n * (2.6 + tau_c), mean = sum / n;
     if (!(fabs(mean - model) < 0.05 * model))
-        fail_msg("tilt %.3f deg while pitching at %.1f rad/s, model %.3f", mean / DEG, w,
-                 model / DEG);
+        fail_msg("tilt %.3f deg while pitching at %.1f rad/s, model %.3f (drift %.4f rad/s)",
+                 mean / DEG, w, model / DEG, sum_d / n);
+}
+
+/*
+ * The ESKF learns the gyro bias in motion from its tilt corrections, also
+ * while the head pitches faster than the tilt gain's reference rate
+ * (fusion_eskf.h, "bias, while moving"). A head that never rests (no
+ * stillness, so no rest bias) pitches at 1 rad/s for 120 s, read by a gyro
+ * with a bias of 5 mrad/s about the pitch axis. Measured: the bias error
+ * falls to 1.5 mrad/s and the tilt over the last 30 s is 0.32 deg RMS;
+ * with the bias learned only while Pq is below twice its steady state at
+ * rest (so never above ~0.7 rad/s), nothing is learned and the tilt is
+ * 0.88 deg. Bounds: half the bias, and 0.5 deg.
+ */
+static void test_eskf_motion_bias_while_turning(void **state)
+{
+    (void)state;
+    const double b_true[3] = {0.005, 0.0, 0.0};
+    fusion_filter f;
+    init_method(&f, FUSION_DEFAULT);
+    quat truth = quat_identity();
+    double sum = 0.0;
+    int n = 0;
+    const int count = 120000;
+    for (int k = 0; k < count; k++) {
+        const double w[3] = {1.0, 0.0, 0.0};
+        double rv[3] = {w[0] * SYNTH_DT_S, w[1] * SYNTH_DT_S, w[2] * SYNTH_DT_S};
+        double up[3] = {0.0, SYNTH_G, 0.0};
+        truth = quat_normalize(quat_mul(truth, quat_exp(rv)));
+        hmd_imu_sample smp = {.ticks = 1000 + (uint64_t)k * SYNTH_TICKS_PER_SAMPLE};
+        quat_rotate_unit(quat_conj(truth), up, smp.acc_m_s2);
+        for (int i = 0; i < 3; i++)
+            smp.gyro_rad_s[i] = w[i] + b_true[i];
+        fusion_update(&f, &smp);
+        check_state(&f.st);
+        if (k >= count - 30000) {
+            double e = synth_tilt_error(truth, f.st.q);
+            sum += e * e;
+            n++;
+        }
+    }
+    double e0 = 0.0, e1 = 0.0;
+    for (int i = 0; i < 3; i++) {
+        e0 += b_true[i] * b_true[i];
+        e1 += (f.st.gyro_bias_rad_s[i] - b_true[i]) * (f.st.gyro_bias_rad_s[i] - b_true[i]);
+    }
+    double rms = sqrt(sum / n);
+    if (!(sqrt(e1) < 0.5 * sqrt(e0)) || !(rms < 0.5 * DEG))
+        fail_msg("bias error %.2f mrad/s (from %.2f), tilt %.3f deg RMS over the last 30 s",
+                 1e3 * sqrt(e1), 1e3 * sqrt(e0), rms / DEG);
 }
 
 /*
@@ -776,6 +828,7 @@ int main(void)
         cmocka_unit_test(test_saturation),
         cmocka_unit_test(test_eskf_tilt_gain_follows_rate),
         cmocka_unit_test(test_eskf_shared_covariance),
+        cmocka_unit_test(test_eskf_motion_bias_while_turning),
         cmocka_unit_test(test_dropped_samples),
         cmocka_unit_test(test_duplicates_and_backwards),
         cmocka_unit_test(test_garbage_inputs),

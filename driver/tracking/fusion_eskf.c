@@ -21,6 +21,9 @@
 #define ESKF_TRUST_AGE_S 1.0       /* s: the reference's age at full trust */
 #define ESKF_MOTION_BIAS_TAU_S 100.0 /* s */
 #define ESKF_MOTION_BIAS_BATCH 16
+/* s: the motion bias's observation, low-passed over the reference's lag
+ * at rest (its second stage, then the correction's time constant) */
+#define ESKF_MOTION_BIAS_H_TAU_S (ESKF_GRAVITY_TAU_S + ESKF_TILT_TAU_S)
 #define ESKF_MEAN_TAU_S 0.1 /* s: the reference's first stage */
 #define ESKF_REST_REF_RAD 0.005 /* 0.3 deg: the rest detector's own direction gate */
 #define ESKF_P0_OMEGA 1.0
@@ -75,6 +78,9 @@ void fusion_eskf_init(fusion_eskf *m, const double bias_seed_rad_s[3])
     m->acc_young[0] = m->acc_young[1] = m->acc_young[2] = 0.0;
     m->mb_sum[0] = m->mb_sum[1] = m->mb_sum[2] = 0.0;
     m->mb_count = 0;
+    m->mb_h_dt = -1.0;
+    m->mb_h_count = 0;
+    m->acc_clip_age_s = ESKF_GRAVITY_TAU_S;
     m->ref_age_s = 0.0;
     m->was_still = 0;
     for (int i = 0; i < 3; i++)
@@ -226,6 +232,34 @@ static void eskf_ref_back(fusion_eskf *m)
     m->ref_age_s = m->kept_age_s;
 }
 
+/* The motion bias's observation: a headset-frame bias b drifts the tilt
+ * at R(q) b, and the reference answers with that drift averaged over its
+ * lag; so the corrections are turned into the headset frame through the
+ * rows of R(q) low-passed over that lag, not through this sample's R(q).
+ * While the head turns within the lag the two differ, and in a turn
+ * back and forth the averaged rows shrink, as what the corrections say
+ * about b does. Blended every ESKF_MOTION_BIAS_BATCH samples, from the
+ * first sample's rows. */
+static void eskf_motion_bias_h(fusion_eskf *m, quat q, double dt)
+{
+    if (m->mb_h_dt >= 0.0) {
+        m->mb_h_dt += dt;
+        if (++m->mb_h_count < ESKF_MOTION_BIAS_BATCH)
+            return;
+    }
+    const double rx[3] = {1.0 - 2.0 * (q.y * q.y + q.z * q.z), 2.0 * (q.x * q.y - q.w * q.z),
+                          2.0 * (q.x * q.z + q.w * q.y)};
+    const double rz[3] = {2.0 * (q.x * q.z - q.w * q.y), 2.0 * (q.y * q.z + q.w * q.x),
+                          1.0 - 2.0 * (q.x * q.x + q.y * q.y)};
+    double k = m->mb_h_dt < 0.0 ? 1.0 : eskf_min(m->mb_h_dt * (1.0 / ESKF_MOTION_BIAS_H_TAU_S), 1.0);
+    for (int i = 0; i < 3; i++) {
+        m->mb_h[0][i] += k * (rx[i] - m->mb_h[0][i]);
+        m->mb_h[1][i] += k * (rz[i] - m->mb_h[1][i]);
+    }
+    m->mb_h_dt = 0.0;
+    m->mb_h_count = 0;
+}
+
 void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
 {
     double dt = in->dt_s;
@@ -344,7 +378,8 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
      * rate about the horizontal axes: Q_theta grows with its square
      * (fusion_eskf.h). The previous sample's rate: one sample late, and
      * off the chain from this sample's rate to its q. */
-    m->pq += c->qth * (1.0 + m->wh2 * (1.0 / (ESKF_TILT_RATE_REF_RAD_S * ESKF_TILT_RATE_REF_RAD_S)));
+    const double qrate = 1.0 + m->wh2 * (1.0 / (ESKF_TILT_RATE_REF_RAD_S * ESKF_TILT_RATE_REF_RAD_S));
+    m->pq += c->qth * qrate;
     m->wh2 = w2 - wup * wup;
     if (gclosed) {
         /* A clip is over: its fill, and for a rejected one (held) the tilt
@@ -402,7 +437,13 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
             if (m->pq < r2)
                 m->pq = r2;
         }
-        const int pq_settled = trust == 1.0 && m->pq < 2.0 * ESKF_Q_THETA * ESKF_TILT_TAU_S;
+        /* Settled: Pq below twice its steady state at this rate, sqrt(Q_theta
+         * S_a) = Q_theta(0) tau_c sqrt(qrate), compared squared; and no
+         * accelerometer clip within the reference's time constant (its
+         * excess is a guess the reference still holds). */
+        const double pss = 2.0 * ESKF_Q_THETA * ESKF_TILT_TAU_S;
+        const int pq_settled = trust == 1.0 && m->acc_clip_age_s >= ESKF_GRAVITY_TAU_S &&
+                               m->pq * m->pq < pss * pss * qrate;
         double pw = m->pq * w, den = 1.0 / (pw + c->ra);
         double kn = pw * den * m->lp_inv_n; /* K / |lp| */
         m->pq *= c->ra * den;
@@ -419,19 +460,23 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
          * its vectors, c = (1, h) / |(1, h)|. */
         if (pq_settled) {
             /* Settled, the tilt corrections are, on average, the drift
-             * that the bias error makes: b -= R^T theta_c / tau_b (the
+             * that the bias error makes: b -= H^T theta_c / tau_b (the
              * heading part is unobservable and gets nothing). Not while
              * P is above its steady state (the start, after a clip): the
              * corrections then remove a tilt error, not a drift. */
             /* Summed in the world frame and turned into the headset's
              * every ESKF_MOTION_BIAS_BATCH corrections: b moves by 1e-5
-             * of its error per sample, so one rotation per batch does
-             * what one per sample would, for a 16th of the work. */
+             * of its error per sample, so one turn per batch does what
+             * one per sample would, for a 16th of the work. */
             m->mb_sum[0] += 2.0 * hx;
             m->mb_sum[2] += 2.0 * hz;
             if (++m->mb_count == ESKF_MOTION_BIAS_BATCH) {
+                /* Into the headset frame through the low-passed rows of
+                 * R(q): the corrections answer the reference, which holds
+                 * the drift R b averaged over its lag. */
                 double tb[3];
-                quat_rotate_unit(quat_conj(q), m->mb_sum, tb);
+                for (int i = 0; i < 3; i++)
+                    tb[i] = m->mb_sum[0] * m->mb_h[0][i] + m->mb_sum[2] * m->mb_h[1][i];
                 for (int i = 0; i < 3; i++)
                     m->b[i] = eskf_limit(m->b[i] - tb[i] * (1.0 / ESKF_MOTION_BIAS_TAU_S),
                                          ESKF_BIAS_MAX);
@@ -502,4 +547,6 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
         m->lp_n2 = n2;
     }
     st->q = quat_normalize(q);
+    m->acc_clip_age_s = in->acc_clipped ? 0.0 : eskf_min(m->acc_clip_age_s + dt, ESKF_GRAVITY_TAU_S);
+    eskf_motion_bias_h(m, st->q, dt);
 }

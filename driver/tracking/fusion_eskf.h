@@ -60,14 +60,27 @@
  *                            and a slow hand drift taken for stillness
  *                            becomes a bias; the long mean is robust.
  *   bias, while moving:      once the tilt has settled (Pq below twice its
- *                            steady state at rest, so only while pitching
- *                            and rolling slower than ~omega_r; the
- *                            reference a second old), the tilt corrections are on average the drift the
- *                            bias error makes: b -= R^T theta_c / tau_b,
- *                            tau_b = 100 s (the heading axis gets nothing:
- *                            unobservable). Not while Pq is high (the start,
- *                            after a clip): those corrections remove a tilt
- *                            error, not a drift.
+ *                            steady state at the current rate, sqrt(Q_theta
+ *                            S_a); the reference a second old; no
+ *                            accelerometer clip within the reference's
+ *                            second-stage tau), the tilt corrections are on
+ *                            average the drift the bias error makes, R(q) b
+ *                            as the reference averaged it: b -= H^T
+ *                            theta_c / tau_b, tau_b = 100 s, H = R(q)
+ *                            low-passed over the reference's lag at rest
+ *                            (its second stage plus the correction's time
+ *                            constant); the heading axis gets nothing
+ *                            (unobservable). Against the steady state at
+ *                            rest, the gate would shut whenever the head
+ *                            pitches or rolls faster than ~omega_r, most
+ *                            motion; through this sample's R(q), a drift
+ *                            averaged while the head turned would go to the
+ *                            axes the head has now. Not while Pq is high
+ *                            (the start, after a gyro clip) nor after an
+ *                            accelerometer clip: those corrections remove
+ *                            a tilt error, or the error of the clip's
+ *                            excess (a guess) that the reference holds, not
+ *                            a drift.
  *   gravity, when w_a > 0:   from the gravity reference lp (below): r =
  *                            lp/|lp| x up ~= horizontal part of dtheta
  *                            (H = diag(1,0,1) in world), R_a = S_a / (dt
@@ -187,7 +200,7 @@
  * changes that took chains apart gained, those that only cut instructions
  * did not (FMA, -O3, loop unrolling: 0 %).
  * The gravity reference's second stage, the clip trackers' history and
- * the motion bias add ~20 flops, one rotation (R^T of a correction) and no
+ * the motion bias add ~20 flops, two rows of R(q) every 16 samples and no
  * division to the usual sample; the rate-dependent Q_theta ~15 flops,
  * kept off the chain by taking the previous sample's rate. Measured with
  * hmd-bench predict's fusion_update_ns and, for a change, the old and new code built into one
@@ -231,6 +244,12 @@ typedef struct fusion_eskf {
     double acc_young[3]; /* the reference while young: a mean weighted by age */
     double mb_sum[3];    /* tilt corrections summed for the motion bias (world) */
     int mb_count;
+    double mb_h[2][3];   /* world x and z seen from the headset (rows 0 and 2 of
+                            R(q)), low-passed: the motion bias's observation */
+    double mb_h_dt;      /* since mb_h was last blended, s; < 0: not yet taken */
+    int mb_h_count;      /* samples since then */
+    double acc_clip_age_s; /* since an accelerometer axis was last clipped, s,
+                              capped at the reference's second stage's tau */
     double ref_age_s; /* since the reference (re)started */
     double kept_lp[3], kept_lv[3], kept_young[3], kept_age_s; /* the reference as the
                          last rest began (fusion_eskf.c) */
