@@ -1,7 +1,7 @@
 /*
  * The whole API driven by a fuzzed capture and a fuzzed call script:
- * the reads, tracking (set_tracking with any method and any size, locate and locate_ext
- * at any time, with any ext size),
+ * the reads, tracking (set_tracking with any method, any size and tail, locate and locate_ext
+ * at any time, with any ext size), info, stats, timing and eye optics at any struct size,
  * timing (vsync and photon prediction, ticks to host at any frame and tick),
  * optics (size, projection, distortion, visibility mask and hidden-area mesh,
  * any eye, scale, kind and capacity; not the warp mesh, whose build measures
@@ -23,6 +23,7 @@
  * are not 0, two-call idioms that agree with themselves.
  */
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -119,16 +120,31 @@ static void op_tracking(hmd_device *dev, script *s)
             c.eye_above_pivot_m = s_double(s);
         if (b & 8)
             c.eye_forward_m = s_double(s);
+        /* The caller's struct is as large as any size it claims (a u8):
+         * the tail past ours is zero unless the script sets a byte of it. */
+        union {
+            hmd_tracking_config c;
+            unsigned char b[256];
+        } u = {.b = {0}};
         if (b & 32)
-            c.size = s_u8(s); /* a size this library does not know is refused, never read past */
-        hmd_result r = check(hmd_device_set_tracking(dev, (b & 16) ? NULL : &c));
-        if (!(b & 16) && (c.fusion > HMD_FUSION_ESKF || c.predictor > HMD_PREDICTOR_ADAPTIVE || c.size != sizeof c) &&
+            c.size = s_u8(s);
+        if (b & 64)
+            u.b[sizeof c + s_u8(s) % (sizeof u.b - sizeof c)] = s_u8(s);
+        memcpy(u.b, &c, sizeof c);
+        int tail_set = 0;
+        for (size_t i = sizeof c; i < c.size; i++)
+            tail_set |= u.b[i] != 0;
+        /* A size below ours is refused; a larger one is read up to what it
+         * says and refused when a byte this library does not know is set. */
+        hmd_result r = check(hmd_device_set_tracking(dev, (b & 16) ? NULL : &u.c));
+        if (!(b & 16) &&
+            (c.fusion > HMD_FUSION_ESKF || c.predictor > HMD_PREDICTOR_ADAPTIVE || c.size < sizeof c || tail_set) &&
             r != HMD_ERROR_INVALID_ARGUMENT)
             abort();
         return;
     }
     hmd_pose p;
-    hmd_device_info info;
+    hmd_device_info info = {.size = sizeof info};
     check(hmd_device_get_info(dev, &info));
     hmd_result r;
     if (b & 2) {
@@ -139,11 +155,17 @@ static void op_tracking(hmd_device *dev, script *s)
         check(hmd_device_locate_from_now(dev, 0.0, &now));
         int64_t at = s_near(s, now.time_ns, 1000000);
         if (b & 32) {
-            /* Any ext size: a smaller one fills only what fits. */
+            /* Any ext size: below 0.1's layout refused, else what fits
+             * written and size set to it (never past sizeof). */
             hmd_pose_ext ext;
             memset(&ext, 0xa5, sizeof ext);
-            ext.size = (uint32_t)(s_u8(s) % (sizeof ext + 8));
+            uint32_t asked = (uint32_t)(s_u8(s) % (sizeof ext + 8));
+            ext.size = asked;
             r = check(hmd_device_locate_ext(dev, at, &p, (b & 64) ? NULL : &ext));
+            const size_t v01 = offsetof(hmd_pose_ext, covered_max_xz_m) + sizeof ext.covered_max_xz_m;
+            if (r == HMD_SUCCESS && !(b & 64) &&
+                (asked < v01 || ext.size != (asked < sizeof ext ? asked : sizeof ext)))
+                abort();
             if (r == HMD_SUCCESS && !(b & 64) && ext.size >= sizeof ext &&
                 !(isnan(ext.position_sigma_m) || ext.position_sigma_m >= 0))
                 abort();
@@ -162,9 +184,48 @@ static void op_tracking(hmd_device *dev, script *s)
         abort();
 }
 
+/* A library-filled struct (info, stats, timing, eye optics) of any size below 1024 the
+ * script claims, in a buffer as large: below ours it is refused with
+ * nothing written; else ours is written, size says so, and not a byte
+ * after it changes. */
+static void op_out_size(hmd_device *dev, script *s)
+{
+    static union {
+        hmd_device_info info;
+        hmd_device_stats st;
+        hmd_timing_info ti;
+        hmd_eye_optics eo;
+        unsigned char b[1024 + 64];
+    } u;
+    uint8_t b = s_u8(s);
+    uint32_t size = (uint32_t)(s_bytes(s, 2) % 1024);
+    const size_t ours[4] = {sizeof u.info, sizeof u.st, sizeof u.ti, sizeof u.eo};
+    memset(u.b, 0xa5, sizeof u.b);
+    memcpy(u.b, &size, sizeof size);
+    hmd_result r = check(b % 4 == 0   ? hmd_device_get_info(dev, &u.info)
+                         : b % 4 == 1 ? hmd_device_get_stats(dev, &u.st)
+                         : b % 4 == 2 ? hmd_device_get_timing(dev, &u.ti)
+                                      : hmd_device_get_eye_optics(dev, (hmd_eye)((b >> 2) & 1), 0, &u.eo));
+    size_t untouched = ours[b % 4];
+    int may_fail = b % 4 == 3; /* the optics build can fail on a fuzzed config */
+    if (r != HMD_SUCCESS) {
+        if (r > 0 || (!may_fail && (r != HMD_ERROR_INVALID_ARGUMENT || size >= ours[b % 4])))
+            abort();
+        untouched = sizeof size;
+    } else {
+        uint32_t written;
+        memcpy(&written, u.b, sizeof written);
+        if (size < ours[b % 4] || written != ours[b % 4])
+            abort();
+    }
+    for (size_t i = untouched; i < sizeof u.b; i++)
+        if (u.b[i] != 0xa5)
+            abort();
+}
+
 static void op_timing(hmd_device *dev, script *s)
 {
-    hmd_timing_info ti;
+    hmd_timing_info ti = {.size = sizeof ti};
     check(hmd_device_get_timing(dev, &ti));
     uint8_t b = s_u8(s);
     int64_t a = 0, c = 0;
@@ -281,7 +342,7 @@ static void op_optics(hmd_device *dev, script *s)
         return;
     }
     default: {
-        hmd_eye_optics o;
+        hmd_eye_optics o = {.size = sizeof o};
         check(hmd_device_get_eye_optics(dev, eye, 0, &o)); /* no warp mesh: see the top */
         return;
     }
@@ -387,7 +448,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     abort();
                 break;
             case 2: {
-                hmd_device_stats st;
+                if (op & 0x80) {
+                    op_out_size(dev, &sc);
+                    break;
+                }
+                hmd_device_stats st = {.size = sizeof st};
                 check(hmd_device_get_stats(dev, &st));
                 if (st.samples < delivered || !(st.replay_progress >= 0 && st.replay_progress <= 1))
                     abort();
@@ -417,7 +482,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (hmd_device_close(dev) != HMD_SUCCESS)
         abort();
     /* A closed handle is refused, never used. */
-    if (hmd_device_get_stats(dev, &(hmd_device_stats){0}) != HMD_ERROR_INVALID_HANDLE)
+    if (hmd_device_get_stats(dev, &(hmd_device_stats){.size = sizeof(hmd_device_stats)}) != HMD_ERROR_INVALID_HANDLE)
         abort();
     hmd_context_destroy(g_ctx);
     return 0;
