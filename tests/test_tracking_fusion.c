@@ -499,30 +499,23 @@ static void test_eskf_tilt_gain_follows_rate(void **state)
 }
 
 /*
- * The ESKF learns the gyro bias in motion from its tilt corrections, also
- * while the head pitches faster than the tilt gain's reference rate
- * (fusion_eskf.h, "bias, while moving"). A head that never rests (no
- * stillness, so no rest bias) pitches at 1 rad/s for 120 s, read by a gyro
- * with a bias of 5 mrad/s about the pitch axis. Measured: the bias error
- * falls to 1.5 mrad/s and the tilt over the last 30 s is 0.32 deg RMS;
- * with the bias learned only while Pq is below twice its steady state at
- * rest (so never above ~0.7 rad/s), nothing is learned and the tilt is
- * 0.88 deg. Bounds: half the bias, and 0.5 deg.
+ * A head that never rests (no stillness, so no rest bias) turns at a
+ * constant rate w (headset frame) from q0 for 120 s, read by a gyro with
+ * bias b_true. Out: the bias error at the end and the tilt RMS over the
+ * last 30 s (rad/s, rad).
  */
-static void test_eskf_motion_bias_while_turning(void **state)
+static void run_motion_bias(quat q0, const double w[3], const double b_true[3], double *bias_err,
+                            double *tilt_rms)
 {
-    (void)state;
-    const double b_true[3] = {0.005, 0.0, 0.0};
     fusion_filter f;
     init_method(&f, FUSION_DEFAULT);
-    quat truth = quat_identity();
-    double sum = 0.0;
-    int n = 0;
+    quat truth = q0;
+    const double rv[3] = {w[0] * SYNTH_DT_S, w[1] * SYNTH_DT_S, w[2] * SYNTH_DT_S};
+    const double up[3] = {0.0, SYNTH_G, 0.0};
     const int count = 120000;
+    double sum = 0.0, e = 0.0;
+    int n = 0;
     for (int k = 0; k < count; k++) {
-        const double w[3] = {1.0, 0.0, 0.0};
-        double rv[3] = {w[0] * SYNTH_DT_S, w[1] * SYNTH_DT_S, w[2] * SYNTH_DT_S};
-        double up[3] = {0.0, SYNTH_G, 0.0};
         truth = quat_normalize(quat_mul(truth, quat_exp(rv)));
         hmd_imu_sample smp = {.ticks = 1000 + (uint64_t)k * SYNTH_TICKS_PER_SAMPLE};
         quat_rotate_unit(quat_conj(truth), up, smp.acc_m_s2);
@@ -531,20 +524,62 @@ static void test_eskf_motion_bias_while_turning(void **state)
         fusion_update(&f, &smp);
         check_state(&f.st);
         if (k >= count - 30000) {
-            double e = synth_tilt_error(truth, f.st.q);
-            sum += e * e;
+            double t = synth_tilt_error(truth, f.st.q);
+            sum += t * t;
             n++;
         }
     }
-    double e0 = 0.0, e1 = 0.0;
-    for (int i = 0; i < 3; i++) {
-        e0 += b_true[i] * b_true[i];
-        e1 += (f.st.gyro_bias_rad_s[i] - b_true[i]) * (f.st.gyro_bias_rad_s[i] - b_true[i]);
-    }
-    double rms = sqrt(sum / n);
-    if (!(sqrt(e1) < 0.5 * sqrt(e0)) || !(rms < 0.5 * DEG))
-        fail_msg("bias error %.2f mrad/s (from %.2f), tilt %.3f deg RMS over the last 30 s",
-                 1e3 * sqrt(e1), 1e3 * sqrt(e0), rms / DEG);
+    for (int i = 0; i < 3; i++)
+        e += (f.st.gyro_bias_rad_s[i] - b_true[i]) * (f.st.gyro_bias_rad_s[i] - b_true[i]);
+    *bias_err = sqrt(e);
+    *tilt_rms = sqrt(sum / n);
+}
+
+/*
+ * The ESKF learns the gyro bias in motion from its tilt corrections, also
+ * while the head pitches faster than the tilt gain's reference rate
+ * (fusion_eskf.h, "bias, while moving"): pitching at 1 rad/s with a bias
+ * of 5 mrad/s about the pitch axis. Measured: the bias error falls to 1.5
+ * mrad/s and the tilt over the last 30 s is 0.32 deg RMS; with the bias
+ * learned only while Pq is below twice its steady state at rest (so never
+ * above ~0.7 rad/s), nothing is learned and the tilt is 0.88 deg. Bounds:
+ * half the bias, and 0.5 deg.
+ */
+static void test_eskf_motion_bias_while_turning(void **state)
+{
+    (void)state;
+    const double w[3] = {1.0, 0.0, 0.0}, b_true[3] = {0.005, 0.0, 0.0};
+    double err, rms;
+    run_motion_bias(quat_identity(), w, b_true, &err, &rms);
+    if (!(err < 0.5 * 0.005) || !(rms < 0.5 * DEG))
+        fail_msg("bias error %.2f mrad/s (from 5), tilt %.3f deg RMS over the last 30 s", 1e3 * err,
+                 rms / DEG);
+}
+
+/*
+ * The motion bias's corrections answer a drift the reference averaged
+ * over its lag, so they are turned into the headset frame through R(q)
+ * low-passed over it (fusion_eskf.h). A head pitched 0.5 rad yawing at
+ * 0.5 rad/s about world up, bias 5 mrad/s about its x axis: the drift
+ * turns in the world's horizontal plane, and through this sample's R(q)
+ * the corrections went to axes the head had turned to since, a bias
+ * estimate off by 6.9 mrad/s (worse than none) and 1.06 deg of tilt.
+ * Measured: 4.1 mrad/s and 0.67 deg. Bounds: the bias no worse than
+ * none, the tilt below 0.85 deg.
+ */
+static void test_eskf_motion_bias_turned_frame(void **state)
+{
+    (void)state;
+    const double pitch[3] = {0.5, 0.0, 0.0}, up[3] = {0.0, 1.0, 0.0}, b_true[3] = {0.005, 0.0, 0.0};
+    quat q0 = quat_exp(pitch);
+    double w[3], err, rms;
+    quat_rotate_unit(quat_conj(q0), up, w);
+    for (int i = 0; i < 3; i++)
+        w[i] *= 0.5;
+    run_motion_bias(q0, w, b_true, &err, &rms);
+    if (!(err < 0.005) || !(rms < 0.85 * DEG))
+        fail_msg("bias error %.2f mrad/s (from 5), tilt %.3f deg RMS over the last 30 s", 1e3 * err,
+                 rms / DEG);
 }
 
 /*
@@ -829,6 +864,7 @@ int main(void)
         cmocka_unit_test(test_eskf_tilt_gain_follows_rate),
         cmocka_unit_test(test_eskf_shared_covariance),
         cmocka_unit_test(test_eskf_motion_bias_while_turning),
+        cmocka_unit_test(test_eskf_motion_bias_turned_frame),
         cmocka_unit_test(test_dropped_samples),
         cmocka_unit_test(test_duplicates_and_backwards),
         cmocka_unit_test(test_garbage_inputs),
