@@ -504,11 +504,11 @@ static void test_eskf_tilt_gain_follows_rate(void **state)
  * bias b_true. Out: the bias error at the end and the tilt RMS over the
  * last 30 s (rad/s, rad).
  */
-static void run_motion_bias(quat q0, const double w[3], const double b_true[3], double *bias_err,
-                            double *tilt_rms)
+static void run_motion_bias_cfg(const fusion_config *c, quat q0, const double w[3], const double b_true[3],
+                                double *bias_err, double *tilt_rms)
 {
     fusion_filter f;
-    init_method(&f, FUSION_DEFAULT);
+    fusion_init(&f, c);
     quat truth = q0;
     const double rv[3] = {w[0] * SYNTH_DT_S, w[1] * SYNTH_DT_S, w[2] * SYNTH_DT_S};
     const double up[3] = {0.0, SYNTH_G, 0.0};
@@ -535,6 +535,13 @@ static void run_motion_bias(quat q0, const double w[3], const double b_true[3], 
     *tilt_rms = sqrt(sum / n);
 }
 
+static void run_motion_bias(quat q0, const double w[3], const double b_true[3], double *bias_err,
+                            double *tilt_rms)
+{
+    fusion_config c = {.method = FUSION_DEFAULT};
+    run_motion_bias_cfg(&c, q0, w, b_true, bias_err, tilt_rms);
+}
+
 /*
  * The ESKF learns the gyro bias in motion from its tilt corrections, also
  * while the head pitches faster than the tilt gain's reference rate
@@ -554,6 +561,30 @@ static void test_eskf_motion_bias_while_turning(void **state)
     if (!(err < 0.5 * 0.005) || !(rms < 0.5 * DEG))
         fail_msg("bias error %.2f mrad/s (from 5), tilt %.3f deg RMS over the last 30 s", 1e3 * err,
                  rms / DEG);
+}
+
+/* no_bias_learning keeps the seed in motion too: the same turn leaves the
+ * ESKF's bias estimate at its zero seed (all 5 mrad/s of error), where
+ * learning takes it to 1.5; Mahony's integral (its bias) stays at zero, so
+ * its tilt is what the proportional term alone gives. */
+static void test_no_bias_learning_in_motion(void **state)
+{
+    (void)state;
+    const double w[3] = {1.0, 0.0, 0.0}, b_true[3] = {0.005, 0.0, 0.0};
+    fusion_config c = {.method = FUSION_ESKF, .no_bias_learning = 1};
+    double err, rms;
+    run_motion_bias_cfg(&c, quat_identity(), w, b_true, &err, &rms);
+    if (fabs(err - 0.005) > 1e-12)
+        fail_msg("eskf: bias estimate moved by %.3g mrad/s with no_bias_learning", 1e3 * fabs(err - 0.005));
+    fusion_config m = {.method = FUSION_MAHONY, .no_bias_learning = 1};
+    fusion_filter f;
+    fusion_init(&f, &m);
+    hmd_imu_sample smp = {.ticks = 1000, .acc_m_s2 = {0.3, SYNTH_G, 0.0}, .gyro_rad_s = {0.0, 0.0, 0.0}};
+    for (int k = 0; k < 20000; k++) {
+        smp.ticks += SYNTH_TICKS_PER_SAMPLE;
+        fusion_update(&f, &smp);
+    }
+    assert_true(f.m.mahony.integral[0] == 0.0 && f.m.mahony.integral[1] == 0.0 && f.m.mahony.integral[2] == 0.0);
 }
 
 /*
@@ -865,6 +896,7 @@ int main(void)
         cmocka_unit_test(test_eskf_shared_covariance),
         cmocka_unit_test(test_eskf_motion_bias_while_turning),
         cmocka_unit_test(test_eskf_motion_bias_turned_frame),
+        cmocka_unit_test(test_no_bias_learning_in_motion),
         cmocka_unit_test(test_dropped_samples),
         cmocka_unit_test(test_duplicates_and_backwards),
         cmocka_unit_test(test_garbage_inputs),

@@ -447,6 +447,7 @@ void fusion_update(fusion_filter *f, const hmd_imu_sample *s)
     in.acc_weight = trusted == 7u ? acc_w : 0.0;
     in.gravity_m_s2 = G;
     in.still = still;
+    in.learn_bias = !f->cfg.no_bias_learning;
     fusion_gravity_gain(f, &in, acc_ok, trusted == 7u);
     if (trusted != 7u || (now & (FUSION_FLAG_GAP | FUSION_FLAG_BAD_INPUT)))
         f->recover_left = FUSION_RECOVER_SAMPLES;

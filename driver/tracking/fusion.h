@@ -138,7 +138,7 @@ typedef struct fusion_config {
     double gain;          /* <= 0: the method's default (complementary tau_s,
                              Mahony Kp, Madgwick beta); unused otherwise */
     double gain_integral; /* Mahony Ki: 0 = default, < 0 = no integral term */
-    int no_bias_learning; /* 1: keep the seed; never learn while still */
+    int no_bias_learning; /* 1: keep the seed; learn no bias, still or moving */
     double gravity_m_s2;  /* <= 0: 9.80665 */
     double acc_lowpass_tau_s; /* gravity reference low-pass, see `accel` above;
                                  0: FUSION_ACC_LOWPASS_TAU_S, < 0: raw samples */

@@ -458,7 +458,7 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
                    q.y - hx * q.z + hz * q.x, q.z + hx * q.y + hz * q.w};
         /* The reference turns with the frame: v' = R(c) v for each of
          * its vectors, c = (1, h) / |(1, h)|. */
-        if (pq_settled) {
+        if (pq_settled && in->learn_bias) {
             /* Settled, the tilt corrections are, on average, the drift
              * that the bias error makes: b -= H^T theta_c / tau_b (the
              * heading part is unobservable and gets nothing). Not while

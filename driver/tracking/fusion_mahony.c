@@ -28,9 +28,10 @@ void fusion_mahony_step(fusion_mahony *m, const fusion_step *in, fusion_state *s
         double lim = m->i_max;
         /* Conditional integration: only near convergence. A large error is a
          * wrong start or a disturbance, not bias; integrating it winds I up
-         * and the slow pole (Ki/Kp = 0.02/s) would take a minute to unwind. */
-        int integrate = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] <
-                        FUSION_MAHONY_I_BAND_RAD * FUSION_MAHONY_I_BAND_RAD;
+         * and the slow pole (Ki/Kp = 0.02/s) would take a minute to unwind.
+         * The integral is a bias estimate: no_bias_learning stops it. */
+        int integrate = in->learn_bias && e[0] * e[0] + e[1] * e[1] + e[2] * e[2] <
+                                              FUSION_MAHONY_I_BAND_RAD * FUSION_MAHONY_I_BAND_RAD;
         for (int i = 0; i < 3; i++) {
             if (integrate)
                 m->integral[i] += in->acc_weight * e[i] * in->dt_s;

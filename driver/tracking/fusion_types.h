@@ -71,6 +71,8 @@ typedef struct fusion_step {
     double acc_trust;
     double gravity_m_s2;
     int still;                /* stillness detector says still */
+    int learn_bias;           /* 0: fusion_config.no_bias_learning: keep the seed,
+                                 learn no bias, still or moving */
     double gyro_bias_rad_s[3]; /* the front end's bias estimate (stillness EMA) */
 } fusion_step;
 
