@@ -464,7 +464,9 @@ static void test_saturation(void **state)
  * K = 1 / tau_c). With tau_c = 1.3 s / sqrt(1 + (w / 0.4 rad/s)^2) = 0.48 s
  * that is 3.53 deg; a gain that ignored the rate (1.3 s) would leave 4.47
  * (the fixed 1 s gain and 0.2 s first stage before it: 3.90 measured).
- * The bound: the model's 3.53 within 5 %.
+ * The motion bias takes part of that drift as bias (a constant pitch's
+ * scale error is one), so the model uses the drift left, d - b (3.14 deg
+ * over this window; 3.20 measured). The bound: the model within 5 %.
  */
 static void test_eskf_tilt_gain_follows_rate(void **state)
 {
@@ -473,7 +475,7 @@ static void test_eskf_tilt_gain_follows_rate(void **state)
     fusion_filter f;
     init_method(&f, FUSION_DEFAULT);
     quat truth = quat_identity();
-    double sum = 0.0;
+    double sum = 0.0, sum_d = 0.0;
     int n = 0;
     for (int k = 0; k < 20000; k++) {
         double rv[3] = {w * SYNTH_DT_S, 0.0, 0.0}, up[3] = {0.0, SYNTH_G, 0.0};
@@ -485,14 +487,130 @@ static void test_eskf_tilt_gain_follows_rate(void **state)
         check_state(&f.st);
         if (k >= 10000) {
             sum += synth_tilt_error(truth, f.st.q);
+            sum_d += w * scale - f.st.gyro_bias_rad_s[0];
             n++;
         }
     }
     double tau_c = 1.3 / sqrt(1.0 + (w / 0.4) * (w / 0.4));
-    double model = w * scale * (2.6 + tau_c), mean = sum / n;
+    double model = sum_d / n * (2.6 + tau_c), mean = sum / n;
     if (!(fabs(mean - model) < 0.05 * model))
-        fail_msg("tilt %.3f deg while pitching at %.1f rad/s, model %.3f", mean / DEG, w,
-                 model / DEG);
+        fail_msg("tilt %.3f deg while pitching at %.1f rad/s, model %.3f (drift %.4f rad/s)",
+                 mean / DEG, w, model / DEG, sum_d / n);
+}
+
+/*
+ * A head that never rests (no stillness, so no rest bias) turns at a
+ * constant rate w (headset frame) from q0 for 120 s, read by a gyro with
+ * bias b_true. Out: the bias error at the end and the tilt RMS over the
+ * last 30 s (rad/s, rad).
+ */
+static void run_motion_bias_cfg(const fusion_config *c, quat q0, const double w[3], const double b_true[3],
+                                double *bias_err, double *tilt_rms)
+{
+    fusion_filter f;
+    fusion_init(&f, c);
+    quat truth = q0;
+    const double rv[3] = {w[0] * SYNTH_DT_S, w[1] * SYNTH_DT_S, w[2] * SYNTH_DT_S};
+    const double up[3] = {0.0, SYNTH_G, 0.0};
+    const int count = 120000;
+    double sum = 0.0, e = 0.0;
+    int n = 0;
+    for (int k = 0; k < count; k++) {
+        truth = quat_normalize(quat_mul(truth, quat_exp(rv)));
+        hmd_imu_sample smp = {.ticks = 1000 + (uint64_t)k * SYNTH_TICKS_PER_SAMPLE};
+        quat_rotate_unit(quat_conj(truth), up, smp.acc_m_s2);
+        for (int i = 0; i < 3; i++)
+            smp.gyro_rad_s[i] = w[i] + b_true[i];
+        fusion_update(&f, &smp);
+        check_state(&f.st);
+        if (k >= count - 30000) {
+            double t = synth_tilt_error(truth, f.st.q);
+            sum += t * t;
+            n++;
+        }
+    }
+    for (int i = 0; i < 3; i++)
+        e += (f.st.gyro_bias_rad_s[i] - b_true[i]) * (f.st.gyro_bias_rad_s[i] - b_true[i]);
+    *bias_err = sqrt(e);
+    *tilt_rms = sqrt(sum / n);
+}
+
+static void run_motion_bias(quat q0, const double w[3], const double b_true[3], double *bias_err,
+                            double *tilt_rms)
+{
+    fusion_config c = {.method = FUSION_DEFAULT};
+    run_motion_bias_cfg(&c, q0, w, b_true, bias_err, tilt_rms);
+}
+
+/*
+ * The ESKF learns the gyro bias in motion from its tilt corrections, also
+ * while the head pitches faster than the tilt gain's reference rate
+ * (fusion_eskf.h, "bias, while moving"): pitching at 1 rad/s with a bias
+ * of 5 mrad/s about the pitch axis. Measured: the bias error falls to 1.5
+ * mrad/s and the tilt over the last 30 s is 0.32 deg RMS; with the bias
+ * learned only while Pq is below twice its steady state at rest (so never
+ * above ~0.7 rad/s), nothing is learned and the tilt is 0.88 deg. Bounds:
+ * half the bias, and 0.5 deg.
+ */
+static void test_eskf_motion_bias_while_turning(void **state)
+{
+    (void)state;
+    const double w[3] = {1.0, 0.0, 0.0}, b_true[3] = {0.005, 0.0, 0.0};
+    double err, rms;
+    run_motion_bias(quat_identity(), w, b_true, &err, &rms);
+    if (!(err < 0.5 * 0.005) || !(rms < 0.5 * DEG))
+        fail_msg("bias error %.2f mrad/s (from 5), tilt %.3f deg RMS over the last 30 s", 1e3 * err,
+                 rms / DEG);
+}
+
+/* no_bias_learning keeps the seed in motion too: the same turn leaves the
+ * ESKF's bias estimate at its zero seed (all 5 mrad/s of error), where
+ * learning takes it to 1.5; Mahony's integral (its bias) stays at zero, so
+ * its tilt is what the proportional term alone gives. */
+static void test_no_bias_learning_in_motion(void **state)
+{
+    (void)state;
+    const double w[3] = {1.0, 0.0, 0.0}, b_true[3] = {0.005, 0.0, 0.0};
+    fusion_config c = {.method = FUSION_ESKF, .no_bias_learning = 1};
+    double err, rms;
+    run_motion_bias_cfg(&c, quat_identity(), w, b_true, &err, &rms);
+    if (fabs(err - 0.005) > 1e-12)
+        fail_msg("eskf: bias estimate moved by %.3g mrad/s with no_bias_learning", 1e3 * fabs(err - 0.005));
+    fusion_config m = {.method = FUSION_MAHONY, .no_bias_learning = 1};
+    fusion_filter f;
+    fusion_init(&f, &m);
+    hmd_imu_sample smp = {.ticks = 1000, .acc_m_s2 = {0.3, SYNTH_G, 0.0}, .gyro_rad_s = {0.0, 0.0, 0.0}};
+    for (int k = 0; k < 20000; k++) {
+        smp.ticks += SYNTH_TICKS_PER_SAMPLE;
+        fusion_update(&f, &smp);
+    }
+    assert_true(f.m.mahony.integral[0] == 0.0 && f.m.mahony.integral[1] == 0.0 && f.m.mahony.integral[2] == 0.0);
+}
+
+/*
+ * The motion bias's corrections answer a drift the reference averaged
+ * over its lag, so they are turned into the headset frame through R(q)
+ * low-passed over it (fusion_eskf.h). A head pitched 0.5 rad yawing at
+ * 0.5 rad/s about world up, bias 5 mrad/s about its x axis: the drift
+ * turns in the world's horizontal plane, and through this sample's R(q)
+ * the corrections went to axes the head had turned to since, a bias
+ * estimate off by 6.9 mrad/s (worse than none) and 1.06 deg of tilt.
+ * Measured: 4.1 mrad/s and 0.67 deg. Bounds: the bias no worse than
+ * none, the tilt below 0.85 deg.
+ */
+static void test_eskf_motion_bias_turned_frame(void **state)
+{
+    (void)state;
+    const double pitch[3] = {0.5, 0.0, 0.0}, up[3] = {0.0, 1.0, 0.0}, b_true[3] = {0.005, 0.0, 0.0};
+    quat q0 = quat_exp(pitch);
+    double w[3], err, rms;
+    quat_rotate_unit(quat_conj(q0), up, w);
+    for (int i = 0; i < 3; i++)
+        w[i] *= 0.5;
+    run_motion_bias(q0, w, b_true, &err, &rms);
+    if (!(err < 0.005) || !(rms < 0.85 * DEG))
+        fail_msg("bias error %.2f mrad/s (from 5), tilt %.3f deg RMS over the last 30 s", 1e3 * err,
+                 rms / DEG);
 }
 
 /*
@@ -776,6 +894,9 @@ int main(void)
         cmocka_unit_test(test_saturation),
         cmocka_unit_test(test_eskf_tilt_gain_follows_rate),
         cmocka_unit_test(test_eskf_shared_covariance),
+        cmocka_unit_test(test_eskf_motion_bias_while_turning),
+        cmocka_unit_test(test_eskf_motion_bias_turned_frame),
+        cmocka_unit_test(test_no_bias_learning_in_motion),
         cmocka_unit_test(test_dropped_samples),
         cmocka_unit_test(test_duplicates_and_backwards),
         cmocka_unit_test(test_garbage_inputs),
