@@ -449,12 +449,14 @@ static void test_index_yank_cold(void **state)
     /* the 0.6 m up/down yanks clip the accelerometer at 4 g and the gyro at
      * 500 deg/s: the fused pose must follow the light through them, not
      * trust the clipped IMU and gate the light away (it lagged by 210 mm
-     * RMS so; the light's own solves scatter by tens of mm at that speed) */
+     * RMS so; the light's own solves scatter by tens of mm at that speed),
+     * nor take the two stations' disagreement while moving (20-25 mm) for
+     * a wrong filter: re-anchored on it, it ran off by 170 mm */
     int m = 0;
     double lag_mm = fused_from_light_mm(r, &m);
     print_message("index-yank: fused from light %.1f mm RMS over %d light poses\n", lag_mm, m);
     assert_true(m > 700);
-    assert_true(lag_mm <= 50.0);
+    assert_true(lag_mm <= 40.0);
     free_run(r);
 }
 

@@ -115,6 +115,50 @@ static void test_one_station(void **state)
     assert_true(r.ori_rms_deg[1] <= 0.2);
 }
 
+/* Two stations whose solves disagree: on index-yank, moving, alternate
+ * poses sat 20-25 mm apart along x while each claimed 1 mm. Held to 1 mm,
+ * every other pose failed the gate, 12 of 32 re-anchored the filter with
+ * its velocity freed, and there the next pose, from the other station 7 ms
+ * later, read as 1.5 m/s (the fused pose ran 170 mm off). The poses'
+ * scatter about the filter's motion widens their noise instead. A head
+ * swaying 50 mm at 1 Hz, exact IMU, poses at 140 Hz, 5 ms late,
+ * alternating +-12 mm along x: held to 1 mm, 37 re-anchors, 7.4 mm RMS,
+ * 14.9 mm worst. */
+static void test_stations_disagree(void **state)
+{
+    (void)state;
+    track6 *t = malloc(sizeof *t);
+    assert_non_null(t);
+    track6_init(t, NULL);
+    const double w[3] = {0, 0, 0}, A = 0.05, om = 2 * M_PI;
+    double worst_mm = 0, ss = 0;
+    int n = 0, side = 0;
+    for (uint64_t i = 1; i <= 6000; i++) {
+        double ts = (double)i * 1e-3, x = A * sin(om * ts);
+        double acc[3] = {-A * om * om * sin(om * ts), 9.80665, 0};
+        track6_imu(t, i * 48000, quat_identity(), w, acc, 0);
+        if (i % 7 == 0 && i > 5) { /* each pose arrives 5 ms after its time */
+            double p[3] = {A * sin(om * (ts - 0.005)) + (side ? 0.012 : -0.012), 1.6, 0};
+            side = !side;
+            (void)track6_light(t, (i - 5) * 48000, p, quat_identity());
+        }
+        track6_pose o;
+        track6_get(t, 0, &o);
+        if (ts >= 1) {
+            double e = 1000 * fabs(o.position_m[0] - x);
+            worst_mm = fmax(worst_mm, ts >= 2 ? e : 0);
+            ss += e * e;
+            n++;
+        }
+    }
+    print_message("stations 24 mm apart: fused %.2f mm RMS from 1 s, worst %.2f mm from 2 s along x; %llu re-anchors\n",
+                  sqrt(ss / n), worst_mm, (unsigned long long)t->stats.resets);
+    assert_true(sqrt(ss / n) <= 6.0);
+    assert_true(worst_mm <= 8.0);
+    assert_true(t->stats.resets <= 2); /* the first 0.2 s, while the scatter is learnt */
+    free(t);
+}
+
 static void test_bad_input(void **state)
 {
     (void)state;
@@ -505,6 +549,7 @@ int main(void)
         cmocka_unit_test(test_one_station),
         cmocka_unit_test(test_world_turned),
         cmocka_unit_test(test_quiet_still_then_glide),
+        cmocka_unit_test(test_stations_disagree),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_device_walk),
         cmocka_unit_test(test_device_walk_20ms),

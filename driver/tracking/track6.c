@@ -43,6 +43,11 @@
 #define QUIET_ACC_M_S2 0.15
 #define QUIET_S 0.1
 #define TINY 1e-200
+/* The light's pose-to-pose scatter: its EMA's time constant, and the
+ * longest gap between two poses that still measures it. */
+#define SCATTER_TAU_S 0.3
+#define SCATTER_GAP_S 0.05
+#define SCATTER_CAP 3.0 /* sigmas: the most one difference adds */
 
 
 /* The light world's gravity to start from: the fusion's up turned into it. */
@@ -269,6 +274,25 @@ static void remake(track6 *t, quat err, uint64_t ticks, const double p_m[3], dou
     t->light_ticks = ticks;
 }
 
+/* The scatter of consecutive light poses about the filter's motion between
+ * them, per axis (half the squared difference: one pose's share), over
+ * SCATTER_TAU_S; not after a clip, where the filter's velocity is what
+ * is off. */
+static void light_scatter(track6 *t, uint64_t ticks, const double p_m[3], int clipped)
+{
+    if (t->light_prev_ticks && ticks > t->light_prev_ticks && !clipped &&
+        ticks - t->light_prev_ticks < (uint64_t)(SCATTER_GAP_S * TICKS_PER_S)) {
+        double dt = (double)(ticks - t->light_prev_ticks) / TICKS_PER_S, a = 1 - exp(-dt / SCATTER_TAU_S);
+        for (int k = 0; k < 3; k++) {
+            double d = p_m[k] - t->light_prev[k] - t->x[k][1] * dt;
+            double r2 = fmax(t->cfg.light_sigma_m * t->cfg.light_sigma_m, t->scatter[k]);
+            t->scatter[k] += a * (fmin(0.5 * d * d, SCATTER_CAP * SCATTER_CAP * r2) - t->scatter[k]);
+        }
+    }
+    memcpy(t->light_prev, p_m, sizeof t->light_prev);
+    t->light_prev_ticks = ticks;
+}
+
 int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
 {
     t->stats.light++;
@@ -299,11 +323,12 @@ int track6_light(track6 *t, uint64_t ticks, const double p_m[3], quat q)
     /* after a clip the IMU path was wrong, not the light: its corrections shown at once */
     int clipped = clip_recent(t), quiet = is_quiet(t);
     double y[3], S[3], gate = 0;
+    light_scatter(t, ticks, p_m, clipped);
     for (int k = 0; k < 3; k++) {
         /* quiet, the velocity is no motion's (a world turning while refined
          * moves the light tens of mm and the filter's velocity with it) */
         double smear = quiet ? 0 : t->cfg.light_smear_s * t->x[k][1];
-        double r2 = t->cfg.light_sigma_m * t->cfg.light_sigma_m + smear * smear;
+        double r2 = fmax(t->cfg.light_sigma_m * t->cfg.light_sigma_m, t->scatter[k]) + smear * smear;
         const double(*P)[3] = t->P[k];
         /* H = [1, -lag, 0] */
         double HP0 = P[0][0] - lag * P[1][0], HP1 = P[0][1] - lag * P[1][1];
@@ -397,7 +422,9 @@ int track6_rebase(track6 *t, quat r, const double tr[3])
     quat_rotate(r, t->blend, t->blend);
     quat_rotate(r, t->acc_lin, t->acc_lin);
     quat_rotate(r, t->gravity_world, t->gravity_world);
+    quat_rotate(r, t->light_prev, t->light_prev);
     for (int k = 0; k < 3; k++) {
+        t->light_prev[k] += tr[k];
         t->x[k][0] = p[k] + tr[k];
         t->x[k][1] = v[k];
         t->x[k][2] = b[k];

@@ -52,6 +52,14 @@
  *     speed the two stations' solves disagree by the motion between their
  *     sweeps (tens of mm in an Index yank); with the still noise alone such
  *     poses fail the gate and the IMU alone is left to carry the yank.
+ *     The still noise itself is the larger of light_sigma_m and the poses'
+ *     own scatter: half the squared difference of consecutive poses less
+ *     the filter's motion between them, per axis, over 0.3 s, each term
+ *     capped at 3 sigma of the noise so far (a lone reflection barely
+ *     moves it), not after a clip. Two stations whose solves disagree
+ *     while the head moves (an Index's by tens of mm) otherwise fail the
+ *     gate in turn, and the re-anchor below, its velocity freed, reads
+ *     the next pose's disagreement over a few ms as a velocity.
  *     A clipped accelerometer (HMD_SAMPLE_ACC_SATURATED_*: a yank past
  *     4 g) leaves the IMU path wrong by what was clipped: for 0.1 s after
  *     one, clip_noise joins acc_noise (the light then leads, with the
@@ -172,6 +180,9 @@ typedef struct track6 {
     quat ring_q[TRACK6_RING];
     unsigned ring_head;
     double min_xz[2], max_xz[2]; /* the area the headset has covered */
+    double scatter[3];       /* per axis the light's pose-to-pose scatter, m^2 (EMA) */
+    double light_prev[3];    /* the previous light pose's position */
+    uint64_t light_prev_ticks;
     track6_stats stats;
 } track6;
 
