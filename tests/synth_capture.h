@@ -13,6 +13,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "hmd/hmd.h"
 #include "synth.h"
 
 typedef struct synth_capture {
@@ -43,6 +44,20 @@ static inline synth_capture *synth_capture_make(const synth_options *opt)
         return NULL;
     }
     return f;
+}
+
+/* The capture opened for replay on a fresh context: HMD_SUCCESS, else the
+ * failing call's result with nothing left open. */
+static inline hmd_result synth_capture_open(const synth_capture *f, hmd_context **ctx, hmd_device **dev)
+{
+    hmd_result r = hmd_context_create(NULL, ctx);
+    if (r != HMD_SUCCESS)
+        return r;
+    hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = f->path};
+    r = hmd_device_open(*ctx, &oi, dev);
+    if (r != HMD_SUCCESS)
+        hmd_context_destroy(*ctx);
+    return r;
 }
 
 static inline void synth_capture_free(synth_capture *f)

@@ -1,7 +1,8 @@
 /*
  * track6_ekf (driver/tracking/track6_ekf.h): the hit-by-hit EKF on the
  * exact-truth scenes (tools/lib/track6_scene.h with ekf = 1: LH1 hits from
- * lh_project, the same IMU as track6's), reflections, light loss, bad input.
+ * lh_project, the same IMU as track6's), reflections, light loss, bad input;
+ * and hmd-synth's fast turn through the device with --position hits.
  */
 #include <math.h>
 #include <setjmp.h>
@@ -13,6 +14,10 @@
 
 #include <cmocka.h>
 
+#include "api/api_poses6.h"
+#include "hmd/hmd.h"
+#include "lh_truth.h"
+#include "synth_capture.h"
 #include "track6_scene.h"
 #include "tracking/track6_ekf.h"
 
@@ -138,6 +143,72 @@ static void test_bad_input(void **state)
         assert_true(e.P[i][i] > 0);
 }
 
+/* hmd-synth's fast turn (600 deg/s peaks read by a 500 deg/s gyro, ~0.1 s
+ * clipped a turn) through the device with the position from hits: every
+ * fused pose against the truth, the worlds aligned on the orientations
+ * (the head turns far more than it moves), from 2 s after the first. A
+ * clipped axis integrated as if exact, with the orientation's usual process
+ * noise, left the hidden rotation to the gyro bias and the position (tens
+ * of mm RMS, hundreds at peaks; degrees off). */
+static void test_fast_turn_device(void **state)
+{
+    (void)state;
+    for (uint64_t seed = 1; seed <= 2; seed++) {
+        synth_options so = {.seed = seed, .profile = SYNTH_PROFILE_FAST_TURN, .seconds = 10, .light = 1};
+        synth_capture *f = synth_capture_make(&so);
+        assert_non_null(f);
+        hmd_context *ctx;
+        hmd_device *dev;
+        assert_int_equal(synth_capture_open(f, &ctx, &dev), HMD_SUCCESS);
+        hmd_tracking_config tc = {.size = sizeof tc, .position = HMD_POSITION_HITS};
+        assert_int_equal(hmd_device_set_tracking(dev, &tc), HMD_SUCCESS);
+        assert_int_equal(api_poses6_record(dev, 1), HMD_SUCCESS);
+        enum { CAP = 16384 };
+        api_pose6 *fused = malloc(CAP * sizeof *fused);
+        hmd_imu_sample s[1024];
+        assert_non_null(fused);
+        uint32_t n, nf = 0, np, clipped = 0;
+        hmd_result res;
+        do {
+            res = hmd_device_read_samples(dev, -1, 1024, &n, s);
+            for (uint32_t i = 0; i < n; i++)
+                clipped += (s[i].flags & (HMD_SAMPLE_GYRO_SATURATED_X | HMD_SAMPLE_GYRO_SATURATED_Y |
+                                          HMD_SAMPLE_GYRO_SATURATED_Z)) != 0;
+            assert_int_equal(api_poses6_read(dev, CAP - nf, &np, fused + nf), HMD_SUCCESS);
+            nf += np;
+        } while (res == HMD_SUCCESS || res == HMD_TIMEOUT);
+        hmd_device_close(dev);
+        hmd_context_destroy(ctx);
+        lh_truth tr;
+        assert_int_equal(lh_truth_read(f->truth, &tr), 0);
+        lh_pose *p = malloc(nf * sizeof *p);
+        uint64_t *at = malloc(nf * sizeof *at);
+        assert_non_null(p);
+        assert_non_null(at);
+        for (uint32_t i = 0; i < nf; i++) {
+            memcpy(p[i].p, fused[i].position_m, sizeof p[i].p);
+            p[i].q = fused[i].orientation;
+            at[i] = fused[i].ticks;
+        }
+        lh_truth_errors e;
+        lh_truth_score(&tr, p, at, nf, 2.0, 0, &e);
+        print_message("fast turn with hits, seed %llu: %u clipped samples; %zu poses, %.3f/%.3f mm RMS/p99 "
+                      "(max %.3f), %.3f/%.3f deg\n",
+                      (unsigned long long)seed, clipped, e.n, e.rms_mm, e.p99_mm, e.max_mm, e.rms_deg, e.p99_deg);
+        assert_true(clipped > 300); /* the case this is about */
+        assert_true(e.n > 5000);
+        assert_true(e.rms_mm <= 5.0);
+        assert_true(e.p99_mm <= 15.0);
+        assert_true(e.rms_deg <= 1.0);
+        assert_true(e.p99_deg <= 3.0);
+        free(p);
+        free(at);
+        free(fused);
+        lh_truth_free(&tr);
+        synth_capture_free(f);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -146,6 +217,7 @@ int main(void)
         cmocka_unit_test(test_reflections),
         cmocka_unit_test(test_light_lost_3s),
         cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_fast_turn_device),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -22,6 +22,7 @@
 #define MAX_IN 1e4
 #define P_FLOOR 1e-12
 #define REJECT_RESEED 24
+#define ACC_CLIP_BITS (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y | HMD_SAMPLE_ACC_SATURATED_Z)
 
 
 void track6_ekf_init(track6_ekf *e, const track6_ekf_config *cfg)
@@ -105,6 +106,21 @@ static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], 
     symmetrise(e->P);
 }
 
+/* P's orientation block widened along the unit vector u (world) so that
+ * the std along u grows by ds: the clipped rate's excess is one unknown
+ * for the whole clip, so its errors add up in amplitude, not in variance. */
+static void widen_theta(double P[N][N], const double u[3], double ds)
+{
+    double s2 = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            s2 += u[i] * P[ITH + i][ITH + j] * u[j];
+    double s = sqrt(fmax(s2, 0)), d = (s + ds) * (s + ds) - s * s;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            P[ITH + i][ITH + j] += d * u[i] * u[j];
+}
+
 void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3],
                     uint32_t sample_flags)
 {
@@ -133,10 +149,16 @@ void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], c
         f[k] = R[k][0] * ab[0] + R[k][1] * ab[1] + R[k][2] * ab[2];
     for (int k = 0; k < 3; k++)
         a[k] = f[k] - (k == 1 ? e->cfg.gravity_m_s2 : 0);
-    if (sample_flags & HMD_SAMPLE_ANY_SATURATED)
+    if (sample_flags & ACC_CLIP_BITS)
         e->clip_ticks = ticks;
     int clipped = e->clip_ticks && ticks - e->clip_ticks < (uint64_t)(TRACK6_CLIP_HOLD_S * TICKS_PER_S);
     propagate_P(e, R, f, dt, e->cfg.acc_noise + (clipped ? e->cfg.clip_noise : 0));
+    for (int i = 0; i < 3; i++)
+        if (sample_flags & (HMD_SAMPLE_GYRO_SATURATED_X << i)) {
+            double u[3] = {R[0][i], R[1][i], R[2][i]};
+            double sig = e->cfg.clip_rate_sigma > 0 ? e->cfg.clip_rate_sigma : fabs(gyro_rad_s[i]);
+            widen_theta(e->P, u, sig * dt);
+        }
     double lost = (double)(ticks - e->hit_ticks) / TICKS_PER_S, decay_v = 1;
     if (lost > e->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);

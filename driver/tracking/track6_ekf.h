@@ -35,8 +35,23 @@
  *     last 32 rejected ask for a re-seed. The update is P - k k^T / S
  *     symmetrised, its diagonal floored: the covariance stays positive
  *     definite with 1 kHz propagation between updates.
- *   - A clipped sample (past 4 g or 500 deg/s): for 0.1 s after one,
- *     clip_noise joins acc_noise, as in track6: the hits lead.
+ *   - A clipped accelerometer (past 4 g): for 0.1 s after one, clip_noise
+ *     joins acc_noise, as in track6: the hits lead the velocity. A
+ *     clipped gyro alone leaves the acceleration good and frees nothing.
+ *   - A clipped gyro axis (past 500 deg/s): the true rate is at least the
+ *     reading, by an unknown excess, the same for the whole clip; its
+ *     reading is integrated as it is, and the orientation's std about that
+ *     axis (headset axis i in the world, R e_i) grows by clip_rate_sigma
+ *     dt a sample, in amplitude (P += ((s + sigma dt)^2 - s^2) u u^T), so
+ *     the hits take the rotation the clip hid into dtheta, where it was,
+ *     instead of into the gyro bias and the position (with the normal
+ *     gyro_noise the gate saw the hits as sure and the bias learnt the
+ *     hidden turn: degrees off and tens of mm after a fast turn). The
+ *     excess's std defaults to the full scale itself: a clip's mean excess
+ *     reaches the level on BROAD's fast trials (fusion_clip.h), and the
+ *     hits pull any part of it back within a few sweeps. The clip fill's
+ *     rate (fusion_clip_gyro) is not used: its cubic closes a clip one
+ *     sample after it ends, when the hits have already taken most of it.
  *   - Light lost: no hit accepted for lost_s clears tracked; the IMU
  *     carries the state and P grows as the model says (position_sigma_m).
  *     After hold_s the velocity decays (tau 1 s), as track6's.
@@ -81,6 +96,8 @@ typedef struct track6_ekf_config {
     double blend_tau_s;  /* 0: 0.3 */
     double gravity_m_s2; /* 0: 9.80665 */
     double clip_noise;   /* added to acc_noise for 0.1 s after a clipped sample, as track6's; 0: 300 */
+    double clip_rate_sigma; /* rad/s, the std of a clipped gyro axis's excess;
+                               0: the clipped reading (the full scale) */
 } track6_ekf_config;
 
 typedef struct track6_ekf_stats {
