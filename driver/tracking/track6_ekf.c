@@ -52,47 +52,52 @@ static void rot(quat q, double R[3][3])
     R[2][0] = 2 * (x * z - w * y), R[2][1] = 2 * (y * z + w * x), R[2][2] = 1 - 2 * (x * x + y * y);
 }
 
-/* dst = A src (rows of 15 columns) for the error state's A: rows p = src
- * rows v; rows v = -[f]x src rows theta - R src rows b_a; rows theta = -R
- * src rows b_g; bias rows zero. */
-static void apply_A(const double R[3][3], const double f[3], const double src[N][N], double dst[N][N])
+/* x = F x for F = I + A dt, the error state's transition, on the 15-vector
+ * x[k * stride]: p += dt v; v -= dt ([f]x theta + R b_a); theta -= dt R b_g;
+ * the biases stay. Every value read is the old one. */
+static inline void apply_F(double *x, int stride, const double R[3][3], const double f[3], double dt)
 {
-    for (int j = 0; j < N; j++) {
-        for (int i = 0; i < 3; i++) {
-            dst[IP + i][j] = src[IV + i][j];
-            dst[IBG + i][j] = dst[IBA + i][j] = 0;
-        }
-        const double t0 = src[ITH][j], t1 = src[ITH + 1][j], t2 = src[ITH + 2][j];
-        /* [f]x t = f x t */
-        double fx[3] = {f[1] * t2 - f[2] * t1, f[2] * t0 - f[0] * t2, f[0] * t1 - f[1] * t0};
-        for (int i = 0; i < 3; i++) {
-            dst[IV + i][j] = -fx[i] - (R[i][0] * src[IBA][j] + R[i][1] * src[IBA + 1][j] + R[i][2] * src[IBA + 2][j]);
-            dst[ITH + i][j] = -(R[i][0] * src[IBG][j] + R[i][1] * src[IBG + 1][j] + R[i][2] * src[IBG + 2][j]);
-        }
+    double v[3], t[3], ba[3], bg[3];
+    for (int i = 0; i < 3; i++) {
+        v[i] = x[(IV + i) * stride];
+        t[i] = x[(ITH + i) * stride];
+        ba[i] = x[(IBA + i) * stride];
+        bg[i] = x[(IBG + i) * stride];
+    }
+    /* [f]x t = f x t */
+    double fx[3] = {f[1] * t[2] - f[2] * t[1], f[2] * t[0] - f[0] * t[2], f[0] * t[1] - f[1] * t[0]};
+    for (int i = 0; i < 3; i++) {
+        x[(IP + i) * stride] += dt * v[i];
+        x[(IV + i) * stride] = v[i] - dt * (fx[i] + R[i][0] * ba[0] + R[i][1] * ba[1] + R[i][2] * ba[2]);
+        x[(ITH + i) * stride] = t[i] - dt * (R[i][0] * bg[0] + R[i][1] * bg[1] + R[i][2] * bg[2]);
     }
 }
 
-static void symmetrise(double P[N][N])
+/* The diagonal floored; the leading n x n block made symmetric (the rest
+ * already is: the caller says how much rounding may have touched). */
+static void symmetrise(double P[N][N], int n)
 {
     for (int i = 0; i < N; i++) {
         if (!(P[i][i] > P_FLOOR))
             P[i][i] = P_FLOOR;
-        for (int j = i + 1; j < N; j++)
+        for (int j = i + 1; j < n; j++)
             P[i][j] = P[j][i] = 0.5 * (P[i][j] + P[j][i]);
     }
 }
 
+/* P = F P F^T + Q in place: F on every column (F P), then on the rows of
+ * the p, v, theta block ((F P) F^T); the bias rows' first nine columns
+ * are the mirror of what that wrote (the result is symmetric), the bias
+ * block itself F leaves alone. */
 static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], double dt, double acc_noise)
 {
-    double M[N][N], MT[N][N], A2[N][N];
-    apply_A(R, f, (const double(*)[N])e->P, M);
-    for (int i = 0; i < N; i++)
-        for (int j = 0; j < N; j++)
-            MT[i][j] = M[j][i];
-    apply_A(R, f, (const double(*)[N])MT, A2); /* A P A^T */
-    for (int i = 0; i < N; i++)
-        for (int j = 0; j < N; j++)
-            e->P[i][j] += dt * (M[i][j] + M[j][i]) + dt * dt * A2[i][j];
+    for (int j = 0; j < N; j++)
+        apply_F(&e->P[0][j], N, R, f, dt);
+    for (int i = 0; i < IBG; i++)
+        apply_F(e->P[i], 1, R, f, dt);
+    for (int i = IBG; i < N; i++)
+        for (int j = 0; j < IBG; j++)
+            e->P[i][j] = e->P[j][i];
     const track6_ekf_config *c = &e->cfg;
     for (int i = 0; i < 3; i++) {
         e->P[IP + i][IP + i] += acc_noise * dt * dt * dt / 3;
@@ -103,7 +108,7 @@ static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], 
         e->P[IBG + i][IBG + i] += c->gyro_walk * dt;
         e->P[IBA + i][IBA + i] += c->acc_walk * dt;
     }
-    symmetrise(e->P);
+    symmetrise(e->P, IBG); /* the mirror and the untouched bias block are exact */
 }
 
 /* P's orientation block widened along the unit vector u (world) so that
@@ -162,7 +167,12 @@ void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], c
     double lost = (double)(ticks - e->hit_ticks) / TICKS_PER_S, decay_v = 1;
     if (lost > e->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);
-    double ema = 1 - exp(-dt / ACC_EMA_TAU_S), decay_b = exp(-dt / e->cfg.blend_tau_s);
+    if (dt != e->decay_dt) { /* the IMU's period nearly always: two exp() saved */
+        e->decay_dt = dt;
+        e->decay_ema = 1 - exp(-dt / ACC_EMA_TAU_S);
+        e->decay_blend = exp(-dt / e->cfg.blend_tau_s);
+    }
+    double ema = e->decay_ema, decay_b = e->decay_blend;
     for (int k = 0; k < 3; k++) {
         e->p[k] += e->v[k] * dt + 0.5 * a[k] * dt * dt;
         e->v[k] = (e->v[k] + a[k] * dt) * decay_v;
@@ -280,7 +290,7 @@ int track6_ekf_hit(track6_ekf *e, const lh_hit *h, const lh_axis_cal *cal, const
     for (int i = 0; i < N; i++)
         for (int j = 0; j < N; j++)
             e->P[i][j] -= PH[i] * PH[j] / S;
-    symmetrise(e->P);
+    symmetrise(e->P, N);
     int blend = e->ticks < e->blend_until;
     for (int k = 0; k < 3; k++) {
         e->p[k] += dx[IP + k];

@@ -23,8 +23,10 @@
  *   exp(dtheta) q), db_g, db_a: 15 values, one 15x15 covariance.
  *   - IMU: p, v, q integrated with the bias-corrected sample (gravity the
  *     light world's -y times gravity_m_s2), the covariance propagated as
- *     P + dt (A P + P A^T) + dt^2 A P A^T + Q with A's blocks written out
- *     (A is sparse: four 3x3 blocks), kept symmetric.
+ *     F P F^T + Q, F = I + A dt, in place: A is sparse (four 3x3 blocks),
+ *     so F touches only the p, v, theta rows of each column and then the
+ *     columns of those rows; the bias rows are mirrored, not computed
+ *     again; kept symmetric.
  *   - Hit: one scalar update per angle through lh_project_sensor (its
  *     Jacobian is d angle / d(dp, dtheta) in the world frame, the error
  *     state's own). A hit is older than the newest IMU sample by its lag
@@ -62,9 +64,9 @@
  *     linear acceleration (EMA 10 ms) decaying with tau = 40 ms, as track6;
  *     the orientation moved on by the bias-corrected rate for h.
  *
- * Cost: IMU update ~1 us (the 15x15 propagation), a hit ~1 us (projection
- * with its gradient and the 15-vector update); hmd-bench tracking6 measures
- * both.
+ * Cost: an IMU update is the 15x15 propagation, a hit the projection with
+ * its gradient and the 15-vector update; hmd-bench tracking6 measures both
+ * (the IMU update's budget: 300 ns).
  *
  * Units: ticks 48 MHz (the IMU's, unwrapped), metres, seconds, radians,
  * world the light's (y up). Thread rules: a plain value; one thread at a
@@ -118,6 +120,7 @@ typedef struct track6_ekf {
     double omega[3];      /* newest bias-corrected rate, headset frame */
     double acc_lin[3];    /* world linear acceleration, EMA */
     double blend[3];
+    double decay_dt, decay_ema, decay_blend; /* the acc EMA's and blend's factors for dt = decay_dt */
     double P[TRACK6_EKF_N][TRACK6_EKF_N];
     uint32_t reject_bits;
     track6_ekf_stats stats;
