@@ -149,7 +149,9 @@ static void test_bad_input(void **state)
  * (the head turns far more than it moves), from 2 s after the first. A
  * clipped axis integrated as if exact, with the orientation's usual process
  * noise, left the hidden rotation to the gyro bias and the position (tens
- * of mm RMS, hundreds at peaks; degrees off). */
+ * of mm RMS, hundreds at peaks; degrees off); with the std widened but the
+ * level integrated, without the slope's extrapolation, the orientation's
+ * p99 was 1.5-1.8 deg (the clip's peaks). */
 static void test_fast_turn_device(void **state)
 {
     (void)state;
@@ -200,7 +202,7 @@ static void test_fast_turn_device(void **state)
         assert_true(e.rms_mm <= 5.0);
         assert_true(e.p99_mm <= 15.0);
         assert_true(e.rms_deg <= 1.0);
-        assert_true(e.p99_deg <= 3.0);
+        assert_true(e.p99_deg <= 1.25);
         free(p);
         free(at);
         free(fused);

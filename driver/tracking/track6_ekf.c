@@ -19,6 +19,8 @@
 #define ACC_EMA_TAU_S 0.01
 #define PREDICT_ACC_TAU_S 0.04
 #define HOLD_VEL_TAU_S 1.0
+#define SLOPE_TAU_S 0.005
+#define CLIP_RATE_TAU_S 0.04 /* the orientation filter's rate model's (FUSION_ESKF_ALPHA_TAU_S) */
 #define MAX_IN 1e4
 #define P_FLOOR 1e-12
 #define REJECT_RESEED 24
@@ -126,6 +128,33 @@ static void widen_theta(double P[N][N], const double u[3], double ds)
             P[ITH + i][ITH + j] += d * u[i] * u[j];
 }
 
+/* e->omega from the sample: the reading less the bias; on a clipped axis
+ * the reading (the full scale) plus the extrapolation of the slope it
+ * entered with, a0 tau (1 - exp(-t / tau)) t into the clip, as the
+ * orientation filter's clip fill does while a clip lasts (fusion_clip.h;
+ * a slope pointing inwards counts as none). The slope: the readings'
+ * differences through an EMA of SLOPE_TAU_S, restarted after a clip. */
+static void gyro_rates(track6_ekf *e, const double g[3], uint32_t sample_flags, double dt)
+{
+    for (int k = 0; k < 3; k++) {
+        double w = g[k];
+        if (!(sample_flags & (HMD_SAMPLE_GYRO_SATURATED_X << k))) {
+            if (dt > 0 && e->clip_t[k] == 0)
+                e->slope[k] += e->decay_slope * ((g[k] - e->g_prev[k]) / dt - e->slope[k]);
+            else
+                e->slope[k] = 0;
+            e->clip_t[k] = 0;
+        } else if (dt > 0) {
+            if (e->clip_t[k] == 0)
+                e->clip_a0[k] = e->slope[k] * g[k] > 0 ? e->slope[k] : 0;
+            e->clip_t[k] += dt;
+            w += e->clip_a0[k] * CLIP_RATE_TAU_S * (1 - exp(-e->clip_t[k] / CLIP_RATE_TAU_S));
+        }
+        e->g_prev[k] = g[k];
+        e->omega[k] = w - e->bg[k];
+    }
+}
+
 void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3],
                     uint32_t sample_flags)
 {
@@ -142,8 +171,13 @@ void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], c
         dt = MAX_DT_S;
     e->have_imu = 1;
     e->ticks = ticks;
-    for (int k = 0; k < 3; k++)
-        e->omega[k] = gyro_rad_s[k] - e->bg[k];
+    if (dt > 0 && dt != e->decay_dt) { /* the IMU's period nearly always: the exp() saved */
+        e->decay_dt = dt;
+        e->decay_ema = 1 - exp(-dt / ACC_EMA_TAU_S);
+        e->decay_blend = exp(-dt / e->cfg.blend_tau_s);
+        e->decay_slope = 1 - exp(-dt / SLOPE_TAU_S);
+    }
+    gyro_rates(e, gyro_rad_s, sample_flags, dt);
     if (!e->seeded || dt <= 0)
         return;
     double R[3][3], ab[3], f[3], a[3];
@@ -167,11 +201,6 @@ void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], c
     double lost = (double)(ticks - e->hit_ticks) / TICKS_PER_S, decay_v = 1;
     if (lost > e->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);
-    if (dt != e->decay_dt) { /* the IMU's period nearly always: two exp() saved */
-        e->decay_dt = dt;
-        e->decay_ema = 1 - exp(-dt / ACC_EMA_TAU_S);
-        e->decay_blend = exp(-dt / e->cfg.blend_tau_s);
-    }
     double ema = e->decay_ema, decay_b = e->decay_blend;
     for (int k = 0; k < 3; k++) {
         e->p[k] += e->v[k] * dt + 0.5 * a[k] * dt * dt;

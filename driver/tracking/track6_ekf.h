@@ -41,19 +41,21 @@
  *     joins acc_noise, as in track6: the hits lead the velocity. A
  *     clipped gyro alone leaves the acceleration good and frees nothing.
  *   - A clipped gyro axis (past 500 deg/s): the true rate is at least the
- *     reading, by an unknown excess, the same for the whole clip; its
- *     reading is integrated as it is, and the orientation's std about that
- *     axis (headset axis i in the world, R e_i) grows by clip_rate_sigma
- *     dt a sample, in amplitude (P += ((s + sigma dt)^2 - s^2) u u^T), so
- *     the hits take the rotation the clip hid into dtheta, where it was,
- *     instead of into the gyro bias and the position (with the normal
- *     gyro_noise the gate saw the hits as sure and the bias learnt the
- *     hidden turn: degrees off and tens of mm after a fast turn). The
- *     excess's std defaults to the full scale itself: a clip's mean excess
- *     reaches the level on BROAD's fast trials (fusion_clip.h), and the
- *     hits pull any part of it back within a few sweeps. The clip fill's
- *     rate (fusion_clip_gyro) is not used: its cubic closes a clip one
- *     sample after it ends, when the hits have already taken most of it.
+ *     reading, by an unknown excess, much the same for the whole clip. The
+ *     rate integrated is the reading plus the extrapolation of the slope
+ *     the axis entered the clip with (a0 tau (1 - exp(-t / tau)), tau 40
+ *     ms: what the orientation filter integrates while a clip lasts,
+ *     fusion_clip.h; its cubic fill at the clip's end is not used, as by
+ *     then the hits have taken most of what the clip hid). What that
+ *     leaves is unknown: the orientation's std about the axis (headset
+ *     axis i in the world, R e_i) grows by clip_rate_sigma dt a sample,
+ *     in amplitude (P += ((s + sigma dt)^2 - s^2) u u^T), so the hits put
+ *     the rest into dtheta, where it is, instead of into the gyro bias
+ *     and the position (with the normal gyro_noise the hits were taken as
+ *     sure, not gated, and the bias learnt the hidden turn: degrees off
+ *     and tens of mm after a fast turn). The excess's std defaults to the
+ *     full scale itself: a clip's mean excess reaches the level on BROAD's
+ *     fast trials (fusion_clip.h).
  *   - Light lost: no hit accepted for lost_s clears tracked; the IMU
  *     carries the state and P grows as the model says (position_sigma_m).
  *     After hold_s the velocity decays (tau 1 s), as track6's.
@@ -120,7 +122,9 @@ typedef struct track6_ekf {
     double omega[3];      /* newest bias-corrected rate, headset frame */
     double acc_lin[3];    /* world linear acceleration, EMA */
     double blend[3];
-    double decay_dt, decay_ema, decay_blend; /* the acc EMA's and blend's factors for dt = decay_dt */
+    double g_prev[3], slope[3];  /* the previous reading; its slope (EMA), rad/s^2 */
+    double clip_t[3], clip_a0[3]; /* per gyro axis: time into its clip, the slope it entered with */
+    double decay_dt, decay_ema, decay_blend, decay_slope; /* the EMAs' and blend's factors for dt = decay_dt */
     double P[TRACK6_EKF_N][TRACK6_EKF_N];
     uint32_t reject_bits;
     track6_ekf_stats stats;
