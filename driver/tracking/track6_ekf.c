@@ -87,14 +87,31 @@ static void symmetrise(double P[N][N], int n)
     }
 }
 
-/* P = F P F^T + Q in place: F on every column (F P), then on the rows of
- * the p, v, theta block ((F P) F^T); the bias rows' first nine columns
+/* P = F P F^T + Q in place: F P (F's rows combine P's rows), then F on
+ * each row of the p, v, theta block ((F P) F^T); the bias rows' first nine columns
  * are the mirror of what that wrote (the result is symmetric), the bias
  * block itself F leaves alone. */
 static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], double dt, double acc_noise)
 {
-    for (int j = 0; j < N; j++)
-        apply_F(&e->P[0][j], N, R, f, dt);
+    /* F P on whole rows (contiguous, so they vectorise): p first (it reads
+     * the old v), then v (the old theta), then theta */
+    double (*P)[N] = e->P;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < N; j++)
+            P[IP + i][j] += dt * P[IV + i][j];
+    for (int i = 0; i < 3; i++) {
+        /* (f x theta)_i = f_(i+1) theta_(i+2) - f_(i+2) theta_(i+1) */
+        const int a = ITH + (i + 1) % 3, b = ITH + (i + 2) % 3;
+        const double fa = dt * f[(i + 1) % 3], fb = dt * f[(i + 2) % 3];
+        const double r0 = dt * R[i][0], r1 = dt * R[i][1], r2 = dt * R[i][2];
+        for (int j = 0; j < N; j++)
+            P[IV + i][j] -= fa * P[b][j] - fb * P[a][j] + r0 * P[IBA][j] + r1 * P[IBA + 1][j] + r2 * P[IBA + 2][j];
+    }
+    for (int i = 0; i < 3; i++) {
+        const double r0 = dt * R[i][0], r1 = dt * R[i][1], r2 = dt * R[i][2];
+        for (int j = 0; j < N; j++)
+            P[ITH + i][j] -= r0 * P[IBG][j] + r1 * P[IBG + 1][j] + r2 * P[IBG + 2][j];
+    }
     for (int i = 0; i < IBG; i++)
         apply_F(e->P[i], 1, R, f, dt);
     for (int i = IBG; i < N; i++)
