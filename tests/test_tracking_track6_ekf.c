@@ -143,6 +143,55 @@ static void test_bad_input(void **state)
         assert_true(e.P[i][i] > 0);
 }
 
+/* The clip model on its own, no light: a yaw ramp of 100 rad/s^2 read by
+ * a gyro that clips at 500 deg/s for 50 ms. While clipped, the turn
+ * integrated is more than the level's (the entry slope extrapolated) and
+ * no more than the truth's; the orientation's std about the axis grows by
+ * about the level times the clip's length (in amplitude); the velocity is
+ * not freed by a gyro clip, and is by an accelerometer clip. Error-state
+ * indices: v 3-5, theta 6-8 (world). */
+static void test_clip_model(void **state)
+{
+    (void)state;
+    track6_ekf e;
+    track6_ekf_init(&e, NULL);
+    const double level = 500 * M_PI / 180, slope = 100, dt = 1e-3, g0 = 9.80665;
+    double a[3] = {0, g0, 0}, w[3] = {0, 0, 0};
+    uint64_t ticks = 48000;
+    track6_ekf_imu(&e, ticks, w, a, 0);
+    lh_pose head = {{1, 0, 0, 0}, {0, 1.6, 0}};
+    assert_int_equal(track6_ekf_seed(&e, ticks, &head), 1);
+    double t = 0, turned_true = 0;
+    for (; slope * (t + dt) < level; t += dt) { /* the ramp up to the level, read as it is */
+        w[1] = slope * (t + dt);
+        turned_true += w[1] * dt;
+        track6_ekf_imu(&e, ticks += 48000, w, a, 0);
+    }
+    quat q0 = e.q;
+    double pv0 = e.P[4][4], th0 = sqrt(e.P[7][7]), clip_true = 0;
+    for (int i = 0; i < 50; i++, t += dt) {
+        clip_true += slope * (t + dt) * dt;
+        w[1] = level;
+        track6_ekf_imu(&e, ticks += 48000, w, a, HMD_SAMPLE_GYRO_SATURATED_Y);
+    }
+    quat d = quat_mul(quat_conj(q0), e.q);
+    double turned = 2 * atan2(d.y, d.w), th = sqrt(e.P[7][7]);
+    print_message("clip 50 ms: turned %.4f rad (level %.4f, truth %.4f); theta_y std %.4f -> %.4f rad; "
+                  "P_vv %.3g -> %.3g\n", turned, level * 0.05, clip_true, th0, th, pv0, e.P[4][4]);
+    assert_true(turned > level * 0.05 + 0.05);
+    assert_true(turned < clip_true + 0.005);
+    assert_true(th - th0 > 0.9 * level * 0.05 && th - th0 < 1.1 * level * 0.05);
+    assert_true(e.P[4][4] - pv0 < 1e-3);
+    w[1] = 0;
+    a[1] = 4 * g0;
+    double pv1 = e.P[4][4];
+    track6_ekf_imu(&e, ticks += 48000, w, a, HMD_SAMPLE_ACC_SATURATED_Y);
+    a[1] = g0;
+    for (int i = 0; i < 10; i++)
+        track6_ekf_imu(&e, ticks += 48000, w, a, 0);
+    assert_true(e.P[4][4] - pv1 > 1); /* clip_noise for 0.1 s after it: the hits lead the velocity */
+}
+
 /* hmd-synth's fast turn (600 deg/s peaks read by a 500 deg/s gyro, ~0.1 s
  * clipped a turn) through the device with the position from hits: every
  * fused pose against the truth, the worlds aligned on the orientations
@@ -219,6 +268,7 @@ int main(void)
         cmocka_unit_test(test_reflections),
         cmocka_unit_test(test_light_lost_3s),
         cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_clip_model),
         cmocka_unit_test(test_fast_turn_device),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
