@@ -19,9 +19,12 @@
 #define ACC_EMA_TAU_S 0.01
 #define PREDICT_ACC_TAU_S 0.04
 #define HOLD_VEL_TAU_S 1.0
+#define SLOPE_TAU_S 0.005
+#define CLIP_RATE_TAU_S 0.04 /* the orientation filter's rate model's (FUSION_ESKF_ALPHA_TAU_S) */
 #define MAX_IN 1e4
 #define P_FLOOR 1e-12
 #define REJECT_RESEED 24
+#define ACC_CLIP_BITS (HMD_SAMPLE_ACC_SATURATED_X | HMD_SAMPLE_ACC_SATURATED_Y | HMD_SAMPLE_ACC_SATURATED_Z)
 
 
 void track6_ekf_init(track6_ekf *e, const track6_ekf_config *cfg)
@@ -51,47 +54,69 @@ static void rot(quat q, double R[3][3])
     R[2][0] = 2 * (x * z - w * y), R[2][1] = 2 * (y * z + w * x), R[2][2] = 1 - 2 * (x * x + y * y);
 }
 
-/* dst = A src (rows of 15 columns) for the error state's A: rows p = src
- * rows v; rows v = -[f]x src rows theta - R src rows b_a; rows theta = -R
- * src rows b_g; bias rows zero. */
-static void apply_A(const double R[3][3], const double f[3], const double src[N][N], double dst[N][N])
+/* x = F x for F = I + A dt, the error state's transition, on the 15-vector
+ * x[k * stride]: p += dt v; v -= dt ([f]x theta + R b_a); theta -= dt R b_g;
+ * the biases stay. Every value read is the old one. */
+static inline void apply_F(double *x, int stride, const double R[3][3], const double f[3], double dt)
 {
-    for (int j = 0; j < N; j++) {
-        for (int i = 0; i < 3; i++) {
-            dst[IP + i][j] = src[IV + i][j];
-            dst[IBG + i][j] = dst[IBA + i][j] = 0;
-        }
-        const double t0 = src[ITH][j], t1 = src[ITH + 1][j], t2 = src[ITH + 2][j];
-        /* [f]x t = f x t */
-        double fx[3] = {f[1] * t2 - f[2] * t1, f[2] * t0 - f[0] * t2, f[0] * t1 - f[1] * t0};
-        for (int i = 0; i < 3; i++) {
-            dst[IV + i][j] = -fx[i] - (R[i][0] * src[IBA][j] + R[i][1] * src[IBA + 1][j] + R[i][2] * src[IBA + 2][j]);
-            dst[ITH + i][j] = -(R[i][0] * src[IBG][j] + R[i][1] * src[IBG + 1][j] + R[i][2] * src[IBG + 2][j]);
-        }
+    double v[3], t[3], ba[3], bg[3];
+    for (int i = 0; i < 3; i++) {
+        v[i] = x[(IV + i) * stride];
+        t[i] = x[(ITH + i) * stride];
+        ba[i] = x[(IBA + i) * stride];
+        bg[i] = x[(IBG + i) * stride];
+    }
+    /* [f]x t = f x t */
+    double fx[3] = {f[1] * t[2] - f[2] * t[1], f[2] * t[0] - f[0] * t[2], f[0] * t[1] - f[1] * t[0]};
+    for (int i = 0; i < 3; i++) {
+        x[(IP + i) * stride] += dt * v[i];
+        x[(IV + i) * stride] = v[i] - dt * (fx[i] + R[i][0] * ba[0] + R[i][1] * ba[1] + R[i][2] * ba[2]);
+        x[(ITH + i) * stride] = t[i] - dt * (R[i][0] * bg[0] + R[i][1] * bg[1] + R[i][2] * bg[2]);
     }
 }
 
-static void symmetrise(double P[N][N])
+/* The diagonal floored; the leading n x n block made symmetric (the rest
+ * already is: the caller says how much rounding may have touched). */
+static void symmetrise(double P[N][N], int n)
 {
     for (int i = 0; i < N; i++) {
         if (!(P[i][i] > P_FLOOR))
             P[i][i] = P_FLOOR;
-        for (int j = i + 1; j < N; j++)
+        for (int j = i + 1; j < n; j++)
             P[i][j] = P[j][i] = 0.5 * (P[i][j] + P[j][i]);
     }
 }
 
+/* P = F P F^T + Q in place: F P (F's rows combine P's rows), then F on
+ * each row of the p, v, theta block ((F P) F^T); the bias rows' first nine columns
+ * are the mirror of what that wrote (the result is symmetric), the bias
+ * block itself F leaves alone. */
 static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], double dt, double acc_noise)
 {
-    double M[N][N], MT[N][N], A2[N][N];
-    apply_A(R, f, (const double(*)[N])e->P, M);
-    for (int i = 0; i < N; i++)
+    /* F P on whole rows (contiguous, so they vectorise): p first (it reads
+     * the old v), then v (the old theta), then theta */
+    double (*P)[N] = e->P;
+    for (int i = 0; i < 3; i++)
         for (int j = 0; j < N; j++)
-            MT[i][j] = M[j][i];
-    apply_A(R, f, (const double(*)[N])MT, A2); /* A P A^T */
-    for (int i = 0; i < N; i++)
+            P[IP + i][j] += dt * P[IV + i][j];
+    for (int i = 0; i < 3; i++) {
+        /* (f x theta)_i = f_(i+1) theta_(i+2) - f_(i+2) theta_(i+1) */
+        const int a = ITH + (i + 1) % 3, b = ITH + (i + 2) % 3;
+        const double fa = dt * f[(i + 1) % 3], fb = dt * f[(i + 2) % 3];
+        const double r0 = dt * R[i][0], r1 = dt * R[i][1], r2 = dt * R[i][2];
         for (int j = 0; j < N; j++)
-            e->P[i][j] += dt * (M[i][j] + M[j][i]) + dt * dt * A2[i][j];
+            P[IV + i][j] -= fa * P[b][j] - fb * P[a][j] + r0 * P[IBA][j] + r1 * P[IBA + 1][j] + r2 * P[IBA + 2][j];
+    }
+    for (int i = 0; i < 3; i++) {
+        const double r0 = dt * R[i][0], r1 = dt * R[i][1], r2 = dt * R[i][2];
+        for (int j = 0; j < N; j++)
+            P[ITH + i][j] -= r0 * P[IBG][j] + r1 * P[IBG + 1][j] + r2 * P[IBG + 2][j];
+    }
+    for (int i = 0; i < IBG; i++)
+        apply_F(e->P[i], 1, R, f, dt);
+    for (int i = IBG; i < N; i++)
+        for (int j = 0; j < IBG; j++)
+            e->P[i][j] = e->P[j][i];
     const track6_ekf_config *c = &e->cfg;
     for (int i = 0; i < 3; i++) {
         e->P[IP + i][IP + i] += acc_noise * dt * dt * dt / 3;
@@ -102,7 +127,49 @@ static void propagate_P(track6_ekf *e, const double R[3][3], const double f[3], 
         e->P[IBG + i][IBG + i] += c->gyro_walk * dt;
         e->P[IBA + i][IBA + i] += c->acc_walk * dt;
     }
-    symmetrise(e->P);
+    symmetrise(e->P, IBG); /* the mirror and the untouched bias block are exact */
+}
+
+/* P's orientation block widened along the unit vector u (world) so that
+ * the std along u grows by ds: the clipped rate's excess is one unknown
+ * for the whole clip, so its errors add up in amplitude, not in variance. */
+static void widen_theta(double P[N][N], const double u[3], double ds)
+{
+    double s2 = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            s2 += u[i] * P[ITH + i][ITH + j] * u[j];
+    double s = sqrt(fmax(s2, 0)), d = (s + ds) * (s + ds) - s * s;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            P[ITH + i][ITH + j] += d * u[i] * u[j];
+}
+
+/* e->omega from the sample: the reading less the bias; on a clipped axis
+ * the reading (the full scale) plus the extrapolation of the slope it
+ * entered with, a0 tau (1 - exp(-t / tau)) t into the clip, as the
+ * orientation filter's clip fill does while a clip lasts (fusion_clip.h;
+ * a slope pointing inwards counts as none). The slope: the readings'
+ * differences through an EMA of SLOPE_TAU_S, restarted after a clip. */
+static void gyro_rates(track6_ekf *e, const double g[3], uint32_t sample_flags, double dt)
+{
+    for (int k = 0; k < 3; k++) {
+        double w = g[k];
+        if (!(sample_flags & (HMD_SAMPLE_GYRO_SATURATED_X << k))) {
+            if (dt > 0 && e->clip_t[k] == 0)
+                e->slope[k] += e->decay_slope * ((g[k] - e->g_prev[k]) / dt - e->slope[k]);
+            else
+                e->slope[k] = 0;
+            e->clip_t[k] = 0;
+        } else if (dt > 0) {
+            if (e->clip_t[k] == 0)
+                e->clip_a0[k] = e->slope[k] * g[k] > 0 ? e->slope[k] : 0;
+            e->clip_t[k] += dt;
+            w += e->clip_a0[k] * CLIP_RATE_TAU_S * (1 - exp(-e->clip_t[k] / CLIP_RATE_TAU_S));
+        }
+        e->g_prev[k] = g[k];
+        e->omega[k] = w - e->bg[k];
+    }
 }
 
 void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], const double acc_m_s2[3],
@@ -121,8 +188,13 @@ void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], c
         dt = MAX_DT_S;
     e->have_imu = 1;
     e->ticks = ticks;
-    for (int k = 0; k < 3; k++)
-        e->omega[k] = gyro_rad_s[k] - e->bg[k];
+    if (dt > 0 && dt != e->decay_dt) { /* the IMU's period nearly always: the exp() saved */
+        e->decay_dt = dt;
+        e->decay_ema = 1 - exp(-dt / ACC_EMA_TAU_S);
+        e->decay_blend = exp(-dt / e->cfg.blend_tau_s);
+        e->decay_slope = 1 - exp(-dt / SLOPE_TAU_S);
+    }
+    gyro_rates(e, gyro_rad_s, sample_flags, dt);
     if (!e->seeded || dt <= 0)
         return;
     double R[3][3], ab[3], f[3], a[3];
@@ -133,14 +205,20 @@ void track6_ekf_imu(track6_ekf *e, uint64_t ticks, const double gyro_rad_s[3], c
         f[k] = R[k][0] * ab[0] + R[k][1] * ab[1] + R[k][2] * ab[2];
     for (int k = 0; k < 3; k++)
         a[k] = f[k] - (k == 1 ? e->cfg.gravity_m_s2 : 0);
-    if (sample_flags & HMD_SAMPLE_ANY_SATURATED)
+    if (sample_flags & ACC_CLIP_BITS)
         e->clip_ticks = ticks;
     int clipped = e->clip_ticks && ticks - e->clip_ticks < (uint64_t)(TRACK6_CLIP_HOLD_S * TICKS_PER_S);
     propagate_P(e, R, f, dt, e->cfg.acc_noise + (clipped ? e->cfg.clip_noise : 0));
+    for (int i = 0; i < 3; i++)
+        if (sample_flags & (HMD_SAMPLE_GYRO_SATURATED_X << i)) {
+            double u[3] = {R[0][i], R[1][i], R[2][i]};
+            double sig = e->cfg.clip_rate_sigma > 0 ? e->cfg.clip_rate_sigma : fabs(gyro_rad_s[i]);
+            widen_theta(e->P, u, sig * dt);
+        }
     double lost = (double)(ticks - e->hit_ticks) / TICKS_PER_S, decay_v = 1;
     if (lost > e->cfg.hold_s)
         decay_v = exp(-dt / HOLD_VEL_TAU_S);
-    double ema = 1 - exp(-dt / ACC_EMA_TAU_S), decay_b = exp(-dt / e->cfg.blend_tau_s);
+    double ema = e->decay_ema, decay_b = e->decay_blend;
     for (int k = 0; k < 3; k++) {
         e->p[k] += e->v[k] * dt + 0.5 * a[k] * dt * dt;
         e->v[k] = (e->v[k] + a[k] * dt) * decay_v;
@@ -258,7 +336,7 @@ int track6_ekf_hit(track6_ekf *e, const lh_hit *h, const lh_axis_cal *cal, const
     for (int i = 0; i < N; i++)
         for (int j = 0; j < N; j++)
             e->P[i][j] -= PH[i] * PH[j] / S;
-    symmetrise(e->P);
+    symmetrise(e->P, N);
     int blend = e->ticks < e->blend_until;
     for (int k = 0; k < 3; k++) {
         e->p[k] += dx[IP + k];

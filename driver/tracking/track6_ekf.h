@@ -23,8 +23,10 @@
  *   exp(dtheta) q), db_g, db_a: 15 values, one 15x15 covariance.
  *   - IMU: p, v, q integrated with the bias-corrected sample (gravity the
  *     light world's -y times gravity_m_s2), the covariance propagated as
- *     P + dt (A P + P A^T) + dt^2 A P A^T + Q with A's blocks written out
- *     (A is sparse: four 3x3 blocks), kept symmetric.
+ *     F P F^T + Q, F = I + A dt, in place: A is sparse (four 3x3 blocks),
+ *     so F touches only the p, v, theta rows of each column and then the
+ *     columns of those rows; the bias rows are mirrored, not computed
+ *     again; kept symmetric.
  *   - Hit: one scalar update per angle through lh_project_sensor (its
  *     Jacobian is d angle / d(dp, dtheta) in the world frame, the error
  *     state's own). A hit is older than the newest IMU sample by its lag
@@ -35,8 +37,25 @@
  *     last 32 rejected ask for a re-seed. The update is P - k k^T / S
  *     symmetrised, its diagonal floored: the covariance stays positive
  *     definite with 1 kHz propagation between updates.
- *   - A clipped sample (past 4 g or 500 deg/s): for 0.1 s after one,
- *     clip_noise joins acc_noise, as in track6: the hits lead.
+ *   - A clipped accelerometer (past 4 g): for 0.1 s after one, clip_noise
+ *     joins acc_noise, as in track6: the hits lead the velocity. A
+ *     clipped gyro alone leaves the acceleration good and frees nothing.
+ *   - A clipped gyro axis (past 500 deg/s): the true rate is at least the
+ *     reading, by an unknown excess, much the same for the whole clip. The
+ *     rate integrated is the reading plus the extrapolation of the slope
+ *     the axis entered the clip with (a0 tau (1 - exp(-t / tau)), tau 40
+ *     ms: what the orientation filter integrates while a clip lasts,
+ *     fusion_clip.h; its cubic fill at the clip's end is not used, as by
+ *     then the hits have taken most of what the clip hid). What that
+ *     leaves is unknown: the orientation's std about the axis (headset
+ *     axis i in the world, R e_i) grows by clip_rate_sigma dt a sample,
+ *     in amplitude (P += ((s + sigma dt)^2 - s^2) u u^T), so the hits put
+ *     the rest into dtheta, where it is, instead of into the gyro bias
+ *     and the position (with the normal gyro_noise the hits were taken as
+ *     sure, not gated, and the bias learnt the hidden turn: degrees off
+ *     and tens of mm after a fast turn). The excess's std defaults to the
+ *     full scale itself: a clip's mean excess reaches the level on BROAD's
+ *     fast trials (fusion_clip.h).
  *   - Light lost: no hit accepted for lost_s clears tracked; the IMU
  *     carries the state and P grows as the model says (position_sigma_m).
  *     After hold_s the velocity decays (tau 1 s), as track6's.
@@ -47,9 +66,9 @@
  *     linear acceleration (EMA 10 ms) decaying with tau = 40 ms, as track6;
  *     the orientation moved on by the bias-corrected rate for h.
  *
- * Cost: IMU update ~1 us (the 15x15 propagation), a hit ~1 us (projection
- * with its gradient and the 15-vector update); hmd-bench tracking6 measures
- * both.
+ * Cost: an IMU update is the 15x15 propagation, a hit the projection with
+ * its gradient and the 15-vector update; hmd-bench tracking6 measures both
+ * (the IMU update's budget: 300 ns).
  *
  * Units: ticks 48 MHz (the IMU's, unwrapped), metres, seconds, radians,
  * world the light's (y up). Thread rules: a plain value; one thread at a
@@ -81,6 +100,8 @@ typedef struct track6_ekf_config {
     double blend_tau_s;  /* 0: 0.3 */
     double gravity_m_s2; /* 0: 9.80665 */
     double clip_noise;   /* added to acc_noise for 0.1 s after a clipped sample, as track6's; 0: 300 */
+    double clip_rate_sigma; /* rad/s, the std of a clipped gyro axis's excess;
+                               0: the clipped reading (the full scale) */
 } track6_ekf_config;
 
 typedef struct track6_ekf_stats {
@@ -101,6 +122,9 @@ typedef struct track6_ekf {
     double omega[3];      /* newest bias-corrected rate, headset frame */
     double acc_lin[3];    /* world linear acceleration, EMA */
     double blend[3];
+    double g_prev[3], slope[3];  /* the previous reading; its slope (EMA), rad/s^2 */
+    double clip_t[3], clip_a0[3]; /* per gyro axis: time into its clip, the slope it entered with */
+    double decay_dt, decay_ema, decay_blend, decay_slope; /* the EMAs' and blend's factors for dt = decay_dt */
     double P[TRACK6_EKF_N][TRACK6_EKF_N];
     uint32_t reject_bits;
     track6_ekf_stats stats;
