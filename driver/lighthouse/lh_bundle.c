@@ -17,13 +17,6 @@
 #define RETRIES 6
 #define CONVERGED_REL 1e-6
 
-static void pose_step(lh_pose *p, const double d[6])
-{
-    for (int k = 0; k < 3; k++)
-        p->p[k] += d[k];
-    p->q = quat_normalize(quat_mul(quat_exp(d + 3), p->q));
-}
-
 /* One hit's residual (observed less predicted) and, with jh and js not
  * NULL, its derivative's negative in the window's pose and the station's
  * (both perturbed as p + dp, exp(dtheta) q in the frame). */
@@ -362,11 +355,11 @@ int lh_bundle_solve(const lh_scene *sc, int anchor, lh_bundle_window *w, int nw,
             memcpy(try_st, b.st, sizeof try_st);
             for (int i = 0; i < nw; i++) {
                 try_heads[i] = heads[i];
-                pose_step(&try_heads[i], dh + 6 * i);
+                try_heads[i] = lh_pose_step(&try_heads[i], dh + 6 * i);
             }
             for (int s = 0; s < LH_MAX_STATIONS; s++)
                 if (b.fi[s] >= 0)
-                    pose_step(&try_st[s], ds + 6 * b.fi[s]);
+                    try_st[s] = lh_pose_step(&try_st[s], ds + 6 * b.fi[s]);
             double nc = total_cost(&b, try_heads, try_st, NULL, NULL, &try_scale);
             if (nc <= cost) {
                 double step = 0.0;

@@ -183,12 +183,10 @@ static void take_step(const fit_state *f, const lh_pose *heads, const lh_axis_ca
                       const double *dh, double k, lh_pose *heads_out, lh_axis_cal cal_out[2])
 {
     for (int i = 0; i < f->nw; i++) {
-        const double *d = dh + 6 * i;
-        double rv[3] = {k * d[3], k * d[4], k * d[5]};
-        heads_out[i] = heads[i];
-        for (int m = 0; m < 3; m++)
-            heads_out[i].p[m] += k * d[m];
-        heads_out[i].q = quat_normalize(quat_mul(quat_exp(rv), heads[i].q));
+        double d[6];
+        for (int m = 0; m < 6; m++)
+            d[m] = k * dh[6 * i + m];
+        heads_out[i] = lh_pose_step(&heads[i], d);
     }
     memcpy(cal_out, cal, 2 * sizeof *cal);
     for (int m = 0; m < NC; m++)

@@ -4,6 +4,15 @@
 #include <math.h>
 #include <stddef.h>
 
+lh_pose lh_pose_step(const lh_pose *pose, const double d[6])
+{
+    lh_pose out = *pose;
+    for (int k = 0; k < 3; k++)
+        out.p[k] += d[k];
+    out.q = quat_normalize(quat_mul(quat_exp(d + 3), pose->q));
+    return out;
+}
+
 void lh_pose_apply(const lh_pose *pose, const double in[3], double out[3])
 {
     double r[3];

@@ -60,6 +60,9 @@ void lh_pose_apply(const lh_pose *pose, const double in[3], double out[3]);
 lh_pose lh_pose_inverse(const lh_pose *pose);
 /* a_from_c = a_from_b * b_from_c. */
 lh_pose lh_pose_compose(const lh_pose *a_from_b, const lh_pose *b_from_c);
+/* The solvers' update: d[0..2] added to the position (metres), the
+ * rotation exp(d[3..5]) applied on the reference side (radians). */
+lh_pose lh_pose_step(const lh_pose *pose, const double d[6]);
 
 /* Angle of one axis for a point in the station's own frame; with grad not
  * NULL, d angle / d point (station frame) in grad[3]. gen is lh_gen; axis 0

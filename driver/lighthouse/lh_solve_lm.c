@@ -83,15 +83,6 @@ static double accumulate(const solve_ctx *c, const lh_pose *pose, double huber, 
     return cost;
 }
 
-static lh_pose step_pose(const lh_pose *pose, const double d[6])
-{
-    lh_pose out = *pose;
-    for (int k = 0; k < 3; k++)
-        out.p[k] += d[k];
-    out.q = quat_normalize(quat_mul(quat_exp(d + 3), pose->q));
-    return out;
-}
-
 /* Iterates from pose; returns iterations, -1 on a singular system. With
  * lm, damping adapts (Marquardt's diagonal scaling); without, plain GN. */
 static int iterate(const solve_ctx *c, lh_pose *pose, double huber, int lm, int max_iter)
@@ -108,7 +99,7 @@ static int iterate(const solve_ctx *c, lh_pose *pose, double huber, int lm, int 
                 a[p * 6 + p] *= 1.0 + lambda;
         if (lh_chol_solve(6, a, d) != 0)
             return -1;
-        lh_pose cand = step_pose(pose, d);
+        lh_pose cand = lh_pose_step(pose, d);
         double step = fabs(d[0]) + fabs(d[1]) + fabs(d[2]) + fabs(d[3]) + fabs(d[4]) + fabs(d[5]);
         /* the candidate's cost and its normal equations in one pass: an
          * accepted step (the common case) needs no second evaluation */
