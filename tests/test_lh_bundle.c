@@ -352,9 +352,7 @@ static void test_walk_end_to_end(void **state)
         assert_non_null(f);
         hmd_context *ctx;
         hmd_device *dev;
-        assert_int_equal(hmd_context_create(NULL, &ctx), HMD_SUCCESS);
-        hmd_device_open_info oi = {.size = sizeof oi, .source = HMD_SOURCE_REPLAY, .path = f->path};
-        assert_int_equal(hmd_device_open(ctx, &oi, &dev), HMD_SUCCESS);
+        assert_int_equal(synth_capture_open(f, &ctx, &dev), HMD_SUCCESS);
         lh_tracker_pose *poses = malloc(WALK_POSES * sizeof *poses);
         assert_non_null(poses);
         uint32_t n = 0, got;
