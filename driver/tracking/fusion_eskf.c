@@ -247,10 +247,9 @@ static void eskf_motion_bias_h(fusion_eskf *m, quat q, double dt)
         if (++m->mb_h_count < ESKF_MOTION_BIAS_BATCH)
             return;
     }
-    const double rx[3] = {1.0 - 2.0 * (q.y * q.y + q.z * q.z), 2.0 * (q.x * q.y - q.w * q.z),
-                          2.0 * (q.x * q.z + q.w * q.y)};
-    const double rz[3] = {2.0 * (q.x * q.z - q.w * q.y), 2.0 * (q.y * q.z + q.w * q.x),
-                          1.0 - 2.0 * (q.x * q.x + q.y * q.y)};
+    double rx[3], rz[3];
+    quat_row(q, 0, rx);
+    quat_row(q, 2, rz);
     double k = m->mb_h_dt < 0.0 ? 1.0 : eskf_min(m->mb_h_dt * (1.0 / ESKF_MOTION_BIAS_H_TAU_S), 1.0);
     for (int i = 0; i < 3; i++) {
         m->mb_h[0][i] += k * (rx[i] - m->mb_h[0][i]);
@@ -343,8 +342,8 @@ void fusion_eskf_step(fusion_eskf *m, const fusion_step *in, fusion_state *st)
     /* World up in the headset frame (the second row of R(q)): the rate
      * about it turns the heading only. */
     const quat q0 = st->q;
-    const double up[3] = {2.0 * (q0.x * q0.y + q0.w * q0.z), 1.0 - 2.0 * (q0.x * q0.x + q0.z * q0.z),
-                          2.0 * (q0.y * q0.z - q0.w * q0.x)};
+    double up[3];
+    quat_row(q0, 1, up);
     double wup = 0.0;
     fusion_clip_gyro *gc = &m->gyro_clip;
     const unsigned gclosed = trusted != 7u || gc->open ? eskf_gyro_clips(m, in, st->q, grate, gcorr, &unsure_s) : 0u;

@@ -18,9 +18,8 @@ void fusion_mahony_step(fusion_mahony *m, const fusion_step *in, fusion_state *s
                      in->acc_m_s2[2] * in->acc_m_s2[2]);
     if (in->acc_weight > 0.0 && an > 0.0) {
         /* v = R^T up: the second row of R(q). */
-        quat q = st->q;
-        double v[3] = {2.0 * (q.x * q.y + q.w * q.z), 1.0 - 2.0 * (q.x * q.x + q.z * q.z),
-                       2.0 * (q.y * q.z - q.w * q.x)};
+        double v[3];
+        quat_row(st->q, 1, v);
         double inv_an = 1.0 / an;
         double a[3] = {in->acc_m_s2[0] * inv_an, in->acc_m_s2[1] * inv_an, in->acc_m_s2[2] * inv_an};
         double e[3] = {a[1] * v[2] - a[2] * v[1], a[2] * v[0] - a[0] * v[2],

@@ -108,6 +108,25 @@ static inline void quat_rotate_unit(quat q, const double v[3], double out[3])
     out[2] = vz + q.w * tz + (q.x * ty - q.y * tx);
 }
 
+/* Row r (0..2) of the rotation matrix of unit q: the reference frame's
+ * axis r in the own frame (row 1: world up in the headset's). */
+static inline void quat_row(quat q, int r, double out[3])
+{
+    if (r == 0) {
+        out[0] = 1.0 - 2.0 * (q.y * q.y + q.z * q.z);
+        out[1] = 2.0 * (q.x * q.y - q.w * q.z);
+        out[2] = 2.0 * (q.x * q.z + q.w * q.y);
+    } else if (r == 1) {
+        out[0] = 2.0 * (q.x * q.y + q.w * q.z);
+        out[1] = 1.0 - 2.0 * (q.x * q.x + q.z * q.z);
+        out[2] = 2.0 * (q.y * q.z - q.w * q.x);
+    } else {
+        out[0] = 2.0 * (q.x * q.z - q.w * q.y);
+        out[1] = 2.0 * (q.y * q.z + q.w * q.x);
+        out[2] = 1.0 - 2.0 * (q.x * q.x + q.y * q.y);
+    }
+}
+
 static inline void quat_rotate(quat q, const double v[3], double out[3])
 {
     quat_rotate_unit(quat_normalize(q), v, out);
